@@ -1,0 +1,24 @@
+# State of gimbal_controller at one control step. Arrays of 3 are in `joint_names` order (azimuth, roll, pitch joints by default); f is 3x3 row-major (row i: surface s_i, column j: fuzzy output u_f_j), all in those joint-axis terms.
+std_msgs/Header header          # stamp = stamp of the sensor sample used
+string controller               # "fsmc" or "pi"
+bool enabled
+string[] joint_names
+float64[3] e                    # integrated rate error psi - psi_d, rad
+float64[3] e_dot                # rate error omega - omega_d, rad/s
+float64[3] s                    # sliding surface, rad/s
+float64[3] sigma
+float64[9] f
+float64[3] u_f
+float64[3] u_o                  # N·m
+float64[3] u_c                  # N·m
+float64[3] pi_integral          # PI integrator (rad), zero under fsmc
+float64[3] effort_unsaturated   # N·m
+float64[3] effort               # N·m, as published
+bool[3] saturated
+bool adaptation_frozen
+float64 loop_period_s           # last measured control period
+float64 loop_period_p50_s
+float64 loop_period_p99_s
+float64 loop_period_max_s
+uint64 deadline_misses
+uint64 rejected_inputs

@@ -1,0 +1,190 @@
+//! Runs the paper's section 4 experiment and prints Tables 1 and 2.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+use clap::{Parser, ValueEnum};
+use gimbal_fsmc::control::{AdaptationLaw, ControllerKind};
+use gimbal_fsmc::experiment::config::ExperimentConfig;
+use gimbal_fsmc::experiment::{Axis, RunResult, csv, plots, report, run_inprocess};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum Transport {
+    /// Plant and controller in this process, no DDS.
+    Inprocess,
+    /// Drive running gimbal_sim and gimbal_controller nodes over ROS 2 in lockstep.
+    Ros,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum Which {
+    Fsmc,
+    Pi,
+    Both,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum Adaptation {
+    /// The paper's laws (29), (30) as published.
+    Paper,
+    /// Projection, leakage, dead zone and anti-windup (see README).
+    Bounded,
+}
+
+/// The paper's experiment (Zhou, Zhang, Mao, Sensors 2019, section 4):
+/// azimuth, pitch and roll tracking under base disturbance, PI vs MIMO FSMC.
+#[derive(Debug, Parser)]
+#[command(version, about)]
+struct Cli {
+    /// Where the plant and controller run.
+    #[arg(long, value_enum, default_value = "inprocess")]
+    transport: Transport,
+    /// Length of each experiment, s.
+    #[arg(long, default_value_t = 10.0)]
+    duration: f64,
+    /// Which controller(s) to run.
+    #[arg(long, value_enum, default_value = "both")]
+    controller: Which,
+    /// Adaptation law of the FSMC runs.
+    #[arg(long, value_enum, default_value = "paper")]
+    adaptation: Adaptation,
+    /// White gyro noise, RMS per axis, °/s.
+    #[arg(long, default_value_t = 0.0)]
+    gyro_noise_dps: f64,
+    /// Seed of the gyro noise.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// ROS 2 parameter file (e.g. params/default.yaml) for plant and gains.
+    #[arg(long)]
+    params: Option<PathBuf>,
+    /// Write the results as JSON here.
+    #[arg(long)]
+    json: Option<PathBuf>,
+    /// Write SVG plots (Figures 7-9) into this directory.
+    #[arg(long)]
+    plots: Option<PathBuf>,
+    /// Write the time series as CSV into this directory.
+    #[arg(long)]
+    csv: Option<PathBuf>,
+}
+
+fn main() -> ExitCode {
+    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("info")).init();
+    let cli = Cli::parse();
+    match run(&cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("gimbal_experiment: error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(cli: &Cli) -> Result<(), String> {
+    if !(cli.gyro_noise_dps.is_finite() && cli.gyro_noise_dps >= 0.0) {
+        return Err(format!("--gyro-noise-dps {}: must be finite and >= 0", cli.gyro_noise_dps));
+    }
+    let mut cfg = ExperimentConfig::default();
+    if let Some(p) = &cli.params {
+        cfg = cfg.apply_file(p).map_err(|e| e.to_string())?;
+    }
+    cfg.protocol.duration_s = cli.duration;
+    cfg.protocol.sensors.gyro_noise_rad_s = cli.gyro_noise_dps.to_radians();
+    cfg.protocol.sensors.seed = cli.seed;
+    cfg.protocol.record = cli.plots.is_some() || cli.csv.is_some();
+    cfg.controller.fsmc.adaptation = match cli.adaptation {
+        Adaptation::Paper => AdaptationLaw::Paper,
+        Adaptation::Bounded => AdaptationLaw::Bounded,
+    };
+    cfg.protocol.validate().map_err(|e| e.to_string())?;
+    let kinds: Vec<ControllerKind> = match cli.controller {
+        Which::Fsmc => vec![ControllerKind::Fsmc],
+        Which::Pi => vec![ControllerKind::Pi],
+        Which::Both => ControllerKind::ALL.to_vec(),
+    };
+    let started = Instant::now();
+    let mut runs = Vec::new();
+    for kind in kinds {
+        let mut config = cfg.controller.clone();
+        config.kind = kind;
+        let run = match cli.transport {
+            Transport::Inprocess => {
+                let mut last = Instant::now();
+                let mut progress = |axis: Axis, t: f64| {
+                    if last.elapsed().as_secs_f64() > 1.0 {
+                        eprintln!("  {kind} {axis}: t = {t:.0} / {:.0} s", cfg.protocol.duration_s);
+                        last = Instant::now();
+                    }
+                };
+                run_inprocess(&cfg.protocol, &cfg.plant, &config, &mut progress).map_err(|e| e.to_string())?
+            }
+            Transport::Ros => return Err("--transport ros: not available in this build yet".into()),
+        };
+        eprintln!("{kind}: done ({:.2} s wall so far)", started.elapsed().as_secs_f64());
+        runs.push(run);
+    }
+    print_and_write(cli, &runs, started.elapsed().as_secs_f64())
+}
+
+fn print_and_write(cli: &Cli, runs: &[RunResult], wall_s: f64) -> Result<(), String> {
+    let find = |k| runs.iter().find(|r| r.controller == k);
+    if let (Some(pi), Some(fsmc)) = (find(ControllerKind::Pi), find(ControllerKind::Fsmc)) {
+        println!("{}", report::format_tables(pi, fsmc));
+    } else {
+        for r in runs {
+            for e in &r.experiments {
+                println!(
+                    "{} {:<8} tracking IAE {:.5e} ISE {:.5e}; coupling {} IAE {:.5e}, {} IAE {:.5e}",
+                    r.controller, e.axis, e.tracking.iae, e.tracking.ise, e.coupling[0].0, e.coupling[0].1.iae, e.coupling[1].0, e.coupling[1].1.iae
+                );
+            }
+        }
+    }
+    for r in runs {
+        print!("{}", report::format_final_gains(r));
+    }
+    println!("wall time {wall_s:.2} s");
+    if let Some(path) = &cli.json {
+        let extra = serde_json::json!({"wall_time_s": wall_s, "gyro_noise_dps": cli.gyro_noise_dps, "seed": cli.seed});
+        let doc = report::results_json(runs, extra);
+        let text = serde_json::to_string_pretty(&doc).map_err(|e| e.to_string())?;
+        std::fs::write(path, text).map_err(|e| format!("{}: {e}", path.display()))?;
+    }
+    if let Some(dir) = &cli.csv {
+        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        for r in runs {
+            for e in &r.experiments {
+                if let Some(s) = &e.series {
+                    let p = dir.join(format!("{}_{}.csv", r.controller, e.axis));
+                    csv::write_csv(&p, s).map_err(|e| e.to_string())?;
+                }
+            }
+        }
+    }
+    if let Some(dir) = &cli.plots {
+        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        for (n, axis) in Axis::ALL.iter().enumerate() {
+            let series: Vec<(&str, &gimbal_fsmc::experiment::TimeSeries)> = runs
+                .iter()
+                .filter_map(|r| {
+                    r.experiments.iter().find(|e| e.axis == *axis).and_then(|e| e.series.as_ref()).map(|s| (r.controller.as_str(), s))
+                })
+                .collect();
+            if series.is_empty() {
+                continue;
+            }
+            let coupled = axis.coupled();
+            let p = dir.join(format!("figure{}_{axis}.svg", n + 7));
+            plots::write_experiment_svg(
+                &p,
+                &format!("Figure {}: {axis} frame tracking", n + 7),
+                axis.payload_index(),
+                [coupled[0].payload_index(), coupled[1].payload_index()],
+                &series,
+            )
+            .map_err(|e| e.to_string())?;
+        }
+    }
+    Ok(())
+}

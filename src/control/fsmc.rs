@@ -1,0 +1,559 @@
+//! The MIMO fuzzy sliding-mode controller, paper Eqs. (19)–(30).
+//!
+//! Per step k with period dt (DESIGN.md "Discretization"):
+//! ė_k = ω_k − ω_d,k; e_k = e_{k−1} + dt·ė_k (or ψ_k − ψ_d with an angle
+//! reference); s_k = ė_k + c e_k (Eq. 20); u_f = FIS(s) (Eq. 26);
+//! u_c = F u_f (Eq. 28); u_o = (a + σ) s; T = −(u_o + u_c) (Eq. 25), from
+//! the current F and σ; then F and σ advance by forward Euler on
+//! ḟ_ij = γ_ij s_i u_f,j (Eq. 29) and σ̇_i = η_i s_i² (Eq. 30).
+//!
+//! All quantities are in rad and rad/s: σ's law is not unit invariant
+//! (DESIGN.md pitfall 3), so the paper's gains are read as SI.
+
+use std::fmt;
+use std::str::FromStr;
+
+use super::fuzzy::FiveTermFis;
+use super::{ControlError, ControlInput, Controller, StepReport, check_step_input, saturate};
+use crate::params::{self, ParamDescriptor, ParamError, ParamValue, Parameters};
+
+/// How the adaptive gains f and σ evolve.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum AdaptationLaw {
+    /// The paper's laws (29), (30) exactly: f and σ only ever grow in
+    /// magnitude (pitfall 5: in a sampled loop f eventually crosses the
+    /// chatter threshold).
+    Paper,
+    /// The paper's laws with the safeguards a product needs: a dead zone on
+    /// |s| (noise does not pump the gains), leakage (σ-modification, gains
+    /// decay towards their initial values), projection (|f_ij| ≤ f_max,
+    /// 0 ≤ σ_i ≤ σ_max), and a per-axis freeze while that axis's effort
+    /// saturates (anti-windup).
+    Bounded,
+}
+
+impl AdaptationLaw {
+    /// The parameter spelling.
+    #[must_use]
+    pub fn as_str(self) -> &'static str {
+        match self {
+            AdaptationLaw::Paper => "paper",
+            AdaptationLaw::Bounded => "bounded",
+        }
+    }
+}
+
+impl fmt::Display for AdaptationLaw {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl FromStr for AdaptationLaw {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "paper" => Ok(AdaptationLaw::Paper),
+            "bounded" => Ok(AdaptationLaw::Bounded),
+            other => Err(format!("unknown adaptation law '{other}' (valid: paper, bounded)")),
+        }
+    }
+}
+
+/// FSMC gains, joint order (azimuth, roll, pitch). Defaults are the paper's
+/// section 4 values read as SI.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FsmcParams {
+    /// Sliding-surface slope c_i, 1/s, > 0 (Eq. 21). `fsmc.c`, default 10.
+    pub c: [f64; 3],
+    /// Fixed output gain a_i, N·m·s/rad, > 0 (Eq. 25). `fsmc.a`, default 1.
+    pub a: [f64; 3],
+    /// σ adaptation rate η_i, ≥ 0 (Eq. 30). `fsmc.eta`, default 16.
+    pub eta: [f64; 3],
+    /// f adaptation rates γ_ij, row-major, ≥ 0 (Eq. 29). `fsmc.gamma`,
+    /// default [[10,1,1],[1,10,1],[1,1,10]].
+    pub gamma: [[f64; 3]; 3],
+    /// Half-width φ of the fuzzy partition on s (sets centred at
+    /// (−1, −½, 0, ½, 1)·φ), rad/s, > 0. `fsmc.fuzzy_phi_rad_s`, default 0.5 °/s.
+    pub fuzzy_phi_rad_s: f64,
+    /// f(0), row-major, N·m. `fsmc.f_initial`, default 0.
+    pub f_initial: [[f64; 3]; 3],
+    /// σ(0), ≥ 0. `fsmc.sigma_initial`, default 0.
+    pub sigma_initial: [f64; 3],
+    /// Adaptation law. `fsmc.adaptation`, default `paper`.
+    pub adaptation: AdaptationLaw,
+    /// Bounded law: |f_ij| ≤ f_max, N·m, > 0. `fsmc.f_max_nm`, default 0.15
+    /// (the chatter threshold 2·J·φ/T_s is ≈ 0.28 N·m for the pitch axis at 1 kHz).
+    pub f_max_nm: f64,
+    /// Bounded law: σ_i ≤ σ_max, ≥ 0. `fsmc.sigma_max`, default 5.
+    pub sigma_max: f64,
+    /// Bounded law: leakage rate λ, 1/s, ≥ 0: ḟ = γ s u_f − λ (f − f(0)),
+    /// σ̇ = η s² − λ (σ − σ(0)). `fsmc.leakage_per_s`, default 0.01.
+    pub leakage_per_s: f64,
+    /// Bounded law: no adaptation of row i while |s_i| < dead zone, rad/s,
+    /// ≥ 0. `fsmc.dead_zone_rad_s`, default 0.
+    pub dead_zone_rad_s: f64,
+    /// Bounded law: hold row i's gains while joint i saturates.
+    /// `fsmc.freeze_on_saturation`, default true.
+    pub freeze_on_saturation: bool,
+}
+
+impl Default for FsmcParams {
+    fn default() -> Self {
+        Self {
+            c: [10.0; 3],
+            a: [1.0; 3],
+            eta: [16.0; 3],
+            gamma: [[10.0, 1.0, 1.0], [1.0, 10.0, 1.0], [1.0, 1.0, 10.0]],
+            fuzzy_phi_rad_s: 0.5_f64.to_radians(),
+            f_initial: [[0.0; 3]; 3],
+            sigma_initial: [0.0; 3],
+            adaptation: AdaptationLaw::Paper,
+            f_max_nm: 0.15,
+            sigma_max: 5.0,
+            leakage_per_s: 0.01,
+            dead_zone_rad_s: 0.0,
+            freeze_on_saturation: true,
+        }
+    }
+}
+
+fn flat(m: &[[f64; 3]; 3]) -> Vec<f64> {
+    m.iter().flatten().copied().collect()
+}
+
+fn unflat(name: &str, v: &ParamValue) -> Result<[[f64; 3]; 3], ParamError> {
+    let a: [f64; 9] = params::as_f64_array(name, v)?;
+    Ok([[a[0], a[1], a[2]], [a[3], a[4], a[5]], [a[6], a[7], a[8]]])
+}
+
+const P_C: &str = "fsmc.c";
+const P_A: &str = "fsmc.a";
+const P_ETA: &str = "fsmc.eta";
+const P_GAMMA: &str = "fsmc.gamma";
+const P_PHI: &str = "fsmc.fuzzy_phi_rad_s";
+const P_F0: &str = "fsmc.f_initial";
+const P_SIGMA0: &str = "fsmc.sigma_initial";
+const P_ADAPT: &str = "fsmc.adaptation";
+const P_FMAX: &str = "fsmc.f_max_nm";
+const P_SIGMAMAX: &str = "fsmc.sigma_max";
+const P_LEAK: &str = "fsmc.leakage_per_s";
+const P_DEAD: &str = "fsmc.dead_zone_rad_s";
+const P_FREEZE: &str = "fsmc.freeze_on_saturation";
+
+impl Parameters for FsmcParams {
+    fn describe(&self) -> Vec<ParamDescriptor> {
+        let d = |name: &str, value: ParamValue, description: &str| ParamDescriptor {
+            name: name.to_owned(),
+            value,
+            description: description.to_owned(),
+            read_only: false,
+        };
+        let arr = |a: &[f64; 3]| ParamValue::DoubleArray(a.to_vec());
+        vec![
+            d(P_C, arr(&self.c), "sliding surface slope c per joint axis (azimuth, roll, pitch), 1/s, > 0"),
+            d(P_A, arr(&self.a), "fixed output gain a per joint axis, N·m·s/rad, > 0"),
+            d(P_ETA, arr(&self.eta), "sigma adaptation rate eta per joint axis, >= 0"),
+            d(P_GAMMA, ParamValue::DoubleArray(flat(&self.gamma)), "f adaptation rates gamma, 3x3 row-major (row: surface, column: fuzzy output), joint order, >= 0"),
+            d(P_PHI, ParamValue::Double(self.fuzzy_phi_rad_s), "fuzzy partition half-width phi on s, rad/s, > 0"),
+            d(P_F0, ParamValue::DoubleArray(flat(&self.f_initial)), "initial coupling factors f(0), 3x3 row-major, N·m"),
+            d(P_SIGMA0, arr(&self.sigma_initial), "initial sigma(0) per joint axis, >= 0"),
+            d(P_ADAPT, ParamValue::String(self.adaptation.as_str().into()), "adaptation law: paper | bounded"),
+            d(P_FMAX, ParamValue::Double(self.f_max_nm), "bounded law: projection bound on |f_ij|, N·m, > 0"),
+            d(P_SIGMAMAX, ParamValue::Double(self.sigma_max), "bounded law: projection bound on sigma_i, >= 0"),
+            d(P_LEAK, ParamValue::Double(self.leakage_per_s), "bounded law: leakage towards the initial gains, 1/s, >= 0"),
+            d(P_DEAD, ParamValue::Double(self.dead_zone_rad_s), "bounded law: no adaptation while |s_i| is below this, rad/s, >= 0"),
+            d(P_FREEZE, ParamValue::Bool(self.freeze_on_saturation), "bounded law: hold an axis's gains while its effort saturates"),
+        ]
+    }
+
+    fn set_one(&mut self, name: &str, value: &ParamValue) -> Result<(), ParamError> {
+        match name {
+            P_C => self.c = params::as_f64_array(name, value)?,
+            P_A => self.a = params::as_f64_array(name, value)?,
+            P_ETA => self.eta = params::as_f64_array(name, value)?,
+            P_GAMMA => self.gamma = unflat(name, value)?,
+            P_PHI => self.fuzzy_phi_rad_s = params::as_f64(name, value)?,
+            P_F0 => self.f_initial = unflat(name, value)?,
+            P_SIGMA0 => self.sigma_initial = params::as_f64_array(name, value)?,
+            P_ADAPT => {
+                let s = params::as_string(name, value)?;
+                self.adaptation = s.parse().map_err(|reason: String| ParamError::invalid(name, &s, reason))?;
+            }
+            P_FMAX => self.f_max_nm = params::as_f64(name, value)?,
+            P_SIGMAMAX => self.sigma_max = params::as_f64(name, value)?,
+            P_LEAK => self.leakage_per_s = params::as_f64(name, value)?,
+            P_DEAD => self.dead_zone_rad_s = params::as_f64(name, value)?,
+            P_FREEZE => self.freeze_on_saturation = params::as_bool(name, value)?,
+            _ => return Err(ParamError::Unknown { name: name.to_owned() }),
+        }
+        Ok(())
+    }
+
+    fn validate(&self) -> Result<(), ParamError> {
+        params::require_positive_all(P_C, &self.c)?;
+        params::require_positive_all(P_A, &self.a)?;
+        params::require_non_negative_all(P_ETA, &self.eta)?;
+        params::require_non_negative_all(P_GAMMA, &flat(&self.gamma))?;
+        params::require_positive(P_PHI, self.fuzzy_phi_rad_s)?;
+        for (i, x) in flat(&self.f_initial).iter().enumerate() {
+            params::require_finite(&format!("{P_F0}[{i}]"), *x)?;
+        }
+        params::require_non_negative_all(P_SIGMA0, &self.sigma_initial)?;
+        params::require_positive(P_FMAX, self.f_max_nm)?;
+        params::require_non_negative(P_SIGMAMAX, self.sigma_max)?;
+        params::require_non_negative(P_LEAK, self.leakage_per_s)?;
+        params::require_non_negative(P_DEAD, self.dead_zone_rad_s)?;
+        if self.adaptation == AdaptationLaw::Bounded {
+            for (i, x) in flat(&self.f_initial).iter().enumerate() {
+                if x.abs() > self.f_max_nm {
+                    return Err(ParamError::invalid(
+                        &format!("{P_F0}[{i}]"),
+                        x,
+                        format!("must lie within ±{P_FMAX} = {} under the bounded law", self.f_max_nm),
+                    ));
+                }
+            }
+            for (i, x) in self.sigma_initial.iter().enumerate() {
+                if *x > self.sigma_max {
+                    return Err(ParamError::invalid(
+                        &format!("{P_SIGMA0}[{i}]"),
+                        x,
+                        format!("must be <= {P_SIGMAMAX} = {} under the bounded law", self.sigma_max),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The MIMO fuzzy sliding-mode controller.
+#[derive(Debug, Clone)]
+pub struct Fsmc {
+    params: FsmcParams,
+    fis: FiveTermFis,
+    effort_limit_nm: [f64; 3],
+    /// e = ψ − ψ_d, rad.
+    e: [f64; 3],
+    /// ψ = ∫ω, rad (for angle references).
+    psi: [f64; 3],
+    f: [[f64; 3]; 3],
+    sigma: [f64; 3],
+    last: StepReport,
+}
+
+impl Fsmc {
+    /// A controller at its initial state. `params` must be validated
+    /// ([`FsmcParams::validate`]); [`super::AnyController::new`] does that.
+    #[must_use]
+    pub fn new(params: FsmcParams, effort_limit_nm: [f64; 3]) -> Self {
+        let mut c = Self {
+            fis: FiveTermFis::uniform(params.fuzzy_phi_rad_s),
+            f: params.f_initial,
+            sigma: params.sigma_initial,
+            params,
+            effort_limit_nm,
+            e: [0.0; 3],
+            psi: [0.0; 3],
+            last: StepReport::default(),
+        };
+        c.reset();
+        c
+    }
+
+    /// New gains, keeping e, ψ, f and σ (bumpless retune).
+    pub fn retune(&mut self, params: FsmcParams, effort_limit_nm: [f64; 3]) {
+        self.fis = FiveTermFis::uniform(params.fuzzy_phi_rad_s);
+        self.params = params;
+        self.effort_limit_nm = effort_limit_nm;
+    }
+
+    /// The gains in use.
+    #[must_use]
+    pub fn params(&self) -> &FsmcParams {
+        &self.params
+    }
+
+    /// Current coupling factors f (row-major, joint order).
+    #[must_use]
+    pub fn f(&self) -> [[f64; 3]; 3] {
+        self.f
+    }
+
+    /// Current σ.
+    #[must_use]
+    pub fn sigma(&self) -> [f64; 3] {
+        self.sigma
+    }
+
+    fn adapt(&mut self, s: &[f64; 3], u_f: &[f64; 3], saturated: &[bool; 3], dt: f64) {
+        let p = &self.params;
+        match p.adaptation {
+            AdaptationLaw::Paper => {
+                for i in 0..3 {
+                    for j in 0..3 {
+                        self.f[i][j] += dt * p.gamma[i][j] * s[i] * u_f[j];
+                    }
+                    self.sigma[i] += dt * p.eta[i] * s[i] * s[i];
+                }
+            }
+            AdaptationLaw::Bounded => {
+                let lam = p.leakage_per_s;
+                for i in 0..3 {
+                    let active = s[i].abs() >= p.dead_zone_rad_s && !(p.freeze_on_saturation && saturated[i]);
+                    let drive = if active { 1.0 } else { 0.0 };
+                    for j in 0..3 {
+                        let df = drive * p.gamma[i][j] * s[i] * u_f[j] - lam * (self.f[i][j] - p.f_initial[i][j]);
+                        self.f[i][j] = (self.f[i][j] + dt * df).clamp(-p.f_max_nm, p.f_max_nm);
+                    }
+                    let ds = drive * p.eta[i] * s[i] * s[i] - lam * (self.sigma[i] - p.sigma_initial[i]);
+                    self.sigma[i] = (self.sigma[i] + dt * ds).clamp(0.0, p.sigma_max);
+                }
+            }
+        }
+    }
+}
+
+impl Controller for Fsmc {
+    fn step(&mut self, input: &ControlInput, dt_s: f64) -> Result<StepReport, ControlError> {
+        check_step_input(input, dt_s)?;
+        if dt_s == 0.0 {
+            return Ok(self.last);
+        }
+        let p = &self.params;
+        let w = &input.rate_rad_s;
+        let r = &input.reference;
+        let mut e_dot = [0.0; 3];
+        let mut s = [0.0; 3];
+        let mut u_f = [0.0; 3];
+        for i in 0..3 {
+            e_dot[i] = w[i] - r.rate_rad_s[i];
+            self.psi[i] += dt_s * w[i];
+            self.e[i] = match &r.angle_rad {
+                Some(psi_d) => self.psi[i] - psi_d[i],
+                None => self.e[i] + dt_s * e_dot[i],
+            };
+            s[i] = e_dot[i] + p.c[i] * self.e[i];
+            u_f[i] = self.fis.infer(s[i]);
+        }
+        let mut u_c = [0.0; 3];
+        let mut u_o = [0.0; 3];
+        let mut t = [0.0; 3];
+        for i in 0..3 {
+            u_c[i] = (0..3).map(|j| self.f[i][j] * u_f[j]).sum();
+            u_o[i] = (p.a[i] + self.sigma[i]) * s[i];
+            t[i] = -(u_o[i] + u_c[i]);
+        }
+        let (effort, saturated) = saturate(t, &self.effort_limit_nm);
+        let report = StepReport {
+            effort_nm: effort,
+            effort_unsaturated_nm: t,
+            saturated,
+            e: self.e,
+            e_dot,
+            s,
+            sigma: self.sigma,
+            f: self.f,
+            u_f,
+            u_o,
+            u_c,
+            pi_integral: [0.0; 3],
+            adaptation_frozen: input.freeze_adaptation,
+        };
+        if !input.freeze_adaptation {
+            self.adapt(&s, &u_f, &saturated, dt_s);
+        }
+        self.last = report;
+        Ok(report)
+    }
+
+    fn reset(&mut self) {
+        self.e = [0.0; 3];
+        self.psi = [0.0; 3];
+        self.f = self.params.f_initial;
+        self.sigma = self.params.sigma_initial;
+        self.last = StepReport { f: self.f, sigma: self.sigma, ..StepReport::default() };
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::control::Reference;
+
+    const DT: f64 = 1e-3;
+
+    fn input(rate: [f64; 3]) -> ControlInput {
+        ControlInput { rate_rad_s: rate, ..ControlInput::default() }
+    }
+
+    #[test]
+    fn first_step_matches_the_paper_equations_by_hand() {
+        let mut c = Fsmc::new(FsmcParams::default(), [1.0; 3]);
+        let w = [0.02, -0.01, 0.005];
+        let r = c.step(&input(w), DT).unwrap();
+        for i in 0..3 {
+            let e = DT * w[i];
+            let s = w[i] + 10.0 * e;
+            assert!((r.s[i] - s).abs() < 1e-15);
+            // f = σ = 0 at start: T = −a s.
+            assert!((r.effort_nm[i] + s).abs() < 1e-15);
+        }
+    }
+
+    #[test]
+    fn positive_rate_error_gives_negative_torque() {
+        let mut c = Fsmc::new(FsmcParams::default(), [1.0; 3]);
+        let r = c.step(&input([0.1, 0.1, 0.1]), DT).unwrap();
+        assert!(r.effort_nm.iter().all(|&t| t < 0.0));
+    }
+
+    #[test]
+    fn sigma_grows_by_eta_s_squared() {
+        let mut c = Fsmc::new(FsmcParams::default(), [1.0; 3]);
+        let r = c.step(&input([0.1, 0.0, 0.0]), DT).unwrap();
+        assert!((c.sigma()[0] - DT * 16.0 * r.s[0] * r.s[0]).abs() < 1e-15);
+        assert_eq!(c.sigma()[1], 0.0);
+    }
+
+    #[test]
+    fn f_adapts_with_gamma_s_i_uf_j() {
+        let mut c = Fsmc::new(FsmcParams::default(), [1.0; 3]);
+        let r = c.step(&input([0.1, -0.1, 0.0]), DT).unwrap();
+        let f = c.f();
+        // s_0 > 0, u_f0 > 0: f_00 grows; s_0 > 0, u_f1 < 0: f_01 shrinks.
+        assert!((f[0][0] - DT * 10.0 * r.s[0] * r.u_f[0]).abs() < 1e-15 && f[0][0] > 0.0);
+        assert!((f[0][1] - DT * 1.0 * r.s[0] * r.u_f[1]).abs() < 1e-15 && f[0][1] < 0.0);
+        assert!(f[1][1] > 0.0);
+    }
+
+    #[test]
+    fn coupling_term_is_f_times_fuzzy_output() {
+        let mut c = Fsmc::new(FsmcParams::default(), [1.0; 3]);
+        c.step(&input([0.1, -0.2, 0.3]), DT).unwrap();
+        let r = c.step(&input([0.1, -0.2, 0.3]), DT).unwrap();
+        for i in 0..3 {
+            let uc: f64 = (0..3).map(|j| r.f[i][j] * r.u_f[j]).sum();
+            assert!((r.u_c[i] - uc).abs() < 1e-15);
+            assert!((r.effort_unsaturated_nm[i] + (1.0 + r.sigma[i]) * r.s[i] + uc).abs() < 1e-15);
+        }
+    }
+
+    #[test]
+    fn effort_is_clamped_and_flagged() {
+        let mut c = Fsmc::new(FsmcParams::default(), [0.5, 1.0, 1.0]);
+        let r = c.step(&input([2.0, 0.0, 0.0]), DT).unwrap();
+        assert_eq!(r.effort_nm[0], -0.5);
+        assert_eq!(r.saturated, [true, false, false]);
+    }
+
+    #[test]
+    fn zero_dt_repeats_the_last_output_without_advancing() {
+        let mut c = Fsmc::new(FsmcParams::default(), [1.0; 3]);
+        let a = c.step(&input([0.1, 0.0, 0.0]), DT).unwrap();
+        let f = c.f();
+        let b = c.step(&input([0.5, 0.5, 0.5]), 0.0).unwrap();
+        assert_eq!(a, b);
+        assert_eq!(f, c.f());
+    }
+
+    #[test]
+    fn non_finite_input_is_refused_and_state_kept() {
+        let mut c = Fsmc::new(FsmcParams::default(), [1.0; 3]);
+        c.step(&input([0.1, 0.0, 0.0]), DT).unwrap();
+        let before = (c.f(), c.sigma());
+        let err = c.step(&input([0.1, f64::NAN, 0.0]), DT).unwrap_err();
+        assert!(matches!(err, ControlError::NonFinite { index: 1, .. }));
+        assert!(c.step(&input([0.0; 3]), -1e-3).is_err());
+        assert_eq!(before, (c.f(), c.sigma()));
+    }
+
+    #[test]
+    fn frozen_adaptation_holds_the_gains() {
+        let mut c = Fsmc::new(FsmcParams::default(), [1.0; 3]);
+        let inp = ControlInput { freeze_adaptation: true, ..input([0.1, 0.1, 0.1]) };
+        c.step(&inp, DT).unwrap();
+        assert_eq!(c.f(), [[0.0; 3]; 3]);
+        assert_eq!(c.sigma(), [0.0; 3]);
+    }
+
+    #[test]
+    fn bounded_law_projects_onto_its_bounds() {
+        let p = FsmcParams { adaptation: AdaptationLaw::Bounded, f_max_nm: 0.01, sigma_max: 0.02, ..FsmcParams::default() };
+        let mut c = Fsmc::new(p, [1.0; 3]);
+        for _ in 0..2000 {
+            c.step(&input([0.5, -0.5, 0.5]), DT).unwrap();
+        }
+        assert!(c.f().iter().flatten().all(|x| x.abs() <= 0.01 + 1e-15));
+        assert!(c.sigma().iter().all(|&x| (0.0..=0.02).contains(&x)));
+        assert!((c.f()[0][0] - 0.01).abs() < 1e-12, "the bound is reached");
+    }
+
+    #[test]
+    fn bounded_law_leaks_back_towards_initial_gains() {
+        let p = FsmcParams { adaptation: AdaptationLaw::Bounded, leakage_per_s: 1.0, ..FsmcParams::default() };
+        let mut c = Fsmc::new(p, [1.0; 3]);
+        for _ in 0..200 {
+            c.step(&input([0.05, 0.0, 0.0]), DT).unwrap();
+        }
+        let grown = c.f()[0][0];
+        // Hold e at zero and ė at zero: s = 0, only leakage acts.
+        c.reset();
+        c.f[0][0] = grown;
+        for _ in 0..1000 {
+            c.step(&input([0.0; 3]), DT).unwrap();
+        }
+        assert!(c.f()[0][0] < 0.4 * grown, "{} vs {grown}", c.f()[0][0]);
+    }
+
+    #[test]
+    fn bounded_law_dead_zone_ignores_small_surfaces() {
+        let p = FsmcParams { adaptation: AdaptationLaw::Bounded, dead_zone_rad_s: 0.01, leakage_per_s: 0.0, ..FsmcParams::default() };
+        let mut c = Fsmc::new(p, [1.0; 3]);
+        c.step(&input([0.001, 0.0, 0.0]), DT).unwrap();
+        assert_eq!(c.f()[0][0], 0.0);
+    }
+
+    #[test]
+    fn angle_reference_uses_the_integrated_gyro() {
+        let mut c = Fsmc::new(FsmcParams::default(), [1.0; 3]);
+        let inp = ControlInput {
+            rate_rad_s: [0.0; 3],
+            reference: Reference { rate_rad_s: [0.0; 3], angle_rad: Some([0.1, 0.0, 0.0]) },
+            freeze_adaptation: false,
+        };
+        let r = c.step(&inp, DT).unwrap();
+        assert!((r.e[0] + 0.1).abs() < 1e-15);
+        assert!(r.effort_nm[0] > 0.0, "drives towards the commanded angle");
+    }
+
+    #[test]
+    fn reset_restores_initial_gains() {
+        let mut c = Fsmc::new(FsmcParams::default(), [1.0; 3]);
+        for _ in 0..10 {
+            c.step(&input([0.3, 0.2, 0.1]), DT).unwrap();
+        }
+        c.reset();
+        assert_eq!(c.f(), [[0.0; 3]; 3]);
+        assert_eq!(c.sigma(), [0.0; 3]);
+        let r = c.step(&input([0.02, 0.0, 0.0]), DT).unwrap();
+        assert!((r.e[0] - DT * 0.02).abs() < 1e-15);
+    }
+
+    #[test]
+    fn validation_names_the_field_and_value() {
+        let p = FsmcParams { c: [10.0, -1.0, 10.0], ..FsmcParams::default() };
+        let msg = p.validate().unwrap_err().to_string();
+        assert!(msg.contains("fsmc.c[1]") && msg.contains("-1"), "{msg}");
+        let p = FsmcParams { fuzzy_phi_rad_s: f64::NAN, ..FsmcParams::default() };
+        assert!(p.validate().unwrap_err().to_string().contains("fsmc.fuzzy_phi_rad_s"));
+    }
+
+    #[test]
+    fn gamma_of_wrong_length_is_rejected() {
+        let mut p = FsmcParams::default();
+        let err = p.set_one("fsmc.gamma", &ParamValue::DoubleArray(vec![1.0; 8])).unwrap_err();
+        assert!(matches!(err, ParamError::WrongLength { expected: 9, got: 8, .. }));
+    }
+}

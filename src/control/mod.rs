@@ -1,0 +1,330 @@
+//! Controllers: the paper's MIMO fuzzy sliding-mode controller and the PI
+//! baseline, behind one [`Controller`] interface.
+//!
+//! Pure code: no clock, no I/O, no allocation in a step. Time is the `dt_s`
+//! argument of [`Controller::step`].
+//!
+//! # Axis order
+//! Everything here is in **joint order** (azimuth, roll, pitch), each entry
+//! pairing a joint with the payload axis it drives: azimuth ↔ z, roll ↔ x,
+//! pitch ↔ y (the gyro's x, y, z map to indices 1, 2, 0; see [`axes`]).
+//! The paper indexes the same pairs as ψ = [ψ_y, ψ_x, ψ_z] ↔
+//! T = [T_pitch, T_roll, T_azimuth], the reverse order; its equations are
+//! unchanged under this relabelling, with γ permuted accordingly
+//! (γ_joint[i][j] = γ_paper[2−i][2−j]; the paper's γ is symmetric under it).
+
+pub mod fsmc;
+pub mod fuzzy;
+pub mod pi;
+
+use std::fmt;
+use std::str::FromStr;
+
+pub use fsmc::{AdaptationLaw, Fsmc, FsmcParams};
+pub use pi::{Pi, PiParams};
+
+use crate::params::{self, ParamDescriptor, ParamError, ParamValue, Parameters};
+
+/// Conversions between payload (x, y, z) and joint (azimuth, roll, pitch) order.
+pub mod axes {
+    /// Payload (x, y, z) → joint order (azimuth↔z, roll↔x, pitch↔y).
+    #[must_use]
+    pub fn payload_to_joint(xyz: [f64; 3]) -> [f64; 3] {
+        [xyz[2], xyz[0], xyz[1]]
+    }
+
+    /// Joint order (azimuth, roll, pitch) → payload (x, y, z).
+    #[must_use]
+    pub fn joint_to_payload(j: [f64; 3]) -> [f64; 3] {
+        [j[1], j[2], j[0]]
+    }
+}
+
+/// Which controller runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ControllerKind {
+    /// The paper's MIMO fuzzy sliding-mode controller.
+    Fsmc,
+    /// Per-axis PI on the rate error (the paper's baseline).
+    Pi,
+}
+
+impl ControllerKind {
+    /// Both kinds, in the order the experiment reports them.
+    pub const ALL: [ControllerKind; 2] = [ControllerKind::Fsmc, ControllerKind::Pi];
+
+    /// The name used in parameters and reports.
+    #[must_use]
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ControllerKind::Fsmc => "fsmc",
+            ControllerKind::Pi => "pi",
+        }
+    }
+}
+
+impl fmt::Display for ControllerKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl FromStr for ControllerKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "fsmc" => Ok(ControllerKind::Fsmc),
+            "pi" => Ok(ControllerKind::Pi),
+            other => Err(format!("unknown controller '{other}' (valid: fsmc, pi)")),
+        }
+    }
+}
+
+/// What the controller should track. Joint order.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Reference {
+    /// Commanded inertial rate ω_d on each joint's payload axis, rad/s.
+    pub rate_rad_s: [f64; 3],
+    /// Commanded inertial angle ψ_d, rad, relative to the attitude at start
+    /// or reset; `None` tracks the rate alone (ψ_d = ∫ω_d).
+    pub angle_rad: Option<[f64; 3]>,
+}
+
+/// One step's input. Joint order.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ControlInput {
+    /// Measured payload inertial rate on each joint's axis (gyro), rad/s.
+    pub rate_rad_s: [f64; 3],
+    /// The reference.
+    pub reference: Reference,
+    /// Hold the adaptive gains (disabled, stale data, external request).
+    pub freeze_adaptation: bool,
+}
+
+/// Everything one step did, for the effort topic and the tuner. Joint order.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct StepReport {
+    /// Effort to apply, N·m, clamped to the effort limit.
+    pub effort_nm: [f64; 3],
+    /// Effort before the clamp, N·m.
+    pub effort_unsaturated_nm: [f64; 3],
+    /// Which joints hit the limit.
+    pub saturated: [bool; 3],
+    /// Integrated error e = ψ − ψ_d, rad (FSMC; PI: the angle error if an angle is commanded).
+    pub e: [f64; 3],
+    /// Rate error ė = ω − ω_d, rad/s (both controllers).
+    pub e_dot: [f64; 3],
+    /// Sliding surface s = ė + c e, rad/s (FSMC).
+    pub s: [f64; 3],
+    /// Adaptive gains σ_i used in this step (FSMC).
+    pub sigma: [f64; 3],
+    /// Coupling factors f_ij used in this step, row i on s_i, column j on u_f,j (FSMC).
+    pub f: [[f64; 3]; 3],
+    /// Fuzzy outputs u_f (FSMC), dimensionless.
+    pub u_f: [f64; 3],
+    /// u_o = (a + σ)s, N·m (FSMC).
+    pub u_o: [f64; 3],
+    /// u_c = F u_f, N·m (FSMC).
+    pub u_c: [f64; 3],
+    /// PI integrator state ∫(ω_d − ω), rad (PI).
+    pub pi_integral: [f64; 3],
+    /// Whether adaptation was held in this step.
+    pub adaptation_frozen: bool,
+}
+
+/// Why a step was refused. The controller state is unchanged and the caller
+/// must apply [`Controller::safe_effort`].
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum ControlError {
+    /// `dt_s` is negative or not finite.
+    #[error("dt_s = {0}: must be finite and >= 0")]
+    InvalidDt(f64),
+    /// An input is not finite.
+    #[error("{field}[{index}] = {value}: must be finite")]
+    NonFinite {
+        /// Which input.
+        field: &'static str,
+        /// Joint index (azimuth, roll, pitch).
+        index: usize,
+        /// The value.
+        value: f64,
+    },
+}
+
+/// A stabilization controller.
+pub trait Controller {
+    /// Advances one control period of `dt_s` seconds and returns the effort
+    /// and the internal signals. `dt_s == 0` returns the previous report
+    /// unchanged.
+    ///
+    /// # Errors
+    /// [`ControlError`] for a negative or non-finite `dt_s` or a non-finite
+    /// input; the state is then unchanged.
+    fn step(&mut self, input: &ControlInput, dt_s: f64) -> Result<StepReport, ControlError>;
+
+    /// Integrators and adaptive gains back to their initial values.
+    fn reset(&mut self);
+
+    /// The effort to apply when a step is refused or inputs are missing.
+    fn safe_effort(&self) -> [f64; 3] {
+        [0.0; 3]
+    }
+}
+
+pub(crate) fn check_step_input(input: &ControlInput, dt_s: f64) -> Result<(), ControlError> {
+    if !(dt_s.is_finite() && dt_s >= 0.0) {
+        return Err(ControlError::InvalidDt(dt_s));
+    }
+    let check = |field: &'static str, v: &[f64; 3]| match v.iter().position(|x| !x.is_finite()) {
+        Some(index) => Err(ControlError::NonFinite { field, index, value: v[index] }),
+        None => Ok(()),
+    };
+    check("rate_rad_s", &input.rate_rad_s)?;
+    check("reference.rate_rad_s", &input.reference.rate_rad_s)?;
+    if let Some(a) = &input.reference.angle_rad {
+        check("reference.angle_rad", a)?;
+    }
+    Ok(())
+}
+
+/// Clamps `u` to ±`limit` per joint, returning the clamped value and the flags.
+pub(crate) fn saturate(u: [f64; 3], limit: &[f64; 3]) -> ([f64; 3], [bool; 3]) {
+    let mut out = u;
+    let mut flags = [false; 3];
+    for i in 0..3 {
+        if u[i] > limit[i] {
+            out[i] = limit[i];
+            flags[i] = true;
+        } else if u[i] < -limit[i] {
+            out[i] = -limit[i];
+            flags[i] = true;
+        }
+    }
+    (out, flags)
+}
+
+/// Controller choice, effort limit and the gains of both controllers.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ControllerConfig {
+    /// Which controller runs. Parameter `controller`, default `fsmc`.
+    pub kind: ControllerKind,
+    /// Effort limit per joint (azimuth, roll, pitch), N·m, > 0. Parameter `effort_limit_nm`, default 1.
+    pub effort_limit_nm: [f64; 3],
+    /// FSMC gains (`fsmc.*`).
+    pub fsmc: FsmcParams,
+    /// PI gains (`pi.*`).
+    pub pi: PiParams,
+}
+
+impl Default for ControllerConfig {
+    fn default() -> Self {
+        Self { kind: ControllerKind::Fsmc, effort_limit_nm: [1.0; 3], fsmc: FsmcParams::default(), pi: PiParams::default() }
+    }
+}
+
+const P_CONTROLLER: &str = "controller";
+const P_EFFORT_LIMIT: &str = "effort_limit_nm";
+
+impl Parameters for ControllerConfig {
+    fn describe(&self) -> Vec<ParamDescriptor> {
+        let mut v = vec![
+            ParamDescriptor {
+                name: P_CONTROLLER.into(),
+                value: ParamValue::String(self.kind.as_str().into()),
+                description: "controller: fsmc | pi".into(),
+                read_only: false,
+            },
+            ParamDescriptor {
+                name: P_EFFORT_LIMIT.into(),
+                value: ParamValue::DoubleArray(self.effort_limit_nm.to_vec()),
+                description: "effort limit per joint (azimuth, roll, pitch), N·m, > 0".into(),
+                read_only: false,
+            },
+        ];
+        v.extend(self.fsmc.describe());
+        v.extend(self.pi.describe());
+        v
+    }
+
+    fn set_one(&mut self, name: &str, value: &ParamValue) -> Result<(), ParamError> {
+        match name {
+            P_CONTROLLER => {
+                let s = params::as_string(name, value)?;
+                self.kind = s.parse().map_err(|reason: String| ParamError::invalid(name, &s, reason))?;
+                Ok(())
+            }
+            P_EFFORT_LIMIT => {
+                self.effort_limit_nm = params::as_f64_array(name, value)?;
+                Ok(())
+            }
+            n if n.starts_with("fsmc.") => self.fsmc.set_one(name, value),
+            n if n.starts_with("pi.") => self.pi.set_one(name, value),
+            _ => Err(ParamError::Unknown { name: name.to_owned() }),
+        }
+    }
+
+    fn validate(&self) -> Result<(), ParamError> {
+        params::require_positive_all(P_EFFORT_LIMIT, &self.effort_limit_nm)?;
+        self.fsmc.validate()?;
+        self.pi.validate()
+    }
+}
+
+/// Either controller, statically dispatched.
+#[derive(Debug, Clone)]
+pub enum AnyController {
+    /// The FSMC.
+    Fsmc(Fsmc),
+    /// The PI baseline.
+    Pi(Pi),
+}
+
+impl AnyController {
+    /// Builds the controller `config.kind` selects.
+    ///
+    /// # Errors
+    /// [`ParamError`] if the configuration does not validate.
+    pub fn new(config: &ControllerConfig) -> Result<Self, ParamError> {
+        config.validate()?;
+        Ok(match config.kind {
+            ControllerKind::Fsmc => AnyController::Fsmc(Fsmc::new(config.fsmc.clone(), config.effort_limit_nm)),
+            ControllerKind::Pi => AnyController::Pi(Pi::new(config.pi.clone(), config.effort_limit_nm)),
+        })
+    }
+
+    /// Which controller this is.
+    #[must_use]
+    pub fn kind(&self) -> ControllerKind {
+        match self {
+            AnyController::Fsmc(_) => ControllerKind::Fsmc,
+            AnyController::Pi(_) => ControllerKind::Pi,
+        }
+    }
+
+    /// Applies new gains and limits (already validated) without touching the
+    /// state, so a live retune is bumpless. A change of `kind` needs a new
+    /// controller and is the caller's business.
+    pub fn retune(&mut self, config: &ControllerConfig) {
+        match self {
+            AnyController::Fsmc(c) => c.retune(config.fsmc.clone(), config.effort_limit_nm),
+            AnyController::Pi(c) => c.retune(config.pi.clone(), config.effort_limit_nm),
+        }
+    }
+}
+
+impl Controller for AnyController {
+    fn step(&mut self, input: &ControlInput, dt_s: f64) -> Result<StepReport, ControlError> {
+        match self {
+            AnyController::Fsmc(c) => c.step(input, dt_s),
+            AnyController::Pi(c) => c.step(input, dt_s),
+        }
+    }
+
+    fn reset(&mut self) {
+        match self {
+            AnyController::Fsmc(c) => c.reset(),
+            AnyController::Pi(c) => c.reset(),
+        }
+    }
+}

@@ -1,0 +1,14 @@
+//! The paper's section 4 protocol: three tracking experiments under base
+//! disturbance, IAE/ISE metrics (Eqs. 48, 49), tables, JSON, plots.
+
+pub mod config;
+pub mod csv;
+pub mod metrics;
+pub mod plots;
+pub mod protocol;
+pub mod record;
+pub mod report;
+
+pub use metrics::{Accumulator, ExperimentResult, Metrics, RunResult};
+pub use protocol::{Axis, Protocol, ProtocolError, run_inprocess};
+pub use record::TimeSeries;

@@ -1,0 +1,551 @@
+//! Full nonlinear dynamics of the three nested frames on a moving base.
+//!
+//! Derived from the rigid-body laws, not from the paper's printed
+//! Eqs. (13), (14), (17), (18), which contain algebra slips (DESIGN.md).
+//! Newton–Euler on the chain base → A → R → E, all frames rotating about one
+//! point, each inertia diagonal in its own frame, projected on the joint
+//! axes, gives `M(q) q̈ + h(q, q̇, ω_B, ω̇_B) = τ`, solved every evaluation.
+
+use nalgebra::{Matrix3, Vector3};
+
+use super::kinematics::{Rotations, frame_rates};
+use super::signal::BaseMotion;
+use crate::params::{self, ParamDescriptor, ParamError, ParamValue, Parameters};
+
+/// Physical parameters of the gimbal. Joint-indexed arrays are in joint
+/// order (azimuth, roll, pitch); inertias are the principal moments
+/// (x, y, z) of each frame in its own axes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlantParams {
+    /// J_A (x, y, z), kg·m², each > 0. Default (0.020, 0.022, 0.018).
+    pub inertia_azimuth_kg_m2: [f64; 3],
+    /// J_R (x, y, z), kg·m², each > 0. Default (0.012, 0.010, 0.014).
+    pub inertia_roll_kg_m2: [f64; 3],
+    /// J_E, pitch frame plus payload (x, y, z), kg·m², each > 0. Default (0.020, 0.016, 0.022).
+    pub inertia_pitch_kg_m2: [f64; 3],
+    /// Coulomb friction T_f0 per joint, N·m, ≥ 0. Default (0.05, 0.04, 0.03).
+    pub coulomb_friction_nm: [f64; 3],
+    /// Viscous friction K_f per joint, N·m·s/rad, ≥ 0. Default (0.03, 0.02, 0.02).
+    pub viscous_friction_nm_s_per_rad: [f64; 3],
+    /// Motor torque limit per joint, N·m, > 0; drive torque is clamped to ±limit. Default 1.
+    pub torque_limit_nm: [f64; 3],
+    /// Rate scale of the smoothed sign in Coulomb friction, tanh(θ̇/scale), rad/s, > 0. Default 1e-3.
+    pub friction_smoothing_rad_s: f64,
+}
+
+impl Default for PlantParams {
+    fn default() -> Self {
+        Self {
+            inertia_azimuth_kg_m2: [0.020, 0.022, 0.018],
+            inertia_roll_kg_m2: [0.012, 0.010, 0.014],
+            inertia_pitch_kg_m2: [0.020, 0.016, 0.022],
+            coulomb_friction_nm: [0.05, 0.04, 0.03],
+            viscous_friction_nm_s_per_rad: [0.03, 0.02, 0.02],
+            torque_limit_nm: [1.0, 1.0, 1.0],
+            friction_smoothing_rad_s: 1e-3,
+        }
+    }
+}
+
+impl PlantParams {
+    /// The same plant with friction removed (for conservation checks).
+    #[must_use]
+    pub fn frictionless(mut self) -> Self {
+        self.coulomb_friction_nm = [0.0; 3];
+        self.viscous_friction_nm_s_per_rad = [0.0; 3];
+        self
+    }
+}
+
+const P_INERTIA_A: &str = "plant.inertia_azimuth_kg_m2";
+const P_INERTIA_R: &str = "plant.inertia_roll_kg_m2";
+const P_INERTIA_E: &str = "plant.inertia_pitch_kg_m2";
+const P_COULOMB: &str = "plant.coulomb_friction_nm";
+const P_VISCOUS: &str = "plant.viscous_friction_nm_s_per_rad";
+const P_TORQUE_LIMIT: &str = "plant.torque_limit_nm";
+const P_SMOOTHING: &str = "plant.friction_smoothing_rad_s";
+
+impl Parameters for PlantParams {
+    fn describe(&self) -> Vec<ParamDescriptor> {
+        let d = |name: &str, value: ParamValue, description: &str| ParamDescriptor {
+            name: name.to_owned(),
+            value,
+            description: description.to_owned(),
+            read_only: false,
+        };
+        let arr = |a: &[f64; 3]| ParamValue::DoubleArray(a.to_vec());
+        vec![
+            d(P_INERTIA_A, arr(&self.inertia_azimuth_kg_m2), "azimuth frame principal inertia (x, y, z), kg·m², > 0"),
+            d(P_INERTIA_R, arr(&self.inertia_roll_kg_m2), "roll frame principal inertia (x, y, z), kg·m², > 0"),
+            d(P_INERTIA_E, arr(&self.inertia_pitch_kg_m2), "pitch frame + payload principal inertia (x, y, z), kg·m², > 0"),
+            d(P_COULOMB, arr(&self.coulomb_friction_nm), "Coulomb friction per joint (azimuth, roll, pitch), N·m, >= 0"),
+            d(P_VISCOUS, arr(&self.viscous_friction_nm_s_per_rad), "viscous friction per joint (azimuth, roll, pitch), N·m·s/rad, >= 0"),
+            d(P_TORQUE_LIMIT, arr(&self.torque_limit_nm), "motor torque limit per joint (azimuth, roll, pitch), N·m, > 0"),
+            d(P_SMOOTHING, ParamValue::Double(self.friction_smoothing_rad_s), "rate scale of the smoothed Coulomb sign, rad/s, > 0"),
+        ]
+    }
+
+    fn set_one(&mut self, name: &str, value: &ParamValue) -> Result<(), ParamError> {
+        match name {
+            P_INERTIA_A => self.inertia_azimuth_kg_m2 = params::as_f64_array(name, value)?,
+            P_INERTIA_R => self.inertia_roll_kg_m2 = params::as_f64_array(name, value)?,
+            P_INERTIA_E => self.inertia_pitch_kg_m2 = params::as_f64_array(name, value)?,
+            P_COULOMB => self.coulomb_friction_nm = params::as_f64_array(name, value)?,
+            P_VISCOUS => self.viscous_friction_nm_s_per_rad = params::as_f64_array(name, value)?,
+            P_TORQUE_LIMIT => self.torque_limit_nm = params::as_f64_array(name, value)?,
+            P_SMOOTHING => self.friction_smoothing_rad_s = params::as_f64(name, value)?,
+            _ => return Err(ParamError::Unknown { name: name.to_owned() }),
+        }
+        Ok(())
+    }
+
+    fn validate(&self) -> Result<(), ParamError> {
+        params::require_positive_all(P_INERTIA_A, &self.inertia_azimuth_kg_m2)?;
+        params::require_positive_all(P_INERTIA_R, &self.inertia_roll_kg_m2)?;
+        params::require_positive_all(P_INERTIA_E, &self.inertia_pitch_kg_m2)?;
+        params::require_non_negative_all(P_COULOMB, &self.coulomb_friction_nm)?;
+        params::require_non_negative_all(P_VISCOUS, &self.viscous_friction_nm_s_per_rad)?;
+        params::require_positive_all(P_TORQUE_LIMIT, &self.torque_limit_nm)?;
+        params::require_positive(P_SMOOTHING, self.friction_smoothing_rad_s)?;
+        Ok(())
+    }
+}
+
+/// Errors of the plant layer.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PlantError {
+    /// A parameter failed validation.
+    #[error(transparent)]
+    Param(#[from] ParamError),
+    /// An integration step was asked with a step that is not finite and > 0.
+    #[error("plant step dt_s = {dt_s}: must be finite and > 0")]
+    InvalidStep {
+        /// The rejected step, s.
+        dt_s: f64,
+    },
+    /// A drive torque was not finite.
+    #[error("drive torque[{index}] = {value}: must be finite")]
+    NonFiniteTorque {
+        /// Joint index (azimuth, roll, pitch).
+        index: usize,
+        /// The rejected value, N·m.
+        value: f64,
+    },
+    /// The state left the finite numbers (the integration diverged).
+    #[error("plant state is no longer finite at t = {t_s} s")]
+    Diverged {
+        /// Simulated time, s.
+        t_s: f64,
+    },
+}
+
+/// Joint angles and rates (azimuth, roll, pitch).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PlantState {
+    /// θ_A, θ_R, θ_E, rad.
+    pub q: Vector3<f64>,
+    /// θ̇_A, θ̇_R, θ̇_E, rad/s.
+    pub qd: Vector3<f64>,
+}
+
+impl PlantState {
+    fn is_finite(&self) -> bool {
+        self.q.iter().chain(self.qd.iter()).all(|x| x.is_finite())
+    }
+}
+
+/// The gimbal dynamics with validated parameters.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Plant {
+    params: PlantParams,
+    j_a: Vector3<f64>,
+    j_r: Vector3<f64>,
+    j_e: Vector3<f64>,
+}
+
+impl Plant {
+    /// Builds the plant.
+    ///
+    /// # Errors
+    /// [`PlantError::Param`] if a parameter fails [`PlantParams::validate`].
+    pub fn new(params: PlantParams) -> Result<Self, PlantError> {
+        params.validate()?;
+        Ok(Self {
+            j_a: Vector3::from(params.inertia_azimuth_kg_m2),
+            j_r: Vector3::from(params.inertia_roll_kg_m2),
+            j_e: Vector3::from(params.inertia_pitch_kg_m2),
+            params,
+        })
+    }
+
+    /// The parameters in use.
+    #[must_use]
+    pub fn params(&self) -> &PlantParams {
+        &self.params
+    }
+
+    /// Inverse dynamics (recursive Newton–Euler): the joint torques that
+    /// produce joint accelerations `qdd` at state (`q`, `qd`) with base rate
+    /// `omega_b` and base acceleration `omega_b_dot` (both in B, rad/s, rad/s²).
+    /// Friction is not included. Joint order (azimuth, roll, pitch), N·m.
+    #[must_use]
+    pub fn inverse_dynamics(
+        &self,
+        q: &Vector3<f64>,
+        qd: &Vector3<f64>,
+        qdd: &Vector3<f64>,
+        omega_b: &Vector3<f64>,
+        omega_b_dot: &Vector3<f64>,
+    ) -> Vector3<f64> {
+        let rot = Rotations::new(q);
+        let w = frame_rates(&rot, omega_b, qd);
+        let e1 = Vector3::x();
+        let e2 = Vector3::y();
+        let e3 = Vector3::z();
+        // ω̇_child = R ω̇_parent + ω_child × (axis θ̇) + axis θ̈.
+        let wd_a = rot.ba * omega_b_dot + w.azimuth.cross(&(e3 * qd[0])) + e3 * qdd[0];
+        let wd_r = rot.ar * wd_a + w.roll.cross(&(e1 * qd[1])) + e1 * qdd[1];
+        let wd_e = rot.re * wd_r + w.pitch.cross(&(e2 * qd[2])) + e2 * qdd[2];
+        let euler = |j: &Vector3<f64>, w: &Vector3<f64>, wd: &Vector3<f64>| {
+            j.component_mul(wd) + w.cross(&j.component_mul(w))
+        };
+        let n_e = euler(&self.j_e, &w.pitch, &wd_e);
+        let n_r = euler(&self.j_r, &w.roll, &wd_r) + rot.re.transpose() * n_e;
+        let n_a = euler(&self.j_a, &w.azimuth, &wd_a) + rot.ar.transpose() * n_r;
+        Vector3::new(n_a[2], n_r[0], n_e[1])
+    }
+
+    /// Joint-space mass matrix M(q), from the angular Jacobians of the frames:
+    /// M = Σ_k Jac_kᵀ J_k Jac_k. Symmetric positive definite for positive inertias.
+    #[must_use]
+    pub fn mass_matrix(&self, q: &Vector3<f64>) -> Matrix3<f64> {
+        let rot = Rotations::new(q);
+        let e1 = Vector3::x();
+        let e2 = Vector3::y();
+        let e3 = Vector3::z();
+        let z = Vector3::zeros();
+        let jac_a = Matrix3::from_columns(&[e3, z, z]);
+        let jac_r = Matrix3::from_columns(&[rot.ar * e3, e1, z]);
+        let jac_e = Matrix3::from_columns(&[rot.re * rot.ar * e3, rot.re * e1, e2]);
+        jac_a.transpose() * Matrix3::from_diagonal(&self.j_a) * jac_a
+            + jac_r.transpose() * Matrix3::from_diagonal(&self.j_r) * jac_r
+            + jac_e.transpose() * Matrix3::from_diagonal(&self.j_e) * jac_e
+    }
+
+    /// Joint friction torque (smoothed Coulomb + viscous) at joint rates `qd`, N·m.
+    #[must_use]
+    pub fn friction(&self, qd: &Vector3<f64>) -> Vector3<f64> {
+        let p = &self.params;
+        Vector3::from_fn(|i, _| {
+            p.coulomb_friction_nm[i] * (qd[i] / p.friction_smoothing_rad_s).tanh()
+                + p.viscous_friction_nm_s_per_rad[i] * qd[i]
+        })
+    }
+
+    /// The drive torque after the motor limits, N·m.
+    #[must_use]
+    pub fn clamp_drive(&self, drive_nm: &Vector3<f64>) -> Vector3<f64> {
+        let lim = &self.params.torque_limit_nm;
+        Vector3::from_fn(|i, _| drive_nm[i].clamp(-lim[i], lim[i]))
+    }
+
+    /// Forward dynamics: q̈ for drive torque `drive_nm` (clamped to the limits),
+    /// with friction, at the given state and base motion.
+    #[must_use]
+    pub fn acceleration(
+        &self,
+        state: &PlantState,
+        drive_nm: &Vector3<f64>,
+        omega_b: &Vector3<f64>,
+        omega_b_dot: &Vector3<f64>,
+    ) -> Vector3<f64> {
+        let h = self.inverse_dynamics(&state.q, &state.qd, &Vector3::zeros(), omega_b, omega_b_dot);
+        let tau = self.clamp_drive(drive_nm) - self.friction(&state.qd);
+        let m = self.mass_matrix(&state.q);
+        let rhs = tau - h;
+        // M is symmetric positive definite for validated (positive) inertias,
+        // so Cholesky cannot fail; LU is the defensive fallback.
+        match m.cholesky() {
+            Some(ch) => ch.solve(&rhs),
+            None => m.lu().solve(&rhs).unwrap_or_else(Vector3::zeros),
+        }
+    }
+
+    /// The payload's inertial rate ω_E in the pitch frame (x, y, z), rad/s:
+    /// what the gyro on the pitch frame measures.
+    #[must_use]
+    pub fn payload_rate(&self, state: &PlantState, omega_b: &Vector3<f64>) -> Vector3<f64> {
+        frame_rates(&Rotations::new(&state.q), omega_b, &state.qd).pitch
+    }
+
+    /// Total rotational kinetic energy of the three frames, J.
+    #[must_use]
+    pub fn kinetic_energy(&self, state: &PlantState, omega_b: &Vector3<f64>) -> f64 {
+        let w = frame_rates(&Rotations::new(&state.q), omega_b, &state.qd);
+        0.5 * (w.azimuth.dot(&self.j_a.component_mul(&w.azimuth))
+            + w.roll.dot(&self.j_r.component_mul(&w.roll))
+            + w.pitch.dot(&self.j_e.component_mul(&w.pitch)))
+    }
+
+    /// Joint rates that make the payload inertially still (ω_E = 0) at
+    /// angles `q` with base rate `omega_b`: solves Jac_E q̇ = −R ω_B.
+    /// Returns zero rates at gimbal lock, where no such rates exist.
+    #[must_use]
+    pub fn still_payload_rates(&self, q: &Vector3<f64>, omega_b: &Vector3<f64>) -> Vector3<f64> {
+        let rot = Rotations::new(q);
+        let jac_e = Matrix3::from_columns(&[rot.re * rot.ar * Vector3::z(), rot.re * Vector3::x(), Vector3::y()]);
+        let base = rot.re * rot.ar * rot.ba * omega_b;
+        jac_e.lu().solve(&(-base)).unwrap_or_else(Vector3::zeros)
+    }
+
+    /// One classical RK4 step of length `dt_s` from time `t_s`, with the drive
+    /// torque held constant (zero-order hold) and the base motion evaluated
+    /// at t, t + dt/2 and t + dt.
+    ///
+    /// # Errors
+    /// [`PlantError::InvalidStep`] for a non-finite or non-positive `dt_s`,
+    /// [`PlantError::NonFiniteTorque`] for a non-finite drive torque,
+    /// [`PlantError::Diverged`] if the new state is not finite. On error the
+    /// state is unchanged.
+    pub fn step_rk4(
+        &self,
+        state: &mut PlantState,
+        t_s: f64,
+        dt_s: f64,
+        drive_nm: &Vector3<f64>,
+        base: &BaseMotion,
+    ) -> Result<(), PlantError> {
+        if !(dt_s.is_finite() && dt_s > 0.0) {
+            return Err(PlantError::InvalidStep { dt_s });
+        }
+        if let Some(index) = drive_nm.iter().position(|x| !x.is_finite()) {
+            return Err(PlantError::NonFiniteTorque { index, value: drive_nm[index] });
+        }
+        let f = |t: f64, s: &PlantState| -> (Vector3<f64>, Vector3<f64>) {
+            let (wb, wbd) = base.rate_and_acceleration(t);
+            (s.qd, self.acceleration(s, drive_nm, &wb, &wbd))
+        };
+        let offset = |s: &PlantState, k: &(Vector3<f64>, Vector3<f64>), h: f64| PlantState {
+            q: s.q + k.0 * h,
+            qd: s.qd + k.1 * h,
+        };
+        let half = 0.5 * dt_s;
+        let k1 = f(t_s, state);
+        let k2 = f(t_s + half, &offset(state, &k1, half));
+        let k3 = f(t_s + half, &offset(state, &k2, half));
+        let k4 = f(t_s + dt_s, &offset(state, &k3, dt_s));
+        let next = PlantState {
+            q: state.q + (k1.0 + 2.0 * k2.0 + 2.0 * k3.0 + k4.0) * (dt_s / 6.0),
+            qd: state.qd + (k1.1 + 2.0 * k2.1 + 2.0 * k3.1 + k4.1) * (dt_s / 6.0),
+        };
+        if !next.is_finite() {
+            return Err(PlantError::Diverged { t_s: t_s + dt_s });
+        }
+        *state = next;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::signal::Signal;
+
+    /// Deterministic uniform numbers in [-1, 1) for test states.
+    struct Lcg(u64);
+    impl Lcg {
+        fn next(&mut self) -> f64 {
+            self.0 = self.0.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+            ((self.0 >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        }
+        fn vec(&mut self, scale: f64) -> Vector3<f64> {
+            Vector3::new(self.next() * scale, self.next() * scale, self.next() * scale)
+        }
+    }
+
+    fn plant() -> Plant {
+        Plant::new(PlantParams::default()).unwrap()
+    }
+
+    fn lively_base() -> BaseMotion {
+        BaseMotion {
+            axes: [
+                Signal::Sinusoid { amplitude: 0.8, frequency_hz: 1.3, phase_rad: 0.2, offset: 0.1 },
+                Signal::Sinusoid { amplitude: -0.5, frequency_hz: 0.7, phase_rad: 1.0, offset: 0.0 },
+                Signal::Sinusoid { amplitude: 0.6, frequency_hz: 2.1, phase_rad: -0.4, offset: -0.2 },
+            ],
+        }
+    }
+
+    #[test]
+    fn mass_matrix_at_zero_angles_is_the_design_diagonal() {
+        let m = plant().mass_matrix(&Vector3::zeros());
+        let expected = Matrix3::from_diagonal(&Vector3::new(0.018 + 0.014 + 0.022, 0.012 + 0.020, 0.016));
+        assert!((m - expected).norm() < 1e-15, "{m}");
+    }
+
+    #[test]
+    fn newton_euler_and_jacobian_mass_matrices_agree() {
+        let p = plant();
+        let mut rng = Lcg(1);
+        for _ in 0..50 {
+            let (q, qd, wb, wbd) = (rng.vec(3.0), rng.vec(2.0), rng.vec(1.0), rng.vec(1.0));
+            let h = p.inverse_dynamics(&q, &qd, &Vector3::zeros(), &wb, &wbd);
+            let m = p.mass_matrix(&q);
+            for i in 0..3 {
+                let col = p.inverse_dynamics(&q, &qd, &Vector3::ith(i, 1.0), &wb, &wbd) - h;
+                assert!((col - m.column(i)).norm() < 1e-14, "column {i} at q = {q}");
+            }
+            assert!(m.cholesky().is_some(), "M positive definite at q = {q}");
+        }
+    }
+
+    /// Generalized momentum ∂T/∂q̇ by central differences of the kinetic energy.
+    fn momentum(p: &Plant, q: &Vector3<f64>, qd: &Vector3<f64>, base: &BaseMotion, t: f64) -> Vector3<f64> {
+        let eps = 1e-6;
+        let wb = base.rate_and_acceleration(t).0;
+        Vector3::from_fn(|i, _| {
+            let d = Vector3::ith(i, eps);
+            let e = |v: Vector3<f64>| p.kinetic_energy(&PlantState { q: *q, qd: v }, &wb);
+            (e(qd + d) - e(qd - d)) / (2.0 * eps)
+        })
+    }
+
+    #[test]
+    fn newton_euler_satisfies_lagrange_equations_on_a_moving_base() {
+        // d/dt ∂T/∂q̇ − ∂T/∂q = τ, with T(q, q̇, t) the kinetic energy of the
+        // three frames on the prescribed base motion.
+        let p = plant();
+        let base = lively_base();
+        let mut rng = Lcg(7);
+        let mut worst: f64 = 0.0;
+        for _ in 0..30 {
+            let (q, qd, qdd) = (rng.vec(3.0), rng.vec(1.5), rng.vec(5.0));
+            let t = 0.5 * (rng.next() + 1.0);
+            let (wb, wbd) = base.rate_and_acceleration(t);
+            let tau = p.inverse_dynamics(&q, &qd, &qdd, &wb, &wbd);
+            let h = 1e-4;
+            let fwd = momentum(&p, &(q + qd * h + qdd * (0.5 * h * h)), &(qd + qdd * h), &base, t + h);
+            let bwd = momentum(&p, &(q - qd * h + qdd * (0.5 * h * h)), &(qd - qdd * h), &base, t - h);
+            let dp_dt = (fwd - bwd) / (2.0 * h);
+            let eps = 1e-6;
+            let dt_dq = Vector3::from_fn(|i, _| {
+                let d = Vector3::ith(i, eps);
+                let e = |v: Vector3<f64>| p.kinetic_energy(&PlantState { q: v, qd }, &wb);
+                (e(q + d) - e(q - d)) / (2.0 * eps)
+            });
+            let residual = dp_dt - dt_dq - tau;
+            worst = worst.max(residual.norm() / tau.norm().max(1e-3));
+        }
+        assert!(worst < 1e-5, "worst relative Lagrange residual {worst:e}");
+    }
+
+    fn free_run(p: &Plant, dt: f64, duration: f64) -> (PlantState, f64, f64) {
+        let mut s = PlantState { q: Vector3::new(0.3, -0.7, 1.1), qd: Vector3::new(2.0, -3.0, 4.0) };
+        let still = BaseMotion::still();
+        let e0 = p.kinetic_energy(&s, &Vector3::zeros());
+        let n = (duration / dt).round() as usize;
+        for k in 0..n {
+            p.step_rk4(&mut s, k as f64 * dt, dt, &Vector3::zeros(), &still).unwrap();
+        }
+        let e1 = p.kinetic_energy(&s, &Vector3::zeros());
+        (s, e0, e1)
+    }
+
+    #[test]
+    fn kinetic_energy_is_conserved_without_friction_torque_or_base_motion() {
+        let p = Plant::new(PlantParams::default().frictionless()).unwrap();
+        let (s, e0, e1) = free_run(&p, 1e-4, 10.0);
+        let drift = (e1 - e0).abs() / e0;
+        eprintln!("energy relative drift over 10 s at 0.1 ms: {drift:e} (joint travel {:.1} rad)", s.q.norm());
+        assert!(drift < 1e-11, "relative drift {drift:e}");
+        assert!(s.q.norm() > 10.0, "large-motion run");
+    }
+
+    #[test]
+    fn rk4_converges_with_fourth_order() {
+        let p = Plant::new(PlantParams::default().frictionless()).unwrap();
+        let (reference, ..) = free_run(&p, 1e-4 / 8.0, 1.0);
+        let err = |dt| {
+            let (s, ..) = free_run(&p, dt, 1.0);
+            (s.q - reference.q).norm() + (s.qd - reference.qd).norm()
+        };
+        let (e1, e2) = (err(4e-3), err(2e-3));
+        let order = (e1 / e2).log2();
+        eprintln!("RK4 error at 4 ms {e1:e}, at 2 ms {e2:e}: order {order:.3}");
+        assert!((3.7..4.4).contains(&order), "order {order}");
+    }
+
+    #[test]
+    fn small_motion_matches_the_linearization() {
+        // At q = 0 with no base motion and no Coulomb friction, each joint is
+        // J θ̈ = T − K θ̇: θ̇(t) = T/K (1 − exp(−K t / J)).
+        let mut params = PlantParams::default();
+        params.coulomb_friction_nm = [0.0; 3];
+        let p = Plant::new(params.clone()).unwrap();
+        let m = p.mass_matrix(&Vector3::zeros());
+        let torque = Vector3::new(1e-4, -2e-4, 1.5e-4);
+        let mut s = PlantState::default();
+        let dt = 1e-4;
+        for k in 0..5000 {
+            p.step_rk4(&mut s, f64::from(k) * dt, dt, &torque, &BaseMotion::still()).unwrap();
+        }
+        for i in 0..3 {
+            let (j, kf) = (m[(i, i)], params.viscous_friction_nm_s_per_rad[i]);
+            let expected = torque[i] / kf * (1.0 - (-kf * 0.5 / j).exp());
+            assert!((s.qd[i] - expected).abs() < 1e-3 * expected.abs(), "joint {i}: {} vs {expected}", s.qd[i]);
+        }
+    }
+
+    #[test]
+    fn still_payload_rates_cancel_the_base_rate() {
+        let p = plant();
+        let q = Vector3::new(0.4, -0.3, 0.2);
+        let wb = Vector3::new(0.1, -0.2, 0.3);
+        let qd = p.still_payload_rates(&q, &wb);
+        assert!(p.payload_rate(&PlantState { q, qd }, &wb).norm() < 1e-15);
+    }
+
+    #[test]
+    fn drive_torque_is_clamped_to_the_limit() {
+        let p = plant();
+        let s = PlantState::default();
+        let a = p.acceleration(&s, &Vector3::new(5.0, 0.0, 0.0), &Vector3::zeros(), &Vector3::zeros());
+        let b = p.acceleration(&s, &Vector3::new(1.0, 0.0, 0.0), &Vector3::zeros(), &Vector3::zeros());
+        assert_eq!(a, b);
+    }
+
+    #[test]
+    fn coulomb_friction_opposes_motion() {
+        let p = plant();
+        let f = p.friction(&Vector3::new(1.0, -1.0, 0.0));
+        assert!(f[0] > 0.05 && f[1] < -0.04 && f[2] == 0.0);
+    }
+
+    #[test]
+    fn invalid_parameters_are_rejected_with_field_and_value() {
+        let mut params = PlantParams::default();
+        params.inertia_roll_kg_m2[2] = -0.01;
+        let msg = Plant::new(params).unwrap_err().to_string();
+        assert!(msg.contains("plant.inertia_roll_kg_m2[2]") && msg.contains("-0.01"), "{msg}");
+        let mut params = PlantParams::default();
+        params.viscous_friction_nm_s_per_rad[0] = f64::NAN;
+        assert!(Plant::new(params).unwrap_err().to_string().contains("plant.viscous_friction_nm_s_per_rad[0]"));
+        let mut params = PlantParams::default();
+        let err = params.set_one("plant.torque_limit_nm", &ParamValue::DoubleArray(vec![1.0, 1.0])).unwrap_err();
+        assert!(err.to_string().contains("plant.torque_limit_nm"), "{err}");
+    }
+
+    #[test]
+    fn bad_step_and_torque_are_refused_without_touching_the_state() {
+        let p = plant();
+        let mut s = PlantState { q: Vector3::new(0.1, 0.2, 0.3), qd: Vector3::zeros() };
+        let before = s;
+        let still = BaseMotion::still();
+        assert!(matches!(p.step_rk4(&mut s, 0.0, 0.0, &Vector3::zeros(), &still), Err(PlantError::InvalidStep { .. })));
+        assert!(matches!(p.step_rk4(&mut s, 0.0, f64::NAN, &Vector3::zeros(), &still), Err(PlantError::InvalidStep { .. })));
+        let bad = Vector3::new(0.0, f64::INFINITY, 0.0);
+        assert!(matches!(p.step_rk4(&mut s, 0.0, 1e-4, &bad, &still), Err(PlantError::NonFiniteTorque { index: 1, .. })));
+        assert_eq!(s, before);
+    }
+}

@@ -1,0 +1,124 @@
+//! Sensor models: the payload gyro and the joint encoders.
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
+
+use super::sim::Sample;
+
+/// Sensor imperfections.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SensorParams {
+    /// White-noise RMS added to each gyro axis, rad/s, ≥ 0. Default 0.
+    pub gyro_noise_rad_s: f64,
+    /// Joint encoder resolution, rad, ≥ 0 (0 = exact). Default the paper's
+    /// angle sensor, 360/2^19 degrees.
+    pub encoder_resolution_rad: f64,
+    /// Seed of the noise generator.
+    pub seed: u64,
+}
+
+impl Default for SensorParams {
+    fn default() -> Self {
+        Self {
+            gyro_noise_rad_s: 0.0,
+            encoder_resolution_rad: (360.0_f64 / f64::from(1u32 << 19)).to_radians(),
+            seed: 0,
+        }
+    }
+}
+
+/// What the sensors report for one sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Measurement {
+    /// Gyro on the pitch frame (x, y, z), rad/s.
+    pub gyro_rad_s: [f64; 3],
+    /// Encoder angles (azimuth, roll, pitch), rad, quantized.
+    pub joint_position_rad: [f64; 3],
+    /// Joint rates (azimuth, roll, pitch), rad/s, as a motor driver reports them (exact).
+    pub joint_velocity_rad_s: [f64; 3],
+}
+
+/// Stateful sensor model (owns the noise generator).
+#[derive(Debug, Clone)]
+pub struct Sensors {
+    params: SensorParams,
+    rng: ChaCha8Rng,
+    noise: Option<Normal<f64>>,
+}
+
+impl Sensors {
+    /// Builds the sensors. A negative or non-finite noise RMS is treated as
+    /// an error by the caller's parameter validation; here it disables noise.
+    #[must_use]
+    pub fn new(params: SensorParams) -> Self {
+        let noise = (params.gyro_noise_rad_s > 0.0)
+            .then(|| Normal::new(0.0, params.gyro_noise_rad_s).ok())
+            .flatten();
+        Self { rng: ChaCha8Rng::seed_from_u64(params.seed), noise, params }
+    }
+
+    /// The parameters in use.
+    #[must_use]
+    pub fn params(&self) -> &SensorParams {
+        &self.params
+    }
+
+    /// Measures `sample`, advancing the noise generator.
+    pub fn measure(&mut self, sample: &Sample) -> Measurement {
+        let mut gyro = sample.payload_rate_rad_s;
+        if let Some(n) = &self.noise {
+            for g in &mut gyro {
+                *g += n.sample(&mut self.rng);
+            }
+        }
+        let res = self.params.encoder_resolution_rad;
+        let quantize = |x: f64| if res > 0.0 { (x / res).round() * res } else { x };
+        Measurement {
+            gyro_rad_s: gyro,
+            joint_position_rad: sample.joint_position_rad.map(quantize),
+            joint_velocity_rad_s: sample.joint_velocity_rad_s,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sample() -> Sample {
+        Sample {
+            t_s: 0.0,
+            payload_rate_rad_s: [0.1, 0.2, 0.3],
+            base_rate_rad_s: [0.0; 3],
+            joint_position_rad: [0.123_456_7, -0.5, 1e-7],
+            joint_velocity_rad_s: [0.0; 3],
+        }
+    }
+
+    #[test]
+    fn encoder_quantizes_to_the_paper_resolution() {
+        let mut s = Sensors::new(SensorParams::default());
+        let m = s.measure(&sample());
+        let res = SensorParams::default().encoder_resolution_rad;
+        for (x, exact) in m.joint_position_rad.iter().zip(sample().joint_position_rad) {
+            assert!((x - exact).abs() <= 0.5 * res + 1e-18);
+            assert!(((x / res) - (x / res).round()).abs() < 1e-6);
+        }
+    }
+
+    #[test]
+    fn gyro_noise_has_the_requested_rms_and_is_reproducible() {
+        let p = SensorParams { gyro_noise_rad_s: 0.01, seed: 7, ..SensorParams::default() };
+        let (mut a, mut b) = (Sensors::new(p.clone()), Sensors::new(p));
+        let n = 20_000;
+        let mut sum_sq = 0.0;
+        for _ in 0..n {
+            let (ma, mb) = (a.measure(&sample()), b.measure(&sample()));
+            assert_eq!(ma, mb);
+            sum_sq += (ma.gyro_rad_s[0] - 0.1).powi(2);
+        }
+        let rms = (sum_sq / f64::from(n)).sqrt();
+        assert!((rms - 0.01).abs() < 0.0005, "rms {rms}");
+    }
+}

@@ -1,0 +1,218 @@
+//! Small typed signal generators: base-motion disturbances and command profiles.
+
+use std::f64::consts::TAU;
+
+use nalgebra::Vector3;
+
+/// Why a signal definition was refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SignalError {
+    /// A number is not finite or out of range.
+    #[error("{field} = {value}: {reason}")]
+    Invalid {
+        /// Which field.
+        field: String,
+        /// The value as given.
+        value: String,
+        /// What is wrong.
+        reason: &'static str,
+    },
+}
+
+/// A scalar function of time with its derivative, in the caller's unit.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Signal {
+    /// A constant `value`.
+    Constant {
+        /// The value.
+        value: f64,
+    },
+    /// `offset + amplitude · sin(2π · frequency_hz · t + phase_rad)`.
+    Sinusoid {
+        /// Peak amplitude.
+        amplitude: f64,
+        /// Frequency, Hz, ≥ 0.
+        frequency_hz: f64,
+        /// Phase at t = 0, rad (π/2 for a cosine).
+        phase_rad: f64,
+        /// Constant offset.
+        offset: f64,
+    },
+    /// Piecewise constant: 0 before `times_s[0]`, then `values[i]` from `times_s[i]` on.
+    Steps {
+        /// Strictly increasing switch times, s.
+        times_s: Vec<f64>,
+        /// One value per switch time.
+        values: Vec<f64>,
+    },
+}
+
+impl Signal {
+    /// The zero signal.
+    pub const ZERO: Signal = Signal::Constant { value: 0.0 };
+
+    /// `amplitude · sin(2π f t)`.
+    #[must_use]
+    pub fn sine(amplitude: f64, frequency_hz: f64) -> Self {
+        Signal::Sinusoid { amplitude, frequency_hz, phase_rad: 0.0, offset: 0.0 }
+    }
+
+    /// `amplitude · cos(2π f t)`.
+    #[must_use]
+    pub fn cosine(amplitude: f64, frequency_hz: f64) -> Self {
+        Signal::Sinusoid { amplitude, frequency_hz, phase_rad: std::f64::consts::FRAC_PI_2, offset: 0.0 }
+    }
+
+    /// Checks every number; `field` names the signal in the error.
+    ///
+    /// # Errors
+    /// [`SignalError::Invalid`] naming the field and the value.
+    pub fn validate(&self, field: &str) -> Result<(), SignalError> {
+        let bad = |name: &str, value: String, reason| SignalError::Invalid { field: format!("{field}.{name}"), value, reason };
+        let finite = |name: &str, x: f64| if x.is_finite() { Ok(()) } else { Err(bad(name, x.to_string(), "must be finite")) };
+        match self {
+            Signal::Constant { value } => finite("value", *value),
+            Signal::Sinusoid { amplitude, frequency_hz, phase_rad, offset } => {
+                finite("amplitude", *amplitude)?;
+                finite("frequency_hz", *frequency_hz)?;
+                finite("phase_rad", *phase_rad)?;
+                finite("offset", *offset)?;
+                if *frequency_hz < 0.0 {
+                    return Err(bad("frequency_hz", frequency_hz.to_string(), "must be >= 0"));
+                }
+                Ok(())
+            }
+            Signal::Steps { times_s, values } => {
+                if times_s.len() != values.len() {
+                    return Err(bad(
+                        "values",
+                        format!("{values:?}"),
+                        "must have as many entries as times_s",
+                    ));
+                }
+                for (i, t) in times_s.iter().enumerate() {
+                    finite(&format!("times_s[{i}]"), *t)?;
+                    if i > 0 && *t <= times_s[i - 1] {
+                        return Err(bad(&format!("times_s[{i}]"), t.to_string(), "must be strictly increasing"));
+                    }
+                }
+                for (i, v) in values.iter().enumerate() {
+                    finite(&format!("values[{i}]"), *v)?;
+                }
+                Ok(())
+            }
+        }
+    }
+
+    /// Value at time `t_s`.
+    #[must_use]
+    pub fn value(&self, t_s: f64) -> f64 {
+        match self {
+            Signal::Constant { value } => *value,
+            Signal::Sinusoid { amplitude, frequency_hz, phase_rad, offset } => {
+                offset + amplitude * (TAU * frequency_hz * t_s + phase_rad).sin()
+            }
+            Signal::Steps { times_s, values } => {
+                let n = times_s.partition_point(|&ts| ts <= t_s);
+                if n == 0 { 0.0 } else { values[n - 1] }
+            }
+        }
+    }
+
+    /// Time derivative at `t_s` (zero for constants and between steps).
+    #[must_use]
+    pub fn derivative(&self, t_s: f64) -> f64 {
+        match self {
+            Signal::Sinusoid { amplitude, frequency_hz, phase_rad, .. } => {
+                let w = TAU * frequency_hz;
+                amplitude * w * (w * t_s + phase_rad).cos()
+            }
+            Signal::Constant { .. } | Signal::Steps { .. } => 0.0,
+        }
+    }
+}
+
+/// Prescribed angular motion of the base (the UAV): ω_B about the base's
+/// x, y, z axes, rad/s, and its derivative.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BaseMotion {
+    /// ω_Bx(t), ω_By(t), ω_Bz(t), rad/s.
+    pub axes: [Signal; 3],
+}
+
+impl BaseMotion {
+    /// No base motion.
+    #[must_use]
+    pub fn still() -> Self {
+        Self { axes: [Signal::ZERO, Signal::ZERO, Signal::ZERO] }
+    }
+
+    /// The paper's disturbance: ω_Bx = ω_By = ω_Bz = 2π·cos(2πt) °/s.
+    #[must_use]
+    pub fn paper() -> Self {
+        let s = Signal::cosine(TAU.to_radians(), 1.0);
+        Self { axes: [s.clone(), s.clone(), s] }
+    }
+
+    /// ω_B and ω̇_B at `t_s`.
+    #[must_use]
+    pub fn rate_and_acceleration(&self, t_s: f64) -> (Vector3<f64>, Vector3<f64>) {
+        (
+            Vector3::from_fn(|i, _| self.axes[i].value(t_s)),
+            Vector3::from_fn(|i, _| self.axes[i].derivative(t_s)),
+        )
+    }
+
+    /// Checks the three signals.
+    ///
+    /// # Errors
+    /// [`SignalError`] naming the axis and field.
+    pub fn validate(&self, field: &str) -> Result<(), SignalError> {
+        for (axis, s) in ["x", "y", "z"].iter().zip(&self.axes) {
+            s.validate(&format!("{field}.{axis}"))?;
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cosine_starts_at_its_amplitude() {
+        assert!((Signal::cosine(2.0, 1.0).value(0.0) - 2.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn sinusoid_derivative_matches_finite_difference() {
+        let s = Signal::Sinusoid { amplitude: 1.3, frequency_hz: 0.7, phase_rad: 0.4, offset: 0.2 };
+        let h = 1e-6;
+        let fd = (s.value(0.9 + h) - s.value(0.9 - h)) / (2.0 * h);
+        assert!((fd - s.derivative(0.9)).abs() < 1e-8);
+    }
+
+    #[test]
+    fn steps_hold_each_value_from_its_time_on() {
+        let s = Signal::Steps { times_s: vec![1.0, 2.0], values: vec![3.0, -1.0] };
+        assert_eq!([s.value(0.5), s.value(1.0), s.value(1.5), s.value(2.5)], [0.0, 3.0, 3.0, -1.0]);
+    }
+
+    #[test]
+    fn unsorted_steps_are_rejected_with_the_field_name() {
+        let s = Signal::Steps { times_s: vec![2.0, 1.0], values: vec![0.0, 0.0] };
+        let err = s.validate("command").unwrap_err().to_string();
+        assert!(err.contains("command.times_s[1]") && err.contains('1'), "{err}");
+    }
+
+    #[test]
+    fn nan_amplitude_is_rejected() {
+        assert!(Signal::sine(f64::NAN, 1.0).validate("x").is_err());
+    }
+
+    #[test]
+    fn paper_base_motion_peaks_at_two_pi_degrees_per_second() {
+        let (w, _) = BaseMotion::paper().rate_and_acceleration(0.0);
+        assert!((w[0].to_degrees() - TAU).abs() < 1e-12);
+    }
+}

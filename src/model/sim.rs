@@ -1,0 +1,131 @@
+//! The plant on its base, advanced one control period at a time with the
+//! drive torque held (zero-order hold) over RK4 substeps.
+
+use nalgebra::Vector3;
+
+use super::plant::{Plant, PlantError, PlantState};
+use super::signal::BaseMotion;
+
+/// Why a simulator could not be built.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SimulatorError {
+    /// The control period is not finite and > 0.
+    #[error("control period = {0} s: must be finite and > 0")]
+    Period(f64),
+    /// Zero physics substeps.
+    #[error("physics substeps = {0}: must be >= 1")]
+    Substeps(u32),
+}
+
+/// The true state at one sample time.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sample {
+    /// Simulated time, s.
+    pub t_s: f64,
+    /// True payload inertial rate ω_E (x, y, z) in the pitch frame, rad/s.
+    pub payload_rate_rad_s: [f64; 3],
+    /// Base rate ω_B (x, y, z) in the base frame, rad/s.
+    pub base_rate_rad_s: [f64; 3],
+    /// Joint angles (azimuth, roll, pitch), rad.
+    pub joint_position_rad: [f64; 3],
+    /// Joint rates (azimuth, roll, pitch), rad/s.
+    pub joint_velocity_rad_s: [f64; 3],
+}
+
+/// Plant + base motion + fixed-step time keeping.
+#[derive(Debug, Clone)]
+pub struct Simulator {
+    plant: Plant,
+    base: BaseMotion,
+    state: PlantState,
+    step: u64,
+    period_s: f64,
+    substeps: u32,
+}
+
+impl Simulator {
+    /// A simulator at t = 0 with q = 0 and the payload inertially still.
+    ///
+    /// # Errors
+    /// [`SimulatorError`] for a bad period or substep count.
+    pub fn new(plant: Plant, base: BaseMotion, period_s: f64, substeps: u32) -> Result<Self, SimulatorError> {
+        if !(period_s.is_finite() && period_s > 0.0) {
+            return Err(SimulatorError::Period(period_s));
+        }
+        if substeps == 0 {
+            return Err(SimulatorError::Substeps(substeps));
+        }
+        let (wb, _) = base.rate_and_acceleration(0.0);
+        let q = Vector3::zeros();
+        let state = PlantState { q, qd: plant.still_payload_rates(&q, &wb) };
+        Ok(Self { plant, base, state, step: 0, period_s, substeps })
+    }
+
+    /// Time of the current sample, s (computed from the step count, so it never drifts).
+    #[must_use]
+    pub fn time_s(&self) -> f64 {
+        self.step as f64 * self.period_s
+    }
+
+    /// Index of the current sample.
+    #[must_use]
+    pub fn step_index(&self) -> u64 {
+        self.step
+    }
+
+    /// Control period, s.
+    #[must_use]
+    pub fn period_s(&self) -> f64 {
+        self.period_s
+    }
+
+    /// The plant.
+    #[must_use]
+    pub fn plant(&self) -> &Plant {
+        &self.plant
+    }
+
+    /// The joint state.
+    #[must_use]
+    pub fn state(&self) -> &PlantState {
+        &self.state
+    }
+
+    /// Replaces the base motion (e.g. a fault injection's sudden step).
+    pub fn set_base_motion(&mut self, base: BaseMotion) {
+        self.base = base;
+    }
+
+    /// The true state now.
+    #[must_use]
+    pub fn sample(&self) -> Sample {
+        let t = self.time_s();
+        let (wb, _) = self.base.rate_and_acceleration(t);
+        let we = self.plant.payload_rate(&self.state, &wb);
+        Sample {
+            t_s: t,
+            payload_rate_rad_s: we.into(),
+            base_rate_rad_s: wb.into(),
+            joint_position_rad: self.state.q.into(),
+            joint_velocity_rad_s: self.state.qd.into(),
+        }
+    }
+
+    /// Advances one control period with `drive_nm` (azimuth, roll, pitch) held.
+    ///
+    /// # Errors
+    /// [`PlantError`] if the torque is not finite or the state diverges; the
+    /// state and time are then unchanged.
+    pub fn advance(&mut self, drive_nm: [f64; 3]) -> Result<(), PlantError> {
+        let h = self.period_s / f64::from(self.substeps);
+        let t0 = self.time_s();
+        let drive = Vector3::from(drive_nm);
+        let mut s = self.state;
+        for i in 0..self.substeps {
+            self.plant.step_rk4(&mut s, t0 + f64::from(i) * h, h, &drive, &self.base)?;
+        }
+        self.state = s;
+        self.step += 1;
+        Ok(())
+    }
+}

@@ -1,0 +1,4 @@
+//! ROS 2 adapters: the only place `ros2_client` is used.
+
+pub mod args;
+pub mod msgs;

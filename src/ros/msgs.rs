@@ -1,0 +1,507 @@
+//! ROS 2 message and service types used by the gimbal nodes, as serde structs
+//! laid out field for field as their ROS 2 (Kilted/Jazzy) definitions, so
+//! ros2-client's CDR (de)serializer produces exactly the bytes rclcpp/rclpy do.
+//!
+//! Rules kept here (checked by `tests/msg_layout.rs`):
+//! - field order and names are the `.msg` ones (CDR has no field names: order
+//!   *is* the layout);
+//! - fixed-size arrays `T[N]` are Rust arrays `[T; N]` (CDR: no length
+//!   prefix), unbounded `T[]` are `Vec<T>` (CDR: u32 length prefix);
+//! - `byte`/`uint8` are `u8`, `float64` is `f64`, `string` is `String`;
+//! - an empty ROS request/message carries the `uint8
+//!   structure_needs_at_least_one_member` field rosidl adds;
+//! - each message type implements [`RosMessage`], which names the ROS type for
+//!   ros2-client (`MessageTypeName::new(PACKAGE, NAME)` gives the DDS name
+//!   `pkg::msg::dds_::Name_`) and lists its fields (`FIELDS`, `.msg` syntax
+//!   with package-qualified nested types).
+//!
+//! `builtin_interfaces/Time` is our own [`Time`] (public `sec`/`nanosec`,
+//! `Default`), wire-identical to `ros2_client::builtin_interfaces::Time`, with
+//! conversions both ways and from/to `ros2_client::ROSTime`.
+
+use ros2_client::{Message, MessageTypeName, ServiceTypeName};
+use serde::{Deserialize, Serialize};
+
+/// A ROS 2 message type: its ROS name and its field list.
+pub trait RosMessage: Message + Clone + 'static {
+    /// ROS package, e.g. `"sensor_msgs"`.
+    const PACKAGE: &'static str;
+    /// Type name within the package, e.g. `"Imu"`.
+    const NAME: &'static str;
+    /// `(name, type)` per field in `.msg` order; types in `.msg` syntax with
+    /// nested types qualified by package (`std_msgs/Header`, `float64[9]`,
+    /// `string[]`).
+    const FIELDS: &'static [(&'static str, &'static str)];
+
+    /// The name ros2-client wants for `Node::create_topic`.
+    fn type_name() -> MessageTypeName {
+        MessageTypeName::new(Self::PACKAGE, Self::NAME)
+    }
+
+    /// `"pkg/msg/Name"`, as `ros2 topic info` prints it.
+    fn ros_type_string() -> String {
+        format!("{}/msg/{}", Self::PACKAGE, Self::NAME)
+    }
+}
+
+/// A ROS 2 service type: request and response messages and the ROS name.
+pub trait RosService {
+    type Request: Message + Clone + 'static;
+    type Response: Message + 'static;
+    const PACKAGE: &'static str;
+    const NAME: &'static str;
+    /// `(name, type)` of the request fields, as [`RosMessage::FIELDS`].
+    const REQUEST_FIELDS: &'static [(&'static str, &'static str)];
+    /// `(name, type)` of the response fields.
+    const RESPONSE_FIELDS: &'static [(&'static str, &'static str)];
+
+    /// The name ros2-client wants for `Node::create_server`/`create_client`
+    /// (DDS types `pkg::srv::dds_::Name_Request_` / `Name_Response_`).
+    fn type_name() -> ServiceTypeName {
+        ServiceTypeName::new(Self::PACKAGE, Self::NAME)
+    }
+}
+
+macro_rules! ros_message {
+    ($t:ty, $pkg:literal, $name:literal, [$(($f:literal, $ft:literal)),* $(,)?]) => {
+        impl Message for $t {}
+        impl RosMessage for $t {
+            const PACKAGE: &'static str = $pkg;
+            const NAME: &'static str = $name;
+            const FIELDS: &'static [(&'static str, &'static str)] = &[$(($f, $ft)),*];
+        }
+    };
+}
+
+// ---------------------------------------------------------------------------
+// builtin_interfaces
+
+/// `builtin_interfaces/msg/Time`: `sec` may be negative; `nanosec` is always
+/// in `0..1_000_000_000`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+pub struct Time {
+    pub sec: i32,
+    pub nanosec: u32,
+}
+ros_message!(Time, "builtin_interfaces", "Time", [("sec", "int32"), ("nanosec", "uint32")]);
+
+impl Time {
+    pub const ZERO: Time = Time { sec: 0, nanosec: 0 };
+
+    pub const fn new(sec: i32, nanosec: u32) -> Self {
+        Time { sec, nanosec }
+    }
+
+    /// From nanoseconds (since the epoch of whatever clock), flooring, so
+    /// `nanosec` stays non-negative. Saturates at the i32 seconds range.
+    pub fn from_nanos(nanos: i64) -> Self {
+        let sec = nanos.div_euclid(1_000_000_000);
+        let nanosec = nanos.rem_euclid(1_000_000_000) as u32;
+        if sec > i32::MAX as i64 {
+            Time { sec: i32::MAX, nanosec: 999_999_999 }
+        } else if sec < i32::MIN as i64 {
+            Time { sec: i32::MIN, nanosec: 0 }
+        } else {
+            Time { sec: sec as i32, nanosec }
+        }
+    }
+
+    pub fn to_nanos(&self) -> i64 {
+        self.sec as i64 * 1_000_000_000 + self.nanosec as i64
+    }
+
+    pub fn from_secs_f64(secs: f64) -> Self {
+        Self::from_nanos((secs * 1e9).round() as i64)
+    }
+
+    pub fn as_secs_f64(&self) -> f64 {
+        self.sec as f64 + self.nanosec as f64 * 1e-9
+    }
+}
+
+impl From<ros2_client::ROSTime> for Time {
+    fn from(t: ros2_client::ROSTime) -> Self {
+        Time::from_nanos(t.to_nanos())
+    }
+}
+
+impl From<Time> for ros2_client::ROSTime {
+    fn from(t: Time) -> Self {
+        ros2_client::ROSTime::from_nanos(t.to_nanos())
+    }
+}
+
+impl From<ros2_client::builtin_interfaces::Time> for Time {
+    fn from(t: ros2_client::builtin_interfaces::Time) -> Self {
+        Time::from_nanos(t.to_nanos())
+    }
+}
+
+impl From<Time> for ros2_client::builtin_interfaces::Time {
+    fn from(t: Time) -> Self {
+        ros2_client::builtin_interfaces::Time::from_nanos(t.to_nanos())
+    }
+}
+
+// ---------------------------------------------------------------------------
+// std_msgs
+
+/// `std_msgs/msg/Header`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Header {
+    pub stamp: Time,
+    pub frame_id: String,
+}
+ros_message!(Header, "std_msgs", "Header", [
+    ("stamp", "builtin_interfaces/Time"),
+    ("frame_id", "string"),
+]);
+
+/// `std_msgs/msg/MultiArrayDimension`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct MultiArrayDimension {
+    pub label: String,
+    pub size: u32,
+    pub stride: u32,
+}
+ros_message!(MultiArrayDimension, "std_msgs", "MultiArrayDimension", [
+    ("label", "string"),
+    ("size", "uint32"),
+    ("stride", "uint32"),
+]);
+
+/// `std_msgs/msg/MultiArrayLayout`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct MultiArrayLayout {
+    pub dim: Vec<MultiArrayDimension>,
+    pub data_offset: u32,
+}
+ros_message!(MultiArrayLayout, "std_msgs", "MultiArrayLayout", [
+    ("dim", "std_msgs/MultiArrayDimension[]"),
+    ("data_offset", "uint32"),
+]);
+
+/// `std_msgs/msg/Float64MultiArray`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Float64MultiArray {
+    pub layout: MultiArrayLayout,
+    pub data: Vec<f64>,
+}
+ros_message!(Float64MultiArray, "std_msgs", "Float64MultiArray", [
+    ("layout", "std_msgs/MultiArrayLayout"),
+    ("data", "float64[]"),
+]);
+
+impl Float64MultiArray {
+    /// A flat vector with an empty layout (what ros2_control's
+    /// JointGroup*Controller `~/commands` expects).
+    pub fn from_vec(data: Vec<f64>) -> Self {
+        Float64MultiArray { layout: MultiArrayLayout::default(), data }
+    }
+}
+
+// ---------------------------------------------------------------------------
+// geometry_msgs
+
+/// `geometry_msgs/msg/Vector3`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Vector3 {
+    pub x: f64,
+    pub y: f64,
+    pub z: f64,
+}
+ros_message!(Vector3, "geometry_msgs", "Vector3", [
+    ("x", "float64"),
+    ("y", "float64"),
+    ("z", "float64"),
+]);
+
+impl Vector3 {
+    pub const fn new(x: f64, y: f64, z: f64) -> Self {
+        Vector3 { x, y, z }
+    }
+}
+
+/// `geometry_msgs/msg/Quaternion`. `Default` is the identity (w = 1), as the
+/// `.msg` default values say.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Quaternion {
+    pub x: f64,
+    pub y: f64,
+    pub z: f64,
+    pub w: f64,
+}
+ros_message!(Quaternion, "geometry_msgs", "Quaternion", [
+    ("x", "float64"),
+    ("y", "float64"),
+    ("z", "float64"),
+    ("w", "float64"),
+]);
+
+impl Default for Quaternion {
+    fn default() -> Self {
+        Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 1.0 }
+    }
+}
+
+/// `geometry_msgs/msg/Vector3Stamped`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Vector3Stamped {
+    pub header: Header,
+    pub vector: Vector3,
+}
+ros_message!(Vector3Stamped, "geometry_msgs", "Vector3Stamped", [
+    ("header", "std_msgs/Header"),
+    ("vector", "geometry_msgs/Vector3"),
+]);
+
+// ---------------------------------------------------------------------------
+// sensor_msgs
+
+/// `sensor_msgs/msg/Imu`. Covariances are row-major 3x3; element 0 = -1 means
+/// "not provided" (ROS convention), all zeros means "unknown".
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Imu {
+    pub header: Header,
+    pub orientation: Quaternion,
+    pub orientation_covariance: [f64; 9],
+    pub angular_velocity: Vector3,
+    pub angular_velocity_covariance: [f64; 9],
+    pub linear_acceleration: Vector3,
+    pub linear_acceleration_covariance: [f64; 9],
+}
+ros_message!(Imu, "sensor_msgs", "Imu", [
+    ("header", "std_msgs/Header"),
+    ("orientation", "geometry_msgs/Quaternion"),
+    ("orientation_covariance", "float64[9]"),
+    ("angular_velocity", "geometry_msgs/Vector3"),
+    ("angular_velocity_covariance", "float64[9]"),
+    ("linear_acceleration", "geometry_msgs/Vector3"),
+    ("linear_acceleration_covariance", "float64[9]"),
+]);
+
+/// `sensor_msgs/msg/JointState`. Arrays are either empty or as long as `name`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct JointState {
+    pub header: Header,
+    pub name: Vec<String>,
+    pub position: Vec<f64>,
+    pub velocity: Vec<f64>,
+    pub effort: Vec<f64>,
+}
+ros_message!(JointState, "sensor_msgs", "JointState", [
+    ("header", "std_msgs/Header"),
+    ("name", "string[]"),
+    ("position", "float64[]"),
+    ("velocity", "float64[]"),
+    ("effort", "float64[]"),
+]);
+
+// ---------------------------------------------------------------------------
+// diagnostic_msgs
+
+/// `diagnostic_msgs/msg/KeyValue`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct KeyValue {
+    pub key: String,
+    pub value: String,
+}
+ros_message!(KeyValue, "diagnostic_msgs", "KeyValue", [("key", "string"), ("value", "string")]);
+
+impl KeyValue {
+    pub fn new(key: impl Into<String>, value: impl ToString) -> Self {
+        KeyValue { key: key.into(), value: value.to_string() }
+    }
+}
+
+/// `diagnostic_msgs/msg/DiagnosticStatus`. `level` is one of the `byte`
+/// constants [`DiagnosticStatus::OK`], `WARN`, `ERROR`, `STALE`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct DiagnosticStatus {
+    pub level: u8,
+    pub name: String,
+    pub message: String,
+    pub hardware_id: String,
+    pub values: Vec<KeyValue>,
+}
+ros_message!(DiagnosticStatus, "diagnostic_msgs", "DiagnosticStatus", [
+    ("level", "byte"),
+    ("name", "string"),
+    ("message", "string"),
+    ("hardware_id", "string"),
+    ("values", "diagnostic_msgs/KeyValue[]"),
+]);
+
+impl DiagnosticStatus {
+    pub const OK: u8 = 0;
+    pub const WARN: u8 = 1;
+    pub const ERROR: u8 = 2;
+    pub const STALE: u8 = 3;
+}
+
+/// `diagnostic_msgs/msg/DiagnosticArray` (published on `/diagnostics`).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct DiagnosticArray {
+    pub header: Header,
+    pub status: Vec<DiagnosticStatus>,
+}
+ros_message!(DiagnosticArray, "diagnostic_msgs", "DiagnosticArray", [
+    ("header", "std_msgs/Header"),
+    ("status", "diagnostic_msgs/DiagnosticStatus[]"),
+]);
+
+// ---------------------------------------------------------------------------
+// rosgraph_msgs
+
+/// `rosgraph_msgs/msg/Clock` (topic `/clock`; what Gazebo and rclpy use).
+/// Note: ros2-client's own sim-time reader subscribes `/clock` as
+/// `builtin_interfaces/Time`, a different DDS type name.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Clock {
+    pub clock: Time,
+}
+ros_message!(Clock, "rosgraph_msgs", "Clock", [("clock", "builtin_interfaces/Time")]);
+
+// ---------------------------------------------------------------------------
+// std_srvs
+
+/// `std_srvs/srv/SetBool` request.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct SetBoolRequest {
+    pub data: bool,
+}
+impl Message for SetBoolRequest {}
+
+/// `std_srvs/srv/SetBool` response.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct SetBoolResponse {
+    pub success: bool,
+    pub message: String,
+}
+impl Message for SetBoolResponse {}
+
+/// `std_srvs/srv/SetBool`.
+pub struct SetBool;
+impl RosService for SetBool {
+    type Request = SetBoolRequest;
+    type Response = SetBoolResponse;
+    const PACKAGE: &'static str = "std_srvs";
+    const NAME: &'static str = "SetBool";
+    const REQUEST_FIELDS: &'static [(&'static str, &'static str)] = &[("data", "bool")];
+    const RESPONSE_FIELDS: &'static [(&'static str, &'static str)] =
+        &[("success", "bool"), ("message", "string")];
+}
+
+/// `std_srvs/srv/Trigger` request: empty in the `.srv`, but rosidl gives
+/// every empty structure one `uint8` member, which is on the wire (1 byte).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct TriggerRequest {
+    pub structure_needs_at_least_one_member: u8,
+}
+impl Message for TriggerRequest {}
+
+/// `std_srvs/srv/Trigger` response.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct TriggerResponse {
+    pub success: bool,
+    pub message: String,
+}
+impl Message for TriggerResponse {}
+
+/// `std_srvs/srv/Trigger`.
+pub struct Trigger;
+impl RosService for Trigger {
+    type Request = TriggerRequest;
+    type Response = TriggerResponse;
+    const PACKAGE: &'static str = "std_srvs";
+    const NAME: &'static str = "Trigger";
+    const REQUEST_FIELDS: &'static [(&'static str, &'static str)] =
+        &[("structure_needs_at_least_one_member", "uint8")];
+    const RESPONSE_FIELDS: &'static [(&'static str, &'static str)] =
+        &[("success", "bool"), ("message", "string")];
+}
+
+// ---------------------------------------------------------------------------
+// gimbal_fsmc (msg/ControllerState.msg)
+
+/// `gimbal_fsmc/msg/ControllerState`, published on `~/state`. See
+/// `msg/ControllerState.msg` for the meaning of each field. Arrays of 3 are
+/// in `joint_names` order; `f` is 3x3 row-major (row i: surface s_i, column
+/// j: fuzzy output u_f_j).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ControllerState {
+    pub header: Header,
+    pub controller: String,
+    pub enabled: bool,
+    pub joint_names: Vec<String>,
+    pub e: [f64; 3],
+    pub e_dot: [f64; 3],
+    pub s: [f64; 3],
+    pub sigma: [f64; 3],
+    pub f: [f64; 9],
+    pub u_f: [f64; 3],
+    pub u_o: [f64; 3],
+    pub u_c: [f64; 3],
+    pub pi_integral: [f64; 3],
+    pub effort_unsaturated: [f64; 3],
+    pub effort: [f64; 3],
+    pub saturated: [bool; 3],
+    pub adaptation_frozen: bool,
+    pub loop_period_s: f64,
+    pub loop_period_p50_s: f64,
+    pub loop_period_p99_s: f64,
+    pub loop_period_max_s: f64,
+    pub deadline_misses: u64,
+    pub rejected_inputs: u64,
+}
+ros_message!(ControllerState, "gimbal_fsmc", "ControllerState", [
+    ("header", "std_msgs/Header"),
+    ("controller", "string"),
+    ("enabled", "bool"),
+    ("joint_names", "string[]"),
+    ("e", "float64[3]"),
+    ("e_dot", "float64[3]"),
+    ("s", "float64[3]"),
+    ("sigma", "float64[3]"),
+    ("f", "float64[9]"),
+    ("u_f", "float64[3]"),
+    ("u_o", "float64[3]"),
+    ("u_c", "float64[3]"),
+    ("pi_integral", "float64[3]"),
+    ("effort_unsaturated", "float64[3]"),
+    ("effort", "float64[3]"),
+    ("saturated", "bool[3]"),
+    ("adaptation_frozen", "bool"),
+    ("loop_period_s", "float64"),
+    ("loop_period_p50_s", "float64"),
+    ("loop_period_p99_s", "float64"),
+    ("loop_period_max_s", "float64"),
+    ("deadline_misses", "uint64"),
+    ("rejected_inputs", "uint64"),
+]);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn time_conversions() {
+        assert_eq!(Time::from_nanos(-1), Time::new(-1, 999_999_999));
+        assert_eq!(Time::from_nanos(1_500_000_000), Time::new(1, 500_000_000));
+        assert_eq!(Time::new(-1, 999_999_999).to_nanos(), -1);
+        let rt = ros2_client::ROSTime::from_nanos(123_456_789_012);
+        let t: Time = rt.into();
+        assert_eq!(t, Time::new(123, 456_789_012));
+        assert_eq!(ros2_client::ROSTime::from(t).to_nanos(), rt.to_nanos());
+        let bt: ros2_client::builtin_interfaces::Time = t.into();
+        assert_eq!(Time::from(bt), t);
+    }
+
+    #[test]
+    fn type_names() {
+        assert_eq!(Imu::type_name().dds_msg_type(), "sensor_msgs::msg::dds_::Imu_");
+        assert_eq!(ControllerState::ros_type_string(), "gimbal_fsmc/msg/ControllerState");
+        assert_eq!(Quaternion::default().w, 1.0);
+        assert_eq!(SetBool::type_name().type_name(), "SetBool");
+    }
+}
