@@ -136,7 +136,14 @@ fn print_and_write(cli: &Cli, runs: &[RunResult], wall_s: f64) -> Result<(), Str
             for e in &r.experiments {
                 println!(
                     "{} {:<8} tracking IAE {:.5e} ISE {:.5e}; coupling {} IAE {:.5e}, {} IAE {:.5e}",
-                    r.controller, e.axis, e.tracking.iae, e.tracking.ise, e.coupling[0].0, e.coupling[0].1.iae, e.coupling[1].0, e.coupling[1].1.iae
+                    r.controller,
+                    e.axis,
+                    e.tracking.iae,
+                    e.tracking.ise,
+                    e.coupling[0].0,
+                    e.coupling[0].1.iae,
+                    e.coupling[1].0,
+                    e.coupling[1].1.iae
                 );
             }
         }
@@ -168,7 +175,11 @@ fn print_and_write(cli: &Cli, runs: &[RunResult], wall_s: f64) -> Result<(), Str
             let series: Vec<(&str, &gimbal_fsmc::experiment::TimeSeries)> = runs
                 .iter()
                 .filter_map(|r| {
-                    r.experiments.iter().find(|e| e.axis == *axis).and_then(|e| e.series.as_ref()).map(|s| (r.controller.as_str(), s))
+                    r.experiments
+                        .iter()
+                        .find(|e| e.axis == *axis)
+                        .and_then(|e| e.series.as_ref())
+                        .map(|s| (r.controller.as_str(), s))
                 })
                 .collect();
             if series.is_empty() {

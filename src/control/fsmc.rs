@@ -154,16 +154,36 @@ impl Parameters for FsmcParams {
             d(P_C, arr(&self.c), "sliding surface slope c per joint axis (azimuth, roll, pitch), 1/s, > 0"),
             d(P_A, arr(&self.a), "fixed output gain a per joint axis, N·m·s/rad, > 0"),
             d(P_ETA, arr(&self.eta), "sigma adaptation rate eta per joint axis, >= 0"),
-            d(P_GAMMA, ParamValue::DoubleArray(flat(&self.gamma)), "f adaptation rates gamma, 3x3 row-major (row: surface, column: fuzzy output), joint order, >= 0"),
+            d(
+                P_GAMMA,
+                ParamValue::DoubleArray(flat(&self.gamma)),
+                "f adaptation rates gamma, 3x3 row-major (row: surface, column: fuzzy output), joint order, >= 0",
+            ),
             d(P_PHI, ParamValue::Double(self.fuzzy_phi_rad_s), "fuzzy partition half-width phi on s, rad/s, > 0"),
-            d(P_F0, ParamValue::DoubleArray(flat(&self.f_initial)), "initial coupling factors f(0), 3x3 row-major, N·m"),
+            d(
+                P_F0,
+                ParamValue::DoubleArray(flat(&self.f_initial)),
+                "initial coupling factors f(0), 3x3 row-major, N·m",
+            ),
             d(P_SIGMA0, arr(&self.sigma_initial), "initial sigma(0) per joint axis, >= 0"),
             d(P_ADAPT, ParamValue::String(self.adaptation.as_str().into()), "adaptation law: paper | bounded"),
             d(P_FMAX, ParamValue::Double(self.f_max_nm), "bounded law: projection bound on |f_ij|, N·m, > 0"),
             d(P_SIGMAMAX, ParamValue::Double(self.sigma_max), "bounded law: projection bound on sigma_i, >= 0"),
-            d(P_LEAK, ParamValue::Double(self.leakage_per_s), "bounded law: leakage towards the initial gains, 1/s, >= 0"),
-            d(P_DEAD, ParamValue::Double(self.dead_zone_rad_s), "bounded law: no adaptation while |s_i| is below this, rad/s, >= 0"),
-            d(P_FREEZE, ParamValue::Bool(self.freeze_on_saturation), "bounded law: hold an axis's gains while its effort saturates"),
+            d(
+                P_LEAK,
+                ParamValue::Double(self.leakage_per_s),
+                "bounded law: leakage towards the initial gains, 1/s, >= 0",
+            ),
+            d(
+                P_DEAD,
+                ParamValue::Double(self.dead_zone_rad_s),
+                "bounded law: no adaptation while |s_i| is below this, rad/s, >= 0",
+            ),
+            d(
+                P_FREEZE,
+                ParamValue::Bool(self.freeze_on_saturation),
+                "bounded law: hold an axis's gains while its effort saturates",
+            ),
         ]
     }
 
@@ -480,7 +500,13 @@ mod tests {
 
     #[test]
     fn bounded_law_projects_onto_its_bounds() {
-        let p = FsmcParams { adaptation: AdaptationLaw::Bounded, f_max_nm: 0.01, sigma_max: 0.02, ..FsmcParams::default() };
+        let p = FsmcParams {
+            adaptation: AdaptationLaw::Bounded,
+            f_max_nm: 0.01,
+            sigma_max: 0.02,
+            freeze_on_saturation: false,
+            ..FsmcParams::default()
+        };
         let mut c = Fsmc::new(p, [1.0; 3]);
         for _ in 0..2000 {
             c.step(&input([0.5, -0.5, 0.5]), DT).unwrap();
@@ -508,8 +534,24 @@ mod tests {
     }
 
     #[test]
+    fn bounded_law_freezes_a_saturated_axis_only() {
+        let p = FsmcParams { adaptation: AdaptationLaw::Bounded, ..FsmcParams::default() };
+        let mut c = Fsmc::new(p, [0.1, 1.0, 1.0]);
+        let r = c.step(&input([0.5, 0.05, 0.0]), DT).unwrap();
+        assert_eq!(r.saturated, [true, false, false]);
+        assert_eq!(c.f()[0], [0.0; 3]);
+        assert_eq!(c.sigma()[0], 0.0);
+        assert!(c.f()[1][1] > 0.0);
+    }
+
+    #[test]
     fn bounded_law_dead_zone_ignores_small_surfaces() {
-        let p = FsmcParams { adaptation: AdaptationLaw::Bounded, dead_zone_rad_s: 0.01, leakage_per_s: 0.0, ..FsmcParams::default() };
+        let p = FsmcParams {
+            adaptation: AdaptationLaw::Bounded,
+            dead_zone_rad_s: 0.01,
+            leakage_per_s: 0.0,
+            ..FsmcParams::default()
+        };
         let mut c = Fsmc::new(p, [1.0; 3]);
         c.step(&input([0.001, 0.0, 0.0]), DT).unwrap();
         assert_eq!(c.f()[0][0], 0.0);

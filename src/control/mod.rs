@@ -219,7 +219,12 @@ pub struct ControllerConfig {
 
 impl Default for ControllerConfig {
     fn default() -> Self {
-        Self { kind: ControllerKind::Fsmc, effort_limit_nm: [1.0; 3], fsmc: FsmcParams::default(), pi: PiParams::default() }
+        Self {
+            kind: ControllerKind::Fsmc,
+            effort_limit_nm: [1.0; 3],
+            fsmc: FsmcParams::default(),
+            pi: PiParams::default(),
+        }
     }
 }
 
@@ -272,6 +277,8 @@ impl Parameters for ControllerConfig {
 }
 
 /// Either controller, statically dispatched.
+// Built once per node; inline variants keep the step free of indirection.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone)]
 pub enum AnyController {
     /// The FSMC.

@@ -60,10 +60,8 @@ impl ExperimentConfig {
         let ctl = params::load_ros_params_file(path, "/gimbal_controller")?;
         let mut next = self.clone();
         next.plant = self.plant.with(&pick(&sim, &["plant."], &[])).map_err(bad)?;
-        next.controller = self
-            .controller
-            .with(&pick(&ctl, &["fsmc.", "pi."], &["controller", "effort_limit_nm"]))
-            .map_err(bad)?;
+        next.controller =
+            self.controller.with(&pick(&ctl, &["fsmc.", "pi."], &["controller", "effort_limit_nm"])).map_err(bad)?;
         if let Some(v) = ctl.get("rate_hz") {
             let hz = params::as_f64("rate_hz", v).map_err(bad)?;
             params::require_positive("rate_hz", hz).map_err(bad)?;

@@ -70,10 +70,7 @@ pub fn write_csv(path: &Path, series: &TimeSeries) -> Result<(), CsvError> {
             effort_len: series.effort_nm.len(),
         });
     }
-    write_rows(path, series).map_err(|source| CsvError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    write_rows(path, series).map_err(|source| CsvError::Io { path: path.to_path_buf(), source })?;
     log::info!("wrote {n} samples to {}", path.display());
     Ok(())
 }
@@ -82,18 +79,9 @@ pub fn write_csv(path: &Path, series: &TimeSeries) -> Result<(), CsvError> {
 fn write_rows(path: &Path, series: &TimeSeries) -> std::io::Result<()> {
     let mut w = BufWriter::new(File::create(path)?);
     writeln!(w, "{CSV_HEADER}")?;
-    let rows = series
-        .t_s
-        .iter()
-        .zip(&series.command_dps)
-        .zip(&series.rate_dps)
-        .zip(&series.effort_nm);
+    let rows = series.t_s.iter().zip(&series.command_dps).zip(&series.rate_dps).zip(&series.effort_nm);
     for (((t, c), r), e) in rows {
-        writeln!(
-            w,
-            "{t},{},{},{},{},{},{},{},{},{}",
-            c[0], c[1], c[2], r[0], r[1], r[2], e[0], e[1], e[2]
-        )?;
+        writeln!(w, "{t},{},{},{},{},{},{},{},{},{}", c[0], c[1], c[2], r[0], r[1], r[2], e[0], e[1], e[2])?;
     }
     w.flush()
 }
@@ -200,16 +188,7 @@ mod tests {
         s.effort_nm.pop();
         let err = write_csv(&path, &s).unwrap_err();
         assert!(
-            matches!(
-                err,
-                CsvError::LengthMismatch {
-                    t_len: 10,
-                    command_len: 10,
-                    rate_len: 10,
-                    effort_len: 9,
-                    ..
-                }
-            ),
+            matches!(err, CsvError::LengthMismatch { t_len: 10, command_len: 10, rate_len: 10, effort_len: 9, .. }),
             "{err:?}"
         );
         assert!(err.to_string().contains("bad.csv"));

@@ -96,7 +96,14 @@ impl Accumulator {
 
     /// Adds the sample at `t_s`: commanded and true payload rates (x, y, z),
     /// rad/s, and the applied effort (joint order), N·m.
-    pub fn push(&mut self, t_s: f64, command_rad_s: [f64; 3], rate_rad_s: [f64; 3], effort_nm: [f64; 3], saturated: bool) {
+    pub fn push(
+        &mut self,
+        t_s: f64,
+        command_rad_s: [f64; 3],
+        rate_rad_s: [f64; 3],
+        effort_nm: [f64; 3],
+        saturated: bool,
+    ) {
         let track = self.axis.payload_index();
         let e = (rate_rad_s[track] - command_rad_s[track]).to_degrees();
         self.tracking.add(e, self.dt_s);

@@ -182,14 +182,8 @@ pub fn write_experiment_svg(
     let panels = build_panels(tracking_axis, coupling_axes, runs);
 
     let mut svg = String::new();
-    render(&mut svg, title, &panels).map_err(|message| PlotError::Draw {
-        path: path.to_path_buf(),
-        message,
-    })?;
-    std::fs::write(path, svg).map_err(|source| PlotError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    render(&mut svg, title, &panels).map_err(|message| PlotError::Draw { path: path.to_path_buf(), message })?;
+    std::fs::write(path, svg).map_err(|source| PlotError::Io { path: path.to_path_buf(), source })?;
     log::info!("wrote figure {}", path.display());
     Ok(())
 }
@@ -203,36 +197,20 @@ fn validate(
 ) -> Result<(), PlotError> {
     let path_buf = || path.to_path_buf();
     if tracking_axis > 2 {
-        return Err(PlotError::InvalidAxis {
-            path: path_buf(),
-            role: "tracking",
-            axis: tracking_axis,
-        });
+        return Err(PlotError::InvalidAxis { path: path_buf(), role: "tracking", axis: tracking_axis });
     }
     if let Some(&axis) = coupling_axes.iter().find(|&&a| a > 2) {
-        return Err(PlotError::InvalidAxis {
-            path: path_buf(),
-            role: "coupling",
-            axis,
-        });
+        return Err(PlotError::InvalidAxis { path: path_buf(), role: "coupling", axis });
     }
     let [c0, c1] = coupling_axes;
     if c0 == c1 || c0 == tracking_axis || c1 == tracking_axis {
-        return Err(PlotError::DuplicateAxis {
-            path: path_buf(),
-            tracking: tracking_axis,
-            coupling: coupling_axes,
-        });
+        return Err(PlotError::DuplicateAxis { path: path_buf(), tracking: tracking_axis, coupling: coupling_axes });
     }
     if runs.is_empty() {
         return Err(PlotError::NoRuns { path: path_buf() });
     }
     for (name, series) in runs {
-        let (t_len, command_len, rate_len) = (
-            series.t_s.len(),
-            series.command_dps.len(),
-            series.rate_dps.len(),
-        );
+        let (t_len, command_len, rate_len) = (series.t_s.len(), series.command_dps.len(), series.rate_dps.len());
         if t_len != command_len || t_len != rate_len {
             return Err(PlotError::LengthMismatch {
                 path: path_buf(),
@@ -243,21 +221,14 @@ fn validate(
             });
         }
         if t_len == 0 {
-            return Err(PlotError::EmptySeries {
-                path: path_buf(),
-                run: (*name).to_owned(),
-            });
+            return Err(PlotError::EmptySeries { path: path_buf(), run: (*name).to_owned() });
         }
     }
     Ok(())
 }
 
 /// Assemble the four panels' curves from validated runs.
-fn build_panels(
-    tracking_axis: usize,
-    coupling_axes: [usize; 2],
-    runs: &[(&str, &TimeSeries)],
-) -> [Panel; 4] {
+fn build_panels(tracking_axis: usize, coupling_axes: [usize; 2], runs: &[(&str, &TimeSeries)]) -> [Panel; 4] {
     let colour = |i: usize| RUN_COLOURS[i % RUN_COLOURS.len()];
     let run_curves = |f: &dyn Fn(&TimeSeries, usize) -> f64| -> Vec<Curve> {
         runs.iter()
@@ -289,14 +260,8 @@ fn build_panels(
     };
 
     [
-        Panel {
-            title: format!("(a) {name} rate: command vs actual"),
-            curves: tracking,
-        },
-        Panel {
-            title: format!("(b) {name} tracking error (actual - command)"),
-            curves: error,
-        },
+        Panel { title: format!("(a) {name} rate: command vs actual"), curves: tracking },
+        Panel { title: format!("(b) {name} tracking error (actual - command)"), curves: error },
         coupling('c', coupling_axes[0]),
         coupling('d', coupling_axes[1]),
     ]
@@ -367,18 +332,9 @@ fn span(values: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
 
 /// Axis ranges `(x, y)` of a panel, with a margin on y.
 fn panel_ranges(panel: &Panel) -> ((f64, f64), (f64, f64)) {
-    let points = || {
-        panel
-            .curves
-            .iter()
-            .flat_map(|c| c.segments.iter().flatten())
-    };
+    let points = || panel.curves.iter().flat_map(|c| c.segments.iter().flatten());
     let (x0, x1) = span(points().map(|p| p.0)).unwrap_or((0.0, 1.0));
-    let (x0, x1) = if x1 > x0 {
-        (x0, x1)
-    } else {
-        (x0 - 0.5, x1 + 0.5)
-    };
+    let (x0, x1) = if x1 > x0 { (x0, x1) } else { (x0 - 0.5, x1 + 0.5) };
     let (y0, y1) = span(points().map(|p| p.1)).unwrap_or((-1.0, 1.0));
     let scale = y0.abs().max(y1.abs());
     let pad = if y1 - y0 > 1e-9 * scale {
@@ -416,11 +372,7 @@ fn tick_step(lo: f64, hi: f64, max_ticks: usize) -> f64 {
 /// wrongly), never "-0", and scientific notation for very small steps or
 /// very large values.
 fn tick_label(value: f64, step: f64) -> String {
-    let step = if step > 0.0 && step.is_finite() {
-        step
-    } else {
-        1e-3
-    };
+    let step = if step > 0.0 && step.is_finite() { step } else { 1e-3 };
     let tolerance = 1e-6 * step;
     if step < 1e-4 || value.abs() >= 1e6 {
         if value.abs() <= tolerance {
@@ -440,20 +392,14 @@ fn tick_label(value: f64, step: f64) -> String {
     }
     let s = format!("{value:.decimals$}");
     let unsigned = s.trim_start_matches('-');
-    if unsigned.chars().all(|c| c == '0' || c == '.') {
-        unsigned.to_owned()
-    } else {
-        s
-    }
+    if unsigned.chars().all(|c| c == '0' || c == '.') { unsigned.to_owned() } else { s }
 }
 
 /// Draw the figure into `svg`; errors are plotters' messages.
 fn render(svg: &mut String, title: &str, panels: &[Panel; 4]) -> Result<(), String> {
     let root = SVGBackend::with_string(svg, FIGURE_SIZE).into_drawing_area();
     root.fill(&WHITE).map_err(|e| e.to_string())?;
-    let body = root
-        .titled(title, ("sans-serif", 30))
-        .map_err(|e| e.to_string())?;
+    let body = root.titled(title, ("sans-serif", 30)).map_err(|e| e.to_string())?;
     let (legend_area, grid) = body.split_vertically(LEGEND_HEIGHT);
     // Panel (a) holds every run plus the command: use it for the legend.
     draw_legend(&legend_area, &panels[0].curves).map_err(|e| e.to_string())?;
@@ -473,18 +419,13 @@ fn draw_legend<DB: DrawingBackend>(
     const MARKER: i32 = 28;
     const GAP: i32 = 8;
     const SPACING: i32 = 36;
-    let style =
-        TextStyle::from(("sans-serif", 18).into_font()).pos(Pos::new(HPos::Left, VPos::Center));
+    let style = TextStyle::from(("sans-serif", 18).into_font()).pos(Pos::new(HPos::Left, VPos::Center));
     let mut widths = Vec::with_capacity(curves.len());
     for curve in curves {
         let (w, _) = area.estimate_text_size(&curve.label, &style)?;
         widths.push(i32::try_from(w).unwrap_or(i32::MAX / 4));
     }
-    let total: i32 = widths
-        .iter()
-        .map(|w| MARKER + GAP + w + SPACING)
-        .sum::<i32>()
-        - SPACING;
+    let total: i32 = widths.iter().map(|w| MARKER + GAP + w + SPACING).sum::<i32>() - SPACING;
     let (width, height) = area.dim_in_pixel();
     let mut x = ((width as i32 - total) / 2).max(0);
     let y = height as i32 / 2;
@@ -497,11 +438,7 @@ fn draw_legend<DB: DrawingBackend>(
         } else {
             area.draw(&Rectangle::new([(x, y - 2), (x + MARKER, y + 1)], fill))?;
         }
-        area.draw(&Text::new(
-            curve.label.clone(),
-            (x + MARKER + GAP, y),
-            style.clone(),
-        ))?;
+        area.draw(&Text::new(curve.label.clone(), (x + MARKER + GAP, y), style.clone()))?;
         x += MARKER + GAP + text_width + SPACING;
     }
     Ok(())
@@ -608,13 +545,8 @@ mod tests {
     }
 
     fn polylines_with_stroke(svg: &str, colour: RGBColor) -> usize {
-        let stroke = format!(
-            "stroke=\"#{:02X}{:02X}{:02X}\"",
-            colour.0, colour.1, colour.2
-        );
-        svg.lines()
-            .filter(|l| l.trim_start().starts_with("<polyline") && l.contains(&stroke))
-            .count()
+        let stroke = format!("stroke=\"#{:02X}{:02X}{:02X}\"", colour.0, colour.1, colour.2);
+        svg.lines().filter(|l| l.trim_start().starts_with("<polyline") && l.contains(&stroke)).count()
     }
 
     #[test]
@@ -623,14 +555,8 @@ mod tests {
         let path = dir.0.join("fig7.svg");
         let pi = series(2001, 2, 0.3);
         let fsmc = series(2001, 2, 0.1);
-        write_experiment_svg(
-            &path,
-            "Figure 7: azimuth frame tracking",
-            2,
-            [1, 0],
-            &[("PI", &pi), ("FSMC", &fsmc)],
-        )
-        .unwrap();
+        write_experiment_svg(&path, "Figure 7: azimuth frame tracking", 2, [1, 0], &[("PI", &pi), ("FSMC", &fsmc)])
+            .unwrap();
         let svg = std::fs::read_to_string(&path).unwrap();
         assert!(svg.starts_with("<svg"));
         for text in [
@@ -661,20 +587,14 @@ mod tests {
         write_experiment_svg(&path, "long", 0, [2, 1], &[("PI", &run)]).unwrap();
         let svg = std::fs::read_to_string(&path).unwrap();
         assert_eq!(polylines_with_stroke(&svg, RUN_COLOURS[0]), 4);
-        let max_points = svg
-            .lines()
-            .filter(|l| l.contains("<polyline"))
-            .map(|l| l.matches(',').count())
-            .max()
-            .unwrap();
+        let max_points = svg.lines().filter(|l| l.contains("<polyline")).map(|l| l.matches(',').count()).max().unwrap();
         assert!(max_points <= MAX_POINTS_PER_SEGMENT + 2, "{max_points}");
     }
 
     #[test]
     fn decimation_keeps_extremes_and_end_points() {
-        let points: Vec<(f64, f64)> = (0..10_000)
-            .map(|k| (k as f64, if k == 4321 { 99.0 } else { (k % 7) as f64 }))
-            .collect();
+        let points: Vec<(f64, f64)> =
+            (0..10_000).map(|k| (k as f64, if k == 4321 { 99.0 } else { (k % 7) as f64 })).collect();
         let out = decimate(points.clone());
         assert!(out.len() <= MAX_POINTS_PER_SEGMENT + 1);
         assert_eq!(out.first(), points.first());
@@ -693,14 +613,7 @@ mod tests {
         run.t_s[300] = f64::NAN;
         let mut all_nan = series(500, 1, 0.2);
         all_nan.rate_dps.iter_mut().for_each(|r| *r = [f64::NAN; 3]);
-        write_experiment_svg(
-            &path,
-            "nan",
-            1,
-            [2, 0],
-            &[("PI", &run), ("broken", &all_nan)],
-        )
-        .unwrap();
+        write_experiment_svg(&path, "nan", 1, [2, 0], &[("PI", &run), ("broken", &all_nan)]).unwrap();
         let svg = std::fs::read_to_string(&path).unwrap();
         assert!(!svg.contains("NaN"));
         assert!(svg.contains("broken"));
@@ -749,28 +662,14 @@ mod tests {
         let runs = [("PI", &run)];
         assert!(matches!(
             write_experiment_svg(&path, "x", 3, [1, 0], &runs),
-            Err(PlotError::InvalidAxis {
-                role: "tracking",
-                axis: 3,
-                ..
-            })
+            Err(PlotError::InvalidAxis { role: "tracking", axis: 3, .. })
         ));
         assert!(matches!(
             write_experiment_svg(&path, "x", 0, [1, 5], &runs),
-            Err(PlotError::InvalidAxis {
-                role: "coupling",
-                axis: 5,
-                ..
-            })
+            Err(PlotError::InvalidAxis { role: "coupling", axis: 5, .. })
         ));
-        assert!(matches!(
-            write_experiment_svg(&path, "x", 0, [0, 1], &runs),
-            Err(PlotError::DuplicateAxis { .. })
-        ));
-        assert!(matches!(
-            write_experiment_svg(&path, "x", 0, [1, 2], &[]),
-            Err(PlotError::NoRuns { .. })
-        ));
+        assert!(matches!(write_experiment_svg(&path, "x", 0, [0, 1], &runs), Err(PlotError::DuplicateAxis { .. })));
+        assert!(matches!(write_experiment_svg(&path, "x", 0, [1, 2], &[]), Err(PlotError::NoRuns { .. })));
         assert!(matches!(
             write_experiment_svg(&path, "x", 0, [1, 2], &[("PI", &run), ("empty", &empty)]),
             Err(PlotError::EmptySeries { run, .. }) if run == "empty"

@@ -5,7 +5,9 @@ use std::str::FromStr;
 
 use super::metrics::{Accumulator, ExperimentResult, RunResult};
 use crate::control::{AnyController, ControlInput, Controller, ControllerConfig, Reference, axes};
-use crate::model::{BaseMotion, Plant, PlantError, PlantParams, SensorParams, Sensors, Signal, Simulator, SimulatorError};
+use crate::model::{
+    BaseMotion, Plant, PlantError, PlantParams, SensorParams, Sensors, Signal, Simulator, SimulatorError,
+};
 use crate::params::ParamError;
 
 /// The frame that tracks the command in one experiment.
@@ -170,7 +172,11 @@ impl Protocol {
         pos("control_rate_hz", self.control_rate_hz)?;
         pos("window_s", self.window_s)?;
         if self.physics_substeps == 0 {
-            return Err(ProtocolError::Invalid { field: "physics_substeps", value: "0".into(), reason: "must be >= 1" });
+            return Err(ProtocolError::Invalid {
+                field: "physics_substeps",
+                value: "0".into(),
+                reason: "must be >= 1",
+            });
         }
         if !self.command_amplitude_rad_s.is_finite() {
             return Err(ProtocolError::Invalid {
@@ -188,10 +194,18 @@ impl Protocol {
         }
         let g = self.sensors.gyro_noise_rad_s;
         if !(g.is_finite() && g >= 0.0) {
-            return Err(ProtocolError::Invalid { field: "gyro_noise_rad_s", value: g.to_string(), reason: "must be finite and >= 0" });
+            return Err(ProtocolError::Invalid {
+                field: "gyro_noise_rad_s",
+                value: g.to_string(),
+                reason: "must be finite and >= 0",
+            });
         }
         if let Err(e) = self.base_motion.validate("base_motion") {
-            return Err(ProtocolError::Invalid { field: "base_motion", value: e.to_string(), reason: "invalid signal" });
+            return Err(ProtocolError::Invalid {
+                field: "base_motion",
+                value: e.to_string(),
+                reason: "invalid signal",
+            });
         }
         Ok(())
     }
@@ -284,9 +298,8 @@ fn run_experiment(
             reference: Reference { rate_rad_s: axes::payload_to_joint(cmd), angle_rad: None },
             freeze_adaptation: false,
         };
-        let report = ctrl
-            .step(&input, dt)
-            .map_err(|e| ProtocolError::Control { axis, t_s: t, message: e.to_string() })?;
+        let report =
+            ctrl.step(&input, dt).map_err(|e| ProtocolError::Control { axis, t_s: t, message: e.to_string() })?;
         acc.push(t, cmd, sample.payload_rate_rad_s, report.effort_nm, report.saturated.iter().any(|&s| s));
         sim.advance(report.effort_nm).map_err(|source| ProtocolError::Plant { axis, source })?;
         if k % 1000 == 999 {
@@ -296,13 +309,9 @@ fn run_experiment(
     let (f, sigma) = match &ctrl {
         AnyController::Fsmc(c) => {
             let f = c.f();
-            (
-                [f[0][0], f[0][1], f[0][2], f[1][0], f[1][1], f[1][2], f[2][0], f[2][1], f[2][2]],
-                c.sigma(),
-            )
+            ([f[0][0], f[0][1], f[0][2], f[1][0], f[1][1], f[1][2], f[2][0], f[2][1], f[2][2]], c.sigma())
         }
         AnyController::Pi(_) => ([0.0; 9], [0.0; 3]),
     };
     Ok(acc.finish(f, sigma))
 }
-

@@ -56,17 +56,28 @@ pub struct Entry {
 pub fn entries(pi: &RunResult, fsmc: &RunResult) -> Vec<Entry> {
     let mut out = Vec::new();
     for axis in Axis::ALL {
-        let (Some(p), Some(f)) = (
-            pi.experiments.iter().find(|e| e.axis == axis),
-            fsmc.experiments.iter().find(|e| e.axis == axis),
-        ) else {
+        let (Some(p), Some(f)) =
+            (pi.experiments.iter().find(|e| e.axis == axis), fsmc.experiments.iter().find(|e| e.axis == axis))
+        else {
             continue;
         };
-        out.push(Entry { experiment: axis, coupling_into: None, pi: p.tracking, fsmc: f.tracking, paper: paper_tracking(axis) });
+        out.push(Entry {
+            experiment: axis,
+            coupling_into: None,
+            pi: p.tracking,
+            fsmc: f.tracking,
+            paper: paper_tracking(axis),
+        });
         for k in 0..2 {
             let into = p.coupling[k].0;
             if let Some(paper) = paper_coupling(axis, into) {
-                out.push(Entry { experiment: axis, coupling_into: Some(into), pi: p.coupling[k].1, fsmc: f.coupling[k].1, paper });
+                out.push(Entry {
+                    experiment: axis,
+                    coupling_into: Some(into),
+                    pi: p.coupling[k].1,
+                    fsmc: f.coupling[k].1,
+                    paper,
+                });
             }
         }
     }
@@ -137,7 +148,19 @@ pub fn format_final_gains(run: &RunResult) -> String {
         let _ = writeln!(
             s,
             "  {:<8} sigma = [{:.4e}, {:.4e}, {:.4e}]  f = [[{:.4e}, {:.4e}, {:.4e}], [{:.4e}, {:.4e}, {:.4e}], [{:.4e}, {:.4e}, {:.4e}]]",
-            e.axis, e.final_sigma[0], e.final_sigma[1], e.final_sigma[2], f[0], f[1], f[2], f[3], f[4], f[5], f[6], f[7], f[8]
+            e.axis,
+            e.final_sigma[0],
+            e.final_sigma[1],
+            e.final_sigma[2],
+            f[0],
+            f[1],
+            f[2],
+            f[3],
+            f[4],
+            f[5],
+            f[6],
+            f[7],
+            f[8]
         );
     }
     s

@@ -41,11 +41,7 @@ impl Rotations {
     /// Rotations at joint angles `q` (azimuth, roll, pitch), rad.
     #[must_use]
     pub fn new(q: &Vector3<f64>) -> Self {
-        Self {
-            ba: r_ba(q[0]),
-            ar: r_ar(q[1]),
-            re: r_re(q[2]),
-        }
+        Self { ba: r_ba(q[0]), ar: r_ar(q[1]), re: r_re(q[2]) }
     }
 }
 
@@ -66,11 +62,7 @@ pub fn frame_rates(rot: &Rotations, omega_b: &Vector3<f64>, qd: &Vector3<f64>) -
     let azimuth = rot.ba * omega_b + Vector3::new(0.0, 0.0, qd[0]);
     let roll = rot.ar * azimuth + Vector3::new(qd[1], 0.0, 0.0);
     let pitch = rot.re * roll + Vector3::new(0.0, qd[2], 0.0);
-    FrameRates {
-        azimuth,
-        roll,
-        pitch,
-    }
+    FrameRates { azimuth, roll, pitch }
 }
 
 #[cfg(test)]

@@ -77,11 +77,31 @@ impl Parameters for PlantParams {
         vec![
             d(P_INERTIA_A, arr(&self.inertia_azimuth_kg_m2), "azimuth frame principal inertia (x, y, z), kg·m², > 0"),
             d(P_INERTIA_R, arr(&self.inertia_roll_kg_m2), "roll frame principal inertia (x, y, z), kg·m², > 0"),
-            d(P_INERTIA_E, arr(&self.inertia_pitch_kg_m2), "pitch frame + payload principal inertia (x, y, z), kg·m², > 0"),
-            d(P_COULOMB, arr(&self.coulomb_friction_nm), "Coulomb friction per joint (azimuth, roll, pitch), N·m, >= 0"),
-            d(P_VISCOUS, arr(&self.viscous_friction_nm_s_per_rad), "viscous friction per joint (azimuth, roll, pitch), N·m·s/rad, >= 0"),
-            d(P_TORQUE_LIMIT, arr(&self.torque_limit_nm), "motor torque limit per joint (azimuth, roll, pitch), N·m, > 0"),
-            d(P_SMOOTHING, ParamValue::Double(self.friction_smoothing_rad_s), "rate scale of the smoothed Coulomb sign, rad/s, > 0"),
+            d(
+                P_INERTIA_E,
+                arr(&self.inertia_pitch_kg_m2),
+                "pitch frame + payload principal inertia (x, y, z), kg·m², > 0",
+            ),
+            d(
+                P_COULOMB,
+                arr(&self.coulomb_friction_nm),
+                "Coulomb friction per joint (azimuth, roll, pitch), N·m, >= 0",
+            ),
+            d(
+                P_VISCOUS,
+                arr(&self.viscous_friction_nm_s_per_rad),
+                "viscous friction per joint (azimuth, roll, pitch), N·m·s/rad, >= 0",
+            ),
+            d(
+                P_TORQUE_LIMIT,
+                arr(&self.torque_limit_nm),
+                "motor torque limit per joint (azimuth, roll, pitch), N·m, > 0",
+            ),
+            d(
+                P_SMOOTHING,
+                ParamValue::Double(self.friction_smoothing_rad_s),
+                "rate scale of the smoothed Coulomb sign, rad/s, > 0",
+            ),
         ]
     }
 
@@ -206,9 +226,8 @@ impl Plant {
         let wd_a = rot.ba * omega_b_dot + w.azimuth.cross(&(e3 * qd[0])) + e3 * qdd[0];
         let wd_r = rot.ar * wd_a + w.roll.cross(&(e1 * qd[1])) + e1 * qdd[1];
         let wd_e = rot.re * wd_r + w.pitch.cross(&(e2 * qd[2])) + e2 * qdd[2];
-        let euler = |j: &Vector3<f64>, w: &Vector3<f64>, wd: &Vector3<f64>| {
-            j.component_mul(wd) + w.cross(&j.component_mul(w))
-        };
+        let euler =
+            |j: &Vector3<f64>, w: &Vector3<f64>, wd: &Vector3<f64>| j.component_mul(wd) + w.cross(&j.component_mul(w));
         let n_e = euler(&self.j_e, &w.pitch, &wd_e);
         let n_r = euler(&self.j_r, &w.roll, &wd_r) + rot.re.transpose() * n_e;
         let n_a = euler(&self.j_a, &w.azimuth, &wd_a) + rot.ar.transpose() * n_r;
@@ -480,8 +499,7 @@ mod tests {
     fn small_motion_matches_the_linearization() {
         // At q = 0 with no base motion and no Coulomb friction, each joint is
         // J θ̈ = T − K θ̇: θ̇(t) = T/K (1 − exp(−K t / J)).
-        let mut params = PlantParams::default();
-        params.coulomb_friction_nm = [0.0; 3];
+        let params = PlantParams { coulomb_friction_nm: [0.0; 3], ..PlantParams::default() };
         let p = Plant::new(params.clone()).unwrap();
         let m = p.mass_matrix(&Vector3::zeros());
         let torque = Vector3::new(1e-4, -2e-4, 1.5e-4);
@@ -543,9 +561,15 @@ mod tests {
         let before = s;
         let still = BaseMotion::still();
         assert!(matches!(p.step_rk4(&mut s, 0.0, 0.0, &Vector3::zeros(), &still), Err(PlantError::InvalidStep { .. })));
-        assert!(matches!(p.step_rk4(&mut s, 0.0, f64::NAN, &Vector3::zeros(), &still), Err(PlantError::InvalidStep { .. })));
+        assert!(matches!(
+            p.step_rk4(&mut s, 0.0, f64::NAN, &Vector3::zeros(), &still),
+            Err(PlantError::InvalidStep { .. })
+        ));
         let bad = Vector3::new(0.0, f64::INFINITY, 0.0);
-        assert!(matches!(p.step_rk4(&mut s, 0.0, 1e-4, &bad, &still), Err(PlantError::NonFiniteTorque { index: 1, .. })));
+        assert!(matches!(
+            p.step_rk4(&mut s, 0.0, 1e-4, &bad, &still),
+            Err(PlantError::NonFiniteTorque { index: 1, .. })
+        ));
         assert_eq!(s, before);
     }
 }

@@ -52,9 +52,7 @@ impl Sensors {
     /// an error by the caller's parameter validation; here it disables noise.
     #[must_use]
     pub fn new(params: SensorParams) -> Self {
-        let noise = (params.gyro_noise_rad_s > 0.0)
-            .then(|| Normal::new(0.0, params.gyro_noise_rad_s).ok())
-            .flatten();
+        let noise = (params.gyro_noise_rad_s > 0.0).then(|| Normal::new(0.0, params.gyro_noise_rad_s).ok()).flatten();
         Self { rng: ChaCha8Rng::seed_from_u64(params.seed), noise, params }
     }
 

@@ -68,8 +68,13 @@ impl Signal {
     /// # Errors
     /// [`SignalError::Invalid`] naming the field and the value.
     pub fn validate(&self, field: &str) -> Result<(), SignalError> {
-        let bad = |name: &str, value: String, reason| SignalError::Invalid { field: format!("{field}.{name}"), value, reason };
-        let finite = |name: &str, x: f64| if x.is_finite() { Ok(()) } else { Err(bad(name, x.to_string(), "must be finite")) };
+        let bad = |name: &str, value: String, reason| SignalError::Invalid {
+            field: format!("{field}.{name}"),
+            value,
+            reason,
+        };
+        let finite =
+            |name: &str, x: f64| if x.is_finite() { Ok(()) } else { Err(bad(name, x.to_string(), "must be finite")) };
         match self {
             Signal::Constant { value } => finite("value", *value),
             Signal::Sinusoid { amplitude, frequency_hz, phase_rad, offset } => {
@@ -84,11 +89,7 @@ impl Signal {
             }
             Signal::Steps { times_s, values } => {
                 if times_s.len() != values.len() {
-                    return Err(bad(
-                        "values",
-                        format!("{values:?}"),
-                        "must have as many entries as times_s",
-                    ));
+                    return Err(bad("values", format!("{values:?}"), "must have as many entries as times_s"));
                 }
                 for (i, t) in times_s.iter().enumerate() {
                     finite(&format!("times_s[{i}]"), *t)?;
@@ -157,10 +158,7 @@ impl BaseMotion {
     /// ω_B and ω̇_B at `t_s`.
     #[must_use]
     pub fn rate_and_acceleration(&self, t_s: f64) -> (Vector3<f64>, Vector3<f64>) {
-        (
-            Vector3::from_fn(|i, _| self.axes[i].value(t_s)),
-            Vector3::from_fn(|i, _| self.axes[i].derivative(t_s)),
-        )
+        (Vector3::from_fn(|i, _| self.axes[i].value(t_s)), Vector3::from_fn(|i, _| self.axes[i].derivative(t_s)))
     }
 
     /// Checks the three signals.

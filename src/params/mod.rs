@@ -78,7 +78,10 @@ impl ParamValue {
     pub fn is_array(&self) -> bool {
         matches!(
             self,
-            Self::BoolArray(_) | Self::IntegerArray(_) | Self::DoubleArray(_) | Self::StringArray(_)
+            Self::BoolArray(_)
+                | Self::IntegerArray(_)
+                | Self::DoubleArray(_)
+                | Self::StringArray(_)
         )
     }
 
@@ -372,7 +375,11 @@ pub fn require_finite(name: &str, x: f64) -> Result<(), ParamError> {
     if x.is_finite() {
         Ok(())
     } else {
-        Err(ParamError::invalid(name, ParamValue::Double(x), "must be finite"))
+        Err(ParamError::invalid(
+            name,
+            ParamValue::Double(x),
+            "must be finite",
+        ))
     }
 }
 
@@ -723,7 +730,10 @@ mod tests {
         let x = as_f64("fsmc.eta", &ParamValue::Double(f64::NAN)).unwrap();
         assert!(x.is_nan());
         let err = require_finite("fsmc.eta", x).unwrap_err();
-        assert_eq!(err.to_string(), "parameter 'fsmc.eta' = NaN: must be finite");
+        assert_eq!(
+            err.to_string(),
+            "parameter 'fsmc.eta' = NaN: must be finite"
+        );
     }
 
     #[test]
@@ -768,7 +778,10 @@ mod tests {
     #[test]
     fn type_names() {
         assert_eq!(ParamValue::Bool(true).type_name(), "bool");
-        assert_eq!(ParamValue::IntegerArray(vec![]).type_name(), "integer array");
+        assert_eq!(
+            ParamValue::IntegerArray(vec![]).type_name(),
+            "integer array"
+        );
         assert_eq!(ParamValue::StringArray(vec![]).type_name(), "string array");
     }
 
@@ -788,12 +801,17 @@ mod tests {
         let sub = set.with_prefix("plant");
         assert_eq!(sub.len(), 1);
         assert_eq!(sub.get("j_a"), Some(&ParamValue::Double(1.0)));
-        assert_eq!(sub.prefixed("plant").get("plant.j_a"), Some(&ParamValue::Double(1.0)));
+        assert_eq!(
+            sub.prefixed("plant").get("plant.j_a"),
+            Some(&ParamValue::Double(1.0))
+        );
     }
 
     #[test]
     fn merge_other_wins() {
-        let mut a: ParamSet = [("x".to_owned(), ParamValue::Integer(1))].into_iter().collect();
+        let mut a: ParamSet = [("x".to_owned(), ParamValue::Integer(1))]
+            .into_iter()
+            .collect();
         let b: ParamSet = [
             ("x".to_owned(), ParamValue::Integer(2)),
             ("y".to_owned(), ParamValue::Integer(3)),

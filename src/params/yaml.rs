@@ -182,7 +182,10 @@ impl MarkedEventReceiver for TreeBuilder {
         match ev {
             Event::Scalar(text, style, _, _) => self.push(YNode::Scalar {
                 text,
-                quoted: matches!(style, TScalarStyle::SingleQuoted | TScalarStyle::DoubleQuoted),
+                quoted: matches!(
+                    style,
+                    TScalarStyle::SingleQuoted | TScalarStyle::DoubleQuoted
+                ),
                 pos,
             }),
             Event::Alias(_) => self.push(YNode::Alias { pos }),
@@ -288,7 +291,7 @@ fn scalar_value(text: &str, quoted: bool) -> Result<ParamValue, String> {
     }
     if is_null_plain(text) {
         return Err(format!(
-            "has no value ({}); write a value, or quote it ('') for an empty string",
+            "no value ({}); write a value, or quote it ('') for an empty string",
             if text.is_empty() {
                 "empty".to_owned()
             } else {
@@ -316,19 +319,18 @@ fn scalar_value(text: &str, quoted: bool) -> Result<ParamValue, String> {
 
 /// Types a sequence: one scalar type → that array; integers and doubles →
 /// double array; anything else is an error.
-fn seq_value(items: &[YNode], seq_pos: Pos) -> Result<ParamValue, ValueError> {
+fn seq_value(items: &[YNode]) -> Result<ParamValue, ValueError> {
     let mut scalars = Vec::with_capacity(items.len());
     for item in items {
         match item {
             YNode::Scalar { text, quoted, pos } => {
-                let v = scalar_value(text, *quoted).map_err(|m| {
-                    ValueError::Value(format!("element at line {} {m}", pos.line))
-                })?;
+                let v = scalar_value(text, *quoted)
+                    .map_err(|m| ValueError::Value(format!("element at line {}: {m}", pos.line)))?;
                 scalars.push(v);
             }
             YNode::Seq { pos, .. } | YNode::Map { pos, .. } => {
                 return Err(ValueError::Layout(format!(
-                    "line {}: a sequence element is a {}; parameter arrays hold scalars only",
+                    "element at line {} is a {}; parameter arrays hold scalars only",
                     pos.line,
                     if matches!(item, YNode::Seq { .. }) {
                         "sequence"
@@ -339,17 +341,16 @@ fn seq_value(items: &[YNode], seq_pos: Pos) -> Result<ParamValue, ValueError> {
             }
             YNode::Alias { pos } => {
                 return Err(ValueError::Layout(format!(
-                    "line {}: YAML aliases are not supported (rcl rejects them too)",
+                    "element at line {}: YAML aliases are not supported (rcl rejects them too)",
                     pos.line
                 )));
             }
         }
     }
     if scalars.is_empty() {
-        return Err(ValueError::Value(format!(
-            "line {}: empty sequence []: its element type is unknown; give at least one element",
-            seq_pos.line
-        )));
+        return Err(ValueError::Value(
+            "empty sequence []: its element type is unknown; give at least one element".into(),
+        ));
     }
     let all = |f: fn(&ParamValue) -> bool| scalars.iter().all(f);
     let value = if all(|v| matches!(v, ParamValue::Bool(_))) {
@@ -398,19 +399,17 @@ fn seq_value(items: &[YNode], seq_pos: Pos) -> Result<ParamValue, ValueError> {
         let mut kinds: Vec<&str> = scalars.iter().map(ParamValue::type_name).collect();
         kinds.sort_unstable();
         kinds.dedup();
-        let shown = ParamValue::StringArray(
-            items
-                .iter()
-                .filter_map(|i| match i {
-                    YNode::Scalar { text, .. } => Some(text.clone()),
-                    _ => None,
-                })
-                .collect(),
-        );
+        let shown: Vec<&str> = items
+            .iter()
+            .filter_map(|i| match i {
+                YNode::Scalar { text, .. } => Some(text.as_str()),
+                _ => None,
+            })
+            .collect();
         return Err(ValueError::Value(format!(
-            "line {}: sequence {shown} mixes {} values; an array holds one type (quote \
-             every element for strings)",
-            seq_pos.line,
+            "sequence [{}] mixes {} values; an array holds one type (quote every element \
+             for strings)",
+            shown.join(", "),
             kinds.join(" and ")
         )));
     };
@@ -436,8 +435,8 @@ pub fn parse_param_literal(text: &str) -> Result<ParamValue, String> {
     match doc {
         YNode::Scalar {
             text: s, quoted, ..
-        } => scalar_value(&s, quoted).map_err(|m| format!("value {text:?} {m}")),
-        YNode::Seq { items, pos } => seq_value(&items, pos).map_err(|e| match e {
+        } => scalar_value(&s, quoted).map_err(|m| format!("value {text:?}: {m}")),
+        YNode::Seq { items, .. } => seq_value(&items).map_err(|e| match e {
             ValueError::Layout(m) | ValueError::Value(m) => format!("value {text:?}: {m}"),
         }),
         YNode::Map { .. } => Err(format!(
@@ -586,12 +585,8 @@ impl ParamsDocument {
                 ));
             }
             let node = ns.join("/");
-            validate_node_key(&node).map_err(|m| {
-                layout(
-                    path,
-                    format!("line {}: node name '{node}' {m}", pos.line),
-                )
-            })?;
+            validate_node_key(&node)
+                .map_err(|m| layout(path, format!("line {}: node name '{node}' {m}", pos.line)))?;
             let mut set = ParamSet::new();
             match value {
                 YNode::Map { entries, .. } => flatten(entries, "", &mut set, path)?,
@@ -727,12 +722,15 @@ fn flatten(
                 flatten(entries, &name, out, path)?;
                 continue;
             }
-            YNode::Scalar { text, quoted, pos } => {
-                scalar_value(&text, quoted).map_err(|m| value_err(format!("line {} {m}", pos.line)))?
-            }
-            YNode::Seq { items, pos } => seq_value(&items, pos).map_err(|e| match e {
-                ValueError::Value(m) => value_err(m),
-                ValueError::Layout(m) => layout(path, format!("parameter '{name}': {m}")),
+            // The key's line: an empty value's mark is already on the next line.
+            YNode::Scalar { text, quoted, .. } => scalar_value(&text, quoted)
+                .map_err(|m| value_err(format!("line {}: {m}", key_pos.line)))?,
+            YNode::Seq { items, .. } => seq_value(&items).map_err(|e| match e {
+                ValueError::Value(m) => value_err(format!("line {}: {m}", key_pos.line)),
+                ValueError::Layout(m) => layout(
+                    path,
+                    format!("line {}: parameter '{name}': {m}", key_pos.line),
+                ),
             })?,
             YNode::Alias { pos } => {
                 return Err(layout(
@@ -930,8 +928,8 @@ mod tests {
             p(),
         )
         .unwrap_or_default();
-        let later =
-            ParamsDocument::parse("/**:\n  ros__parameters: {x: 3, y: 4}\n", p()).unwrap_or_default();
+        let later = ParamsDocument::parse("/**:\n  ros__parameters: {x: 3, y: 4}\n", p())
+            .unwrap_or_default();
         doc.merge(later);
         let set = doc.for_node("/gimbal_controller");
         // As rcl: `/**` keeps its first position, so the node section still wins.
@@ -945,7 +943,10 @@ mod tests {
                     gimbal_sim:\n  ros__parameters: {b: 2}\n";
         assert_eq!(
             list_nodes_in_params_yaml(text, p()).ok(),
-            Some(vec!["gimbal_controller".to_owned(), "gimbal_sim".to_owned()])
+            Some(vec![
+                "gimbal_controller".to_owned(),
+                "gimbal_sim".to_owned()
+            ])
         );
     }
 
@@ -1005,14 +1006,20 @@ mod tests {
     #[test]
     fn empty_sequence_is_an_error_naming_the_key() {
         let e = err("n:\n  ros__parameters:\n    fsmc:\n      c: []\n");
-        assert!(e.contains("test.yaml") && e.contains("'fsmc.c'") && e.contains("empty"), "{e}");
+        assert!(
+            e.contains("test.yaml") && e.contains("'fsmc.c'") && e.contains("empty"),
+            "{e}"
+        );
         assert!(e.contains("line 4"), "{e}");
     }
 
     #[test]
     fn mixed_string_and_number_sequence_is_an_error() {
         let e = err("n:\n  ros__parameters:\n    joints: [a, 2]\n");
-        assert!(e.contains("'joints'") && e.contains("integer and string"), "{e}");
+        assert!(
+            e.contains("'joints'") && e.contains("integer and string"),
+            "{e}"
+        );
     }
 
     #[test]
@@ -1088,6 +1095,20 @@ mod tests {
     }
 
     #[test]
+    fn shipped_default_params_file_parses_for_both_nodes() {
+        let path = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/params/default.yaml"));
+        let doc = match ParamsDocument::load(path) {
+            Ok(doc) => doc,
+            Err(e) => panic!("{e}"),
+        };
+        let nodes = doc.node_names();
+        assert!(nodes.iter().any(|n| n == "gimbal_controller"), "{nodes:?}");
+        assert!(nodes.iter().any(|n| n == "gimbal_sim"), "{nodes:?}");
+        assert!(!doc.for_node("/gimbal_controller").is_empty());
+        assert!(!doc.for_node("/gimbal_sim").is_empty());
+    }
+
+    #[test]
     fn literal_parsing_matches_rcl() {
         assert_eq!(parse_param_literal("500"), Ok(ParamValue::Integer(500)));
         assert_eq!(parse_param_literal("0.5"), Ok(ParamValue::Double(0.5)));
@@ -1104,8 +1125,14 @@ mod tests {
             parse_param_literal("'500'"),
             Ok(ParamValue::String("500".into()))
         );
-        assert_eq!(parse_param_literal("fsmc"), Ok(ParamValue::String("fsmc".into())));
-        assert_eq!(parse_param_literal("''"), Ok(ParamValue::String(String::new())));
+        assert_eq!(
+            parse_param_literal("fsmc"),
+            Ok(ParamValue::String("fsmc".into()))
+        );
+        assert_eq!(
+            parse_param_literal("''"),
+            Ok(ParamValue::String(String::new()))
+        );
         assert_eq!(
             parse_param_literal("hello world"),
             Ok(ParamValue::String("hello world".into()))
