@@ -9,6 +9,7 @@ use gimbal_fsmc::control::{ControllerConfig, ControllerKind};
 use gimbal_fsmc::experiment::config::ExperimentConfig;
 use gimbal_fsmc::experiment::report::entries;
 use gimbal_fsmc::experiment::{Axis, Protocol, run_inprocess};
+use gimbal_fsmc::runtime::Scenario;
 
 fn default_config() -> ExperimentConfig {
     ExperimentConfig::default()
@@ -27,7 +28,7 @@ fn still_payload_peak_dps(kind: ControllerKind) -> (f64, f64) {
     // disturbance. Peak |ω_E| after the first second, and over all of it.
     let cfg = default_config();
     let protocol = Protocol {
-        command_amplitude_rad_s: 0.0,
+        scenario: Scenario { command_amplitude_rad_s: 0.0, ..cfg.protocol.scenario.clone() },
         duration_s: 5.0,
         axes: vec![Axis::Pitch],
         record: true,

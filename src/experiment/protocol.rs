@@ -4,11 +4,12 @@ use std::fmt;
 use std::str::FromStr;
 
 use super::metrics::{Accumulator, ExperimentResult, RunResult};
-use crate::control::{AnyController, ControlInput, Controller, ControllerConfig, Reference, axes};
-use crate::model::{
-    BaseMotion, Plant, PlantError, PlantParams, SensorParams, Sensors, Signal, Simulator, SimulatorError,
-};
-use crate::params::ParamError;
+use crate::control::{AnyController, ControllerConfig};
+use crate::model::{PlantError, PlantParams, SensorParams};
+use crate::params::{ParamError, Parameters};
+use crate::runtime::controller::{ControllerNodeParams, InputError, Trigger};
+use crate::runtime::sim::{Scenario, SimMode, SimNodeParams};
+use crate::runtime::{ControllerRuntime, SimRuntime};
 
 /// The frame that tracks the command in one experiment.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -90,9 +91,6 @@ pub enum ProtocolError {
     /// A plant or controller parameter is invalid.
     #[error(transparent)]
     Param(#[from] ParamError),
-    /// Simulator set-up failed.
-    #[error(transparent)]
-    Simulator(#[from] SimulatorError),
     /// The simulation diverged or got a bad torque.
     #[error("experiment {axis}: {source}")]
     Plant {
@@ -122,13 +120,11 @@ pub struct Protocol {
     pub control_rate_hz: f64,
     /// RK4 substeps per control period, ≥ 1. Default 10 (10 kHz physics).
     pub physics_substeps: u32,
-    /// Tracking command amplitude, rad/s. Default 10 °/s.
-    pub command_amplitude_rad_s: f64,
-    /// Tracking command frequency, Hz. Default 0.5.
-    pub command_frequency_hz: f64,
-    /// Base disturbance. Default the paper's 2π·cos(2πt) °/s on each axis.
-    pub base_motion: BaseMotion,
-    /// Gyro noise and encoder model.
+    /// Base disturbance and command profile (its `command_axis` and
+    /// `duration_s` are set per experiment). Default the paper's
+    /// 2π·cos(2πt) °/s on each base axis and a 10·sin(πt) °/s command.
+    pub scenario: Scenario,
+    /// Gyro noise and encoder model; the seed is varied per experiment.
     pub sensors: SensorParams,
     /// Window for the per-window tracking IAE, s. Default 10.
     pub window_s: f64,
@@ -144,9 +140,7 @@ impl Default for Protocol {
             duration_s: 10.0,
             control_rate_hz: 1000.0,
             physics_substeps: 10,
-            command_amplitude_rad_s: 10.0_f64.to_radians(),
-            command_frequency_hz: 0.5,
-            base_motion: BaseMotion::paper(),
+            scenario: Scenario::default(),
             sensors: SensorParams::default(),
             window_s: 10.0,
             axes: Axis::ALL.to_vec(),
@@ -159,7 +153,7 @@ impl Protocol {
     /// Checks every field.
     ///
     /// # Errors
-    /// [`ProtocolError::Invalid`] naming the field and value.
+    /// [`ProtocolError`] naming the field and value.
     pub fn validate(&self) -> Result<(), ProtocolError> {
         let pos = |field, x: f64| {
             if x.is_finite() && x > 0.0 {
@@ -171,42 +165,7 @@ impl Protocol {
         pos("duration_s", self.duration_s)?;
         pos("control_rate_hz", self.control_rate_hz)?;
         pos("window_s", self.window_s)?;
-        if self.physics_substeps == 0 {
-            return Err(ProtocolError::Invalid {
-                field: "physics_substeps",
-                value: "0".into(),
-                reason: "must be >= 1",
-            });
-        }
-        if !self.command_amplitude_rad_s.is_finite() {
-            return Err(ProtocolError::Invalid {
-                field: "command_amplitude_rad_s",
-                value: self.command_amplitude_rad_s.to_string(),
-                reason: "must be finite",
-            });
-        }
-        if !(self.command_frequency_hz.is_finite() && self.command_frequency_hz >= 0.0) {
-            return Err(ProtocolError::Invalid {
-                field: "command_frequency_hz",
-                value: self.command_frequency_hz.to_string(),
-                reason: "must be finite and >= 0",
-            });
-        }
-        let g = self.sensors.gyro_noise_rad_s;
-        if !(g.is_finite() && g >= 0.0) {
-            return Err(ProtocolError::Invalid {
-                field: "gyro_noise_rad_s",
-                value: g.to_string(),
-                reason: "must be finite and >= 0",
-            });
-        }
-        if let Err(e) = self.base_motion.validate("base_motion") {
-            return Err(ProtocolError::Invalid {
-                field: "base_motion",
-                value: e.to_string(),
-                reason: "invalid signal",
-            });
-        }
+        self.sim_params(&PlantParams::default(), Axis::Azimuth).validate()?;
         Ok(())
     }
 
@@ -222,29 +181,45 @@ impl Protocol {
         (self.duration_s * self.control_rate_hz).round() as u64
     }
 
-    /// The command profile of experiment `axis`, payload (x, y, z), as signals in rad/s.
+    /// Seed of experiment `axis`: the same noise for every controller on one
+    /// axis, a different sequence per axis.
     #[must_use]
-    pub fn command(&self, axis: Axis) -> [Signal; 3] {
-        let mut c = [Signal::ZERO, Signal::ZERO, Signal::ZERO];
-        c[axis.payload_index()] = Signal::sine(self.command_amplitude_rad_s, self.command_frequency_hz);
-        c
+    pub fn seed_for(&self, axis: Axis) -> i64 {
+        self.sensors.seed.wrapping_mul(3).wrapping_add(axis.payload_index() as u64) as i64
     }
 
-    /// Sensor parameters of experiment `axis`: the same noise sequence for
-    /// every controller on one axis, a different one per axis.
+    /// The simulator's parameters for experiment `axis` (lockstep, publishing
+    /// the command with every sample). The ROS transport sets exactly these
+    /// on `gimbal_sim`.
     #[must_use]
-    pub fn sensors_for(&self, axis: Axis) -> SensorParams {
-        SensorParams {
-            seed: self.sensors.seed.wrapping_mul(3).wrapping_add(axis.payload_index() as u64),
-            ..self.sensors.clone()
+    pub fn sim_params(&self, plant: &PlantParams, axis: Axis) -> SimNodeParams {
+        SimNodeParams {
+            plant: plant.clone(),
+            mode: SimMode::Lockstep,
+            rate_hz: self.control_rate_hz,
+            physics_substeps: self.physics_substeps,
+            gyro_noise_rad_s: self.sensors.gyro_noise_rad_s,
+            encoder_resolution_rad: self.sensors.encoder_resolution_rad,
+            seed: self.seed_for(axis),
+            scenario: Scenario { command_axis: Some(axis), duration_s: self.duration_s, ..self.scenario.clone() },
+            publish_setpoints: true,
+            autostart: false,
+            ..SimNodeParams::default()
         }
     }
-}
 
-/// Value of the command signals at `t_s`.
-#[must_use]
-pub fn command_at(command: &[Signal; 3], t_s: f64) -> [f64; 3] {
-    [command[0].value(t_s), command[1].value(t_s), command[2].value(t_s)]
+    /// The controller node's parameters for the protocol: sample trigger
+    /// with setpoint sync, so each step uses exactly its sample's command.
+    #[must_use]
+    pub fn controller_params(&self, config: &ControllerConfig) -> ControllerNodeParams {
+        ControllerNodeParams {
+            rate_hz: self.control_rate_hz,
+            trigger: Trigger::Sample,
+            setpoint_sync: true,
+            control: config.clone(),
+            ..ControllerNodeParams::default()
+        }
+    }
 }
 
 /// Runs the protocol in-process for one controller. `progress` is called
@@ -259,13 +234,9 @@ pub fn run_inprocess(
     progress: &mut dyn FnMut(Axis, f64),
 ) -> Result<RunResult, ProtocolError> {
     protocol.validate()?;
-    let plant = Plant::new(plant_params.clone()).map_err(|e| match e {
-        PlantError::Param(p) => ProtocolError::Param(p),
-        other => ProtocolError::Plant { axis: Axis::Azimuth, source: other },
-    })?;
     let mut experiments = Vec::with_capacity(protocol.axes.len());
     for &axis in &protocol.axes {
-        experiments.push(run_experiment(protocol, &plant, config, axis, progress)?);
+        experiments.push(run_experiment(protocol, plant_params, config, axis, progress)?);
     }
     Ok(RunResult {
         controller: config.kind,
@@ -275,43 +246,61 @@ pub fn run_inprocess(
     })
 }
 
-fn run_experiment(
-    protocol: &Protocol,
-    plant: &Plant,
-    config: &ControllerConfig,
-    axis: Axis,
-    progress: &mut dyn FnMut(Axis, f64),
-) -> Result<ExperimentResult, ProtocolError> {
-    let dt = protocol.period_s();
-    let mut sim = Simulator::new(plant.clone(), protocol.base_motion.clone(), dt, protocol.physics_substeps)?;
-    let mut sensors = Sensors::new(protocol.sensors_for(axis));
-    let mut ctrl = AnyController::new(config)?;
-    let command = protocol.command(axis);
-    let mut acc = Accumulator::new(axis, dt, protocol.window_s, protocol.record);
-    for k in 0..protocol.steps() {
-        let sample = sim.sample();
-        let t = sample.t_s;
-        let meas = sensors.measure(&sample);
-        let cmd = command_at(&command, t);
-        let input = ControlInput {
-            rate_rad_s: axes::payload_to_joint(meas.gyro_rad_s),
-            reference: Reference { rate_rad_s: axes::payload_to_joint(cmd), angle_rad: None },
-            freeze_adaptation: false,
-        };
-        let report =
-            ctrl.step(&input, dt).map_err(|e| ProtocolError::Control { axis, t_s: t, message: e.to_string() })?;
-        acc.push(t, cmd, sample.payload_rate_rad_s, report.effort_nm, report.saturated.iter().any(|&s| s));
-        sim.advance(report.effort_nm).map_err(|source| ProtocolError::Plant { axis, source })?;
-        if k % 1000 == 999 {
-            progress(axis, sim.time_s());
-        }
-    }
-    let (f, sigma) = match &ctrl {
+/// Final (f row-major, σ) of a controller; zeros for PI.
+#[must_use]
+pub fn final_gains(c: &AnyController) -> ([f64; 9], [f64; 3]) {
+    match c {
         AnyController::Fsmc(c) => {
             let f = c.f();
             ([f[0][0], f[0][1], f[0][2], f[1][0], f[1][1], f[1][2], f[2][0], f[2][1], f[2][2]], c.sigma())
         }
         AnyController::Pi(_) => ([0.0; 9], [0.0; 3]),
-    };
+    }
+}
+
+/// The two node runtimes wired back to back, message for message as the
+/// nodes exchange them in lockstep: per sample the simulator's setpoint,
+/// joint state and IMU go to the controller, its effort comes back.
+fn run_experiment(
+    protocol: &Protocol,
+    plant: &PlantParams,
+    config: &ControllerConfig,
+    axis: Axis,
+    progress: &mut dyn FnMut(Axis, f64),
+) -> Result<ExperimentResult, ProtocolError> {
+    let mut sim = SimRuntime::new(protocol.sim_params(plant, axis))?;
+    let cparams = protocol.controller_params(config);
+    let joints = cparams.joints.clone();
+    let mut ctl = ControllerRuntime::new(cparams)?;
+    let mut acc = Accumulator::new(axis, protocol.period_s(), protocol.window_s, protocol.record);
+    let mut k = 0u64;
+    while !sim.done() {
+        let s = *sim.sample();
+        let t = s.truth.t_s;
+        let cmd = s.command_rad_s.unwrap_or([0.0; 3]);
+        let bad = |e: InputError| ProtocolError::Control { axis, t_s: t, message: e.to_string() };
+        ctl.on_rate_setpoint(s.stamp_ns, cmd).map_err(bad)?;
+        ctl.on_joint_state(
+            s.stamp_ns,
+            &joints,
+            &s.measurement.joint_position_rad,
+            &s.measurement.joint_velocity_rad_s,
+            s.stamp_ns,
+        )
+        .map_err(bad)?;
+        ctl.on_imu(s.stamp_ns, s.measurement.gyro_rad_s, s.stamp_ns).map_err(bad)?;
+        let out = ctl.step_sample().ok_or_else(|| ProtocolError::Control {
+            axis,
+            t_s: t,
+            message: "the controller did not step on a complete sample".into(),
+        })?;
+        acc.push(t, cmd, s.truth.payload_rate_rad_s, out.effort_nm, out.report.saturated.iter().any(|&x| x));
+        sim.advance(out.effort_nm).map_err(|source| ProtocolError::Plant { axis, source })?;
+        k += 1;
+        if k % 1000 == 0 {
+            progress(axis, sim.sample().truth.t_s);
+        }
+    }
+    let (f, sigma) = final_gains(ctl.controller());
     Ok(acc.finish(f, sigma))
 }

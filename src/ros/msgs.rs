@@ -46,9 +46,13 @@ pub trait RosMessage: Message + Clone + 'static {
 
 /// A ROS 2 service type: request and response messages and the ROS name.
 pub trait RosService {
+    /// Request message.
     type Request: Message + Clone + 'static;
+    /// Response message.
     type Response: Message + 'static;
+    /// ROS package, e.g. `"std_srvs"`.
     const PACKAGE: &'static str;
+    /// Service name within the package, e.g. `"SetBool"`.
     const NAME: &'static str;
     /// `(name, type)` of the request fields, as [`RosMessage::FIELDS`].
     const REQUEST_FIELDS: &'static [(&'static str, &'static str)];
@@ -80,14 +84,18 @@ macro_rules! ros_message {
 /// in `0..1_000_000_000`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
 pub struct Time {
+    /// Seconds (of the clock's epoch).
     pub sec: i32,
+    /// Nanoseconds within the second, `0..1e9`.
     pub nanosec: u32,
 }
 ros_message!(Time, "builtin_interfaces", "Time", [("sec", "int32"), ("nanosec", "uint32")]);
 
 impl Time {
+    /// Time zero.
     pub const ZERO: Time = Time { sec: 0, nanosec: 0 };
 
+    /// From the two wire fields.
     pub const fn new(sec: i32, nanosec: u32) -> Self {
         Time { sec, nanosec }
     }
@@ -106,14 +114,17 @@ impl Time {
         }
     }
 
+    /// Nanoseconds since the epoch.
     pub fn to_nanos(&self) -> i64 {
         self.sec as i64 * 1_000_000_000 + self.nanosec as i64
     }
 
+    /// From seconds (rounded to the nanosecond).
     pub fn from_secs_f64(secs: f64) -> Self {
         Self::from_nanos((secs * 1e9).round() as i64)
     }
 
+    /// As seconds.
     pub fn as_secs_f64(&self) -> f64 {
         self.sec as f64 + self.nanosec as f64 * 1e-9
     }
@@ -149,48 +160,59 @@ impl From<Time> for ros2_client::builtin_interfaces::Time {
 /// `std_msgs/msg/Header`.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Header {
+    /// Time of the data (acquisition time for sensors).
     pub stamp: Time,
+    /// Coordinate frame of the data.
     pub frame_id: String,
 }
-ros_message!(Header, "std_msgs", "Header", [
-    ("stamp", "builtin_interfaces/Time"),
-    ("frame_id", "string"),
-]);
+ros_message!(Header, "std_msgs", "Header", [("stamp", "builtin_interfaces/Time"), ("frame_id", "string"),]);
 
 /// `std_msgs/msg/MultiArrayDimension`.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct MultiArrayDimension {
+    /// Name of the dimension.
     pub label: String,
+    /// Size of the dimension, in elements.
     pub size: u32,
+    /// Stride of the dimension, in elements.
     pub stride: u32,
 }
-ros_message!(MultiArrayDimension, "std_msgs", "MultiArrayDimension", [
-    ("label", "string"),
-    ("size", "uint32"),
-    ("stride", "uint32"),
-]);
+ros_message!(
+    MultiArrayDimension,
+    "std_msgs",
+    "MultiArrayDimension",
+    [("label", "string"), ("size", "uint32"), ("stride", "uint32"),]
+);
 
 /// `std_msgs/msg/MultiArrayLayout`.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct MultiArrayLayout {
+    /// Dimensions, outermost first (may be empty for a flat vector).
     pub dim: Vec<MultiArrayDimension>,
+    /// Padding elements at the front of `data`.
     pub data_offset: u32,
 }
-ros_message!(MultiArrayLayout, "std_msgs", "MultiArrayLayout", [
-    ("dim", "std_msgs/MultiArrayDimension[]"),
-    ("data_offset", "uint32"),
-]);
+ros_message!(
+    MultiArrayLayout,
+    "std_msgs",
+    "MultiArrayLayout",
+    [("dim", "std_msgs/MultiArrayDimension[]"), ("data_offset", "uint32"),]
+);
 
 /// `std_msgs/msg/Float64MultiArray`.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Float64MultiArray {
+    /// Layout of `data`.
     pub layout: MultiArrayLayout,
+    /// The values.
     pub data: Vec<f64>,
 }
-ros_message!(Float64MultiArray, "std_msgs", "Float64MultiArray", [
-    ("layout", "std_msgs/MultiArrayLayout"),
-    ("data", "float64[]"),
-]);
+ros_message!(
+    Float64MultiArray,
+    "std_msgs",
+    "Float64MultiArray",
+    [("layout", "std_msgs/MultiArrayLayout"), ("data", "float64[]"),]
+);
 
 impl Float64MultiArray {
     /// A flat vector with an empty layout (what ros2_control's
@@ -206,17 +228,17 @@ impl Float64MultiArray {
 /// `geometry_msgs/msg/Vector3`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Vector3 {
+    /// x component.
     pub x: f64,
+    /// y component.
     pub y: f64,
+    /// z component.
     pub z: f64,
 }
-ros_message!(Vector3, "geometry_msgs", "Vector3", [
-    ("x", "float64"),
-    ("y", "float64"),
-    ("z", "float64"),
-]);
+ros_message!(Vector3, "geometry_msgs", "Vector3", [("x", "float64"), ("y", "float64"), ("z", "float64"),]);
 
 impl Vector3 {
+    /// From components.
     pub const fn new(x: f64, y: f64, z: f64) -> Self {
         Vector3 { x, y, z }
     }
@@ -226,17 +248,21 @@ impl Vector3 {
 /// `.msg` default values say.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Quaternion {
+    /// x component.
     pub x: f64,
+    /// y component.
     pub y: f64,
+    /// z component.
     pub z: f64,
+    /// w (scalar) component.
     pub w: f64,
 }
-ros_message!(Quaternion, "geometry_msgs", "Quaternion", [
-    ("x", "float64"),
-    ("y", "float64"),
-    ("z", "float64"),
-    ("w", "float64"),
-]);
+ros_message!(
+    Quaternion,
+    "geometry_msgs",
+    "Quaternion",
+    [("x", "float64"), ("y", "float64"), ("z", "float64"), ("w", "float64"),]
+);
 
 impl Default for Quaternion {
     fn default() -> Self {
@@ -247,13 +273,17 @@ impl Default for Quaternion {
 /// `geometry_msgs/msg/Vector3Stamped`.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Vector3Stamped {
+    /// Stamp and frame of `vector`.
     pub header: Header,
+    /// The vector.
     pub vector: Vector3,
 }
-ros_message!(Vector3Stamped, "geometry_msgs", "Vector3Stamped", [
-    ("header", "std_msgs/Header"),
-    ("vector", "geometry_msgs/Vector3"),
-]);
+ros_message!(
+    Vector3Stamped,
+    "geometry_msgs",
+    "Vector3Stamped",
+    [("header", "std_msgs/Header"), ("vector", "geometry_msgs/Vector3"),]
+);
 
 // ---------------------------------------------------------------------------
 // sensor_msgs
@@ -262,40 +292,62 @@ ros_message!(Vector3Stamped, "geometry_msgs", "Vector3Stamped", [
 /// "not provided" (ROS convention), all zeros means "unknown".
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Imu {
+    /// Acquisition stamp and sensor frame.
     pub header: Header,
+    /// Orientation estimate (identity if not provided).
     pub orientation: Quaternion,
+    /// Row-major 3x3 about x, y, z; `[0] = -1` means no orientation.
     pub orientation_covariance: [f64; 9],
+    /// Angular velocity, rad/s, in the sensor frame.
     pub angular_velocity: Vector3,
+    /// Row-major 3x3 about x, y, z.
     pub angular_velocity_covariance: [f64; 9],
+    /// Linear acceleration, m/s^2.
     pub linear_acceleration: Vector3,
+    /// Row-major 3x3 about x, y, z.
     pub linear_acceleration_covariance: [f64; 9],
 }
-ros_message!(Imu, "sensor_msgs", "Imu", [
-    ("header", "std_msgs/Header"),
-    ("orientation", "geometry_msgs/Quaternion"),
-    ("orientation_covariance", "float64[9]"),
-    ("angular_velocity", "geometry_msgs/Vector3"),
-    ("angular_velocity_covariance", "float64[9]"),
-    ("linear_acceleration", "geometry_msgs/Vector3"),
-    ("linear_acceleration_covariance", "float64[9]"),
-]);
+ros_message!(
+    Imu,
+    "sensor_msgs",
+    "Imu",
+    [
+        ("header", "std_msgs/Header"),
+        ("orientation", "geometry_msgs/Quaternion"),
+        ("orientation_covariance", "float64[9]"),
+        ("angular_velocity", "geometry_msgs/Vector3"),
+        ("angular_velocity_covariance", "float64[9]"),
+        ("linear_acceleration", "geometry_msgs/Vector3"),
+        ("linear_acceleration_covariance", "float64[9]"),
+    ]
+);
 
 /// `sensor_msgs/msg/JointState`. Arrays are either empty or as long as `name`.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct JointState {
+    /// Stamp of the sample.
     pub header: Header,
+    /// Joint names.
     pub name: Vec<String>,
+    /// Positions, rad (empty or one per name).
     pub position: Vec<f64>,
+    /// Velocities, rad/s (empty or one per name).
     pub velocity: Vec<f64>,
+    /// Efforts, N·m (empty or one per name).
     pub effort: Vec<f64>,
 }
-ros_message!(JointState, "sensor_msgs", "JointState", [
-    ("header", "std_msgs/Header"),
-    ("name", "string[]"),
-    ("position", "float64[]"),
-    ("velocity", "float64[]"),
-    ("effort", "float64[]"),
-]);
+ros_message!(
+    JointState,
+    "sensor_msgs",
+    "JointState",
+    [
+        ("header", "std_msgs/Header"),
+        ("name", "string[]"),
+        ("position", "float64[]"),
+        ("velocity", "float64[]"),
+        ("effort", "float64[]"),
+    ]
+);
 
 // ---------------------------------------------------------------------------
 // diagnostic_msgs
@@ -303,12 +355,15 @@ ros_message!(JointState, "sensor_msgs", "JointState", [
 /// `diagnostic_msgs/msg/KeyValue`.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct KeyValue {
+    /// What the value is.
     pub key: String,
+    /// The value, as text.
     pub value: String,
 }
 ros_message!(KeyValue, "diagnostic_msgs", "KeyValue", [("key", "string"), ("value", "string")]);
 
 impl KeyValue {
+    /// A key with a value formatted by `ToString`.
     pub fn new(key: impl Into<String>, value: impl ToString) -> Self {
         KeyValue { key: key.into(), value: value.to_string() }
     }
@@ -318,37 +373,55 @@ impl KeyValue {
 /// constants [`DiagnosticStatus::OK`], `WARN`, `ERROR`, `STALE`.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct DiagnosticStatus {
+    /// One of `OK`, `WARN`, `ERROR`, `STALE`.
     pub level: u8,
+    /// Component name.
     pub name: String,
+    /// Short description of the status.
     pub message: String,
+    /// Hardware identifier.
     pub hardware_id: String,
+    /// Key values describing the status.
     pub values: Vec<KeyValue>,
 }
-ros_message!(DiagnosticStatus, "diagnostic_msgs", "DiagnosticStatus", [
-    ("level", "byte"),
-    ("name", "string"),
-    ("message", "string"),
-    ("hardware_id", "string"),
-    ("values", "diagnostic_msgs/KeyValue[]"),
-]);
+ros_message!(
+    DiagnosticStatus,
+    "diagnostic_msgs",
+    "DiagnosticStatus",
+    [
+        ("level", "byte"),
+        ("name", "string"),
+        ("message", "string"),
+        ("hardware_id", "string"),
+        ("values", "diagnostic_msgs/KeyValue[]"),
+    ]
+);
 
 impl DiagnosticStatus {
+    /// Level: all is well.
     pub const OK: u8 = 0;
+    /// Level: degraded.
     pub const WARN: u8 = 1;
+    /// Level: failed.
     pub const ERROR: u8 = 2;
+    /// Level: no recent data.
     pub const STALE: u8 = 3;
 }
 
 /// `diagnostic_msgs/msg/DiagnosticArray` (published on `/diagnostics`).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct DiagnosticArray {
+    /// Stamp of the report.
     pub header: Header,
+    /// One status per component.
     pub status: Vec<DiagnosticStatus>,
 }
-ros_message!(DiagnosticArray, "diagnostic_msgs", "DiagnosticArray", [
-    ("header", "std_msgs/Header"),
-    ("status", "diagnostic_msgs/DiagnosticStatus[]"),
-]);
+ros_message!(
+    DiagnosticArray,
+    "diagnostic_msgs",
+    "DiagnosticArray",
+    [("header", "std_msgs/Header"), ("status", "diagnostic_msgs/DiagnosticStatus[]"),]
+);
 
 // ---------------------------------------------------------------------------
 // rosgraph_msgs
@@ -358,6 +431,7 @@ ros_message!(DiagnosticArray, "diagnostic_msgs", "DiagnosticArray", [
 /// `builtin_interfaces/Time`, a different DDS type name.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Clock {
+    /// The current simulated time.
     pub clock: Time,
 }
 ros_message!(Clock, "rosgraph_msgs", "Clock", [("clock", "builtin_interfaces/Time")]);
@@ -368,6 +442,7 @@ ros_message!(Clock, "rosgraph_msgs", "Clock", [("clock", "builtin_interfaces/Tim
 /// `std_srvs/srv/SetBool` request.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct SetBoolRequest {
+    /// The requested state (e.g. enable).
     pub data: bool,
 }
 impl Message for SetBoolRequest {}
@@ -375,7 +450,9 @@ impl Message for SetBoolRequest {}
 /// `std_srvs/srv/SetBool` response.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct SetBoolResponse {
+    /// Whether the request was carried out.
     pub success: bool,
+    /// Informational, e.g. the error.
     pub message: String,
 }
 impl Message for SetBoolResponse {}
@@ -388,14 +465,14 @@ impl RosService for SetBool {
     const PACKAGE: &'static str = "std_srvs";
     const NAME: &'static str = "SetBool";
     const REQUEST_FIELDS: &'static [(&'static str, &'static str)] = &[("data", "bool")];
-    const RESPONSE_FIELDS: &'static [(&'static str, &'static str)] =
-        &[("success", "bool"), ("message", "string")];
+    const RESPONSE_FIELDS: &'static [(&'static str, &'static str)] = &[("success", "bool"), ("message", "string")];
 }
 
 /// `std_srvs/srv/Trigger` request: empty in the `.srv`, but rosidl gives
 /// every empty structure one `uint8` member, which is on the wire (1 byte).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct TriggerRequest {
+    /// rosidl's placeholder member of an empty structure; always 0.
     pub structure_needs_at_least_one_member: u8,
 }
 impl Message for TriggerRequest {}
@@ -403,7 +480,9 @@ impl Message for TriggerRequest {}
 /// `std_srvs/srv/Trigger` response.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct TriggerResponse {
+    /// Whether the trigger succeeded.
     pub success: bool,
+    /// Informational, e.g. the error.
     pub message: String,
 }
 impl Message for TriggerResponse {}
@@ -415,10 +494,8 @@ impl RosService for Trigger {
     type Response = TriggerResponse;
     const PACKAGE: &'static str = "std_srvs";
     const NAME: &'static str = "Trigger";
-    const REQUEST_FIELDS: &'static [(&'static str, &'static str)] =
-        &[("structure_needs_at_least_one_member", "uint8")];
-    const RESPONSE_FIELDS: &'static [(&'static str, &'static str)] =
-        &[("success", "bool"), ("message", "string")];
+    const REQUEST_FIELDS: &'static [(&'static str, &'static str)] = &[("structure_needs_at_least_one_member", "uint8")];
+    const RESPONSE_FIELDS: &'static [(&'static str, &'static str)] = &[("success", "bool"), ("message", "string")];
 }
 
 // ---------------------------------------------------------------------------
@@ -430,55 +507,83 @@ impl RosService for Trigger {
 /// j: fuzzy output u_f_j).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct ControllerState {
+    /// Stamp of the sensor sample used.
     pub header: Header,
+    /// `"fsmc"` or `"pi"`.
     pub controller: String,
+    /// Whether the controller outputs effort.
     pub enabled: bool,
+    /// Joint order of the arrays below.
     pub joint_names: Vec<String>,
+    /// Integrated rate error ψ − ψ_d, rad.
     pub e: [f64; 3],
+    /// Rate error ω − ω_d, rad/s.
     pub e_dot: [f64; 3],
+    /// Sliding surface, rad/s.
     pub s: [f64; 3],
+    /// Adaptive gain σ.
     pub sigma: [f64; 3],
+    /// Adaptive coupling matrix f, 3x3 row-major (row: s_i, column: u_f_j).
     pub f: [f64; 9],
+    /// Fuzzy outputs.
     pub u_f: [f64; 3],
+    /// Equivalent/ordinary control part, N·m.
     pub u_o: [f64; 3],
+    /// Coupling compensation, N·m.
     pub u_c: [f64; 3],
+    /// PI integrator, rad (zero under fsmc).
     pub pi_integral: [f64; 3],
+    /// Effort before the limit, N·m.
     pub effort_unsaturated: [f64; 3],
+    /// Effort as published, N·m.
     pub effort: [f64; 3],
+    /// Whether each effort hit its limit.
     pub saturated: [bool; 3],
+    /// Whether adaptation is frozen.
     pub adaptation_frozen: bool,
+    /// Last measured control period, s.
     pub loop_period_s: f64,
+    /// Median control period, s.
     pub loop_period_p50_s: f64,
+    /// 99th percentile control period, s.
     pub loop_period_p99_s: f64,
+    /// Longest control period, s.
     pub loop_period_max_s: f64,
+    /// Control steps that missed their deadline.
     pub deadline_misses: u64,
+    /// Input messages rejected (bad size, NaN, stale).
     pub rejected_inputs: u64,
 }
-ros_message!(ControllerState, "gimbal_fsmc", "ControllerState", [
-    ("header", "std_msgs/Header"),
-    ("controller", "string"),
-    ("enabled", "bool"),
-    ("joint_names", "string[]"),
-    ("e", "float64[3]"),
-    ("e_dot", "float64[3]"),
-    ("s", "float64[3]"),
-    ("sigma", "float64[3]"),
-    ("f", "float64[9]"),
-    ("u_f", "float64[3]"),
-    ("u_o", "float64[3]"),
-    ("u_c", "float64[3]"),
-    ("pi_integral", "float64[3]"),
-    ("effort_unsaturated", "float64[3]"),
-    ("effort", "float64[3]"),
-    ("saturated", "bool[3]"),
-    ("adaptation_frozen", "bool"),
-    ("loop_period_s", "float64"),
-    ("loop_period_p50_s", "float64"),
-    ("loop_period_p99_s", "float64"),
-    ("loop_period_max_s", "float64"),
-    ("deadline_misses", "uint64"),
-    ("rejected_inputs", "uint64"),
-]);
+ros_message!(
+    ControllerState,
+    "gimbal_fsmc",
+    "ControllerState",
+    [
+        ("header", "std_msgs/Header"),
+        ("controller", "string"),
+        ("enabled", "bool"),
+        ("joint_names", "string[]"),
+        ("e", "float64[3]"),
+        ("e_dot", "float64[3]"),
+        ("s", "float64[3]"),
+        ("sigma", "float64[3]"),
+        ("f", "float64[9]"),
+        ("u_f", "float64[3]"),
+        ("u_o", "float64[3]"),
+        ("u_c", "float64[3]"),
+        ("pi_integral", "float64[3]"),
+        ("effort_unsaturated", "float64[3]"),
+        ("effort", "float64[3]"),
+        ("saturated", "bool[3]"),
+        ("adaptation_frozen", "bool"),
+        ("loop_period_s", "float64"),
+        ("loop_period_p50_s", "float64"),
+        ("loop_period_p99_s", "float64"),
+        ("loop_period_max_s", "float64"),
+        ("deadline_misses", "uint64"),
+        ("rejected_inputs", "uint64"),
+    ]
+);
 
 #[cfg(test)]
 mod tests {

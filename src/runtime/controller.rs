@@ -1,0 +1,905 @@
+//! What `gimbal_controller` does, without ROS: input validation and
+//! bookkeeping, the reference, staleness, enable/reset, and the step.
+
+use std::fmt;
+use std::str::FromStr;
+
+use crate::control::{AnyController, ControlInput, Controller, ControllerConfig, Reference, StepReport, axes};
+use crate::params::{self, ParamDescriptor, ParamError, ParamValue, Parameters};
+
+use super::s_to_ns;
+
+/// When the controller steps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Trigger {
+    /// On its own fixed-rate timer at `rate_hz`, with the latest samples
+    /// (real time; the default).
+    Timer,
+    /// Once per new IMU sample, when that sample is complete (lockstep:
+    /// deterministic, the simulator owns time).
+    Sample,
+}
+
+impl Trigger {
+    /// Parameter spelling.
+    #[must_use]
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Trigger::Timer => "timer",
+            Trigger::Sample => "sample",
+        }
+    }
+}
+
+impl fmt::Display for Trigger {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl FromStr for Trigger {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "timer" => Ok(Trigger::Timer),
+            "sample" => Ok(Trigger::Sample),
+            o => Err(format!("unknown trigger '{o}' (valid: timer, sample)")),
+        }
+    }
+}
+
+/// Reliability of a group of topics.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Reliability {
+    /// Best effort (what SensorDataQoS publishers offer).
+    BestEffort,
+    /// Reliable.
+    Reliable,
+}
+
+impl Reliability {
+    /// Parameter spelling.
+    #[must_use]
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Reliability::BestEffort => "best_effort",
+            Reliability::Reliable => "reliable",
+        }
+    }
+}
+
+impl FromStr for Reliability {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "best_effort" => Ok(Reliability::BestEffort),
+            "reliable" => Ok(Reliability::Reliable),
+            o => Err(format!("unknown reliability '{o}' (valid: best_effort, reliable)")),
+        }
+    }
+}
+
+/// QoS of one group of topics (KEEP_LAST `depth`, volatile durability).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TopicQos {
+    /// Reliability.
+    pub reliability: Reliability,
+    /// History depth, ≥ 1.
+    pub depth: i64,
+}
+
+/// All `gimbal_controller` parameters. Arrays of three are in `joints` order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ControllerNodeParams {
+    /// Control rate, Hz, in (0, 20000]. `rate_hz`, default 1000. Read-only at run time.
+    pub rate_hz: f64,
+    /// Names of the azimuth, roll and pitch joints, in that order. `joints`. Read-only.
+    pub joints: [String; 3],
+    /// No IMU sample for this long → zero effort, adaptation frozen, STALE, s, > 0. `imu_timeout_s`, default 0.05.
+    pub imu_timeout_s: f64,
+    /// When to step. `trigger`, default `timer`. Read-only.
+    pub trigger: Trigger,
+    /// With `trigger: sample`: a sample is complete only once a setpoint
+    /// stamped at or after it has arrived, and the one used is the latest
+    /// stamped at or before it. `setpoint_sync`, default false.
+    pub setpoint_sync: bool,
+    /// With `trigger: sample`: a sample is complete only once the joint
+    /// state with the same stamp has arrived. `joint_state_sync`, default false.
+    pub joint_state_sync: bool,
+    /// Rate of `~/sliding_surface` and `~/sigma`, Hz, > 0. `debug_rate_hz`, default 50.
+    pub debug_rate_hz: f64,
+    /// Gyro readings beyond this magnitude are rejected, rad/s, > 0. `limits.max_gyro_rate_rad_s`, default 35 (2000 °/s).
+    pub max_gyro_rate_rad_s: f64,
+    /// Rate setpoints beyond this are rejected, rad/s, > 0. `limits.max_setpoint_rate_rad_s`, default 3.
+    pub max_setpoint_rate_rad_s: f64,
+    /// Angle setpoints beyond this are rejected, rad, > 0. `limits.max_setpoint_angle_rad`, default π.
+    pub max_setpoint_angle_rad: f64,
+    /// QoS of `imu` and `joint_states`. `qos.sensor.reliability` (default best_effort), `qos.sensor.depth` (5). Read-only.
+    pub sensor_qos: TopicQos,
+    /// QoS of setpoints and of everything published. `qos.command.reliability` (reliable), `qos.command.depth` (10). Read-only.
+    pub command_qos: TopicQos,
+    /// Controller choice and gains.
+    pub control: ControllerConfig,
+}
+
+impl Default for ControllerNodeParams {
+    fn default() -> Self {
+        Self {
+            rate_hz: 1000.0,
+            joints: ["azimuth_joint".into(), "roll_joint".into(), "pitch_joint".into()],
+            imu_timeout_s: 0.05,
+            trigger: Trigger::Timer,
+            setpoint_sync: false,
+            joint_state_sync: false,
+            debug_rate_hz: 50.0,
+            max_gyro_rate_rad_s: 35.0,
+            max_setpoint_rate_rad_s: 3.0,
+            max_setpoint_angle_rad: std::f64::consts::PI,
+            sensor_qos: TopicQos { reliability: Reliability::BestEffort, depth: 5 },
+            command_qos: TopicQos { reliability: Reliability::Reliable, depth: 10 },
+            control: ControllerConfig::default(),
+        }
+    }
+}
+
+const READ_ONLY: [&str; 7] = [
+    "rate_hz",
+    "joints",
+    "trigger",
+    "qos.sensor.reliability",
+    "qos.sensor.depth",
+    "qos.command.reliability",
+    "qos.command.depth",
+];
+
+impl ControllerNodeParams {
+    /// Whether `name` can only be set at start-up (file or `-p`).
+    #[must_use]
+    pub fn is_read_only(name: &str) -> bool {
+        READ_ONLY.contains(&name)
+    }
+
+    /// Control period, s.
+    #[must_use]
+    pub fn period_s(&self) -> f64 {
+        1.0 / self.rate_hz
+    }
+}
+
+impl Parameters for ControllerNodeParams {
+    fn describe(&self) -> Vec<ParamDescriptor> {
+        let d = |name: &str, value: ParamValue, description: &str| ParamDescriptor {
+            name: name.to_owned(),
+            value,
+            description: description.to_owned(),
+            read_only: Self::is_read_only(name),
+        };
+        let mut v = vec![
+            d("rate_hz", ParamValue::Double(self.rate_hz), "control rate, Hz, (0, 20000]"),
+            d(
+                "joints",
+                ParamValue::StringArray(self.joints.to_vec()),
+                "names of the azimuth, roll and pitch joints, in that order",
+            ),
+            d("imu_timeout_s", ParamValue::Double(self.imu_timeout_s), "IMU staleness timeout, s, > 0"),
+            d("trigger", ParamValue::String(self.trigger.as_str().into()), "step on: timer | sample"),
+            d(
+                "setpoint_sync",
+                ParamValue::Bool(self.setpoint_sync),
+                "sample trigger: wait for the setpoint of each sample",
+            ),
+            d(
+                "joint_state_sync",
+                ParamValue::Bool(self.joint_state_sync),
+                "sample trigger: wait for the joint state of each sample",
+            ),
+            d(
+                "debug_rate_hz",
+                ParamValue::Double(self.debug_rate_hz),
+                "rate of ~/sliding_surface and ~/sigma, Hz, > 0",
+            ),
+            d(
+                "limits.max_gyro_rate_rad_s",
+                ParamValue::Double(self.max_gyro_rate_rad_s),
+                "reject gyro readings beyond this, rad/s",
+            ),
+            d(
+                "limits.max_setpoint_rate_rad_s",
+                ParamValue::Double(self.max_setpoint_rate_rad_s),
+                "reject rate setpoints beyond this, rad/s",
+            ),
+            d(
+                "limits.max_setpoint_angle_rad",
+                ParamValue::Double(self.max_setpoint_angle_rad),
+                "reject angle setpoints beyond this, rad",
+            ),
+            d(
+                "qos.sensor.reliability",
+                ParamValue::String(self.sensor_qos.reliability.as_str().into()),
+                "imu, joint_states: best_effort | reliable",
+            ),
+            d("qos.sensor.depth", ParamValue::Integer(self.sensor_qos.depth), "imu, joint_states: history depth, >= 1"),
+            d(
+                "qos.command.reliability",
+                ParamValue::String(self.command_qos.reliability.as_str().into()),
+                "setpoints and published topics: best_effort | reliable",
+            ),
+            d(
+                "qos.command.depth",
+                ParamValue::Integer(self.command_qos.depth),
+                "setpoints and published topics: history depth, >= 1",
+            ),
+        ];
+        v.extend(self.control.describe());
+        v
+    }
+
+    fn set_one(&mut self, name: &str, value: &ParamValue) -> Result<(), ParamError> {
+        let parse = |name: &str, value: &ParamValue| -> Result<Reliability, ParamError> {
+            let s = params::as_string(name, value)?;
+            s.parse().map_err(|r: String| ParamError::invalid(name, &s, r))
+        };
+        match name {
+            "rate_hz" => self.rate_hz = params::as_f64(name, value)?,
+            "joints" => {
+                let v = params::as_string_array(name, value)?;
+                self.joints = <[String; 3]>::try_from(v.clone()).map_err(|_| ParamError::WrongLength {
+                    name: name.into(),
+                    expected: 3,
+                    got: v.len(),
+                })?;
+            }
+            "imu_timeout_s" => self.imu_timeout_s = params::as_f64(name, value)?,
+            "trigger" => {
+                let s = params::as_string(name, value)?;
+                self.trigger = s.parse().map_err(|r: String| ParamError::invalid(name, &s, r))?;
+            }
+            "setpoint_sync" => self.setpoint_sync = params::as_bool(name, value)?,
+            "joint_state_sync" => self.joint_state_sync = params::as_bool(name, value)?,
+            "debug_rate_hz" => self.debug_rate_hz = params::as_f64(name, value)?,
+            "limits.max_gyro_rate_rad_s" => self.max_gyro_rate_rad_s = params::as_f64(name, value)?,
+            "limits.max_setpoint_rate_rad_s" => self.max_setpoint_rate_rad_s = params::as_f64(name, value)?,
+            "limits.max_setpoint_angle_rad" => self.max_setpoint_angle_rad = params::as_f64(name, value)?,
+            "qos.sensor.reliability" => self.sensor_qos.reliability = parse(name, value)?,
+            "qos.sensor.depth" => self.sensor_qos.depth = params::as_i64(name, value)?,
+            "qos.command.reliability" => self.command_qos.reliability = parse(name, value)?,
+            "qos.command.depth" => self.command_qos.depth = params::as_i64(name, value)?,
+            _ => return self.control.set_one(name, value),
+        }
+        Ok(())
+    }
+
+    fn validate(&self) -> Result<(), ParamError> {
+        params::require_positive("rate_hz", self.rate_hz)?;
+        if self.rate_hz > 20_000.0 {
+            return Err(ParamError::invalid("rate_hz", self.rate_hz, "must be <= 20000"));
+        }
+        for (i, j) in self.joints.iter().enumerate() {
+            if j.is_empty() {
+                return Err(ParamError::invalid(&format!("joints[{i}]"), "\"\"", "must not be empty"));
+            }
+            if self.joints[..i].contains(j) {
+                return Err(ParamError::invalid(&format!("joints[{i}]"), j, "duplicate joint name"));
+            }
+        }
+        params::require_positive("imu_timeout_s", self.imu_timeout_s)?;
+        params::require_positive("debug_rate_hz", self.debug_rate_hz)?;
+        params::require_positive("limits.max_gyro_rate_rad_s", self.max_gyro_rate_rad_s)?;
+        params::require_positive("limits.max_setpoint_rate_rad_s", self.max_setpoint_rate_rad_s)?;
+        params::require_positive("limits.max_setpoint_angle_rad", self.max_setpoint_angle_rad)?;
+        for (name, q) in [("qos.sensor.depth", self.sensor_qos), ("qos.command.depth", self.command_qos)] {
+            if !(1..=10_000).contains(&q.depth) {
+                return Err(ParamError::invalid(name, q.depth, "must be in 1..=10000"));
+            }
+        }
+        self.control.validate()
+    }
+}
+
+/// A rejected input message. The previous good input stays in use.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum InputError {
+    /// A field is not finite.
+    #[error("{topic}: {field} = {value} is not finite")]
+    NonFinite {
+        /// The topic.
+        topic: &'static str,
+        /// Which field.
+        field: String,
+        /// The value.
+        value: f64,
+    },
+    /// A field is beyond its configured limit.
+    #[error("{topic}: {field} = {value} exceeds the limit {limit} (parameter {parameter})")]
+    OutOfRange {
+        /// The topic.
+        topic: &'static str,
+        /// Which field.
+        field: String,
+        /// The value.
+        value: f64,
+        /// The limit.
+        limit: f64,
+        /// The parameter that sets it.
+        parameter: &'static str,
+    },
+    /// A joint of `joints` is missing from a JointState.
+    #[error("joint_states: joint '{joint}' missing (names = {names:?})")]
+    MissingJoint {
+        /// Which joint.
+        joint: String,
+        /// The names received.
+        names: Vec<String>,
+    },
+    /// A JointState array has the wrong length.
+    #[error("joint_states: {field} has {got} entries for {names} names")]
+    Length {
+        /// Which array.
+        field: &'static str,
+        /// Its length.
+        got: usize,
+        /// Number of names.
+        names: usize,
+    },
+    /// A stamp went backwards.
+    #[error("{topic}: stamp {stamp_ns} ns is older than the previous {previous_ns} ns")]
+    OutOfOrder {
+        /// The topic.
+        topic: &'static str,
+        /// The stamp.
+        stamp_ns: i64,
+        /// The previous stamp.
+        previous_ns: i64,
+    },
+}
+
+/// Counters of what happened, for `/diagnostics`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Counters {
+    /// Steps computed.
+    pub steps: u64,
+    /// Steps with some joint saturated.
+    pub saturated_steps: u64,
+    /// Steps with zero effort because the IMU was stale.
+    pub stale_steps: u64,
+    /// IMU messages rejected.
+    pub imu_rejected: u64,
+    /// Joint states rejected.
+    pub joint_states_rejected: u64,
+    /// Setpoints rejected.
+    pub setpoints_rejected: u64,
+}
+
+impl Counters {
+    /// All rejected inputs.
+    #[must_use]
+    pub fn rejected(&self) -> u64 {
+        self.imu_rejected + self.joint_states_rejected + self.setpoints_rejected
+    }
+}
+
+/// The state a step ran in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Status {
+    /// Controlling.
+    Running,
+    /// Disabled through `~/enable`: zero effort, adaptation frozen.
+    Disabled,
+    /// No IMU yet, or it is older than `imu_timeout_s`: zero effort, adaptation frozen.
+    Stale,
+}
+
+/// One step's result.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepOutput {
+    /// Stamp of the IMU sample the effort was computed from, ns (the step
+    /// time itself when there is none).
+    pub stamp_ns: i64,
+    /// Effort to publish, joint order, N·m (zero unless running).
+    pub effort_nm: [f64; 3],
+    /// What the controller did (default when not running).
+    pub report: StepReport,
+    /// The state the step ran in.
+    pub status: Status,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Stamped<T> {
+    stamp_ns: i64,
+    received_ns: i64,
+    value: T,
+}
+
+const SETPOINT_QUEUE: usize = 16;
+
+/// The controller node's logic.
+#[derive(Debug, Clone)]
+pub struct ControllerRuntime {
+    params: ControllerNodeParams,
+    controller: AnyController,
+    enabled: bool,
+    imu: Option<Stamped<[f64; 3]>>,
+    joints: Option<Stamped<([f64; 3], [f64; 3])>>,
+    /// Setpoints not yet in force, oldest first (sample trigger with sync).
+    pending: [(i64, Reference); SETPOINT_QUEUE],
+    pending_len: usize,
+    newest_setpoint_ns: Option<i64>,
+    reference: Reference,
+    last_sample_ns: Option<i64>,
+    counters: Counters,
+    status: Status,
+}
+
+impl ControllerRuntime {
+    /// Builds the runtime.
+    ///
+    /// # Errors
+    /// [`ParamError`] if `params` do not validate.
+    pub fn new(params: ControllerNodeParams) -> Result<Self, ParamError> {
+        params.validate()?;
+        Ok(Self {
+            controller: AnyController::new(&params.control)?,
+            params,
+            enabled: true,
+            imu: None,
+            joints: None,
+            pending: [(0, Reference::default()); SETPOINT_QUEUE],
+            pending_len: 0,
+            newest_setpoint_ns: None,
+            reference: Reference::default(),
+            last_sample_ns: None,
+            counters: Counters::default(),
+            status: Status::Stale,
+        })
+    }
+
+    /// The parameters in force.
+    #[must_use]
+    pub fn params(&self) -> &ControllerNodeParams {
+        &self.params
+    }
+
+    /// The counters.
+    #[must_use]
+    pub fn counters(&self) -> &Counters {
+        &self.counters
+    }
+
+    /// The controller (for its adaptive gains).
+    #[must_use]
+    pub fn controller(&self) -> &AnyController {
+        &self.controller
+    }
+
+    /// Whether `~/enable` is on.
+    #[must_use]
+    pub fn enabled(&self) -> bool {
+        self.enabled
+    }
+
+    /// The status of the last step.
+    #[must_use]
+    pub fn status(&self) -> Status {
+        self.status
+    }
+
+    /// Stamp of the last IMU sample accepted, ns.
+    #[must_use]
+    pub fn last_imu_stamp_ns(&self) -> Option<i64> {
+        self.imu.map(|s| s.stamp_ns)
+    }
+
+    /// Age of the last IMU sample at `now_ns` by its arrival time, s.
+    #[must_use]
+    pub fn imu_age_s(&self, now_ns: i64) -> Option<f64> {
+        self.imu.map(|s| super::ns_to_s(now_ns - s.received_ns))
+    }
+
+    /// New parameters, applied live: gains retune bumplessly; a change of
+    /// controller kind starts the new controller from its initial state.
+    /// Read-only parameters must be unchanged (the ROS layer refuses those).
+    ///
+    /// # Errors
+    /// [`ParamError`] if `params` do not validate; nothing changes then.
+    pub fn retune(&mut self, params: ControllerNodeParams) -> Result<(), ParamError> {
+        params.validate()?;
+        if params.control.kind == self.controller.kind() {
+            self.controller.retune(&params.control);
+        } else {
+            self.controller = AnyController::new(&params.control)?;
+        }
+        self.params = params;
+        Ok(())
+    }
+
+    /// `~/enable`: off means zero effort and frozen adaptation.
+    pub fn set_enabled(&mut self, on: bool) {
+        self.enabled = on;
+    }
+
+    /// `~/reset`: adaptive gains and integrators back to their initial values.
+    pub fn reset(&mut self) {
+        self.controller.reset();
+    }
+
+    /// An IMU message: stamp and `angular_velocity` (x, y, z), rad/s.
+    ///
+    /// # Errors
+    /// [`InputError`] if a rate is non-finite or beyond
+    /// `limits.max_gyro_rate_rad_s`, or the stamp went backwards.
+    pub fn on_imu(&mut self, stamp_ns: i64, rate_xyz: [f64; 3], now_ns: i64) -> Result<(), InputError> {
+        let r = self.check_imu(stamp_ns, rate_xyz);
+        if r.is_err() {
+            self.counters.imu_rejected += 1;
+            return r;
+        }
+        self.imu = Some(Stamped { stamp_ns, received_ns: now_ns, value: axes::payload_to_joint(rate_xyz) });
+        Ok(())
+    }
+
+    fn check_imu(&self, stamp_ns: i64, rate_xyz: [f64; 3]) -> Result<(), InputError> {
+        for (i, (x, axis)) in rate_xyz.iter().zip(["x", "y", "z"]).enumerate() {
+            let _ = i;
+            if !x.is_finite() {
+                return Err(InputError::NonFinite {
+                    topic: "imu",
+                    field: format!("angular_velocity.{axis}"),
+                    value: *x,
+                });
+            }
+            if x.abs() > self.params.max_gyro_rate_rad_s {
+                return Err(InputError::OutOfRange {
+                    topic: "imu",
+                    field: format!("angular_velocity.{axis}"),
+                    value: *x,
+                    limit: self.params.max_gyro_rate_rad_s,
+                    parameter: "limits.max_gyro_rate_rad_s",
+                });
+            }
+        }
+        if let Some(prev) = self.imu {
+            if stamp_ns < prev.stamp_ns {
+                return Err(InputError::OutOfOrder { topic: "imu", stamp_ns, previous_ns: prev.stamp_ns });
+            }
+        }
+        Ok(())
+    }
+
+    /// A JointState message, matched by name against `joints` (extra names ignored).
+    ///
+    /// # Errors
+    /// [`InputError`] for a missing joint, arrays of the wrong length
+    /// (`velocity` may be empty), or non-finite values.
+    pub fn on_joint_state(
+        &mut self,
+        stamp_ns: i64,
+        names: &[String],
+        position: &[f64],
+        velocity: &[f64],
+        now_ns: i64,
+    ) -> Result<(), InputError> {
+        match self.check_joint_state(names, position, velocity) {
+            Ok((pos, vel)) => {
+                self.joints = Some(Stamped { stamp_ns, received_ns: now_ns, value: (pos, vel) });
+                Ok(())
+            }
+            Err(e) => {
+                self.counters.joint_states_rejected += 1;
+                Err(e)
+            }
+        }
+    }
+
+    fn check_joint_state(
+        &self,
+        names: &[String],
+        position: &[f64],
+        velocity: &[f64],
+    ) -> Result<([f64; 3], [f64; 3]), InputError> {
+        if position.len() != names.len() {
+            return Err(InputError::Length { field: "position", got: position.len(), names: names.len() });
+        }
+        if !velocity.is_empty() && velocity.len() != names.len() {
+            return Err(InputError::Length { field: "velocity", got: velocity.len(), names: names.len() });
+        }
+        let mut pos = [0.0; 3];
+        let mut vel = [0.0; 3];
+        for (k, joint) in self.params.joints.iter().enumerate() {
+            let Some(i) = names.iter().position(|n| n == joint) else {
+                return Err(InputError::MissingJoint { joint: joint.clone(), names: names.to_vec() });
+            };
+            pos[k] = position[i];
+            vel[k] = velocity.get(i).copied().unwrap_or(0.0);
+            for (field, x) in [("position", pos[k]), ("velocity", vel[k])] {
+                if !x.is_finite() {
+                    return Err(InputError::NonFinite {
+                        topic: "joint_states",
+                        field: format!("{field}[{i}] ({joint})"),
+                        value: x,
+                    });
+                }
+            }
+        }
+        Ok((pos, vel))
+    }
+
+    /// Joint angles and rates (joint order) of the last accepted JointState.
+    #[must_use]
+    pub fn joint_state(&self) -> Option<([f64; 3], [f64; 3])> {
+        self.joints.map(|j| j.value)
+    }
+
+    /// A rate setpoint (x, y, z), rad/s: rate tracking from its stamp on.
+    ///
+    /// # Errors
+    /// [`InputError`] if non-finite or beyond `limits.max_setpoint_rate_rad_s`.
+    pub fn on_rate_setpoint(&mut self, stamp_ns: i64, rate_xyz: [f64; 3]) -> Result<(), InputError> {
+        let lim = self.params.max_setpoint_rate_rad_s;
+        let r = check_vector("setpoint/rate", rate_xyz, lim, "limits.max_setpoint_rate_rad_s");
+        self.accept_setpoint(r, stamp_ns, Reference { rate_rad_s: axes::payload_to_joint(rate_xyz), angle_rad: None })
+    }
+
+    /// An angle setpoint ψ_d (x, y, z), rad, relative to the attitude at
+    /// start or reset: angle tracking from its stamp on, zero feed-forward rate.
+    ///
+    /// # Errors
+    /// [`InputError`] if non-finite or beyond `limits.max_setpoint_angle_rad`.
+    pub fn on_angle_setpoint(&mut self, stamp_ns: i64, angle_xyz: [f64; 3]) -> Result<(), InputError> {
+        let lim = self.params.max_setpoint_angle_rad;
+        let r = check_vector("setpoint/angle", angle_xyz, lim, "limits.max_setpoint_angle_rad");
+        self.accept_setpoint(
+            r,
+            stamp_ns,
+            Reference { rate_rad_s: [0.0; 3], angle_rad: Some(axes::payload_to_joint(angle_xyz)) },
+        )
+    }
+
+    fn accept_setpoint(
+        &mut self,
+        check: Result<(), InputError>,
+        stamp_ns: i64,
+        r: Reference,
+    ) -> Result<(), InputError> {
+        check.map_err(|e| {
+            self.counters.setpoints_rejected += 1;
+            e
+        })?;
+        if let Some(prev) = self.newest_setpoint_ns {
+            if stamp_ns < prev {
+                self.counters.setpoints_rejected += 1;
+                return Err(InputError::OutOfOrder { topic: "setpoint", stamp_ns, previous_ns: prev });
+            }
+        }
+        self.newest_setpoint_ns = Some(stamp_ns);
+        if self.params.trigger == Trigger::Sample && self.params.setpoint_sync {
+            if self.pending_len == SETPOINT_QUEUE {
+                // Far ahead of the samples: keep the newest, fold the oldest in.
+                self.reference = self.pending[0].1;
+                self.pending.copy_within(1.., 0);
+                self.pending_len -= 1;
+            }
+            self.pending[self.pending_len] = (stamp_ns, r);
+            self.pending_len += 1;
+        } else {
+            self.reference = r;
+        }
+        Ok(())
+    }
+
+    /// Brings in force every pending setpoint stamped at or before `t_ns`.
+    fn apply_setpoints_up_to(&mut self, t_ns: i64) {
+        let n = self.pending[..self.pending_len].iter().take_while(|(s, _)| *s <= t_ns).count();
+        if n > 0 {
+            self.reference = self.pending[n - 1].1;
+            self.pending.copy_within(n..self.pending_len, 0);
+            self.pending_len -= n;
+        }
+    }
+
+    fn run(&mut self, stamp_ns: i64, fresh: bool) -> StepOutput {
+        let dt = self.params.period_s();
+        let status = if !fresh {
+            Status::Stale
+        } else if !self.enabled {
+            Status::Disabled
+        } else {
+            Status::Running
+        };
+        self.status = status;
+        let out = match (status, self.imu) {
+            (Status::Running, Some(imu)) => {
+                let input = ControlInput { rate_rad_s: imu.value, reference: self.reference, freeze_adaptation: false };
+                match self.controller.step(&input, dt) {
+                    Ok(report) => StepOutput { stamp_ns, effort_nm: report.effort_nm, report, status },
+                    // Inputs are validated on arrival, so this is unreachable
+                    // in practice; zero effort is the safe answer anyway.
+                    Err(_) => StepOutput { stamp_ns, effort_nm: [0.0; 3], report: StepReport::default(), status },
+                }
+            }
+            _ => {
+                self.counters.stale_steps += u64::from(status == Status::Stale);
+                let report = StepReport { adaptation_frozen: true, ..StepReport::default() };
+                StepOutput { stamp_ns, effort_nm: self.controller.safe_effort(), report, status }
+            }
+        };
+        self.counters.steps += 1;
+        self.counters.saturated_steps += u64::from(out.report.saturated.iter().any(|&s| s));
+        out
+    }
+
+    /// Timer trigger: one step at `now_ns` with the latest samples. Zero
+    /// effort and frozen adaptation when the IMU is missing or older than
+    /// `imu_timeout_s` (by arrival time), or when disabled.
+    pub fn step_timer(&mut self, now_ns: i64) -> StepOutput {
+        let timeout_ns = s_to_ns(self.params.imu_timeout_s);
+        let fresh = self.imu.is_some_and(|s| now_ns - s.received_ns <= timeout_ns);
+        let stamp = self.imu.map_or(now_ns, |s| s.stamp_ns);
+        self.apply_setpoints_up_to(i64::MAX);
+        self.run(stamp, fresh)
+    }
+
+    /// Sample trigger: steps once for the newest IMU sample if it has not
+    /// been used yet and is complete (setpoint / joint state of its stamp
+    /// arrived when `setpoint_sync` / `joint_state_sync` ask for it).
+    /// Returns `None` when there is nothing to do yet.
+    pub fn step_sample(&mut self) -> Option<StepOutput> {
+        let imu = self.imu?;
+        if self.last_sample_ns.is_some_and(|t| imu.stamp_ns <= t) {
+            return None;
+        }
+        if self.params.setpoint_sync && !self.newest_setpoint_ns.is_some_and(|t| t >= imu.stamp_ns) {
+            return None;
+        }
+        if self.params.joint_state_sync && !self.joints.is_some_and(|j| j.stamp_ns == imu.stamp_ns) {
+            return None;
+        }
+        self.apply_setpoints_up_to(imu.stamp_ns);
+        self.last_sample_ns = Some(imu.stamp_ns);
+        Some(self.run(imu.stamp_ns, true))
+    }
+
+    /// Stamp of the last sample `step_sample` used, ns.
+    #[must_use]
+    pub fn last_sample_ns(&self) -> Option<i64> {
+        self.last_sample_ns
+    }
+}
+
+fn check_vector(topic: &'static str, v: [f64; 3], limit: f64, parameter: &'static str) -> Result<(), InputError> {
+    for (x, axis) in v.iter().zip(["x", "y", "z"]) {
+        if !x.is_finite() {
+            return Err(InputError::NonFinite { topic, field: format!("vector.{axis}"), value: *x });
+        }
+        if x.abs() > limit {
+            return Err(InputError::OutOfRange { topic, field: format!("vector.{axis}"), value: *x, limit, parameter });
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MS: i64 = 1_000_000;
+
+    fn runtime(trigger: Trigger, sync: bool) -> ControllerRuntime {
+        ControllerRuntime::new(ControllerNodeParams { trigger, setpoint_sync: sync, ..ControllerNodeParams::default() })
+            .unwrap()
+    }
+
+    #[test]
+    fn no_imu_means_stale_and_zero_effort() {
+        let mut r = runtime(Trigger::Timer, false);
+        let out = r.step_timer(0);
+        assert_eq!((out.status, out.effort_nm), (Status::Stale, [0.0; 3]));
+    }
+
+    #[test]
+    fn imu_older_than_the_timeout_gives_zero_effort() {
+        let mut r = runtime(Trigger::Timer, false);
+        r.on_imu(0, [0.1, 0.0, 0.0], 0).unwrap();
+        assert_eq!(r.step_timer(10 * MS).status, Status::Running);
+        let out = r.step_timer(61 * MS);
+        assert_eq!((out.status, out.effort_nm), (Status::Stale, [0.0; 3]));
+        assert_eq!(r.counters().stale_steps, 1);
+    }
+
+    #[test]
+    fn gyro_axes_map_to_their_joints() {
+        let mut r = runtime(Trigger::Timer, false);
+        // A positive roll rate (x) must produce a restoring torque on the roll joint only.
+        r.on_imu(0, [0.05, 0.0, 0.0], 0).unwrap();
+        let out = r.step_timer(0);
+        assert!(out.effort_nm[1] < 0.0 && out.effort_nm[0] == 0.0 && out.effort_nm[2] == 0.0, "{:?}", out.effort_nm);
+    }
+
+    #[test]
+    fn disabled_gives_zero_effort() {
+        let mut r = runtime(Trigger::Timer, false);
+        r.on_imu(0, [0.05, 0.0, 0.0], 0).unwrap();
+        r.set_enabled(false);
+        let out = r.step_timer(0);
+        assert_eq!((out.status, out.effort_nm), (Status::Disabled, [0.0; 3]));
+    }
+
+    #[test]
+    fn bad_imu_is_rejected_counted_and_the_last_good_one_kept() {
+        let mut r = runtime(Trigger::Timer, false);
+        r.on_imu(0, [0.01, 0.0, 0.0], 0).unwrap();
+        assert!(r.on_imu(MS, [f64::NAN, 0.0, 0.0], MS).is_err());
+        let e = r.on_imu(MS, [0.0, 100.0, 0.0], MS).unwrap_err().to_string();
+        assert!(e.contains("angular_velocity.y") && e.contains("limits.max_gyro_rate_rad_s"), "{e}");
+        assert_eq!(r.counters().imu_rejected, 2);
+        assert_eq!(r.last_imu_stamp_ns(), Some(0));
+    }
+
+    #[test]
+    fn imu_stamp_going_backwards_is_rejected() {
+        let mut r = runtime(Trigger::Timer, false);
+        r.on_imu(5 * MS, [0.0; 3], 0).unwrap();
+        assert!(matches!(r.on_imu(4 * MS, [0.0; 3], 0), Err(InputError::OutOfOrder { .. })));
+    }
+
+    #[test]
+    fn joint_states_are_matched_by_name() {
+        let mut r = runtime(Trigger::Timer, false);
+        let names: Vec<String> = ["extra", "pitch_joint", "azimuth_joint", "roll_joint"].map(String::from).to_vec();
+        r.on_joint_state(0, &names, &[9.0, 3.0, 1.0, 2.0], &[], 0).unwrap();
+        assert_eq!(r.joint_state(), Some(([1.0, 2.0, 3.0], [0.0; 3])));
+        let short: Vec<String> = ["azimuth_joint", "roll_joint"].map(String::from).to_vec();
+        assert!(matches!(r.on_joint_state(0, &short, &[0.0, 0.0], &[], 0), Err(InputError::MissingJoint { .. })));
+        assert!(matches!(r.on_joint_state(0, &names, &[0.0; 3], &[], 0), Err(InputError::Length { .. })));
+        assert_eq!(r.counters().joint_states_rejected, 2);
+    }
+
+    #[test]
+    fn sample_trigger_steps_once_per_sample() {
+        let mut r = runtime(Trigger::Sample, false);
+        assert!(r.step_sample().is_none());
+        r.on_imu(MS, [0.0; 3], 0).unwrap();
+        assert_eq!(r.step_sample().map(|o| o.stamp_ns), Some(MS));
+        assert!(r.step_sample().is_none(), "a duplicate sample is not stepped twice");
+        r.on_imu(MS, [0.0; 3], 0).unwrap();
+        assert!(r.step_sample().is_none());
+    }
+
+    #[test]
+    fn setpoint_sync_waits_for_the_setpoint_of_the_sample() {
+        let mut r = runtime(Trigger::Sample, true);
+        r.on_imu(MS, [0.0; 3], 0).unwrap();
+        assert!(r.step_sample().is_none(), "no setpoint for this sample yet");
+        r.on_rate_setpoint(0, [0.0, 0.1, 0.0]).unwrap();
+        assert!(r.step_sample().is_none(), "setpoint is older than the sample");
+        r.on_rate_setpoint(2 * MS, [0.0, 0.3, 0.0]).unwrap();
+        let out = r.step_sample().unwrap();
+        // The setpoint in force is the one stamped at 0 (≤ sample), not the 2 ms one.
+        assert!((out.report.e_dot[2] + 0.1).abs() < 1e-15, "{:?}", out.report.e_dot);
+    }
+
+    #[test]
+    fn out_of_range_setpoint_is_refused_naming_the_parameter() {
+        let mut r = runtime(Trigger::Timer, false);
+        let e = r.on_angle_setpoint(0, [0.0, 0.0, 4.0]).unwrap_err().to_string();
+        assert!(e.contains("limits.max_setpoint_angle_rad"), "{e}");
+        assert_eq!(r.counters().setpoints_rejected, 1);
+    }
+
+    #[test]
+    fn retune_with_invalid_params_changes_nothing() {
+        let mut r = runtime(Trigger::Timer, false);
+        let mut p = r.params().clone();
+        p.control.fsmc.c[0] = -1.0;
+        assert!(r.retune(p).is_err());
+        assert_eq!(r.params().control.fsmc.c[0], 10.0);
+    }
+
+    #[test]
+    fn params_reject_duplicate_joints_and_bad_rates() {
+        let mut p = ControllerNodeParams::default();
+        p.joints[2] = "roll_joint".into();
+        assert!(p.validate().unwrap_err().to_string().contains("joints[2]"));
+        let p = ControllerNodeParams { rate_hz: 0.0, ..ControllerNodeParams::default() };
+        assert!(p.validate().unwrap_err().to_string().contains("rate_hz"));
+    }
+}

@@ -1,0 +1,546 @@
+//! What `gimbal_sim` does, without ROS: the plant on its moving base, the
+//! sensors, the scenario (base motion and, for experiments, the command
+//! profile), advanced one period at a time.
+
+use std::fmt;
+use std::str::FromStr;
+
+use crate::experiment::Axis;
+use crate::model::{
+    BaseMotion, Plant, PlantParams, SensorParams, Sensors, Signal, Simulator, sensors::Measurement, sim::Sample,
+};
+use crate::params::{self, ParamDescriptor, ParamError, ParamValue, Parameters};
+
+use super::s_to_ns;
+
+/// How the simulator keeps time.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SimMode {
+    /// Owns `/clock`; advances one period only when the effort computed
+    /// from the current sample has arrived.
+    Lockstep,
+    /// Wall-clock physics; applies the latest effort received.
+    Realtime,
+}
+
+impl SimMode {
+    /// Parameter spelling.
+    #[must_use]
+    pub fn as_str(self) -> &'static str {
+        match self {
+            SimMode::Lockstep => "lockstep",
+            SimMode::Realtime => "realtime",
+        }
+    }
+}
+
+impl fmt::Display for SimMode {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl FromStr for SimMode {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "lockstep" => Ok(SimMode::Lockstep),
+            "realtime" => Ok(SimMode::Realtime),
+            o => Err(format!("unknown mode '{o}' (valid: lockstep, realtime)")),
+        }
+    }
+}
+
+/// The base motion and command profile.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scenario {
+    /// Per base axis (x, y, z): a + b·sin(2π f t + φ) with amplitude
+    /// `base_amplitude_rad_s`, frequency `base_frequency_hz`, phase
+    /// `base_phase_rad`, offset `base_offset_rad_s`. Default the paper's
+    /// 2π·cos(2πt) °/s on every axis.
+    pub base_amplitude_rad_s: [f64; 3],
+    /// Base sinusoid frequencies, Hz, ≥ 0.
+    pub base_frequency_hz: [f64; 3],
+    /// Base sinusoid phases, rad (π/2 = cosine).
+    pub base_phase_rad: [f64; 3],
+    /// Base rate offsets, rad/s.
+    pub base_offset_rad_s: [f64; 3],
+    /// Which frame tracks the experiment command, or none (publish no setpoint).
+    pub command_axis: Option<Axis>,
+    /// Command amplitude, rad/s. Default 10 °/s.
+    pub command_amplitude_rad_s: f64,
+    /// Command frequency, Hz. Default 0.5.
+    pub command_frequency_hz: f64,
+    /// Length of a run, s; 0 = run until stopped.
+    pub duration_s: f64,
+}
+
+impl Default for Scenario {
+    fn default() -> Self {
+        Self {
+            base_amplitude_rad_s: [std::f64::consts::TAU.to_radians(); 3],
+            base_frequency_hz: [1.0; 3],
+            base_phase_rad: [std::f64::consts::FRAC_PI_2; 3],
+            base_offset_rad_s: [0.0; 3],
+            command_axis: None,
+            command_amplitude_rad_s: 10.0_f64.to_radians(),
+            command_frequency_hz: 0.5,
+            duration_s: 0.0,
+        }
+    }
+}
+
+impl Scenario {
+    /// The base motion signals.
+    #[must_use]
+    pub fn base_motion(&self) -> BaseMotion {
+        BaseMotion {
+            axes: std::array::from_fn(|i| Signal::Sinusoid {
+                amplitude: self.base_amplitude_rad_s[i],
+                frequency_hz: self.base_frequency_hz[i],
+                phase_rad: self.base_phase_rad[i],
+                offset: self.base_offset_rad_s[i],
+            }),
+        }
+    }
+
+    /// The command profile (payload x, y, z), if any.
+    #[must_use]
+    pub fn command(&self) -> Option<[Signal; 3]> {
+        self.command_axis.map(|axis| {
+            let mut c = [Signal::ZERO, Signal::ZERO, Signal::ZERO];
+            c[axis.payload_index()] = Signal::sine(self.command_amplitude_rad_s, self.command_frequency_hz);
+            c
+        })
+    }
+}
+
+/// All `gimbal_sim` parameters.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimNodeParams {
+    /// The plant (`plant.*`).
+    pub plant: PlantParams,
+    /// Lockstep or real time. `mode`, default `lockstep`. Read-only.
+    pub mode: SimMode,
+    /// Sample (and control) period as a rate, Hz, > 0: one lockstep step, and
+    /// the IMU and joint-state rate in real time. `rate_hz`, default 1000.
+    pub rate_hz: f64,
+    /// RK4 substeps per period, ≥ 1. `physics_substeps`, default 10.
+    pub physics_substeps: u32,
+    /// Names of the azimuth, roll and pitch joints. `joints`.
+    pub joints: [String; 3],
+    /// Gyro white noise RMS, rad/s, ≥ 0. `sensors.gyro_noise_rad_s`, default 0.
+    pub gyro_noise_rad_s: f64,
+    /// Encoder resolution, rad, ≥ 0. `sensors.encoder_resolution_rad`, default 360/2^19 °.
+    pub encoder_resolution_rad: f64,
+    /// Noise seed. `sensors.seed`, default 0.
+    pub seed: i64,
+    /// The scenario (`scenario.*`).
+    pub scenario: Scenario,
+    /// Lockstep: publish the scenario's command on `setpoint/rate` with each sample. `publish_setpoints`, default true.
+    pub publish_setpoints: bool,
+    /// Lockstep: start running at launch; otherwise wait for `~/run`. `autostart`, default true.
+    pub autostart: bool,
+    /// Lockstep: give up on a sample whose effort has not come back after this long (wall), s, > 0. `effort_timeout_s`, default 5.
+    pub effort_timeout_s: f64,
+    /// Lockstep: publish the current sample again after this long without its effort (lost best-effort packets, late joiners), s, > 0. `resend_period_s`, default 0.05.
+    pub resend_period_s: f64,
+    /// Real time: apply zero torque when no effort arrived for this long, s, > 0. `effort_stale_s`, default 0.1.
+    pub effort_stale_s: f64,
+}
+
+impl Default for SimNodeParams {
+    fn default() -> Self {
+        Self {
+            plant: PlantParams::default(),
+            mode: SimMode::Lockstep,
+            rate_hz: 1000.0,
+            physics_substeps: 10,
+            joints: ["azimuth_joint".into(), "roll_joint".into(), "pitch_joint".into()],
+            gyro_noise_rad_s: 0.0,
+            encoder_resolution_rad: SensorParams::default().encoder_resolution_rad,
+            seed: 0,
+            scenario: Scenario::default(),
+            publish_setpoints: true,
+            autostart: true,
+            effort_timeout_s: 5.0,
+            resend_period_s: 0.05,
+            effort_stale_s: 0.1,
+        }
+    }
+}
+
+const SIM_READ_ONLY: [&str; 2] = ["mode", "joints"];
+
+impl SimNodeParams {
+    /// Whether `name` can only be set at start-up.
+    #[must_use]
+    pub fn is_read_only(name: &str) -> bool {
+        SIM_READ_ONLY.contains(&name)
+    }
+
+    /// The period, s.
+    #[must_use]
+    pub fn period_s(&self) -> f64 {
+        1.0 / self.rate_hz
+    }
+
+    fn sensor_params(&self) -> SensorParams {
+        SensorParams {
+            gyro_noise_rad_s: self.gyro_noise_rad_s,
+            encoder_resolution_rad: self.encoder_resolution_rad,
+            seed: self.seed as u64,
+        }
+    }
+}
+
+impl Parameters for SimNodeParams {
+    fn describe(&self) -> Vec<ParamDescriptor> {
+        let d = |name: &str, value: ParamValue, description: &str| ParamDescriptor {
+            name: name.to_owned(),
+            value,
+            description: description.to_owned(),
+            read_only: Self::is_read_only(name),
+        };
+        let arr = |a: &[f64; 3]| ParamValue::DoubleArray(a.to_vec());
+        let s = &self.scenario;
+        let mut v = vec![
+            d("mode", ParamValue::String(self.mode.as_str().into()), "lockstep | realtime"),
+            d("rate_hz", ParamValue::Double(self.rate_hz), "sample rate (lockstep step, IMU and joint-state rate), Hz"),
+            d(
+                "physics_substeps",
+                ParamValue::Integer(i64::from(self.physics_substeps)),
+                "RK4 substeps per sample period, >= 1",
+            ),
+            d("joints", ParamValue::StringArray(self.joints.to_vec()), "names of the azimuth, roll and pitch joints"),
+            d(
+                "sensors.gyro_noise_rad_s",
+                ParamValue::Double(self.gyro_noise_rad_s),
+                "gyro white noise RMS, rad/s, >= 0",
+            ),
+            d(
+                "sensors.encoder_resolution_rad",
+                ParamValue::Double(self.encoder_resolution_rad),
+                "encoder resolution, rad, >= 0 (0: exact)",
+            ),
+            d("sensors.seed", ParamValue::Integer(self.seed), "noise seed"),
+            d(
+                "scenario.base_amplitude_rad_s",
+                arr(&s.base_amplitude_rad_s),
+                "base rate sinusoid amplitude (x, y, z), rad/s",
+            ),
+            d(
+                "scenario.base_frequency_hz",
+                arr(&s.base_frequency_hz),
+                "base rate sinusoid frequency (x, y, z), Hz, >= 0",
+            ),
+            d("scenario.base_phase_rad", arr(&s.base_phase_rad), "base rate sinusoid phase (x, y, z), rad"),
+            d("scenario.base_offset_rad_s", arr(&s.base_offset_rad_s), "base rate offset (x, y, z), rad/s"),
+            d(
+                "scenario.command_axis",
+                ParamValue::String(s.command_axis.map_or("none", Axis::as_str).into()),
+                "frame tracking the experiment command: none | azimuth | pitch | roll",
+            ),
+            d(
+                "scenario.command_amplitude_rad_s",
+                ParamValue::Double(s.command_amplitude_rad_s),
+                "command amplitude, rad/s",
+            ),
+            d(
+                "scenario.command_frequency_hz",
+                ParamValue::Double(s.command_frequency_hz),
+                "command frequency, Hz, >= 0",
+            ),
+            d("scenario.duration_s", ParamValue::Double(s.duration_s), "length of a run, s (0: until stopped)"),
+            d("publish_setpoints", ParamValue::Bool(self.publish_setpoints), "lockstep: publish the scenario command"),
+            d("autostart", ParamValue::Bool(self.autostart), "lockstep: run at launch (else wait for ~/run)"),
+            d("effort_timeout_s", ParamValue::Double(self.effort_timeout_s), "lockstep: effort wait timeout, s"),
+            d(
+                "resend_period_s",
+                ParamValue::Double(self.resend_period_s),
+                "lockstep: republish an unanswered sample after, s",
+            ),
+            d(
+                "effort_stale_s",
+                ParamValue::Double(self.effort_stale_s),
+                "real time: zero torque after no effort for, s",
+            ),
+        ];
+        v.extend(self.plant.describe());
+        v
+    }
+
+    fn set_one(&mut self, name: &str, value: &ParamValue) -> Result<(), ParamError> {
+        let s = &mut self.scenario;
+        match name {
+            "mode" => {
+                let t = params::as_string(name, value)?;
+                self.mode = t.parse().map_err(|r: String| ParamError::invalid(name, &t, r))?;
+            }
+            "rate_hz" => self.rate_hz = params::as_f64(name, value)?,
+            "physics_substeps" => {
+                let n = params::as_i64(name, value)?;
+                self.physics_substeps = u32::try_from(n)
+                    .ok()
+                    .filter(|&n| (1..=1000).contains(&n))
+                    .ok_or_else(|| ParamError::invalid(name, n, "must be in 1..=1000"))?;
+            }
+            "joints" => {
+                let v = params::as_string_array(name, value)?;
+                self.joints = <[String; 3]>::try_from(v.clone()).map_err(|_| ParamError::WrongLength {
+                    name: name.into(),
+                    expected: 3,
+                    got: v.len(),
+                })?;
+            }
+            "sensors.gyro_noise_rad_s" => self.gyro_noise_rad_s = params::as_f64(name, value)?,
+            "sensors.encoder_resolution_rad" => self.encoder_resolution_rad = params::as_f64(name, value)?,
+            "sensors.seed" => self.seed = params::as_i64(name, value)?,
+            "scenario.base_amplitude_rad_s" => s.base_amplitude_rad_s = params::as_f64_array(name, value)?,
+            "scenario.base_frequency_hz" => s.base_frequency_hz = params::as_f64_array(name, value)?,
+            "scenario.base_phase_rad" => s.base_phase_rad = params::as_f64_array(name, value)?,
+            "scenario.base_offset_rad_s" => s.base_offset_rad_s = params::as_f64_array(name, value)?,
+            "scenario.command_axis" => {
+                let t = params::as_string(name, value)?;
+                s.command_axis = if t == "none" {
+                    None
+                } else {
+                    Some(t.parse().map_err(|r: String| ParamError::invalid(name, &t, format!("{r} or none")))?)
+                };
+            }
+            "scenario.command_amplitude_rad_s" => s.command_amplitude_rad_s = params::as_f64(name, value)?,
+            "scenario.command_frequency_hz" => s.command_frequency_hz = params::as_f64(name, value)?,
+            "scenario.duration_s" => s.duration_s = params::as_f64(name, value)?,
+            "publish_setpoints" => self.publish_setpoints = params::as_bool(name, value)?,
+            "autostart" => self.autostart = params::as_bool(name, value)?,
+            "effort_timeout_s" => self.effort_timeout_s = params::as_f64(name, value)?,
+            "resend_period_s" => self.resend_period_s = params::as_f64(name, value)?,
+            "effort_stale_s" => self.effort_stale_s = params::as_f64(name, value)?,
+            _ => return self.plant.set_one(name, value),
+        }
+        Ok(())
+    }
+
+    fn validate(&self) -> Result<(), ParamError> {
+        params::require_positive("rate_hz", self.rate_hz)?;
+        if self.rate_hz > 20_000.0 {
+            return Err(ParamError::invalid("rate_hz", self.rate_hz, "must be <= 20000"));
+        }
+        for (i, j) in self.joints.iter().enumerate() {
+            if j.is_empty() || self.joints[..i].contains(j) {
+                return Err(ParamError::invalid(&format!("joints[{i}]"), j, "must be non-empty and unique"));
+            }
+        }
+        params::require_non_negative("sensors.gyro_noise_rad_s", self.gyro_noise_rad_s)?;
+        params::require_non_negative("sensors.encoder_resolution_rad", self.encoder_resolution_rad)?;
+        let s = &self.scenario;
+        for (name, a) in [
+            ("scenario.base_amplitude_rad_s", &s.base_amplitude_rad_s),
+            ("scenario.base_phase_rad", &s.base_phase_rad),
+            ("scenario.base_offset_rad_s", &s.base_offset_rad_s),
+        ] {
+            for (i, x) in a.iter().enumerate() {
+                params::require_finite(&format!("{name}[{i}]"), *x)?;
+            }
+        }
+        params::require_non_negative_all("scenario.base_frequency_hz", &s.base_frequency_hz)?;
+        params::require_finite("scenario.command_amplitude_rad_s", s.command_amplitude_rad_s)?;
+        params::require_non_negative("scenario.command_frequency_hz", s.command_frequency_hz)?;
+        params::require_non_negative("scenario.duration_s", s.duration_s)?;
+        params::require_positive("effort_timeout_s", self.effort_timeout_s)?;
+        params::require_positive("resend_period_s", self.resend_period_s)?;
+        params::require_positive("effort_stale_s", self.effort_stale_s)?;
+        self.plant.validate()
+    }
+}
+
+/// One sample as the sensors report it, with the truth behind it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SimSample {
+    /// Sample index since the run started.
+    pub index: u64,
+    /// Sample time, ns.
+    pub stamp_ns: i64,
+    /// What the sensors report.
+    pub measurement: Measurement,
+    /// The truth.
+    pub truth: Sample,
+    /// The scenario's command (payload x, y, z), rad/s, if it has one.
+    pub command_rad_s: Option<[f64; 3]>,
+}
+
+/// The simulator node's logic.
+#[derive(Debug, Clone)]
+pub struct SimRuntime {
+    params: SimNodeParams,
+    sim: Simulator,
+    sensors: Sensors,
+    command: Option<[Signal; 3]>,
+    current: SimSample,
+}
+
+impl SimRuntime {
+    /// A run at t = 0 (q = 0, payload inertially still).
+    ///
+    /// # Errors
+    /// [`ParamError`] if `params` do not validate.
+    pub fn new(params: SimNodeParams) -> Result<Self, ParamError> {
+        params.validate()?;
+        let plant = Plant::new(params.plant.clone()).map_err(|e| ParamError::invalid("plant", "", e.to_string()))?;
+        let sim = Simulator::new(plant, params.scenario.base_motion(), params.period_s(), params.physics_substeps)
+            .map_err(|e| ParamError::invalid("rate_hz", params.rate_hz, e.to_string()))?;
+        let mut rt = Self {
+            sensors: Sensors::new(params.sensor_params()),
+            command: params.scenario.command(),
+            sim,
+            params,
+            current: SimSample {
+                index: 0,
+                stamp_ns: 0,
+                measurement: Measurement {
+                    gyro_rad_s: [0.0; 3],
+                    joint_position_rad: [0.0; 3],
+                    joint_velocity_rad_s: [0.0; 3],
+                },
+                truth: Sample {
+                    t_s: 0.0,
+                    payload_rate_rad_s: [0.0; 3],
+                    base_rate_rad_s: [0.0; 3],
+                    joint_position_rad: [0.0; 3],
+                    joint_velocity_rad_s: [0.0; 3],
+                },
+                command_rad_s: None,
+            },
+        };
+        rt.take_sample();
+        Ok(rt)
+    }
+
+    /// The parameters in force.
+    #[must_use]
+    pub fn params(&self) -> &SimNodeParams {
+        &self.params
+    }
+
+    fn take_sample(&mut self) {
+        let truth = self.sim.sample();
+        self.current = SimSample {
+            index: self.sim.step_index(),
+            // From the step count, so stamps are exact multiples of the period.
+            stamp_ns: s_to_ns(truth.t_s),
+            measurement: self.sensors.measure(&truth),
+            truth,
+            command_rad_s: self
+                .command
+                .as_ref()
+                .map(|c| [c[0].value(truth.t_s), c[1].value(truth.t_s), c[2].value(truth.t_s)]),
+        };
+    }
+
+    /// The current sample (measured once; resending it gives the same values).
+    #[must_use]
+    pub fn sample(&self) -> &SimSample {
+        &self.current
+    }
+
+    /// Whether the scenario's duration has been reached.
+    #[must_use]
+    pub fn done(&self) -> bool {
+        let d = self.params.scenario.duration_s;
+        d > 0.0 && self.current.index >= (d * self.params.rate_hz).round() as u64
+    }
+
+    /// Applies `effort_nm` (joint order) over one period and takes the next sample.
+    ///
+    /// # Errors
+    /// A non-finite effort or a diverging state; nothing changes then.
+    pub fn advance(&mut self, effort_nm: [f64; 3]) -> Result<(), crate::model::PlantError> {
+        self.sim.advance(effort_nm)?;
+        self.take_sample();
+        Ok(())
+    }
+
+    /// New parameters; the run restarts from t = 0 if `restart`, otherwise
+    /// the plant state is kept and only the scenario and sensors change
+    /// from now on.
+    ///
+    /// # Errors
+    /// [`ParamError`] if `params` do not validate; nothing changes then.
+    pub fn reconfigure(&mut self, params: SimNodeParams, restart: bool) -> Result<(), ParamError> {
+        let fresh = Self::new(params)?;
+        if restart {
+            *self = fresh;
+        } else {
+            self.sim.set_base_motion(fresh.params.scenario.base_motion());
+            self.command = fresh.command;
+            self.params = fresh.params;
+        }
+        Ok(())
+    }
+
+    /// Back to t = 0 with the current parameters.
+    pub fn restart(&mut self) {
+        if let Ok(fresh) = Self::new(self.params.clone()) {
+            *self = fresh;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_scenario_is_the_paper_disturbance() {
+        assert_eq!(
+            Scenario::default().base_motion().rate_and_acceleration(0.3),
+            BaseMotion::paper().rate_and_acceleration(0.3)
+        );
+    }
+
+    #[test]
+    fn samples_are_stamped_on_exact_periods_and_repeatable() {
+        let mut a = SimRuntime::new(SimNodeParams { gyro_noise_rad_s: 0.01, ..SimNodeParams::default() }).unwrap();
+        let mut b = a.clone();
+        for _ in 0..3 {
+            a.advance([0.01, 0.0, 0.0]).unwrap();
+            b.advance([0.01, 0.0, 0.0]).unwrap();
+        }
+        assert_eq!(a.sample().stamp_ns, 3_000_000);
+        assert_eq!(a.sample(), b.sample());
+    }
+
+    #[test]
+    fn duration_ends_the_run() {
+        let mut p = SimNodeParams::default();
+        p.scenario.duration_s = 0.002;
+        let mut r = SimRuntime::new(p).unwrap();
+        assert!(!r.done());
+        r.advance([0.0; 3]).unwrap();
+        r.advance([0.0; 3]).unwrap();
+        assert!(r.done());
+    }
+
+    #[test]
+    fn command_axis_parameter_selects_the_payload_axis() {
+        let mut p = SimNodeParams::default();
+        p.set_one("scenario.command_axis", &ParamValue::String("roll".into())).unwrap();
+        let c = p.scenario.command().unwrap();
+        assert!(c[0].value(0.5) > 0.0 && c[1].value(0.5) == 0.0);
+        assert!(p.set_one("scenario.command_axis", &ParamValue::String("yaw".into())).is_err());
+    }
+
+    #[test]
+    fn invalid_params_are_refused_by_name() {
+        let mut p = SimNodeParams::default();
+        p.plant.inertia_azimuth_kg_m2[0] = 0.0;
+        assert!(SimRuntime::new(p).unwrap_err().to_string().contains("plant.inertia_azimuth_kg_m2[0]"));
+        let mut p = SimNodeParams::default();
+        assert!(
+            p.set_one("physics_substeps", &ParamValue::Integer(0))
+                .unwrap_err()
+                .to_string()
+                .contains("physics_substeps")
+        );
+    }
+}
