@@ -6,4 +6,5 @@ pub mod experiment;
 pub mod model;
 pub mod params;
 pub mod ros;
+pub mod rt;
 pub mod runtime;

@@ -4,7 +4,7 @@ use std::fmt;
 use std::str::FromStr;
 
 use super::metrics::{Accumulator, ExperimentResult, RunResult};
-use crate::control::{AnyController, ControllerConfig};
+use crate::control::{AnyController, ControllerConfig, StepReport};
 use crate::model::{PlantError, PlantParams, SensorParams};
 use crate::params::{ParamError, Parameters};
 use crate::runtime::controller::{ControllerNodeParams, InputError, Trigger};
@@ -246,7 +246,13 @@ pub fn run_inprocess(
     })
 }
 
-/// Final (f row-major, σ) of a controller; zeros for PI.
+/// f row-major.
+#[must_use]
+pub fn flatten(f: &[[f64; 3]; 3]) -> [f64; 9] {
+    [f[0][0], f[0][1], f[0][2], f[1][0], f[1][1], f[1][2], f[2][0], f[2][1], f[2][2]]
+}
+
+/// Current (f row-major, σ) of a controller; zeros for PI.
 #[must_use]
 pub fn final_gains(c: &AnyController) -> ([f64; 9], [f64; 3]) {
     match c {
@@ -274,6 +280,7 @@ fn run_experiment(
     let mut ctl = ControllerRuntime::new(cparams)?;
     let mut acc = Accumulator::new(axis, protocol.period_s(), protocol.window_s, protocol.record);
     let mut k = 0u64;
+    let mut last = StepReport::default();
     while !sim.done() {
         let s = *sim.sample();
         let t = s.truth.t_s;
@@ -296,11 +303,12 @@ fn run_experiment(
         })?;
         acc.push(t, cmd, s.truth.payload_rate_rad_s, out.effort_nm, out.report.saturated.iter().any(|&x| x));
         sim.advance(out.effort_nm).map_err(|source| ProtocolError::Plant { axis, source })?;
+        last = out.report;
         k += 1;
         if k % 1000 == 0 {
             progress(axis, sim.sample().truth.t_s);
         }
     }
-    let (f, sigma) = final_gains(ctl.controller());
-    Ok(acc.finish(f, sigma))
+    // "Final" = the gains in use at the last sample, as the last `~/state` reports them.
+    Ok(acc.finish(flatten(&last.f), last.sigma))
 }

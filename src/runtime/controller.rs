@@ -305,6 +305,14 @@ pub enum InputError {
         /// The topic.
         topic: &'static str,
         /// Which field.
+        field: &'static str,
+        /// The value.
+        value: f64,
+    },
+    /// A joint-state entry is not finite.
+    #[error("joint_states: {field} = {value} is not finite")]
+    JointNonFinite {
+        /// Which entry, e.g. `position[2] (pitch_joint)`.
         field: String,
         /// The value.
         value: f64,
@@ -315,7 +323,7 @@ pub enum InputError {
         /// The topic.
         topic: &'static str,
         /// Which field.
-        field: String,
+        field: &'static str,
         /// The value.
         value: f64,
         /// The limit.
@@ -517,9 +525,17 @@ impl ControllerRuntime {
         self.enabled = on;
     }
 
-    /// `~/reset`: adaptive gains and integrators back to their initial values.
+    /// `~/reset`: adaptive gains and integrators back to their initial
+    /// values, and the input history (samples, pending setpoints, stamps)
+    /// forgotten, so a source restarting its time at zero is accepted.
     pub fn reset(&mut self) {
         self.controller.reset();
+        self.imu = None;
+        self.joints = None;
+        self.pending_len = 0;
+        self.newest_setpoint_ns = None;
+        self.reference = Reference::default();
+        self.last_sample_ns = None;
     }
 
     /// An IMU message: stamp and `angular_velocity` (x, y, z), rad/s.
@@ -538,19 +554,14 @@ impl ControllerRuntime {
     }
 
     fn check_imu(&self, stamp_ns: i64, rate_xyz: [f64; 3]) -> Result<(), InputError> {
-        for (i, (x, axis)) in rate_xyz.iter().zip(["x", "y", "z"]).enumerate() {
-            let _ = i;
+        for (x, field) in rate_xyz.iter().zip(["angular_velocity.x", "angular_velocity.y", "angular_velocity.z"]) {
             if !x.is_finite() {
-                return Err(InputError::NonFinite {
-                    topic: "imu",
-                    field: format!("angular_velocity.{axis}"),
-                    value: *x,
-                });
+                return Err(InputError::NonFinite { topic: "imu", field, value: *x });
             }
             if x.abs() > self.params.max_gyro_rate_rad_s {
                 return Err(InputError::OutOfRange {
                     topic: "imu",
-                    field: format!("angular_velocity.{axis}"),
+                    field,
                     value: *x,
                     limit: self.params.max_gyro_rate_rad_s,
                     parameter: "limits.max_gyro_rate_rad_s",
@@ -596,6 +607,33 @@ impl ControllerRuntime {
         position: &[f64],
         velocity: &[f64],
     ) -> Result<([f64; 3], [f64; 3]), InputError> {
+        match_joint_state(&self.params.joints, names, position, velocity)
+    }
+
+    /// A JointState already matched to `joints` order (by
+    /// [`match_joint_state`], off the control thread).
+    pub fn on_joint_arrays(&mut self, stamp_ns: i64, position: [f64; 3], velocity: [f64; 3], now_ns: i64) {
+        self.joints = Some(Stamped { stamp_ns, received_ns: now_ns, value: (position, velocity) });
+    }
+
+    /// Counts a JointState rejected off the control thread.
+    pub fn count_rejected_joint_state(&mut self) {
+        self.counters.joint_states_rejected += 1;
+    }
+}
+
+/// Matches a JointState to `joints` order: (positions, velocities).
+///
+/// # Errors
+/// [`InputError`] for a missing joint, arrays of the wrong length
+/// (`velocity` may be empty), or non-finite values.
+pub fn match_joint_state(
+    joints: &[String; 3],
+    names: &[String],
+    position: &[f64],
+    velocity: &[f64],
+) -> Result<([f64; 3], [f64; 3]), InputError> {
+    {
         if position.len() != names.len() {
             return Err(InputError::Length { field: "position", got: position.len(), names: names.len() });
         }
@@ -604,7 +642,7 @@ impl ControllerRuntime {
         }
         let mut pos = [0.0; 3];
         let mut vel = [0.0; 3];
-        for (k, joint) in self.params.joints.iter().enumerate() {
+        for (k, joint) in joints.iter().enumerate() {
             let Some(i) = names.iter().position(|n| n == joint) else {
                 return Err(InputError::MissingJoint { joint: joint.clone(), names: names.to_vec() });
             };
@@ -612,17 +650,15 @@ impl ControllerRuntime {
             vel[k] = velocity.get(i).copied().unwrap_or(0.0);
             for (field, x) in [("position", pos[k]), ("velocity", vel[k])] {
                 if !x.is_finite() {
-                    return Err(InputError::NonFinite {
-                        topic: "joint_states",
-                        field: format!("{field}[{i}] ({joint})"),
-                        value: x,
-                    });
+                    return Err(InputError::JointNonFinite { field: format!("{field}[{i}] ({joint})"), value: x });
                 }
             }
         }
         Ok((pos, vel))
     }
+}
 
+impl ControllerRuntime {
     /// Joint angles and rates (joint order) of the last accepted JointState.
     #[must_use]
     pub fn joint_state(&self) -> Option<([f64; 3], [f64; 3])> {
@@ -718,7 +754,9 @@ impl ControllerRuntime {
             }
             _ => {
                 self.counters.stale_steps += u64::from(status == Status::Stale);
-                let report = StepReport { adaptation_frozen: true, ..StepReport::default() };
+                let (f, sigma) = crate::experiment::protocol::final_gains(&self.controller);
+                let f = [[f[0], f[1], f[2]], [f[3], f[4], f[5]], [f[6], f[7], f[8]]];
+                let report = StepReport { adaptation_frozen: true, f, sigma, ..StepReport::default() };
                 StepOutput { stamp_ns, effort_nm: self.controller.safe_effort(), report, status }
             }
         };
@@ -766,12 +804,12 @@ impl ControllerRuntime {
 }
 
 fn check_vector(topic: &'static str, v: [f64; 3], limit: f64, parameter: &'static str) -> Result<(), InputError> {
-    for (x, axis) in v.iter().zip(["x", "y", "z"]) {
+    for (x, field) in v.iter().zip(["vector.x", "vector.y", "vector.z"]) {
         if !x.is_finite() {
-            return Err(InputError::NonFinite { topic, field: format!("vector.{axis}"), value: *x });
+            return Err(InputError::NonFinite { topic, field, value: *x });
         }
         if x.abs() > limit {
-            return Err(InputError::OutOfRange { topic, field: format!("vector.{axis}"), value: *x, limit, parameter });
+            return Err(InputError::OutOfRange { topic, field, value: *x, limit, parameter });
         }
     }
     Ok(())

@@ -1,0 +1,476 @@
+//! What both nodes need: environment, command line, logging, the DDS
+//! context, names, QoS, live parameters, and the clock.
+
+use std::net::{IpAddr, Ipv4Addr};
+use std::sync::atomic::{AtomicBool, AtomicI64, Ordering};
+use std::sync::{Arc, Mutex};
+
+use ros2_client::{Context, Name, NodeName, NodeOptions, ParameterValue as RosValue, QosProfile};
+use rustdds::DomainParticipantBuilder;
+
+use super::args::{ArgsError, CommandLine, RosArgs, parse_command_line};
+use crate::params::{ParamError, ParamFileError, ParamSet, ParamValue, Parameters};
+use crate::runtime::controller::{Reliability, TopicQos};
+
+/// Why a node could not start. Each names the offending input.
+#[derive(Debug, thiserror::Error)]
+pub enum NodeError {
+    /// Bad command line.
+    #[error(transparent)]
+    Args(#[from] ArgsError),
+    /// Bad parameter file.
+    #[error(transparent)]
+    File(#[from] ParamFileError),
+    /// Bad parameter value.
+    #[error(transparent)]
+    Param(#[from] ParamError),
+    /// Bad environment variable.
+    #[error("environment variable {name}={value:?}: {reason}")]
+    Env {
+        /// The variable.
+        name: &'static str,
+        /// Its value.
+        value: String,
+        /// What is wrong.
+        reason: &'static str,
+    },
+    /// Unexpected arguments before `--ros-args`.
+    #[error("unexpected argument {0:?} (node options go after --ros-args, e.g. --ros-args -p rate_hz:=500.0)")]
+    UserArg(String),
+    /// DDS or ros2-client failed.
+    #[error("ROS 2 middleware: {0}")]
+    Middleware(String),
+    /// A run-time failure.
+    #[error("{0}")]
+    Runtime(String),
+}
+
+/// Maps any displayable middleware error.
+pub fn mw<E: std::fmt::Debug>(e: E) -> NodeError {
+    NodeError::Middleware(format!("{e:?}"))
+}
+
+/// `ROS_AUTOMATIC_DISCOVERY_RANGE` (and the older `ROS_LOCALHOST_ONLY`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DiscoveryRange {
+    /// Default: the subnet (RustDDS's default behaviour).
+    Subnet,
+    /// Confined to loopback: DDS uses 127.0.0.1 only.
+    Localhost,
+    /// No discovery at all.
+    Off,
+}
+
+/// Where and how the node joins the ROS 2 graph.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Environment {
+    /// `ROS_DOMAIN_ID`, default 0.
+    pub domain_id: u16,
+    /// Discovery range.
+    pub discovery: DiscoveryRange,
+}
+
+impl Environment {
+    /// Reads the environment.
+    ///
+    /// # Errors
+    /// [`NodeError::Env`] naming the variable and the value.
+    pub fn from_env() -> Result<Self, NodeError> {
+        Self::from_lookup(|k| std::env::var(k).ok())
+    }
+
+    /// Reads variables through `get` (tests pass a map).
+    ///
+    /// # Errors
+    /// [`NodeError::Env`] naming the variable and the value.
+    pub fn from_lookup(get: impl Fn(&str) -> Option<String>) -> Result<Self, NodeError> {
+        let domain_id = match get("ROS_DOMAIN_ID").filter(|s| !s.trim().is_empty()) {
+            None => 0,
+            Some(v) => match v.trim().parse::<u16>() {
+                // rmw's limit for the default port mapping.
+                Ok(d) if d <= 232 => d,
+                _ => return Err(NodeError::Env { name: "ROS_DOMAIN_ID", value: v, reason: "must be an integer in 0..=232" }),
+            },
+        };
+        let discovery = match get("ROS_AUTOMATIC_DISCOVERY_RANGE").filter(|s| !s.is_empty()) {
+            Some(v) => match v.as_str() {
+                "SUBNET" | "SYSTEM_DEFAULT" => DiscoveryRange::Subnet,
+                "LOCALHOST" => DiscoveryRange::Localhost,
+                "OFF" => DiscoveryRange::Off,
+                _ => {
+                    return Err(NodeError::Env {
+                        name: "ROS_AUTOMATIC_DISCOVERY_RANGE",
+                        value: v,
+                        reason: "must be one of SUBNET, LOCALHOST, OFF, SYSTEM_DEFAULT",
+                    });
+                }
+            },
+            None => match get("ROS_LOCALHOST_ONLY").as_deref() {
+                Some("1") => DiscoveryRange::Localhost,
+                _ => DiscoveryRange::Subnet,
+            },
+        };
+        Ok(Self { domain_id, discovery })
+    }
+
+    /// A DDS context honouring the domain and discovery range.
+    ///
+    /// # Errors
+    /// [`NodeError::Middleware`] if DDS cannot start.
+    pub fn context(&self) -> Result<Context, NodeError> {
+        let mut b = DomainParticipantBuilder::new(self.domain_id);
+        match self.discovery {
+            DiscoveryRange::Subnet => {}
+            DiscoveryRange::Localhost => b = b.with_only_networks([IpAddr::V4(Ipv4Addr::LOCALHOST)]),
+            // No interface for multicast and no same-host announcements: nothing is discovered.
+            DiscoveryRange::Off => b = b.with_only_networks(Vec::<IpAddr>::new()).same_host_loopback(false),
+        }
+        let dp = b.build().map_err(mw)?;
+        Context::from_domain_participant(dp).map_err(mw)
+    }
+}
+
+/// The parsed command line plus the resolved node identity.
+#[derive(Debug, Clone)]
+pub struct Startup {
+    /// ROS arguments.
+    pub ros: RosArgs,
+    /// Node name after `__node` remapping.
+    pub node_name: String,
+    /// Namespace after `__ns` remapping ("/" by default).
+    pub namespace: String,
+    /// Environment.
+    pub env: Environment,
+}
+
+impl Startup {
+    /// Parses `args` (without argv[0]) for a node called `default_name` by
+    /// default. Arguments outside `--ros-args` are refused.
+    ///
+    /// # Errors
+    /// [`NodeError`] naming the argument or variable.
+    pub fn parse(args: Vec<String>, default_name: &str) -> Result<Self, NodeError> {
+        let CommandLine { user_args, ros } = parse_command_line(args, default_name)?;
+        if let Some(a) = user_args.first() {
+            return Err(NodeError::UserArg(a.clone()));
+        }
+        let node_name = ros.node_name_or(default_name).to_owned();
+        let namespace = ros.namespace_or_root().to_owned();
+        Ok(Self { ros, node_name, namespace, env: Environment::from_env()? })
+    }
+
+    /// `/ns/name`.
+    #[must_use]
+    pub fn fqn(&self) -> String {
+        if self.namespace == "/" { format!("/{}", self.node_name) } else { format!("{}/{}", self.namespace, self.node_name) }
+    }
+
+    /// Parameter values from `--params-file` and `-p`, for this node.
+    ///
+    /// # Errors
+    /// [`NodeError::File`] for unreadable or malformed files.
+    pub fn overrides(&self) -> Result<ParamSet, NodeError> {
+        Ok(self.ros.load_parameter_overrides(&self.fqn())?)
+    }
+
+    /// Sets up `log` → stderr at `--log-level` (default info; `RUST_LOG` refines it).
+    pub fn init_logging(&self) {
+        let level = self.ros.log_level.unwrap_or(log::LevelFilter::Info);
+        let mut b = env_logger::Builder::new();
+        b.filter_level(level);
+        // RustDDS is chatty at info; keep it at warn unless asked.
+        b.filter_module("rustdds", log::LevelFilter::Warn.min(level.max(log::LevelFilter::Warn)));
+        b.filter_module("ros2_client", log::LevelFilter::Warn.min(level.max(log::LevelFilter::Warn)));
+        if let Ok(spec) = std::env::var("RUST_LOG") {
+            b.parse_filters(&spec);
+        }
+        let _ = b.try_init();
+    }
+
+    /// The ros2-client node name.
+    ///
+    /// # Errors
+    /// [`NodeError::Middleware`] if ros2-client refuses the name.
+    pub fn ros_node_name(&self) -> Result<NodeName, NodeError> {
+        NodeName::new(&self.namespace, &self.node_name).map_err(mw)
+    }
+
+    /// A topic or service name as the node writes it (`imu`, `~/state`,
+    /// `/diagnostics`), resolved against namespace and node and remapped.
+    ///
+    /// # Errors
+    /// [`NodeError`] for a name ROS 2 refuses.
+    pub fn name(&self, written: &str) -> Result<Name, NodeError> {
+        let fq = self.ros.resolve_name(written, &self.node_name, &self.namespace)?;
+        Name::parse(&fq).map_err(mw)
+    }
+
+    /// A service name, resolved and remapped like [`Self::name`].
+    ///
+    /// # Errors
+    /// [`NodeError`] for a name ROS 2 refuses.
+    pub fn service_name(&self, written: &str) -> Result<Name, NodeError> {
+        let fq = self.ros.resolve_service_name(written, &self.node_name, &self.namespace)?;
+        Name::parse(&fq).map_err(mw)
+    }
+}
+
+/// The ros2-client QoS profile for a [`TopicQos`] (volatile, keep last).
+#[must_use]
+pub fn qos(q: TopicQos) -> QosProfile {
+    let depth = usize::try_from(q.depth).unwrap_or(1).max(1);
+    let p = QosProfile::publisher_default().history(ros2_client::qos::History::KeepLast { depth });
+    match q.reliability {
+        Reliability::BestEffort => p.reliability_best_effort(),
+        Reliability::Reliable => p.reliability_reliable(ros2_client::qos::WhenFull::DEFAULT),
+    }
+}
+
+/// The services' QoS (reliable, keep last 10, as rmw's services default).
+#[must_use]
+pub fn service_qos() -> QosProfile {
+    QosProfile::publisher_default().history(ros2_client::qos::History::KeepLast { depth: 10 })
+}
+
+/// Ours → ros2-client.
+#[must_use]
+pub fn to_ros(v: &ParamValue) -> RosValue {
+    match v {
+        ParamValue::Bool(b) => RosValue::Boolean(*b),
+        ParamValue::Integer(i) => RosValue::Integer(*i),
+        ParamValue::Double(d) => RosValue::Double(*d),
+        ParamValue::String(s) => RosValue::String(s.clone()),
+        ParamValue::BoolArray(a) => RosValue::BooleanArray(a.clone()),
+        ParamValue::IntegerArray(a) => RosValue::IntegerArray(a.clone()),
+        ParamValue::DoubleArray(a) => RosValue::DoubleArray(a.clone()),
+        ParamValue::StringArray(a) => RosValue::StringArray(a.clone()),
+    }
+}
+
+/// ros2-client → ours (`None` for NotSet and byte arrays, which we never use).
+#[must_use]
+pub fn from_ros(v: &RosValue) -> Option<ParamValue> {
+    Some(match v {
+        RosValue::Boolean(b) => ParamValue::Bool(*b),
+        RosValue::Integer(i) => ParamValue::Integer(*i),
+        RosValue::Double(d) => ParamValue::Double(*d),
+        RosValue::String(s) => ParamValue::String(s.clone()),
+        RosValue::BooleanArray(a) => ParamValue::BoolArray(a.clone()),
+        RosValue::IntegerArray(a) => ParamValue::IntegerArray(a.clone()),
+        RosValue::DoubleArray(a) => ParamValue::DoubleArray(a.clone()),
+        RosValue::StringArray(a) => ParamValue::StringArray(a.clone()),
+        RosValue::NotSet | RosValue::ByteArray(_) => return None,
+    })
+}
+
+/// A parameter table served live through the ROS 2 parameter services.
+///
+/// ros2-client refuses a change of type before any validator runs, so
+/// `ros2 param set … 500` on a double would fail. We therefore let it accept
+/// any type (its "undeclared parameters allowed" mode) and do every check
+/// ourselves: unknown names, read-only names, types (an integer is accepted
+/// for a double), and the table's own validation. After a set with a
+/// coerced type, the canonical value is written back so `ros2 param get`
+/// shows a double.
+pub struct LiveParams<T: Parameters + Send + 'static> {
+    shared: Arc<Mutex<T>>,
+    started: Arc<AtomicBool>,
+}
+
+impl<T: Parameters + Send + 'static> Clone for LiveParams<T> {
+    fn clone(&self) -> Self {
+        Self { shared: Arc::clone(&self.shared), started: Arc::clone(&self.started) }
+    }
+}
+
+impl<T: Parameters + Send + 'static> LiveParams<T> {
+    /// Wraps the start-up values.
+    #[must_use]
+    pub fn new(initial: T) -> Self {
+        Self { shared: Arc::new(Mutex::new(initial)), started: Arc::new(AtomicBool::new(false)) }
+    }
+
+    /// A copy of the values in force.
+    #[must_use]
+    pub fn snapshot(&self) -> T {
+        match self.shared.lock() {
+            Ok(g) => g.clone(),
+            Err(p) => p.into_inner().clone(),
+        }
+    }
+
+    /// From now on, sets come from the parameter services and are checked.
+    pub fn start(&self) {
+        self.started.store(true, Ordering::SeqCst);
+    }
+
+    /// Node options declaring every parameter, with `use_sim_time`.
+    ///
+    /// `read_only(name)` names parameters refused at run time.
+    /// `on_change(new)` runs after each accepted set with the new table,
+    /// and `normalize(name, value)` when a coerced value should be written back.
+    pub fn node_options(
+        &self,
+        use_sim_time: bool,
+        read_only: fn(&str) -> bool,
+        on_change: impl Fn(T) + Send + Sync + 'static,
+        normalize: impl Fn(String, ParamValue) + Send + Sync + 'static,
+    ) -> NodeOptions {
+        let mut opts = NodeOptions::new()
+            .enable_rosout(true)
+            .start_parameter_services(true)
+            .allow_undeclared_parameters(true)
+            .declare_parameter("use_sim_time", RosValue::Boolean(use_sim_time));
+        for d in self.snapshot().describe() {
+            opts = opts.declare_parameter(&d.name, to_ros(&d.value));
+        }
+        let (shared, started) = (Arc::clone(&self.shared), Arc::clone(&self.started));
+        let validator = move |name: &str, value: &RosValue| -> Result<(), String> {
+            if !started.load(Ordering::SeqCst) {
+                return Ok(());
+            }
+            check(&shared, read_only, name, value).map(|_| ())
+        };
+        let (shared, started) = (Arc::clone(&self.shared), Arc::clone(&self.started));
+        let action = move |name: &str, value: &RosValue| -> Result<(), String> {
+            if !started.load(Ordering::SeqCst) {
+                return Ok(());
+            }
+            let next = check(&shared, read_only, name, value)?;
+            let canonical = next.describe().into_iter().find(|d| d.name == name).map(|d| d.value);
+            match shared.lock() {
+                Ok(mut g) => *g = next.clone(),
+                Err(p) => *p.into_inner() = next.clone(),
+            }
+            on_change(next);
+            if let (Some(c), Some(given)) = (canonical, from_ros(value)) {
+                if c != given {
+                    normalize(name.to_owned(), c);
+                }
+            }
+            Ok(())
+        };
+        opts.parameter_validator(Box::new(validator)).parameter_set_action(Box::new(action))
+    }
+}
+
+fn check<T: Parameters>(
+    shared: &Mutex<T>,
+    read_only: fn(&str) -> bool,
+    name: &str,
+    value: &RosValue,
+) -> Result<T, String> {
+    let Some(v) = from_ros(value) else {
+        return Err(format!("parameter '{name}': cannot be unset or a byte array"));
+    };
+    let current = match shared.lock() {
+        Ok(g) => g.clone(),
+        Err(p) => p.into_inner().clone(),
+    };
+    if !current.describe().iter().any(|d| d.name == name) {
+        return Err(format!("unknown parameter '{name}'"));
+    }
+    if read_only(name) {
+        let now = current.describe().into_iter().find(|d| d.name == name).map(|d| d.value);
+        if now.as_ref() != Some(&v) {
+            return Err(format!(
+                "parameter '{name}' is read-only at run time; set it at start-up (--ros-args -p {name}:=... or --params-file)"
+            ));
+        }
+    }
+    let mut next = current;
+    next.set_one(name, &v).map_err(|e| e.to_string())?;
+    next.validate().map_err(|e| e.to_string())?;
+    Ok(next)
+}
+
+/// The node's notion of "now": wall clock, or the last `/clock` message
+/// when `use_sim_time` is on.
+#[derive(Debug, Clone, Default)]
+pub struct NodeClock {
+    use_sim: Arc<AtomicBool>,
+    sim_ns: Arc<AtomicI64>,
+}
+
+impl NodeClock {
+    /// A wall clock unless `use_sim_time`.
+    #[must_use]
+    pub fn new(use_sim_time: bool) -> Self {
+        let c = Self::default();
+        c.use_sim.store(use_sim_time, Ordering::SeqCst);
+        c
+    }
+
+    /// Switches between wall and sim time.
+    pub fn set_use_sim_time(&self, on: bool) {
+        self.use_sim.store(on, Ordering::SeqCst);
+    }
+
+    /// Whether sim time is in use.
+    #[must_use]
+    pub fn uses_sim_time(&self) -> bool {
+        self.use_sim.load(Ordering::SeqCst)
+    }
+
+    /// A `/clock` message arrived.
+    pub fn set_sim_ns(&self, ns: i64) {
+        self.sim_ns.store(ns, Ordering::SeqCst);
+    }
+
+    /// ROS time now, ns.
+    #[must_use]
+    pub fn now_ns(&self) -> i64 {
+        if self.uses_sim_time() { self.sim_ns.load(Ordering::SeqCst) } else { wall_ns() }
+    }
+}
+
+/// System (ROS wall) time, ns since the epoch.
+#[must_use]
+pub fn wall_ns() -> i64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| i64::try_from(d.as_nanos()).unwrap_or(i64::MAX))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn env(pairs: &[(&str, &str)]) -> Result<Environment, NodeError> {
+        let map: std::collections::HashMap<String, String> =
+            pairs.iter().map(|(k, v)| ((*k).to_owned(), (*v).to_owned())).collect();
+        Environment::from_lookup(|k| map.get(k).cloned())
+    }
+
+    #[test]
+    fn environment_defaults_and_overrides() {
+        assert_eq!(env(&[]).unwrap(), Environment { domain_id: 0, discovery: DiscoveryRange::Subnet });
+        let e = env(&[("ROS_DOMAIN_ID", "42"), ("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")]).unwrap();
+        assert_eq!(e, Environment { domain_id: 42, discovery: DiscoveryRange::Localhost });
+        assert_eq!(env(&[("ROS_LOCALHOST_ONLY", "1")]).unwrap().discovery, DiscoveryRange::Localhost);
+        assert_eq!(env(&[("ROS_AUTOMATIC_DISCOVERY_RANGE", "OFF")]).unwrap().discovery, DiscoveryRange::Off);
+    }
+
+    #[test]
+    fn bad_environment_is_named() {
+        let e = env(&[("ROS_DOMAIN_ID", "300")]).unwrap_err().to_string();
+        assert!(e.contains("ROS_DOMAIN_ID") && e.contains("300"), "{e}");
+        let e = env(&[("ROS_AUTOMATIC_DISCOVERY_RANGE", "LAN")]).unwrap_err().to_string();
+        assert!(e.contains("ROS_AUTOMATIC_DISCOVERY_RANGE") && e.contains("LAN"), "{e}");
+    }
+
+    #[test]
+    fn live_check_accepts_an_integer_for_a_double_and_refuses_read_only() {
+        use crate::runtime::ControllerNodeParams;
+        let shared = Mutex::new(ControllerNodeParams::default());
+        let next = check(&shared, ControllerNodeParams::is_read_only, "imu_timeout_s", &RosValue::Integer(1)).unwrap();
+        assert_eq!(next.imu_timeout_s, 1.0);
+        let e = check(&shared, ControllerNodeParams::is_read_only, "rate_hz", &RosValue::Double(500.0)).unwrap_err();
+        assert!(e.contains("read-only"), "{e}");
+        let e = check(&shared, ControllerNodeParams::is_read_only, "fsmc.c", &RosValue::DoubleArray(vec![1.0, -1.0, 1.0]))
+            .unwrap_err();
+        assert!(e.contains("fsmc.c[1]"), "{e}");
+        let e = check(&shared, ControllerNodeParams::is_read_only, "no_such", &RosValue::Double(1.0)).unwrap_err();
+        assert!(e.contains("unknown parameter 'no_such'"), "{e}");
+    }
+}

@@ -1,0 +1,116 @@
+//! Precise periodic waiting for the control thread, on Linux's monotonic
+//! clock with absolute deadlines (`clock_nanosleep(TIMER_ABSTIME)`), so a
+//! late wake-up does not shift later deadlines. tokio's timers have
+//! millisecond granularity and cannot hold a 1 kHz loop.
+//!
+//! Also the optional real-time set-up: timer slack, `SCHED_FIFO`,
+//! `mlockall`. Each is best effort: a refusal (no privilege) is reported to
+//! the caller, who logs a warning and carries on.
+//!
+//! This is the crate's only `unsafe`: plain libc calls with valid arguments.
+#![allow(unsafe_code)]
+
+/// A monotonic instant, ns.
+#[must_use]
+pub fn monotonic_ns() -> i64 {
+    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: `ts` is a valid, writable timespec; CLOCK_MONOTONIC always exists on Linux.
+    unsafe {
+        libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts);
+    }
+    ts.tv_sec * 1_000_000_000 + ts.tv_nsec
+}
+
+/// Sleeps until the monotonic instant `deadline_ns` (absolute), resuming
+/// after signals. Returns at once if the deadline has passed.
+pub fn sleep_until_ns(deadline_ns: i64) {
+    let ts = libc::timespec { tv_sec: deadline_ns / 1_000_000_000, tv_nsec: deadline_ns % 1_000_000_000 };
+    loop {
+        // SAFETY: `ts` is a valid timespec; the remaining-time pointer may be null with TIMER_ABSTIME.
+        let r = unsafe { libc::clock_nanosleep(libc::CLOCK_MONOTONIC, libc::TIMER_ABSTIME, &ts, std::ptr::null_mut()) };
+        if r != libc::EINTR {
+            return;
+        }
+    }
+}
+
+/// Sets this thread's timer slack to 1 ns (default 50 µs), so wake-ups are
+/// on time. Returns whether the kernel accepted it.
+pub fn minimize_timer_slack() -> bool {
+    // SAFETY: PR_SET_TIMERSLACK takes one integer argument.
+    unsafe { libc::prctl(libc::PR_SET_TIMERSLACK, 1 as libc::c_ulong, 0, 0, 0) == 0 }
+}
+
+/// Makes this thread `SCHED_FIFO` at `priority` (1..=99).
+///
+/// # Errors
+/// The OS error (usually EPERM without CAP_SYS_NICE or an rtprio limit).
+pub fn set_fifo_priority(priority: i32) -> Result<(), std::io::Error> {
+    let param = libc::sched_param { sched_priority: priority };
+    // SAFETY: `param` is a valid sched_param; 0 means the calling thread.
+    let r = unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) };
+    if r == 0 { Ok(()) } else { Err(std::io::Error::last_os_error()) }
+}
+
+/// Locks current and future pages in RAM (no page faults in the loop).
+///
+/// # Errors
+/// The OS error (usually EPERM or ENOMEM under RLIMIT_MEMLOCK).
+pub fn lock_memory() -> Result<(), std::io::Error> {
+    // SAFETY: mlockall takes flags only.
+    let r = unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) };
+    if r == 0 { Ok(()) } else { Err(std::io::Error::last_os_error()) }
+}
+
+/// Periodic deadlines: `next()` sleeps until the next one and reports how
+/// late the wake-up was.
+#[derive(Debug, Clone)]
+pub struct Ticker {
+    period_ns: i64,
+    next_ns: i64,
+}
+
+impl Ticker {
+    /// First deadline one period from now.
+    #[must_use]
+    pub fn new(period_ns: i64) -> Self {
+        let period_ns = period_ns.max(1);
+        Self { period_ns, next_ns: monotonic_ns() + period_ns }
+    }
+
+    /// Sleeps until the next deadline; returns (wake-up instant, lateness),
+    /// ns. When more than one period late, skips the deadlines already
+    /// passed (they count as missed: the caller sees the lateness).
+    pub fn wait(&mut self) -> (i64, i64) {
+        sleep_until_ns(self.next_ns);
+        let now = monotonic_ns();
+        let late = now - self.next_ns;
+        self.next_ns += self.period_ns;
+        if now >= self.next_ns {
+            let behind = (now - self.next_ns) / self.period_ns + 1;
+            self.next_ns += behind * self.period_ns;
+        }
+        (now, late)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn monotonic_clock_advances() {
+        let a = monotonic_ns();
+        sleep_until_ns(a + 1_000_000);
+        assert!(monotonic_ns() - a >= 1_000_000);
+    }
+
+    #[test]
+    fn ticker_never_wakes_before_its_deadline() {
+        let mut t = Ticker::new(500_000);
+        for _ in 0..20 {
+            let (_, late) = t.wait();
+            assert!(late >= 0);
+        }
+    }
+}
