@@ -5,9 +5,10 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use clap::{Parser, ValueEnum};
-use gimbal_fsmc::control::{AdaptationLaw, ControllerKind};
+use gimbal_fsmc::control::{AdaptationLaw, ControllerConfig, ControllerKind};
 use gimbal_fsmc::experiment::config::ExperimentConfig;
 use gimbal_fsmc::experiment::{Axis, RunResult, csv, plots, report, run_inprocess};
+use gimbal_fsmc::ros::experiment_client::{RosTargets, run_ros};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 enum Transport {
@@ -67,6 +68,15 @@ struct Cli {
     /// Write the time series as CSV into this directory.
     #[arg(long)]
     csv: Option<PathBuf>,
+    /// ros transport: the simulator node.
+    #[arg(long, default_value = "/gimbal_sim")]
+    sim_node: String,
+    /// ros transport: the controller node.
+    #[arg(long, default_value = "/gimbal_controller")]
+    controller_node: String,
+    /// ros transport: the controller's effort topic.
+    #[arg(long, default_value = "/effort")]
+    effort_topic: String,
 }
 
 fn main() -> ExitCode {
@@ -104,12 +114,13 @@ fn run(cli: &Cli) -> Result<(), String> {
         Which::Both => ControllerKind::ALL.to_vec(),
     };
     let started = Instant::now();
+    let configs: Vec<ControllerConfig> =
+        kinds.iter().map(|&kind| ControllerConfig { kind, ..cfg.controller.clone() }).collect();
     let mut runs = Vec::new();
-    for kind in kinds {
-        let mut config = cfg.controller.clone();
-        config.kind = kind;
-        let run = match cli.transport {
-            Transport::Inprocess => {
+    match cli.transport {
+        Transport::Inprocess => {
+            for config in &configs {
+                let kind = config.kind;
                 let mut last = Instant::now();
                 let mut progress = |axis: Axis, t: f64| {
                     if last.elapsed().as_secs_f64() > 1.0 {
@@ -117,12 +128,19 @@ fn run(cli: &Cli) -> Result<(), String> {
                         last = Instant::now();
                     }
                 };
-                run_inprocess(&cfg.protocol, &cfg.plant, &config, &mut progress).map_err(|e| e.to_string())?
+                runs.push(run_inprocess(&cfg.protocol, &cfg.plant, config, &mut progress).map_err(|e| e.to_string())?);
+                eprintln!("{kind}: done ({:.2} s wall so far)", started.elapsed().as_secs_f64());
             }
-            Transport::Ros => return Err("--transport ros: not available in this build yet".into()),
-        };
-        eprintln!("{kind}: done ({:.2} s wall so far)", started.elapsed().as_secs_f64());
-        runs.push(run);
+        }
+        Transport::Ros => {
+            let targets = RosTargets {
+                sim: cli.sim_node.clone(),
+                controller: cli.controller_node.clone(),
+                effort_topic: cli.effort_topic.clone(),
+            };
+            let mut progress = |m: String| eprintln!("  {m} ({:.1} s)", started.elapsed().as_secs_f64());
+            runs = run_ros(&cfg.protocol, &cfg.plant, &configs, &targets, &mut progress).map_err(|e| e.to_string())?;
+        }
     }
     print_and_write(cli, &runs, started.elapsed().as_secs_f64())
 }

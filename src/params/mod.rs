@@ -24,8 +24,8 @@
 pub mod yaml;
 
 pub use yaml::{
-    ParamFileError, ParamsDocument, list_nodes_in_params_yaml, load_ros_params_file,
-    load_ros_params_files, node_pattern_matches, parse_param_literal, parse_ros_params_yaml,
+    ParamFileError, ParamsDocument, list_nodes_in_params_yaml, load_ros_params_file, load_ros_params_files,
+    node_pattern_matches, parse_param_literal, parse_ros_params_yaml,
 };
 
 use std::collections::BTreeMap;
@@ -76,13 +76,7 @@ impl ParamValue {
     /// `true` for the four array types.
     #[must_use]
     pub fn is_array(&self) -> bool {
-        matches!(
-            self,
-            Self::BoolArray(_)
-                | Self::IntegerArray(_)
-                | Self::DoubleArray(_)
-                | Self::StringArray(_)
-        )
+        matches!(self, Self::BoolArray(_) | Self::IntegerArray(_) | Self::DoubleArray(_) | Self::StringArray(_))
     }
 
     /// `"<type> <value>"`, e.g. `string "fast"`: what a `WrongType` error
@@ -235,11 +229,7 @@ impl ParamError {
     /// Builds [`ParamError::Invalid`] from any displayable value.
     #[must_use]
     pub fn invalid(name: &str, value: impl Display, reason: impl Into<String>) -> Self {
-        Self::Invalid {
-            name: name.to_owned(),
-            value: value.to_string(),
-            reason: reason.into(),
-        }
+        Self::Invalid { name: name.to_owned(), value: value.to_string(), reason: reason.into() }
     }
 
     /// The parameter name the error is about.
@@ -273,11 +263,7 @@ impl ParamError {
 }
 
 fn wrong_type(name: &str, expected: &'static str, v: &ParamValue) -> ParamError {
-    ParamError::WrongType {
-        name: name.to_owned(),
-        expected,
-        got: v.describe_for_error(),
-    }
+    ParamError::WrongType { name: name.to_owned(), expected, got: v.describe_for_error() }
 }
 
 /// A double; an `Integer` is accepted and converted (ROS users type `500` for
@@ -372,15 +358,7 @@ pub fn as_string_array(name: &str, v: &ParamValue) -> Result<Vec<String>, ParamE
 /// # Errors
 /// [`ParamError::Invalid`] naming `name` and `x`.
 pub fn require_finite(name: &str, x: f64) -> Result<(), ParamError> {
-    if x.is_finite() {
-        Ok(())
-    } else {
-        Err(ParamError::invalid(
-            name,
-            ParamValue::Double(x),
-            "must be finite",
-        ))
-    }
+    if x.is_finite() { Ok(()) } else { Err(ParamError::invalid(name, ParamValue::Double(x), "must be finite")) }
 }
 
 /// Requires `x` to be finite and `> 0`.
@@ -391,11 +369,7 @@ pub fn require_positive(name: &str, x: f64) -> Result<(), ParamError> {
     if x.is_finite() && x > 0.0 {
         Ok(())
     } else {
-        Err(ParamError::invalid(
-            name,
-            ParamValue::Double(x),
-            "must be finite and > 0",
-        ))
+        Err(ParamError::invalid(name, ParamValue::Double(x), "must be finite and > 0"))
     }
 }
 
@@ -407,11 +381,7 @@ pub fn require_non_negative(name: &str, x: f64) -> Result<(), ParamError> {
     if x.is_finite() && x >= 0.0 {
         Ok(())
     } else {
-        Err(ParamError::invalid(
-            name,
-            ParamValue::Double(x),
-            "must be finite and >= 0",
-        ))
+        Err(ParamError::invalid(name, ParamValue::Double(x), "must be finite and >= 0"))
     }
 }
 
@@ -421,9 +391,7 @@ pub fn require_non_negative(name: &str, x: f64) -> Result<(), ParamError> {
 /// # Errors
 /// [`ParamError::Invalid`] for the first offending element.
 pub fn require_positive_all(name: &str, xs: &[f64]) -> Result<(), ParamError> {
-    xs.iter()
-        .enumerate()
-        .try_for_each(|(i, &x)| require_positive(&format!("{name}[{i}]"), x))
+    xs.iter().enumerate().try_for_each(|(i, &x)| require_positive(&format!("{name}[{i}]"), x))
 }
 
 /// [`require_non_negative`] for every element; the error names the element
@@ -432,9 +400,7 @@ pub fn require_positive_all(name: &str, xs: &[f64]) -> Result<(), ParamError> {
 /// # Errors
 /// [`ParamError::Invalid`] for the first offending element.
 pub fn require_non_negative_all(name: &str, xs: &[f64]) -> Result<(), ParamError> {
-    xs.iter()
-        .enumerate()
-        .try_for_each(|(i, &x)| require_non_negative(&format!("{name}[{i}]"), x))
+    xs.iter().enumerate().try_for_each(|(i, &x)| require_non_negative(&format!("{name}[{i}]"), x))
 }
 
 /// One parameter as listed/declared: name (dotted), current value, one-line
@@ -454,17 +420,8 @@ pub struct ParamDescriptor {
 impl ParamDescriptor {
     /// A writable parameter.
     #[must_use]
-    pub fn new(
-        name: impl Into<String>,
-        value: impl Into<ParamValue>,
-        description: impl Into<String>,
-    ) -> Self {
-        Self {
-            name: name.into(),
-            value: value.into(),
-            description: description.into(),
-            read_only: false,
-        }
+    pub fn new(name: impl Into<String>, value: impl Into<ParamValue>, description: impl Into<String>) -> Self {
+        Self { name: name.into(), value: value.into(), description: description.into(), read_only: false }
     }
 
     /// Marks the parameter read-only.
@@ -524,18 +481,12 @@ pub trait Parameters: Clone {
 
     /// The current value of one parameter, if it exists.
     fn get(&self, name: &str) -> Option<ParamValue> {
-        self.describe()
-            .into_iter()
-            .find(|d| d.name == name)
-            .map(|d| d.value)
+        self.describe().into_iter().find(|d| d.name == name).map(|d| d.value)
     }
 
     /// All current values as a [`ParamSet`].
     fn to_param_set(&self) -> ParamSet {
-        self.describe()
-            .into_iter()
-            .map(|d| (d.name, d.value))
-            .collect()
+        self.describe().into_iter().map(|d| (d.name, d.value)).collect()
     }
 }
 
@@ -610,9 +561,7 @@ impl ParamSet {
         self.values
             .iter()
             .filter_map(|(k, v)| {
-                k.strip_prefix(&dotted)
-                    .filter(|rest| !rest.is_empty())
-                    .map(|rest| (rest.to_owned(), v.clone()))
+                k.strip_prefix(&dotted).filter(|rest| !rest.is_empty()).map(|rest| (rest.to_owned(), v.clone()))
             })
             .collect()
     }
@@ -621,18 +570,13 @@ impl ParamSet {
     /// [`ParamSet::with_prefix`]).
     #[must_use]
     pub fn prefixed(&self, prefix: &str) -> ParamSet {
-        self.values
-            .iter()
-            .map(|(k, v)| (format!("{prefix}.{k}"), v.clone()))
-            .collect()
+        self.values.iter().map(|(k, v)| (format!("{prefix}.{k}"), v.clone())).collect()
     }
 }
 
 impl FromIterator<(String, ParamValue)> for ParamSet {
     fn from_iter<T: IntoIterator<Item = (String, ParamValue)>>(iter: T) -> Self {
-        Self {
-            values: iter.into_iter().collect(),
-        }
+        Self { values: iter.into_iter().collect() }
     }
 }
 
@@ -677,38 +621,21 @@ mod tests {
     #[test]
     fn wrong_type_names_parameter_and_value() {
         let err = as_f64("rate_hz", &ParamValue::String("fast".into())).unwrap_err();
-        assert_eq!(
-            err.to_string(),
-            "parameter 'rate_hz': expected double, got string \"fast\""
-        );
+        assert_eq!(err.to_string(), "parameter 'rate_hz': expected double, got string \"fast\"");
     }
 
     #[test]
     fn wrong_length_names_parameter_and_lengths() {
-        let err =
-            as_f64_array::<3>("fsmc.c", &ParamValue::DoubleArray(vec![1.0, 2.0])).unwrap_err();
-        assert_eq!(
-            err,
-            ParamError::WrongLength {
-                name: "fsmc.c".into(),
-                expected: 3,
-                got: 2
-            }
-        );
-        assert_eq!(
-            err.to_string(),
-            "parameter 'fsmc.c': expected 3 values, got 2"
-        );
+        let err = as_f64_array::<3>("fsmc.c", &ParamValue::DoubleArray(vec![1.0, 2.0])).unwrap_err();
+        assert_eq!(err, ParamError::WrongLength { name: "fsmc.c".into(), expected: 3, got: 2 });
+        assert_eq!(err.to_string(), "parameter 'fsmc.c': expected 3 values, got 2");
     }
 
     #[test]
     fn double_is_not_accepted_for_integer() {
         assert!(matches!(
             as_i64("seed", &ParamValue::Double(1.0)),
-            Err(ParamError::WrongType {
-                expected: "integer",
-                ..
-            })
+            Err(ParamError::WrongType { expected: "integer", .. })
         ));
     }
 
@@ -718,10 +645,7 @@ mod tests {
         assert!(as_bool("b", &ParamValue::Integer(1)).is_err());
         assert_eq!(as_string("s", &ParamValue::from("x")), Ok("x".to_owned()));
         assert!(as_string("s", &ParamValue::StringArray(vec![])).is_err());
-        assert_eq!(
-            as_string_array("j", &ParamValue::StringArray(vec!["a".into()])),
-            Ok(vec!["a".to_owned()])
-        );
+        assert_eq!(as_string_array("j", &ParamValue::StringArray(vec!["a".into()])), Ok(vec!["a".to_owned()]));
         assert!(as_string_array("j", &ParamValue::from("a")).is_err());
     }
 
@@ -730,10 +654,7 @@ mod tests {
         let x = as_f64("fsmc.eta", &ParamValue::Double(f64::NAN)).unwrap();
         assert!(x.is_nan());
         let err = require_finite("fsmc.eta", x).unwrap_err();
-        assert_eq!(
-            err.to_string(),
-            "parameter 'fsmc.eta' = NaN: must be finite"
-        );
+        assert_eq!(err.to_string(), "parameter 'fsmc.eta' = NaN: must be finite");
     }
 
     #[test]
@@ -750,10 +671,7 @@ mod tests {
     fn array_checks_name_the_element() {
         let err = require_positive_all("fsmc.c", &[10.0, -1.0, 10.0]).unwrap_err();
         assert_eq!(err.name(), "fsmc.c[1]");
-        assert_eq!(
-            err.to_string(),
-            "parameter 'fsmc.c[1]' = -1.0: must be finite and > 0"
-        );
+        assert_eq!(err.to_string(), "parameter 'fsmc.c[1]' = -1.0: must be finite and > 0");
         let err = require_non_negative_all("g", &[0.0, 0.0, f64::NAN]).unwrap_err();
         assert_eq!(err.name(), "g[2]");
     }
@@ -762,15 +680,9 @@ mod tests {
     fn display_formats_values() {
         assert_eq!(ParamValue::Double(1.5).to_string(), "1.5");
         assert_eq!(ParamValue::Double(2.0).to_string(), "2.0");
-        assert_eq!(
-            ParamValue::DoubleArray(vec![1.0, 2.0]).to_string(),
-            "[1.0, 2.0]"
-        );
+        assert_eq!(ParamValue::DoubleArray(vec![1.0, 2.0]).to_string(), "[1.0, 2.0]");
         assert_eq!(ParamValue::from("text").to_string(), "\"text\"");
-        assert_eq!(
-            ParamValue::StringArray(vec!["a".into(), "b".into()]).to_string(),
-            "[\"a\", \"b\"]"
-        );
+        assert_eq!(ParamValue::StringArray(vec!["a".into(), "b".into()]).to_string(), "[\"a\", \"b\"]");
         assert_eq!(ParamValue::BoolArray(vec![true]).to_string(), "[true]");
         assert_eq!(ParamValue::IntegerArray(vec![]).to_string(), "[]");
     }
@@ -778,10 +690,7 @@ mod tests {
     #[test]
     fn type_names() {
         assert_eq!(ParamValue::Bool(true).type_name(), "bool");
-        assert_eq!(
-            ParamValue::IntegerArray(vec![]).type_name(),
-            "integer array"
-        );
+        assert_eq!(ParamValue::IntegerArray(vec![]).type_name(), "integer array");
         assert_eq!(ParamValue::StringArray(vec![]).type_name(), "string array");
     }
 
@@ -801,23 +710,14 @@ mod tests {
         let sub = set.with_prefix("plant");
         assert_eq!(sub.len(), 1);
         assert_eq!(sub.get("j_a"), Some(&ParamValue::Double(1.0)));
-        assert_eq!(
-            sub.prefixed("plant").get("plant.j_a"),
-            Some(&ParamValue::Double(1.0))
-        );
+        assert_eq!(sub.prefixed("plant").get("plant.j_a"), Some(&ParamValue::Double(1.0)));
     }
 
     #[test]
     fn merge_other_wins() {
-        let mut a: ParamSet = [("x".to_owned(), ParamValue::Integer(1))]
-            .into_iter()
-            .collect();
-        let b: ParamSet = [
-            ("x".to_owned(), ParamValue::Integer(2)),
-            ("y".to_owned(), ParamValue::Integer(3)),
-        ]
-        .into_iter()
-        .collect();
+        let mut a: ParamSet = [("x".to_owned(), ParamValue::Integer(1))].into_iter().collect();
+        let b: ParamSet =
+            [("x".to_owned(), ParamValue::Integer(2)), ("y".to_owned(), ParamValue::Integer(3))].into_iter().collect();
         a.merge(b);
         assert_eq!(a.get("x"), Some(&ParamValue::Integer(2)));
         assert_eq!(a.len(), 2);
@@ -858,57 +758,33 @@ mod tests {
 
     #[test]
     fn with_applies_all_and_validates() {
-        let toy = Toy {
-            gain: 1.0,
-            limit: 2.0,
-        };
+        let toy = Toy { gain: 1.0, limit: 2.0 };
         let mut set = ParamSet::new();
         set.insert("gain", ParamValue::Integer(3));
         set.insert("limit", ParamValue::Double(4.0));
         let new = toy.with(&set).unwrap();
-        assert_eq!(
-            new,
-            Toy {
-                gain: 3.0,
-                limit: 4.0
-            }
-        );
+        assert_eq!(new, Toy { gain: 3.0, limit: 4.0 });
     }
 
     #[test]
     fn with_is_all_or_nothing() {
-        let toy = Toy {
-            gain: 1.0,
-            limit: 2.0,
-        };
+        let toy = Toy { gain: 1.0, limit: 2.0 };
         // `gain` alone would be fine, but together with an unknown name the
         // whole set is refused and the original is untouched.
         let mut set = ParamSet::new();
         set.insert("gain", ParamValue::Double(1.5));
         set.insert("zzz", ParamValue::Double(1.0));
-        assert_eq!(
-            toy.with(&set),
-            Err(ParamError::Unknown { name: "zzz".into() })
-        );
+        assert_eq!(toy.with(&set), Err(ParamError::Unknown { name: "zzz".into() }));
         // Each value typed correctly, but the combination fails validation.
         let mut set = ParamSet::new();
         set.insert("gain", ParamValue::Double(5.0));
         assert!(matches!(toy.with(&set), Err(ParamError::Invalid { .. })));
-        assert_eq!(
-            toy,
-            Toy {
-                gain: 1.0,
-                limit: 2.0
-            }
-        );
+        assert_eq!(toy, Toy { gain: 1.0, limit: 2.0 });
     }
 
     #[test]
     fn trait_defaults_get_and_to_param_set() {
-        let toy = Toy {
-            gain: 1.0,
-            limit: 2.0,
-        };
+        let toy = Toy { gain: 1.0, limit: 2.0 };
         assert_eq!(toy.get("limit"), Some(ParamValue::Double(2.0)));
         assert_eq!(toy.get("nope"), None);
         assert_eq!(toy.to_param_set().len(), 2);
@@ -916,9 +792,7 @@ mod tests {
 
     #[test]
     fn descriptor_builders() {
-        let d = ParamDescriptor::new("c", vec![1.0], "surface slope, 1/s")
-            .read_only()
-            .with_prefix("fsmc");
+        let d = ParamDescriptor::new("c", vec![1.0], "surface slope, 1/s").read_only().with_prefix("fsmc");
         assert_eq!(d.name, "fsmc.c");
         assert!(d.read_only);
     }

@@ -115,41 +115,23 @@ struct Pos {
 
 impl Pos {
     fn from_marker(m: &Marker) -> Self {
-        Self {
-            line: m.line(),
-            col: m.col() + 1,
-        }
+        Self { line: m.line(), col: m.col() + 1 }
     }
 }
 
 /// A YAML node with its position, as far as parameter files need.
 #[derive(Debug, Clone)]
 enum YNode {
-    Scalar {
-        text: String,
-        quoted: bool,
-        pos: Pos,
-    },
-    Seq {
-        items: Vec<YNode>,
-        pos: Pos,
-    },
-    Map {
-        entries: Vec<(YNode, YNode)>,
-        pos: Pos,
-    },
-    Alias {
-        pos: Pos,
-    },
+    Scalar { text: String, quoted: bool, pos: Pos },
+    Seq { items: Vec<YNode>, pos: Pos },
+    Map { entries: Vec<(YNode, YNode)>, pos: Pos },
+    Alias { pos: Pos },
 }
 
 impl YNode {
     fn pos(&self) -> Pos {
         match self {
-            Self::Scalar { pos, .. }
-            | Self::Seq { pos, .. }
-            | Self::Map { pos, .. }
-            | Self::Alias { pos } => *pos,
+            Self::Scalar { pos, .. } | Self::Seq { pos, .. } | Self::Map { pos, .. } | Self::Alias { pos } => *pos,
         }
     }
 }
@@ -182,10 +164,7 @@ impl MarkedEventReceiver for TreeBuilder {
         match ev {
             Event::Scalar(text, style, _, _) => self.push(YNode::Scalar {
                 text,
-                quoted: matches!(
-                    style,
-                    TScalarStyle::SingleQuoted | TScalarStyle::DoubleQuoted
-                ),
+                quoted: matches!(style, TScalarStyle::SingleQuoted | TScalarStyle::DoubleQuoted),
                 pos,
             }),
             Event::Alias(_) => self.push(YNode::Alias { pos }),
@@ -207,11 +186,7 @@ impl MarkedEventReceiver for TreeBuilder {
                 };
                 self.push(node);
             }
-            Event::Nothing
-            | Event::StreamStart
-            | Event::StreamEnd
-            | Event::DocumentStart
-            | Event::DocumentEnd => {}
+            Event::Nothing | Event::StreamStart | Event::StreamEnd | Event::DocumentStart | Event::DocumentEnd => {}
         }
     }
 }
@@ -222,14 +197,7 @@ fn parse_yaml(text: &str) -> Result<Vec<YNode>, String> {
     let mut builder = TreeBuilder::default();
     Parser::new_from_str(text)
         .load(&mut builder, true)
-        .map_err(|e| {
-            format!(
-                "{} at line {} column {}",
-                e.info(),
-                e.marker().line(),
-                e.marker().col() + 1
-            )
-        })?;
+        .map_err(|e| format!("{} at line {} column {}", e.info(), e.marker().line(), e.marker().col() + 1))?;
     Ok(builder.docs)
 }
 
@@ -252,10 +220,7 @@ fn parse_c_integer(text: &str) -> Option<i64> {
         Some(b'+') => (false, &text[1..]),
         _ => (false, text),
     };
-    let (radix, body) = if let Some(hex) = digits
-        .strip_prefix("0x")
-        .or_else(|| digits.strip_prefix("0X"))
-    {
+    let (radix, body) = if let Some(hex) = digits.strip_prefix("0x").or_else(|| digits.strip_prefix("0X")) {
         (16, hex)
     } else if digits.len() > 1 && digits.starts_with('0') {
         (8, &digits[1..])
@@ -266,11 +231,7 @@ fn parse_c_integer(text: &str) -> Option<i64> {
         return None;
     }
     // Parse with the sign attached so that i64::MIN is representable.
-    let signed = if negative {
-        format!("-{body}")
-    } else {
-        body.to_owned()
-    };
+    let signed = if negative { format!("-{body}") } else { body.to_owned() };
     i64::from_str_radix(&signed, radix).ok()
 }
 
@@ -292,11 +253,7 @@ fn scalar_value(text: &str, quoted: bool) -> Result<ParamValue, String> {
     if is_null_plain(text) {
         return Err(format!(
             "no value ({}); write a value, or quote it ('') for an empty string",
-            if text.is_empty() {
-                "empty".to_owned()
-            } else {
-                format!("'{text}' is null")
-            }
+            if text.is_empty() { "empty".to_owned() } else { format!("'{text}' is null") }
         ));
     }
     match text {
@@ -332,11 +289,7 @@ fn seq_value(items: &[YNode]) -> Result<ParamValue, ValueError> {
                 return Err(ValueError::Layout(format!(
                     "element at line {} is a {}; parameter arrays hold scalars only",
                     pos.line,
-                    if matches!(item, YNode::Seq { .. }) {
-                        "sequence"
-                    } else {
-                        "map"
-                    }
+                    if matches!(item, YNode::Seq { .. }) { "sequence" } else { "map" }
                 )));
             }
             YNode::Alias { pos } => {
@@ -428,20 +381,14 @@ pub fn parse_param_literal(text: &str) -> Result<ParamValue, String> {
     let docs = parse_yaml(text).map_err(|m| format!("invalid YAML value {text:?}: {m}"))?;
     let mut docs = docs.into_iter();
     let (Some(doc), None) = (docs.next(), docs.next()) else {
-        return Err(format!(
-            "value {text:?} must be one YAML scalar or flow sequence (empty? quote it: '')"
-        ));
+        return Err(format!("value {text:?} must be one YAML scalar or flow sequence (empty? quote it: '')"));
     };
     match doc {
-        YNode::Scalar {
-            text: s, quoted, ..
-        } => scalar_value(&s, quoted).map_err(|m| format!("value {text:?}: {m}")),
+        YNode::Scalar { text: s, quoted, .. } => scalar_value(&s, quoted).map_err(|m| format!("value {text:?}: {m}")),
         YNode::Seq { items, .. } => seq_value(&items).map_err(|e| match e {
             ValueError::Layout(m) | ValueError::Value(m) => format!("value {text:?}: {m}"),
         }),
-        YNode::Map { .. } => Err(format!(
-            "value {text:?} is a YAML map; a parameter value is a scalar or a sequence"
-        )),
+        YNode::Map { .. } => Err(format!("value {text:?} is a YAML map; a parameter value is a scalar or a sequence")),
         YNode::Alias { .. } => Err(format!("value {text:?}: YAML aliases are not supported")),
     }
 }
@@ -470,9 +417,7 @@ fn match_segments(pattern: &[&str], name: &[&str]) -> bool {
 
 fn is_name_token(s: &str) -> bool {
     let mut chars = s.chars();
-    chars
-        .next()
-        .is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
+    chars.next().is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
         && chars.all(|c| c.is_ascii_alphanumeric() || c == '_')
 }
 
@@ -510,10 +455,7 @@ impl ParamsDocument {
     /// [`ParamFileError::Value`], naming the file, key, line and value.
     pub fn parse(text: &str, path_for_errors: &Path) -> Result<Self, ParamFileError> {
         let path = path_for_errors;
-        let docs = parse_yaml(text).map_err(|message| ParamFileError::Yaml {
-            path: path.to_owned(),
-            message,
-        })?;
+        let docs = parse_yaml(text).map_err(|message| ParamFileError::Yaml { path: path.to_owned(), message })?;
         let mut doc = Self::default();
         for root in docs {
             match root {
@@ -524,9 +466,7 @@ impl ParamsDocument {
                     }
                 }
                 // An empty document (only comments, or `---`).
-                YNode::Scalar {
-                    ref text, quoted, ..
-                } if !quoted && is_null_plain(text) => {}
+                YNode::Scalar { ref text, quoted, .. } if !quoted && is_null_plain(text) => {}
                 other => {
                     return Err(layout(
                         path,
@@ -548,10 +488,7 @@ impl ParamsDocument {
     /// [`ParamFileError::Io`] if it cannot be read, else as
     /// [`ParamsDocument::parse`].
     pub fn load(path: &Path) -> Result<Self, ParamFileError> {
-        let text = fs::read_to_string(path).map_err(|source| ParamFileError::Io {
-            path: path.to_owned(),
-            source,
-        })?;
+        let text = fs::read_to_string(path).map_err(|source| ParamFileError::Io { path: path.to_owned(), source })?;
         Self::parse(&text, path)
     }
 
@@ -567,10 +504,7 @@ impl ParamsDocument {
     ) -> Result<(), ParamFileError> {
         let (key, pos) = scalar_key(key, path)?;
         if seen.contains(&key) {
-            return Err(layout(
-                path,
-                format!("line {}: duplicate key '{key}'", pos.line),
-            ));
+            return Err(layout(path, format!("line {}: duplicate key '{key}'", pos.line)));
         }
         seen.push(key.clone());
         if key.starts_with(PARAMS_KEY) {
@@ -585,14 +519,11 @@ impl ParamsDocument {
                 ));
             }
             let node = ns.join("/");
-            validate_node_key(&node)
-                .map_err(|m| layout(path, format!("line {}: node name '{node}' {m}", pos.line)))?;
+            validate_node_key(&node).map_err(|m| layout(path, format!("line {}: node name '{node}' {m}", pos.line)))?;
             let mut set = ParamSet::new();
             match value {
                 YNode::Map { entries, .. } => flatten(entries, "", &mut set, path)?,
-                YNode::Scalar {
-                    ref text, quoted, ..
-                } if !quoted && is_null_plain(text) => {}
+                YNode::Scalar { ref text, quoted, .. } if !quoted && is_null_plain(text) => {}
                 other => {
                     return Err(layout(
                         path,
@@ -609,11 +540,7 @@ impl ParamsDocument {
         }
         match value {
             YNode::Map { entries, .. } => {
-                let component = if ns.is_empty() {
-                    key
-                } else {
-                    key.trim_start_matches('/').to_owned()
-                };
+                let component = if ns.is_empty() { key } else { key.trim_start_matches('/').to_owned() };
                 ns.push(component);
                 let mut inner_seen = Vec::new();
                 for (k, v) in entries {
@@ -678,10 +605,7 @@ impl ParamsDocument {
 }
 
 fn layout(path: &Path, message: String) -> ParamFileError {
-    ParamFileError::Layout {
-        path: path.to_owned(),
-        message,
-    }
+    ParamFileError::Layout { path: path.to_owned(), message }
 }
 
 fn scalar_key(key: YNode, path: &Path) -> Result<(String, Pos), ParamFileError> {
@@ -690,47 +614,29 @@ fn scalar_key(key: YNode, path: &Path) -> Result<(String, Pos), ParamFileError> 
         YNode::Scalar { pos, .. } => Err(layout(path, format!("line {}: empty key", pos.line))),
         other => Err(layout(
             path,
-            format!(
-                "line {}: a key must be a plain name, not a sequence, map or alias",
-                other.pos().line
-            ),
+            format!("line {}: a key must be a plain name, not a sequence, map or alias", other.pos().line),
         )),
     }
 }
 
 /// Flattens a `ros__parameters` map: nested maps join with `.`.
-fn flatten(
-    entries: Vec<(YNode, YNode)>,
-    prefix: &str,
-    out: &mut ParamSet,
-    path: &Path,
-) -> Result<(), ParamFileError> {
+fn flatten(entries: Vec<(YNode, YNode)>, prefix: &str, out: &mut ParamSet, path: &Path) -> Result<(), ParamFileError> {
     for (k, v) in entries {
         let (key, key_pos) = scalar_key(k, path)?;
-        let name = if prefix.is_empty() {
-            key
-        } else {
-            format!("{prefix}.{key}")
-        };
-        let value_err = |message: String| ParamFileError::Value {
-            path: path.to_owned(),
-            name: name.clone(),
-            message,
-        };
+        let name = if prefix.is_empty() { key } else { format!("{prefix}.{key}") };
+        let value_err = |message: String| ParamFileError::Value { path: path.to_owned(), name: name.clone(), message };
         let value = match v {
             YNode::Map { entries, .. } => {
                 flatten(entries, &name, out, path)?;
                 continue;
             }
             // The key's line: an empty value's mark is already on the next line.
-            YNode::Scalar { text, quoted, .. } => scalar_value(&text, quoted)
-                .map_err(|m| value_err(format!("line {}: {m}", key_pos.line)))?,
+            YNode::Scalar { text, quoted, .. } => {
+                scalar_value(&text, quoted).map_err(|m| value_err(format!("line {}: {m}", key_pos.line)))?
+            }
             YNode::Seq { items, .. } => seq_value(&items).map_err(|e| match e {
                 ValueError::Value(m) => value_err(format!("line {}: {m}", key_pos.line)),
-                ValueError::Layout(m) => layout(
-                    path,
-                    format!("line {}: parameter '{name}': {m}", key_pos.line),
-                ),
+                ValueError::Layout(m) => layout(path, format!("line {}: parameter '{name}': {m}", key_pos.line)),
             })?,
             YNode::Alias { pos } => {
                 return Err(layout(
@@ -744,10 +650,7 @@ fn flatten(
             }
         };
         if out.insert(name.clone(), value).is_some() {
-            return Err(layout(
-                path,
-                format!("line {}: parameter '{name}' is given twice", key_pos.line),
-            ));
+            return Err(layout(path, format!("line {}: parameter '{name}' is given twice", key_pos.line)));
         }
     }
     Ok(())
@@ -758,11 +661,7 @@ fn flatten(
 ///
 /// # Errors
 /// As [`ParamsDocument::parse`].
-pub fn parse_ros_params_yaml(
-    text: &str,
-    path_for_errors: &Path,
-    node_fqn: &str,
-) -> Result<ParamSet, ParamFileError> {
+pub fn parse_ros_params_yaml(text: &str, path_for_errors: &Path, node_fqn: &str) -> Result<ParamSet, ParamFileError> {
     Ok(ParamsDocument::parse(text, path_for_errors)?.for_node(node_fqn))
 }
 
@@ -779,10 +678,7 @@ pub fn load_ros_params_file(path: &Path, node_fqn: &str) -> Result<ParamSet, Par
 ///
 /// # Errors
 /// The first file's error.
-pub fn load_ros_params_files<P: AsRef<Path>>(
-    paths: &[P],
-    node_fqn: &str,
-) -> Result<ParamSet, ParamFileError> {
+pub fn load_ros_params_files<P: AsRef<Path>>(paths: &[P], node_fqn: &str) -> Result<ParamSet, ParamFileError> {
     let mut doc = ParamsDocument::default();
     for p in paths {
         doc.merge(ParamsDocument::load(p.as_ref())?);
@@ -795,10 +691,7 @@ pub fn load_ros_params_files<P: AsRef<Path>>(
 ///
 /// # Errors
 /// As [`ParamsDocument::parse`].
-pub fn list_nodes_in_params_yaml(
-    text: &str,
-    path_for_errors: &Path,
-) -> Result<Vec<String>, ParamFileError> {
+pub fn list_nodes_in_params_yaml(text: &str, path_for_errors: &Path) -> Result<Vec<String>, ParamFileError> {
     Ok(ParamsDocument::parse(text, path_for_errors)?.node_names())
 }
 
@@ -832,10 +725,7 @@ mod tests {
             "/gimbal_controller",
         );
         assert_eq!(set.get("rate_hz"), Some(&ParamValue::Double(1000.0)));
-        assert_eq!(
-            set.get("fsmc.c"),
-            Some(&ParamValue::DoubleArray(vec![10.0; 3]))
-        );
+        assert_eq!(set.get("fsmc.c"), Some(&ParamValue::DoubleArray(vec![10.0; 3])));
         assert_eq!(set.get("fsmc.fuzzy.phi"), Some(&ParamValue::Double(0.5)));
         assert_eq!(set.len(), 3);
     }
@@ -844,11 +734,7 @@ mod tests {
     fn wildcard_applies_to_every_node() {
         let text = "/**:\n  ros__parameters:\n    use_sim_time: true\n";
         for node in ["/gimbal_controller", "/a/b/gimbal_sim", "gimbal_sim"] {
-            assert_eq!(
-                parse(text, node).get("use_sim_time"),
-                Some(&ParamValue::Bool(true)),
-                "{node}"
-            );
+            assert_eq!(parse(text, node).get("use_sim_time"), Some(&ParamValue::Bool(true)), "{node}");
         }
     }
 
@@ -857,10 +743,7 @@ mod tests {
         let text = "/gimbal_controller:\n  ros__parameters: {a: 1}\n\
                     gimbal_controller2:\n  ros__parameters: {b: 2}\n";
         assert_eq!(parse(text, "/gimbal_controller").len(), 1);
-        assert_eq!(
-            parse(text, "/gimbal_controller2").get("b"),
-            Some(&ParamValue::Integer(2))
-        );
+        assert_eq!(parse(text, "/gimbal_controller2").get("b"), Some(&ParamValue::Integer(2)));
     }
 
     #[test]
@@ -874,15 +757,9 @@ mod tests {
     #[test]
     fn nested_node_keys_form_the_namespace() {
         let text = "robot:\n  gimbal_sim:\n    ros__parameters: {seed: 7}\n";
-        assert_eq!(
-            parse(text, "/robot/gimbal_sim").get("seed"),
-            Some(&ParamValue::Integer(7))
-        );
+        assert_eq!(parse(text, "/robot/gimbal_sim").get("seed"), Some(&ParamValue::Integer(7)));
         assert!(parse(text, "/gimbal_sim").is_empty());
-        assert_eq!(
-            list_nodes_in_params_yaml(text, p()).ok(),
-            Some(vec!["robot/gimbal_sim".to_owned()])
-        );
+        assert_eq!(list_nodes_in_params_yaml(text, p()).ok(), Some(vec!["robot/gimbal_sim".to_owned()]));
     }
 
     #[test]
@@ -909,16 +786,10 @@ mod tests {
     fn sections_apply_in_file_order_later_wins() {
         let specific_last = "/**:\n  ros__parameters: {x: 1}\n\
                              gimbal_controller:\n  ros__parameters: {x: 2}\n";
-        assert_eq!(
-            parse(specific_last, "/gimbal_controller").get("x"),
-            Some(&ParamValue::Integer(2))
-        );
+        assert_eq!(parse(specific_last, "/gimbal_controller").get("x"), Some(&ParamValue::Integer(2)));
         let wildcard_last = "gimbal_controller:\n  ros__parameters: {x: 2}\n\
                              /**:\n  ros__parameters: {x: 1}\n";
-        assert_eq!(
-            parse(wildcard_last, "/gimbal_controller").get("x"),
-            Some(&ParamValue::Integer(1))
-        );
+        assert_eq!(parse(wildcard_last, "/gimbal_controller").get("x"), Some(&ParamValue::Integer(1)));
     }
 
     #[test]
@@ -928,8 +799,7 @@ mod tests {
             p(),
         )
         .unwrap_or_default();
-        let later = ParamsDocument::parse("/**:\n  ros__parameters: {x: 3, y: 4}\n", p())
-            .unwrap_or_default();
+        let later = ParamsDocument::parse("/**:\n  ros__parameters: {x: 3, y: 4}\n", p()).unwrap_or_default();
         doc.merge(later);
         let set = doc.for_node("/gimbal_controller");
         // As rcl: `/**` keeps its first position, so the node section still wins.
@@ -943,10 +813,7 @@ mod tests {
                     gimbal_sim:\n  ros__parameters: {b: 2}\n";
         assert_eq!(
             list_nodes_in_params_yaml(text, p()).ok(),
-            Some(vec![
-                "gimbal_controller".to_owned(),
-                "gimbal_sim".to_owned()
-            ])
+            Some(vec!["gimbal_controller".to_owned(), "gimbal_sim".to_owned()])
         );
     }
 
@@ -982,44 +849,23 @@ mod tests {
             "/n",
         );
         assert_eq!(set.get("ints"), Some(&ParamValue::IntegerArray(vec![1, 2])));
-        assert_eq!(
-            set.get("mixed"),
-            Some(&ParamValue::DoubleArray(vec![1.0, 2.5]))
-        );
-        assert_eq!(
-            set.get("names"),
-            Some(&ParamValue::StringArray(vec![
-                "azimuth_joint".into(),
-                "roll_joint".into()
-            ]))
-        );
-        assert_eq!(
-            set.get("flags"),
-            Some(&ParamValue::BoolArray(vec![true, false]))
-        );
-        assert_eq!(
-            set.get("block"),
-            Some(&ParamValue::DoubleArray(vec![1.0, 2.0]))
-        );
+        assert_eq!(set.get("mixed"), Some(&ParamValue::DoubleArray(vec![1.0, 2.5])));
+        assert_eq!(set.get("names"), Some(&ParamValue::StringArray(vec!["azimuth_joint".into(), "roll_joint".into()])));
+        assert_eq!(set.get("flags"), Some(&ParamValue::BoolArray(vec![true, false])));
+        assert_eq!(set.get("block"), Some(&ParamValue::DoubleArray(vec![1.0, 2.0])));
     }
 
     #[test]
     fn empty_sequence_is_an_error_naming_the_key() {
         let e = err("n:\n  ros__parameters:\n    fsmc:\n      c: []\n");
-        assert!(
-            e.contains("test.yaml") && e.contains("'fsmc.c'") && e.contains("empty"),
-            "{e}"
-        );
+        assert!(e.contains("test.yaml") && e.contains("'fsmc.c'") && e.contains("empty"), "{e}");
         assert!(e.contains("line 4"), "{e}");
     }
 
     #[test]
     fn mixed_string_and_number_sequence_is_an_error() {
         let e = err("n:\n  ros__parameters:\n    joints: [a, 2]\n");
-        assert!(
-            e.contains("'joints'") && e.contains("integer and string"),
-            "{e}"
-        );
+        assert!(e.contains("'joints'") && e.contains("integer and string"), "{e}");
     }
 
     #[test]
@@ -1113,30 +959,12 @@ mod tests {
         assert_eq!(parse_param_literal("500"), Ok(ParamValue::Integer(500)));
         assert_eq!(parse_param_literal("0.5"), Ok(ParamValue::Double(0.5)));
         assert_eq!(parse_param_literal("true"), Ok(ParamValue::Bool(true)));
-        assert_eq!(
-            parse_param_literal("[1, 2.5]"),
-            Ok(ParamValue::DoubleArray(vec![1.0, 2.5]))
-        );
-        assert_eq!(
-            parse_param_literal("[a, b]"),
-            Ok(ParamValue::StringArray(vec!["a".into(), "b".into()]))
-        );
-        assert_eq!(
-            parse_param_literal("'500'"),
-            Ok(ParamValue::String("500".into()))
-        );
-        assert_eq!(
-            parse_param_literal("fsmc"),
-            Ok(ParamValue::String("fsmc".into()))
-        );
-        assert_eq!(
-            parse_param_literal("''"),
-            Ok(ParamValue::String(String::new()))
-        );
-        assert_eq!(
-            parse_param_literal("hello world"),
-            Ok(ParamValue::String("hello world".into()))
-        );
+        assert_eq!(parse_param_literal("[1, 2.5]"), Ok(ParamValue::DoubleArray(vec![1.0, 2.5])));
+        assert_eq!(parse_param_literal("[a, b]"), Ok(ParamValue::StringArray(vec!["a".into(), "b".into()])));
+        assert_eq!(parse_param_literal("'500'"), Ok(ParamValue::String("500".into())));
+        assert_eq!(parse_param_literal("fsmc"), Ok(ParamValue::String("fsmc".into())));
+        assert_eq!(parse_param_literal("''"), Ok(ParamValue::String(String::new())));
+        assert_eq!(parse_param_literal("hello world"), Ok(ParamValue::String("hello world".into())));
         assert_eq!(parse_param_literal("-1e3"), Ok(ParamValue::Double(-1000.0)));
     }
 

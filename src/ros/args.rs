@@ -213,9 +213,7 @@ enum Rule {
 /// digits and `_`, never two `_` in a row.
 fn is_lexer_token(s: &str) -> bool {
     let mut chars = s.chars();
-    chars
-        .next()
-        .is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
+    chars.next().is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
         && chars.all(|c| c.is_ascii_alphanumeric() || c == '_')
         && !s.contains("__")
 }
@@ -229,13 +227,8 @@ fn validate_node_name(name: &str) -> Result<(), String> {
     if name.len() > 255 {
         return Err("a node name must be at most 255 characters".into());
     }
-    if let Some(c) = name
-        .chars()
-        .find(|c| !(c.is_ascii_alphanumeric() || *c == '_'))
-    {
-        return Err(format!(
-            "a node name may only contain letters, digits and '_' (found '{c}')"
-        ));
+    if let Some(c) = name.chars().find(|c| !(c.is_ascii_alphanumeric() || *c == '_')) {
+        return Err(format!("a node name may only contain letters, digits and '_' (found '{c}')"));
     }
     if name.starts_with(|c: char| c.is_ascii_digit()) {
         return Err("a node name must not start with a digit".into());
@@ -250,18 +243,11 @@ fn validate_absolute_tokens(body: &str, what: &str) -> Result<(), String> {
         if token.is_empty() {
             return Err(format!("a {what} must not contain '//' or end with '/'"));
         }
-        if let Some(c) = token
-            .chars()
-            .find(|c| !(c.is_ascii_alphanumeric() || *c == '_'))
-        {
-            return Err(format!(
-                "a {what} may only contain letters, digits, '_' and '/' (found '{c}')"
-            ));
+        if let Some(c) = token.chars().find(|c| !(c.is_ascii_alphanumeric() || *c == '_')) {
+            return Err(format!("a {what} may only contain letters, digits, '_' and '/' (found '{c}')"));
         }
         if token.starts_with(|c: char| c.is_ascii_digit()) {
-            return Err(format!(
-                "a {what} token must not start with a digit ('{token}')"
-            ));
+            return Err(format!("a {what} token must not start with a digit ('{token}')"));
         }
     }
     Ok(())
@@ -335,11 +321,7 @@ fn validate_topic_name(name: &str) -> Result<(), String> {
 }
 
 fn join_ns(ns: &str, rest: &str) -> String {
-    if ns == "/" {
-        format!("/{rest}")
-    } else {
-        format!("{ns}/{rest}")
-    }
+    if ns == "/" { format!("/{rest}") } else { format!("{ns}/{rest}") }
 }
 
 /// rcl's `rcl_expand_topic_name`: substitutions, then `~` → `ns/node`, then
@@ -356,9 +338,7 @@ fn expand_name(name: &str, node: &str, ns: &str) -> Result<String, String> {
             "node" => out.push_str(node),
             "ns" | "namespace" => out.push_str(ns),
             other => {
-                return Err(format!(
-                    "unknown substitution '{{{other}}}' (known: {{node}}, {{ns}}, {{namespace}})"
-                ));
+                return Err(format!("unknown substitution '{{{other}}}' (known: {{node}}, {{ns}}, {{namespace}})"));
             }
         }
         rest = &after[close + 1..];
@@ -383,10 +363,7 @@ fn check_remap_name(name: &str) -> Result<(), String> {
     if name.contains('\\') {
         return Err("back-references are not implemented in ROS 2 remapping".into());
     }
-    let body = name
-        .strip_prefix("~/")
-        .or_else(|| name.strip_prefix('/'))
-        .unwrap_or(name);
+    let body = name.strip_prefix("~/").or_else(|| name.strip_prefix('/')).unwrap_or(name);
     if body.is_empty() {
         return Err("a name must have at least one token".into());
     }
@@ -505,10 +482,8 @@ pub fn parse_command_line<I: IntoIterator<Item = String>>(
     args: I,
     default_node_name: &str,
 ) -> Result<CommandLine, ArgsError> {
-    validate_node_name(default_node_name).map_err(|reason| ArgsError::InvalidName {
-        name: default_node_name.to_owned(),
-        reason,
-    })?;
+    validate_node_name(default_node_name)
+        .map_err(|reason| ArgsError::InvalidName { name: default_node_name.to_owned(), reason })?;
     let mut user_args = Vec::new();
     let mut raw = RawRosArgs::default();
     let mut in_ros = false;
@@ -522,10 +497,7 @@ pub fn parse_command_line<I: IntoIterator<Item = String>>(
             user_args.push(arg);
         }
     }
-    Ok(CommandLine {
-        user_args,
-        ros: raw.resolve(default_node_name),
-    })
+    Ok(CommandLine { user_args, ros: raw.resolve(default_node_name) })
 }
 
 /// The ROS arguments as given, before node targeting is resolved.
@@ -539,16 +511,8 @@ struct RawRosArgs {
 impl RawRosArgs {
     /// Takes one argument inside a ROS section (and its value from `rest`);
     /// returns whether the section continues.
-    fn take(
-        &mut self,
-        arg: String,
-        rest: &mut impl Iterator<Item = String>,
-    ) -> Result<bool, ArgsError> {
-        let mut value = |flag: &str| {
-            rest.next().ok_or_else(|| ArgsError::MissingValue {
-                flag: flag.to_owned(),
-            })
-        };
+    fn take(&mut self, arg: String, rest: &mut impl Iterator<Item = String>) -> Result<bool, ArgsError> {
+        let mut value = |flag: &str| rest.next().ok_or_else(|| ArgsError::MissingValue { flag: flag.to_owned() });
         let ros = &mut self.ros;
         match arg.as_str() {
             "--ros-args" => {}
@@ -574,10 +538,7 @@ impl RawRosArgs {
             "--params-file" => ros.params_files.push(PathBuf::from(value(&arg)?)),
             "--log-level" => {
                 let v = value(&arg)?;
-                let bad = || ArgsError::InvalidLogLevel {
-                    flag: arg.clone(),
-                    value: v.clone(),
-                };
+                let bad = || ArgsError::InvalidLogLevel { flag: arg.clone(), value: v.clone() };
                 match v.split_once(":=") {
                     Some((logger, level)) => {
                         if logger.is_empty() {
@@ -615,21 +576,13 @@ impl RawRosArgs {
     /// targets the name the node is created with, everything else the
     /// (remapped) name.
     fn resolve(self, default_node_name: &str) -> RosArgs {
-        let Self {
-            mut ros,
-            rules,
-            params,
-        } = self;
-        let applies =
-            |target: &Option<String>, name: &str| target.as_deref().is_none_or(|t| t == name);
+        let Self { mut ros, rules, params } = self;
+        let applies = |target: &Option<String>, name: &str| target.as_deref().is_none_or(|t| t == name);
         ros.node_name = rules.iter().find_map(|r| match r {
             Rule::Node(t, n) if applies(t, default_node_name) => Some(n.clone()),
             _ => None,
         });
-        let node_name = ros
-            .node_name
-            .clone()
-            .unwrap_or_else(|| default_node_name.to_owned());
+        let node_name = ros.node_name.clone().unwrap_or_else(|| default_node_name.to_owned());
         ros.namespace = rules.iter().find_map(|r| match r {
             Rule::Namespace(t, ns) if applies(t, &node_name) => Some(ns.clone()),
             _ => None,
@@ -641,10 +594,8 @@ impl RawRosArgs {
                 _ => None,
             })
             .collect();
-        ros.params = params
-            .into_iter()
-            .filter_map(|(t, name, v)| applies(&t, &node_name).then_some((name, v)))
-            .collect();
+        ros.params =
+            params.into_iter().filter_map(|(t, name, v)| applies(&t, &node_name).then_some((name, v))).collect();
         ros
     }
 }
@@ -665,10 +616,7 @@ impl RosArgs {
     /// The node's fully qualified name, e.g. `/robot/gimbal_controller`.
     #[must_use]
     pub fn node_fqn(&self, default_node_name: &str) -> String {
-        join_ns(
-            self.namespace_or_root(),
-            self.node_name_or(default_node_name),
-        )
+        join_ns(self.namespace_or_root(), self.node_name_or(default_node_name))
     }
 
     /// Resolves a topic name as written by the node (`imu`, `~/state`,
@@ -680,12 +628,7 @@ impl RosArgs {
     /// # Errors
     /// [`ArgsError::InvalidName`] if the name, node name, namespace or the
     /// remapped result breaks the ROS 2 naming rules.
-    pub fn resolve_name(
-        &self,
-        name: &str,
-        node_name: &str,
-        namespace: &str,
-    ) -> Result<String, ArgsError> {
+    pub fn resolve_name(&self, name: &str, node_name: &str, namespace: &str) -> Result<String, ArgsError> {
         self.resolve(name, node_name, namespace, RuleKind::Topic)
     }
 
@@ -694,26 +637,12 @@ impl RosArgs {
     ///
     /// # Errors
     /// As [`RosArgs::resolve_name`].
-    pub fn resolve_service_name(
-        &self,
-        name: &str,
-        node_name: &str,
-        namespace: &str,
-    ) -> Result<String, ArgsError> {
+    pub fn resolve_service_name(&self, name: &str, node_name: &str, namespace: &str) -> Result<String, ArgsError> {
         self.resolve(name, node_name, namespace, RuleKind::Service)
     }
 
-    fn resolve(
-        &self,
-        name: &str,
-        node_name: &str,
-        namespace: &str,
-        kind: RuleKind,
-    ) -> Result<String, ArgsError> {
-        let invalid = |name: &str, reason: String| ArgsError::InvalidName {
-            name: name.to_owned(),
-            reason,
-        };
+    fn resolve(&self, name: &str, node_name: &str, namespace: &str, kind: RuleKind) -> Result<String, ArgsError> {
+        let invalid = |name: &str, reason: String| ArgsError::InvalidName { name: name.to_owned(), reason };
         validate_node_name(node_name).map_err(|r| invalid(node_name, r))?;
         validate_namespace(namespace).map_err(|r| invalid(namespace, r))?;
         let fqn = expand_name(name, node_name, namespace).map_err(|r| invalid(name, r))?;
@@ -754,12 +683,7 @@ impl RosArgs {
     /// wins), else the plain `--log-level`.
     #[must_use]
     pub fn log_level_for(&self, logger: &str) -> Option<LevelFilter> {
-        self.logger_levels
-            .iter()
-            .rev()
-            .find(|(name, _)| name == logger)
-            .map(|(_, level)| *level)
-            .or(self.log_level)
+        self.logger_levels.iter().rev().find(|(name, _)| name == logger).map(|(_, level)| *level).or(self.log_level)
     }
 }
 
@@ -823,13 +747,7 @@ mod tests {
     #[test]
     fn remap_short_and_long() {
         let r = ros(&["-r", "imu:=/sensors/imu", "--remap", "effort:=cmd"]);
-        assert_eq!(
-            r.remaps,
-            [
-                ("imu".to_owned(), "/sensors/imu".to_owned()),
-                ("effort".to_owned(), "cmd".to_owned())
-            ]
-        );
+        assert_eq!(r.remaps, [("imu".to_owned(), "/sensors/imu".to_owned()), ("effort".to_owned(), "cmd".to_owned())]);
     }
 
     #[test]
@@ -840,42 +758,19 @@ mod tests {
 
     #[test]
     fn node_targeted_remap_uses_the_remapped_name() {
-        let r = ros(&[
-            "-r",
-            "__node:=ctrl",
-            "-r",
-            "ctrl:imu:=a",
-            "-r",
-            "gimbal_controller:imu:=b",
-        ]);
+        let r = ros(&["-r", "__node:=ctrl", "-r", "ctrl:imu:=a", "-r", "gimbal_controller:imu:=b"]);
         assert_eq!(r.remaps, [("imu".to_owned(), "a".to_owned())]);
     }
 
     #[test]
     fn node_name_remap_and_alias() {
-        assert_eq!(
-            ros(&["-r", "__node:=ctrl"]).node_name.as_deref(),
-            Some("ctrl")
-        );
-        assert_eq!(
-            ros(&["-r", "__name:=ctrl"]).node_name.as_deref(),
-            Some("ctrl")
-        );
+        assert_eq!(ros(&["-r", "__node:=ctrl"]).node_name.as_deref(), Some("ctrl"));
+        assert_eq!(ros(&["-r", "__name:=ctrl"]).node_name.as_deref(), Some("ctrl"));
         // First match wins, as rcl.
-        assert_eq!(
-            ros(&["-r", "__node:=a", "-r", "__node:=b"])
-                .node_name
-                .as_deref(),
-            Some("a")
-        );
+        assert_eq!(ros(&["-r", "__node:=a", "-r", "__node:=b"]).node_name.as_deref(), Some("a"));
         // Targeted at another node: ignored.
         assert_eq!(ros(&["-r", "gimbal_sim:__node:=x"]).node_name, None);
-        assert_eq!(
-            ros(&["-r", "gimbal_controller:__node:=x"])
-                .node_name
-                .as_deref(),
-            Some("x")
-        );
+        assert_eq!(ros(&["-r", "gimbal_controller:__node:=x"]).node_name.as_deref(), Some("x"));
     }
 
     #[test]
@@ -889,18 +784,9 @@ mod tests {
 
     #[test]
     fn namespace_must_be_absolute_and_valid() {
-        for bad in [
-            "__ns:=robot",
-            "__ns:=/robot/",
-            "__ns:=/1robot",
-            "__ns:=/a//b",
-            "__ns:=/a-b",
-        ] {
+        for bad in ["__ns:=robot", "__ns:=/robot/", "__ns:=/1robot", "__ns:=/a//b", "__ns:=/a-b"] {
             let e = error(&["-r", bad]);
-            assert!(
-                matches!(e, ArgsError::InvalidRemap { ref value, .. } if value == bad),
-                "{e}"
-            );
+            assert!(matches!(e, ArgsError::InvalidRemap { ref value, .. } if value == bad), "{e}");
         }
         let e = error(&["-r", "__ns:=robot"]);
         assert!(e.to_string().contains("__ns:=robot") && e.to_string().contains("absolute"));
@@ -908,13 +794,7 @@ mod tests {
 
     #[test]
     fn invalid_node_names_are_rejected() {
-        for bad in [
-            "__node:=1abc",
-            "__node:=a-b",
-            "__node:=a/b",
-            "__node:=a__b",
-            "__node:=~",
-        ] {
+        for bad in ["__node:=1abc", "__node:=a-b", "__node:=a/b", "__node:=a__b", "__node:=~"] {
             let e = error(&["-r", bad]);
             assert!(matches!(e, ArgsError::InvalidRemap { .. }), "{bad}: {e}");
         }
@@ -922,29 +802,14 @@ mod tests {
 
     #[test]
     fn malformed_remaps_are_rejected() {
-        for bad in [
-            "imu",
-            ":=x",
-            "imu:=",
-            "imu:=a b",
-            "1imu:=x",
-            "a/*:=b",
-            "a:=b\\1",
-            "imu/:=x",
-            "bad-node:imu:=x",
-            "n:=:=x",
-        ] {
+        for bad in
+            ["imu", ":=x", "imu:=", "imu:=a b", "1imu:=x", "a/*:=b", "a:=b\\1", "imu/:=x", "bad-node:imu:=x", "n:=:=x"]
+        {
             let e = error(&["-r", bad]);
-            assert!(
-                matches!(e, ArgsError::InvalidRemap { ref value, .. } if value == bad),
-                "{bad}: {e}"
-            );
+            assert!(matches!(e, ArgsError::InvalidRemap { ref value, .. } if value == bad), "{bad}: {e}");
         }
         let e = error(&["-r", "imu"]);
-        assert_eq!(
-            e.to_string(),
-            "invalid remap rule '-r imu': expected from:=to"
-        );
+        assert_eq!(e.to_string(), "invalid remap rule '-r imu': expected from:=to");
     }
 
     #[test]
@@ -965,16 +830,10 @@ mod tests {
             r.params,
             [
                 ("rate_hz".to_owned(), ParamValue::Integer(500)),
-                (
-                    "fsmc.c".to_owned(),
-                    ParamValue::DoubleArray(vec![10.0, 10.5, 10.0])
-                ),
+                ("fsmc.c".to_owned(), ParamValue::DoubleArray(vec![10.0, 10.5, 10.0])),
                 ("controller".to_owned(), ParamValue::String("pi".into())),
                 ("use_sim_time".to_owned(), ParamValue::Bool(true)),
-                (
-                    "joints".to_owned(),
-                    ParamValue::StringArray(vec!["a".into(), "b".into(), "c".into()])
-                ),
+                ("joints".to_owned(), ParamValue::StringArray(vec!["a".into(), "b".into(), "c".into()])),
             ]
         );
     }
@@ -987,59 +846,26 @@ mod tests {
 
     #[test]
     fn malformed_params_are_rejected() {
-        for bad in [
-            "rate_hz",
-            ":=1",
-            "rate hz:=1",
-            "a..b:=1",
-            "a:b:c:=1",
-            "x:={a: 1}",
-            "x:=[]",
-            "x:=",
-        ] {
+        for bad in ["rate_hz", ":=1", "rate hz:=1", "a..b:=1", "a:b:c:=1", "x:={a: 1}", "x:=[]", "x:="] {
             let e = error(&["-p", bad]);
-            assert!(
-                matches!(e, ArgsError::InvalidParam { ref value, .. } if value == bad),
-                "{bad}: {e}"
-            );
+            assert!(matches!(e, ArgsError::InvalidParam { ref value, .. } if value == bad), "{bad}: {e}");
         }
     }
 
     #[test]
     fn params_files_are_stored_in_order() {
         let r = ros(&["--params-file", "a.yaml", "--params-file", "/b.yaml"]);
-        assert_eq!(
-            r.params_files,
-            [PathBuf::from("a.yaml"), PathBuf::from("/b.yaml")]
-        );
+        assert_eq!(r.params_files, [PathBuf::from("a.yaml"), PathBuf::from("/b.yaml")]);
     }
 
     #[test]
     fn log_levels() {
-        assert_eq!(
-            ros(&["--log-level", "debug"]).log_level,
-            Some(LevelFilter::Debug)
-        );
-        assert_eq!(
-            ros(&["--log-level", "INFO"]).log_level,
-            Some(LevelFilter::Info)
-        );
-        assert_eq!(
-            ros(&["--log-level", "Warn"]).log_level,
-            Some(LevelFilter::Warn)
-        );
-        assert_eq!(
-            ros(&["--log-level", "error"]).log_level,
-            Some(LevelFilter::Error)
-        );
-        assert_eq!(
-            ros(&["--log-level", "FATAL"]).log_level,
-            Some(LevelFilter::Error)
-        );
-        assert_eq!(
-            ros(&["--log-level", "info", "--log-level", "warn"]).log_level,
-            Some(LevelFilter::Warn)
-        );
+        assert_eq!(ros(&["--log-level", "debug"]).log_level, Some(LevelFilter::Debug));
+        assert_eq!(ros(&["--log-level", "INFO"]).log_level, Some(LevelFilter::Info));
+        assert_eq!(ros(&["--log-level", "Warn"]).log_level, Some(LevelFilter::Warn));
+        assert_eq!(ros(&["--log-level", "error"]).log_level, Some(LevelFilter::Error));
+        assert_eq!(ros(&["--log-level", "FATAL"]).log_level, Some(LevelFilter::Error));
+        assert_eq!(ros(&["--log-level", "info", "--log-level", "warn"]).log_level, Some(LevelFilter::Warn));
     }
 
     #[test]
@@ -1054,20 +880,13 @@ mod tests {
     fn bad_log_levels_are_rejected() {
         for bad in ["verbose", "", ":=debug", "x:=loud"] {
             let e = error(&["--log-level", bad]);
-            assert!(
-                matches!(e, ArgsError::InvalidLogLevel { ref value, .. } if value == bad),
-                "{bad}: {e}"
-            );
+            assert!(matches!(e, ArgsError::InvalidLogLevel { ref value, .. } if value == bad), "{bad}: {e}");
         }
     }
 
     #[test]
     fn logging_switches() {
-        let r = ros(&[
-            "--disable-rosout-logs",
-            "--disable-stdout-logs",
-            "--disable-external-lib-logs",
-        ]);
+        let r = ros(&["--disable-rosout-logs", "--disable-stdout-logs", "--disable-external-lib-logs"]);
         assert!(!r.rosout_logs && !r.stdout_logs && !r.external_lib_logs);
         let r = ros(&[
             "--disable-rosout-logs",
@@ -1081,37 +900,19 @@ mod tests {
 
     #[test]
     fn other_accepted_flags() {
-        let r = ros(&[
-            "--log-config-file",
-            "log.conf",
-            "--log-file-name",
-            "ctl",
-            "-e",
-            "/gimbal",
-        ]);
+        let r = ros(&["--log-config-file", "log.conf", "--log-file-name", "ctl", "-e", "/gimbal"]);
         assert_eq!(r.log_config_file, Some(PathBuf::from("log.conf")));
         assert_eq!(r.log_file_name.as_deref(), Some("ctl"));
         assert_eq!(r.enclave.as_deref(), Some("/gimbal"));
-        assert!(matches!(
-            error(&["--enclave", "gimbal"]),
-            ArgsError::InvalidValue { .. }
-        ));
+        assert!(matches!(error(&["--enclave", "gimbal"]), ArgsError::InvalidValue { .. }));
     }
 
     #[test]
     fn unknown_flag_is_rejected() {
         let e = error(&["--frobnicate"]);
-        assert_eq!(
-            e,
-            ArgsError::UnknownArgument {
-                arg: "--frobnicate".into()
-            }
-        );
+        assert_eq!(e, ArgsError::UnknownArgument { arg: "--frobnicate".into() });
         // A user argument after the section without `--` is a ROS argument.
-        assert!(matches!(
-            error(&["-p", "a:=1", "--verbose"]),
-            ArgsError::UnknownArgument { .. }
-        ));
+        assert!(matches!(error(&["-p", "a:=1", "--verbose"]), ArgsError::UnknownArgument { .. }));
     }
 
     #[test]
@@ -1128,11 +929,7 @@ mod tests {
             "-e",
             "--enclave",
         ] {
-            assert_eq!(
-                error(&[flag]),
-                ArgsError::MissingValue { flag: flag.into() },
-                "{flag}"
-            );
+            assert_eq!(error(&[flag]), ArgsError::MissingValue { flag: flag.into() }, "{flag}");
         }
     }
 
@@ -1159,16 +956,8 @@ mod tests {
     #[test]
     fn resolve_rejects_invalid_names() {
         let r = RosArgs::default();
-        for bad in [
-            "", "a//b", "a/", "1imu", "a/1b", "a~", "~x", "a b", "{nope}/x", "{node",
-        ] {
-            assert!(
-                matches!(
-                    r.resolve_name(bad, NODE, "/"),
-                    Err(ArgsError::InvalidName { .. })
-                ),
-                "{bad:?}"
-            );
+        for bad in ["", "a//b", "a/", "1imu", "a/1b", "a~", "~x", "a b", "{nope}/x", "{node"] {
+            assert!(matches!(r.resolve_name(bad, NODE, "/"), Err(ArgsError::InvalidName { .. })), "{bad:?}");
         }
         assert!(r.resolve_name("imu", NODE, "robot").is_err());
         assert!(r.resolve_name("imu", "bad-node", "/").is_err());
@@ -1178,71 +967,41 @@ mod tests {
     fn remap_matches_relative_rule_against_fqn() {
         let r = ros(&["-r", "__ns:=/robot", "-r", "imu:=/sensors/imu"]);
         let ns = r.namespace_or_root().to_owned();
-        assert_eq!(
-            r.resolve_name("imu", NODE, &ns).ok().as_deref(),
-            Some("/sensors/imu")
-        );
+        assert_eq!(r.resolve_name("imu", NODE, &ns).ok().as_deref(), Some("/sensors/imu"));
         // A relative name written differently but resolving the same matches.
-        assert_eq!(
-            r.resolve_name("/robot/imu", NODE, &ns).ok().as_deref(),
-            Some("/sensors/imu")
-        );
-        assert_eq!(
-            r.resolve_name("joint_states", NODE, &ns).ok().as_deref(),
-            Some("/robot/joint_states")
-        );
+        assert_eq!(r.resolve_name("/robot/imu", NODE, &ns).ok().as_deref(), Some("/sensors/imu"));
+        assert_eq!(r.resolve_name("joint_states", NODE, &ns).ok().as_deref(), Some("/robot/joint_states"));
     }
 
     #[test]
     fn remap_with_fully_qualified_from_and_relative_to() {
         let r = ros(&["-r", "/robot/effort_commands:=controller/commands"]);
         assert_eq!(
-            r.resolve_name("effort_commands", NODE, "/robot")
-                .ok()
-                .as_deref(),
+            r.resolve_name("effort_commands", NODE, "/robot").ok().as_deref(),
             Some("/robot/controller/commands")
         );
         // In another namespace the fully qualified rule does not match.
-        assert_eq!(
-            r.resolve_name("effort_commands", NODE, "/other")
-                .ok()
-                .as_deref(),
-            Some("/other/effort_commands")
-        );
+        assert_eq!(r.resolve_name("effort_commands", NODE, "/other").ok().as_deref(), Some("/other/effort_commands"));
     }
 
     #[test]
     fn remap_private_names() {
         let r = ros(&["-r", "~/state:=/tuning/state", "-r", "~/enable:=~/on"]);
-        assert_eq!(
-            r.resolve_name("~/state", NODE, "/").ok().as_deref(),
-            Some("/tuning/state")
-        );
-        assert_eq!(
-            r.resolve_service_name("~/enable", NODE, "/r")
-                .ok()
-                .as_deref(),
-            Some("/r/gimbal_controller/on")
-        );
+        assert_eq!(r.resolve_name("~/state", NODE, "/").ok().as_deref(), Some("/tuning/state"));
+        assert_eq!(r.resolve_service_name("~/enable", NODE, "/r").ok().as_deref(), Some("/r/gimbal_controller/on"));
     }
 
     #[test]
     fn remap_first_match_wins() {
         let r = ros(&["-r", "imu:=first", "-r", "imu:=second"]);
-        assert_eq!(
-            r.resolve_name("imu", NODE, "/").ok().as_deref(),
-            Some("/first")
-        );
+        assert_eq!(r.resolve_name("imu", NODE, "/").ok().as_deref(), Some("/first"));
     }
 
     #[test]
     fn remap_topic_and_service_prefixes() {
         let r = ros(&["-r", "rostopic://x:=t", "-r", "rosservice://x:=s"]);
         assert_eq!(r.resolve_name("x", NODE, "/").ok().as_deref(), Some("/t"));
-        assert_eq!(
-            r.resolve_service_name("x", NODE, "/").ok().as_deref(),
-            Some("/s")
-        );
+        assert_eq!(r.resolve_service_name("x", NODE, "/").ok().as_deref(), Some("/s"));
     }
 
     #[test]
@@ -1271,9 +1030,6 @@ mod tests {
     #[test]
     fn load_parameter_overrides_reports_missing_file() {
         let r = ros(&["--params-file", "/nonexistent/x.yaml"]);
-        assert!(matches!(
-            r.load_parameter_overrides("/gimbal_controller"),
-            Err(ParamFileError::Io { .. })
-        ));
+        assert!(matches!(r.load_parameter_overrides("/gimbal_controller"), Err(ParamFileError::Io { .. })));
     }
 }

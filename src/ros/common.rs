@@ -5,6 +5,8 @@ use std::net::{IpAddr, Ipv4Addr};
 use std::sync::atomic::{AtomicBool, AtomicI64, Ordering};
 use std::sync::{Arc, Mutex};
 
+use crossbeam_channel::{Receiver, Sender};
+
 use ros2_client::{Context, Name, NodeName, NodeOptions, ParameterValue as RosValue, QosProfile};
 use rustdds::DomainParticipantBuilder;
 
@@ -89,7 +91,13 @@ impl Environment {
             Some(v) => match v.trim().parse::<u16>() {
                 // rmw's limit for the default port mapping.
                 Ok(d) if d <= 232 => d,
-                _ => return Err(NodeError::Env { name: "ROS_DOMAIN_ID", value: v, reason: "must be an integer in 0..=232" }),
+                _ => {
+                    return Err(NodeError::Env {
+                        name: "ROS_DOMAIN_ID",
+                        value: v,
+                        reason: "must be an integer in 0..=232",
+                    });
+                }
             },
         };
         let discovery = match get("ROS_AUTOMATIC_DISCOVERY_RANGE").filter(|s| !s.is_empty()) {
@@ -162,7 +170,11 @@ impl Startup {
     /// `/ns/name`.
     #[must_use]
     pub fn fqn(&self) -> String {
-        if self.namespace == "/" { format!("/{}", self.node_name) } else { format!("{}/{}", self.namespace, self.node_name) }
+        if self.namespace == "/" {
+            format!("/{}", self.node_name)
+        } else {
+            format!("{}/{}", self.namespace, self.node_name)
+        }
     }
 
     /// Parameter values from `--params-file` and `-p`, for this node.
@@ -173,18 +185,44 @@ impl Startup {
         Ok(self.ros.load_parameter_overrides(&self.fqn())?)
     }
 
-    /// Sets up `log` → stderr at `--log-level` (default info; `RUST_LOG` refines it).
-    pub fn init_logging(&self) {
+    /// Sets up `log` → stderr at `--log-level` (default info; `RUST_LOG`
+    /// refines it) and, unless `--disable-rosout-logs`, a copy of this
+    /// crate's records at info and above for `/rosout` (see [`forward_rosout`]).
+    pub fn init_logging(&self) -> Option<Receiver<(log::Level, String)>> {
         let level = self.ros.log_level.unwrap_or(log::LevelFilter::Info);
         let mut b = env_logger::Builder::new();
         b.filter_level(level);
-        // RustDDS is chatty at info; keep it at warn unless asked.
-        b.filter_module("rustdds", log::LevelFilter::Warn.min(level.max(log::LevelFilter::Warn)));
-        b.filter_module("ros2_client", log::LevelFilter::Warn.min(level.max(log::LevelFilter::Warn)));
+        // RustDDS and ros2-client are chatty at info; keep them at warn unless debugging.
+        let quiet = if level >= log::LevelFilter::Debug { level } else { log::LevelFilter::Warn };
+        b.filter_module("rustdds", quiet);
+        b.filter_module("ros2_client", quiet);
+        // Known noise: large discovery datagrams, and the one-off type clash
+        // of ros2-client's own /clock reader with rosgraph_msgs/Clock.
+        b.filter_module(
+            "rustdds::network::udp_sender",
+            log::LevelFilter::Error.max(quiet.min(log::LevelFilter::Error)),
+        );
+        if level < log::LevelFilter::Debug {
+            b.filter_module("rustdds::discovery::discovery_db", log::LevelFilter::Off);
+        }
         if let Ok(spec) = std::env::var("RUST_LOG") {
             b.parse_filters(&spec);
         }
-        let _ = b.try_init();
+        let inner = b.build();
+        let max = inner.filter();
+        let (tx, rx) = if self.ros.rosout_logs {
+            let (tx, rx) = crossbeam_channel::bounded(256);
+            (Some(tx), Some(rx))
+        } else {
+            (None, None)
+        };
+        let logger = Forwarder { inner, tx, stdout: self.ros.stdout_logs };
+        if log::set_boxed_logger(Box::new(logger)).is_ok() {
+            log::set_max_level(max);
+            rx
+        } else {
+            None
+        }
     }
 
     /// The ros2-client node name.
@@ -212,6 +250,55 @@ impl Startup {
     pub fn service_name(&self, written: &str) -> Result<Name, NodeError> {
         let fq = self.ros.resolve_service_name(written, &self.node_name, &self.namespace)?;
         Name::parse(&fq).map_err(mw)
+    }
+}
+
+/// `log` → stderr (env_logger), plus a copy of our records for `/rosout`.
+struct Forwarder {
+    inner: env_logger::Logger,
+    tx: Option<Sender<(log::Level, String)>>,
+    stdout: bool,
+}
+
+impl log::Log for Forwarder {
+    fn enabled(&self, m: &log::Metadata<'_>) -> bool {
+        self.inner.enabled(m)
+    }
+
+    fn log(&self, record: &log::Record<'_>) {
+        if !self.inner.matches(record) {
+            return;
+        }
+        if self.stdout {
+            self.inner.log(record);
+        }
+        // Only our own records: forwarding the middleware's would feed back.
+        if let Some(tx) = &self.tx {
+            if record.level() <= log::Level::Info && record.target().starts_with("gimbal_fsmc") {
+                let _ = tx.try_send((record.level(), record.args().to_string()));
+            }
+        }
+    }
+
+    fn flush(&self) {
+        self.inner.flush();
+    }
+}
+
+/// Publishes forwarded log records on `/rosout` through ros2-client.
+pub async fn forward_rosout(handle: ros2_client::NodeLoggingHandle, rx: Receiver<(log::Level, String)>) {
+    use ros2_client::log::LogLevel;
+    loop {
+        while let Ok((level, msg)) = rx.try_recv() {
+            let lvl = match level {
+                log::Level::Error => LogLevel::Error,
+                log::Level::Warn => LogLevel::Warn,
+                log::Level::Info => LogLevel::Info,
+                log::Level::Debug | log::Level::Trace => LogLevel::Debug,
+            };
+            ros2_client::rosout!(handle, lvl, "{}", msg);
+        }
+        tokio::time::sleep(std::time::Duration::from_millis(20)).await;
     }
 }
 
@@ -467,8 +554,9 @@ mod tests {
         assert_eq!(next.imu_timeout_s, 1.0);
         let e = check(&shared, ControllerNodeParams::is_read_only, "rate_hz", &RosValue::Double(500.0)).unwrap_err();
         assert!(e.contains("read-only"), "{e}");
-        let e = check(&shared, ControllerNodeParams::is_read_only, "fsmc.c", &RosValue::DoubleArray(vec![1.0, -1.0, 1.0]))
-            .unwrap_err();
+        let e =
+            check(&shared, ControllerNodeParams::is_read_only, "fsmc.c", &RosValue::DoubleArray(vec![1.0, -1.0, 1.0]))
+                .unwrap_err();
         assert!(e.contains("fsmc.c[1]"), "{e}");
         let e = check(&shared, ControllerNodeParams::is_read_only, "no_such", &RosValue::Double(1.0)).unwrap_err();
         assert!(e.contains("unknown parameter 'no_such'"), "{e}");

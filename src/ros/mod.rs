@@ -2,4 +2,7 @@
 
 pub mod args;
 pub mod common;
+pub mod controller_node;
+pub mod experiment_client;
 pub mod msgs;
+pub mod sim_node;

@@ -1,0 +1,13 @@
+//! The `gimbal_controller` ROS 2 node. Usage: `gimbal_controller [--ros-args ...]`.
+
+use std::process::ExitCode;
+
+fn main() -> ExitCode {
+    match gimbal_fsmc::ros::controller_node::run(std::env::args().skip(1).collect()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("gimbal_controller: error: {e}");
+            ExitCode::from(2)
+        }
+    }
+}

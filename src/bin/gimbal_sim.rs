@@ -1,0 +1,13 @@
+//! The `gimbal_sim` ROS 2 node. Usage: `gimbal_sim [--ros-args ...]`.
+
+use std::process::ExitCode;
+
+fn main() -> ExitCode {
+    match gimbal_fsmc::ros::sim_node::run(std::env::args().skip(1).collect()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("gimbal_sim: error: {e}");
+            ExitCode::from(2)
+        }
+    }
+}

@@ -1,0 +1,784 @@
+//! `gimbal_controller`: the runtime of [`crate::runtime::controller`] on
+//! ROS 2.
+//!
+//! Threads: the tokio runtime runs the spinner (parameter services,
+//! `/parameter_events`), one task per subscription and service, and the
+//! 1 Hz diagnostics; a dedicated control thread owns the
+//! [`ControllerRuntime`] and steps it (absolute-deadline timer, or once per
+//! complete sample); a publisher thread turns its outputs into messages.
+//! The control thread shares no lock with the DDS threads: inputs and
+//! outputs cross bounded lock-free channels, and messages (which allocate)
+//! are built and published off it.
+
+use std::sync::{Arc, Mutex};
+use std::thread;
+use std::time::Duration;
+
+use crossbeam_channel::{Receiver, RecvTimeoutError, Sender, TryRecvError, TrySendError, bounded};
+use futures::{StreamExt, pin_mut};
+use ros2_client::{Publisher, ServiceMapping};
+
+use super::common::{LiveParams, NodeClock, NodeError, Startup, mw, qos, service_qos, to_ros, wall_ns};
+use super::msgs::{
+    Clock, ControllerState, DiagnosticArray, DiagnosticStatus, Float64MultiArray, Header, Imu, JointState, KeyValue,
+    RosMessage, RosService, SetBool, SetBoolResponse, Time, Trigger as TriggerSrv, TriggerResponse, Vector3,
+    Vector3Stamped,
+};
+use crate::control::{ControllerKind, axes};
+use crate::experiment::protocol::flatten;
+use crate::params::{self, ParamValue, Parameters};
+use crate::rt::{self, Ticker};
+use crate::runtime::controller::{Counters, Status, StepOutput, Trigger, match_joint_state};
+use crate::runtime::{ControllerNodeParams, ControllerRuntime, ns_to_s, s_to_ns};
+
+/// Default node name.
+pub const NODE_NAME: &str = "gimbal_controller";
+
+/// A message for the control thread. Copy payloads only (no allocation, no
+/// drop work on the control thread), except the rare parameter update.
+#[derive(Debug)]
+enum Input {
+    Imu { stamp_ns: i64, rate: [f64; 3], rx_ns: i64 },
+    Joints { stamp_ns: i64, pos: [f64; 3], vel: [f64; 3], rx_ns: i64 },
+    JointsRejected,
+    RateSetpoint { stamp_ns: i64, v: [f64; 3] },
+    AngleSetpoint { stamp_ns: i64, v: [f64; 3] },
+    Enable(bool),
+    Reset,
+    Params(Box<ControllerNodeParams>),
+    Stop,
+}
+
+/// What the control thread hands to the publisher thread per step.
+#[derive(Debug, Clone, Copy)]
+struct Output {
+    out: StepOutput,
+    kind: ControllerKind,
+    enabled: bool,
+    /// Time since the previous step started (monotonic), s; 0 for the first.
+    period_s: f64,
+    /// Timer wake-up lateness, s (0 with the sample trigger).
+    late_s: f64,
+    counters: Counters,
+    imu_age_s: f64,
+    /// The same output again (the simulator re-sent a sample we answered).
+    resend: bool,
+}
+
+/// Loop-timing statistics over a sliding window of periods.
+#[derive(Debug, Clone)]
+struct LoopStats {
+    window: Vec<f64>,
+    next: usize,
+    filled: bool,
+    max_s: f64,
+    misses: u64,
+    nominal_s: f64,
+}
+
+impl LoopStats {
+    fn new(nominal_s: f64) -> Self {
+        Self { window: vec![0.0; 8192], next: 0, filled: false, max_s: 0.0, misses: 0, nominal_s }
+    }
+
+    fn push(&mut self, period_s: f64, late_s: f64) {
+        if period_s <= 0.0 {
+            return;
+        }
+        self.window[self.next] = period_s;
+        self.next = (self.next + 1) % self.window.len();
+        self.filled |= self.next == 0;
+        self.max_s = self.max_s.max(period_s);
+        // A deadline is missed when the step starts more than half a period late.
+        self.misses += u64::from(late_s > 0.5 * self.nominal_s);
+    }
+
+    /// (p50, p99) of the window.
+    fn percentiles(&self) -> (f64, f64) {
+        let n = if self.filled { self.window.len() } else { self.next };
+        if n == 0 {
+            return (0.0, 0.0);
+        }
+        let mut v = self.window[..n].to_vec();
+        v.sort_by(f64::total_cmp);
+        let at = |q: f64| v[((q * (n - 1) as f64).round() as usize).min(n - 1)];
+        (at(0.5), at(0.99))
+    }
+}
+
+/// The latest state, for the diagnostics task.
+#[derive(Debug, Clone, Default)]
+struct Snapshot {
+    last: Option<Output>,
+    p50_s: f64,
+    p99_s: f64,
+    max_s: f64,
+    misses: u64,
+    published: u64,
+    publish_failures: u64,
+}
+
+/// Runs the node until SIGINT/SIGTERM. `args` excludes argv[0].
+///
+/// # Errors
+/// [`NodeError`] for bad arguments, files, parameters or environment
+/// (before any DDS traffic), or a middleware failure.
+pub fn run(args: Vec<String>) -> Result<(), NodeError> {
+    let st = Startup::parse(args, NODE_NAME)?;
+    let log_rx = st.init_logging();
+    let mut overrides = st.overrides()?;
+    let use_sim_time = match overrides.remove("use_sim_time") {
+        Some(v) => params::as_bool("use_sim_time", &v)?,
+        None => false,
+    };
+    let params = ControllerNodeParams::default().with(&overrides)?;
+    let runtime = ControllerRuntime::new(params.clone())?;
+    log::info!(
+        "{}: {} at {} Hz, trigger {}, joints {:?}, domain {}, discovery {:?}",
+        st.fqn(),
+        params.control.kind,
+        params.rate_hz,
+        params.trigger,
+        params.joints,
+        st.env.domain_id,
+        st.env.discovery
+    );
+
+    let tokio_rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .map_err(|e| NodeError::Runtime(e.to_string()))?;
+    let ctx = st.env.context()?;
+    let (in_tx, in_rx) = bounded::<Input>(4096);
+    let (norm_tx, norm_rx) = bounded::<(String, ParamValue)>(64);
+    let live = LiveParams::new(params.clone());
+    let opts = {
+        let in_tx = in_tx.clone();
+        live.node_options(
+            use_sim_time,
+            ControllerNodeParams::is_read_only,
+            move |p| {
+                let _ = in_tx.send(Input::Params(Box::new(p)));
+            },
+            move |n, v| {
+                let _ = norm_tx.try_send((n, v));
+            },
+        )
+    };
+    let mut node = ctx.new_node(st.ros_node_name()?, opts).map_err(mw)?;
+    live.start();
+
+    let sensor_qos = qos(params.sensor_qos);
+    let command_qos = qos(params.command_qos);
+    let imu_sub = node
+        .create_subscription::<Imu>(
+            &node.create_topic(&st.name("imu")?, Imu::type_name(), &sensor_qos).map_err(mw)?,
+            None,
+        )
+        .map_err(mw)?;
+    let js_sub = node
+        .create_subscription::<JointState>(
+            &node.create_topic(&st.name("joint_states")?, JointState::type_name(), &sensor_qos).map_err(mw)?,
+            None,
+        )
+        .map_err(mw)?;
+    let rate_sub = node
+        .create_subscription::<Vector3Stamped>(
+            &node.create_topic(&st.name("setpoint/rate")?, Vector3Stamped::type_name(), &command_qos).map_err(mw)?,
+            None,
+        )
+        .map_err(mw)?;
+    let angle_sub = node
+        .create_subscription::<Vector3Stamped>(
+            &node.create_topic(&st.name("setpoint/angle")?, Vector3Stamped::type_name(), &command_qos).map_err(mw)?,
+            None,
+        )
+        .map_err(mw)?;
+    let clock_qos = qos(crate::runtime::controller::TopicQos {
+        reliability: crate::runtime::controller::Reliability::BestEffort,
+        depth: 1,
+    });
+    let clock_sub = node
+        .create_subscription::<Clock>(
+            &node.create_topic(&st.name("/clock")?, Clock::type_name(), &clock_qos).map_err(mw)?,
+            None,
+        )
+        .map_err(mw)?;
+
+    let pubs = Publishers {
+        effort: node
+            .create_publisher(
+                &node.create_topic(&st.name("effort")?, JointState::type_name(), &command_qos).map_err(mw)?,
+                None,
+            )
+            .map_err(mw)?,
+        effort_commands: node
+            .create_publisher(
+                &node
+                    .create_topic(&st.name("effort_commands")?, Float64MultiArray::type_name(), &command_qos)
+                    .map_err(mw)?,
+                None,
+            )
+            .map_err(mw)?,
+        state: node
+            .create_publisher(
+                &node.create_topic(&st.name("~/state")?, ControllerState::type_name(), &command_qos).map_err(mw)?,
+                None,
+            )
+            .map_err(mw)?,
+        sliding_surface: node
+            .create_publisher(
+                &node
+                    .create_topic(&st.name("~/sliding_surface")?, Vector3Stamped::type_name(), &command_qos)
+                    .map_err(mw)?,
+                None,
+            )
+            .map_err(mw)?,
+        sigma: node
+            .create_publisher(
+                &node.create_topic(&st.name("~/sigma")?, Vector3Stamped::type_name(), &command_qos).map_err(mw)?,
+                None,
+            )
+            .map_err(mw)?,
+    };
+    let diag_pub: Publisher<DiagnosticArray> = node
+        .create_publisher(
+            &node.create_topic(&st.name("/diagnostics")?, DiagnosticArray::type_name(), &command_qos).map_err(mw)?,
+            None,
+        )
+        .map_err(mw)?;
+    let enable_srv = node
+        .create_server::<<SetBool as RosService>::Request, SetBoolResponse>(
+            ServiceMapping::Enhanced,
+            &st.service_name("~/enable")?,
+            &SetBool::type_name(),
+            service_qos(),
+            service_qos(),
+        )
+        .map_err(mw)?;
+    let reset_srv = node
+        .create_server::<<TriggerSrv as RosService>::Request, TriggerResponse>(
+            ServiceMapping::Enhanced,
+            &st.service_name("~/reset")?,
+            &TriggerSrv::type_name(),
+            service_qos(),
+            service_qos(),
+        )
+        .map_err(mw)?;
+    let spinner = node.spinner().map_err(mw)?;
+    let logging = node.logging_handle();
+    let node = Arc::new(node);
+    let clock = NodeClock::new(use_sim_time);
+
+    let _guard = tokio_rt.enter();
+    let spin_task = tokio_rt.spawn(spinner.spin());
+    let mut tasks = Vec::new();
+    if let Some(rx) = log_rx {
+        tasks.push(tokio_rt.spawn(super::common::forward_rosout(logging, rx)));
+    }
+    {
+        let (tx, clock) = (in_tx.clone(), clock.clone());
+        tasks.push(tokio_rt.spawn(async move {
+            let s = imu_sub.async_stream();
+            pin_mut!(s);
+            while let Some(r) = s.next().await {
+                match r {
+                    Ok((m, _)) => {
+                        let v = m.angular_velocity;
+                        let input = Input::Imu {
+                            stamp_ns: m.header.stamp.to_nanos(),
+                            rate: [v.x, v.y, v.z],
+                            rx_ns: clock.now_ns(),
+                        };
+                        offer(&tx, input, "imu");
+                    }
+                    Err(e) => log::warn!("imu: receive error {e:?}"),
+                }
+            }
+        }));
+    }
+    {
+        let (tx, clock, joints) = (in_tx.clone(), clock.clone(), params.joints.clone());
+        tasks.push(tokio_rt.spawn(async move {
+            let s = js_sub.async_stream();
+            pin_mut!(s);
+            let mut rejected = 0u64;
+            while let Some(r) = s.next().await {
+                match r {
+                    Ok((m, _)) => match match_joint_state(&joints, &m.name, &m.position, &m.velocity) {
+                        Ok((pos, vel)) => {
+                            let stamp_ns = m.header.stamp.to_nanos();
+                            offer(&tx, Input::Joints { stamp_ns, pos, vel, rx_ns: clock.now_ns() }, "joint_states");
+                        }
+                        Err(e) => {
+                            rejected += 1;
+                            if rejected.is_power_of_two() {
+                                log::warn!("rejected joint_states ({rejected} so far): {e}");
+                            }
+                            offer(&tx, Input::JointsRejected, "joint_states");
+                        }
+                    },
+                    Err(e) => log::warn!("joint_states: receive error {e:?}"),
+                }
+            }
+        }));
+    }
+    for (sub, angle) in [(rate_sub, false), (angle_sub, true)] {
+        let tx = in_tx.clone();
+        tasks.push(tokio_rt.spawn(async move {
+            let s = sub.async_stream();
+            pin_mut!(s);
+            while let Some(r) = s.next().await {
+                match r {
+                    Ok((m, _)) => {
+                        let (stamp_ns, v) = (m.header.stamp.to_nanos(), [m.vector.x, m.vector.y, m.vector.z]);
+                        let input = if angle {
+                            Input::AngleSetpoint { stamp_ns, v }
+                        } else {
+                            Input::RateSetpoint { stamp_ns, v }
+                        };
+                        offer(&tx, input, "setpoint");
+                    }
+                    Err(e) => log::warn!("setpoint: receive error {e:?}"),
+                }
+            }
+        }));
+    }
+    {
+        let clock = clock.clone();
+        tasks.push(tokio_rt.spawn(async move {
+            let s = clock_sub.async_stream();
+            pin_mut!(s);
+            while let Some(r) = s.next().await {
+                if let Ok((m, _)) = r {
+                    clock.set_sim_ns(m.clock.to_nanos());
+                }
+            }
+        }));
+    }
+    {
+        let tx = in_tx.clone();
+        tasks.push(tokio_rt.spawn(async move {
+            let reqs = enable_srv.receive_request_stream();
+            pin_mut!(reqs);
+            while let Some(r) = reqs.next().await {
+                if let Ok((id, req)) = r {
+                    let ok = tx.send(Input::Enable(req.data)).is_ok();
+                    let message = if req.data { "enabled" } else { "disabled: zero effort, adaptation frozen" };
+                    let resp = SetBoolResponse { success: ok, message: message.into() };
+                    if let Err(e) = enable_srv.async_send_response(id, resp).await {
+                        log::warn!("~/enable: response failed: {e:?}");
+                    }
+                    log::info!("~/enable({}): {message}", req.data);
+                }
+            }
+        }));
+    }
+    {
+        let tx = in_tx.clone();
+        tasks.push(tokio_rt.spawn(async move {
+            let reqs = reset_srv.receive_request_stream();
+            pin_mut!(reqs);
+            while let Some(r) = reqs.next().await {
+                if let Ok((id, _)) = r {
+                    let ok = tx.send(Input::Reset).is_ok();
+                    let resp = TriggerResponse {
+                        success: ok,
+                        message: "adaptive gains and integrators back to their initial values".into(),
+                    };
+                    if let Err(e) = reset_srv.async_send_response(id, resp).await {
+                        log::warn!("~/reset: response failed: {e:?}");
+                    }
+                    log::info!("~/reset");
+                }
+            }
+        }));
+    }
+    {
+        // Write coerced values back (ros2-client stores what was sent), and
+        // follow `use_sim_time`, which ros2-client keeps to itself.
+        let (node, clock) = (Arc::clone(&node), clock.clone());
+        tasks.push(tokio_rt.spawn(async move {
+            let mut tick = tokio::time::interval(Duration::from_millis(50));
+            loop {
+                tick.tick().await;
+                while let Ok((name, v)) = norm_rx.try_recv() {
+                    if let Err(e) = node.set_parameter(&name, to_ros(&v)) {
+                        log::warn!("could not normalize parameter {name}: {e}");
+                    }
+                }
+                if let Some(ros2_client::ParameterValue::Boolean(b)) = node.get_parameter("use_sim_time") {
+                    clock.set_use_sim_time(b);
+                }
+            }
+        }));
+    }
+    let snapshot = Arc::new(Mutex::new(Snapshot::default()));
+    {
+        let (snapshot, clock, name) = (Arc::clone(&snapshot), clock.clone(), format!("{}: control", st.node_name));
+        let rate_hz = params.rate_hz;
+        tasks.push(tokio_rt.spawn(async move {
+            let mut tick = tokio::time::interval(Duration::from_secs(1));
+            loop {
+                tick.tick().await;
+                let snap = match snapshot.lock() {
+                    Ok(g) => g.clone(),
+                    Err(p) => p.into_inner().clone(),
+                };
+                let msg = diagnostics(&name, rate_hz, &snap, clock.now_ns());
+                if let Err(e) = diag_pub.async_publish(msg).await {
+                    log::debug!("/diagnostics publish failed: {e:?}");
+                }
+            }
+        }));
+    }
+
+    let (out_tx, out_rx) = bounded::<Output>(4096);
+    let control = {
+        let clock = clock.clone();
+        thread::Builder::new()
+            .name("control".into())
+            .spawn(move || control_loop(runtime, &in_rx, &out_tx, &clock))
+            .map_err(|e| NodeError::Runtime(e.to_string()))?
+    };
+    let publisher = {
+        let (joints, snapshot) = (params.joints.to_vec(), Arc::clone(&snapshot));
+        let decimate = (params.rate_hz / params.debug_rate_hz).round().max(1.0) as u64;
+        let nominal = params.period_s();
+        thread::Builder::new()
+            .name("publish".into())
+            .spawn(move || publish_loop(&out_rx, &pubs, &joints, decimate, nominal, &snapshot))
+            .map_err(|e| NodeError::Runtime(e.to_string()))?
+    };
+
+    tokio_rt.block_on(async {
+        #[cfg(unix)]
+        {
+            let mut term = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()).ok();
+            tokio::select! {
+                _ = tokio::signal::ctrl_c() => {}
+                _ = async { if let Some(t) = term.as_mut() { t.recv().await; } else { std::future::pending::<()>().await } } => {}
+            }
+        }
+        #[cfg(not(unix))]
+        let _ = tokio::signal::ctrl_c().await;
+    });
+    log::info!("{}: shutting down", st.fqn());
+    let _ = in_tx.send(Input::Stop);
+    let _ = control.join();
+    let _ = publisher.join();
+    for t in &tasks {
+        t.abort();
+    }
+    tokio_rt.block_on(async {
+        for t in tasks {
+            let _ = t.await;
+        }
+    });
+    drop(node);
+    tokio_rt.block_on(async {
+        let _ = tokio::time::timeout(Duration::from_secs(2), spin_task).await;
+    });
+    drop(ctx);
+    Ok(())
+}
+
+fn offer(tx: &Sender<Input>, input: Input, topic: &str) {
+    if let Err(TrySendError::Full(_)) = tx.try_send(input) {
+        log::warn!("{topic}: control thread input queue full, message dropped");
+    }
+}
+
+struct Publishers {
+    effort: Publisher<JointState>,
+    effort_commands: Publisher<Float64MultiArray>,
+    state: Publisher<ControllerState>,
+    sliding_surface: Publisher<Vector3Stamped>,
+    sigma: Publisher<Vector3Stamped>,
+}
+
+fn apply(rt: &mut ControllerRuntime, input: Input, rejected_log: &mut u64) -> bool {
+    let result = match input {
+        Input::Imu { stamp_ns, rate, rx_ns } => rt.on_imu(stamp_ns, rate, rx_ns),
+        Input::Joints { stamp_ns, pos, vel, rx_ns } => {
+            rt.on_joint_arrays(stamp_ns, pos, vel, rx_ns);
+            Ok(())
+        }
+        Input::JointsRejected => {
+            rt.count_rejected_joint_state();
+            Ok(())
+        }
+        Input::RateSetpoint { stamp_ns, v } => rt.on_rate_setpoint(stamp_ns, v),
+        Input::AngleSetpoint { stamp_ns, v } => rt.on_angle_setpoint(stamp_ns, v),
+        Input::Enable(on) => {
+            rt.set_enabled(on);
+            Ok(())
+        }
+        Input::Reset => {
+            rt.reset();
+            Ok(())
+        }
+        Input::Params(p) => {
+            if let Err(e) = rt.retune(*p) {
+                log::error!("parameter update refused by the runtime: {e}");
+            }
+            Ok(())
+        }
+        Input::Stop => return false,
+    };
+    if let Err(e) = result {
+        *rejected_log += 1;
+        // Logging allocates: keep it rare on the control thread.
+        if rejected_log.is_power_of_two() {
+            log::warn!("rejected input ({} so far): {e}", *rejected_log);
+        }
+    }
+    true
+}
+
+fn control_loop(mut rt: ControllerRuntime, inputs: &Receiver<Input>, outputs: &Sender<Output>, clock: &NodeClock) {
+    if !rt::minimize_timer_slack() {
+        log::warn!("could not reduce the control thread's timer slack; wake-ups may be up to 50 µs late");
+    }
+    let period_ns = s_to_ns(rt.params().period_s());
+    let mut rejected = 0u64;
+    let mut last_start: Option<i64> = None;
+    let emit =
+        |rt: &ControllerRuntime, out: StepOutput, start: i64, late_ns: i64, resend: bool, last: &mut Option<i64>| {
+            let period_s = if resend { 0.0 } else { last.map_or(0.0, |l| ns_to_s(start - l)) };
+            if !resend {
+                *last = Some(start);
+            }
+            let o = Output {
+                out,
+                kind: rt.controller().kind(),
+                enabled: rt.enabled(),
+                period_s,
+                late_s: ns_to_s(late_ns),
+                counters: *rt.counters(),
+                imu_age_s: rt.imu_age_s(clock.now_ns()).unwrap_or(f64::NAN),
+                resend,
+            };
+            let _ = outputs.try_send(o);
+        };
+    match rt.params().trigger {
+        Trigger::Timer => {
+            // With sim time the deadlines follow /clock, checked every 100 µs.
+            let mut ticker = Ticker::new(if clock.uses_sim_time() { 100_000 } else { period_ns });
+            let mut sim_next: Option<i64> = None;
+            loop {
+                let (start, late) = ticker.wait();
+                loop {
+                    match inputs.try_recv() {
+                        Ok(i) => {
+                            if !apply(&mut rt, i, &mut rejected) {
+                                return;
+                            }
+                        }
+                        Err(TryRecvError::Empty) => break,
+                        Err(TryRecvError::Disconnected) => return,
+                    }
+                }
+                let now = clock.now_ns();
+                if clock.uses_sim_time() {
+                    let next = *sim_next.get_or_insert(now);
+                    if now + 2 * period_ns < next {
+                        sim_next = Some(now); // time jumped back (simulation reset)
+                        continue;
+                    }
+                    if now < next {
+                        continue;
+                    }
+                    sim_next = Some(next + period_ns);
+                    let out = rt.step_timer(now);
+                    emit(&rt, out, start, 0, false, &mut last_start);
+                } else {
+                    let out = rt.step_timer(now);
+                    emit(&rt, out, start, late, false, &mut last_start);
+                }
+            }
+        }
+        Trigger::Sample => loop {
+            match inputs.recv_timeout(Duration::from_millis(100)) {
+                Ok(i) => {
+                    let duplicate = matches!(i, Input::Imu { stamp_ns, .. } if Some(stamp_ns) == rt.last_sample_ns());
+                    if !apply(&mut rt, i, &mut rejected) {
+                        return;
+                    }
+                    let start = rt::monotonic_ns();
+                    while let Some(out) = rt.step_sample() {
+                        emit(&rt, out, start, 0, false, &mut last_start);
+                    }
+                    if duplicate {
+                        emit(
+                            &rt,
+                            StepOutput { status: rt.status(), ..last_output_placeholder() },
+                            start,
+                            0,
+                            true,
+                            &mut last_start,
+                        );
+                    }
+                }
+                Err(RecvTimeoutError::Timeout) => {}
+                Err(RecvTimeoutError::Disconnected) => return,
+            }
+        },
+    }
+}
+
+/// A resend carries no new output: the publisher repeats its last one.
+fn last_output_placeholder() -> StepOutput {
+    StepOutput {
+        stamp_ns: 0,
+        effort_nm: [0.0; 3],
+        report: crate::control::StepReport::default(),
+        status: Status::Running,
+    }
+}
+
+fn header(stamp_ns: i64) -> Header {
+    Header { stamp: Time::from_nanos(stamp_ns), frame_id: String::new() }
+}
+
+fn publish_loop(
+    outputs: &Receiver<Output>,
+    pubs: &Publishers,
+    joints: &[String],
+    decimate: u64,
+    nominal_s: f64,
+    snapshot: &Mutex<Snapshot>,
+) {
+    let mut stats = LoopStats::new(nominal_s);
+    let mut last: Option<Output> = None;
+    let mut n = 0u64;
+    let mut failures = 0u64;
+    let mut last_snapshot_ns = 0i64;
+    let (mut p50, mut p99) = (0.0, 0.0);
+    while let Ok(o) = outputs.recv() {
+        let o = if o.resend {
+            match last {
+                Some(l) => l,
+                None => continue,
+            }
+        } else {
+            stats.push(o.period_s, o.late_s);
+            o
+        };
+        last = Some(o);
+        let r = &o.out.report;
+        let effort = JointState {
+            header: header(o.out.stamp_ns),
+            name: joints.to_vec(),
+            position: Vec::new(),
+            velocity: Vec::new(),
+            effort: o.out.effort_nm.to_vec(),
+        };
+        failures += u64::from(pubs.effort.publish(effort).is_err());
+        failures +=
+            u64::from(pubs.effort_commands.publish(Float64MultiArray::from_vec(o.out.effort_nm.to_vec())).is_err());
+        if o.resend {
+            continue;
+        }
+        n += 1;
+        let now = wall_ns();
+        if now - last_snapshot_ns > 500_000_000 {
+            (p50, p99) = stats.percentiles();
+            last_snapshot_ns = now;
+            if let Ok(mut s) = snapshot.lock() {
+                *s = Snapshot {
+                    last: Some(o),
+                    p50_s: p50,
+                    p99_s: p99,
+                    max_s: stats.max_s,
+                    misses: stats.misses,
+                    published: n,
+                    publish_failures: failures,
+                };
+            }
+        }
+        let state = ControllerState {
+            header: header(o.out.stamp_ns),
+            controller: o.kind.as_str().into(),
+            enabled: o.enabled,
+            joint_names: joints.to_vec(),
+            e: r.e,
+            e_dot: r.e_dot,
+            s: r.s,
+            sigma: r.sigma,
+            f: flatten(&r.f),
+            u_f: r.u_f,
+            u_o: r.u_o,
+            u_c: r.u_c,
+            pi_integral: r.pi_integral,
+            effort_unsaturated: r.effort_unsaturated_nm,
+            effort: o.out.effort_nm,
+            saturated: r.saturated,
+            adaptation_frozen: r.adaptation_frozen,
+            loop_period_s: o.period_s,
+            loop_period_p50_s: p50,
+            loop_period_p99_s: p99,
+            loop_period_max_s: stats.max_s,
+            deadline_misses: stats.misses,
+            rejected_inputs: o.counters.rejected(),
+        };
+        failures += u64::from(pubs.state.publish(state).is_err());
+        if n % decimate == 0 {
+            let v = |a: [f64; 3]| {
+                let p = axes::joint_to_payload(a);
+                Vector3 { x: p[0], y: p[1], z: p[2] }
+            };
+            let s = Vector3Stamped { header: header(o.out.stamp_ns), vector: v(r.s) };
+            failures += u64::from(pubs.sliding_surface.publish(s).is_err());
+            let s = Vector3Stamped { header: header(o.out.stamp_ns), vector: v(r.sigma) };
+            failures += u64::from(pubs.sigma.publish(s).is_err());
+        }
+    }
+}
+
+fn diagnostics(name: &str, rate_hz: f64, snap: &Snapshot, now_ns: i64) -> DiagnosticArray {
+    let (level, message) = match &snap.last {
+        None => (DiagnosticStatus::STALE, "no control step yet".to_owned()),
+        Some(o) => match o.out.status {
+            Status::Stale => (DiagnosticStatus::STALE, "no fresh IMU data: zero effort, adaptation frozen".to_owned()),
+            Status::Disabled => (DiagnosticStatus::OK, "disabled: zero effort, adaptation frozen".to_owned()),
+            Status::Running if o.out.report.saturated.iter().any(|&s| s) => {
+                (DiagnosticStatus::WARN, "running; effort saturated".to_owned())
+            }
+            Status::Running => (DiagnosticStatus::OK, "running".to_owned()),
+        },
+    };
+    let mut values = vec![KeyValue::new("rate_hz", rate_hz)];
+    if let Some(o) = &snap.last {
+        let c = &o.counters;
+        let r = &o.out.report;
+        values.extend([
+            KeyValue::new("controller", o.kind.as_str()),
+            KeyValue::new("enabled", o.enabled),
+            KeyValue::new("imu_age_s", o.imu_age_s),
+            KeyValue::new("steps", c.steps),
+            KeyValue::new("saturated_steps", c.saturated_steps),
+            KeyValue::new("stale_steps", c.stale_steps),
+            KeyValue::new("rejected_imu", c.imu_rejected),
+            KeyValue::new("rejected_joint_states", c.joint_states_rejected),
+            KeyValue::new("rejected_setpoints", c.setpoints_rejected),
+            KeyValue::new("effort_nm", format!("{:?}", o.out.effort_nm)),
+            KeyValue::new("saturated", format!("{:?}", r.saturated)),
+            KeyValue::new("sigma", format!("{:?}", r.sigma)),
+            KeyValue::new("f_diagonal", format!("{:?}", [r.f[0][0], r.f[1][1], r.f[2][2]])),
+        ]);
+    }
+    values.extend([
+        KeyValue::new("loop_period_p50_s", snap.p50_s),
+        KeyValue::new("loop_period_p99_s", snap.p99_s),
+        KeyValue::new("loop_period_max_s", snap.max_s),
+        KeyValue::new("deadline_misses", snap.misses),
+        KeyValue::new("steps_published", snap.published),
+        KeyValue::new("publish_failures", snap.publish_failures),
+    ]);
+    DiagnosticArray {
+        header: header(now_ns),
+        status: vec![DiagnosticStatus { level, name: name.into(), message, hardware_id: "gimbal".into(), values }],
+    }
+}

@@ -1,0 +1,362 @@
+//! `gimbal_experiment --transport ros`: drives a running `gimbal_sim`
+//! (lockstep) and `gimbal_controller` (`trigger: sample`) through the
+//! protocol over ROS 2, with the nodes' own parameter services and
+//! services, and computes the metrics from the simulator's truth topic with
+//! the same [`Accumulator`] as the in-process run.
+//!
+//! Per controller: set its gains (`controller`, `fsmc.*`, `pi.*`,
+//! `effort_limit_nm`, `setpoint_sync`). Per experiment: set the simulator's
+//! scenario and sensors exactly as [`Protocol::sim_params`] gives them,
+//! `~/reset` the controller, then `~/run` the simulator, which answers when
+//! the run is over; every sample's truth, effort and state are collected
+//! on the way.
+
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+use futures::{StreamExt, pin_mut};
+use ros2_client::parameters::raw;
+use ros2_client::rcl_interfaces::{
+    GetParametersRequest, GetParametersResponse, SetParametersRequest, SetParametersResponse,
+};
+use ros2_client::{Client, Node, NodeOptions, ServiceMapping, ServiceTypeName};
+
+use super::common::{Environment, NodeError, mw, qos, service_qos, to_ros};
+use super::msgs::{
+    ControllerState, JointState, RosMessage, RosService, Trigger as TriggerSrv, TriggerRequest, Vector3Stamped,
+};
+use crate::control::ControllerConfig;
+use crate::experiment::protocol::Protocol;
+use crate::experiment::{Accumulator, Axis, RunResult};
+use crate::model::PlantParams;
+use crate::params::{ParamValue, Parameters};
+use crate::runtime::controller::{Reliability, TopicQos};
+use crate::runtime::{SimNodeParams, s_to_ns};
+
+/// Where the two nodes are.
+#[derive(Debug, Clone)]
+pub struct RosTargets {
+    /// Fully qualified name of the simulator node.
+    pub sim: String,
+    /// Fully qualified name of the controller node.
+    pub controller: String,
+    /// The controller's effort topic.
+    pub effort_topic: String,
+}
+
+impl Default for RosTargets {
+    fn default() -> Self {
+        Self { sim: "/gimbal_sim".into(), controller: "/gimbal_controller".into(), effort_topic: "/effort".into() }
+    }
+}
+
+type SetClient = Client<SetParametersRequest, SetParametersResponse>;
+type GetClient = Client<GetParametersRequest, GetParametersResponse>;
+type TriggerClient = Client<TriggerRequest, <TriggerSrv as RosService>::Response>;
+
+#[derive(Default)]
+struct Collected {
+    truth: HashMap<i64, [f64; 3]>,
+    effort: HashMap<i64, [f64; 3]>,
+    state: HashMap<i64, ControllerState>,
+}
+
+fn name(s: &str) -> Result<ros2_client::Name, NodeError> {
+    ros2_client::Name::parse(s).map_err(mw)
+}
+
+/// Runs the protocol over ROS 2 for each controller configuration.
+///
+/// # Errors
+/// A message naming what failed: a node not found, a parameter refused
+/// (with the node's reason), a run that did not finish, missing samples.
+pub fn run_ros(
+    protocol: &Protocol,
+    plant: &PlantParams,
+    configs: &[ControllerConfig],
+    targets: &RosTargets,
+    progress: &mut dyn FnMut(String),
+) -> Result<Vec<RunResult>, NodeError> {
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .map_err(|e| NodeError::Runtime(e.to_string()))?;
+    let env = Environment::from_env()?;
+    let ctx = env.context()?;
+    let mut node = ctx
+        .new_node(
+            ros2_client::NodeName::new("/", "gimbal_experiment").map_err(mw)?,
+            NodeOptions::new().enable_rosout(false),
+        )
+        .map_err(mw)?;
+    let svc = |n: &mut Node, path: String, pkg: &str, ty: &str| -> Result<SetClient, NodeError> {
+        n.create_client(
+            ServiceMapping::Enhanced,
+            &name(&path)?,
+            &ServiceTypeName::new(pkg, ty),
+            service_qos(),
+            service_qos(),
+        )
+        .map_err(mw)
+    };
+    let sim_set = svc(&mut node, format!("{}/set_parameters", targets.sim), "rcl_interfaces", "SetParameters")?;
+    let ctl_set = svc(&mut node, format!("{}/set_parameters", targets.controller), "rcl_interfaces", "SetParameters")?;
+    let ctl_get: GetClient = node
+        .create_client(
+            ServiceMapping::Enhanced,
+            &name(&format!("{}/get_parameters", targets.controller))?,
+            &ServiceTypeName::new("rcl_interfaces", "GetParameters"),
+            service_qos(),
+            service_qos(),
+        )
+        .map_err(mw)?;
+    let trig = |n: &mut Node, path: String| -> Result<TriggerClient, NodeError> {
+        n.create_client(ServiceMapping::Enhanced, &name(&path)?, &TriggerSrv::type_name(), service_qos(), service_qos())
+            .map_err(mw)
+    };
+    let ctl_reset = trig(&mut node, format!("{}/reset", targets.controller))?;
+    let sim_run = trig(&mut node, format!("{}/run", targets.sim))?;
+
+    let reliable = qos(TopicQos { reliability: Reliability::Reliable, depth: 10 });
+    let keep_all = reliable.clone().history(ros2_client::qos::History::KeepAll);
+    let truth_sub = node
+        .create_subscription::<Vector3Stamped>(
+            &node
+                .create_topic(
+                    &name(&format!("{}/truth/payload_rate", targets.sim))?,
+                    Vector3Stamped::type_name(),
+                    &keep_all,
+                )
+                .map_err(mw)?,
+            None,
+        )
+        .map_err(mw)?;
+    let effort_sub = node
+        .create_subscription::<JointState>(
+            &node.create_topic(&name(&targets.effort_topic)?, JointState::type_name(), &keep_all).map_err(mw)?,
+            None,
+        )
+        .map_err(mw)?;
+    let state_sub = node
+        .create_subscription::<ControllerState>(
+            &node
+                .create_topic(&name(&format!("{}/state", targets.controller))?, ControllerState::type_name(), &keep_all)
+                .map_err(mw)?,
+            None,
+        )
+        .map_err(mw)?;
+    let spinner = node.spinner().map_err(mw)?;
+    let _g = rt.enter();
+    let spin = rt.spawn(spinner.spin());
+    let collected = Arc::new(Mutex::new(Collected::default()));
+    let mut tasks = Vec::new();
+    {
+        let c = Arc::clone(&collected);
+        tasks.push(rt.spawn(async move {
+            let s = truth_sub.async_stream();
+            pin_mut!(s);
+            while let Some(Ok((m, _))) = s.next().await {
+                if let Ok(mut g) = c.lock() {
+                    g.truth.insert(m.header.stamp.to_nanos(), [m.vector.x, m.vector.y, m.vector.z]);
+                }
+            }
+        }));
+    }
+    {
+        let c = Arc::clone(&collected);
+        tasks.push(rt.spawn(async move {
+            let s = effort_sub.async_stream();
+            pin_mut!(s);
+            while let Some(Ok((m, _))) = s.next().await {
+                if m.effort.len() == 3 {
+                    if let Ok(mut g) = c.lock() {
+                        g.effort.insert(m.header.stamp.to_nanos(), [m.effort[0], m.effort[1], m.effort[2]]);
+                    }
+                }
+            }
+        }));
+    }
+    {
+        let c = Arc::clone(&collected);
+        tasks.push(rt.spawn(async move {
+            let s = state_sub.async_stream();
+            pin_mut!(s);
+            while let Some(Ok((m, _))) = s.next().await {
+                if let Ok(mut g) = c.lock() {
+                    g.state.insert(m.header.stamp.to_nanos(), m);
+                }
+            }
+        }));
+    }
+
+    let result = rt.block_on(async {
+        progress("waiting for gimbal_sim and gimbal_controller services".into());
+        for (what, fut) in [
+            (
+                "gimbal_sim ~/run",
+                Box::pin(sim_run.wait_for_service(&node))
+                    as std::pin::Pin<Box<dyn std::future::Future<Output = ()> + Send + '_>>,
+            ),
+            ("gimbal_sim set_parameters", Box::pin(sim_set.wait_for_service(&node))),
+            ("gimbal_controller set_parameters", Box::pin(ctl_set.wait_for_service(&node))),
+            ("gimbal_controller get_parameters", Box::pin(ctl_get.wait_for_service(&node))),
+            ("gimbal_controller ~/reset", Box::pin(ctl_reset.wait_for_service(&node))),
+        ] {
+            tokio::time::timeout(Duration::from_secs(20), fut).await.map_err(|_| {
+                NodeError::Runtime(format!(
+                    "{what}: service not found within 20 s (are both nodes running on ROS_DOMAIN_ID={}?)",
+                    env.domain_id
+                ))
+            })?;
+        }
+        // The controller must step once per sample for lockstep.
+        let got =
+            call(&ctl_get, GetParametersRequest { names: vec!["trigger".into(), "rate_hz".into()] }, 10.0).await?;
+        let trigger = got.values.first().map(|v| v.string_value.clone()).unwrap_or_default();
+        let rate =
+            got.values.get(1).map_or(f64::NAN, |v| if v.ptype == 2 { v.int_value as f64 } else { v.double_value });
+        if trigger != "sample" {
+            return Err(NodeError::Runtime(format!(
+                "{} has trigger = {trigger:?}: start it with --ros-args -p trigger:=sample for lockstep",
+                targets.controller
+            )));
+        }
+        if rate != protocol.control_rate_hz {
+            return Err(NodeError::Runtime(format!(
+                "{} runs at rate_hz = {rate}, the protocol at {} Hz: start it with -p rate_hz:={}",
+                targets.controller, protocol.control_rate_hz, protocol.control_rate_hz
+            )));
+        }
+        let mut runs = Vec::new();
+        for config in configs {
+            let mut cp = config.describe();
+            cp.retain(|d| !d.read_only);
+            let mut set: Vec<(String, ParamValue)> = cp.into_iter().map(|d| (d.name, d.value)).collect();
+            set.push(("setpoint_sync".into(), ParamValue::Bool(true)));
+            set_params(&ctl_set, &targets.controller, &set).await?;
+            let mut experiments = Vec::new();
+            for &axis in &protocol.axes {
+                let sp: SimNodeParams = protocol.sim_params(plant, axis);
+                let set: Vec<(String, ParamValue)> = sp
+                    .describe()
+                    .into_iter()
+                    .filter(|d| !SimNodeParams::is_read_only(&d.name))
+                    .map(|d| (d.name, d.value))
+                    .collect();
+                set_params(&sim_set, &targets.sim, &set).await?;
+                let r = call(&ctl_reset, TriggerRequest::default(), 10.0).await?;
+                if !r.success {
+                    return Err(NodeError::Runtime(format!("{}/reset refused: {}", targets.controller, r.message)));
+                }
+                if let Ok(mut g) = collected.lock() {
+                    *g = Collected::default();
+                }
+                progress(format!("{} {axis}: running", config.kind));
+                let budget = 60.0 + 30.0 * protocol.duration_s;
+                let r = call(&sim_run, TriggerRequest::default(), budget).await?;
+                if !r.success {
+                    return Err(NodeError::Runtime(format!("{}/run failed: {}", targets.sim, r.message)));
+                }
+                experiments.push(collect(protocol, axis, &collected).await?);
+            }
+            runs.push(RunResult {
+                controller: config.kind,
+                transport: "ros".into(),
+                duration_s: protocol.duration_s,
+                experiments,
+            });
+        }
+        Ok(runs)
+    });
+    for t in &tasks {
+        t.abort();
+    }
+    rt.block_on(async {
+        for t in tasks {
+            let _ = t.await;
+        }
+    });
+    drop((sim_set, ctl_set, ctl_get, ctl_reset, sim_run));
+    drop(node);
+    rt.block_on(async {
+        let _ = tokio::time::timeout(Duration::from_secs(2), spin).await;
+    });
+    drop(ctx);
+    result
+}
+
+async fn call<Req: ros2_client::Message + Clone + 'static, Resp: ros2_client::Message + 'static>(
+    c: &Client<Req, Resp>,
+    req: Req,
+    timeout_s: f64,
+) -> Result<Resp, NodeError> {
+    match tokio::time::timeout(Duration::from_secs_f64(timeout_s), c.async_call_service(req)).await {
+        Ok(Ok(r)) => Ok(r),
+        Ok(Err(e)) => Err(NodeError::Middleware(format!("service call failed: {e:?}"))),
+        Err(_) => Err(NodeError::Runtime(format!("service call timed out after {timeout_s} s"))),
+    }
+}
+
+async fn set_params(c: &SetClient, node: &str, set: &[(String, ParamValue)]) -> Result<(), NodeError> {
+    let parameter: Vec<raw::Parameter> = set
+        .iter()
+        .map(|(n, v)| raw::Parameter::from(ros2_client::Parameter { name: n.clone(), value: to_ros(v) }))
+        .collect();
+    let r = call(c, SetParametersRequest { parameter }, 20.0).await?;
+    for ((n, v), res) in set.iter().zip(&r.results) {
+        if !res.successful {
+            return Err(NodeError::Runtime(format!("{node}: parameter {n} = {v} refused: {}", res.reason)));
+        }
+    }
+    if r.results.len() != set.len() {
+        return Err(NodeError::Runtime(format!(
+            "{node}: set_parameters answered {} of {} results",
+            r.results.len(),
+            set.len()
+        )));
+    }
+    Ok(())
+}
+
+async fn collect(
+    protocol: &Protocol,
+    axis: Axis,
+    c: &Mutex<Collected>,
+) -> Result<crate::experiment::ExperimentResult, NodeError> {
+    let n = protocol.steps();
+    let period = protocol.period_s();
+    let last_stamp = s_to_ns((n - 1) as f64 * period);
+    // The run's answer may overtake the last truth and state samples.
+    for _ in 0..200 {
+        let done = c.lock().map(|g| g.truth.len() as u64 >= n && g.state.contains_key(&last_stamp)).unwrap_or(false);
+        if done {
+            break;
+        }
+        tokio::time::sleep(Duration::from_millis(25)).await;
+    }
+    let g = c.lock().map_err(|_| NodeError::Runtime("collector poisoned".into()))?;
+    let scenario = protocol.sim_params(&PlantParams::default(), axis).scenario;
+    let command = scenario.command();
+    let mut acc = Accumulator::new(axis, period, protocol.window_s, protocol.record);
+    for k in 0..n {
+        let t = k as f64 * period;
+        let stamp = s_to_ns(t);
+        let rate = *g.truth.get(&stamp).ok_or_else(|| {
+            NodeError::Runtime(format!(
+                "{axis}: truth sample {k} (t = {t} s) missing: {} of {n} received",
+                g.truth.len()
+            ))
+        })?;
+        let cmd = command.as_ref().map_or([0.0; 3], |c| [c[0].value(t), c[1].value(t), c[2].value(t)]);
+        let effort = g.effort.get(&stamp).copied().unwrap_or([f64::NAN; 3]);
+        let saturated = g.state.get(&stamp).is_some_and(|s| s.saturated.iter().any(|&x| x));
+        acc.push(t, cmd, rate, effort, saturated);
+    }
+    let (f, sigma) = g.state.get(&last_stamp).map_or(([f64::NAN; 9], [f64::NAN; 3]), |s| (s.f, s.sigma));
+    if g.state.len() as u64 != n {
+        log::warn!("{axis}: {} of {n} controller states received; saturation counts may be low", g.state.len());
+    }
+    Ok(acc.finish(f, sigma))
+}

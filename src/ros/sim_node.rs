@@ -1,0 +1,528 @@
+//! `gimbal_sim`: the simulator runtime of [`crate::runtime::sim`] on ROS 2.
+//!
+//! A simulation thread owns the [`SimRuntime`] and publishes directly.
+//! In lockstep it publishes `/clock`, the scenario setpoint, `joint_states`,
+//! `imu` and the truth for sample k, then waits for the `effort` stamped
+//! with sample k's time before integrating one period: the run is
+//! deterministic whatever the scheduling. An unanswered sample is
+//! published again every `resend_period_s` (best-effort IMU packets may be
+//! lost; the controller answers a repeated sample with its previous
+//! effort, it does not step twice), and after `effort_timeout_s` the run
+//! stops with an error naming the sample.
+
+use std::sync::Arc;
+use std::thread;
+use std::time::{Duration, Instant};
+
+use crossbeam_channel::{Receiver, RecvTimeoutError, TryRecvError, bounded};
+use futures::{StreamExt, pin_mut};
+use ros2_client::{Publisher, ServiceMapping};
+use tokio::sync::oneshot;
+
+use super::common::{LiveParams, NodeError, Startup, mw, qos, service_qos, to_ros, wall_ns};
+use super::msgs::{
+    Clock, Header, Imu, JointState, Quaternion, RosMessage, RosService, Time, Trigger as TriggerSrv, TriggerResponse,
+    Vector3, Vector3Stamped,
+};
+use crate::params::{ParamValue, Parameters};
+use crate::rt::{self, Ticker};
+use crate::runtime::controller::{Reliability, TopicQos};
+use crate::runtime::sim::{SimMode, SimSample};
+use crate::runtime::{SimNodeParams, SimRuntime, ns_to_s, s_to_ns};
+
+/// Default node name.
+pub const NODE_NAME: &str = "gimbal_sim";
+
+enum Command {
+    Run(Option<oneshot::Sender<Result<String, String>>>),
+    Reset,
+    Params(Box<SimNodeParams>),
+    Stop,
+}
+
+struct SimPublishers {
+    clock: Publisher<Clock>,
+    setpoint: Publisher<Vector3Stamped>,
+    joint_states: Publisher<JointState>,
+    imu: Publisher<Imu>,
+    truth_payload: Publisher<Vector3Stamped>,
+    truth_base: Publisher<Vector3Stamped>,
+    truth_joints: Publisher<JointState>,
+}
+
+/// Runs the node until SIGINT/SIGTERM. `args` excludes argv[0].
+///
+/// # Errors
+/// [`NodeError`] for bad arguments, files, parameters or environment
+/// (before any DDS traffic), or a middleware failure.
+pub fn run(args: Vec<String>) -> Result<(), NodeError> {
+    let st = Startup::parse(args, NODE_NAME)?;
+    let log_rx = st.init_logging();
+    let mut overrides = st.overrides()?;
+    // The simulator owns time; it never follows another /clock.
+    if let Some(v) = overrides.remove("use_sim_time") {
+        if v != ParamValue::Bool(false) {
+            log::warn!("use_sim_time is ignored by gimbal_sim: it is the clock");
+        }
+    }
+    let params = SimNodeParams::default().with(&overrides)?;
+    let runtime = SimRuntime::new(params.clone())?;
+    log::info!(
+        "{}: {} at {} Hz, {} substeps, joints {:?}, domain {}, discovery {:?}",
+        st.fqn(),
+        params.mode,
+        params.rate_hz,
+        params.physics_substeps,
+        params.joints,
+        st.env.domain_id,
+        st.env.discovery
+    );
+
+    let tokio_rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .map_err(|e| NodeError::Runtime(e.to_string()))?;
+    let ctx = st.env.context()?;
+    let (cmd_tx, cmd_rx) = bounded::<Command>(64);
+    let (norm_tx, norm_rx) = bounded::<(String, ParamValue)>(64);
+    let live = LiveParams::new(params.clone());
+    let opts = {
+        let cmd_tx = cmd_tx.clone();
+        live.node_options(
+            false,
+            SimNodeParams::is_read_only,
+            move |p| {
+                let _ = cmd_tx.send(Command::Params(Box::new(p)));
+            },
+            move |n, v| {
+                let _ = norm_tx.try_send((n, v));
+            },
+        )
+    };
+    let mut node = ctx.new_node(st.ros_node_name()?, opts).map_err(mw)?;
+    live.start();
+
+    let sensor_qos = qos(TopicQos { reliability: Reliability::BestEffort, depth: 5 });
+    let reliable = qos(TopicQos { reliability: Reliability::Reliable, depth: 10 });
+    // Truth feeds the experiment's metrics: every sample must arrive.
+    let truth_qos = reliable.clone().history(ros2_client::qos::History::KeepAll);
+    macro_rules! publisher {
+        ($name:expr, $t:ty, $q:expr) => {
+            node.create_publisher::<$t>(&node.create_topic(&st.name($name)?, <$t>::type_name(), &$q).map_err(mw)?, None)
+                .map_err(mw)?
+        };
+    }
+    let pubs = SimPublishers {
+        clock: publisher!("/clock", Clock, reliable),
+        setpoint: publisher!("setpoint/rate", Vector3Stamped, reliable),
+        joint_states: publisher!("joint_states", JointState, sensor_qos),
+        imu: publisher!("imu", Imu, sensor_qos),
+        truth_payload: publisher!("~/truth/payload_rate", Vector3Stamped, truth_qos),
+        truth_base: publisher!("~/truth/base_rate", Vector3Stamped, truth_qos),
+        truth_joints: publisher!("~/truth/joint_states", JointState, truth_qos),
+    };
+    let effort_sub = node
+        .create_subscription::<JointState>(
+            &node.create_topic(&st.name("effort")?, JointState::type_name(), &reliable).map_err(mw)?,
+            None,
+        )
+        .map_err(mw)?;
+    let run_srv = node
+        .create_server::<<TriggerSrv as RosService>::Request, TriggerResponse>(
+            ServiceMapping::Enhanced,
+            &st.service_name("~/run")?,
+            &TriggerSrv::type_name(),
+            service_qos(),
+            service_qos(),
+        )
+        .map_err(mw)?;
+    let reset_srv = node
+        .create_server::<<TriggerSrv as RosService>::Request, TriggerResponse>(
+            ServiceMapping::Enhanced,
+            &st.service_name("~/reset")?,
+            &TriggerSrv::type_name(),
+            service_qos(),
+            service_qos(),
+        )
+        .map_err(mw)?;
+    let spinner = node.spinner().map_err(mw)?;
+    let logging = node.logging_handle();
+    let node = Arc::new(node);
+
+    let _guard = tokio_rt.enter();
+    let spin_task = tokio_rt.spawn(spinner.spin());
+    let mut tasks = Vec::new();
+    if let Some(rx) = log_rx {
+        tasks.push(tokio_rt.spawn(super::common::forward_rosout(logging, rx)));
+    }
+    let (eff_tx, eff_rx) = bounded::<(i64, [f64; 3], Instant)>(4096);
+    {
+        let joints = params.joints.clone();
+        tasks.push(tokio_rt.spawn(async move {
+            let s = effort_sub.async_stream();
+            pin_mut!(s);
+            let mut rejected = 0u64;
+            while let Some(r) = s.next().await {
+                match r {
+                    Ok((m, _)) => match match_effort(&joints, &m.name, &m.effort) {
+                        Ok(e) => {
+                            let _ = eff_tx.try_send((m.header.stamp.to_nanos(), e, Instant::now()));
+                        }
+                        Err(e) => {
+                            rejected += 1;
+                            if rejected.is_power_of_two() {
+                                log::warn!("rejected effort ({rejected} so far): {e}");
+                            }
+                        }
+                    },
+                    Err(e) => log::warn!("effort: receive error {e:?}"),
+                }
+            }
+        }));
+    }
+    {
+        let tx = cmd_tx.clone();
+        tasks.push(tokio_rt.spawn(async move {
+            let reqs = run_srv.receive_request_stream();
+            pin_mut!(reqs);
+            while let Some(r) = reqs.next().await {
+                if let Ok((id, _)) = r {
+                    let (done_tx, done_rx) = oneshot::channel();
+                    let resp = if tx.send(Command::Run(Some(done_tx))).is_err() {
+                        TriggerResponse { success: false, message: "simulation thread has stopped".into() }
+                    } else {
+                        match done_rx.await {
+                            Ok(Ok(m)) => TriggerResponse { success: true, message: m },
+                            Ok(Err(m)) => TriggerResponse { success: false, message: m },
+                            Err(_) => TriggerResponse { success: false, message: "run interrupted".into() },
+                        }
+                    };
+                    if let Err(e) = run_srv.async_send_response(id, resp).await {
+                        log::warn!("~/run: response failed: {e:?}");
+                    }
+                }
+            }
+        }));
+    }
+    {
+        let tx = cmd_tx.clone();
+        tasks.push(tokio_rt.spawn(async move {
+            let reqs = reset_srv.receive_request_stream();
+            pin_mut!(reqs);
+            while let Some(r) = reqs.next().await {
+                if let Ok((id, _)) = r {
+                    let ok = tx.send(Command::Reset).is_ok();
+                    let resp = TriggerResponse { success: ok, message: "simulation back to t = 0".into() };
+                    if let Err(e) = reset_srv.async_send_response(id, resp).await {
+                        log::warn!("~/reset: response failed: {e:?}");
+                    }
+                }
+            }
+        }));
+    }
+    {
+        let node = Arc::clone(&node);
+        tasks.push(tokio_rt.spawn(async move {
+            let mut tick = tokio::time::interval(Duration::from_millis(50));
+            loop {
+                tick.tick().await;
+                while let Ok((name, v)) = norm_rx.try_recv() {
+                    if let Err(e) = node.set_parameter(&name, to_ros(&v)) {
+                        log::warn!("could not normalize parameter {name}: {e}");
+                    }
+                }
+            }
+        }));
+    }
+
+    let sim = thread::Builder::new()
+        .name("sim".into())
+        .spawn(move || match runtime.params().mode {
+            SimMode::Lockstep => lockstep_loop(runtime, &cmd_rx, &eff_rx, &pubs),
+            SimMode::Realtime => realtime_loop(runtime, &cmd_rx, &eff_rx, &pubs),
+        })
+        .map_err(|e| NodeError::Runtime(e.to_string()))?;
+
+    tokio_rt.block_on(async {
+        let mut term = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()).ok();
+        tokio::select! {
+            _ = tokio::signal::ctrl_c() => {}
+            _ = async { if let Some(t) = term.as_mut() { t.recv().await; } else { std::future::pending::<()>().await } } => {}
+        }
+    });
+    log::info!("{}: shutting down", st.fqn());
+    let _ = cmd_tx.send(Command::Stop);
+    let _ = sim.join();
+    for t in &tasks {
+        t.abort();
+    }
+    tokio_rt.block_on(async {
+        for t in tasks {
+            let _ = t.await;
+        }
+    });
+    drop(node);
+    tokio_rt.block_on(async {
+        let _ = tokio::time::timeout(Duration::from_secs(2), spin_task).await;
+    });
+    drop(ctx);
+    Ok(())
+}
+
+/// Efforts of an `effort` JointState in `joints` order.
+fn match_effort(joints: &[String; 3], names: &[String], effort: &[f64]) -> Result<[f64; 3], String> {
+    if effort.len() != names.len() {
+        return Err(format!("effort has {} entries for {} names", effort.len(), names.len()));
+    }
+    let mut out = [0.0; 3];
+    for (k, j) in joints.iter().enumerate() {
+        let i = names.iter().position(|n| n == j).ok_or_else(|| format!("joint '{j}' missing (names = {names:?})"))?;
+        if !effort[i].is_finite() {
+            return Err(format!("effort[{i}] ({j}) = {} is not finite", effort[i]));
+        }
+        out[k] = effort[i];
+    }
+    Ok(out)
+}
+
+fn header(stamp_ns: i64, frame: &str) -> Header {
+    Header { stamp: Time::from_nanos(stamp_ns), frame_id: frame.into() }
+}
+
+fn vec3(v: [f64; 3]) -> Vector3 {
+    Vector3 { x: v[0], y: v[1], z: v[2] }
+}
+
+/// Publishes the sensor topics (and the setpoint) of `s` stamped `stamp_ns`.
+fn publish_sensors(p: &SimPublishers, params: &SimNodeParams, s: &SimSample, stamp_ns: i64, applied: [f64; 3]) {
+    let joints = params.joints.to_vec();
+    let noise_var = params.gyro_noise_rad_s * params.gyro_noise_rad_s;
+    if params.mode == SimMode::Lockstep && params.publish_setpoints {
+        if let Some(c) = s.command_rad_s {
+            let _ = p.setpoint.publish(Vector3Stamped { header: header(stamp_ns, "payload"), vector: vec3(c) });
+        }
+    }
+    let m = &s.measurement;
+    let _ = p.joint_states.publish(JointState {
+        header: header(stamp_ns, ""),
+        name: joints,
+        position: m.joint_position_rad.to_vec(),
+        velocity: m.joint_velocity_rad_s.to_vec(),
+        effort: applied.to_vec(),
+    });
+    let mut cov = [0.0; 9];
+    cov[0] = noise_var;
+    cov[4] = noise_var;
+    cov[8] = noise_var;
+    let mut no_estimate = [0.0; 9];
+    // REP-145: covariance[0] = -1 marks a field with no estimate.
+    no_estimate[0] = -1.0;
+    let _ = p.imu.publish(Imu {
+        header: header(stamp_ns, "payload"),
+        orientation: Quaternion::default(),
+        orientation_covariance: no_estimate,
+        angular_velocity: vec3(m.gyro_rad_s),
+        angular_velocity_covariance: cov,
+        linear_acceleration: Vector3 { x: 0.0, y: 0.0, z: 0.0 },
+        linear_acceleration_covariance: no_estimate,
+    });
+}
+
+fn publish_truth(p: &SimPublishers, params: &SimNodeParams, s: &SimSample, stamp_ns: i64) {
+    let _ = p
+        .truth_payload
+        .publish(Vector3Stamped { header: header(stamp_ns, "payload"), vector: vec3(s.truth.payload_rate_rad_s) });
+    let _ = p
+        .truth_base
+        .publish(Vector3Stamped { header: header(stamp_ns, "base"), vector: vec3(s.truth.base_rate_rad_s) });
+    let _ = p.truth_joints.publish(JointState {
+        header: header(stamp_ns, ""),
+        name: params.joints.to_vec(),
+        position: s.truth.joint_position_rad.to_vec(),
+        velocity: s.truth.joint_velocity_rad_s.to_vec(),
+        effort: Vec::new(),
+    });
+}
+
+fn lockstep_loop(
+    mut rt: SimRuntime,
+    cmds: &Receiver<Command>,
+    efforts: &Receiver<(i64, [f64; 3], Instant)>,
+    p: &SimPublishers,
+) {
+    let mut running = rt.params().autostart;
+    let mut reply: Option<oneshot::Sender<Result<String, String>>> = None;
+    let mut applied = [0.0; 3];
+    let finish = |reply: &mut Option<oneshot::Sender<Result<String, String>>>, r: Result<String, String>| {
+        if let Some(tx) = reply.take() {
+            let _ = tx.send(r);
+        }
+    };
+    loop {
+        // Commands: block while idle, poll while running.
+        let next = if running {
+            match cmds.try_recv() {
+                Ok(c) => Some(c),
+                Err(TryRecvError::Empty) => None,
+                Err(TryRecvError::Disconnected) => return,
+            }
+        } else {
+            match cmds.recv() {
+                Ok(c) => Some(c),
+                Err(_) => return,
+            }
+        };
+        match next {
+            Some(Command::Stop) => {
+                finish(&mut reply, Err("simulator shutting down".into()));
+                return;
+            }
+            Some(Command::Run(r)) => {
+                finish(&mut reply, Err("interrupted by a new ~/run".into()));
+                rt.restart();
+                applied = [0.0; 3];
+                while efforts.try_recv().is_ok() {}
+                reply = r;
+                running = true;
+                log::info!("run started: {}", describe_run(rt.params()));
+            }
+            Some(Command::Reset) => {
+                rt.restart();
+                applied = [0.0; 3];
+                while efforts.try_recv().is_ok() {}
+            }
+            Some(Command::Params(np)) => {
+                if let Err(e) = rt.reconfigure(*np, !running) {
+                    log::error!("parameter update refused by the runtime: {e}");
+                }
+            }
+            None => {}
+        }
+        if !running {
+            continue;
+        }
+        if rt.done() {
+            running = false;
+            let n = rt.sample().index;
+            log::info!("run finished: {n} samples");
+            finish(&mut reply, Ok(format!("ran {n} samples ({} s)", ns_to_s(rt.sample().stamp_ns))));
+            continue;
+        }
+        let s = *rt.sample();
+        let params = rt.params().clone();
+        let _ = p.clock.publish(Clock { clock: Time::from_nanos(s.stamp_ns) });
+        publish_truth(p, &params, &s, s.stamp_ns);
+        publish_sensors(p, &params, &s, s.stamp_ns, applied);
+        let started = Instant::now();
+        let mut last_send = started;
+        let resend = Duration::from_secs_f64(params.resend_period_s);
+        let timeout = Duration::from_secs_f64(params.effort_timeout_s);
+        let effort = loop {
+            match efforts.recv_timeout(resend.saturating_sub(last_send.elapsed())) {
+                Ok((stamp, e, _)) if stamp == s.stamp_ns => break Some(e),
+                Ok(_) => {} // an answer to an earlier sample (a resend's duplicate)
+                Err(RecvTimeoutError::Timeout) => {
+                    if started.elapsed() >= timeout {
+                        break None;
+                    }
+                    publish_sensors(p, &params, &s, s.stamp_ns, applied);
+                    last_send = Instant::now();
+                }
+                Err(RecvTimeoutError::Disconnected) => return,
+            }
+        };
+        let Some(e) = effort else {
+            let msg = format!(
+                "no effort for sample {} (t = {} s) within effort_timeout_s = {} s: is gimbal_controller running with trigger:=sample and setpoint_sync:=true, on the same ROS_DOMAIN_ID?",
+                s.index,
+                ns_to_s(s.stamp_ns),
+                params.effort_timeout_s
+            );
+            log::error!("{msg}");
+            finish(&mut reply, Err(msg));
+            running = false;
+            continue;
+        };
+        if let Err(err) = rt.advance(e) {
+            let msg = format!("sample {} (t = {} s): {err}", s.index, ns_to_s(s.stamp_ns));
+            log::error!("{msg}");
+            finish(&mut reply, Err(msg));
+            running = false;
+            continue;
+        }
+        applied = rt.params().plant.torque_limit_nm;
+        applied = std::array::from_fn(|i| e[i].clamp(-applied[i], applied[i]));
+    }
+}
+
+fn describe_run(p: &SimNodeParams) -> String {
+    format!(
+        "command axis {}, duration {} s, gyro noise {} rad/s, seed {}",
+        p.scenario.command_axis.map_or("none", |a| a.as_str()),
+        p.scenario.duration_s,
+        p.gyro_noise_rad_s,
+        p.seed
+    )
+}
+
+fn realtime_loop(
+    mut rt: SimRuntime,
+    cmds: &Receiver<Command>,
+    efforts: &Receiver<(i64, [f64; 3], Instant)>,
+    p: &SimPublishers,
+) {
+    if !rt::minimize_timer_slack() {
+        log::warn!("could not reduce the simulation thread's timer slack");
+    }
+    let mut ticker = Ticker::new(s_to_ns(rt.params().period_s()));
+    let mut effort = [0.0; 3];
+    let mut effort_at: Option<Instant> = None;
+    let mut stale_logged = false;
+    loop {
+        ticker.wait();
+        loop {
+            match cmds.try_recv() {
+                Ok(Command::Stop) | Err(TryRecvError::Disconnected) => return,
+                Ok(Command::Run(r)) => {
+                    rt.restart();
+                    if let Some(tx) = r {
+                        let _ = tx.send(Ok("restarted in real time".into()));
+                    }
+                }
+                Ok(Command::Reset) => rt.restart(),
+                Ok(Command::Params(np)) => {
+                    if let Err(e) = rt.reconfigure(*np, false) {
+                        log::error!("parameter update refused by the runtime: {e}");
+                    }
+                }
+                Err(TryRecvError::Empty) => break,
+            }
+        }
+        while let Ok((_, e, at)) = efforts.try_recv() {
+            effort = e;
+            effort_at = Some(at);
+        }
+        let fresh = effort_at.is_some_and(|t| t.elapsed().as_secs_f64() <= rt.params().effort_stale_s);
+        if !fresh {
+            if !stale_logged && effort_at.is_some() {
+                log::warn!("no effort for {} s: applying zero torque", rt.params().effort_stale_s);
+            }
+            stale_logged = effort_at.is_some();
+            effort = [0.0; 3];
+        } else {
+            stale_logged = false;
+        }
+        if let Err(e) = rt.advance(effort) {
+            log::error!("simulation stopped: {e}");
+            return;
+        }
+        let s = *rt.sample();
+        let params = rt.params().clone();
+        let now = wall_ns();
+        let lim = params.plant.torque_limit_nm;
+        let applied = std::array::from_fn(|i| effort[i].clamp(-lim[i], lim[i]));
+        publish_sensors(p, &params, &s, now, applied);
+        publish_truth(p, &params, &s, now);
+    }
+}
