@@ -68,6 +68,10 @@ struct Cli {
     /// Write the time series as CSV into this directory.
     #[arg(long)]
     csv: Option<PathBuf>,
+    /// ros transport: real time (gimbal_sim mode:=realtime, gimbal_controller
+    /// trigger:=timer) instead of lockstep.
+    #[arg(long)]
+    realtime: bool,
     /// ros transport: the simulator node.
     #[arg(long, default_value = "/gimbal_sim")]
     sim_node: String,
@@ -80,7 +84,8 @@ struct Cli {
 }
 
 fn main() -> ExitCode {
-    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("info")).init();
+    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("info,rustdds=warn,rustdds::network::udp_sender=error,rustdds::discovery::discovery_db=off,ros2_client=warn"))
+        .init();
     let cli = Cli::parse();
     match run(&cli) {
         Ok(()) => ExitCode::SUCCESS,
@@ -92,6 +97,9 @@ fn main() -> ExitCode {
 }
 
 fn run(cli: &Cli) -> Result<(), String> {
+    if cli.realtime && cli.transport != Transport::Ros {
+        return Err("--realtime needs --transport ros".into());
+    }
     if !(cli.gyro_noise_dps.is_finite() && cli.gyro_noise_dps >= 0.0) {
         return Err(format!("--gyro-noise-dps {}: must be finite and >= 0", cli.gyro_noise_dps));
     }
@@ -137,6 +145,7 @@ fn run(cli: &Cli) -> Result<(), String> {
                 sim: cli.sim_node.clone(),
                 controller: cli.controller_node.clone(),
                 effort_topic: cli.effort_topic.clone(),
+                realtime: cli.realtime,
             };
             let mut progress = |m: String| eprintln!("  {m} ({:.1} s)", started.elapsed().as_secs_f64());
             runs = run_ros(&cfg.protocol, &cfg.plant, &configs, &targets, &mut progress).map_err(|e| e.to_string())?;

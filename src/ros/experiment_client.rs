@@ -43,11 +43,14 @@ pub struct RosTargets {
     pub controller: String,
     /// The controller's effort topic.
     pub effort_topic: String,
+    /// Real time (simulator `mode: realtime`, controller `trigger: timer`)
+    /// instead of lockstep.
+    pub realtime: bool,
 }
 
 impl Default for RosTargets {
     fn default() -> Self {
-        Self { sim: "/gimbal_sim".into(), controller: "/gimbal_controller".into(), effort_topic: "/effort".into() }
+        Self { sim: "/gimbal_sim".into(), controller: "/gimbal_controller".into(), effort_topic: "/effort".into(), realtime: false }
     }
 }
 
@@ -103,15 +106,18 @@ pub fn run_ros(
     };
     let sim_set = svc(&mut node, format!("{}/set_parameters", targets.sim), "rcl_interfaces", "SetParameters")?;
     let ctl_set = svc(&mut node, format!("{}/set_parameters", targets.controller), "rcl_interfaces", "SetParameters")?;
-    let ctl_get: GetClient = node
-        .create_client(
+    let get = |n: &mut Node, path: String| -> Result<GetClient, NodeError> {
+        n.create_client(
             ServiceMapping::Enhanced,
-            &name(&format!("{}/get_parameters", targets.controller))?,
+            &name(&path)?,
             &ServiceTypeName::new("rcl_interfaces", "GetParameters"),
             service_qos(),
             service_qos(),
         )
-        .map_err(mw)?;
+        .map_err(mw)
+    };
+    let ctl_get = get(&mut node, format!("{}/get_parameters", targets.controller))?;
+    let sim_get = get(&mut node, format!("{}/get_parameters", targets.sim))?;
     let trig = |n: &mut Node, path: String| -> Result<TriggerClient, NodeError> {
         n.create_client(ServiceMapping::Enhanced, &name(&path)?, &TriggerSrv::type_name(), service_qos(), service_qos())
             .map_err(mw)
@@ -203,6 +209,7 @@ pub fn run_ros(
             ("gimbal_controller set_parameters", Box::pin(ctl_set.wait_for_service(&node))),
             ("gimbal_controller get_parameters", Box::pin(ctl_get.wait_for_service(&node))),
             ("gimbal_controller ~/reset", Box::pin(ctl_reset.wait_for_service(&node))),
+            ("gimbal_sim get_parameters", Box::pin(sim_get.wait_for_service(&node))),
         ] {
             tokio::time::timeout(Duration::from_secs(20), fut).await.map_err(|_| {
                 NodeError::Runtime(format!(
@@ -217,10 +224,19 @@ pub fn run_ros(
         let trigger = got.values.first().map(|v| v.string_value.clone()).unwrap_or_default();
         let rate =
             got.values.get(1).map_or(f64::NAN, |v| if v.ptype == 2 { v.int_value as f64 } else { v.double_value });
-        if trigger != "sample" {
+        let (want_trigger, want_mode) = if targets.realtime { ("timer", "realtime") } else { ("sample", "lockstep") };
+        if trigger != want_trigger {
             return Err(NodeError::Runtime(format!(
-                "{} has trigger = {trigger:?}: start it with --ros-args -p trigger:=sample for lockstep",
+                "{} has trigger = {trigger:?}: start it with --ros-args -p trigger:={want_trigger} for {want_mode}",
                 targets.controller
+            )));
+        }
+        let got = call(&sim_get, GetParametersRequest { names: vec!["mode".into()] }, 10.0).await?;
+        let mode = got.values.first().map(|v| v.string_value.clone()).unwrap_or_default();
+        if mode != want_mode {
+            return Err(NodeError::Runtime(format!(
+                "{} has mode = {mode:?}: start it with --ros-args -p mode:={want_mode}",
+                targets.sim
             )));
         }
         if rate != protocol.control_rate_hz {
@@ -259,7 +275,7 @@ pub fn run_ros(
                 if !r.success {
                     return Err(NodeError::Runtime(format!("{}/run failed: {}", targets.sim, r.message)));
                 }
-                experiments.push(collect(protocol, axis, &collected).await?);
+                experiments.push(collect(protocol, axis, &collected, targets.realtime).await?);
             }
             runs.push(RunResult {
                 controller: config.kind,
@@ -278,7 +294,7 @@ pub fn run_ros(
             let _ = t.await;
         }
     });
-    drop((sim_set, ctl_set, ctl_get, ctl_reset, sim_run));
+    drop((sim_set, ctl_set, ctl_get, sim_get, ctl_reset, sim_run));
     drop(node);
     rt.block_on(async {
         let _ = tokio::time::timeout(Duration::from_secs(2), spin).await;
@@ -320,17 +336,25 @@ async fn set_params(c: &SetClient, node: &str, set: &[(String, ParamValue)]) -> 
     Ok(())
 }
 
+/// Metrics from the collected samples. In real time the controller stamps
+/// its outputs with wall time, so effort and state cannot be matched to
+/// simulation samples: saturation is then not counted and the final gains
+/// are those of the newest state received.
 async fn collect(
     protocol: &Protocol,
     axis: Axis,
     c: &Mutex<Collected>,
+    realtime: bool,
 ) -> Result<crate::experiment::ExperimentResult, NodeError> {
     let n = protocol.steps();
     let period = protocol.period_s();
     let last_stamp = s_to_ns((n - 1) as f64 * period);
     // The run's answer may overtake the last truth and state samples.
     for _ in 0..200 {
-        let done = c.lock().map(|g| g.truth.len() as u64 >= n && g.state.contains_key(&last_stamp)).unwrap_or(false);
+        let done = c
+            .lock()
+            .map(|g| g.truth.contains_key(&last_stamp) && (realtime || g.state.contains_key(&last_stamp)))
+            .unwrap_or(false);
         if done {
             break;
         }
@@ -354,8 +378,9 @@ async fn collect(
         let saturated = g.state.get(&stamp).is_some_and(|s| s.saturated.iter().any(|&x| x));
         acc.push(t, cmd, rate, effort, saturated);
     }
-    let (f, sigma) = g.state.get(&last_stamp).map_or(([f64::NAN; 9], [f64::NAN; 3]), |s| (s.f, s.sigma));
-    if g.state.len() as u64 != n {
+    let last_state = if realtime { g.state.iter().max_by_key(|(k, _)| **k).map(|(_, v)| v) } else { g.state.get(&last_stamp) };
+    let (f, sigma) = last_state.map_or(([f64::NAN; 9], [f64::NAN; 3]), |s| (s.f, s.sigma));
+    if !realtime && g.state.len() as u64 != n {
         log::warn!("{axis}: {} of {n} controller states received; saturation counts may be low", g.state.len());
     }
     Ok(acc.finish(f, sigma))

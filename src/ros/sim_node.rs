@@ -298,7 +298,7 @@ fn vec3(v: [f64; 3]) -> Vector3 {
 fn publish_sensors(p: &SimPublishers, params: &SimNodeParams, s: &SimSample, stamp_ns: i64, applied: [f64; 3]) {
     let joints = params.joints.to_vec();
     let noise_var = params.gyro_noise_rad_s * params.gyro_noise_rad_s;
-    if params.mode == SimMode::Lockstep && params.publish_setpoints {
+    if params.publish_setpoints {
         if let Some(c) = s.command_rad_s {
             let _ = p.setpoint.publish(Vector3Stamped { header: header(stamp_ns, "payload"), vector: vec3(c) });
         }
@@ -479,16 +479,20 @@ fn realtime_loop(
     let mut effort = [0.0; 3];
     let mut effort_at: Option<Instant> = None;
     let mut stale_logged = false;
+    let mut reply: Option<oneshot::Sender<Result<String, String>>> = None;
     loop {
         ticker.wait();
         loop {
             match cmds.try_recv() {
                 Ok(Command::Stop) | Err(TryRecvError::Disconnected) => return,
                 Ok(Command::Run(r)) => {
+                    // A new run from t = 0; answered when its duration has elapsed.
                     rt.restart();
-                    if let Some(tx) = r {
-                        let _ = tx.send(Ok("restarted in real time".into()));
+                    if let Some(old) = reply.take() {
+                        let _ = old.send(Err("interrupted by a new ~/run".into()));
                     }
+                    reply = r;
+                    log::info!("real-time run started: {}", describe_run(rt.params()));
                 }
                 Ok(Command::Reset) => rt.restart(),
                 Ok(Command::Params(np)) => {
@@ -513,16 +517,22 @@ fn realtime_loop(
         } else {
             stale_logged = false;
         }
+        let s = *rt.sample();
+        let params = rt.params().clone();
+        let lim = params.plant.torque_limit_nm;
+        let applied = std::array::from_fn(|i| effort[i].clamp(-lim[i], lim[i]));
+        // Sensors carry ROS (wall) time; the truth carries simulation time
+        // since the run started, so runs can be compared sample by sample.
+        publish_sensors(p, &params, &s, wall_ns(), applied);
+        publish_truth(p, &params, &s, s.stamp_ns);
         if let Err(e) = rt.advance(effort) {
             log::error!("simulation stopped: {e}");
             return;
         }
-        let s = *rt.sample();
-        let params = rt.params().clone();
-        let now = wall_ns();
-        let lim = params.plant.torque_limit_nm;
-        let applied = std::array::from_fn(|i| effort[i].clamp(-lim[i], lim[i]));
-        publish_sensors(p, &params, &s, now, applied);
-        publish_truth(p, &params, &s, now);
+        if rt.done() {
+            if let Some(tx) = reply.take() {
+                let _ = tx.send(Ok(format!("ran {} samples in real time", s.index)));
+            }
+        }
     }
 }

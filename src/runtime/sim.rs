@@ -137,7 +137,7 @@ pub struct SimNodeParams {
     pub seed: i64,
     /// The scenario (`scenario.*`).
     pub scenario: Scenario,
-    /// Lockstep: publish the scenario's command on `setpoint/rate` with each sample. `publish_setpoints`, default true.
+    /// Publish the scenario's command (if it has one) on `setpoint/rate` with each sample. `publish_setpoints`, default true.
     pub publish_setpoints: bool,
     /// Lockstep: start running at launch; otherwise wait for `~/run`. `autostart`, default true.
     pub autostart: bool,
