@@ -17,7 +17,7 @@ if [ "${GIMBAL_DEMO_INSIDE:-}" != 1 ]; then
 fi
 export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-18}" ROS_DISTRO="${ROS_DISTRO:-kilted}"
 bin="$root/target/release"
-params="$root/params/default.yaml"
+params="${GIMBAL_PARAMS:-$root/params/realtime.yaml}"
 logs="$(mktemp -d)"
 "$bin/gimbal_sim" --ros-args --params-file "$params" -p mode:=realtime > "$logs/sim.log" 2>&1 &
 sim=$!

@@ -1,5 +1,7 @@
 # The reference set (DESIGN.md "Default simulation"): the paper's plant
-# figures read as SI and the paper's section 4 gains.
+# figures read as SI and the paper's section 4 gains, with the bounded
+# adaptation law on (a product must not wind up; gimbal_experiment's
+# --adaptation flag, default `paper`, selects the law for the tables).
 # Arrays of three are in joint order (azimuth, roll, pitch) = the `joints`
 # parameter's order; fsmc.gamma and fsmc.f_initial are 3x3 row-major in that
 # order (row: sliding surface s_i, column: fuzzy output u_f_j).
@@ -19,7 +21,7 @@ gimbal_controller:
       fuzzy_phi_rad_s: 0.008726646259971648   # 0.5 °/s
       f_initial: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
       sigma_initial: [0.0, 0.0, 0.0]
-      adaptation: paper
+      adaptation: bounded
       f_max_nm: 0.15
       sigma_max: 5.0
       leakage_per_s: 0.01

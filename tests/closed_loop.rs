@@ -5,7 +5,7 @@
 
 use std::path::Path;
 
-use gimbal_fsmc::control::{ControllerConfig, ControllerKind};
+use gimbal_fsmc::control::{AdaptationLaw, ControllerConfig, ControllerKind};
 use gimbal_fsmc::experiment::config::ExperimentConfig;
 use gimbal_fsmc::experiment::report::entries;
 use gimbal_fsmc::experiment::{Axis, Protocol, run_inprocess};
@@ -18,9 +18,31 @@ fn default_config() -> ExperimentConfig {
 }
 
 #[test]
-fn the_default_file_is_the_built_in_reference_set() {
-    let cfg = default_config();
+fn the_default_file_is_the_built_in_reference_set_with_bounded_adaptation() {
+    let mut cfg = default_config();
+    assert_eq!(cfg.controller.fsmc.adaptation, AdaptationLaw::Bounded, "shipped params bound the adaptation");
+    cfg.controller.fsmc.adaptation = AdaptationLaw::Paper;
     assert_eq!(cfg, ExperimentConfig::default());
+}
+
+#[test]
+fn with_two_periods_of_actuation_delay_the_realtime_file_still_beats_pi_and_the_reference_set_does_not() {
+    // The real-time loop adds 1-2 periods of latency (README "Real time");
+    // the reference set's narrow boundary layer then chatters on pitch.
+    let run = |cfg: &ExperimentConfig, kind| {
+        let config = ControllerConfig { kind, ..cfg.controller.clone() };
+        let protocol = Protocol { actuation_delay_s: 0.002, axes: vec![Axis::Pitch], ..cfg.protocol.clone() };
+        run_inprocess(&protocol, &cfg.plant, &config, &mut |_, _| {}).unwrap().experiments[0].tracking
+    };
+    let rt = ExperimentConfig::default()
+        .apply_file(Path::new(env!("CARGO_MANIFEST_DIR")).join("params/realtime.yaml").as_path())
+        .unwrap();
+    let (pi, fsmc) = (run(&rt, ControllerKind::Pi), run(&rt, ControllerKind::Fsmc));
+    assert!(fsmc.iae < pi.iae && fsmc.ise < pi.ise, "realtime.yaml: FSMC {fsmc:?} vs PI {pi:?}");
+    let mut reference = default_config();
+    reference.controller.fsmc.adaptation = AdaptationLaw::Paper;
+    let fsmc = run(&reference, ControllerKind::Fsmc);
+    assert!(fsmc.iae > pi.iae, "reference set under delay: FSMC {fsmc:?} vs PI {pi:?}");
 }
 
 fn still_payload_peak_dps(kind: ControllerKind) -> (f64, f64) {
@@ -64,7 +86,8 @@ fn fsmc_keeps_a_disturbed_payload_still() {
 
 #[test]
 fn fsmc_beats_pi_on_every_entry_of_both_tables() {
-    let cfg = default_config();
+    let mut cfg = default_config();
+    cfg.controller.fsmc.adaptation = AdaptationLaw::Paper;
     let run = |kind| {
         let config = ControllerConfig { kind, ..cfg.controller.clone() };
         run_inprocess(&cfg.protocol, &cfg.plant, &config, &mut |_, _| {}).unwrap()

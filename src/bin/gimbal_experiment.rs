@@ -53,6 +53,10 @@ struct Cli {
     /// White gyro noise, RMS per axis, °/s.
     #[arg(long, default_value_t = 0.0)]
     gyro_noise_dps: f64,
+    /// Actuation delay modelled by the simulator, ms (e.g. 2 to mimic a
+    /// real-time loop); 0 is the ideal zero-order hold.
+    #[arg(long, default_value_t = 0.0)]
+    actuation_delay_ms: f64,
     /// Seed of the gyro noise.
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -84,8 +88,10 @@ struct Cli {
 }
 
 fn main() -> ExitCode {
-    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("info,rustdds=warn,rustdds::network::udp_sender=error,rustdds::discovery::discovery_db=off,ros2_client=warn"))
-        .init();
+    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or(
+        "info,rustdds=warn,rustdds::network::udp_sender=error,rustdds::discovery::discovery_db=off,ros2_client=warn",
+    ))
+    .init();
     let cli = Cli::parse();
     match run(&cli) {
         Ok(()) => ExitCode::SUCCESS,
@@ -110,6 +116,7 @@ fn run(cli: &Cli) -> Result<(), String> {
     cfg.protocol.duration_s = cli.duration;
     cfg.protocol.sensors.gyro_noise_rad_s = cli.gyro_noise_dps.to_radians();
     cfg.protocol.sensors.seed = cli.seed;
+    cfg.protocol.actuation_delay_s = cli.actuation_delay_ms / 1000.0;
     cfg.protocol.record = cli.plots.is_some() || cli.csv.is_some();
     cfg.controller.fsmc.adaptation = match cli.adaptation {
         Adaptation::Paper => AdaptationLaw::Paper,

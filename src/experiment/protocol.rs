@@ -132,6 +132,10 @@ pub struct Protocol {
     pub axes: Vec<Axis>,
     /// Keep the time series.
     pub record: bool,
+    /// Actuation delay modelled by the simulator, s (0: the ideal
+    /// zero-order hold of DESIGN.md; a real-time loop on one host adds one
+    /// to two periods).
+    pub actuation_delay_s: f64,
 }
 
 impl Default for Protocol {
@@ -145,6 +149,7 @@ impl Default for Protocol {
             window_s: 10.0,
             axes: Axis::ALL.to_vec(),
             record: false,
+            actuation_delay_s: 0.0,
         }
     }
 }
@@ -204,6 +209,7 @@ impl Protocol {
             scenario: Scenario { command_axis: Some(axis), duration_s: self.duration_s, ..self.scenario.clone() },
             publish_setpoints: true,
             autostart: false,
+            actuation_delay_s: self.actuation_delay_s,
             ..SimNodeParams::default()
         }
     }

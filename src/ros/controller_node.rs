@@ -65,44 +65,56 @@ struct Output {
     resend: bool,
 }
 
-/// Loop-timing statistics over a sliding window of periods.
+/// Loop-timing statistics over the whole run: a histogram of the measured
+/// periods at 1 µs resolution up to 20 ms (longer ones count as 20 ms in
+/// the percentiles; the maximum is exact).
 #[derive(Debug, Clone)]
 struct LoopStats {
-    window: Vec<f64>,
-    next: usize,
-    filled: bool,
+    bins: Vec<u64>,
+    count: u64,
     max_s: f64,
     misses: u64,
     nominal_s: f64,
 }
 
+const BIN_S: f64 = 1e-6;
+
 impl LoopStats {
     fn new(nominal_s: f64) -> Self {
-        Self { window: vec![0.0; 8192], next: 0, filled: false, max_s: 0.0, misses: 0, nominal_s }
+        Self { bins: vec![0; 20_001], count: 0, max_s: 0.0, misses: 0, nominal_s }
     }
 
     fn push(&mut self, period_s: f64, late_s: f64) {
         if period_s <= 0.0 {
             return;
         }
-        self.window[self.next] = period_s;
-        self.next = (self.next + 1) % self.window.len();
-        self.filled |= self.next == 0;
+        let i = ((period_s / BIN_S).round() as usize).min(self.bins.len() - 1);
+        self.bins[i] += 1;
+        self.count += 1;
         self.max_s = self.max_s.max(period_s);
         // A deadline is missed when the step starts more than half a period late.
         self.misses += u64::from(late_s > 0.5 * self.nominal_s);
     }
 
-    /// (p50, p99) of the window.
+    /// (p50, p99) of all periods so far, s.
     fn percentiles(&self) -> (f64, f64) {
-        let n = if self.filled { self.window.len() } else { self.next };
-        if n == 0 {
+        if self.count == 0 {
             return (0.0, 0.0);
         }
-        let mut v = self.window[..n].to_vec();
-        v.sort_by(f64::total_cmp);
-        let at = |q: f64| v[((q * (n - 1) as f64).round() as usize).min(n - 1)];
-        (at(0.5), at(0.99))
+        let rank = |q: f64| ((q * self.count as f64).ceil() as u64).max(1);
+        let (r50, r99) = (rank(0.5), rank(0.99));
+        let (mut p50, mut p99, mut seen) = (None, None, 0u64);
+        for (i, n) in self.bins.iter().enumerate() {
+            seen += n;
+            if p50.is_none() && seen >= r50 {
+                p50 = Some(i as f64 * BIN_S);
+            }
+            if seen >= r99 {
+                p99 = Some(i as f64 * BIN_S);
+                break;
+            }
+        }
+        (p50.unwrap_or(0.0), p99.unwrap_or(0.0))
     }
 }
 
@@ -642,6 +654,18 @@ fn header(stamp_ns: i64) -> Header {
     Header { stamp: Time::from_nanos(stamp_ns), frame_id: String::new() }
 }
 
+fn log_final(stats: &LoopStats) {
+    let (a, b) = stats.percentiles();
+    log::info!(
+        "loop period over the run ({} steps): p50 {:.1} µs, p99 {:.1} µs, max {:.1} µs, {} deadline misses",
+        stats.count,
+        a * 1e6,
+        b * 1e6,
+        stats.max_s * 1e6,
+        stats.misses
+    );
+}
+
 fn publish_loop(
     outputs: &Receiver<Output>,
     pubs: &Publishers,
@@ -724,6 +748,17 @@ fn publish_loop(
             rejected_inputs: o.counters.rejected(),
         };
         failures += u64::from(pubs.state.publish(state).is_err());
+        if n == 1 || n % 60_000 == 0 {
+            let (a, b) = stats.percentiles();
+            log::info!(
+                "loop period over {} steps: p50 {:.1} µs, p99 {:.1} µs, max {:.1} µs, {} deadline misses",
+                stats.count,
+                a * 1e6,
+                b * 1e6,
+                stats.max_s * 1e6,
+                stats.misses
+            );
+        }
         if n % decimate == 0 {
             let v = |a: [f64; 3]| {
                 let p = axes::joint_to_payload(a);
@@ -735,6 +770,7 @@ fn publish_loop(
             failures += u64::from(pubs.sigma.publish(s).is_err());
         }
     }
+    log_final(&stats);
 }
 
 fn diagnostics(name: &str, rate_hz: f64, snap: &Snapshot, now_ns: i64) -> DiagnosticArray {

@@ -50,7 +50,12 @@ pub struct RosTargets {
 
 impl Default for RosTargets {
     fn default() -> Self {
-        Self { sim: "/gimbal_sim".into(), controller: "/gimbal_controller".into(), effort_topic: "/effort".into(), realtime: false }
+        Self {
+            sim: "/gimbal_sim".into(),
+            controller: "/gimbal_controller".into(),
+            effort_topic: "/effort".into(),
+            realtime: false,
+        }
     }
 }
 
@@ -378,7 +383,8 @@ async fn collect(
         let saturated = g.state.get(&stamp).is_some_and(|s| s.saturated.iter().any(|&x| x));
         acc.push(t, cmd, rate, effort, saturated);
     }
-    let last_state = if realtime { g.state.iter().max_by_key(|(k, _)| **k).map(|(_, v)| v) } else { g.state.get(&last_stamp) };
+    let last_state =
+        if realtime { g.state.iter().max_by_key(|(k, _)| **k).map(|(_, v)| v) } else { g.state.get(&last_stamp) };
     let (f, sigma) = last_state.map_or(([f64::NAN; 9], [f64::NAN; 3]), |s| (s.f, s.sigma));
     if !realtime && g.state.len() as u64 != n {
         log::warn!("{axis}: {} of {n} controller states received; saturation counts may be low", g.state.len());

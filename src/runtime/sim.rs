@@ -147,6 +147,11 @@ pub struct SimNodeParams {
     pub resend_period_s: f64,
     /// Real time: apply zero torque when no effort arrived for this long, s, > 0. `effort_stale_s`, default 0.1.
     pub effort_stale_s: f64,
+    /// Actuation delay: the effort received for a sample is applied this
+    /// many periods later (rounded), s, in [0, 0.1]. Models transport and
+    /// scheduling latency of a real loop (a real-time loop on one host
+    /// shows one to two periods). `faults.actuation_delay_s`, default 0.
+    pub actuation_delay_s: f64,
 }
 
 impl Default for SimNodeParams {
@@ -166,6 +171,7 @@ impl Default for SimNodeParams {
             effort_timeout_s: 5.0,
             resend_period_s: 0.05,
             effort_stale_s: 0.1,
+            actuation_delay_s: 0.0,
         }
     }
 }
@@ -316,6 +322,7 @@ impl Parameters for SimNodeParams {
             "effort_timeout_s" => self.effort_timeout_s = params::as_f64(name, value)?,
             "resend_period_s" => self.resend_period_s = params::as_f64(name, value)?,
             "effort_stale_s" => self.effort_stale_s = params::as_f64(name, value)?,
+            "faults.actuation_delay_s" => self.actuation_delay_s = params::as_f64(name, value)?,
             _ => return self.plant.set_one(name, value),
         }
         Ok(())
@@ -350,6 +357,10 @@ impl Parameters for SimNodeParams {
         params::require_positive("effort_timeout_s", self.effort_timeout_s)?;
         params::require_positive("resend_period_s", self.resend_period_s)?;
         params::require_positive("effort_stale_s", self.effort_stale_s)?;
+        params::require_non_negative("faults.actuation_delay_s", self.actuation_delay_s)?;
+        if self.actuation_delay_s > 0.1 {
+            return Err(ParamError::invalid("faults.actuation_delay_s", self.actuation_delay_s, "must be <= 0.1"));
+        }
         self.plant.validate()
     }
 }
@@ -377,7 +388,12 @@ pub struct SimRuntime {
     sensors: Sensors,
     command: Option<[Signal; 3]>,
     current: SimSample,
+    /// Efforts waiting out the actuation delay (ring buffer).
+    delayed: [[f64; 3]; MAX_DELAY_STEPS],
+    delay_steps: usize,
 }
+
+const MAX_DELAY_STEPS: usize = 2048;
 
 impl SimRuntime {
     /// A run at t = 0 (q = 0, payload inertially still).
@@ -389,7 +405,10 @@ impl SimRuntime {
         let plant = Plant::new(params.plant.clone()).map_err(|e| ParamError::invalid("plant", "", e.to_string()))?;
         let sim = Simulator::new(plant, params.scenario.base_motion(), params.period_s(), params.physics_substeps)
             .map_err(|e| ParamError::invalid("rate_hz", params.rate_hz, e.to_string()))?;
+        let delay_steps = ((params.actuation_delay_s * params.rate_hz).round() as usize).min(MAX_DELAY_STEPS - 1);
         let mut rt = Self {
+            delayed: [[0.0; 3]; MAX_DELAY_STEPS],
+            delay_steps,
             sensors: Sensors::new(params.sensor_params()),
             command: params.scenario.command(),
             sim,
@@ -455,6 +474,18 @@ impl SimRuntime {
     /// # Errors
     /// A non-finite effort or a diverging state; nothing changes then.
     pub fn advance(&mut self, effort_nm: [f64; 3]) -> Result<(), crate::model::PlantError> {
+        let effort_nm = if self.delay_steps == 0 {
+            effort_nm
+        } else {
+            // Slot k mod d holds the effort of sample k − d until replaced.
+            let slot = (self.current.index as usize) % self.delay_steps;
+            let applied = self.delayed[slot];
+            if let Some(index) = effort_nm.iter().position(|x| !x.is_finite()) {
+                return Err(crate::model::PlantError::NonFiniteTorque { index, value: effort_nm[index] });
+            }
+            self.delayed[slot] = effort_nm;
+            applied
+        };
         self.sim.advance(effort_nm)?;
         self.take_sample();
         Ok(())
@@ -473,6 +504,10 @@ impl SimRuntime {
         } else {
             self.sim.set_base_motion(fresh.params.scenario.base_motion());
             self.command = fresh.command;
+            if fresh.delay_steps != self.delay_steps {
+                self.delay_steps = fresh.delay_steps;
+                self.delayed = [[0.0; 3]; MAX_DELAY_STEPS];
+            }
             self.params = fresh.params;
         }
         Ok(())
@@ -508,6 +543,20 @@ mod tests {
         }
         assert_eq!(a.sample().stamp_ns, 3_000_000);
         assert_eq!(a.sample(), b.sample());
+    }
+
+    #[test]
+    fn actuation_delay_applies_each_effort_later() {
+        let p = SimNodeParams { actuation_delay_s: 0.002, ..SimNodeParams::default() };
+        let mut delayed = SimRuntime::new(p).unwrap();
+        let mut direct = SimRuntime::new(SimNodeParams::default()).unwrap();
+        let e = |k: u64| [0.01 * k as f64, 0.0, -0.02];
+        for k in 0..10 {
+            delayed.advance(e(k)).unwrap();
+            // Two periods late, zero before the first arrives.
+            direct.advance(if k >= 2 { e(k - 2) } else { [0.0; 3] }).unwrap();
+        }
+        assert_eq!(delayed.sample().truth, direct.sample().truth);
     }
 
     #[test]

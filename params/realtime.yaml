@@ -1,0 +1,44 @@
+# Tuned for a real-time loop on one host (1-2 control periods of latency):
+# the reference set of params/default.yaml with a wider fuzzy boundary layer
+# (phi = 1 deg/s) and the bounded adaptation law. See README "Real time".
+# Arrays of three are in joint order (azimuth, roll, pitch) = the `joints`
+# parameter's order; fsmc.gamma and fsmc.f_initial are 3x3 row-major in that
+# order (row: sliding surface s_i, column: fuzzy output u_f_j).
+gimbal_controller:
+  ros__parameters:
+    rate_hz: 1000.0
+    controller: fsmc
+    joints: [azimuth_joint, roll_joint, pitch_joint]
+    effort_limit_nm: [1.0, 1.0, 1.0]
+    fsmc:
+      c: [10.0, 10.0, 10.0]
+      a: [1.0, 1.0, 1.0]
+      eta: [16.0, 16.0, 16.0]
+      gamma: [10.0, 1.0, 1.0,
+              1.0, 10.0, 1.0,
+              1.0, 1.0, 10.0]
+      fuzzy_phi_rad_s: 0.017453292519943295   # 1 °/s
+      f_initial: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+      sigma_initial: [0.0, 0.0, 0.0]
+      adaptation: bounded
+      f_max_nm: 0.15
+      sigma_max: 5.0
+      leakage_per_s: 0.01
+      dead_zone_rad_s: 0.0
+      freeze_on_saturation: true
+    pi:
+      kp: [8.0, 6.0, 6.0]
+      ki: [20.0, 20.0, 6.0]
+      angle_kp_per_s: [10.0, 10.0, 10.0]
+
+gimbal_sim:
+  ros__parameters:
+    physics_substeps: 10
+    plant:
+      inertia_azimuth_kg_m2: [0.020, 0.022, 0.018]
+      inertia_roll_kg_m2: [0.012, 0.010, 0.014]
+      inertia_pitch_kg_m2: [0.020, 0.016, 0.022]
+      coulomb_friction_nm: [0.05, 0.04, 0.03]
+      viscous_friction_nm_s_per_rad: [0.03, 0.02, 0.02]
+      torque_limit_nm: [1.0, 1.0, 1.0]
+      friction_smoothing_rad_s: 0.001
