@@ -16,8 +16,10 @@ What the recording must hold (N = duration x 1000 Hz x 3 experiments, since
 `--controller fsmc` runs the azimuth, pitch and roll experiments):
 - exactly N messages on each per-sample topic (PER_SAMPLE below);
 - 1..N on the decimated debug topics (DECIMATED);
-- log times and `/clock` strictly increasing over the whole file (the
-  experiments laid end to end in time, as one continuous bag).
+- per topic, log times (in file order) and header stamps strictly
+  increasing over the whole file, `/clock` too: the experiments laid end to
+  end in time, as one continuous bag (a bag whose clock jumps back confuses
+  `ros2 bag play --clock`, Foxglove and PlotJuggler).
 
 Skips (with the reason) while `target/release/gimbal_experiment` is missing or
 has no `--record` option. Run: `.venv/bin/python -m pytest -q tests/interop/test_record.py`.
@@ -60,6 +62,13 @@ DECIMATED = {
     '/gimbal_controller/sigma': 'geometry_msgs/msg/Vector3Stamped',
 }
 EXPECTED = {**PER_SAMPLE, **DECIMATED}
+
+pytestmark = [
+    # mcap_ros2.reader warns at import that it is deprecated (still the documented reader API);
+    # rosidl's parser (lark) imports sre_parse.
+    pytest.mark.filterwarnings('ignore::DeprecationWarning:mcap_ros2.reader'),
+    pytest.mark.filterwarnings('ignore::DeprecationWarning:lark.utils'),
+]
 
 
 def _record_flag_missing() -> str | None:
@@ -237,10 +246,7 @@ def test_values_decode_with_mcap_ros2(recording: Path):
     from mcap_ros2.reader import read_ros2_messages
     by_topic: dict[str, list] = {t: [] for t in EXPECTED}
     log_times: dict[str, list[int]] = {t: [] for t in EXPECTED}
-    last_log = -1
     for m in read_ros2_messages(str(recording), log_time_order=False):
-        assert m.log_time_ns >= last_log, f'{m.channel.topic}: log time goes back in file order'
-        last_log = m.log_time_ns
         if m.channel.topic in by_topic:
             by_topic[m.channel.topic].append(m.ros_msg)
             log_times[m.channel.topic].append(m.log_time_ns)

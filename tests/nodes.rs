@@ -1,0 +1,252 @@
+//! Node-to-node tests: the real binaries over DDS.
+//!
+//! DDS never leaves the machine: `.ci/run` runs these inside netns-run; run
+//! elsewhere, every child gets `ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`,
+//! which our nodes honour (loopback only). Each test has its own
+//! `ROS_DOMAIN_ID`. Every wait polls for a condition under a timeout.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::fs;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+fn bin(name: &str) -> PathBuf {
+    let p = match name {
+        "gimbal_controller" => env!("CARGO_BIN_EXE_gimbal_controller"),
+        "gimbal_sim" => env!("CARGO_BIN_EXE_gimbal_sim"),
+        _ => env!("CARGO_BIN_EXE_gimbal_experiment"),
+    };
+    PathBuf::from(p)
+}
+
+fn params_file(name: &str) -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("params").join(name).display().to_string()
+}
+
+fn scratch(test: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("gimbal_nodes_{test}_{}", std::process::id()));
+    fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// A child process whose stderr goes to a file; killed (SIGINT, then KILL) on drop.
+struct Proc {
+    child: Child,
+    log: PathBuf,
+}
+
+impl Proc {
+    fn start(name: &str, args: &[&str], domain: u16, log: PathBuf) -> Proc {
+        let mut cmd = Command::new(bin(name));
+        cmd.args(args).stdout(Stdio::null()).stderr(fs::File::create(&log).unwrap());
+        env(&mut cmd, domain);
+        Proc { child: cmd.spawn().unwrap(), log }
+    }
+
+    fn log(&self) -> String {
+        fs::read_to_string(&self.log).unwrap_or_default()
+    }
+
+    fn wait_for_log(&self, needle: &str, timeout: Duration) -> String {
+        let t0 = Instant::now();
+        loop {
+            let text = self.log();
+            if text.contains(needle) {
+                return text;
+            }
+            assert!(t0.elapsed() < timeout, "no {needle:?} in {} within {timeout:?}; log:\n{text}", self.log.display());
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+
+    fn interrupt_and_wait(&mut self, timeout: Duration) -> String {
+        let _ = Command::new("kill").args(["-INT", &self.child.id().to_string()]).status();
+        let t0 = Instant::now();
+        while self.child.try_wait().unwrap().is_none() {
+            assert!(
+                t0.elapsed() < timeout,
+                "process did not exit within {timeout:?} after SIGINT; log:\n{}",
+                self.log()
+            );
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        self.log()
+    }
+}
+
+impl Drop for Proc {
+    fn drop(&mut self) {
+        if self.child.try_wait().ok().flatten().is_none() {
+            let _ = Command::new("kill").args(["-INT", &self.child.id().to_string()]).status();
+            let t0 = Instant::now();
+            while self.child.try_wait().ok().flatten().is_none() && t0.elapsed() < Duration::from_secs(3) {
+                std::thread::sleep(Duration::from_millis(20));
+            }
+            let _ = self.child.kill();
+            let _ = self.child.wait();
+        }
+    }
+}
+
+fn env(cmd: &mut Command, domain: u16) {
+    cmd.env("ROS_DOMAIN_ID", domain.to_string()).env("ROS_DISTRO", "kilted").env_remove("RUST_LOG");
+    if std::env::var("NETNS_RUN_INSIDE").as_deref() != Ok("1") {
+        cmd.env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST");
+    }
+}
+
+/// Runs a command to completion under a timeout: (exit code, stdout, stderr).
+fn run(name: &str, args: &[&str], domain: u16, timeout: Duration) -> (Option<i32>, String, String) {
+    let dir = scratch(&format!("run_{domain}"));
+    let (out, err) = (dir.join("stdout"), dir.join("stderr"));
+    let mut cmd = Command::new(bin(name));
+    cmd.args(args).stdout(fs::File::create(&out).unwrap()).stderr(fs::File::create(&err).unwrap());
+    env(&mut cmd, domain);
+    let mut child = cmd.spawn().unwrap();
+    let t0 = Instant::now();
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        if t0.elapsed() > timeout {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!(
+                "{name} {args:?} still running after {timeout:?}; stderr:\n{}",
+                fs::read_to_string(&err).unwrap_or_default()
+            );
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    (status.code(), fs::read_to_string(&out).unwrap_or_default(), fs::read_to_string(&err).unwrap_or_default())
+}
+
+fn metrics(path: &Path) -> Vec<(String, f64)> {
+    let doc: serde_json::Value = serde_json::from_str(&fs::read_to_string(path).unwrap()).unwrap();
+    let mut out = Vec::new();
+    for run in doc["runs"].as_array().unwrap() {
+        let c = run["controller"].as_str().unwrap();
+        for (axis, e) in run["experiments"].as_object().unwrap() {
+            for m in ["iae", "ise"] {
+                out.push((format!("{c}/{axis}/tracking/{m}"), e["tracking"][m].as_f64().unwrap()));
+                for (other, v) in e["coupling"].as_object().unwrap() {
+                    out.push((format!("{c}/{axis}/{other}/{m}"), v[m].as_f64().unwrap()));
+                }
+            }
+            for (i, v) in e["final_sigma"].as_array().unwrap().iter().enumerate() {
+                out.push((format!("{c}/{axis}/sigma[{i}]"), v.as_f64().unwrap()));
+            }
+        }
+    }
+    out.sort_by(|a, b| a.0.cmp(&b.0));
+    out
+}
+
+#[test]
+fn lockstep_over_ros_gives_the_in_process_numbers() {
+    let domain = 61;
+    let dir = scratch("lockstep");
+    let p = params_file("default.yaml");
+    let _sim = Proc::start(
+        "gimbal_sim",
+        &["--ros-args", "--params-file", &p, "-p", "autostart:=false"],
+        domain,
+        dir.join("sim.log"),
+    );
+    let _ctl = Proc::start(
+        "gimbal_controller",
+        &["--ros-args", "--params-file", &p, "-p", "trigger:=sample", "-p", "setpoint_sync:=true"],
+        domain,
+        dir.join("ctl.log"),
+    );
+    let (ros_json, inp_json) = (dir.join("ros.json"), dir.join("inp.json"));
+    let common = ["--params", p.as_str(), "--duration", "1", "--gyro-noise-dps", "0.1", "--seed", "5"];
+    let mut args = vec!["--transport", "ros", "--json", ros_json.to_str().unwrap()];
+    args.extend(common);
+    let (code, out, err) = run("gimbal_experiment", &args, domain, Duration::from_secs(120));
+    assert_eq!(code, Some(0), "ros run failed:\n{out}\n{err}");
+    let mut args = vec!["--transport", "inprocess", "--json", inp_json.to_str().unwrap()];
+    args.extend(common);
+    let (code, _, err) = run("gimbal_experiment", &args, domain, Duration::from_secs(60));
+    assert_eq!(code, Some(0), "{err}");
+    let (a, b) = (metrics(&ros_json), metrics(&inp_json));
+    assert_eq!(a.len(), b.len());
+    assert_eq!(a.len(), 2 * 3 * (6 + 3), "both controllers, three experiments, 6 metrics + 3 sigma each");
+    for ((name, x), (_, y)) in a.iter().zip(&b) {
+        let rel = (x - y).abs() / x.abs().max(y.abs()).max(1e-300);
+        assert!(rel <= 1e-9, "{name}: ros {x} vs in-process {y} (relative {rel:e})");
+    }
+}
+
+#[test]
+fn a_sample_without_an_answer_is_an_error_naming_it() {
+    let domain = 62;
+    let dir = scratch("noanswer");
+    // No controller: the simulator must give up on sample 0, not hang.
+    let sim = Proc::start(
+        "gimbal_sim",
+        &["--ros-args", "-p", "effort_timeout_s:=0.5", "-p", "scenario.duration_s:=1.0"],
+        domain,
+        dir.join("sim.log"),
+    );
+    let log = sim.wait_for_log("no effort for sample 0", Duration::from_secs(20));
+    assert!(log.contains("effort_timeout_s = 0.5"), "{log}");
+}
+
+#[test]
+fn bad_command_lines_fail_fast_with_the_argument_named() {
+    let domain = 63;
+    let dir = scratch("badargs");
+    let bad_yaml = dir.join("bad.yaml");
+    fs::write(&bad_yaml, "gimbal_controller:\n  ros__parameters:\n    fsmc: {c: [1.0, 2.0\n").unwrap();
+    let bad_yaml = bad_yaml.display().to_string();
+    for (node, args, needle) in [
+        ("gimbal_controller", vec!["--ros-args", "--bogus"], "--bogus"),
+        ("gimbal_controller", vec!["--ros-args", "-p", "rate_hz"], "rate_hz"),
+        ("gimbal_controller", vec!["--ros-args", "-p", "fsmc.c:=[10.0, -1.0, 10.0]"], "fsmc.c[1]"),
+        ("gimbal_controller", vec!["--ros-args", "-p", "fsmc.gamma:=[1.0, 2.0]"], "fsmc.gamma"),
+        ("gimbal_controller", vec!["--ros-args", "-p", "no_such_param:=1"], "no_such_param"),
+        ("gimbal_controller", vec!["--ros-args", "--params-file", "/nonexistent.yaml"], "/nonexistent.yaml"),
+        ("gimbal_controller", vec!["--ros-args", "--params-file", bad_yaml.as_str()], "bad.yaml"),
+        ("gimbal_controller", vec!["stray"], "stray"),
+        (
+            "gimbal_sim",
+            vec!["--ros-args", "-p", "plant.inertia_pitch_kg_m2:=[0.02, -0.016, 0.022]"],
+            "plant.inertia_pitch_kg_m2[1]",
+        ),
+        ("gimbal_sim", vec!["--ros-args", "-p", "mode:=fast"], "mode"),
+    ] {
+        let (code, _, err) = run(node, &args, domain, Duration::from_secs(10));
+        assert_eq!(code, Some(2), "{node} {args:?} should fail with exit code 2; stderr:\n{err}");
+        assert!(err.contains(needle), "{node} {args:?}: error should name {needle:?}; stderr:\n{err}");
+    }
+    let mut cmd = Command::new(bin("gimbal_controller"));
+    env(&mut cmd, domain);
+    let out = cmd.env("ROS_DOMAIN_ID", "999").output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("ROS_DOMAIN_ID"));
+}
+
+#[test]
+fn the_timer_loop_reports_its_period() {
+    let domain = 64;
+    let dir = scratch("timer");
+    let mut ctl =
+        Proc::start("gimbal_controller", &["--ros-args", "-p", "rate_hz:=1000.0"], domain, dir.join("ctl.log"));
+    ctl.wait_for_log("loop period over", Duration::from_secs(20));
+    // Measure for two seconds, then read the controller's own summary.
+    std::thread::sleep(Duration::from_secs(2));
+    let log = ctl.interrupt_and_wait(Duration::from_secs(10));
+    let line =
+        log.lines().find(|l| l.contains("loop period over the run")).unwrap_or_else(|| panic!("no summary:\n{log}"));
+    let num = |key: &str| -> f64 {
+        let rest = &line[line.find(key).unwrap() + key.len()..];
+        rest.trim_start().split(|c: char| !(c.is_ascii_digit() || c == '.')).next().unwrap().parse().unwrap()
+    };
+    let steps = num("the run (");
+    let p50 = num("p50");
+    assert!(steps > 1000.0, "{line}");
+    assert!((900.0..1100.0).contains(&p50), "median period should be 1 ms: {line}");
+}
