@@ -159,6 +159,27 @@ pub enum PlantError {
     },
 }
 
+/// Solves M x = r for the symmetric positive definite 3×3 mass matrix by
+/// cofactors (M is well conditioned for positive inertias: its determinant
+/// is bounded below by the product of the smallest principal inertias).
+fn solve_spd(m: &Matrix3<f64>, r: &Vector3<f64>) -> Vector3<f64> {
+    let (a, b, c) = (m[(0, 0)], m[(0, 1)], m[(0, 2)]);
+    let (d, e, f) = (m[(1, 1)], m[(1, 2)], m[(2, 2)]);
+    let c00 = d * f - e * e;
+    let c01 = c * e - b * f;
+    let c02 = b * e - c * d;
+    let c11 = a * f - c * c;
+    let c12 = b * c - a * e;
+    let c22 = a * d - b * b;
+    let det = a * c00 + b * c01 + c * c02;
+    let inv = 1.0 / det;
+    Vector3::new(
+        (c00 * r.x + c01 * r.y + c02 * r.z) * inv,
+        (c01 * r.x + c11 * r.y + c12 * r.z) * inv,
+        (c02 * r.x + c12 * r.y + c22 * r.z) * inv,
+    )
+}
+
 /// Joint angles and rates (azimuth, roll, pitch).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct PlantState {
@@ -217,8 +238,18 @@ impl Plant {
         omega_b: &Vector3<f64>,
         omega_b_dot: &Vector3<f64>,
     ) -> Vector3<f64> {
-        let rot = Rotations::new(q);
-        let w = frame_rates(&rot, omega_b, qd);
+        self.inverse_dynamics_at(&Rotations::new(q), qd, qdd, omega_b, omega_b_dot)
+    }
+
+    fn inverse_dynamics_at(
+        &self,
+        rot: &Rotations,
+        qd: &Vector3<f64>,
+        qdd: &Vector3<f64>,
+        omega_b: &Vector3<f64>,
+        omega_b_dot: &Vector3<f64>,
+    ) -> Vector3<f64> {
+        let w = frame_rates(rot, omega_b, qd);
         let e1 = Vector3::x();
         let e2 = Vector3::y();
         let e3 = Vector3::z();
@@ -238,17 +269,25 @@ impl Plant {
     /// M = Σ_k Jac_kᵀ J_k Jac_k. Symmetric positive definite for positive inertias.
     #[must_use]
     pub fn mass_matrix(&self, q: &Vector3<f64>) -> Matrix3<f64> {
-        let rot = Rotations::new(q);
-        let e1 = Vector3::x();
-        let e2 = Vector3::y();
-        let e3 = Vector3::z();
-        let z = Vector3::zeros();
-        let jac_a = Matrix3::from_columns(&[e3, z, z]);
-        let jac_r = Matrix3::from_columns(&[rot.ar * e3, e1, z]);
-        let jac_e = Matrix3::from_columns(&[rot.re * rot.ar * e3, rot.re * e1, e2]);
-        jac_a.transpose() * Matrix3::from_diagonal(&self.j_a) * jac_a
-            + jac_r.transpose() * Matrix3::from_diagonal(&self.j_r) * jac_r
-            + jac_e.transpose() * Matrix3::from_diagonal(&self.j_e) * jac_e
+        self.mass_matrix_at(&Rotations::new(q))
+    }
+
+    /// M from the sparse Jacobians: Jac_A = [e3, 0, 0], Jac_R = [a, e1, 0],
+    /// Jac_E = [R_RE a, R_RE e1, e2] with a = R_AR e3.
+    fn mass_matrix_at(&self, rot: &Rotations) -> Matrix3<f64> {
+        let (ja, jr, je) = (&self.j_a, &self.j_r, &self.j_e);
+        let a = rot.ar.column(2).into_owned();
+        let b = rot.re * a;
+        let c = rot.re.column(0).into_owned();
+        let quad =
+            |j: &Vector3<f64>, u: &Vector3<f64>, v: &Vector3<f64>| j.x * u.x * v.x + j.y * u.y * v.y + j.z * u.z * v.z;
+        let m00 = ja.z + quad(jr, &a, &a) + quad(je, &b, &b);
+        let m01 = jr.x * a.x + quad(je, &b, &c);
+        let m02 = je.y * b.y;
+        let m11 = jr.x + quad(je, &c, &c);
+        let m12 = je.y * c.y;
+        let m22 = je.y;
+        Matrix3::new(m00, m01, m02, m01, m11, m12, m02, m12, m22)
     }
 
     /// Joint friction torque (smoothed Coulomb + viscous) at joint rates `qd`, N·m.
@@ -278,16 +317,10 @@ impl Plant {
         omega_b: &Vector3<f64>,
         omega_b_dot: &Vector3<f64>,
     ) -> Vector3<f64> {
-        let h = self.inverse_dynamics(&state.q, &state.qd, &Vector3::zeros(), omega_b, omega_b_dot);
-        let tau = self.clamp_drive(drive_nm) - self.friction(&state.qd);
-        let m = self.mass_matrix(&state.q);
-        let rhs = tau - h;
-        // M is symmetric positive definite for validated (positive) inertias,
-        // so Cholesky cannot fail; LU is the defensive fallback.
-        match m.cholesky() {
-            Some(ch) => ch.solve(&rhs),
-            None => m.lu().solve(&rhs).unwrap_or_else(Vector3::zeros),
-        }
+        let rot = Rotations::new(&state.q);
+        let h = self.inverse_dynamics_at(&rot, &state.qd, &Vector3::zeros(), omega_b, omega_b_dot);
+        let rhs = self.clamp_drive(drive_nm) - self.friction(&state.qd) - h;
+        solve_spd(&self.mass_matrix_at(&rot), &rhs)
     }
 
     /// The payload's inertial rate ω_E in the pitch frame (x, y, z), rad/s:
@@ -340,19 +373,23 @@ impl Plant {
         if let Some(index) = drive_nm.iter().position(|x| !x.is_finite()) {
             return Err(PlantError::NonFiniteTorque { index, value: drive_nm[index] });
         }
-        let f = |t: f64, s: &PlantState| -> (Vector3<f64>, Vector3<f64>) {
-            let (wb, wbd) = base.rate_and_acceleration(t);
-            (s.qd, self.acceleration(s, drive_nm, &wb, &wbd))
+        let f = |base: &(Vector3<f64>, Vector3<f64>), s: &PlantState| -> (Vector3<f64>, Vector3<f64>) {
+            (s.qd, self.acceleration(s, drive_nm, &base.0, &base.1))
         };
         let offset = |s: &PlantState, k: &(Vector3<f64>, Vector3<f64>), h: f64| PlantState {
             q: s.q + k.0 * h,
             qd: s.qd + k.1 * h,
         };
         let half = 0.5 * dt_s;
-        let k1 = f(t_s, state);
-        let k2 = f(t_s + half, &offset(state, &k1, half));
-        let k3 = f(t_s + half, &offset(state, &k2, half));
-        let k4 = f(t_s + dt_s, &offset(state, &k3, dt_s));
+        let (b0, b1, b2) = (
+            base.rate_and_acceleration(t_s),
+            base.rate_and_acceleration(t_s + half),
+            base.rate_and_acceleration(t_s + dt_s),
+        );
+        let k1 = f(&b0, state);
+        let k2 = f(&b1, &offset(state, &k1, half));
+        let k3 = f(&b1, &offset(state, &k2, half));
+        let k4 = f(&b2, &offset(state, &k3, dt_s));
         let next = PlantState {
             q: state.q + (k1.0 + 2.0 * k2.0 + 2.0 * k3.0 + k4.0) * (dt_s / 6.0),
             qd: state.qd + (k1.1 + 2.0 * k2.1 + 2.0 * k3.1 + k4.1) * (dt_s / 6.0),

@@ -120,6 +120,19 @@ impl Signal {
         }
     }
 
+    /// Value and derivative at `t_s`, with one `sin_cos` for a sinusoid.
+    #[must_use]
+    pub fn value_and_derivative(&self, t_s: f64) -> (f64, f64) {
+        match self {
+            Signal::Sinusoid { amplitude, frequency_hz, phase_rad, offset } => {
+                let w = TAU * frequency_hz;
+                let (s, c) = (w * t_s + phase_rad).sin_cos();
+                (offset + amplitude * s, amplitude * w * c)
+            }
+            _ => (self.value(t_s), 0.0),
+        }
+    }
+
     /// Time derivative at `t_s` (zero for constants and between steps).
     #[must_use]
     pub fn derivative(&self, t_s: f64) -> f64 {
@@ -158,7 +171,12 @@ impl BaseMotion {
     /// ω_B and ω̇_B at `t_s`.
     #[must_use]
     pub fn rate_and_acceleration(&self, t_s: f64) -> (Vector3<f64>, Vector3<f64>) {
-        (Vector3::from_fn(|i, _| self.axes[i].value(t_s)), Vector3::from_fn(|i, _| self.axes[i].derivative(t_s)))
+        let mut w = Vector3::zeros();
+        let mut wd = Vector3::zeros();
+        for i in 0..3 {
+            (w[i], wd[i]) = self.axes[i].value_and_derivative(t_s);
+        }
+        (w, wd)
     }
 
     /// Checks the three signals.
@@ -188,6 +206,13 @@ mod tests {
         let h = 1e-6;
         let fd = (s.value(0.9 + h) - s.value(0.9 - h)) / (2.0 * h);
         assert!((fd - s.derivative(0.9)).abs() < 1e-8);
+    }
+
+    #[test]
+    fn value_and_derivative_agree_with_the_separate_calls() {
+        let s = Signal::Sinusoid { amplitude: 1.3, frequency_hz: 0.7, phase_rad: 0.4, offset: 0.2 };
+        let (v, d) = s.value_and_derivative(0.37);
+        assert!((v - s.value(0.37)).abs() < 1e-15 && (d - s.derivative(0.37)).abs() < 1e-14);
     }
 
     #[test]

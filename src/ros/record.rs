@@ -399,7 +399,11 @@ impl Recorder {
         let (start, end) = summary.time_range_ns.unwrap_or((0, 0));
         let duration = end - start;
         let file_name = self.path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-        let distro = std::env::var("ROS_DISTRO").ok().filter(|d| !d.is_empty()).unwrap_or_else(|| "kilted".into());
+        // rosbag2 records $ROS_DISTRO; without it, the distribution ros2-client was built for.
+        let distro = std::env::var("ROS_DISTRO")
+            .ok()
+            .filter(|d| !d.is_empty())
+            .unwrap_or_else(|| ros2_client::COMPILED_ROS_DISTRO.as_str().to_string());
         let mut y = String::new();
         let _ = writeln!(y, "version: {BAG_METADATA_VERSION}");
         let _ = writeln!(y, "storage_identifier: mcap");

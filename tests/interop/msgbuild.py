@@ -1,0 +1,223 @@
+"""Builds rclpy-usable type support for gimbal_fsmc/msg/ControllerState.
+
+rclpy has no generic (type-name only) subscription: even `raw=True` needs a
+message class whose metaclass carries a `rosidl_message_type_support_t`, and
+Fast DDS matches a reader to a writer only when the DDS type names agree
+(`gimbal_fsmc::msg::dds_::ControllerState_`). We have no colcon/ament here, so
+this module does what `rosidl_generate_interfaces` would do, by hand, from the
+pip-installed ROS 2 wheels:
+
+1. msg/ControllerState.msg -> .idl (rosidl_adapter),
+2. C structs + type description, Fast DDS C type support and C introspection
+   type support (rosidl_generator_c, rosidl_typesupport_fastrtps_c,
+   rosidl_typesupport_introspection_c),
+3. one shared library (gcc/g++) plus a tiny dispatcher playing the part of
+   rosidl_typesupport_c (hands out the fastrtps_c or introspection_c handle).
+
+`controller_state_type()` then returns a class that rclpy accepts for
+`create_subscription(..., raw=True)`. Only raw use is supported: the class has
+no Python fields, and decoding is done independently with rosbags from the
+same .msg text (that is the point of check 8).
+
+Run as a script to build (or check) the cache: `python msgbuild.py`.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import os
+import pathlib
+import subprocess
+import sys
+
+HERE = pathlib.Path(__file__).resolve().parent
+ROOT = HERE.parent.parent
+MSG_FILE = ROOT / 'msg' / 'ControllerState.msg'
+PKG = 'gimbal_fsmc'
+TYPE = 'ControllerState'
+LIB_NAME = 'libgimbal_fsmc_interop_msgs.so'
+SYMBOL = f'rosidl_typesupport_c__get_message_type_support_handle__{PKG}__msg__{TYPE}'
+
+DISPATCH_C = r'''
+#include <string.h>
+#include "rosidl_runtime_c/message_type_support_struct.h"
+#include "rosidl_typesupport_interface/macros.h"
+#include "gimbal_fsmc/msg/detail/controller_state__type_support.h"
+#include "gimbal_fsmc/msg/detail/controller_state__functions.h"
+
+const rosidl_message_type_support_t *
+ROSIDL_TYPESUPPORT_INTERFACE__MESSAGE_SYMBOL_NAME(rosidl_typesupport_fastrtps_c, gimbal_fsmc, msg, ControllerState)(void);
+const rosidl_message_type_support_t *
+ROSIDL_TYPESUPPORT_INTERFACE__MESSAGE_SYMBOL_NAME(rosidl_typesupport_introspection_c, gimbal_fsmc, msg, ControllerState)(void);
+
+static const rosidl_message_type_support_t * dispatch(const rosidl_message_type_support_t * h, const char * id)
+{
+  const rosidl_message_type_support_t * c[2] = {
+    ROSIDL_TYPESUPPORT_INTERFACE__MESSAGE_SYMBOL_NAME(rosidl_typesupport_fastrtps_c, gimbal_fsmc, msg, ControllerState)(),
+    ROSIDL_TYPESUPPORT_INTERFACE__MESSAGE_SYMBOL_NAME(rosidl_typesupport_introspection_c, gimbal_fsmc, msg, ControllerState)(),
+  };
+  (void)h;
+  for (int i = 0; i < 2; i++) {
+    if (strcmp(id, c[i]->typesupport_identifier) == 0) {
+      return c[i];
+    }
+  }
+  return NULL;
+}
+
+static rosidl_message_type_support_t handle = {
+  "rosidl_typesupport_c", NULL, dispatch,
+  &gimbal_fsmc__msg__ControllerState__get_type_hash,
+  &gimbal_fsmc__msg__ControllerState__get_type_description,
+  &gimbal_fsmc__msg__ControllerState__get_type_description_sources,
+};
+
+const rosidl_message_type_support_t *
+ROSIDL_TYPESUPPORT_INTERFACE__MESSAGE_SYMBOL_NAME(rosidl_typesupport_c, gimbal_fsmc, msg, ControllerState)(void)
+{
+  return &handle;
+}
+'''
+
+GENERATE_PY = r'''
+import pathlib, sys
+from rosidl_adapter.msg import convert_msg_to_idl
+from rosidl_generator_c.cli import GenerateC
+from rosidl_typesupport_fastrtps_c.cli import GenerateFastRTPSCTypesupport
+from rosidl_typesupport_introspection_c.cli import GenerateIntrospectionCTypesupport
+pkg, out, share = (pathlib.Path(a) for a in sys.argv[1:4])
+convert_msg_to_idl(pkg, 'gimbal_fsmc', pathlib.Path('msg/ControllerState.msg'), pkg / 'msg')
+files = [f'{pkg}:msg/ControllerState.idl']
+for cls in (GenerateC, GenerateFastRTPSCTypesupport, GenerateIntrospectionCTypesupport):
+    cls(cls.__name__).generate('gimbal_fsmc', files, [str(share)], out / cls.__name__ / 'gimbal_fsmc')
+'''
+
+
+def _prefix() -> pathlib.Path:
+    """The venv holding the ROS 2 wheels (include/, lib/, share/)."""
+    return pathlib.Path(sys.prefix)
+
+
+def _key() -> str:
+    h = hashlib.sha256()
+    h.update(MSG_FILE.read_bytes())
+    h.update(pathlib.Path(__file__).read_bytes())
+    h.update(str(_prefix()).encode())
+    return h.hexdigest()[:16]
+
+
+def library_path() -> pathlib.Path:
+    return HERE / '.build' / _key() / LIB_NAME
+
+
+def _run(cmd, cwd, env=None):
+    r = subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True)
+    if r.returncode != 0:
+        raise RuntimeError(
+            f'building ControllerState type support failed: {" ".join(map(str, cmd[:3]))} ...\n'
+            f'{r.stdout[-3000:]}\n{r.stderr[-3000:]}')
+    return r
+
+
+def build() -> pathlib.Path:
+    """Builds the library if it is not cached; returns its path."""
+    lib = library_path()
+    if lib.exists():
+        return lib
+    work = lib.parent
+    work.mkdir(parents=True, exist_ok=True)
+    prefix = _prefix()
+    pkg = work / 'pkg'
+    (pkg / 'msg').mkdir(parents=True, exist_ok=True)
+    (pkg / 'msg' / 'ControllerState.msg').write_bytes(MSG_FILE.read_bytes())
+    out = work / 'gen'
+    env = dict(os.environ, AMENT_PREFIX_PATH=str(prefix))
+    _run([sys.executable, '-c', GENERATE_PY, str(pkg), str(out), str(prefix / 'share')], work, env)
+    inc = [f'-I{prefix / "include"}'] + [f'-I{d}' for d in sorted((prefix / 'include').iterdir()) if d.is_dir()]
+    inc += [f'-I{out / g}' for g in ('GenerateC', 'GenerateFastRTPSCTypesupport', 'GenerateIntrospectionCTypesupport')]
+    (work / 'dispatch.c').write_text(DISPATCH_C)
+    detail = 'gimbal_fsmc/msg/detail'
+    sources = [
+        ('gcc', out / 'GenerateC' / detail / 'controller_state__description.c'),
+        ('gcc', out / 'GenerateC' / detail / 'controller_state__functions.c'),
+        ('gcc', out / 'GenerateC' / detail / 'controller_state__type_support.c'),
+        ('gcc', out / 'GenerateIntrospectionCTypesupport' / detail / 'controller_state__type_support.c'),
+        ('g++', out / 'GenerateFastRTPSCTypesupport' / detail / 'controller_state__type_support_c.cpp'),
+        ('gcc', work / 'dispatch.c'),
+    ]
+    objs = []
+    for i, (cc, src) in enumerate(sources):
+        obj = work / f'{i}.o'
+        std = ['-std=c++17'] if cc == 'g++' else []
+        _run([cc, '-c', '-fPIC', '-O1', *std, *inc, str(src), '-o', str(obj)], work)
+        objs.append(str(obj))
+    libdir = prefix / 'lib'
+    tmp = work / (LIB_NAME + '.tmp')
+    _run(['g++', '-shared', '-o', str(tmp), *objs, f'-L{libdir}', f'-Wl,-rpath,{libdir}',
+          '-lrosidl_runtime_c', '-lrosidl_typesupport_fastrtps_c', '-lrosidl_typesupport_introspection_c',
+          '-lfastcdr', '-lstd_msgs__rosidl_generator_c', '-lstd_msgs__rosidl_typesupport_fastrtps_c',
+          '-lstd_msgs__rosidl_typesupport_introspection_c', '-lbuiltin_interfaces__rosidl_generator_c',
+          '-lrcutils'], work)
+    tmp.rename(lib)
+    return lib
+
+
+_TYPE = None
+
+
+def controller_state_type():
+    """A class rclpy takes for `create_subscription(cls, topic, cb, qos, raw=True)`."""
+    global _TYPE
+    if _TYPE is not None:
+        return _TYPE
+    lib = ctypes.CDLL(str(build()))
+    get = getattr(lib, SYMBOL)
+    get.restype = ctypes.c_void_p
+    new_capsule = ctypes.pythonapi.PyCapsule_New
+    new_capsule.restype = ctypes.py_object
+    new_capsule.argtypes = [ctypes.c_void_p, ctypes.c_char_p, ctypes.c_void_p]
+    capsule = new_capsule(get(), None, None)
+
+    class Metaclass_ControllerState(type):
+        # rclpy reads _TYPE_SUPPORT from the metaclass and checks the other
+        # four are set; with raw=True it never converts, so they are placeholders.
+        _TYPE_SUPPORT = capsule
+        _CREATE_ROS_MESSAGE = capsule
+        _CONVERT_FROM_PY = capsule
+        _CONVERT_TO_PY = capsule
+        _DESTROY_ROS_MESSAGE = capsule
+        _lib = lib  # keep the library loaded
+
+        @classmethod
+        def __import_type_support__(cls):
+            pass
+
+    class ControllerState(metaclass=Metaclass_ControllerState):
+        """gimbal_fsmc/msg/ControllerState, raw subscriptions only."""
+
+    _TYPE = ControllerState
+    return _TYPE
+
+
+_STORE = None
+
+
+def typestore():
+    """rosbags typestore (Kilted) with gimbal_fsmc/msg/ControllerState from msg/ControllerState.msg."""
+    global _STORE
+    if _STORE is None:
+        from rosbags.typesys import Stores, get_typestore, get_types_from_msg
+        ts = get_typestore(Stores.ROS2_KILTED)
+        ts.register(get_types_from_msg(MSG_FILE.read_text(), f'{PKG}/msg/{TYPE}'))
+        _STORE = ts
+    return _STORE
+
+
+def decode_state(raw: bytes):
+    """Decodes serialized ControllerState bytes (with the CDR encapsulation header) with rosbags."""
+    return typestore().deserialize_cdr(raw, f'{PKG}/msg/{TYPE}')
+
+
+if __name__ == '__main__':
+    print(build())

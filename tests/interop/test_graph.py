@@ -1,0 +1,137 @@
+"""Check 1: what rclpy's graph API sees of our nodes (names, topics + types, services), with remaps."""
+
+from __future__ import annotations
+
+import pytest
+
+from interop_support import PARAM_SERVICES, wait_graph
+
+GRAPH_TIMEOUT = 10.0
+
+V3 = 'geometry_msgs/msg/Vector3Stamped'
+JS = 'sensor_msgs/msg/JointState'
+
+
+def controller_topics(ns: str = '', node: str = 'gimbal_controller', effort: str | None = None) -> dict:
+    rel = lambda n: f'{ns}/{n}'  # noqa: E731
+    priv = lambda n: f'{ns}/{node}/{n}'  # noqa: E731
+    return {
+        rel('imu'): 'sensor_msgs/msg/Imu',
+        rel('joint_states'): JS,
+        rel('setpoint/rate'): V3,
+        rel('setpoint/angle'): V3,
+        effort or rel('effort'): JS,
+        rel('effort_commands'): 'std_msgs/msg/Float64MultiArray',
+        priv('state'): 'gimbal_fsmc/msg/ControllerState',
+        priv('sliding_surface'): V3,
+        priv('sigma'): V3,
+        '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
+        '/clock': 'rosgraph_msgs/msg/Clock',
+        '/parameter_events': 'rcl_interfaces/msg/ParameterEvent',
+        '/rosout': 'rcl_interfaces/msg/Log',
+    }
+
+
+def sim_topics(ns: str = '', node: str = 'gimbal_sim', effort: str | None = None) -> dict:
+    rel = lambda n: f'{ns}/{n}'  # noqa: E731
+    priv = lambda n: f'{ns}/{node}/{n}'  # noqa: E731
+    return {
+        rel('imu'): 'sensor_msgs/msg/Imu',
+        rel('joint_states'): JS,
+        rel('setpoint/rate'): V3,
+        effort or rel('effort'): JS,
+        priv('truth/payload_rate'): V3,
+        priv('truth/base_rate'): V3,
+        priv('truth/joint_states'): JS,
+        '/clock': 'rosgraph_msgs/msg/Clock',
+    }
+
+
+def node_services(fqn: str, own: dict) -> dict:
+    s = {f'{fqn}/{k}': v for k, v in own.items()}
+    for p in PARAM_SERVICES:
+        camel = ''.join(w.capitalize() for w in p.split('_'))
+        s[f'{fqn}/{p}'] = f'rcl_interfaces/srv/{camel}'
+    return s
+
+
+def controller_services(fqn: str) -> dict:
+    return node_services(fqn, {'enable': 'std_srvs/srv/SetBool', 'reset': 'std_srvs/srv/Trigger'})
+
+
+def sim_services(fqn: str) -> dict:
+    return node_services(fqn, {'run': 'std_srvs/srv/Trigger', 'reset': 'std_srvs/srv/Trigger'})
+
+
+def missing_entries(actual: dict, expected: dict) -> list:
+    return [f'{n} [{t}]' + (f' (seen with {actual[n]})' if n in actual else '')
+            for n, t in expected.items() if t not in actual.get(n, [])]
+
+
+def wait_for_graph(peer, nodes: set, topics: dict, services: dict):
+    def cond(p):
+        return (nodes <= p.nodes() and not missing_entries(p.topics(), topics)
+                and not missing_entries(p.services(), services))
+
+    def detail(p):
+        return (f'missing nodes {sorted(nodes - p.nodes())} (seen {sorted(p.nodes())}); '
+                f'missing topics {missing_entries(p.topics(), topics)}; '
+                f'missing services {missing_entries(p.services(), services)}')
+
+    wait_graph(peer, GRAPH_TIMEOUT, 'our nodes, topics and services in the rclpy graph', cond, detail)
+
+
+def test_default_names_topics_types_and_services(launch, peer):
+    launch('gimbal_controller')
+    launch('gimbal_sim', '-p', 'autostart:=false')
+    topics = {**controller_topics(), **sim_topics()}
+    services = {**controller_services('/gimbal_controller'), **sim_services('/gimbal_sim')}
+    wait_for_graph(peer, {('gimbal_controller', '/'), ('gimbal_sim', '/')}, topics, services)
+
+
+def test_namespace_remap_moves_relative_and_private_names(launch, peer):
+    launch('gimbal_controller', '-r', '__ns:=/robot')
+    launch('gimbal_sim', '-r', '__ns:=/robot', '-p', 'autostart:=false')
+    topics = {**controller_topics('/robot'), **sim_topics('/robot')}
+    services = {**controller_services('/robot/gimbal_controller'), **sim_services('/robot/gimbal_sim')}
+    wait_for_graph(peer, {('gimbal_controller', '/robot'), ('gimbal_sim', '/robot')}, topics, services)
+    t = peer.topics()
+    stray = [n for n in ('/imu', '/effort', '/gimbal_controller/state', '/gimbal_sim/truth/payload_rate') if n in t]
+    assert not stray, f'names outside the namespace still present: {stray}'
+    assert ('gimbal_controller', '/') not in peer.nodes()
+
+
+def test_node_name_remap_moves_private_names(launch, peer):
+    launch('gimbal_controller', '-r', '__node:=other')
+    launch('gimbal_sim', '-r', '__node:=other_sim', '-p', 'autostart:=false')
+    topics = {**controller_topics(node='other'), **sim_topics(node='other_sim')}
+    services = {**controller_services('/other'), **sim_services('/other_sim')}
+    wait_for_graph(peer, {('other', '/'), ('other_sim', '/')}, topics, services)
+    names = {n for n, _ in peer.nodes()}
+    assert not names & {'gimbal_controller', 'gimbal_sim'}, f'old node names still present: {sorted(names)}'
+    assert '/gimbal_controller/state' not in peer.topics()
+    assert '/gimbal_controller/enable' not in peer.services()
+
+
+def test_topic_remap_moves_effort(launch, peer):
+    launch('gimbal_controller', '-r', 'effort:=/my_effort')
+    launch('gimbal_sim', '-r', 'effort:=/my_effort', '-p', 'autostart:=false')
+    topics = {**controller_topics(effort='/my_effort'), **sim_topics(effort='/my_effort')}
+    wait_for_graph(peer, {('gimbal_controller', '/'), ('gimbal_sim', '/')}, topics,
+                   controller_services('/gimbal_controller'))
+    assert '/effort' not in peer.topics(), f'/effort still present: {peer.topics().get("/effort")}'
+    # Both ends use the remapped name: publisher and subscriber on /my_effort.
+    info_pub = peer.node.get_publishers_info_by_topic('/my_effort')
+    info_sub = peer.node.get_subscriptions_info_by_topic('/my_effort')
+    assert [i.node_name for i in info_pub] == ['gimbal_controller'], info_pub
+    assert [i.node_name for i in info_sub] == ['gimbal_sim'], info_sub
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    'ros2-client 0.12.1 limit: the Spinner always creates its own /clock reader with DDS type '
+    'builtin_interfaces::msg::dds_::Time_ (node.rs Spinner::spin), so the graph lists /clock with two '
+    'types and `ros2 topic echo /clock` / `ros2 topic info` report a type conflict'))
+def test_clock_has_a_single_type(launch, peer):
+    launch('gimbal_controller')
+    wait_for_graph(peer, {('gimbal_controller', '/')}, {'/clock': 'rosgraph_msgs/msg/Clock'}, {})
+    assert peer.topics()['/clock'] == ['rosgraph_msgs/msg/Clock']
