@@ -388,6 +388,11 @@ impl Controller for Fsmc {
         Ok(report)
     }
 
+    fn reset_integrators(&mut self) {
+        self.e = [0.0; 3];
+        self.psi = [0.0; 3];
+    }
+
     fn reset(&mut self) {
         self.e = [0.0; 3];
         self.psi = [0.0; 3];

@@ -166,6 +166,11 @@ pub trait Controller {
     /// Integrators and adaptive gains back to their initial values.
     fn reset(&mut self);
 
+    /// Integrators (e, ψ; the PI integral) to zero, adaptive gains kept:
+    /// for a bumpless restart after an outage, when the integrated error no
+    /// longer means anything.
+    fn reset_integrators(&mut self);
+
     /// The effort to apply when a step is refused or inputs are missing.
     fn safe_effort(&self) -> [f64; 3] {
         [0.0; 3]
@@ -332,6 +337,13 @@ impl Controller for AnyController {
         match self {
             AnyController::Fsmc(c) => c.reset(),
             AnyController::Pi(c) => c.reset(),
+        }
+    }
+
+    fn reset_integrators(&mut self) {
+        match self {
+            AnyController::Fsmc(c) => c.reset_integrators(),
+            AnyController::Pi(c) => c.reset_integrators(),
         }
     }
 }

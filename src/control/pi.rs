@@ -116,6 +116,11 @@ impl Controller for Pi {
         Ok(report)
     }
 
+    fn reset_integrators(&mut self) {
+        self.integral = [0.0; 3];
+        self.psi = [0.0; 3];
+    }
+
     fn reset(&mut self) {
         self.integral = [0.0; 3];
         self.psi = [0.0; 3];

@@ -292,7 +292,7 @@ fn run_experiment(
         let t = s.truth.t_s;
         let cmd = s.command_rad_s.unwrap_or([0.0; 3]);
         let bad = |e: InputError| ProtocolError::Control { axis, t_s: t, message: e.to_string() };
-        ctl.on_rate_setpoint(s.stamp_ns, cmd).map_err(bad)?;
+        ctl.on_rate_setpoint(s.stamp_ns, cmd, s.stamp_ns).map_err(bad)?;
         ctl.on_joint_state(
             s.stamp_ns,
             &joints,

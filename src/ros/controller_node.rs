@@ -41,8 +41,8 @@ enum Input {
     Imu { stamp_ns: i64, rate: [f64; 3], rx_ns: i64 },
     Joints { stamp_ns: i64, pos: [f64; 3], vel: [f64; 3], rx_ns: i64 },
     JointsRejected,
-    RateSetpoint { stamp_ns: i64, v: [f64; 3] },
-    AngleSetpoint { stamp_ns: i64, v: [f64; 3] },
+    RateSetpoint { stamp_ns: i64, v: [f64; 3], rx_ns: i64 },
+    AngleSetpoint { stamp_ns: i64, v: [f64; 3], rx_ns: i64 },
     Enable(bool),
     Reset,
     Params(Box<ControllerNodeParams>),
@@ -337,7 +337,7 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
         }));
     }
     for (sub, angle) in [(rate_sub, false), (angle_sub, true)] {
-        let tx = in_tx.clone();
+        let (tx, clock) = (in_tx.clone(), clock.clone());
         tasks.push(tokio_rt.spawn(async move {
             let s = sub.async_stream();
             pin_mut!(s);
@@ -345,10 +345,11 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
                 match r {
                     Ok((m, _)) => {
                         let (stamp_ns, v) = (m.header.stamp.to_nanos(), [m.vector.x, m.vector.y, m.vector.z]);
+                        let rx_ns = clock.now_ns();
                         let input = if angle {
-                            Input::AngleSetpoint { stamp_ns, v }
+                            Input::AngleSetpoint { stamp_ns, v, rx_ns }
                         } else {
-                            Input::RateSetpoint { stamp_ns, v }
+                            Input::RateSetpoint { stamp_ns, v, rx_ns }
                         };
                         offer(&tx, input, "setpoint");
                     }
@@ -513,16 +514,13 @@ struct Publishers {
 fn apply(rt: &mut ControllerRuntime, input: Input, rejected_log: &mut u64) -> bool {
     let result = match input {
         Input::Imu { stamp_ns, rate, rx_ns } => rt.on_imu(stamp_ns, rate, rx_ns),
-        Input::Joints { stamp_ns, pos, vel, rx_ns } => {
-            rt.on_joint_arrays(stamp_ns, pos, vel, rx_ns);
-            Ok(())
-        }
+        Input::Joints { stamp_ns, pos, vel, rx_ns } => rt.on_joint_arrays(stamp_ns, pos, vel, rx_ns),
         Input::JointsRejected => {
             rt.count_rejected_joint_state();
             Ok(())
         }
-        Input::RateSetpoint { stamp_ns, v } => rt.on_rate_setpoint(stamp_ns, v),
-        Input::AngleSetpoint { stamp_ns, v } => rt.on_angle_setpoint(stamp_ns, v),
+        Input::RateSetpoint { stamp_ns, v, rx_ns } => rt.on_rate_setpoint(stamp_ns, v, rx_ns),
+        Input::AngleSetpoint { stamp_ns, v, rx_ns } => rt.on_angle_setpoint(stamp_ns, v, rx_ns),
         Input::Enable(on) => {
             rt.set_enabled(on);
             Ok(())
@@ -647,6 +645,7 @@ fn last_output_placeholder() -> StepOutput {
         effort_nm: [0.0; 3],
         report: crate::control::StepReport::default(),
         status: Status::Running,
+        joint_limited: [false; 3],
     }
 }
 
@@ -778,6 +777,13 @@ fn diagnostics(name: &str, rate_hz: f64, snap: &Snapshot, now_ns: i64) -> Diagno
         None => (DiagnosticStatus::STALE, "no control step yet".to_owned()),
         Some(o) => match o.out.status {
             Status::Stale => (DiagnosticStatus::STALE, "no fresh IMU data: zero effort, adaptation frozen".to_owned()),
+            Status::StaleJointStates => {
+                (DiagnosticStatus::STALE, "no fresh joint states: zero effort, adaptation frozen".to_owned())
+            }
+            Status::Running if o.out.joint_limited.iter().any(|&s| s) => (
+                DiagnosticStatus::WARN,
+                format!("running; effort limited near a soft joint limit {:?}", o.out.joint_limited),
+            ),
             Status::Disabled => (DiagnosticStatus::OK, "disabled: zero effort, adaptation frozen".to_owned()),
             Status::Running if o.out.report.saturated.iter().any(|&s| s) => {
                 (DiagnosticStatus::WARN, "running; effort saturated".to_owned())
@@ -799,6 +805,9 @@ fn diagnostics(name: &str, rate_hz: f64, snap: &Snapshot, now_ns: i64) -> Diagno
             KeyValue::new("rejected_imu", c.imu_rejected),
             KeyValue::new("rejected_joint_states", c.joint_states_rejected),
             KeyValue::new("rejected_setpoints", c.setpoints_rejected),
+            KeyValue::new("limited_steps", c.limited_steps),
+            KeyValue::new("time_jumps", c.time_jumps),
+            KeyValue::new("recoveries", c.recoveries),
             KeyValue::new("effort_nm", format!("{:?}", o.out.effort_nm)),
             KeyValue::new("saturated", format!("{:?}", r.saturated)),
             KeyValue::new("sigma", format!("{:?}", r.sigma)),

@@ -1232,6 +1232,13 @@ mod tests {
     }
 
     #[test]
+    fn recorder_is_send() {
+        fn send<T: Send>() {}
+        send::<Recorder>();
+        send::<RecordError>();
+    }
+
+    #[test]
     fn create_error_names_the_path() {
         let path = temp_path("no/such/dir/x.mcap");
         let err = Recorder::create(&path).unwrap_err();

@@ -106,6 +106,14 @@ pub struct ControllerNodeParams {
     /// With `trigger: sample`: a sample is complete only once the joint
     /// state with the same stamp has arrived. `joint_state_sync`, default false.
     pub joint_state_sync: bool,
+    /// No joint state for this long → zero effort, adaptation frozen, STALE,
+    /// s, ≥ 0; 0 = joint states are not required (only the soft limits use
+    /// them). `joint_state_timeout_s`, default 0.
+    pub joint_state_timeout_s: f64,
+    /// After an outage (stale data, disabled), the effort ramps from zero to
+    /// the computed value over this long, with the integrators restarted:
+    /// no torque jump, s, ≥ 0. `recovery_ramp_s`, default 0.05.
+    pub recovery_ramp_s: f64,
     /// Rate of `~/sliding_surface` and `~/sigma`, Hz, > 0. `debug_rate_hz`, default 50.
     pub debug_rate_hz: f64,
     /// Gyro readings beyond this magnitude are rejected, rad/s, > 0. `limits.max_gyro_rate_rad_s`, default 35 (2000 °/s).
@@ -114,6 +122,15 @@ pub struct ControllerNodeParams {
     pub max_setpoint_rate_rad_s: f64,
     /// Angle setpoints beyond this are rejected, rad, > 0. `limits.max_setpoint_angle_rad`, default π.
     pub max_setpoint_angle_rad: f64,
+    /// Input stamps later than now plus this are rejected, s, > 0. `limits.max_future_stamp_s`, default 1.
+    pub max_future_stamp_s: f64,
+    /// Soft joint limits, lower, rad (joints order). `limits.joint_lower_rad`, default −1e9 (none).
+    pub joint_lower_rad: [f64; 3],
+    /// Soft joint limits, upper, rad. `limits.joint_upper_rad`, default 1e9 (none).
+    pub joint_upper_rad: [f64; 3],
+    /// Within this distance of a soft limit, effort towards it is scaled
+    /// down linearly, reaching zero at the limit, rad, > 0. `limits.joint_margin_rad`, default 0.05.
+    pub joint_margin_rad: f64,
     /// QoS of `imu` and `joint_states`. `qos.sensor.reliability` (default best_effort), `qos.sensor.depth` (5). Read-only.
     pub sensor_qos: TopicQos,
     /// QoS of setpoints and of everything published. `qos.command.reliability` (reliable), `qos.command.depth` (10). Read-only.
@@ -131,10 +148,16 @@ impl Default for ControllerNodeParams {
             trigger: Trigger::Timer,
             setpoint_sync: false,
             joint_state_sync: false,
+            joint_state_timeout_s: 0.0,
+            recovery_ramp_s: 0.05,
             debug_rate_hz: 50.0,
             max_gyro_rate_rad_s: 35.0,
             max_setpoint_rate_rad_s: 3.0,
             max_setpoint_angle_rad: std::f64::consts::PI,
+            max_future_stamp_s: 1.0,
+            joint_lower_rad: [-1e9; 3],
+            joint_upper_rad: [1e9; 3],
+            joint_margin_rad: 0.05,
             sensor_qos: TopicQos { reliability: Reliability::BestEffort, depth: 5 },
             command_qos: TopicQos { reliability: Reliability::Reliable, depth: 10 },
             control: ControllerConfig::default(),
@@ -194,6 +217,12 @@ impl Parameters for ControllerNodeParams {
                 "sample trigger: wait for the joint state of each sample",
             ),
             d(
+                "joint_state_timeout_s",
+                ParamValue::Double(self.joint_state_timeout_s),
+                "joint state staleness timeout, s (0: joint states not required)",
+            ),
+            d("recovery_ramp_s", ParamValue::Double(self.recovery_ramp_s), "effort ramp after an outage, s, >= 0"),
+            d(
                 "debug_rate_hz",
                 ParamValue::Double(self.debug_rate_hz),
                 "rate of ~/sliding_surface and ~/sigma, Hz, > 0",
@@ -212,6 +241,26 @@ impl Parameters for ControllerNodeParams {
                 "limits.max_setpoint_angle_rad",
                 ParamValue::Double(self.max_setpoint_angle_rad),
                 "reject angle setpoints beyond this, rad",
+            ),
+            d(
+                "limits.max_future_stamp_s",
+                ParamValue::Double(self.max_future_stamp_s),
+                "reject input stamps later than now plus this, s",
+            ),
+            d(
+                "limits.joint_lower_rad",
+                ParamValue::DoubleArray(self.joint_lower_rad.to_vec()),
+                "soft joint limits, lower (azimuth, roll, pitch), rad",
+            ),
+            d(
+                "limits.joint_upper_rad",
+                ParamValue::DoubleArray(self.joint_upper_rad.to_vec()),
+                "soft joint limits, upper (azimuth, roll, pitch), rad",
+            ),
+            d(
+                "limits.joint_margin_rad",
+                ParamValue::Double(self.joint_margin_rad),
+                "effort towards a soft limit fades to zero over this distance, rad",
             ),
             d(
                 "qos.sensor.reliability",
@@ -257,6 +306,12 @@ impl Parameters for ControllerNodeParams {
             "setpoint_sync" => self.setpoint_sync = params::as_bool(name, value)?,
             "joint_state_sync" => self.joint_state_sync = params::as_bool(name, value)?,
             "debug_rate_hz" => self.debug_rate_hz = params::as_f64(name, value)?,
+            "joint_state_timeout_s" => self.joint_state_timeout_s = params::as_f64(name, value)?,
+            "recovery_ramp_s" => self.recovery_ramp_s = params::as_f64(name, value)?,
+            "limits.max_future_stamp_s" => self.max_future_stamp_s = params::as_f64(name, value)?,
+            "limits.joint_lower_rad" => self.joint_lower_rad = params::as_f64_array(name, value)?,
+            "limits.joint_upper_rad" => self.joint_upper_rad = params::as_f64_array(name, value)?,
+            "limits.joint_margin_rad" => self.joint_margin_rad = params::as_f64(name, value)?,
             "limits.max_gyro_rate_rad_s" => self.max_gyro_rate_rad_s = params::as_f64(name, value)?,
             "limits.max_setpoint_rate_rad_s" => self.max_setpoint_rate_rad_s = params::as_f64(name, value)?,
             "limits.max_setpoint_angle_rad" => self.max_setpoint_angle_rad = params::as_f64(name, value)?,
@@ -284,6 +339,21 @@ impl Parameters for ControllerNodeParams {
         }
         params::require_positive("imu_timeout_s", self.imu_timeout_s)?;
         params::require_positive("debug_rate_hz", self.debug_rate_hz)?;
+        params::require_non_negative("joint_state_timeout_s", self.joint_state_timeout_s)?;
+        params::require_non_negative("recovery_ramp_s", self.recovery_ramp_s)?;
+        params::require_positive("limits.max_future_stamp_s", self.max_future_stamp_s)?;
+        params::require_positive("limits.joint_margin_rad", self.joint_margin_rad)?;
+        for i in 0..3 {
+            params::require_finite(&format!("limits.joint_lower_rad[{i}]"), self.joint_lower_rad[i])?;
+            params::require_finite(&format!("limits.joint_upper_rad[{i}]"), self.joint_upper_rad[i])?;
+            if self.joint_lower_rad[i] >= self.joint_upper_rad[i] {
+                return Err(ParamError::invalid(
+                    &format!("limits.joint_upper_rad[{i}]"),
+                    self.joint_upper_rad[i],
+                    format!("must be above limits.joint_lower_rad[{i}] = {}", self.joint_lower_rad[i]),
+                ));
+            }
+        }
         params::require_positive("limits.max_gyro_rate_rad_s", self.max_gyro_rate_rad_s)?;
         params::require_positive("limits.max_setpoint_rate_rad_s", self.max_setpoint_rate_rad_s)?;
         params::require_positive("limits.max_setpoint_angle_rad", self.max_setpoint_angle_rad)?;
@@ -349,6 +419,16 @@ pub enum InputError {
         /// Number of names.
         names: usize,
     },
+    /// A stamp lies in the future.
+    #[error("{topic}: stamp {stamp_ns} ns is more than limits.max_future_stamp_s ahead of now ({now_ns} ns)")]
+    FromTheFuture {
+        /// The topic.
+        topic: &'static str,
+        /// The stamp.
+        stamp_ns: i64,
+        /// Now.
+        now_ns: i64,
+    },
     /// A stamp went backwards.
     #[error("{topic}: stamp {stamp_ns} ns is older than the previous {previous_ns} ns")]
     OutOfOrder {
@@ -376,6 +456,12 @@ pub struct Counters {
     pub joint_states_rejected: u64,
     /// Setpoints rejected.
     pub setpoints_rejected: u64,
+    /// Steps with effort reduced by a soft joint limit.
+    pub limited_steps: u64,
+    /// Times the input time jumped back (a source restarted).
+    pub time_jumps: u64,
+    /// Recoveries from an outage.
+    pub recoveries: u64,
 }
 
 impl Counters {
@@ -395,6 +481,9 @@ pub enum Status {
     Disabled,
     /// No IMU yet, or it is older than `imu_timeout_s`: zero effort, adaptation frozen.
     Stale,
+    /// Joint states required (`joint_state_timeout_s` > 0) but missing or
+    /// older than that: zero effort, adaptation frozen.
+    StaleJointStates,
 }
 
 /// One step's result.
@@ -407,6 +496,8 @@ pub struct StepOutput {
     pub effort_nm: [f64; 3],
     /// What the controller did (default when not running).
     pub report: StepReport,
+    /// Joints whose effort a soft limit reduced.
+    pub joint_limited: [bool; 3],
     /// The state the step ran in.
     pub status: Status,
 }
@@ -436,7 +527,16 @@ pub struct ControllerRuntime {
     last_sample_ns: Option<i64>,
     counters: Counters,
     status: Status,
+    /// Whether the controller has run since start or reset (the first start
+    /// is not ramped: it starts from zero state anyway).
+    has_run: bool,
+    ramp_left: u32,
+    ramp_total: u32,
 }
+
+/// A backwards jump of the input time larger than this means its source
+/// restarted (a simulator run from t = 0): the input history is dropped.
+const TIME_JUMP_NS: i64 = 100_000_000;
 
 impl ControllerRuntime {
     /// Builds the runtime.
@@ -458,6 +558,9 @@ impl ControllerRuntime {
             last_sample_ns: None,
             counters: Counters::default(),
             status: Status::Stale,
+            has_run: false,
+            ramp_left: 0,
+            ramp_total: 0,
         })
     }
 
@@ -536,6 +639,37 @@ impl ControllerRuntime {
         self.newest_setpoint_ns = None;
         self.reference = Reference::default();
         self.last_sample_ns = None;
+        self.has_run = false;
+        self.ramp_left = 0;
+    }
+
+    fn forget_inputs(&mut self) {
+        self.imu = None;
+        self.joints = None;
+        self.pending_len = 0;
+        self.newest_setpoint_ns = None;
+        self.last_sample_ns = None;
+        self.counters.time_jumps += 1;
+    }
+
+    fn check_stamp(
+        &mut self,
+        topic: &'static str,
+        stamp_ns: i64,
+        prev: Option<i64>,
+        now_ns: i64,
+    ) -> Result<(), InputError> {
+        if stamp_ns > now_ns.saturating_add(s_to_ns(self.params.max_future_stamp_s)) {
+            return Err(InputError::FromTheFuture { topic, stamp_ns, now_ns });
+        }
+        if let Some(previous_ns) = prev {
+            if stamp_ns < previous_ns.saturating_sub(TIME_JUMP_NS) {
+                self.forget_inputs();
+            } else if stamp_ns < previous_ns {
+                return Err(InputError::OutOfOrder { topic, stamp_ns, previous_ns });
+            }
+        }
+        Ok(())
     }
 
     /// An IMU message: stamp and `angular_velocity` (x, y, z), rad/s.
@@ -544,7 +678,8 @@ impl ControllerRuntime {
     /// [`InputError`] if a rate is non-finite or beyond
     /// `limits.max_gyro_rate_rad_s`, or the stamp went backwards.
     pub fn on_imu(&mut self, stamp_ns: i64, rate_xyz: [f64; 3], now_ns: i64) -> Result<(), InputError> {
-        let r = self.check_imu(stamp_ns, rate_xyz);
+        let prev = self.imu.map(|s| s.stamp_ns);
+        let r = self.check_imu(rate_xyz).and_then(|()| self.check_stamp("imu", stamp_ns, prev, now_ns));
         if r.is_err() {
             self.counters.imu_rejected += 1;
             return r;
@@ -553,7 +688,7 @@ impl ControllerRuntime {
         Ok(())
     }
 
-    fn check_imu(&self, stamp_ns: i64, rate_xyz: [f64; 3]) -> Result<(), InputError> {
+    fn check_imu(&self, rate_xyz: [f64; 3]) -> Result<(), InputError> {
         for (x, field) in rate_xyz.iter().zip(["angular_velocity.x", "angular_velocity.y", "angular_velocity.z"]) {
             if !x.is_finite() {
                 return Err(InputError::NonFinite { topic: "imu", field, value: *x });
@@ -566,11 +701,6 @@ impl ControllerRuntime {
                     limit: self.params.max_gyro_rate_rad_s,
                     parameter: "limits.max_gyro_rate_rad_s",
                 });
-            }
-        }
-        if let Some(prev) = self.imu {
-            if stamp_ns < prev.stamp_ns {
-                return Err(InputError::OutOfOrder { topic: "imu", stamp_ns, previous_ns: prev.stamp_ns });
             }
         }
         Ok(())
@@ -590,10 +720,7 @@ impl ControllerRuntime {
         now_ns: i64,
     ) -> Result<(), InputError> {
         match self.check_joint_state(names, position, velocity) {
-            Ok((pos, vel)) => {
-                self.joints = Some(Stamped { stamp_ns, received_ns: now_ns, value: (pos, vel) });
-                Ok(())
-            }
+            Ok((pos, vel)) => self.on_joint_arrays(stamp_ns, pos, vel, now_ns),
             Err(e) => {
                 self.counters.joint_states_rejected += 1;
                 Err(e)
@@ -612,8 +739,23 @@ impl ControllerRuntime {
 
     /// A JointState already matched to `joints` order (by
     /// [`match_joint_state`], off the control thread).
-    pub fn on_joint_arrays(&mut self, stamp_ns: i64, position: [f64; 3], velocity: [f64; 3], now_ns: i64) {
+    ///
+    /// # Errors
+    /// [`InputError`] for a stamp from the future or out of order.
+    pub fn on_joint_arrays(
+        &mut self,
+        stamp_ns: i64,
+        position: [f64; 3],
+        velocity: [f64; 3],
+        now_ns: i64,
+    ) -> Result<(), InputError> {
+        let prev = self.joints.map(|j| j.stamp_ns);
+        if let Err(e) = self.check_stamp("joint_states", stamp_ns, prev, now_ns) {
+            self.counters.joint_states_rejected += 1;
+            return Err(e);
+        }
         self.joints = Some(Stamped { stamp_ns, received_ns: now_ns, value: (position, velocity) });
+        Ok(())
     }
 
     /// Counts a JointState rejected off the control thread.
@@ -669,10 +811,11 @@ impl ControllerRuntime {
     ///
     /// # Errors
     /// [`InputError`] if non-finite or beyond `limits.max_setpoint_rate_rad_s`.
-    pub fn on_rate_setpoint(&mut self, stamp_ns: i64, rate_xyz: [f64; 3]) -> Result<(), InputError> {
+    pub fn on_rate_setpoint(&mut self, stamp_ns: i64, rate_xyz: [f64; 3], now_ns: i64) -> Result<(), InputError> {
         let lim = self.params.max_setpoint_rate_rad_s;
         let r = check_vector("setpoint/rate", rate_xyz, lim, "limits.max_setpoint_rate_rad_s");
-        self.accept_setpoint(r, stamp_ns, Reference { rate_rad_s: axes::payload_to_joint(rate_xyz), angle_rad: None })
+        let reference = Reference { rate_rad_s: axes::payload_to_joint(rate_xyz), angle_rad: None };
+        self.accept_setpoint(r, stamp_ns, reference, now_ns)
     }
 
     /// An angle setpoint ψ_d (x, y, z), rad, relative to the attitude at
@@ -680,13 +823,14 @@ impl ControllerRuntime {
     ///
     /// # Errors
     /// [`InputError`] if non-finite or beyond `limits.max_setpoint_angle_rad`.
-    pub fn on_angle_setpoint(&mut self, stamp_ns: i64, angle_xyz: [f64; 3]) -> Result<(), InputError> {
+    pub fn on_angle_setpoint(&mut self, stamp_ns: i64, angle_xyz: [f64; 3], now_ns: i64) -> Result<(), InputError> {
         let lim = self.params.max_setpoint_angle_rad;
         let r = check_vector("setpoint/angle", angle_xyz, lim, "limits.max_setpoint_angle_rad");
         self.accept_setpoint(
             r,
             stamp_ns,
             Reference { rate_rad_s: [0.0; 3], angle_rad: Some(axes::payload_to_joint(angle_xyz)) },
+            now_ns,
         )
     }
 
@@ -695,16 +839,12 @@ impl ControllerRuntime {
         check: Result<(), InputError>,
         stamp_ns: i64,
         r: Reference,
+        now_ns: i64,
     ) -> Result<(), InputError> {
-        check.map_err(|e| {
+        let prev = self.newest_setpoint_ns;
+        if let Err(e) = check.and_then(|()| self.check_stamp("setpoint", stamp_ns, prev, now_ns)) {
             self.counters.setpoints_rejected += 1;
-            e
-        })?;
-        if let Some(prev) = self.newest_setpoint_ns {
-            if stamp_ns < prev {
-                self.counters.setpoints_rejected += 1;
-                return Err(InputError::OutOfOrder { topic: "setpoint", stamp_ns, previous_ns: prev });
-            }
+            return Err(e);
         }
         self.newest_setpoint_ns = Some(stamp_ns);
         if self.params.trigger == Trigger::Sample && self.params.setpoint_sync {
@@ -732,48 +872,105 @@ impl ControllerRuntime {
         }
     }
 
-    fn run(&mut self, stamp_ns: i64, fresh: bool) -> StepOutput {
+    fn run(&mut self, stamp_ns: i64, status: Status) -> StepOutput {
         let dt = self.params.period_s();
-        let status = if !fresh {
-            Status::Stale
-        } else if !self.enabled {
-            Status::Disabled
-        } else {
-            Status::Running
-        };
+        let status = if status == Status::Running && !self.enabled { Status::Disabled } else { status };
+        let recovering = status == Status::Running && self.status != Status::Running && self.has_run;
         self.status = status;
+        let mut joint_limited = [false; 3];
         let out = match (status, self.imu) {
             (Status::Running, Some(imu)) => {
+                if recovering {
+                    // Bumpless restart: the integrated error of before the
+                    // outage means nothing now; the effort ramps in.
+                    self.controller.reset_integrators();
+                    self.ramp_total = (self.params.recovery_ramp_s * self.params.rate_hz).round() as u32;
+                    self.ramp_left = self.ramp_total;
+                    self.counters.recoveries += 1;
+                }
+                self.has_run = true;
                 let input = ControlInput { rate_rad_s: imu.value, reference: self.reference, freeze_adaptation: false };
                 match self.controller.step(&input, dt) {
-                    Ok(report) => StepOutput { stamp_ns, effort_nm: report.effort_nm, report, status },
+                    Ok(report) => {
+                        let mut effort = report.effort_nm;
+                        if self.ramp_left > 0 {
+                            let k = f64::from(self.ramp_total - self.ramp_left) / f64::from(self.ramp_total);
+                            effort = effort.map(|e| e * k);
+                            self.ramp_left -= 1;
+                        }
+                        joint_limited = self.apply_soft_limits(&mut effort);
+                        StepOutput { stamp_ns, effort_nm: effort, report, status, joint_limited }
+                    }
                     // Inputs are validated on arrival, so this is unreachable
                     // in practice; zero effort is the safe answer anyway.
-                    Err(_) => StepOutput { stamp_ns, effort_nm: [0.0; 3], report: StepReport::default(), status },
+                    Err(_) => StepOutput {
+                        stamp_ns,
+                        effort_nm: [0.0; 3],
+                        report: StepReport::default(),
+                        status,
+                        joint_limited,
+                    },
                 }
             }
             _ => {
-                self.counters.stale_steps += u64::from(status == Status::Stale);
+                self.counters.stale_steps += u64::from(matches!(status, Status::Stale | Status::StaleJointStates));
                 let (f, sigma) = crate::experiment::protocol::final_gains(&self.controller);
                 let f = [[f[0], f[1], f[2]], [f[3], f[4], f[5]], [f[6], f[7], f[8]]];
                 let report = StepReport { adaptation_frozen: true, f, sigma, ..StepReport::default() };
-                StepOutput { stamp_ns, effort_nm: self.controller.safe_effort(), report, status }
+                StepOutput { stamp_ns, effort_nm: self.controller.safe_effort(), report, status, joint_limited }
             }
         };
         self.counters.steps += 1;
         self.counters.saturated_steps += u64::from(out.report.saturated.iter().any(|&s| s));
+        self.counters.limited_steps += u64::from(joint_limited.iter().any(|&s| s));
         out
+    }
+
+    /// Near a soft limit, effort towards it fades linearly to zero at the
+    /// limit (and is zero beyond it); effort away from it is untouched.
+    fn apply_soft_limits(&self, effort: &mut [f64; 3]) -> [bool; 3] {
+        let mut limited = [false; 3];
+        let Some(j) = self.joints else { return limited };
+        let m = self.params.joint_margin_rad;
+        for i in 0..3 {
+            let q = j.value.0[i];
+            let room = if effort[i] > 0.0 {
+                self.params.joint_upper_rad[i] - q
+            } else if effort[i] < 0.0 {
+                q - self.params.joint_lower_rad[i]
+            } else {
+                continue;
+            };
+            if room < m {
+                effort[i] *= (room / m).max(0.0);
+                limited[i] = true;
+            }
+        }
+        limited
+    }
+
+    fn freshness(&self, now_ns: i64) -> Status {
+        let imu_timeout = s_to_ns(self.params.imu_timeout_s);
+        if !self.imu.is_some_and(|s| now_ns - s.received_ns <= imu_timeout) {
+            return Status::Stale;
+        }
+        if self.params.joint_state_timeout_s > 0.0 {
+            let t = s_to_ns(self.params.joint_state_timeout_s);
+            if !self.joints.is_some_and(|j| now_ns - j.received_ns <= t) {
+                return Status::StaleJointStates;
+            }
+        }
+        Status::Running
     }
 
     /// Timer trigger: one step at `now_ns` with the latest samples. Zero
     /// effort and frozen adaptation when the IMU is missing or older than
     /// `imu_timeout_s` (by arrival time), or when disabled.
     pub fn step_timer(&mut self, now_ns: i64) -> StepOutput {
-        let timeout_ns = s_to_ns(self.params.imu_timeout_s);
-        let fresh = self.imu.is_some_and(|s| now_ns - s.received_ns <= timeout_ns);
+        let status = self.freshness(now_ns);
         let stamp = self.imu.map_or(now_ns, |s| s.stamp_ns);
         self.apply_setpoints_up_to(i64::MAX);
-        self.run(stamp, fresh)
+        self.run(stamp, status)
     }
 
     /// Sample trigger: steps once for the newest IMU sample if it has not
@@ -793,7 +990,7 @@ impl ControllerRuntime {
         }
         self.apply_setpoints_up_to(imu.stamp_ns);
         self.last_sample_ns = Some(imu.stamp_ns);
-        Some(self.run(imu.stamp_ns, true))
+        Some(self.run(imu.stamp_ns, Status::Running))
     }
 
     /// Stamp of the last sample `step_sample` used, ns.
@@ -907,9 +1104,9 @@ mod tests {
         let mut r = runtime(Trigger::Sample, true);
         r.on_imu(MS, [0.0; 3], 0).unwrap();
         assert!(r.step_sample().is_none(), "no setpoint for this sample yet");
-        r.on_rate_setpoint(0, [0.0, 0.1, 0.0]).unwrap();
+        r.on_rate_setpoint(0, [0.0, 0.1, 0.0], 0).unwrap();
         assert!(r.step_sample().is_none(), "setpoint is older than the sample");
-        r.on_rate_setpoint(2 * MS, [0.0, 0.3, 0.0]).unwrap();
+        r.on_rate_setpoint(2 * MS, [0.0, 0.3, 0.0], 2 * MS).unwrap();
         let out = r.step_sample().unwrap();
         // The setpoint in force is the one stamped at 0 (≤ sample), not the 2 ms one.
         assert!((out.report.e_dot[2] + 0.1).abs() < 1e-15, "{:?}", out.report.e_dot);
@@ -918,7 +1115,7 @@ mod tests {
     #[test]
     fn out_of_range_setpoint_is_refused_naming_the_parameter() {
         let mut r = runtime(Trigger::Timer, false);
-        let e = r.on_angle_setpoint(0, [0.0, 0.0, 4.0]).unwrap_err().to_string();
+        let e = r.on_angle_setpoint(0, [0.0, 0.0, 4.0], 0).unwrap_err().to_string();
         assert!(e.contains("limits.max_setpoint_angle_rad"), "{e}");
         assert_eq!(r.counters().setpoints_rejected, 1);
     }
@@ -939,5 +1136,108 @@ mod tests {
         assert!(p.validate().unwrap_err().to_string().contains("joints[2]"));
         let p = ControllerNodeParams { rate_hz: 0.0, ..ControllerNodeParams::default() };
         assert!(p.validate().unwrap_err().to_string().contains("rate_hz"));
+    }
+
+    #[test]
+    fn recovery_after_an_outage_ramps_in_without_a_torque_jump() {
+        let mut r = runtime(Trigger::Timer, false);
+        let mut t = 0;
+        let mut last = 0.0_f64;
+        for _ in 0..200 {
+            t += MS;
+            r.on_imu(t, [0.02, 0.0, 0.0], t).unwrap();
+            last = r.step_timer(t).effort_nm[1];
+        }
+        assert!(last.abs() > 1e-3, "controller is pushing before the outage: {last}");
+        // Outage: 100 ms without IMU → stale (zero effort) once imu_timeout_s = 50 ms has passed.
+        for k in 1..=100 {
+            t += MS;
+            let out = r.step_timer(t);
+            assert_eq!(out.effort_nm == [0.0; 3], k > 50, "step {k} of the outage: {:?}", out.effort_nm);
+        }
+        assert_eq!(r.status(), Status::Stale);
+        // Data returns: the first effort is zero, then it ramps up in small steps.
+        let mut prev = 0.0_f64;
+        let mut max_jump = 0.0_f64;
+        for k in 0..100 {
+            t += MS;
+            r.on_imu(t, [0.02, 0.0, 0.0], t).unwrap();
+            let e = r.step_timer(t).effort_nm[1];
+            if k == 0 {
+                assert_eq!(e, 0.0);
+            }
+            max_jump = max_jump.max((e - prev).abs());
+            prev = e;
+        }
+        assert_eq!(r.counters().recoveries, 1);
+        assert!(max_jump < 0.25 * last.abs().max(prev.abs()), "largest step change {max_jump} vs effort {prev}");
+    }
+
+    #[test]
+    fn effort_towards_a_soft_limit_fades_and_away_from_it_is_kept() {
+        let p = ControllerNodeParams {
+            joint_upper_rad: [1e9, 0.5, 1e9],
+            joint_lower_rad: [-1e9, -0.5, -1e9],
+            ..ControllerNodeParams::default()
+        };
+        let mut r = ControllerRuntime::new(p).unwrap();
+        let names: Vec<String> = ["azimuth_joint", "roll_joint", "pitch_joint"].map(String::from).to_vec();
+        // Roll joint 0.48 rad: 0.02 from the upper limit, inside the 0.05 margin.
+        r.on_joint_state(0, &names, &[0.0, 0.48, 0.0], &[], 0).unwrap();
+        // A negative roll rate makes the controller push roll positive (towards the limit).
+        r.on_imu(0, [-0.05, 0.0, 0.0], 0).unwrap();
+        let free = runtime(Trigger::Timer, false).step_timer_with(-0.05);
+        let out = r.step_timer(0);
+        assert!(out.joint_limited[1]);
+        assert!((out.effort_nm[1] - free * 0.4).abs() < 1e-12, "{} vs {}", out.effort_nm[1], free);
+        // Beyond the limit: nothing towards it; away from it: untouched.
+        r.on_joint_state(MS, &names, &[0.0, 0.6, 0.0], &[], MS).unwrap();
+        r.on_imu(MS, [-0.05, 0.0, 0.0], MS).unwrap();
+        assert_eq!(r.step_timer(MS).effort_nm[1], 0.0);
+        r.on_imu(2 * MS, [0.5, 0.0, 0.0], 2 * MS).unwrap();
+        let out = r.step_timer(2 * MS);
+        assert!(out.effort_nm[1] < 0.0 && !out.joint_limited[1]);
+    }
+
+    impl ControllerRuntime {
+        fn step_timer_with(&mut self, roll_rate: f64) -> f64 {
+            self.on_imu(0, [roll_rate, 0.0, 0.0], 0).unwrap();
+            self.step_timer(0).effort_nm[1]
+        }
+    }
+
+    #[test]
+    fn stamps_from_the_future_are_rejected() {
+        let mut r = runtime(Trigger::Timer, false);
+        let e = r.on_imu(5_000 * MS, [0.0; 3], 0).unwrap_err();
+        assert!(matches!(e, InputError::FromTheFuture { .. }), "{e}");
+        assert!(r.on_rate_setpoint(5_000 * MS, [0.0; 3], 0).is_err());
+        assert_eq!(r.counters().imu_rejected + r.counters().setpoints_rejected, 2);
+    }
+
+    #[test]
+    fn a_source_restarting_its_clock_is_accepted_after_a_large_jump_back() {
+        let mut r = runtime(Trigger::Sample, false);
+        r.on_imu(10_000 * MS, [0.0; 3], 10_000 * MS).unwrap();
+        assert!(r.step_sample().is_some());
+        // A small step back is reordering: refused.
+        assert!(r.on_imu(9_990 * MS, [0.0; 3], 10_000 * MS).is_err());
+        // A jump back to zero is a restart: accepted, and stepped.
+        r.on_imu(0, [0.0; 3], 10_000 * MS).unwrap();
+        assert_eq!(r.step_sample().map(|o| o.stamp_ns), Some(0));
+        assert_eq!(r.counters().time_jumps, 1);
+    }
+
+    #[test]
+    fn required_joint_states_going_stale_stop_the_effort() {
+        let p = ControllerNodeParams { joint_state_timeout_s: 0.02, ..ControllerNodeParams::default() };
+        let mut r = ControllerRuntime::new(p).unwrap();
+        let names: Vec<String> = ["azimuth_joint", "roll_joint", "pitch_joint"].map(String::from).to_vec();
+        r.on_joint_state(0, &names, &[0.0; 3], &[], 0).unwrap();
+        r.on_imu(0, [0.1, 0.0, 0.0], 0).unwrap();
+        assert_eq!(r.step_timer(MS).status, Status::Running);
+        r.on_imu(30 * MS, [0.1, 0.0, 0.0], 30 * MS).unwrap();
+        let out = r.step_timer(30 * MS);
+        assert_eq!((out.status, out.effort_nm), (Status::StaleJointStates, [0.0; 3]));
     }
 }

@@ -46,8 +46,8 @@ def launch(request, domain_id):
     procs: list[NodeProcess] = []
     request.node._interop_procs = procs
 
-    def start(binary: str, *ros_args: str, env=None, raw_args=None) -> NodeProcess:
-        p = NodeProcess(binary, list(ros_args), domain_id, env, raw_args)
+    def start(binary: str, *ros_args: str, env=None, raw_args=None, program=None) -> NodeProcess:
+        p = NodeProcess(binary, list(ros_args), domain_id, env, raw_args, program)
         procs.append(p)
         return p
 

@@ -93,12 +93,15 @@ class NodeProcess:
     """One of our binaries, started with `--ros-args ...`; output to a log file."""
 
     def __init__(self, binary: str, ros_args: list[str], domain_id: int,
-                 extra_env: Optional[dict] = None, raw_args: Optional[list[str]] = None):
+                 extra_env: Optional[dict] = None, raw_args: Optional[list[str]] = None,
+                 program: Optional[list[str]] = None):
         self.binary = binary
-        path = BIN / binary
-        if not path.exists():
-            raise FileNotFoundError(f'{path} missing: build with `cargo build --release --bins`')
-        self.args = [str(path)] + (raw_args if raw_args is not None else ['--ros-args', *ros_args])
+        if program is None:
+            path = BIN / binary
+            if not path.exists():
+                raise FileNotFoundError(f'{path} missing: build with `cargo build --release --bins`')
+            program = [str(path)]
+        self.args = program + (raw_args if raw_args is not None else ['--ros-args', *ros_args])
         env = dict(os.environ)
         for k in ('RUST_LOG', 'ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_LOCALHOST_ONLY'):
             env.pop(k, None)

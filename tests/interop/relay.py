@@ -1,0 +1,76 @@
+"""An rclpy relay node: copies serialized messages from one topic to another.
+
+    relay.py ROUTE [ROUTE ...]      ROUTE = pkg/msg/Type:SRC:DST:QOS, QOS = reliable | best_effort
+
+Runs in its own process (ROS_DOMAIN_ID from the environment) so the test's
+own recording does not share its interpreter lock, and spins rclpy's
+EventsExecutor (C++) to keep the added latency low. Prints `ready` once every
+route's subscription is created and, on SIGINT/SIGTERM, one line of message
+counts per route.
+"""
+
+from __future__ import annotations
+
+import importlib
+import signal
+import sys
+import threading
+
+import rclpy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+
+
+def qos(name: str) -> QoSProfile:
+    rel = {'reliable': ReliabilityPolicy.RELIABLE, 'best_effort': ReliabilityPolicy.BEST_EFFORT}[name]
+    return QoSProfile(depth=10 if name == 'reliable' else 5, reliability=rel, history=HistoryPolicy.KEEP_LAST,
+                      durability=DurabilityPolicy.VOLATILE)
+
+
+def msg_class(spec: str):
+    pkg, kind, name = spec.split('/')
+    return getattr(importlib.import_module(f'{pkg}.{kind}'), name)
+
+
+def main(argv: list[str]) -> int:
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    node = rclpy.create_node('interop_relay')
+    counts: dict[str, int] = {}
+    keep = []
+    for route in argv:
+        type_spec, src, dst, q = route.split(':')
+        t = msg_class(type_spec)
+        pub = node.create_publisher(t, dst, qos(q))
+        counts[src] = 0
+
+        def forward(raw: bytes, pub=pub, src=src):
+            pub.publish(raw)
+            counts[src] += 1
+        keep.append(node.create_subscription(t, src, forward, qos(q), raw=True))
+    try:
+        from rclpy.experimental import EventsExecutor
+        executor = EventsExecutor()
+    except ImportError:  # older rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    stop = threading.Event()
+
+    def on_signal(signum, frame):
+        stop.set()
+        executor.wake() if hasattr(executor, 'wake') else None
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    print('ready', flush=True)
+    while not stop.is_set():
+        executor.spin_once(timeout_sec=0.1)
+    for src, n in counts.items():
+        print(f'{src} {n}', flush=True)
+    executor.shutdown()
+    node.destroy_node()
+    rclpy.shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main(sys.argv[1:]))
