@@ -45,6 +45,8 @@ pub enum Signal {
         /// One value per switch time.
         values: Vec<f64>,
     },
+    /// The sum of several signals (e.g. a sinusoid plus a step).
+    Sum(Vec<Signal>),
 }
 
 impl Signal {
@@ -102,6 +104,12 @@ impl Signal {
                 }
                 Ok(())
             }
+            Signal::Sum(parts) => {
+                for (i, p) in parts.iter().enumerate() {
+                    p.validate(&format!("{field}[{i}]"))?;
+                }
+                Ok(())
+            }
         }
     }
 
@@ -117,6 +125,7 @@ impl Signal {
                 let n = times_s.partition_point(|&ts| ts <= t_s);
                 if n == 0 { 0.0 } else { values[n - 1] }
             }
+            Signal::Sum(parts) => parts.iter().map(|p| p.value(t_s)).sum(),
         }
     }
 
@@ -129,7 +138,11 @@ impl Signal {
                 let (s, c) = (w * t_s + phase_rad).sin_cos();
                 (offset + amplitude * s, amplitude * w * c)
             }
-            _ => (self.value(t_s), 0.0),
+            Signal::Sum(parts) => parts.iter().fold((0.0, 0.0), |(v, d), p| {
+                let (pv, pd) = p.value_and_derivative(t_s);
+                (v + pv, d + pd)
+            }),
+            Signal::Constant { .. } | Signal::Steps { .. } => (self.value(t_s), 0.0),
         }
     }
 
@@ -141,6 +154,7 @@ impl Signal {
                 let w = TAU * frequency_hz;
                 amplitude * w * (w * t_s + phase_rad).cos()
             }
+            Signal::Sum(parts) => parts.iter().map(|p| p.derivative(t_s)).sum(),
             Signal::Constant { .. } | Signal::Steps { .. } => 0.0,
         }
     }

@@ -413,6 +413,15 @@ fn lockstep_loop(
         let params = rt.params().clone();
         let _ = p.clock.publish(Clock { clock: Time::from_nanos(s.stamp_ns) });
         publish_truth(p, &params, &s, s.stamp_ns);
+        if s.dropped {
+            // Sensor dropout: nothing to answer; the motors hold the last torque.
+            if let Err(err) = rt.advance(applied) {
+                log::error!("sample {}: {err}", s.index);
+                finish(&mut reply, Err(err.to_string()));
+                running = false;
+            }
+            continue;
+        }
         publish_sensors(p, &params, &s, s.stamp_ns, applied);
         let started = Instant::now();
         let mut last_send = started;
@@ -523,7 +532,9 @@ fn realtime_loop(
         let applied = std::array::from_fn(|i| effort[i].clamp(-lim[i], lim[i]));
         // Sensors carry ROS (wall) time; the truth carries simulation time
         // since the run started, so runs can be compared sample by sample.
-        publish_sensors(p, &params, &s, wall_ns(), applied);
+        if !s.dropped {
+            publish_sensors(p, &params, &s, wall_ns(), applied);
+        }
         publish_truth(p, &params, &s, s.stamp_ns);
         if let Err(e) = rt.advance(effort) {
             log::error!("simulation stopped: {e}");

@@ -73,6 +73,11 @@ pub struct Scenario {
     pub command_frequency_hz: f64,
     /// Length of a run, s; 0 = run until stopped.
     pub duration_s: f64,
+    /// Fault injection: at this time the base rate steps by
+    /// `base_step_rad_s` (x, y, z) and stays there, s (negative: never).
+    pub base_step_time_s: f64,
+    /// Size of the base-rate step, rad/s.
+    pub base_step_rad_s: [f64; 3],
 }
 
 impl Default for Scenario {
@@ -86,6 +91,8 @@ impl Default for Scenario {
             command_amplitude_rad_s: 10.0_f64.to_radians(),
             command_frequency_hz: 0.5,
             duration_s: 0.0,
+            base_step_time_s: -1.0,
+            base_step_rad_s: [0.0; 3],
         }
     }
 }
@@ -95,11 +102,20 @@ impl Scenario {
     #[must_use]
     pub fn base_motion(&self) -> BaseMotion {
         BaseMotion {
-            axes: std::array::from_fn(|i| Signal::Sinusoid {
-                amplitude: self.base_amplitude_rad_s[i],
-                frequency_hz: self.base_frequency_hz[i],
-                phase_rad: self.base_phase_rad[i],
-                offset: self.base_offset_rad_s[i],
+            axes: std::array::from_fn(|i| {
+                let wave = Signal::Sinusoid {
+                    amplitude: self.base_amplitude_rad_s[i],
+                    frequency_hz: self.base_frequency_hz[i],
+                    phase_rad: self.base_phase_rad[i],
+                    offset: self.base_offset_rad_s[i],
+                };
+                if self.base_step_time_s >= 0.0 && self.base_step_rad_s[i] != 0.0 {
+                    let step =
+                        Signal::Steps { times_s: vec![self.base_step_time_s], values: vec![self.base_step_rad_s[i]] };
+                    Signal::Sum(vec![wave, step])
+                } else {
+                    wave
+                }
             }),
         }
     }
@@ -113,6 +129,54 @@ impl Scenario {
             c
         })
     }
+}
+
+/// Injected faults (parameters `faults.*`, settable live). Times are
+/// simulation time since the run started; a negative start means never.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Faults {
+    /// No `imu` or `joint_states` published during [start, start + duration). `faults.dropout_start_s`.
+    pub dropout_start_s: f64,
+    /// `faults.dropout_duration_s`, s, ≥ 0.
+    pub dropout_duration_s: f64,
+    /// Extra gyro white noise during [start, start + duration). `faults.noise_burst_start_s`.
+    pub noise_burst_start_s: f64,
+    /// `faults.noise_burst_duration_s`, s, ≥ 0.
+    pub noise_burst_duration_s: f64,
+    /// RMS of the extra noise, rad/s, ≥ 0. `faults.noise_burst_rad_s`.
+    pub noise_burst_rad_s: f64,
+    /// Gyro axis (0 x, 1 y, 2 z) that freezes at its value from `stuck_gyro_start_s` on. `faults.stuck_gyro_axis`: none | x | y | z.
+    pub stuck_gyro_axis: Option<usize>,
+    /// `faults.stuck_gyro_start_s`.
+    pub stuck_gyro_start_s: f64,
+    /// Joint (0 azimuth, 1 roll, 2 pitch) whose motor produces no torque from `dead_motor_start_s` on. `faults.dead_motor`: none | azimuth | roll | pitch.
+    pub dead_motor: Option<usize>,
+    /// `faults.dead_motor_start_s`.
+    pub dead_motor_start_s: f64,
+}
+
+impl Default for Faults {
+    fn default() -> Self {
+        Self {
+            dropout_start_s: -1.0,
+            dropout_duration_s: 0.0,
+            noise_burst_start_s: -1.0,
+            noise_burst_duration_s: 0.0,
+            noise_burst_rad_s: 0.0,
+            stuck_gyro_axis: None,
+            stuck_gyro_start_s: -1.0,
+            dead_motor: None,
+            dead_motor_start_s: -1.0,
+        }
+    }
+}
+
+fn in_window(t: f64, start: f64, duration: f64) -> bool {
+    start >= 0.0 && t >= start && t < start + duration
+}
+
+fn active_from(t: f64, start: f64) -> bool {
+    start >= 0.0 && t >= start
 }
 
 /// All `gimbal_sim` parameters.
@@ -152,6 +216,8 @@ pub struct SimNodeParams {
     /// scheduling latency of a real loop (a real-time loop on one host
     /// shows one to two periods). `faults.actuation_delay_s`, default 0.
     pub actuation_delay_s: f64,
+    /// Injected faults (`faults.*`).
+    pub faults: Faults,
 }
 
 impl Default for SimNodeParams {
@@ -172,6 +238,7 @@ impl Default for SimNodeParams {
             resend_period_s: 0.05,
             effort_stale_s: 0.1,
             actuation_delay_s: 0.0,
+            faults: Faults::default(),
         }
     }
 }
@@ -271,6 +338,62 @@ impl Parameters for SimNodeParams {
                 ParamValue::Double(self.effort_stale_s),
                 "real time: zero torque after no effort for, s",
             ),
+            d(
+                "faults.actuation_delay_s",
+                ParamValue::Double(self.actuation_delay_s),
+                "fault: apply each effort this much later, s, [0, 0.1]",
+            ),
+            d(
+                "scenario.base_step_time_s",
+                ParamValue::Double(s.base_step_time_s),
+                "fault: base-rate step time, s (< 0: none)",
+            ),
+            d("scenario.base_step_rad_s", arr(&s.base_step_rad_s), "fault: base-rate step (x, y, z), rad/s"),
+            d(
+                "faults.dropout_start_s",
+                ParamValue::Double(self.faults.dropout_start_s),
+                "fault: sensor dropout start, s (< 0: none)",
+            ),
+            d(
+                "faults.dropout_duration_s",
+                ParamValue::Double(self.faults.dropout_duration_s),
+                "fault: sensor dropout length, s",
+            ),
+            d(
+                "faults.noise_burst_start_s",
+                ParamValue::Double(self.faults.noise_burst_start_s),
+                "fault: gyro noise burst start, s (< 0: none)",
+            ),
+            d(
+                "faults.noise_burst_duration_s",
+                ParamValue::Double(self.faults.noise_burst_duration_s),
+                "fault: noise burst length, s",
+            ),
+            d(
+                "faults.noise_burst_rad_s",
+                ParamValue::Double(self.faults.noise_burst_rad_s),
+                "fault: noise burst RMS, rad/s",
+            ),
+            d(
+                "faults.stuck_gyro_axis",
+                ParamValue::String(self.faults.stuck_gyro_axis.map_or("none", |i| ["x", "y", "z"][i]).into()),
+                "fault: gyro axis that freezes: none | x | y | z",
+            ),
+            d(
+                "faults.stuck_gyro_start_s",
+                ParamValue::Double(self.faults.stuck_gyro_start_s),
+                "fault: gyro freezes from, s",
+            ),
+            d(
+                "faults.dead_motor",
+                ParamValue::String(self.faults.dead_motor.map_or("none", |i| ["azimuth", "roll", "pitch"][i]).into()),
+                "fault: motor without torque: none | azimuth | roll | pitch",
+            ),
+            d(
+                "faults.dead_motor_start_s",
+                ParamValue::Double(self.faults.dead_motor_start_s),
+                "fault: motor dies at, s",
+            ),
         ];
         v.extend(self.plant.describe());
         v
@@ -323,6 +446,35 @@ impl Parameters for SimNodeParams {
             "resend_period_s" => self.resend_period_s = params::as_f64(name, value)?,
             "effort_stale_s" => self.effort_stale_s = params::as_f64(name, value)?,
             "faults.actuation_delay_s" => self.actuation_delay_s = params::as_f64(name, value)?,
+            "scenario.base_step_time_s" => s.base_step_time_s = params::as_f64(name, value)?,
+            "scenario.base_step_rad_s" => s.base_step_rad_s = params::as_f64_array(name, value)?,
+            "faults.dropout_start_s" => self.faults.dropout_start_s = params::as_f64(name, value)?,
+            "faults.dropout_duration_s" => self.faults.dropout_duration_s = params::as_f64(name, value)?,
+            "faults.noise_burst_start_s" => self.faults.noise_burst_start_s = params::as_f64(name, value)?,
+            "faults.noise_burst_duration_s" => self.faults.noise_burst_duration_s = params::as_f64(name, value)?,
+            "faults.noise_burst_rad_s" => self.faults.noise_burst_rad_s = params::as_f64(name, value)?,
+            "faults.stuck_gyro_axis" => {
+                let t = params::as_string(name, value)?;
+                self.faults.stuck_gyro_axis = match t.as_str() {
+                    "none" => None,
+                    "x" => Some(0),
+                    "y" => Some(1),
+                    "z" => Some(2),
+                    _ => return Err(ParamError::invalid(name, &t, "valid: none, x, y, z")),
+                };
+            }
+            "faults.stuck_gyro_start_s" => self.faults.stuck_gyro_start_s = params::as_f64(name, value)?,
+            "faults.dead_motor" => {
+                let t = params::as_string(name, value)?;
+                self.faults.dead_motor = match t.as_str() {
+                    "none" => None,
+                    "azimuth" => Some(0),
+                    "roll" => Some(1),
+                    "pitch" => Some(2),
+                    _ => return Err(ParamError::invalid(name, &t, "valid: none, azimuth, roll, pitch")),
+                };
+            }
+            "faults.dead_motor_start_s" => self.faults.dead_motor_start_s = params::as_f64(name, value)?,
             _ => return self.plant.set_one(name, value),
         }
         Ok(())
@@ -358,6 +510,22 @@ impl Parameters for SimNodeParams {
         params::require_positive("resend_period_s", self.resend_period_s)?;
         params::require_positive("effort_stale_s", self.effort_stale_s)?;
         params::require_non_negative("faults.actuation_delay_s", self.actuation_delay_s)?;
+        let f = &self.faults;
+        for (n, x) in [
+            ("scenario.base_step_time_s", s.base_step_time_s),
+            ("faults.dropout_start_s", f.dropout_start_s),
+            ("faults.noise_burst_start_s", f.noise_burst_start_s),
+            ("faults.stuck_gyro_start_s", f.stuck_gyro_start_s),
+            ("faults.dead_motor_start_s", f.dead_motor_start_s),
+        ] {
+            params::require_finite(n, x)?;
+        }
+        for i in 0..3 {
+            params::require_finite(&format!("scenario.base_step_rad_s[{i}]"), s.base_step_rad_s[i])?;
+        }
+        params::require_non_negative("faults.dropout_duration_s", f.dropout_duration_s)?;
+        params::require_non_negative("faults.noise_burst_duration_s", f.noise_burst_duration_s)?;
+        params::require_non_negative("faults.noise_burst_rad_s", f.noise_burst_rad_s)?;
         if self.actuation_delay_s > 0.1 {
             return Err(ParamError::invalid("faults.actuation_delay_s", self.actuation_delay_s, "must be <= 0.1"));
         }
@@ -378,6 +546,8 @@ pub struct SimSample {
     pub truth: Sample,
     /// The scenario's command (payload x, y, z), rad/s, if it has one.
     pub command_rad_s: Option<[f64; 3]>,
+    /// A sensor dropout is in force: the node publishes no sensor data.
+    pub dropped: bool,
 }
 
 /// The simulator node's logic.
@@ -391,6 +561,8 @@ pub struct SimRuntime {
     /// Efforts waiting out the actuation delay (ring buffer).
     delayed: [[f64; 3]; MAX_DELAY_STEPS],
     delay_steps: usize,
+    burst: Sensors,
+    stuck_value: Option<f64>,
 }
 
 const MAX_DELAY_STEPS: usize = 2048;
@@ -406,7 +578,14 @@ impl SimRuntime {
         let sim = Simulator::new(plant, params.scenario.base_motion(), params.period_s(), params.physics_substeps)
             .map_err(|e| ParamError::invalid("rate_hz", params.rate_hz, e.to_string()))?;
         let delay_steps = ((params.actuation_delay_s * params.rate_hz).round() as usize).min(MAX_DELAY_STEPS - 1);
+        let burst_params = SensorParams {
+            gyro_noise_rad_s: params.faults.noise_burst_rad_s,
+            encoder_resolution_rad: 0.0,
+            seed: (params.seed as u64) ^ 0x5eed_b0b5,
+        };
         let mut rt = Self {
+            burst: Sensors::new(burst_params),
+            stuck_value: None,
             delayed: [[0.0; 3]; MAX_DELAY_STEPS],
             delay_steps,
             sensors: Sensors::new(params.sensor_params()),
@@ -429,6 +608,7 @@ impl SimRuntime {
                     joint_velocity_rad_s: [0.0; 3],
                 },
                 command_rad_s: None,
+                dropped: false,
             },
         };
         rt.take_sample();
@@ -443,16 +623,29 @@ impl SimRuntime {
 
     fn take_sample(&mut self) {
         let truth = self.sim.sample();
+        let t = truth.t_s;
+        let f = &self.params.faults;
+        let mut measurement = self.sensors.measure(&truth);
+        if in_window(t, f.noise_burst_start_s, f.noise_burst_duration_s) {
+            let extra = self.burst.measure(&Sample { payload_rate_rad_s: [0.0; 3], ..truth });
+            for i in 0..3 {
+                measurement.gyro_rad_s[i] += extra.gyro_rad_s[i];
+            }
+        }
+        if let Some(axis) = f.stuck_gyro_axis {
+            if active_from(t, f.stuck_gyro_start_s) {
+                let v = *self.stuck_value.get_or_insert(measurement.gyro_rad_s[axis]);
+                measurement.gyro_rad_s[axis] = v;
+            }
+        }
         self.current = SimSample {
             index: self.sim.step_index(),
             // From the step count, so stamps are exact multiples of the period.
-            stamp_ns: s_to_ns(truth.t_s),
-            measurement: self.sensors.measure(&truth),
+            stamp_ns: s_to_ns(t),
+            measurement,
             truth,
-            command_rad_s: self
-                .command
-                .as_ref()
-                .map(|c| [c[0].value(truth.t_s), c[1].value(truth.t_s), c[2].value(truth.t_s)]),
+            command_rad_s: self.command.as_ref().map(|c| [c[0].value(t), c[1].value(t), c[2].value(t)]),
+            dropped: in_window(t, f.dropout_start_s, f.dropout_duration_s),
         };
     }
 
@@ -474,6 +667,12 @@ impl SimRuntime {
     /// # Errors
     /// A non-finite effort or a diverging state; nothing changes then.
     pub fn advance(&mut self, effort_nm: [f64; 3]) -> Result<(), crate::model::PlantError> {
+        let mut effort_nm = effort_nm;
+        if let Some(j) = self.params.faults.dead_motor {
+            if active_from(self.current.truth.t_s, self.params.faults.dead_motor_start_s) {
+                effort_nm[j] = 0.0;
+            }
+        }
         let effort_nm = if self.delay_steps == 0 {
             effort_nm
         } else {
@@ -504,6 +703,10 @@ impl SimRuntime {
         } else {
             self.sim.set_base_motion(fresh.params.scenario.base_motion());
             self.command = fresh.command;
+            self.burst = fresh.burst;
+            if fresh.params.faults.stuck_gyro_axis != self.params.faults.stuck_gyro_axis {
+                self.stuck_value = None;
+            }
             if fresh.delay_steps != self.delay_steps {
                 self.delay_steps = fresh.delay_steps;
                 self.delayed = [[0.0; 3]; MAX_DELAY_STEPS];
@@ -591,5 +794,96 @@ mod tests {
                 .to_string()
                 .contains("physics_substeps")
         );
+    }
+
+    fn with_faults(f: impl FnOnce(&mut SimNodeParams)) -> SimRuntime {
+        let mut p = SimNodeParams::default();
+        f(&mut p);
+        SimRuntime::new(p).unwrap()
+    }
+
+    fn run_for(rt: &mut SimRuntime, steps: usize, effort: [f64; 3]) -> Vec<SimSample> {
+        (0..steps)
+            .map(|_| {
+                let s = *rt.sample();
+                rt.advance(effort).unwrap();
+                s
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_dropout_marks_its_window_only() {
+        let mut rt = with_faults(|p| {
+            p.faults.dropout_start_s = 0.010;
+            p.faults.dropout_duration_s = 0.005;
+        });
+        let dropped: Vec<bool> = run_for(&mut rt, 20, [0.0; 3]).iter().map(|s| s.dropped).collect();
+        assert_eq!(dropped.iter().filter(|&&d| d).count(), 5);
+        assert!(dropped[10] && dropped[14] && !dropped[9] && !dropped[15]);
+    }
+
+    #[test]
+    fn a_noise_burst_adds_noise_in_its_window_only() {
+        let mut clean = with_faults(|_| {});
+        let mut noisy = with_faults(|p| {
+            p.faults.noise_burst_start_s = 0.005;
+            p.faults.noise_burst_duration_s = 0.005;
+            p.faults.noise_burst_rad_s = 0.01;
+        });
+        let (a, b) = (run_for(&mut clean, 15, [0.0; 3]), run_for(&mut noisy, 15, [0.0; 3]));
+        for k in 0..15 {
+            let same = a[k].measurement.gyro_rad_s == b[k].measurement.gyro_rad_s;
+            assert_eq!(same, !(5..10).contains(&k), "sample {k}");
+        }
+    }
+
+    #[test]
+    fn a_stuck_gyro_axis_repeats_its_value() {
+        let mut rt = with_faults(|p| {
+            p.faults.stuck_gyro_axis = Some(1);
+            p.faults.stuck_gyro_start_s = 0.002;
+        });
+        let s = run_for(&mut rt, 50, [0.0, 0.0, 0.3]);
+        let v = s[2].measurement.gyro_rad_s[1];
+        assert!(s[2..].iter().all(|x| x.measurement.gyro_rad_s[1] == v));
+        assert!(s[49].truth.payload_rate_rad_s[1] != v, "the truth moves on");
+    }
+
+    #[test]
+    fn a_dead_motor_produces_no_torque() {
+        let mut dead = with_faults(|p| {
+            p.faults.dead_motor = Some(2);
+            p.faults.dead_motor_start_s = 0.0;
+        });
+        let mut zero = with_faults(|_| {});
+        let a = run_for(&mut dead, 20, [0.0, 0.0, 0.5]);
+        let b = run_for(&mut zero, 20, [0.0; 3]);
+        assert_eq!(a[19].truth, b[19].truth);
+    }
+
+    #[test]
+    fn a_base_step_changes_the_base_rate_at_its_time() {
+        let mut rt = with_faults(|p| {
+            p.scenario.base_step_time_s = 0.005;
+            p.scenario.base_step_rad_s = [0.0, 0.0, 0.2];
+        });
+        let mut reference = with_faults(|_| {});
+        let (a, b) = (run_for(&mut rt, 10, [0.0; 3]), run_for(&mut reference, 10, [0.0; 3]));
+        assert_eq!(a[4].truth.base_rate_rad_s, b[4].truth.base_rate_rad_s);
+        assert!((a[6].truth.base_rate_rad_s[2] - b[6].truth.base_rate_rad_s[2] - 0.2).abs() < 1e-12);
+    }
+
+    #[test]
+    fn faults_are_validated_by_name() {
+        let mut p = SimNodeParams::default();
+        assert!(
+            p.set_one("faults.dead_motor", &ParamValue::String("yaw".into()))
+                .unwrap_err()
+                .to_string()
+                .contains("faults.dead_motor")
+        );
+        p.faults.noise_burst_rad_s = -1.0;
+        assert!(p.validate().unwrap_err().to_string().contains("faults.noise_burst_rad_s"));
     }
 }

@@ -401,3 +401,13 @@ def vector_maker(v=(0.0, 0.0, 0.0)):
     def make(m, t):
         m.vector.x, m.vector.y, m.vector.z = (float(a) for a in v)
     return make
+
+
+class KnownIssue(AssertionError):
+    """The failing expectation of an xfail test (xfail(raises=KnownIssue)): any other
+    failure of such a test (a timeout, an error) is reported as a real failure."""
+
+
+def expect(cond: bool, msg: str):
+    if not cond:
+        raise KnownIssue(msg)

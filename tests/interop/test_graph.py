@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from interop_support import PARAM_SERVICES, wait_graph
+from interop_support import PARAM_SERVICES, KnownIssue, expect, wait_graph
 
 GRAPH_TIMEOUT = 10.0
 
@@ -127,11 +127,12 @@ def test_topic_remap_moves_effort(launch, peer):
     assert [i.node_name for i in info_sub] == ['gimbal_sim'], info_sub
 
 
-@pytest.mark.xfail(strict=True, reason=(
+@pytest.mark.xfail(strict=True, raises=KnownIssue, reason=(
     'ros2-client 0.12.1 limit: the Spinner always creates its own /clock reader with DDS type '
     'builtin_interfaces::msg::dds_::Time_ (node.rs Spinner::spin), so the graph lists /clock with two '
     'types and `ros2 topic echo /clock` / `ros2 topic info` report a type conflict'))
 def test_clock_has_a_single_type(launch, peer):
     launch('gimbal_controller')
     wait_for_graph(peer, {('gimbal_controller', '/')}, {'/clock': 'rosgraph_msgs/msg/Clock'}, {})
-    assert peer.topics()['/clock'] == ['rosgraph_msgs/msg/Clock']
+    types = peer.topics()['/clock']
+    expect(types == ['rosgraph_msgs/msg/Clock'], f'/clock types {types}')

@@ -7,7 +7,7 @@ from rcl_interfaces.msg import ParameterEvent, ParameterType
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 
-from interop_support import JOINTS, reliable, wait_for
+from interop_support import JOINTS, KnownIssue, expect, reliable, wait_for
 
 NODE = '/gimbal_controller'
 T = 5.0
@@ -134,12 +134,13 @@ def test_read_only_rate_hz_is_refused(peer, client):
     assert get(peer, client, 'rate_hz')['rate_hz'] == (D, 1000.0)
 
 
-@pytest.mark.xfail(strict=True, reason=(
+@pytest.mark.xfail(strict=True, raises=KnownIssue, reason=(
     'ros2-client 0.12.1 limit: describe_parameters answers read_only=false and the description '
     '"(description missing, not implemented)" for every parameter (parameters.rs); our read-only '
     'parameters are refused on set but not described as read-only'))
 def test_describe_reports_read_only_and_description(peer, client):
     desc = peer.result(client.describe_parameters(['rate_hz', 'imu_timeout_s']), T, 'describe_parameters')
     rate, timeout = desc.descriptors
-    assert rate.read_only and not timeout.read_only, desc
-    assert 'not implemented' not in timeout.description, timeout.description
+    expect(rate.read_only and not timeout.read_only,
+           f'read_only: rate_hz {rate.read_only}, imu_timeout_s {timeout.read_only}')
+    expect('not implemented' not in timeout.description, f'description {timeout.description!r}')

@@ -11,7 +11,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 
-from interop_support import best_effort, imu_maker, reliable, stamp_ns, wait_for
+from interop_support import KnownIssue, best_effort, expect, imu_maker, reliable, stamp_ns, wait_for
 
 SIM_START_NS = 1000 * 1_000_000_000
 TICK_S = 0.005  # 200 Hz of simulated time, advancing as fast as wall time
@@ -85,7 +85,7 @@ def test_controller_follows_sim_clock(launch, peer):
     peer.check_errors()
 
 
-@pytest.mark.xfail(strict=True, reason=(
+@pytest.mark.xfail(strict=True, raises=KnownIssue, reason=(
     'BUG (src/ros/controller_node.rs control_loop, sim-time branch): sim_next starts at the sim time of '
     'the first check (0 before any /clock) and only advances by one period per step, and only a '
     'backward jump resynchronizes it. When /clock starts at 1000 s (or jumps forward), the controller '
@@ -108,6 +108,35 @@ def test_sim_time_steps_once_per_period_of_sim_time(launch, peer):
     wait_for(lambda: len(sim_stamped()) >= 3, 6.0, 'three sim-time diagnostics with a step count')
     (s0, n0), (s1, n1) = sim_stamped()[0], sim_stamped()[-1]
     steps_per_sim_s = (n1 - n0) / ((s1 - s0) / 1e9)
-    assert 700 <= steps_per_sim_s <= 1300, (
+    expect(700 <= steps_per_sim_s <= 1300, (
         f'{steps_per_sim_s:.0f} control steps per simulated second (rate_hz = 1000); /clock started at '
-        f'{SIM_START_NS / 1e9:.0f} s')
+        f'{SIM_START_NS / 1e9:.0f} s'))
+
+
+@pytest.mark.xfail(strict=True, raises=KnownIssue, reason=(
+    'BUG (src/ros/controller_node.rs control_loop): the Ticker period is chosen once at start (100 µs '
+    'polling when use_sim_time is true); after `use_sim_time` is set to false at run time the wall-clock '
+    'branch steps on every 100 µs tick, ~9000-10000 steps per second instead of rate_hz = 1000'))
+def test_use_sim_time_switched_off_at_run_time_steps_at_rate_hz(launch, peer):
+    from rclpy.parameter import Parameter
+    from rclpy.parameter_client import AsyncParameterClient
+    launch('gimbal_controller', '-p', 'use_sim_time:=true')
+    diags = peer.record(DiagnosticArray, '/diagnostics', reliable(10))
+    pc = AsyncParameterClient(peer.node, '/gimbal_controller')
+    assert pc.wait_for_services(timeout_sec=10.0)
+    r = peer.result(pc.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, False)]), 5.0, 'set')
+    assert r.results[0].successful, r
+    t_set = time.monotonic()
+
+    def wall_stamped():
+        out = []
+        for t, m in diags.snapshot():
+            kv = {k.key: k.value for k in m.status[0].values} if m.status else {}
+            if t > t_set + 0.6 and stamp_ns(m.header.stamp) > 1e18 and 'steps' in kv:
+                out.append((stamp_ns(m.header.stamp), int(kv['steps'])))
+        return out
+
+    wait_for(lambda: len(wall_stamped()) >= 3, 6.0, 'three wall-time diagnostics after use_sim_time := false')
+    (s0, n0), (s1, n1) = wall_stamped()[0], wall_stamped()[-1]
+    steps_per_s = (n1 - n0) / ((s1 - s0) / 1e9)
+    expect(700 <= steps_per_s <= 1300, f'{steps_per_s:.0f} control steps per second after use_sim_time := false')
