@@ -7,8 +7,14 @@ use std::time::Instant;
 use clap::{Parser, ValueEnum};
 use gimbal_fsmc::control::{AdaptationLaw, ControllerConfig, ControllerKind};
 use gimbal_fsmc::experiment::config::ExperimentConfig;
-use gimbal_fsmc::experiment::{Axis, RunResult, csv, plots, report, run_inprocess};
+use gimbal_fsmc::experiment::protocol::{StepView, run_inprocess_observed};
+use gimbal_fsmc::experiment::{Axis, RunResult, csv, plots, report};
+use gimbal_fsmc::ros::convert::{self, LoopTiming};
 use gimbal_fsmc::ros::experiment_client::{RosTargets, run_ros};
+use gimbal_fsmc::ros::msgs::{Clock, Time};
+use gimbal_fsmc::ros::record::{RecordError, Recorder};
+use gimbal_fsmc::runtime::controller::StepOutput;
+use gimbal_fsmc::runtime::s_to_ns;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 enum Transport {
@@ -69,6 +75,10 @@ struct Cli {
     /// Write SVG plots (Figures 7-9) into this directory.
     #[arg(long)]
     plots: Option<PathBuf>,
+    /// Record every topic the two nodes would publish (in-process runs) into
+    /// this MCAP file (ros2msg schemas, CDR), as `ros2 bag record -s mcap`.
+    #[arg(long)]
+    record: Option<PathBuf>,
     /// Write the time series as CSV into this directory.
     #[arg(long)]
     csv: Option<PathBuf>,
@@ -134,7 +144,13 @@ fn run(cli: &Cli) -> Result<(), String> {
     let mut runs = Vec::new();
     match cli.transport {
         Transport::Inprocess => {
-            for config in &configs {
+            let mut recorder = match &cli.record {
+                Some(p) => Some(Recorder::create(p).map_err(|e| e.to_string())?),
+                None => None,
+            };
+            let mut record_error: Option<String> = None;
+            let n_axes = cfg.protocol.axes.len();
+            for (run_index, config) in configs.iter().enumerate() {
                 let kind = config.kind;
                 let mut last = Instant::now();
                 let mut progress = |axis: Axis, t: f64| {
@@ -143,11 +159,47 @@ fn run(cli: &Cli) -> Result<(), String> {
                         last = Instant::now();
                     }
                 };
-                runs.push(run_inprocess(&cfg.protocol, &cfg.plant, config, &mut progress).map_err(|e| e.to_string())?);
+                let duration = cfg.protocol.duration_s;
+                let joints = cfg.protocol.controller_params(config).joints.to_vec();
+                let mut step = 0u64;
+                let mut observer = |v: StepView<'_>| {
+                    let Some(rec) = recorder.as_mut() else { return };
+                    if record_error.is_some() {
+                        return;
+                    }
+                    let axis_index = cfg.protocol.axes.iter().position(|a| *a == v.axis).unwrap_or(0);
+                    // Runs and experiments laid end to end in time.
+                    let offset = s_to_ns((run_index * n_axes + axis_index) as f64 * duration);
+                    if let Err(e) = record_step(rec, &v, offset, &joints, step) {
+                        record_error = Some(e.to_string());
+                    }
+                    step += 1;
+                };
+                runs.push(
+                    run_inprocess_observed(&cfg.protocol, &cfg.plant, config, &mut progress, &mut observer)
+                        .map_err(|e| e.to_string())?,
+                );
                 eprintln!("{kind}: done ({:.2} s wall so far)", started.elapsed().as_secs_f64());
+            }
+            if let Some(e) = record_error {
+                return Err(format!("--record: {e}"));
+            }
+            if let (Some(rec), Some(path)) = (recorder, &cli.record) {
+                let summary = rec.finish().map_err(|e| e.to_string())?;
+                eprintln!(
+                    "recorded {} messages on {} topics to {}",
+                    summary.total,
+                    summary.messages.len(),
+                    path.display()
+                );
             }
         }
         Transport::Ros => {
+            if cli.record.is_some() {
+                return Err(
+                    "--record: recording is available for --transport inprocess (ros2 bag records a ROS run)".into()
+                );
+            }
             let targets = RosTargets {
                 sim: cli.sim_node.clone(),
                 controller: cli.controller_node.clone(),
@@ -159,6 +211,37 @@ fn run(cli: &Cli) -> Result<(), String> {
         }
     }
     print_and_write(cli, &runs, started.elapsed().as_secs_f64())
+}
+
+fn record_step(
+    rec: &mut Recorder,
+    v: &StepView<'_>,
+    offset_ns: i64,
+    joints: &[String],
+    step: u64,
+) -> Result<(), RecordError> {
+    let stamp = offset_ns + v.sample.stamp_ns;
+    let sensors = convert::sensor_messages(v.sim, v.sample, stamp, v.applied_nm);
+    let truth = convert::truth_messages(v.sim, v.sample, stamp);
+    rec.write("/clock", stamp, stamp, &Clock { clock: Time::from_nanos(stamp) })?;
+    if let Some(sp) = &sensors.setpoint {
+        rec.write("/setpoint/rate", stamp, stamp, sp)?;
+    }
+    rec.write("/joint_states", stamp, stamp, &sensors.joint_states)?;
+    rec.write("/imu", stamp, stamp, &sensors.imu)?;
+    rec.write("/gimbal_sim/truth/payload_rate", stamp, stamp, &truth.payload_rate)?;
+    rec.write("/gimbal_sim/truth/base_rate", stamp, stamp, &truth.base_rate)?;
+    let out = StepOutput { stamp_ns: stamp, ..*v.output };
+    let m = convert::controller_messages(&out, v.kind, true, joints, LoopTiming::default(), 0);
+    rec.write("/effort", stamp, stamp, &m.effort)?;
+    rec.write("/effort_commands", stamp, stamp, &m.effort_commands)?;
+    rec.write("/gimbal_controller/state", stamp, stamp, &m.state)?;
+    // As the node: debug topics at debug_rate_hz (50 Hz of 1 kHz).
+    if step.is_multiple_of(20) {
+        rec.write("/gimbal_controller/sliding_surface", stamp, stamp, &m.sliding_surface)?;
+        rec.write("/gimbal_controller/sigma", stamp, stamp, &m.sigma)?;
+    }
+    Ok(())
 }
 
 fn print_and_write(cli: &Cli, runs: &[RunResult], wall_s: f64) -> Result<(), String> {

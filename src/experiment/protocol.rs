@@ -7,7 +7,8 @@ use super::metrics::{Accumulator, ExperimentResult, RunResult};
 use crate::control::{AnyController, ControllerConfig, StepReport};
 use crate::model::{PlantError, PlantParams, SensorParams};
 use crate::params::{ParamError, Parameters};
-use crate::runtime::controller::{ControllerNodeParams, InputError, Trigger};
+use crate::runtime::controller::{ControllerNodeParams, InputError, StepOutput, Trigger};
+use crate::runtime::sim::SimSample;
 use crate::runtime::sim::{Scenario, SimMode, SimNodeParams};
 use crate::runtime::{ControllerRuntime, SimRuntime};
 
@@ -239,10 +240,41 @@ pub fn run_inprocess(
     config: &ControllerConfig,
     progress: &mut dyn FnMut(Axis, f64),
 ) -> Result<RunResult, ProtocolError> {
+    run_inprocess_observed(protocol, plant_params, config, progress, &mut |_| {})
+}
+
+/// One step of an in-process run, as the two nodes would see it.
+#[derive(Debug, Clone, Copy)]
+pub struct StepView<'a> {
+    /// The experiment.
+    pub axis: Axis,
+    /// The simulator's parameters.
+    pub sim: &'a SimNodeParams,
+    /// The sample the simulator published.
+    pub sample: &'a SimSample,
+    /// The torque applied over the period before the sample.
+    pub applied_nm: [f64; 3],
+    /// The controller's answer.
+    pub output: &'a StepOutput,
+    /// The controller kind.
+    pub kind: crate::control::ControllerKind,
+}
+
+/// [`run_inprocess`], calling `observer` after every step (to record a run).
+///
+/// # Errors
+/// [`ProtocolError`] for invalid settings or a diverging simulation.
+pub fn run_inprocess_observed(
+    protocol: &Protocol,
+    plant_params: &PlantParams,
+    config: &ControllerConfig,
+    progress: &mut dyn FnMut(Axis, f64),
+    observer: &mut dyn FnMut(StepView<'_>),
+) -> Result<RunResult, ProtocolError> {
     protocol.validate()?;
     let mut experiments = Vec::with_capacity(protocol.axes.len());
     for &axis in &protocol.axes {
-        experiments.push(run_experiment(protocol, plant_params, config, axis, progress)?);
+        experiments.push(run_experiment(protocol, plant_params, config, axis, progress, observer)?);
     }
     Ok(RunResult {
         controller: config.kind,
@@ -279,8 +311,11 @@ fn run_experiment(
     config: &ControllerConfig,
     axis: Axis,
     progress: &mut dyn FnMut(Axis, f64),
+    observer: &mut dyn FnMut(StepView<'_>),
 ) -> Result<ExperimentResult, ProtocolError> {
-    let mut sim = SimRuntime::new(protocol.sim_params(plant, axis))?;
+    let sim_params = protocol.sim_params(plant, axis);
+    let mut sim = SimRuntime::new(sim_params.clone())?;
+    let mut applied = [0.0; 3];
     let cparams = protocol.controller_params(config);
     let joints = cparams.joints.clone();
     let mut ctl = ControllerRuntime::new(cparams)?;
@@ -308,10 +343,13 @@ fn run_experiment(
             message: "the controller did not step on a complete sample".into(),
         })?;
         acc.push(t, cmd, s.truth.payload_rate_rad_s, out.effort_nm, out.report.saturated.iter().any(|&x| x));
+        observer(StepView { axis, sim: &sim_params, sample: &s, applied_nm: applied, output: &out, kind: config.kind });
+        let lim = &plant.torque_limit_nm;
+        applied = std::array::from_fn(|i| out.effort_nm[i].clamp(-lim[i], lim[i]));
         sim.advance(out.effort_nm).map_err(|source| ProtocolError::Plant { axis, source })?;
         last = out.report;
         k += 1;
-        if k % 1000 == 0 {
+        if k.is_multiple_of(1000) {
             progress(axis, sim.sample().truth.t_s);
         }
     }

@@ -273,10 +273,11 @@ impl log::Log for Forwarder {
             self.inner.log(record);
         }
         // Only our own records: forwarding the middleware's would feed back.
-        if let Some(tx) = &self.tx {
-            if record.level() <= log::Level::Info && record.target().starts_with("gimbal_fsmc") {
-                let _ = tx.try_send((record.level(), record.args().to_string()));
-            }
+        if let Some(tx) = &self.tx
+            && record.level() <= log::Level::Info
+            && record.target().starts_with("gimbal_fsmc")
+        {
+            let _ = tx.try_send((record.level(), record.args().to_string()));
         }
     }
 
@@ -430,10 +431,10 @@ impl<T: Parameters + Send + 'static> LiveParams<T> {
                 Err(p) => *p.into_inner() = next.clone(),
             }
             on_change(next);
-            if let (Some(c), Some(given)) = (canonical, from_ros(value)) {
-                if c != given {
-                    normalize(name.to_owned(), c);
-                }
+            if let (Some(c), Some(given)) = (canonical, from_ros(value))
+                && c != given
+            {
+                normalize(name.to_owned(), c);
             }
             Ok(())
         };

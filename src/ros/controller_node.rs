@@ -19,13 +19,12 @@ use futures::{StreamExt, pin_mut};
 use ros2_client::{Publisher, ServiceMapping};
 
 use super::common::{LiveParams, NodeClock, NodeError, Startup, mw, qos, service_qos, to_ros, wall_ns};
+use super::convert::{self, LoopTiming};
 use super::msgs::{
     Clock, ControllerState, DiagnosticArray, DiagnosticStatus, Float64MultiArray, Header, Imu, JointState, KeyValue,
-    RosMessage, RosService, SetBool, SetBoolResponse, Time, Trigger as TriggerSrv, TriggerResponse, Vector3,
-    Vector3Stamped,
+    RosMessage, RosService, SetBool, SetBoolResponse, Time, Trigger as TriggerSrv, TriggerResponse, Vector3Stamped,
 };
-use crate::control::{ControllerKind, axes};
-use crate::experiment::protocol::flatten;
+use crate::control::ControllerKind;
 use crate::params::{self, ParamValue, Parameters};
 use crate::rt::{self, Ticker};
 use crate::runtime::controller::{Counters, Status, StepOutput, Trigger, match_joint_state};
@@ -690,17 +689,11 @@ fn publish_loop(
             o
         };
         last = Some(o);
-        let r = &o.out.report;
-        let effort = JointState {
-            header: header(o.out.stamp_ns),
-            name: joints.to_vec(),
-            position: Vec::new(),
-            velocity: Vec::new(),
-            effort: o.out.effort_nm.to_vec(),
-        };
-        failures += u64::from(pubs.effort.publish(effort).is_err());
-        failures +=
-            u64::from(pubs.effort_commands.publish(Float64MultiArray::from_vec(o.out.effort_nm.to_vec())).is_err());
+        let timing =
+            LoopTiming { period_s: o.period_s, p50_s: p50, p99_s: p99, max_s: stats.max_s, misses: stats.misses };
+        let m = convert::controller_messages(&o.out, o.kind, o.enabled, joints, timing, o.counters.rejected());
+        failures += u64::from(pubs.effort.publish(m.effort).is_err());
+        failures += u64::from(pubs.effort_commands.publish(m.effort_commands).is_err());
         if o.resend {
             continue;
         }
@@ -721,33 +714,8 @@ fn publish_loop(
                 };
             }
         }
-        let state = ControllerState {
-            header: header(o.out.stamp_ns),
-            controller: o.kind.as_str().into(),
-            enabled: o.enabled,
-            joint_names: joints.to_vec(),
-            e: r.e,
-            e_dot: r.e_dot,
-            s: r.s,
-            sigma: r.sigma,
-            f: flatten(&r.f),
-            u_f: r.u_f,
-            u_o: r.u_o,
-            u_c: r.u_c,
-            pi_integral: r.pi_integral,
-            effort_unsaturated: r.effort_unsaturated_nm,
-            effort: o.out.effort_nm,
-            saturated: r.saturated,
-            adaptation_frozen: r.adaptation_frozen,
-            loop_period_s: o.period_s,
-            loop_period_p50_s: p50,
-            loop_period_p99_s: p99,
-            loop_period_max_s: stats.max_s,
-            deadline_misses: stats.misses,
-            rejected_inputs: o.counters.rejected(),
-        };
-        failures += u64::from(pubs.state.publish(state).is_err());
-        if n == 1 || n % 60_000 == 0 {
+        failures += u64::from(pubs.state.publish(m.state).is_err());
+        if n == 1 || n.is_multiple_of(60_000) {
             let (a, b) = stats.percentiles();
             log::info!(
                 "loop period over {} steps: p50 {:.1} µs, p99 {:.1} µs, max {:.1} µs, {} deadline misses",
@@ -758,15 +726,9 @@ fn publish_loop(
                 stats.misses
             );
         }
-        if n % decimate == 0 {
-            let v = |a: [f64; 3]| {
-                let p = axes::joint_to_payload(a);
-                Vector3 { x: p[0], y: p[1], z: p[2] }
-            };
-            let s = Vector3Stamped { header: header(o.out.stamp_ns), vector: v(r.s) };
-            failures += u64::from(pubs.sliding_surface.publish(s).is_err());
-            let s = Vector3Stamped { header: header(o.out.stamp_ns), vector: v(r.sigma) };
-            failures += u64::from(pubs.sigma.publish(s).is_err());
+        if n.is_multiple_of(decimate) {
+            failures += u64::from(pubs.sliding_surface.publish(m.sliding_surface).is_err());
+            failures += u64::from(pubs.sigma.publish(m.sigma).is_err());
         }
     }
     log_final(&stats);

@@ -181,10 +181,10 @@ pub fn run_ros(
             let s = effort_sub.async_stream();
             pin_mut!(s);
             while let Some(Ok((m, _))) = s.next().await {
-                if m.effort.len() == 3 {
-                    if let Ok(mut g) = c.lock() {
-                        g.effort.insert(m.header.stamp.to_nanos(), [m.effort[0], m.effort[1], m.effort[2]]);
-                    }
+                if m.effort.len() == 3
+                    && let Ok(mut g) = c.lock()
+                {
+                    g.effort.insert(m.header.stamp.to_nanos(), [m.effort[0], m.effort[1], m.effort[2]]);
                 }
             }
         }));

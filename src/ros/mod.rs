@@ -3,6 +3,8 @@
 pub mod args;
 pub mod common;
 pub mod controller_node;
+pub mod convert;
 pub mod experiment_client;
 pub mod msgs;
+pub mod record;
 pub mod sim_node;

@@ -20,9 +20,9 @@ use ros2_client::{Publisher, ServiceMapping};
 use tokio::sync::oneshot;
 
 use super::common::{LiveParams, NodeError, Startup, mw, qos, service_qos, to_ros, wall_ns};
+use super::convert;
 use super::msgs::{
-    Clock, Header, Imu, JointState, Quaternion, RosMessage, RosService, Time, Trigger as TriggerSrv, TriggerResponse,
-    Vector3, Vector3Stamped,
+    Clock, Imu, JointState, RosMessage, RosService, Time, Trigger as TriggerSrv, TriggerResponse, Vector3Stamped,
 };
 use crate::params::{ParamValue, Parameters};
 use crate::rt::{self, Ticker};
@@ -60,10 +60,10 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
     let log_rx = st.init_logging();
     let mut overrides = st.overrides()?;
     // The simulator owns time; it never follows another /clock.
-    if let Some(v) = overrides.remove("use_sim_time") {
-        if v != ParamValue::Bool(false) {
-            log::warn!("use_sim_time is ignored by gimbal_sim: it is the clock");
-        }
+    if let Some(v) = overrides.remove("use_sim_time")
+        && v != ParamValue::Bool(false)
+    {
+        log::warn!("use_sim_time is ignored by gimbal_sim: it is the clock");
     }
     let params = SimNodeParams::default().with(&overrides)?;
     let runtime = SimRuntime::new(params.clone())?;
@@ -286,63 +286,21 @@ fn match_effort(joints: &[String; 3], names: &[String], effort: &[f64]) -> Resul
     Ok(out)
 }
 
-fn header(stamp_ns: i64, frame: &str) -> Header {
-    Header { stamp: Time::from_nanos(stamp_ns), frame_id: frame.into() }
-}
-
-fn vec3(v: [f64; 3]) -> Vector3 {
-    Vector3 { x: v[0], y: v[1], z: v[2] }
-}
-
 /// Publishes the sensor topics (and the setpoint) of `s` stamped `stamp_ns`.
 fn publish_sensors(p: &SimPublishers, params: &SimNodeParams, s: &SimSample, stamp_ns: i64, applied: [f64; 3]) {
-    let joints = params.joints.to_vec();
-    let noise_var = params.gyro_noise_rad_s * params.gyro_noise_rad_s;
-    if params.publish_setpoints {
-        if let Some(c) = s.command_rad_s {
-            let _ = p.setpoint.publish(Vector3Stamped { header: header(stamp_ns, "payload"), vector: vec3(c) });
-        }
+    let m = convert::sensor_messages(params, s, stamp_ns, applied);
+    if let Some(sp) = m.setpoint {
+        let _ = p.setpoint.publish(sp);
     }
-    let m = &s.measurement;
-    let _ = p.joint_states.publish(JointState {
-        header: header(stamp_ns, ""),
-        name: joints,
-        position: m.joint_position_rad.to_vec(),
-        velocity: m.joint_velocity_rad_s.to_vec(),
-        effort: applied.to_vec(),
-    });
-    let mut cov = [0.0; 9];
-    cov[0] = noise_var;
-    cov[4] = noise_var;
-    cov[8] = noise_var;
-    let mut no_estimate = [0.0; 9];
-    // REP-145: covariance[0] = -1 marks a field with no estimate.
-    no_estimate[0] = -1.0;
-    let _ = p.imu.publish(Imu {
-        header: header(stamp_ns, "payload"),
-        orientation: Quaternion::default(),
-        orientation_covariance: no_estimate,
-        angular_velocity: vec3(m.gyro_rad_s),
-        angular_velocity_covariance: cov,
-        linear_acceleration: Vector3 { x: 0.0, y: 0.0, z: 0.0 },
-        linear_acceleration_covariance: no_estimate,
-    });
+    let _ = p.joint_states.publish(m.joint_states);
+    let _ = p.imu.publish(m.imu);
 }
 
 fn publish_truth(p: &SimPublishers, params: &SimNodeParams, s: &SimSample, stamp_ns: i64) {
-    let _ = p
-        .truth_payload
-        .publish(Vector3Stamped { header: header(stamp_ns, "payload"), vector: vec3(s.truth.payload_rate_rad_s) });
-    let _ = p
-        .truth_base
-        .publish(Vector3Stamped { header: header(stamp_ns, "base"), vector: vec3(s.truth.base_rate_rad_s) });
-    let _ = p.truth_joints.publish(JointState {
-        header: header(stamp_ns, ""),
-        name: params.joints.to_vec(),
-        position: s.truth.joint_position_rad.to_vec(),
-        velocity: s.truth.joint_velocity_rad_s.to_vec(),
-        effort: Vec::new(),
-    });
+    let m = convert::truth_messages(params, s, stamp_ns);
+    let _ = p.truth_payload.publish(m.payload_rate);
+    let _ = p.truth_base.publish(m.base_rate);
+    let _ = p.truth_joints.publish(m.joint_states);
 }
 
 fn lockstep_loop(
@@ -540,10 +498,10 @@ fn realtime_loop(
             log::error!("simulation stopped: {e}");
             return;
         }
-        if rt.done() {
-            if let Some(tx) = reply.take() {
-                let _ = tx.send(Ok(format!("ran {} samples in real time", s.index)));
-            }
+        if rt.done()
+            && let Some(tx) = reply.take()
+        {
+            let _ = tx.send(Ok(format!("ran {} samples in real time", s.index)));
         }
     }
 }

@@ -951,12 +951,12 @@ impl ControllerRuntime {
 
     fn freshness(&self, now_ns: i64) -> Status {
         let imu_timeout = s_to_ns(self.params.imu_timeout_s);
-        if !self.imu.is_some_and(|s| now_ns - s.received_ns <= imu_timeout) {
+        if self.imu.is_none_or(|s| now_ns - s.received_ns > imu_timeout) {
             return Status::Stale;
         }
         if self.params.joint_state_timeout_s > 0.0 {
             let t = s_to_ns(self.params.joint_state_timeout_s);
-            if !self.joints.is_some_and(|j| now_ns - j.received_ns <= t) {
+            if self.joints.is_none_or(|j| now_ns - j.received_ns > t) {
                 return Status::StaleJointStates;
             }
         }
@@ -982,10 +982,10 @@ impl ControllerRuntime {
         if self.last_sample_ns.is_some_and(|t| imu.stamp_ns <= t) {
             return None;
         }
-        if self.params.setpoint_sync && !self.newest_setpoint_ns.is_some_and(|t| t >= imu.stamp_ns) {
+        if self.params.setpoint_sync && self.newest_setpoint_ns.is_none_or(|t| t < imu.stamp_ns) {
             return None;
         }
-        if self.params.joint_state_sync && !self.joints.is_some_and(|j| j.stamp_ns == imu.stamp_ns) {
+        if self.params.joint_state_sync && self.joints.is_none_or(|j| j.stamp_ns != imu.stamp_ns) {
             return None;
         }
         self.apply_setpoints_up_to(imu.stamp_ns);

@@ -632,11 +632,11 @@ impl SimRuntime {
                 measurement.gyro_rad_s[i] += extra.gyro_rad_s[i];
             }
         }
-        if let Some(axis) = f.stuck_gyro_axis {
-            if active_from(t, f.stuck_gyro_start_s) {
-                let v = *self.stuck_value.get_or_insert(measurement.gyro_rad_s[axis]);
-                measurement.gyro_rad_s[axis] = v;
-            }
+        if let Some(axis) = f.stuck_gyro_axis
+            && active_from(t, f.stuck_gyro_start_s)
+        {
+            let v = *self.stuck_value.get_or_insert(measurement.gyro_rad_s[axis]);
+            measurement.gyro_rad_s[axis] = v;
         }
         self.current = SimSample {
             index: self.sim.step_index(),
@@ -668,10 +668,10 @@ impl SimRuntime {
     /// A non-finite effort or a diverging state; nothing changes then.
     pub fn advance(&mut self, effort_nm: [f64; 3]) -> Result<(), crate::model::PlantError> {
         let mut effort_nm = effort_nm;
-        if let Some(j) = self.params.faults.dead_motor {
-            if active_from(self.current.truth.t_s, self.params.faults.dead_motor_start_s) {
-                effort_nm[j] = 0.0;
-            }
+        if let Some(j) = self.params.faults.dead_motor
+            && active_from(self.current.truth.t_s, self.params.faults.dead_motor_start_s)
+        {
+            effort_nm[j] = 0.0;
         }
         let effort_nm = if self.delay_steps == 0 {
             effort_nm

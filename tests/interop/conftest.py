@@ -46,8 +46,8 @@ def launch(request, domain_id):
     procs: list[NodeProcess] = []
     request.node._interop_procs = procs
 
-    def start(binary: str, *ros_args: str, env=None, raw_args=None, program=None) -> NodeProcess:
-        p = NodeProcess(binary, list(ros_args), domain_id, env, raw_args, program)
+    def start(binary: str, *ros_args: str, env=None, raw_args=None, program=None, realtime=False) -> NodeProcess:
+        p = NodeProcess(binary, list(ros_args), domain_id, env, raw_args, program, realtime)
         procs.append(p)
         return p
 

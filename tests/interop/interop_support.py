@@ -89,12 +89,35 @@ def _die_with_parent():
     ctypes.CDLL('libc.so.6', use_errno=True).prctl(1, signal.SIGTERM)
 
 
+RT_PRIORITY = int(os.environ.get('INTEROP_RT_PRIORITY', '10'))
+
+
+def _realtime_child():
+    """preexec for real-time loops: SCHED_RR (as a control loop is deployed), else nice -10, else as is.
+
+    Keeps unrelated load on the machine (builds) from adding scheduling
+    latency to the loop under test. The kernel's RT throttling
+    (sched_rt_runtime_us) still leaves CPU to everything else.
+    """
+    _die_with_parent()
+    if RT_PRIORITY > 0:
+        try:
+            os.sched_setscheduler(0, os.SCHED_RR, os.sched_param(RT_PRIORITY))
+            return
+        except (OSError, AttributeError):
+            pass
+    try:
+        os.nice(-10)
+    except OSError:
+        pass
+
+
 class NodeProcess:
     """One of our binaries, started with `--ros-args ...`; output to a log file."""
 
     def __init__(self, binary: str, ros_args: list[str], domain_id: int,
                  extra_env: Optional[dict] = None, raw_args: Optional[list[str]] = None,
-                 program: Optional[list[str]] = None):
+                 program: Optional[list[str]] = None, realtime: bool = False):
         self.binary = binary
         if program is None:
             path = BIN / binary
@@ -111,7 +134,8 @@ class NodeProcess:
         self.log = tempfile.NamedTemporaryFile(prefix=f'{binary}-', suffix='.log', delete=False)
         self.started = time.monotonic()
         self.proc = subprocess.Popen(self.args, env=env, stdin=subprocess.DEVNULL, stdout=self.log,
-                                     stderr=subprocess.STDOUT, preexec_fn=_die_with_parent)
+                                     stderr=subprocess.STDOUT,
+                                     preexec_fn=_realtime_child if realtime else _die_with_parent)
         self.returncode: Optional[int] = None
 
     @property

@@ -1,12 +1,14 @@
 """An rclpy relay node: copies serialized messages from one topic to another.
 
-    relay.py ROUTE [ROUTE ...]      ROUTE = pkg/msg/Type:SRC:DST:QOS, QOS = reliable | best_effort
+    relay.py ROUTE [ROUTE ...]      ROUTE = pkg/msg/Type:SRC:DST:QOS[:lat], QOS = reliable | best_effort
 
 Runs in its own process (ROS_DOMAIN_ID from the environment) so the test's
 own recording does not share its interpreter lock, and spins rclpy's
 EventsExecutor (C++) to keep the added latency low. Prints `ready` once every
 route's subscription is created and, on SIGINT/SIGTERM, one line of message
-counts per route.
+counts per route (`SRC COUNT`) and, for routes marked `:lat` (messages with a
+header stamped in wall time), `latency SRC p50 p99 max` in ms: the age of the
+stamp when the message went through.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ import importlib
 import signal
 import sys
 import threading
+import time
 
 import rclpy
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -36,16 +39,22 @@ def main(argv: list[str]) -> int:
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node('interop_relay')
     counts: dict[str, int] = {}
+    ages: dict[str, list] = {}
     keep = []
     for route in argv:
-        type_spec, src, dst, q = route.split(':')
+        type_spec, src, dst, q, *opts = route.split(':')
         t = msg_class(type_spec)
         pub = node.create_publisher(t, dst, qos(q))
         counts[src] = 0
+        lat = ages.setdefault(src, []) if 'lat' in opts else None
 
-        def forward(raw: bytes, pub=pub, src=src):
+        def forward(raw: bytes, pub=pub, src=src, t=t, lat=lat):
             pub.publish(raw)
             counts[src] += 1
+            if lat is not None:
+                from rclpy.serialization import deserialize_message
+                s = deserialize_message(raw, t).header.stamp
+                lat.append(time.time_ns() - (s.sec * 1_000_000_000 + s.nanosec))
         keep.append(node.create_subscription(t, src, forward, qos(q), raw=True))
     try:
         from rclpy.experimental import EventsExecutor
@@ -66,6 +75,11 @@ def main(argv: list[str]) -> int:
         executor.spin_once(timeout_sec=0.1)
     for src, n in counts.items():
         print(f'{src} {n}', flush=True)
+    for src, a in ages.items():
+        a = sorted(a[len(a) // 10:])  # without the start-up transient
+        if a:
+            q = lambda f: a[min(len(a) - 1, int(f * len(a)))] / 1e6  # noqa: E731
+            print(f'latency {src} {q(0.5):.2f} {q(0.99):.2f} {a[-1] / 1e6:.2f}', flush=True)
     executor.shutdown()
     node.destroy_node()
     rclpy.shutdown()

@@ -124,19 +124,24 @@ def test_imu_stops_effort_zero_within_timeout_and_diagnostics_stale(launch, peer
     wait_for(lambda: len(fed_efforts(effort, imu.stamps())) >= 300, 10.0, 'efforts from our IMU samples')
     last_stamp, t_last = imu.stop()
     wait_for(lambda: any(t > t_last + 0.2 for t, _ in effort.snapshot()), 3.0, 'efforts after the IMU stopped')
+    # Every step after the last sample arrived carries its stamp (one effort per
+    # 1 ms timer step, in order): count them up to the first zero effort. This
+    # is measured in the controller's own steps, so the latency of this
+    # (non-real-time) Python receiver does not enter.
+    tail = [m for m in effort.msgs() if stamp_ns(m.header.stamp) == last_stamp]
+    first_zero = next((i for i, m in enumerate(tail) if all(e == 0.0 for e in m.effort)), None)
+    assert first_zero is not None, f'effort never went to zero after the IMU stopped: {list(tail[-1].effort)}'
+    late = [list(m.effort) for m in tail[first_zero:] if any(e != 0.0 for e in m.effort)]
+    assert not late, f'non-zero efforts after the first zero one: {late[:3]}'
     after = [(t, m) for t, m in effort.snapshot() if t > t_last]
-    first_zero = next((i for i, (_, m) in enumerate(after) if all(e == 0.0 for e in m.effort)), None)
-    assert first_zero is not None, f'effort never went to zero after the IMU stopped: {list(after[-1][1].effort)}'
-    t_zero = after[first_zero][0] - t_last
-    nonzero_late = [(round(t - t_last, 4), list(m.effort)) for t, m in after[first_zero:]
-                    if any(e != 0.0 for e in m.effort)]
-    assert not nonzero_late, f'non-zero efforts after the first zero one: {nonzero_late[:3]}'
-    # 10 control periods of slack for scheduling and the two DDS hops.
-    assert t_zero <= IMU_TIMEOUT_S + 10 * CONTROL_PERIOD, (
-        f'effort went to zero {t_zero * 1000:.1f} ms after the last IMU sample '
-        f'(imu_timeout_s = {IMU_TIMEOUT_S} s + 10 periods allowed)')
-    assert t_zero >= IMU_TIMEOUT_S - 5 * CONTROL_PERIOD, (
-        f'effort went to zero only {t_zero * 1000:.1f} ms after the last IMU sample, before imu_timeout_s')
+    t_zero = next(t for t, m in after if all(e == 0.0 for e in m.effort)) - t_last
+    steps = IMU_TIMEOUT_S / CONTROL_PERIOD
+    where = (f'{first_zero} non-zero steps after the last IMU sample (imu_timeout_s = {IMU_TIMEOUT_S} s = '
+             f'{steps:.0f} steps); first zero effort received {t_zero * 1000:.1f} ms after that sample was sent')
+    # Upper bound in controller steps (skipped timer deadlines only lower the
+    # count); lower bound in wall time (receive delays only make it later).
+    assert first_zero <= steps + 5, f'effort not zero within imu_timeout_s + 5 periods: {where}'
+    assert t_zero >= IMU_TIMEOUT_S - 5 * CONTROL_PERIOD, f'effort went to zero before imu_timeout_s: {where}'
     arr = diags.wait_match(lambda a: (s := controller_status(a)) is not None and level_of(s) == STALE, 3.0,
                            'a STALE diagnostics status after the IMU stopped', t0=t_last + 0.05)
     st = controller_status(arr)

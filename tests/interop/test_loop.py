@@ -15,9 +15,9 @@ import sys
 
 from geometry_msgs.msg import Vector3Stamped
 from rclpy.serialization import deserialize_message
-from sensor_msgs.msg import Imu, JointState
+from sensor_msgs.msg import JointState
 
-from interop_support import best_effort, reliable, wait_for
+from interop_support import reliable, wait_for
 
 DEG = math.pi / 180.0
 SETTLE_S = 1.0
@@ -29,7 +29,7 @@ RELAY = pathlib.Path(__file__).resolve().parent / 'relay.py'
 ROUTES = [
     'sensor_msgs/msg/Imu:/sim/imu:/imu:best_effort',
     'sensor_msgs/msg/JointState:/sim/joint_states:/joint_states:best_effort',
-    'sensor_msgs/msg/JointState:/effort:/sim/effort:reliable',
+    'sensor_msgs/msg/JointState:/effort:/sim/effort:reliable:lat',
 ]
 
 
@@ -41,6 +41,12 @@ def relay_counts(proc) -> dict:
         if len(parts) == 2 and parts[0].startswith('/') and parts[1].isdigit():
             out[parts[0]] = int(parts[1])
     return out
+
+
+def relay_latency(proc) -> str:
+    """The relay's 'latency SRC p50 p99 max' lines (ms): IMU stamp -> effort through the relay."""
+    lines = [ln.split() for ln in proc.output().splitlines() if ln.startswith('latency ')]
+    return '; '.join(f'{p[1]} sim->controller->relay p50 {p[2]} p99 {p[3]} max {p[4]} ms' for p in lines) or 'n/a'
 
 
 def payload_rates(truth):
@@ -68,11 +74,11 @@ def max_abs(samples, t0, t1):
 
 def test_payload_stabilized_through_an_rclpy_relay(launch, peer):
     sim = launch('gimbal_sim', '-p', 'mode:=realtime', '-r', 'imu:=/sim/imu', '-r', 'joint_states:=/sim/joint_states',
-                 '-r', 'effort:=/sim/effort')
+                 '-r', 'effort:=/sim/effort', realtime=True)
     truth = peer.record(Vector3Stamped, '/gimbal_sim/truth/payload_rate', reliable(20000), raw=True)
     # The relay is a separate rclpy process (see relay.py): sharing this
     # interpreter with the 1 kHz truth recording adds 5-15 ms of jitter.
-    relay = launch('relay', raw_args=ROUTES, program=[sys.executable, str(RELAY)])
+    relay = launch('relay', raw_args=ROUTES, program=[sys.executable, str(RELAY)], realtime=True)
     # The truth sample current when the first non-zero effort reaches the
     # simulator's topic (both callbacks run in the same spin thread): control
     # starts there (before it, the controller answers with zero efforts).
@@ -91,7 +97,7 @@ def test_payload_stabilized_through_an_rclpy_relay(launch, peer):
     n_base, base_max = max_abs(base, t_first + 0.3, t_first + 1.3)
     assert n_base >= 500, f'only {n_base} truth samples in the baseline second'
 
-    ctl = launch('gimbal_controller')
+    ctl = launch('gimbal_controller', realtime=True)
     wait_for(lambda: control_start.get('truth') is not None, 10.0, 'the first non-zero effort relayed to /sim/effort',
              lambda: f'{ctl.describe()}; {relay.describe()}')
     raw = control_start['truth']
@@ -107,10 +113,11 @@ def test_payload_stabilized_through_an_rclpy_relay(launch, peer):
     counts = relay_counts(relay)
     for src in ('/sim/imu', '/sim/joint_states', '/effort'):
         assert counts.get(src, 0) >= 0.75 * (SETTLE_S + WINDOW_S) * 1000, f'relay counts {counts}: {relay.tail()}'
+    print(f'loop: baseline max {base_max} °/s, controlled max {ctl_max} °/s; relay {relay_latency(relay)}')
     assert all(m < LIMIT_DEG_S for m in ctl_max), (
         f'payload not stabilized: max |ω| (x, y, z) = {[round(m, 3) for m in ctl_max]} °/s over '
         f'[{SETTLE_S}, {SETTLE_S + WINDOW_S}] s after the controller started (limit {LIMIT_DEG_S} °/s); '
-        f'without it {[round(m, 3) for m in base_max]} °/s')
+        f'without it {[round(m, 3) for m in base_max]} °/s; relay latency: {relay_latency(relay)}')
     assert max(base_max) > 3 * LIMIT_DEG_S, (
         f'without the controller the payload is already still ({base_max} °/s): the check proves nothing')
     peer.check_errors()
