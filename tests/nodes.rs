@@ -7,121 +7,14 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
+mod common;
+
 use std::fs;
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
-use std::time::{Duration, Instant};
+use std::path::Path;
+use std::process::Command;
+use std::time::Duration;
 
-fn bin(name: &str) -> PathBuf {
-    let p = match name {
-        "gimbal_controller" => env!("CARGO_BIN_EXE_gimbal_controller"),
-        "gimbal_sim" => env!("CARGO_BIN_EXE_gimbal_sim"),
-        _ => env!("CARGO_BIN_EXE_gimbal_experiment"),
-    };
-    PathBuf::from(p)
-}
-
-fn params_file(name: &str) -> String {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("params").join(name).display().to_string()
-}
-
-fn scratch(test: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("gimbal_nodes_{test}_{}", std::process::id()));
-    fs::create_dir_all(&d).unwrap();
-    d
-}
-
-/// A child process whose stderr goes to a file; killed (SIGINT, then KILL) on drop.
-struct Proc {
-    child: Child,
-    log: PathBuf,
-}
-
-impl Proc {
-    fn start(name: &str, args: &[&str], domain: u16, log: PathBuf) -> Proc {
-        let mut cmd = Command::new(bin(name));
-        cmd.args(args).stdout(Stdio::null()).stderr(fs::File::create(&log).unwrap());
-        env(&mut cmd, domain);
-        Proc { child: cmd.spawn().unwrap(), log }
-    }
-
-    fn log(&self) -> String {
-        fs::read_to_string(&self.log).unwrap_or_default()
-    }
-
-    fn wait_for_log(&self, needle: &str, timeout: Duration) -> String {
-        let t0 = Instant::now();
-        loop {
-            let text = self.log();
-            if text.contains(needle) {
-                return text;
-            }
-            assert!(t0.elapsed() < timeout, "no {needle:?} in {} within {timeout:?}; log:\n{text}", self.log.display());
-            std::thread::sleep(Duration::from_millis(20));
-        }
-    }
-
-    fn interrupt_and_wait(&mut self, timeout: Duration) -> String {
-        let _ = Command::new("kill").args(["-INT", &self.child.id().to_string()]).status();
-        let t0 = Instant::now();
-        while self.child.try_wait().unwrap().is_none() {
-            assert!(
-                t0.elapsed() < timeout,
-                "process did not exit within {timeout:?} after SIGINT; log:\n{}",
-                self.log()
-            );
-            std::thread::sleep(Duration::from_millis(20));
-        }
-        self.log()
-    }
-}
-
-impl Drop for Proc {
-    fn drop(&mut self) {
-        if self.child.try_wait().ok().flatten().is_none() {
-            let _ = Command::new("kill").args(["-INT", &self.child.id().to_string()]).status();
-            let t0 = Instant::now();
-            while self.child.try_wait().ok().flatten().is_none() && t0.elapsed() < Duration::from_secs(3) {
-                std::thread::sleep(Duration::from_millis(20));
-            }
-            let _ = self.child.kill();
-            let _ = self.child.wait();
-        }
-    }
-}
-
-fn env(cmd: &mut Command, domain: u16) {
-    cmd.env("ROS_DOMAIN_ID", domain.to_string()).env("ROS_DISTRO", "kilted").env_remove("RUST_LOG");
-    if std::env::var("NETNS_RUN_INSIDE").as_deref() != Ok("1") {
-        cmd.env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST");
-    }
-}
-
-/// Runs a command to completion under a timeout: (exit code, stdout, stderr).
-fn run(name: &str, args: &[&str], domain: u16, timeout: Duration) -> (Option<i32>, String, String) {
-    let dir = scratch(&format!("run_{domain}"));
-    let (out, err) = (dir.join("stdout"), dir.join("stderr"));
-    let mut cmd = Command::new(bin(name));
-    cmd.args(args).stdout(fs::File::create(&out).unwrap()).stderr(fs::File::create(&err).unwrap());
-    env(&mut cmd, domain);
-    let mut child = cmd.spawn().unwrap();
-    let t0 = Instant::now();
-    let status = loop {
-        if let Some(s) = child.try_wait().unwrap() {
-            break s;
-        }
-        if t0.elapsed() > timeout {
-            let _ = child.kill();
-            let _ = child.wait();
-            panic!(
-                "{name} {args:?} still running after {timeout:?}; stderr:\n{}",
-                fs::read_to_string(&err).unwrap_or_default()
-            );
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    };
-    (status.code(), fs::read_to_string(&out).unwrap_or_default(), fs::read_to_string(&err).unwrap_or_default())
-}
+use common::{Proc, bin, env, params_file, run, scratch};
 
 fn metrics(path: &Path) -> Vec<(String, f64)> {
     let doc: serde_json::Value = serde_json::from_str(&fs::read_to_string(path).unwrap()).unwrap();

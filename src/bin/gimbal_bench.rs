@@ -390,10 +390,8 @@ impl Proc {
     fn wait_for_line(&mut self, needle: &str, timeout: Duration) -> Result<(), String> {
         let until = Instant::now() + timeout;
         loop {
-            if let Some(l) = &self.stdout {
-                if lines_snapshot(l).iter().any(|(_, s)| s.contains(needle)) {
-                    return Ok(());
-                }
+            if self.stdout.as_ref().is_some_and(|l| lines_snapshot(l).iter().any(|(_, s)| s.contains(needle))) {
+                return Ok(());
             }
             self.check_running()?;
             if Instant::now() >= until {
@@ -548,9 +546,7 @@ fn fmt_num(v: f64) -> String {
         return format!("{v}");
     }
     let a = v.abs();
-    if v.fract() == 0.0 && a < 1e9 {
-        format!("{v:.0}")
-    } else if a >= 100.0 {
+    if (v.fract() == 0.0 && a < 1e9) || a >= 100.0 {
         format!("{v:.0}")
     } else if a >= 10.0 {
         format!("{v:.1}")
@@ -1050,48 +1046,71 @@ fn lockstep_phase(s: &Setup, rep: &mut Report) -> Result<(), String> {
     );
     eprintln!("  lockstep: {} steps/s", fmt_num(sps));
 
+    let st_sim = sim.stop(Duration::from_secs(5));
+    let st_ctl = ctl.stop(Duration::from_secs(5));
+    st_sim?;
+    st_ctl?;
+
+    // The full demo as launch_scripts/demo.sh runs it: fresh nodes, then the
+    // experiment (10 s, both controllers); timed from the nodes' start.
     let demo_steps = 2.0 * 3.0 * 10.0 * rate;
-    let overhead = (r.total_s - r.run_s).max(0.0);
+    let overhead = (r.total_s - r.run_s).max(0.0) + 0.3;
     let estimate = overhead + demo_steps / sps;
-    if estimate <= s.cli.demo_budget_s {
-        let cpu = CpuWindow::start(&[sim.pid(), ctl.pid()]);
-        let d = run_experiment(
-            s,
-            "lockstep_experiment_demo",
-            &["--transport", "ros", "--params", params, "--duration", "10", "--controller", "both"],
-            domain,
-            &mut [&mut sim, &mut ctl],
-            Duration::from_secs_f64((4.0 * estimate).max(60.0)),
-        )?;
-        let u = cpu.finish();
-        rep.set(
-            "lockstep_demo_wall_s",
-            d.total_s,
-            format!(
-                "measured: {demo_steps:.0} steps, {} steps/s over the runs ({:.2} s); CPU {}",
-                fmt_num(demo_steps / d.run_s),
-                d.run_s,
-                pcts(&u)
-            ),
-            extra(&[
-                ("measured", json!(true)),
-                ("steps", json!(demo_steps)),
-                ("run_s", json!(d.run_s)),
-                ("steps_per_s", json!(demo_steps / d.run_s)),
-            ]),
-        );
-    } else {
+    if estimate > s.cli.demo_budget_s {
         rep.set(
             "lockstep_demo_wall_s",
             estimate,
             format!(
-                "EXTRAPOLATED (not run: estimate above --demo-budget-s {} s): {demo_steps:.0} steps at {} steps/s + {overhead:.1} s start-up",
+                "EXTRAPOLATED, not run (estimate above --demo-budget-s {} s): {demo_steps:.0} steps at {} steps/s + {overhead:.1} s start-up",
                 s.cli.demo_budget_s,
                 fmt_num(sps)
             ),
             extra(&[("measured", json!(false)), ("steps", json!(demo_steps))]),
         );
+        return Ok(());
     }
+    let t0 = Instant::now();
+    let mut sim = s.spawn(
+        "demo_gimbal_sim",
+        &s.exe("gimbal_sim"),
+        &["--ros-args", "--params-file", params, "-p", "autostart:=false"],
+        domain,
+        Capture::None,
+    )?;
+    let mut ctl = s.spawn(
+        "demo_gimbal_controller",
+        &s.exe("gimbal_controller"),
+        &["--ros-args", "--params-file", params, "-p", "trigger:=sample", "-p", "setpoint_sync:=true"],
+        domain,
+        Capture::None,
+    )?;
+    let cpu = CpuWindow::start(&[sim.pid(), ctl.pid()]);
+    let d = run_experiment(
+        s,
+        "demo_experiment",
+        &["--transport", "ros", "--params", params, "--duration", "10", "--controller", "both"],
+        domain,
+        &mut [&mut sim, &mut ctl],
+        Duration::from_secs_f64((4.0 * estimate).max(60.0)),
+    )?;
+    let wall = t0.elapsed().as_secs_f64();
+    let u = cpu.finish();
+    rep.set(
+        "lockstep_demo_wall_s",
+        wall,
+        format!(
+            "measured, nodes' start to the tables: {demo_steps:.0} steps, {} steps/s over the runs ({:.2} s); CPU {}",
+            fmt_num(demo_steps / d.run_s),
+            d.run_s,
+            pcts(&u)
+        ),
+        extra(&[
+            ("measured", json!(true)),
+            ("steps", json!(demo_steps)),
+            ("run_s", json!(d.run_s)),
+            ("steps_per_s", json!(demo_steps / d.run_s)),
+        ]),
+    );
     let st_sim = sim.stop(Duration::from_secs(5));
     let st_ctl = ctl.stop(Duration::from_secs(5));
     st_sim?;
@@ -1253,10 +1272,10 @@ fn realtime_run(s: &Setup, rep: &mut Report, rate: f64, domain: u16) -> Result<(
         }
         None => "no /diagnostics received".into(),
     };
-    if let Some((_, _, steps, stale)) = &diag_summary {
-        if *stale > 0.05 * steps {
-            rep.notes.push(format!("{tag}: {stale} of {steps} steps were stale (no fresh IMU): loop not closed"));
-        }
+    if let Some((_, _, steps, stale)) = &diag_summary
+        && *stale > 0.05 * steps
+    {
+        rep.notes.push(format!("{tag}: {stale} of {steps} steps were stale (no fresh IMU): loop not closed"));
     }
     let bg = u.background_pct.map_or("?".into(), fmt_num);
     rep.set(
@@ -1433,7 +1452,7 @@ fn measure_latency(s: &Setup, domain: u16, peer: &mut Proc) -> Result<Latency, S
             if first.is_some_and(|f| k >= f + 500) {
                 break;
             }
-            if k % 100 == 0 {
+            if k.is_multiple_of(100) {
                 peer.check_running()?;
                 if first.is_none() && t0.elapsed() > Duration::from_secs(20) {
                     return Err(peer.failure("answered no IMU sample with an effort within 20 s"));
@@ -1654,11 +1673,11 @@ fn main() -> ExitCode {
             Phase::Latency => latency_phase(&s, &mut rep, s.domain + 4),
             Phase::Relay => relay_phase(&s, &mut rep, s.domain + 5),
         };
-        if let Err(e) = r {
-            if !e.is_empty() {
-                eprintln!("  {ph:?} failed: {e}");
-                rep.errors.push((ph, e));
-            }
+        if let Err(e) = r
+            && !e.is_empty()
+        {
+            eprintln!("  {ph:?} failed: {e}");
+            rep.errors.push((ph, e));
         }
     }
     let wall = started.elapsed().as_secs_f64();
