@@ -19,7 +19,6 @@ and then prints "relayed N" (the number of samples answered).
 
 from __future__ import annotations
 
-import signal
 import sys
 
 import rclpy
@@ -51,17 +50,12 @@ class Relay(Node):
 
 
 def main() -> int:
-    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    # rclpy's own handlers (SIGINT, SIGTERM) wake the executor's wait set; a
+    # Python-level handler would only run once spin() returns to Python.
+    rclpy.init(signal_handler_options=SignalHandlerOptions.ALL)
     node = Relay()
     executor = SingleThreadedExecutor()
     executor.add_node(node)
-
-    def stop(_signum, _frame) -> None:
-        # Wakes the executor; spin() then returns (or raises, see below).
-        rclpy.try_shutdown()
-
-    signal.signal(signal.SIGINT, stop)
-    signal.signal(signal.SIGTERM, stop)
     print('ready', flush=True)
     try:
         executor.spin()

@@ -1022,7 +1022,7 @@ fn lockstep_phase(s: &Setup, rep: &mut Report) -> Result<(), String> {
     let sps = steps / r.run_s;
     let pcts = |u: &CpuUse| {
         format!(
-            "sim {} %, controller {} %, background {} %",
+            "sim {} %, controller {} %, rest of machine (incl. gimbal_experiment) {} %",
             u.pct[0].map_or("?".into(), fmt_num),
             u.pct[1].map_or("?".into(), fmt_num),
             u.background_pct.map_or("?".into(), fmt_num)

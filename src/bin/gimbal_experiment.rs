@@ -53,6 +53,9 @@ struct Cli {
     /// Which controller(s) to run.
     #[arg(long, value_enum, default_value = "both")]
     controller: Which,
+    /// Experiments to run, comma separated (default all three, the paper's order).
+    #[arg(long, value_delimiter = ',', default_value = "azimuth,pitch,roll")]
+    axes: Vec<String>,
     /// Adaptation law of the FSMC runs.
     #[arg(long, value_enum, default_value = "paper")]
     adaptation: Adaptation,
@@ -124,6 +127,11 @@ fn run(cli: &Cli) -> Result<(), String> {
         cfg = cfg.apply_file(p).map_err(|e| e.to_string())?;
     }
     cfg.protocol.duration_s = cli.duration;
+    cfg.protocol.axes =
+        cli.axes.iter().map(|a| a.parse::<Axis>().map_err(|e| format!("--axes: {e}"))).collect::<Result<_, _>>()?;
+    if cfg.protocol.axes.is_empty() {
+        return Err("--axes: at least one experiment".into());
+    }
     cfg.protocol.sensors.gyro_noise_rad_s = cli.gyro_noise_dps.to_radians();
     cfg.protocol.sensors.seed = cli.seed;
     cfg.protocol.actuation_delay_s = cli.actuation_delay_ms / 1000.0;

@@ -652,7 +652,7 @@ fn header(stamp_ns: i64) -> Header {
     Header { stamp: Time::from_nanos(stamp_ns), frame_id: String::new() }
 }
 
-fn log_final(stats: &LoopStats) {
+fn log_final(stats: &LoopStats, last: Option<&Output>) {
     let (a, b) = stats.percentiles();
     log::info!(
         "loop period over the run ({} steps): p50 {:.1} µs, p99 {:.1} µs, max {:.1} µs, {} deadline misses",
@@ -662,6 +662,17 @@ fn log_final(stats: &LoopStats) {
         stats.max_s * 1e6,
         stats.misses
     );
+    if let Some(o) = last {
+        let c = &o.counters;
+        log::info!(
+            "inputs over the run: {} late or dropped IMU samples, {} stale steps, {} rejected inputs, {} recoveries, {} saturated steps",
+            c.late_samples,
+            c.stale_steps,
+            c.rejected(),
+            c.recoveries,
+            c.saturated_steps
+        );
+    }
 }
 
 fn publish_loop(
@@ -731,7 +742,7 @@ fn publish_loop(
             failures += u64::from(pubs.sigma.publish(m.sigma).is_err());
         }
     }
-    log_final(&stats);
+    log_final(&stats, last.as_ref());
 }
 
 fn diagnostics(name: &str, rate_hz: f64, snap: &Snapshot, now_ns: i64) -> DiagnosticArray {
@@ -770,6 +781,7 @@ fn diagnostics(name: &str, rate_hz: f64, snap: &Snapshot, now_ns: i64) -> Diagno
             KeyValue::new("limited_steps", c.limited_steps),
             KeyValue::new("time_jumps", c.time_jumps),
             KeyValue::new("recoveries", c.recoveries),
+            KeyValue::new("late_samples", c.late_samples),
             KeyValue::new("effort_nm", format!("{:?}", o.out.effort_nm)),
             KeyValue::new("saturated", format!("{:?}", r.saturated)),
             KeyValue::new("sigma", format!("{:?}", r.sigma)),

@@ -462,6 +462,9 @@ pub struct Counters {
     pub time_jumps: u64,
     /// Recoveries from an outage.
     pub recoveries: u64,
+    /// Timer steps that used an IMU sample older than 1.5 periods (late or
+    /// dropped samples; still fresh within `imu_timeout_s`).
+    pub late_samples: u64,
 }
 
 impl Counters {
@@ -969,6 +972,11 @@ impl ControllerRuntime {
     pub fn step_timer(&mut self, now_ns: i64) -> StepOutput {
         let status = self.freshness(now_ns);
         let stamp = self.imu.map_or(now_ns, |s| s.stamp_ns);
+        if status == Status::Running
+            && self.imu.is_some_and(|s| (now_ns - s.received_ns) as f64 > 1.5e9 * self.params.period_s())
+        {
+            self.counters.late_samples += 1;
+        }
         self.apply_setpoints_up_to(i64::MAX);
         self.run(stamp, status)
     }

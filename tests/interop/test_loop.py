@@ -16,6 +16,7 @@ import sys
 from geometry_msgs.msg import Vector3Stamped
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
 
 from interop_support import reliable, wait_for
 
@@ -49,65 +50,81 @@ def relay_latency(proc) -> str:
     return '; '.join(f'{p[1]} sim->controller->relay p50 {p[2]} p99 {p[3]} max {p[4]} ms' for p in lines) or 'n/a'
 
 
-def payload_rates(truth):
-    """[(stamp s, (wx, wy, wz) °/s)] from the raw truth messages received so far."""
-    out = []
-    for raw in truth.msgs():
-        m = deserialize_message(raw, Vector3Stamped)
-        t = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
-        out.append((t, (m.vector.x / DEG, m.vector.y / DEG, m.vector.z / DEG)))
-    return out
-
-
-def last_stamp(truth) -> float:
-    raw = truth.last()
-    if raw is None:
-        return 0.0
-    m = deserialize_message(raw, Vector3Stamped)
-    return m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
-
-
 def max_abs(samples, t0, t1):
     sel = [w for t, w in samples if t0 <= t <= t1]
     return len(sel), [max((abs(w[i]) for w in sel), default=float('nan')) for i in range(3)]
 
 
+class Runs:
+    """The truth samples, decoded incrementally and split into runs (sim time restarts at 0 on ~/reset)."""
+
+    def __init__(self, truth):
+        self.truth = truth
+        self.done = 0
+        self.runs = [[]]
+
+    def update(self) -> list:
+        msgs = self.truth.msgs()
+        for raw in msgs[self.done:]:
+            m = deserialize_message(raw, Vector3Stamped)
+            t = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
+            if self.runs[-1] and t < self.runs[-1][-1][0]:
+                self.runs.append([])
+            self.runs[-1].append((t, (m.vector.x / DEG, m.vector.y / DEG, m.vector.z / DEG)))
+        self.done = len(msgs)
+        return self.runs
+
+    def last_t(self) -> float:
+        r = self.update()[-1]
+        return r[-1][0] if r else 0.0
+
+
 def test_payload_stabilized_through_an_rclpy_relay(launch, peer):
+    """Timing comes from the data (truth stamps = simulation time since the
+    run started), never from when this process happens to see a message:
+
+    1. run 1, no controller: the baseline over [0.3, 1.3] s;
+    2. start the controller, wait until non-zero efforts reach /sim/effort;
+    3. `/gimbal_sim/reset` (back to t = 0, payload still) with the loop
+       closed: run 2 must stay within the limit over [1, 3] s.
+    """
     sim = launch('gimbal_sim', '-p', 'mode:=realtime', '-r', 'imu:=/sim/imu', '-r', 'joint_states:=/sim/joint_states',
                  '-r', 'effort:=/sim/effort', realtime=True)
     truth = peer.record(Vector3Stamped, '/gimbal_sim/truth/payload_rate', reliable(20000), raw=True)
+    runs = Runs(truth)
     # The relay is a separate rclpy process (see relay.py): sharing this
     # interpreter with the 1 kHz truth recording adds 5-15 ms of jitter.
     relay = launch('relay', raw_args=ROUTES, program=[sys.executable, str(RELAY)], realtime=True)
-    # The truth sample current when the first non-zero effort reaches the
-    # simulator's topic (both callbacks run in the same spin thread): control
-    # starts there (before it, the controller answers with zero efforts).
-    control_start = {}
+    engaged = []
 
     def on_sim_effort(raw):
-        if 'truth' not in control_start and any(deserialize_message(raw, JointState).effort):
-            control_start['truth'] = truth.last()
+        if not engaged and any(deserialize_message(raw, JointState).effort):
+            engaged.append(True)
     peer.node.create_subscription(JointState, '/sim/effort', on_sim_effort, reliable(10), raw=True)
 
-    # Baseline: the plant alone (no controller yet), the payload dragged by the base.
-    wait_for(lambda: truth.count() >= 1300, 10.0, '1.3 s of truth from gimbal_sim',
+    # 1. Baseline: the plant alone, the payload dragged along by the base.
+    wait_for(lambda: runs.last_t() >= 1.3, 10.0, '1.3 s of truth from gimbal_sim',
              lambda: f'{truth.count()} truth samples; {sim.describe()}; {relay.describe()}')
-    base = payload_rates(truth)
-    t_first = base[0][0]
-    n_base, base_max = max_abs(base, t_first + 0.3, t_first + 1.3)
+    n_base, base_max = max_abs(runs.update()[0], 0.3, 1.3)
     assert n_base >= 500, f'only {n_base} truth samples in the baseline second'
 
+    # 2. Close the loop.
     ctl = launch('gimbal_controller', realtime=True)
-    wait_for(lambda: control_start.get('truth') is not None, 10.0, 'the first non-zero effort relayed to /sim/effort',
+    wait_for(lambda: engaged, 10.0, 'non-zero efforts relayed to /sim/effort',
              lambda: f'{ctl.describe()}; {relay.describe()}')
-    raw = control_start['truth']
-    m = deserialize_message(raw, Vector3Stamped)
-    t_on = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9  # truth time when control started
-    wait_for(lambda: last_stamp(truth) >= t_on + SETTLE_S + WINDOW_S, 10.0,
-             f'{SETTLE_S + WINDOW_S} s of truth after the controller started',
-             lambda: f'{truth.count()} truth samples; {relay.describe()}')
-    rates = payload_rates(truth)
-    n, ctl_max = max_abs(rates, t_on + SETTLE_S, t_on + SETTLE_S + WINDOW_S)
+
+    # 3. Restart the plant under control.
+    reset = peer.node.create_client(Trigger, '/gimbal_sim/reset')
+    r = peer.call(reset, Trigger.Request(), what='/gimbal_sim/reset')
+    assert r.success, r
+
+    def run2_done():
+        rs = runs.update()
+        return len(rs) >= 2 and rs[-1][-1][0] >= SETTLE_S + WINDOW_S
+    wait_for(run2_done, 15.0, f'{SETTLE_S + WINDOW_S} s of truth after /gimbal_sim/reset',
+             lambda: f'{truth.count()} truth samples, {len(runs.runs)} runs, last stamp {runs.last_t():.3f} s; '
+                     f'{relay.describe()}')
+    n, ctl_max = max_abs(runs.update()[-1], SETTLE_S, SETTLE_S + WINDOW_S)
     assert n >= 0.75 * WINDOW_S * 1000, f'only {n} truth samples in the {WINDOW_S} s window (1 kHz expected)'
     relay.stop()
     counts = relay_counts(relay)
@@ -116,7 +133,7 @@ def test_payload_stabilized_through_an_rclpy_relay(launch, peer):
     print(f'loop: baseline max {base_max} °/s, controlled max {ctl_max} °/s; relay {relay_latency(relay)}')
     assert all(m < LIMIT_DEG_S for m in ctl_max), (
         f'payload not stabilized: max |ω| (x, y, z) = {[round(m, 3) for m in ctl_max]} °/s over '
-        f'[{SETTLE_S}, {SETTLE_S + WINDOW_S}] s after the controller started (limit {LIMIT_DEG_S} °/s); '
+        f'[{SETTLE_S}, {SETTLE_S + WINDOW_S}] s of a run under control (limit {LIMIT_DEG_S} °/s); '
         f'without it {[round(m, 3) for m in base_max]} °/s; relay latency: {relay_latency(relay)}')
     assert max(base_max) > 3 * LIMIT_DEG_S, (
         f'without the controller the payload is already still ({base_max} °/s): the check proves nothing')
