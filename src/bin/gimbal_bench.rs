@@ -165,6 +165,16 @@ mod sys {
         r == pid || r < 0
     }
 
+    /// CPU time of the calling thread, ns.
+    pub fn thread_cpu_ns() -> i64 {
+        let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+        // SAFETY: a valid, writable timespec; CLOCK_THREAD_CPUTIME_ID always exists on Linux.
+        unsafe {
+            libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts);
+        }
+        ts.tv_sec * 1_000_000_000 + ts.tv_nsec
+    }
+
     /// Clock ticks per second of /proc/<pid>/stat.
     pub fn clock_ticks_per_s() -> f64 {
         // SAFETY: sysconf(3) takes a constant and has no memory effects.
@@ -805,8 +815,10 @@ fn watch(procs: &mut [&mut Proc], d: Duration) -> Result<(), String> {
 // ---------------------------------------------------------------------------
 // 1. compute
 
-/// Per-call ns of `f`, timed in blocks of `block` calls for about `budget_s`.
-fn time_blocks(block: usize, budget_s: f64, mut f: impl FnMut(usize)) -> Vec<f64> {
+/// Per-call ns of `f`, timed in blocks of `block` calls for about
+/// `budget_s`, and the share of the wall time this thread was on a CPU
+/// (below 1: preempted by other load; the median over blocks resists that).
+fn time_blocks(block: usize, budget_s: f64, mut f: impl FnMut(usize)) -> (Vec<f64>, f64) {
     let block = block.max(1);
     // Warm-up: caches, branch predictors, CPU frequency.
     let warm = Instant::now();
@@ -819,6 +831,7 @@ fn time_blocks(block: usize, budget_s: f64, mut f: impl FnMut(usize)) -> Vec<f64
     }
     let mut out = Vec::new();
     let start = Instant::now();
+    let cpu0 = sys::thread_cpu_ns();
     while start.elapsed().as_secs_f64() < budget_s && out.len() < 200_000 {
         let t0 = Instant::now();
         for _ in 0..block {
@@ -827,7 +840,8 @@ fn time_blocks(block: usize, budget_s: f64, mut f: impl FnMut(usize)) -> Vec<f64
         }
         out.push(t0.elapsed().as_nanos() as f64 / block as f64);
     }
-    out
+    let share = (sys::thread_cpu_ns() - cpu0) as f64 / (start.elapsed().as_nanos() as f64).max(1.0);
+    (out, share)
 }
 
 fn compute_inputs() -> Vec<ControlInput> {
@@ -851,16 +865,28 @@ fn compute_phase(s: &Setup, rep: &mut Report) -> Result<(), String> {
     let (budget, block) = (s.cli.compute_seconds, s.cli.block);
     let inputs = compute_inputs();
     let dt = 1e-3;
-    let put = |rep: &mut Report, name: &str, ns: Vec<f64>| {
+    let put = |rep: &mut Report, name: &str, (ns, share): (Vec<f64>, f64)| {
         let v = sorted(ns);
         let (p50, p99) = (pct(&v, 0.5), pct(&v, 0.99));
         rep.set(
             name,
             p50,
-            format!("p99 {} ns, min {} ns; {} blocks x {block} calls", fmt_num(p99), fmt_num(v[0]), v.len()),
-            extra(&[("p99", json!(p99)), ("min", json!(v[0])), ("blocks", json!(v.len())), ("block", json!(block))]),
+            format!(
+                "p99 {} ns, min {} ns; {} blocks x {block} calls; on CPU {:.0} % of the time",
+                fmt_num(p99),
+                fmt_num(v[0]),
+                v.len(),
+                100.0 * share
+            ),
+            extra(&[
+                ("p99", json!(p99)),
+                ("min", json!(v[0])),
+                ("blocks", json!(v.len())),
+                ("block", json!(block)),
+                ("cpu_share", json!(share)),
+            ]),
         );
-        eprintln!("  {name}: median {} ns, p99 {} ns", fmt_num(p50), fmt_num(p99));
+        eprintln!("  {name}: median {} ns, p99 {} ns (on CPU {:.0} %)", fmt_num(p50), fmt_num(p99), 100.0 * share);
     };
 
     let mut fsmc = Fsmc::new(FsmcParams::default(), [1.0; 3]);
@@ -913,33 +939,44 @@ fn compute_phase(s: &Setup, rep: &mut Report) -> Result<(), String> {
 fn sim_phase(rep: &mut Report) -> Result<(), String> {
     let cfg = ExperimentConfig::default();
     let simulated = cfg.protocol.duration_s * cfg.protocol.axes.len() as f64 * 2.0;
-    let mut walls = Vec::new();
+    let (mut walls, mut cpus) = (Vec::new(), Vec::new());
     let started = Instant::now();
     // Up to 3 repetitions (median), within about 20 s.
     while walls.len() < 3 && (walls.is_empty() || started.elapsed().as_secs_f64() < 20.0) {
         let t0 = Instant::now();
+        let c0 = sys::thread_cpu_ns();
         for kind in [ControllerKind::Fsmc, ControllerKind::Pi] {
             let config = ControllerConfig { kind, ..cfg.controller.clone() };
             let r = run_inprocess(&cfg.protocol, &cfg.plant, &config, &mut |_, _| {}).map_err(|e| e.to_string())?;
             black_box(r);
         }
         let w = t0.elapsed().as_secs_f64();
-        eprintln!("  in-process paper experiment: {w:.3} s wall for {simulated} s simulated");
+        let c = (sys::thread_cpu_ns() - c0) as f64 / 1e9;
+        eprintln!("  in-process paper experiment: {w:.3} s wall ({c:.3} s on CPU) for {simulated} s simulated");
         walls.push(w);
+        cpus.push(c);
     }
     let w = sorted(walls);
     let med = pct(&w, 0.5);
+    let cpu = pct(&sorted(cpus), 0.5);
     let steps = simulated * cfg.protocol.control_rate_hz;
     rep.set(
         "sim_speed_x",
         simulated / med,
         format!(
-            "{simulated:.0} s simulated in {med:.3} s wall (median of {}); {:.0} control steps/s with {} RK4 substeps each",
+            "{simulated:.0} s simulated in {med:.3} s wall (median of {}; {} x per CPU second); {:.0} control steps/s with {} RK4 substeps each",
             w.len(),
+            fmt_num(simulated / cpu),
             steps / med,
             cfg.protocol.physics_substeps
         ),
-        extra(&[("wall_s", json!(med)), ("runs_wall_s", json!(w)), ("simulated_s", json!(simulated))]),
+        extra(&[
+            ("wall_s", json!(med)),
+            ("runs_wall_s", json!(w)),
+            ("cpu_s", json!(cpu)),
+            ("x_per_cpu_second", json!(simulated / cpu)),
+            ("simulated_s", json!(simulated)),
+        ]),
     );
     Ok(())
 }
