@@ -8,19 +8,11 @@
 # DDS stays on this machine: inside a private network namespace when
 # possible (launch_scripts/netns-run), else confined to loopback.
 set -euo pipefail
-here="$(cd "$(dirname "$0")" && pwd)"
-root="$(dirname "$here")"
-if [ "${GIMBAL_DEMO_INSIDE:-}" != 1 ]; then
-  (cd "$root" && cargo build --release --quiet --bins)
-  export GIMBAL_DEMO_INSIDE=1
-  if "$here/netns-run" true 2>/dev/null; then
-    exec "$here/netns-run" "$0" "$@"
-  fi
-  echo "demo: no network namespace available; confining DDS to loopback" >&2
-  export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
-fi
-export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-17}" ROS_DISTRO="${ROS_DISTRO:-kilted}"
-bin="$root/target/release"
+. "$(dirname "$0")/lib.sh"
+gimbal_enter_private_network "$0" "$@"
+root="$gimbal_root"
+export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-17}"
+bin="$gimbal_bin"
 params="${GIMBAL_PARAMS:-$root/params/default.yaml}"
 logs="$(mktemp -d)"
 "$bin/gimbal_sim" --ros-args --params-file "$params" -p autostart:=false > "$logs/sim.log" 2>&1 &
@@ -35,7 +27,6 @@ trap cleanup EXIT
 status=0
 "$bin/gimbal_experiment" --transport ros --params "$params" "$@" || status=$?
 if [ "$status" != 0 ]; then
-  echo "--- gimbal_sim log" >&2; tail -n 20 "$logs/sim.log" >&2
-  echo "--- gimbal_controller log" >&2; tail -n 20 "$logs/controller.log" >&2
+  gimbal_show_logs "$logs/sim.log" "$logs/controller.log"
 fi
 exit "$status"

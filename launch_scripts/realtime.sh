@@ -4,19 +4,11 @@
 # (trigger:=timer), driven by gimbal_experiment --transport ros --realtime.
 # Takes about 6 x (duration + 1) s. Extra arguments go to gimbal_experiment.
 set -euo pipefail
-here="$(cd "$(dirname "$0")" && pwd)"
-root="$(dirname "$here")"
-if [ "${GIMBAL_DEMO_INSIDE:-}" != 1 ]; then
-  (cd "$root" && cargo build --release --quiet --bins)
-  export GIMBAL_DEMO_INSIDE=1
-  if "$here/netns-run" true 2>/dev/null; then
-    exec "$here/netns-run" "$0" "$@"
-  fi
-  echo "realtime: no network namespace available; confining DDS to loopback" >&2
-  export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
-fi
-export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-18}" ROS_DISTRO="${ROS_DISTRO:-kilted}"
-bin="$root/target/release"
+. "$(dirname "$0")/lib.sh"
+gimbal_enter_private_network "$0" "$@"
+root="$gimbal_root"
+export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-18}"
+bin="$gimbal_bin"
 params="${GIMBAL_PARAMS:-$root/params/realtime.yaml}"
 logs="$(mktemp -d)"
 "$bin/gimbal_sim" --ros-args --params-file "$params" -p mode:=realtime > "$logs/sim.log" 2>&1 &
@@ -30,8 +22,11 @@ cleanup() {
 trap cleanup EXIT
 status=0
 "$bin/gimbal_experiment" --transport ros --realtime --params "$params" "$@" || status=$?
+cleanup
+trap - EXIT
 if [ "$status" != 0 ]; then
-  echo "--- gimbal_sim log" >&2; tail -n 20 "$logs/sim.log" >&2
-  echo "--- gimbal_controller log" >&2; tail -n 20 "$logs/controller.log" >&2
+  gimbal_show_logs "$logs/sim.log" "$logs/controller.log"
 fi
+# The controller's own account of its loop over the whole run.
+grep -h "loop period over the run\|inputs over the run" "$logs/controller.log" | sed 's/^\[[^]]*\] */gimbal_controller: /' || true
 exit "$status"

@@ -6,17 +6,12 @@
 # (p50/p99/max, deadline misses), late/dropped samples, and the tracking
 # IAE per 10 s window over time. Not part of the default test run.
 set -euo pipefail
-here="$(cd "$(dirname "$0")" && pwd)"
-root="$(dirname "$here")"
-if [ "${GIMBAL_DEMO_INSIDE:-}" != 1 ]; then
-  (cd "$root" && cargo build --release --quiet --bins)
-  export GIMBAL_DEMO_INSIDE=1
-  if "$here/netns-run" true 2>/dev/null; then exec "$here/netns-run" "$0" "$@"; fi
-  export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
-fi
-export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-19}" ROS_DISTRO="${ROS_DISTRO:-kilted}"
+. "$(dirname "$0")/lib.sh"
+gimbal_enter_private_network "$0" "$@"
+root="$gimbal_root"
+export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-19}"
 soak="${SOAK_S:-600}"
-bin="$root/target/release"
+bin="$gimbal_bin"
 params="${GIMBAL_PARAMS:-$root/params/realtime.yaml}"
 logs="$(mktemp -d)"
 rss() { awk '/VmRSS/ {print $2}' "/proc/$1/status" 2>/dev/null || echo "?"; }

@@ -563,3 +563,75 @@ mod tests {
         assert!(e.contains("unknown parameter 'no_such'"), "{e}");
     }
 }
+
+/// The tokio runtime of a node: two workers (spinner, subscriptions, services).
+///
+/// # Errors
+/// [`NodeError::Runtime`] if the OS refuses threads.
+pub fn node_runtime() -> Result<tokio::runtime::Runtime, NodeError> {
+    tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .map_err(|e| NodeError::Runtime(e.to_string()))
+}
+
+/// Blocks until SIGINT or SIGTERM.
+pub fn wait_for_shutdown_signal(rt: &tokio::runtime::Runtime) {
+    rt.block_on(async {
+        let mut term = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()).ok();
+        tokio::select! {
+            _ = tokio::signal::ctrl_c() => {}
+            _ = async { if let Some(t) = term.as_mut() { t.recv().await; } else { std::future::pending::<()>().await } } => {}
+        }
+    });
+}
+
+/// Writes coerced parameter values back (ros2-client stores what was sent)
+/// and, with a clock, follows `use_sim_time` (which ros2-client keeps to itself).
+pub fn spawn_parameter_upkeep(
+    rt: &tokio::runtime::Runtime,
+    node: Arc<ros2_client::Node>,
+    normalize: Receiver<(String, ParamValue)>,
+    clock: Option<NodeClock>,
+) -> tokio::task::JoinHandle<()> {
+    rt.spawn(async move {
+        let mut tick = tokio::time::interval(std::time::Duration::from_millis(50));
+        loop {
+            tick.tick().await;
+            while let Ok((name, v)) = normalize.try_recv() {
+                if let Err(e) = node.set_parameter(&name, to_ros(&v)) {
+                    log::warn!("could not normalize parameter {name}: {e}");
+                }
+            }
+            if let (Some(c), Some(RosValue::Boolean(b))) = (&clock, node.get_parameter("use_sim_time")) {
+                c.set_use_sim_time(b);
+            }
+        }
+    })
+}
+
+/// Clean shutdown in the order RustDDS needs (docs/ros2-notes.md §3): tasks
+/// (and the entities they own) first, then the node, then the spinner, then
+/// the context.
+pub fn shutdown(
+    rt: &tokio::runtime::Runtime,
+    tasks: Vec<tokio::task::JoinHandle<()>>,
+    node: Arc<ros2_client::Node>,
+    spinner: tokio::task::JoinHandle<ros2_client::CreateResult<()>>,
+    ctx: Context,
+) {
+    for t in &tasks {
+        t.abort();
+    }
+    rt.block_on(async {
+        for t in tasks {
+            let _ = t.await;
+        }
+    });
+    drop(node);
+    rt.block_on(async {
+        let _ = tokio::time::timeout(std::time::Duration::from_secs(2), spinner).await;
+    });
+    drop(ctx);
+}

@@ -18,7 +18,10 @@ use crossbeam_channel::{Receiver, RecvTimeoutError, Sender, TryRecvError, TrySen
 use futures::{StreamExt, pin_mut};
 use ros2_client::{Publisher, ServiceMapping};
 
-use super::common::{LiveParams, NodeClock, NodeError, Startup, mw, qos, service_qos, to_ros, wall_ns};
+use super::common::{
+    LiveParams, NodeClock, NodeError, Startup, mw, node_runtime, qos, service_qos, shutdown, spawn_parameter_upkeep,
+    wait_for_shutdown_signal, wall_ns,
+};
 use super::convert::{self, LoopTiming};
 use super::msgs::{
     Clock, ControllerState, DiagnosticArray, DiagnosticStatus, Float64MultiArray, Header, Imu, JointState, KeyValue,
@@ -155,11 +158,7 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
         st.env.discovery
     );
 
-    let tokio_rt = tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(2)
-        .enable_all()
-        .build()
-        .map_err(|e| NodeError::Runtime(e.to_string()))?;
+    let tokio_rt = node_runtime()?;
     let ctx = st.env.context()?;
     let (in_tx, in_rx) = bounded::<Input>(4096);
     let (norm_tx, norm_rx) = bounded::<(String, ParamValue)>(64);
@@ -407,25 +406,7 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
             }
         }));
     }
-    {
-        // Write coerced values back (ros2-client stores what was sent), and
-        // follow `use_sim_time`, which ros2-client keeps to itself.
-        let (node, clock) = (Arc::clone(&node), clock.clone());
-        tasks.push(tokio_rt.spawn(async move {
-            let mut tick = tokio::time::interval(Duration::from_millis(50));
-            loop {
-                tick.tick().await;
-                while let Ok((name, v)) = norm_rx.try_recv() {
-                    if let Err(e) = node.set_parameter(&name, to_ros(&v)) {
-                        log::warn!("could not normalize parameter {name}: {e}");
-                    }
-                }
-                if let Some(ros2_client::ParameterValue::Boolean(b)) = node.get_parameter("use_sim_time") {
-                    clock.set_use_sim_time(b);
-                }
-            }
-        }));
-    }
+    tasks.push(spawn_parameter_upkeep(&tokio_rt, Arc::clone(&node), norm_rx, Some(clock.clone())));
     let snapshot = Arc::new(Mutex::new(Snapshot::default()));
     {
         let (snapshot, clock, name) = (Arc::clone(&snapshot), clock.clone(), format!("{}: control", st.node_name));
@@ -464,35 +445,12 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
             .map_err(|e| NodeError::Runtime(e.to_string()))?
     };
 
-    tokio_rt.block_on(async {
-        #[cfg(unix)]
-        {
-            let mut term = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()).ok();
-            tokio::select! {
-                _ = tokio::signal::ctrl_c() => {}
-                _ = async { if let Some(t) = term.as_mut() { t.recv().await; } else { std::future::pending::<()>().await } } => {}
-            }
-        }
-        #[cfg(not(unix))]
-        let _ = tokio::signal::ctrl_c().await;
-    });
+    wait_for_shutdown_signal(&tokio_rt);
     log::info!("{}: shutting down", st.fqn());
     let _ = in_tx.send(Input::Stop);
     let _ = control.join();
     let _ = publisher.join();
-    for t in &tasks {
-        t.abort();
-    }
-    tokio_rt.block_on(async {
-        for t in tasks {
-            let _ = t.await;
-        }
-    });
-    drop(node);
-    tokio_rt.block_on(async {
-        let _ = tokio::time::timeout(Duration::from_secs(2), spin_task).await;
-    });
-    drop(ctx);
+    shutdown(&tokio_rt, tasks, node, spin_task, ctx);
     Ok(())
 }
 

@@ -19,7 +19,10 @@ use futures::{StreamExt, pin_mut};
 use ros2_client::{Publisher, ServiceMapping};
 use tokio::sync::oneshot;
 
-use super::common::{LiveParams, NodeError, Startup, mw, qos, service_qos, to_ros, wall_ns};
+use super::common::{
+    LiveParams, NodeError, Startup, mw, node_runtime, qos, service_qos, shutdown, spawn_parameter_upkeep,
+    wait_for_shutdown_signal, wall_ns,
+};
 use super::convert;
 use super::msgs::{
     Clock, Imu, JointState, RosMessage, RosService, Time, Trigger as TriggerSrv, TriggerResponse, Vector3Stamped,
@@ -78,11 +81,7 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
         st.env.discovery
     );
 
-    let tokio_rt = tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(2)
-        .enable_all()
-        .build()
-        .map_err(|e| NodeError::Runtime(e.to_string()))?;
+    let tokio_rt = node_runtime()?;
     let ctx = st.env.context()?;
     let (cmd_tx, cmd_rx) = bounded::<Command>(64);
     let (norm_tx, norm_rx) = bounded::<(String, ParamValue)>(64);
@@ -221,20 +220,7 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
             }
         }));
     }
-    {
-        let node = Arc::clone(&node);
-        tasks.push(tokio_rt.spawn(async move {
-            let mut tick = tokio::time::interval(Duration::from_millis(50));
-            loop {
-                tick.tick().await;
-                while let Ok((name, v)) = norm_rx.try_recv() {
-                    if let Err(e) = node.set_parameter(&name, to_ros(&v)) {
-                        log::warn!("could not normalize parameter {name}: {e}");
-                    }
-                }
-            }
-        }));
-    }
+    tasks.push(spawn_parameter_upkeep(&tokio_rt, Arc::clone(&node), norm_rx, None));
 
     let sim = thread::Builder::new()
         .name("sim".into())
@@ -244,29 +230,11 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
         })
         .map_err(|e| NodeError::Runtime(e.to_string()))?;
 
-    tokio_rt.block_on(async {
-        let mut term = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()).ok();
-        tokio::select! {
-            _ = tokio::signal::ctrl_c() => {}
-            _ = async { if let Some(t) = term.as_mut() { t.recv().await; } else { std::future::pending::<()>().await } } => {}
-        }
-    });
+    wait_for_shutdown_signal(&tokio_rt);
     log::info!("{}: shutting down", st.fqn());
     let _ = cmd_tx.send(Command::Stop);
     let _ = sim.join();
-    for t in &tasks {
-        t.abort();
-    }
-    tokio_rt.block_on(async {
-        for t in tasks {
-            let _ = t.await;
-        }
-    });
-    drop(node);
-    tokio_rt.block_on(async {
-        let _ = tokio::time::timeout(Duration::from_secs(2), spin_task).await;
-    });
-    drop(ctx);
+    shutdown(&tokio_rt, tasks, node, spin_task, ctx);
     Ok(())
 }
 

@@ -108,12 +108,17 @@ def test_positive_payload_rate_gives_negative_effort_on_its_joint_only(launch, p
     imu = Feeder(peer, Imu, '/imu', best_effort(), IMU_PERIOD, imu_maker(tuple(rate)))
     wait_for(lambda: len(fed_efforts(effort, imu.stamps())) >= 100, 10.0, 'efforts from our IMU samples')
     k = JOINTS.index(joint)
-    for m in fed_efforts(effort, imu.stamps())[:100]:
+    first = fed_efforts(effort, imu.stamps())[:100]
+    for m in first:
         e = list(m.effort)
         others = [e[i] for i in range(3) if i != k]
-        assert e[k] < 0.0 and all(abs(o) < 1e-12 for o in others), (
+        # <= 0: a step may be exactly zero (the bumpless ramp after an IMU
+        # outage starts from zero, e.g. when this process stalls under load).
+        assert e[k] <= 0.0 and all(abs(o) < 1e-12 for o in others), (
             f'payload rate {rate} rad/s (x, y, z) with zero setpoint gave effort {dict(zip(JOINTS, e))}: '
             f'expected {joint} < 0 and the others 0')
+    negative = sum(1 for m in first if m.effort[k] < 0.0)
+    assert negative >= 50, f'only {negative} of {len(first)} efforts had {joint} < 0'
 
 
 def test_imu_stops_effort_zero_within_timeout_and_diagnostics_stale(launch, peer):

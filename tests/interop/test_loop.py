@@ -85,8 +85,10 @@ def test_payload_stabilized_through_an_rclpy_relay(launch, peer):
 
     1. run 1, no controller: the baseline over [0.3, 1.3] s;
     2. start the controller, wait until non-zero efforts reach /sim/effort;
-    3. `/gimbal_sim/reset` (back to t = 0, payload still) with the loop
-       closed: run 2 must stay within the limit over [1, 3] s.
+    3. `/gimbal_controller/reset` (adaptive gains and integrators to their
+       initial values) and `/gimbal_sim/reset` (back to t = 0, payload still)
+       with the loop closed: run 2, a fresh start of both, must stay within
+       the limit over [1, 3] s.
     """
     sim = launch('gimbal_sim', '-p', 'mode:=realtime', '-r', 'imu:=/sim/imu', '-r', 'joint_states:=/sim/joint_states',
                  '-r', 'effort:=/sim/effort', realtime=True)
@@ -113,10 +115,11 @@ def test_payload_stabilized_through_an_rclpy_relay(launch, peer):
     wait_for(lambda: engaged, 10.0, 'non-zero efforts relayed to /sim/effort',
              lambda: f'{ctl.describe()}; {relay.describe()}')
 
-    # 3. Restart the plant under control.
-    reset = peer.node.create_client(Trigger, '/gimbal_sim/reset')
-    r = peer.call(reset, Trigger.Request(), what='/gimbal_sim/reset')
-    assert r.success, r
+    # 3. Restart both under control.
+    for node in ('gimbal_controller', 'gimbal_sim'):
+        reset = peer.node.create_client(Trigger, f'/{node}/reset')
+        r = peer.call(reset, Trigger.Request(), what=f'/{node}/reset')
+        assert r.success, r
 
     def run2_done():
         rs = runs.update()
