@@ -457,12 +457,13 @@ struct CpuWindow {
     t0: Instant,
     machine0: Option<f64>,
     procs0: Vec<(u32, Option<f64>)>,
+    self0: Option<f64>,
 }
 
 struct CpuUse {
     /// Per process, % of one core.
     pct: Vec<Option<f64>>,
-    /// The rest of the machine (other processes, including this one), % of one core.
+    /// The rest of the machine (other processes, not this one), % of one core.
     background_pct: Option<f64>,
 }
 
@@ -472,6 +473,7 @@ impl CpuWindow {
             t0: Instant::now(),
             machine0: machine_busy_seconds(),
             procs0: pids.iter().map(|&p| (p, cpu_seconds(p))).collect(),
+            self0: cpu_seconds(std::process::id()),
         }
     }
 
@@ -487,6 +489,9 @@ impl CpuWindow {
                 Some(100.0 * d / dt)
             })
             .collect();
+        if let (Some(a), Some(b)) = (self.self0, cpu_seconds(std::process::id())) {
+            sum += b - a;
+        }
         let background_pct = match (self.machine0, machine_busy_seconds()) {
             (Some(a), Some(b)) => Some((100.0 * (b - a - sum) / dt).max(0.0)),
             _ => None,
@@ -567,6 +572,7 @@ fn fmt_num(v: f64) -> String {
     }
 }
 
+#[derive(Clone)]
 struct Figure {
     phase: Phase,
     name: String,
@@ -1618,6 +1624,68 @@ fn relay_phase(s: &Setup, rep: &mut Report, domain: u16) -> Result<(), String> {
 
 // ---------------------------------------------------------------------------
 
+/// Other load above this (% of one core) during a run that missed a target
+/// makes the run count as disturbed: it is repeated once.
+const DISTURBED_BACKGROUND_PCT: f64 = 50.0;
+
+/// Runs `f`. If a target among the figures named `prefix*` was missed while
+/// other processes used more than [`DISTURBED_BACKGROUND_PCT`] of a core,
+/// runs it once more and keeps the less disturbed of the two runs; a note
+/// gives both.
+fn run_guarded(
+    rep: &mut Report,
+    prefix: &str,
+    mut f: impl FnMut(&mut Report) -> Result<(), String>,
+) -> Result<(), String> {
+    let mine =
+        |rep: &Report| -> Vec<Figure> { rep.figures.iter().filter(|x| x.name.starts_with(prefix)).cloned().collect() };
+    let background = |figs: &[Figure]| -> f64 {
+        figs.iter().filter_map(|x| x.extra.get("background_cpu_pct").and_then(Value::as_f64)).fold(0.0, f64::max)
+    };
+    let missed = |figs: &[Figure]| figs.iter().any(|x| x.value.and_then(|v| x.target.met(v)) == Some(false));
+    let before = mine(rep);
+    f(rep)?;
+    let first = mine(rep);
+    let bg1 = background(&first);
+    if !(missed(&first) && bg1 > DISTURBED_BACKGROUND_PCT) {
+        return Ok(());
+    }
+    eprintln!("  {prefix}: target missed while other load took {bg1:.0} % of a core: repeating once");
+    for x in &before {
+        if let Some(slot) = rep.figures.iter_mut().find(|y| y.name == x.name) {
+            *slot = x.clone();
+        }
+    }
+    let second = f(rep).map(|()| mine(rep));
+    let keep_first = match &second {
+        Ok(sec) => background(sec) > bg1,
+        Err(_) => true,
+    };
+    let bg2 = second.as_ref().map_or(f64::NAN, |x| background(x));
+    if keep_first {
+        for x in &first {
+            if let Some(slot) = rep.figures.iter_mut().find(|y| y.name == x.name) {
+                *slot = x.clone();
+            }
+        }
+    }
+    let summary = |figs: &[Figure]| {
+        figs.iter()
+            .filter(|x| !matches!(x.target, Target::Info))
+            .map(|x| format!("{} {}", x.name, x.value.map_or("-".into(), fmt_num)))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    rep.notes.push(format!(
+        "{prefix}: disturbed run repeated (other load {bg1:.0} % then {} % of a core); kept the {} run. First: {}. Second: {}",
+        fmt_num(bg2),
+        if keep_first { "first" } else { "second" },
+        summary(&first),
+        second.as_ref().map_or_else(|e| format!("failed: {}", e.lines().next().unwrap_or("")), |x| summary(x))
+    ));
+    Ok(())
+}
+
 fn declare_all(rep: &mut Report, s: &Setup) {
     use Phase::*;
     use Target::*;
@@ -1692,23 +1760,32 @@ fn main() -> ExitCode {
         let r = match ph {
             Phase::Compute => compute_phase(&s, &mut rep),
             Phase::Sim => sim_phase(&mut rep),
-            Phase::Lockstep => lockstep_phase(&s, &mut rep),
+            Phase::Lockstep => match lockstep_phase(&s, &mut rep) {
+                Err(e) => {
+                    eprintln!("  lockstep failed ({e}); trying once more with fresh nodes");
+                    rep.notes.push(format!(
+                        "lockstep: the first attempt failed and was repeated: {}",
+                        e.lines().last().unwrap_or("").trim_start_matches([' ', '|'])
+                    ));
+                    lockstep_phase(&s, &mut rep)
+                }
+                ok => ok,
+            },
             Phase::Realtime => {
                 let mut out = Ok(());
                 for (i, &rate) in s.cli.rt_rates.iter().enumerate() {
                     let d = s.domain + 1 + u16::try_from(i % 3).unwrap_or(0);
-                    if let Err(e) = realtime_run(&s, &mut rep, rate, d) {
-                        eprintln!("  {} failed: {e}", rt_name(rate));
-                        rep.errors.push((ph, format!("{}: {e}", rt_name(rate))));
+                    let tag = rt_name(rate);
+                    if let Err(e) = run_guarded(&mut rep, &tag, |rep| realtime_run(&s, rep, rate, d)) {
+                        eprintln!("  {tag} failed: {e}");
+                        rep.errors.push((ph, format!("{tag}: {e}")));
+                        out = Err(String::new());
                     }
-                }
-                if rep.errors.iter().any(|(p, _)| *p == ph) {
-                    out = Err(String::new());
                 }
                 out
             }
-            Phase::Latency => latency_phase(&s, &mut rep, s.domain + 4),
-            Phase::Relay => relay_phase(&s, &mut rep, s.domain + 5),
+            Phase::Latency => run_guarded(&mut rep, "latency_ours", |rep| latency_phase(&s, rep, s.domain + 4)),
+            Phase::Relay => run_guarded(&mut rep, "latency_r", |rep| relay_phase(&s, rep, s.domain + 5)),
         };
         if let Err(e) = r
             && !e.is_empty()

@@ -336,11 +336,10 @@ fn lockstep_loop(
             continue;
         }
         let s = *rt.sample();
-        let params = rt.params().clone();
-        let _ = p.clock.publish(Clock { clock: Time::from_nanos(s.stamp_ns) });
-        publish_truth(p, &params, &s, s.stamp_ns);
         if s.dropped {
             // Sensor dropout: nothing to answer; the motors hold the last torque.
+            let _ = p.clock.publish(Clock { clock: Time::from_nanos(s.stamp_ns) });
+            publish_truth(p, rt.params(), &s, s.stamp_ns);
             if let Err(err) = rt.advance(applied) {
                 log::error!("sample {}: {err}", s.index);
                 finish(&mut reply, Err(err.to_string()));
@@ -348,11 +347,16 @@ fn lockstep_loop(
             }
             continue;
         }
-        publish_sensors(p, &params, &s, s.stamp_ns, applied);
+        // Sensors first: the controller computes while the truth goes out.
+        publish_sensors(p, rt.params(), &s, s.stamp_ns, applied);
+        let _ = p.clock.publish(Clock { clock: Time::from_nanos(s.stamp_ns) });
+        publish_truth(p, rt.params(), &s, s.stamp_ns);
+        let params = rt.params();
+        let (resend_s, timeout_s) = (params.resend_period_s, params.effort_timeout_s);
         let started = Instant::now();
         let mut last_send = started;
-        let resend = Duration::from_secs_f64(params.resend_period_s);
-        let timeout = Duration::from_secs_f64(params.effort_timeout_s);
+        let resend = Duration::from_secs_f64(resend_s);
+        let timeout = Duration::from_secs_f64(timeout_s);
         let effort = loop {
             match efforts.recv_timeout(resend.saturating_sub(last_send.elapsed())) {
                 Ok((stamp, e, _)) if stamp == s.stamp_ns => break Some(e),
@@ -361,7 +365,7 @@ fn lockstep_loop(
                     if started.elapsed() >= timeout {
                         break None;
                     }
-                    publish_sensors(p, &params, &s, s.stamp_ns, applied);
+                    publish_sensors(p, rt.params(), &s, s.stamp_ns, applied);
                     last_send = Instant::now();
                 }
                 Err(RecvTimeoutError::Disconnected) => return,
@@ -372,7 +376,7 @@ fn lockstep_loop(
                 "no effort for sample {} (t = {} s) within effort_timeout_s = {} s: is gimbal_controller running with trigger:=sample and setpoint_sync:=true, on the same ROS_DOMAIN_ID?",
                 s.index,
                 ns_to_s(s.stamp_ns),
-                params.effort_timeout_s
+                timeout_s
             );
             log::error!("{msg}");
             finish(&mut reply, Err(msg));

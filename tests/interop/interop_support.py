@@ -60,6 +60,12 @@ def wait_for(cond: Callable[[], Any], timeout: float, what: str,
             return r
         if time.monotonic() >= deadline:
             msg = f'timed out after {timeout:.1f} s waiting for {what}'
+            try:
+                load = os.getloadavg()[0]
+                cores = os.cpu_count() or 1
+                msg += f' (load average {load:.1f} on {cores} cores{"; overloaded" if load > 2 * cores else ""})'
+            except OSError:
+                pass
             if detail is not None:
                 try:
                     msg += f'\n  last seen: {detail()}'

@@ -219,5 +219,18 @@ def decode_state(raw: bytes):
     return typestore().deserialize_cdr(raw, f'{PKG}/msg/{TYPE}')
 
 
+def state_stamp_ns(raw: bytes) -> int:
+    """header.stamp of serialized ControllerState bytes, without a full decode.
+
+    CDR little endian (encapsulation 00 01): Header is the first member, its
+    stamp (int32 sec, uint32 nanosec) the first 8 bytes of the body.
+    """
+    import struct
+    if raw[:2] != b'\x00\x01':
+        return decode_state(raw).header.stamp.sec * 1_000_000_000 + decode_state(raw).header.stamp.nanosec
+    sec, nsec = struct.unpack_from('<iI', raw, 4)
+    return sec * 1_000_000_000 + nsec
+
+
 if __name__ == '__main__':
     print(build())

@@ -138,8 +138,10 @@ def test_imu_stops_effort_zero_within_timeout_and_diagnostics_stale(launch, peer
     assert first_zero is not None, f'effort never went to zero after the IMU stopped: {list(tail[-1].effort)}'
     late = [list(m.effort) for m in tail[first_zero:] if any(e != 0.0 for e in m.effort)]
     assert not late, f'non-zero efforts after the first zero one: {late[:3]}'
-    after = [(t, m) for t, m in effort.snapshot() if t > t_last]
-    t_zero = next(t for t, m in after if all(e == 0.0 for e in m.effort)) - t_last
+    # (Only efforts of the last sample: zero ones of an earlier outage may be
+    # processed here after t_last when this process lags.)
+    t_zero = next(t for t, m in effort.snapshot()
+                  if stamp_ns(m.header.stamp) == last_stamp and all(e == 0.0 for e in m.effort)) - t_last
     steps = IMU_TIMEOUT_S / CONTROL_PERIOD
     where = (f'{first_zero} non-zero steps after the last IMU sample (imu_timeout_s = {IMU_TIMEOUT_S} s = '
              f'{steps:.0f} steps); first zero effort received {t_zero * 1000:.1f} ms after that sample was sent')

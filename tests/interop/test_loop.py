@@ -13,12 +13,13 @@ import math
 import pathlib
 import sys
 
+import pytest
 from geometry_msgs.msg import Vector3Stamped
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
-from interop_support import reliable, wait_for
+from interop_support import ROOT, reliable, wait_for
 
 DEG = math.pi / 180.0
 SETTLE_S = 1.0
@@ -79,7 +80,9 @@ class Runs:
         return r[-1][0] if r else 0.0
 
 
-def test_payload_stabilized_through_an_rclpy_relay(launch, peer):
+@pytest.mark.parametrize('params_file,window_s', [(None, WINDOW_S), ('params/realtime.yaml', 9.0)],
+                         ids=['built-in-defaults-3s', 'realtime.yaml-10s'])
+def test_payload_stabilized_through_an_rclpy_relay(launch, peer, params_file, window_s):
     """Timing comes from the data (truth stamps = simulation time since the
     run started), never from when this process happens to see a message:
 
@@ -111,7 +114,8 @@ def test_payload_stabilized_through_an_rclpy_relay(launch, peer):
     assert n_base >= 500, f'only {n_base} truth samples in the baseline second'
 
     # 2. Close the loop.
-    ctl = launch('gimbal_controller', realtime=True)
+    ctl_args = ['--params-file', str(ROOT / params_file)] if params_file else []
+    ctl = launch('gimbal_controller', *ctl_args, realtime=True)
     wait_for(lambda: engaged, 10.0, 'non-zero efforts relayed to /sim/effort',
              lambda: f'{ctl.describe()}; {relay.describe()}')
 
@@ -123,20 +127,20 @@ def test_payload_stabilized_through_an_rclpy_relay(launch, peer):
 
     def run2_done():
         rs = runs.update()
-        return len(rs) >= 2 and rs[-1][-1][0] >= SETTLE_S + WINDOW_S
-    wait_for(run2_done, 15.0, f'{SETTLE_S + WINDOW_S} s of truth after /gimbal_sim/reset',
+        return len(rs) >= 2 and rs[-1][-1][0] >= SETTLE_S + window_s
+    wait_for(run2_done, 30.0, f'{SETTLE_S + window_s} s of truth after /gimbal_sim/reset',
              lambda: f'{truth.count()} truth samples, {len(runs.runs)} runs, last stamp {runs.last_t():.3f} s; '
                      f'{relay.describe()}')
-    n, ctl_max = max_abs(runs.update()[-1], SETTLE_S, SETTLE_S + WINDOW_S)
-    assert n >= 0.75 * WINDOW_S * 1000, f'only {n} truth samples in the {WINDOW_S} s window (1 kHz expected)'
+    n, ctl_max = max_abs(runs.update()[-1], SETTLE_S, SETTLE_S + window_s)
+    assert n >= 0.75 * window_s * 1000, f'only {n} truth samples in the {window_s} s window (1 kHz expected)'
     relay.stop()
     counts = relay_counts(relay)
     for src in ('/sim/imu', '/sim/joint_states', '/effort'):
-        assert counts.get(src, 0) >= 0.75 * (SETTLE_S + WINDOW_S) * 1000, f'relay counts {counts}: {relay.tail()}'
+        assert counts.get(src, 0) >= 0.75 * (SETTLE_S + window_s) * 1000, f'relay counts {counts}: {relay.tail()}'
     print(f'loop: baseline max {base_max} °/s, controlled max {ctl_max} °/s; relay {relay_latency(relay)}')
     assert all(m < LIMIT_DEG_S for m in ctl_max), (
         f'payload not stabilized: max |ω| (x, y, z) = {[round(m, 3) for m in ctl_max]} °/s over '
-        f'[{SETTLE_S}, {SETTLE_S + WINDOW_S}] s of a run under control (limit {LIMIT_DEG_S} °/s); '
+        f'[{SETTLE_S}, {SETTLE_S + window_s}] s of a run under control (limit {LIMIT_DEG_S} °/s); '
         f'without it {[round(m, 3) for m in base_max]} °/s; relay latency: {relay_latency(relay)}')
     assert max(base_max) > 3 * LIMIT_DEG_S, (
         f'without the controller the payload is already still ({base_max} °/s): the check proves nothing')

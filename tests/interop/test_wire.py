@@ -14,7 +14,7 @@ import math
 from sensor_msgs.msg import Imu, JointState
 
 from interop_support import JOINTS, Feeder, all_finite, best_effort, imu_maker, reliable, stamp_ns, wait_for
-from msgbuild import controller_state_type, decode_state
+from msgbuild import controller_state_type, decode_state, state_stamp_ns
 
 IMU_PERIOD = 0.004
 
@@ -35,6 +35,7 @@ def test_state_bytes_decode_with_rosbags_and_match_effort(launch, peer):
     for raw in raws:
         s = decode_state(raw)
         t = stamp_ns(s.header.stamp)
+        assert state_stamp_ns(raw) == t, 'header.stamp is not the first 8 bytes of the CDR body'
         assert s.controller == 'fsmc', s.controller
         assert list(s.joint_names) == JOINTS, list(s.joint_names)
         assert len(s.f) == 9 and len(s.sigma) == 3 and len(s.e) == 3 and len(s.saturated) == 3
