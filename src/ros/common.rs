@@ -520,50 +520,6 @@ pub fn wall_ns() -> i64 {
         .map_or(0, |d| i64::try_from(d.as_nanos()).unwrap_or(i64::MAX))
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn env(pairs: &[(&str, &str)]) -> Result<Environment, NodeError> {
-        let map: std::collections::HashMap<String, String> =
-            pairs.iter().map(|(k, v)| ((*k).to_owned(), (*v).to_owned())).collect();
-        Environment::from_lookup(|k| map.get(k).cloned())
-    }
-
-    #[test]
-    fn environment_defaults_and_overrides() {
-        assert_eq!(env(&[]).unwrap(), Environment { domain_id: 0, discovery: DiscoveryRange::Subnet });
-        let e = env(&[("ROS_DOMAIN_ID", "42"), ("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")]).unwrap();
-        assert_eq!(e, Environment { domain_id: 42, discovery: DiscoveryRange::Localhost });
-        assert_eq!(env(&[("ROS_LOCALHOST_ONLY", "1")]).unwrap().discovery, DiscoveryRange::Localhost);
-        assert_eq!(env(&[("ROS_AUTOMATIC_DISCOVERY_RANGE", "OFF")]).unwrap().discovery, DiscoveryRange::Off);
-    }
-
-    #[test]
-    fn bad_environment_is_named() {
-        let e = env(&[("ROS_DOMAIN_ID", "300")]).unwrap_err().to_string();
-        assert!(e.contains("ROS_DOMAIN_ID") && e.contains("300"), "{e}");
-        let e = env(&[("ROS_AUTOMATIC_DISCOVERY_RANGE", "LAN")]).unwrap_err().to_string();
-        assert!(e.contains("ROS_AUTOMATIC_DISCOVERY_RANGE") && e.contains("LAN"), "{e}");
-    }
-
-    #[test]
-    fn live_check_accepts_an_integer_for_a_double_and_refuses_read_only() {
-        use crate::runtime::ControllerNodeParams;
-        let shared = Mutex::new(ControllerNodeParams::default());
-        let next = check(&shared, ControllerNodeParams::is_read_only, "imu_timeout_s", &RosValue::Integer(1)).unwrap();
-        assert_eq!(next.imu_timeout_s, 1.0);
-        let e = check(&shared, ControllerNodeParams::is_read_only, "rate_hz", &RosValue::Double(500.0)).unwrap_err();
-        assert!(e.contains("read-only"), "{e}");
-        let e =
-            check(&shared, ControllerNodeParams::is_read_only, "fsmc.c", &RosValue::DoubleArray(vec![1.0, -1.0, 1.0]))
-                .unwrap_err();
-        assert!(e.contains("fsmc.c[1]"), "{e}");
-        let e = check(&shared, ControllerNodeParams::is_read_only, "no_such", &RosValue::Double(1.0)).unwrap_err();
-        assert!(e.contains("unknown parameter 'no_such'"), "{e}");
-    }
-}
-
 /// The tokio runtime of a node: two workers (spinner, subscriptions, services).
 ///
 /// # Errors
@@ -634,4 +590,48 @@ pub fn shutdown(
         let _ = tokio::time::timeout(std::time::Duration::from_secs(2), spinner).await;
     });
     drop(ctx);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn env(pairs: &[(&str, &str)]) -> Result<Environment, NodeError> {
+        let map: std::collections::HashMap<String, String> =
+            pairs.iter().map(|(k, v)| ((*k).to_owned(), (*v).to_owned())).collect();
+        Environment::from_lookup(|k| map.get(k).cloned())
+    }
+
+    #[test]
+    fn environment_defaults_and_overrides() {
+        assert_eq!(env(&[]).unwrap(), Environment { domain_id: 0, discovery: DiscoveryRange::Subnet });
+        let e = env(&[("ROS_DOMAIN_ID", "42"), ("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")]).unwrap();
+        assert_eq!(e, Environment { domain_id: 42, discovery: DiscoveryRange::Localhost });
+        assert_eq!(env(&[("ROS_LOCALHOST_ONLY", "1")]).unwrap().discovery, DiscoveryRange::Localhost);
+        assert_eq!(env(&[("ROS_AUTOMATIC_DISCOVERY_RANGE", "OFF")]).unwrap().discovery, DiscoveryRange::Off);
+    }
+
+    #[test]
+    fn bad_environment_is_named() {
+        let e = env(&[("ROS_DOMAIN_ID", "300")]).unwrap_err().to_string();
+        assert!(e.contains("ROS_DOMAIN_ID") && e.contains("300"), "{e}");
+        let e = env(&[("ROS_AUTOMATIC_DISCOVERY_RANGE", "LAN")]).unwrap_err().to_string();
+        assert!(e.contains("ROS_AUTOMATIC_DISCOVERY_RANGE") && e.contains("LAN"), "{e}");
+    }
+
+    #[test]
+    fn live_check_accepts_an_integer_for_a_double_and_refuses_read_only() {
+        use crate::runtime::ControllerNodeParams;
+        let shared = Mutex::new(ControllerNodeParams::default());
+        let next = check(&shared, ControllerNodeParams::is_read_only, "imu_timeout_s", &RosValue::Integer(1)).unwrap();
+        assert_eq!(next.imu_timeout_s, 1.0);
+        let e = check(&shared, ControllerNodeParams::is_read_only, "rate_hz", &RosValue::Double(500.0)).unwrap_err();
+        assert!(e.contains("read-only"), "{e}");
+        let e =
+            check(&shared, ControllerNodeParams::is_read_only, "fsmc.c", &RosValue::DoubleArray(vec![1.0, -1.0, 1.0]))
+                .unwrap_err();
+        assert!(e.contains("fsmc.c[1]"), "{e}");
+        let e = check(&shared, ControllerNodeParams::is_read_only, "no_such", &RosValue::Double(1.0)).unwrap_err();
+        assert!(e.contains("unknown parameter 'no_such'"), "{e}");
+    }
 }

@@ -127,6 +127,9 @@ use gimbal_fsmc::ros::common::{DiscoveryRange, Environment, qos};
 use gimbal_fsmc::ros::msgs::{DiagnosticArray, Imu, JointState, RosMessage, Vector3Stamped};
 use gimbal_fsmc::runtime::controller::{Reliability, TopicQos};
 
+/// One diagnostic status seen: (arrival, level, message, key values).
+pub type DiagnosticSeen = (Instant, u8, String, Vec<(String, String)>);
+
 /// What an [`Observer`] saw: arrival instant and content.
 #[derive(Debug, Default)]
 pub struct Seen {
@@ -135,7 +138,7 @@ pub struct Seen {
     /// `/imu`: (arrival, stamp ns).
     pub imu: Vec<(Instant, i64)>,
     /// `/diagnostics`: (arrival, level, message, key values).
-    pub diagnostics: Vec<(Instant, u8, String, Vec<(String, String)>)>,
+    pub diagnostics: Vec<DiagnosticSeen>,
     /// `/gimbal_sim/truth/payload_rate`: (arrival, stamp ns).
     pub truth: Vec<(Instant, i64)>,
 }

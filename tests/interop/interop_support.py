@@ -98,7 +98,7 @@ def _die_with_parent():
 RT_PRIORITY = int(os.environ.get('INTEROP_RT_PRIORITY', '10'))
 
 
-def _realtime_child():
+def _realtime_child(priority: int = RT_PRIORITY):
     """preexec for real-time loops: SCHED_RR (as a control loop is deployed), else nice -10, else as is.
 
     Keeps unrelated load on the machine (builds) from adding scheduling
@@ -106,9 +106,9 @@ def _realtime_child():
     (sched_rt_runtime_us) still leaves CPU to everything else.
     """
     _die_with_parent()
-    if RT_PRIORITY > 0:
+    if RT_PRIORITY > 0 and priority > 0:
         try:
-            os.sched_setscheduler(0, os.SCHED_RR, os.sched_param(RT_PRIORITY))
+            os.sched_setscheduler(0, os.SCHED_RR, os.sched_param(priority))
             return
         except (OSError, AttributeError):
             pass
@@ -123,7 +123,7 @@ class NodeProcess:
 
     def __init__(self, binary: str, ros_args: list[str], domain_id: int,
                  extra_env: Optional[dict] = None, raw_args: Optional[list[str]] = None,
-                 program: Optional[list[str]] = None, realtime: bool = False):
+                 program: Optional[list[str]] = None, realtime: bool | int = False):
         self.binary = binary
         if program is None:
             path = BIN / binary
@@ -141,8 +141,16 @@ class NodeProcess:
         self.started = time.monotonic()
         self.proc = subprocess.Popen(self.args, env=env, stdin=subprocess.DEVNULL, stdout=self.log,
                                      stderr=subprocess.STDOUT,
-                                     preexec_fn=_realtime_child if realtime else _die_with_parent)
+                                     preexec_fn=self._preexec(realtime))
         self.returncode: Optional[int] = None
+
+    @staticmethod
+    def _preexec(realtime):
+        """`realtime`: False, True (RT_PRIORITY) or an RR priority (1..99)."""
+        if realtime is False:
+            return _die_with_parent
+        prio = RT_PRIORITY if realtime is True else int(realtime)
+        return lambda: _realtime_child(prio)
 
     @property
     def pid(self) -> int:
@@ -240,6 +248,42 @@ class Recorder:
                     return (m,)
             return None
         return wait_for(find, timeout, what, lambda: f'{self.count()} messages, last {self.last()!r:.600}')[0]
+
+
+class FileRecord:
+    """Reads, incrementally, a record file written by relay.py (`record=` items)."""
+
+    def __init__(self, path):
+        self.path = pathlib.Path(path)
+        self.offset = 0
+        self.rest = b''
+        self.items: list[bytes] = []
+
+    def msgs(self) -> list:
+        try:
+            with open(self.path, 'rb') as f:
+                f.seek(self.offset)
+                data = f.read()
+        except FileNotFoundError:
+            return self.items
+        self.offset += len(data)
+        buf = self.rest + data
+        i = 0
+        while len(buf) - i >= 4:
+            n = int.from_bytes(buf[i:i + 4], 'little')
+            if len(buf) - i - 4 < n:
+                break
+            self.items.append(buf[i + 4:i + 4 + n])
+            i += 4 + n
+        self.rest = buf[i:]
+        return self.items
+
+    def count(self) -> int:
+        return len(self.msgs())
+
+    def last(self):
+        m = self.msgs()
+        return m[-1] if m else None
 
 
 class Peer:

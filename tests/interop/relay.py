@@ -1,6 +1,13 @@
-"""An rclpy relay node: copies serialized messages from one topic to another.
+"""An rclpy relay / recorder node: copies serialized messages from one topic to
+another, or records them to a file.
 
-    relay.py ROUTE [ROUTE ...]      ROUTE = pkg/msg/Type:SRC:DST:QOS[:lat], QOS = reliable | best_effort
+    relay.py ITEM [ITEM ...]
+      ITEM = pkg/msg/Type:SRC:DST:QOS[:lat]        relay SRC -> DST
+           | record=pkg/msg/Type:SRC:QOS:PATH      append SRC's messages to PATH
+      QOS  = reliable | best_effort
+
+A record file is a sequence of (uint32 little-endian length, serialized
+message) pairs, flushed every 20 ms (`interop_support.FileRecord` reads it).
 
 Runs in its own process (ROS_DOMAIN_ID from the environment) so the test's
 own recording does not share its interpreter lock, and spins rclpy's
@@ -15,6 +22,7 @@ from __future__ import annotations
 
 import importlib
 import signal
+import struct
 import sys
 import threading
 import time
@@ -24,10 +32,10 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 
 
-def qos(name: str) -> QoSProfile:
+def qos(name: str, depth: int | None = None) -> QoSProfile:
     rel = {'reliable': ReliabilityPolicy.RELIABLE, 'best_effort': ReliabilityPolicy.BEST_EFFORT}[name]
-    return QoSProfile(depth=10 if name == 'reliable' else 5, reliability=rel, history=HistoryPolicy.KEEP_LAST,
-                      durability=DurabilityPolicy.VOLATILE)
+    return QoSProfile(depth=depth or (10 if name == 'reliable' else 5), reliability=rel,
+                      history=HistoryPolicy.KEEP_LAST, durability=DurabilityPolicy.VOLATILE)
 
 
 def msg_class(spec: str):
@@ -41,7 +49,20 @@ def main(argv: list[str]) -> int:
     counts: dict[str, int] = {}
     ages: dict[str, list] = {}
     keep = []
+    files = []
     for route in argv:
+        if route.startswith('record='):
+            type_spec, src, q, path = route[len('record='):].split(':', 3)
+            f = open(path, 'ab')
+            files.append(f)
+
+            def record(raw: bytes, f=f, src=src):
+                f.write(struct.pack('<I', len(raw)))
+                f.write(raw)
+                counts[src] += 1
+            counts[src] = 0
+            keep.append(node.create_subscription(msg_class(type_spec), src, record, qos(q, 1000), raw=True))
+            continue
         type_spec, src, dst, q, *opts = route.split(':')
         t = msg_class(type_spec)
         pub = node.create_publisher(t, dst, qos(q))
@@ -62,6 +83,8 @@ def main(argv: list[str]) -> int:
     except ImportError:  # older rclpy
         from rclpy.executors import SingleThreadedExecutor
         executor = SingleThreadedExecutor()
+    if files:
+        keep.append(node.create_timer(0.02, lambda: [f.flush() for f in files]))
     executor.add_node(node)
     stop = threading.Event()
 
@@ -73,6 +96,8 @@ def main(argv: list[str]) -> int:
     print('ready', flush=True)
     while not stop.is_set():
         executor.spin_once(timeout_sec=0.1)
+    for f in files:
+        f.close()
     for src, n in counts.items():
         print(f'{src} {n}', flush=True)
     for src, a in ages.items():

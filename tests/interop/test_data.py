@@ -128,12 +128,20 @@ def test_imu_stops_effort_zero_within_timeout_and_diagnostics_stale(launch, peer
     imu = Feeder(peer, Imu, '/imu', best_effort(), IMU_PERIOD, imu_maker((0.05, 0.0, 0.0)))
     wait_for(lambda: len(fed_efforts(effort, imu.stamps())) >= 300, 10.0, 'efforts from our IMU samples')
     last_stamp, t_last = imu.stop()
-    wait_for(lambda: any(t > t_last + 0.2 for t, _ in effort.snapshot()), 3.0, 'efforts after the IMU stopped')
+    def of_last():
+        return [m for m in effort.msgs() if stamp_ns(m.header.stamp) == last_stamp]
+
+    def zero_and_50_more():
+        tail = of_last()
+        i = next((i for i, m in enumerate(tail) if all(e == 0.0 for e in m.effort)), None)
+        return i is not None and len(tail) >= i + 50
+    wait_for(zero_and_50_more, 3.0, 'zero efforts after the IMU stopped (then 50 more steps)',
+             lambda: f'{len(of_last())} efforts of the last sample, last {list(effort.last().effort)}')
     # Every step after the last sample arrived carries its stamp (one effort per
     # 1 ms timer step, in order): count them up to the first zero effort. This
     # is measured in the controller's own steps, so the latency of this
     # (non-real-time) Python receiver does not enter.
-    tail = [m for m in effort.msgs() if stamp_ns(m.header.stamp) == last_stamp]
+    tail = of_last()
     first_zero = next((i for i, m in enumerate(tail) if all(e == 0.0 for e in m.effort)), None)
     assert first_zero is not None, f'effort never went to zero after the IMU stopped: {list(tail[-1].effort)}'
     late = [list(m.effort) for m in tail[first_zero:] if any(e != 0.0 for e in m.effort)]

@@ -19,7 +19,7 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
-from interop_support import ROOT, reliable, wait_for
+from interop_support import ROOT, RT_PRIORITY, FileRecord, wait_for
 
 DEG = math.pi / 180.0
 SETTLE_S = 1.0
@@ -82,42 +82,61 @@ class Runs:
 
 @pytest.mark.parametrize('params_file,window_s', [(None, WINDOW_S), ('params/realtime.yaml', 9.0)],
                          ids=['built-in-defaults-3s', 'realtime.yaml-10s'])
-def test_payload_stabilized_through_an_rclpy_relay(launch, peer, params_file, window_s):
+def test_payload_stabilized_through_an_rclpy_relay(launch, peer, tmp_path, params_file, window_s):
     """Timing comes from the data (truth stamps = simulation time since the
-    run started), never from when this process happens to see a message:
+    run started), never from when a Python process happens to see a message:
 
-    1. run 1, no controller: the baseline over [0.3, 1.3] s;
+    1. run 1, no controller: the baseline (max over t >= 0.3 s, at least 1 s);
     2. start the controller, wait until non-zero efforts reach /sim/effort;
     3. `/gimbal_controller/reset` (adaptive gains and integrators to their
        initial values) and `/gimbal_sim/reset` (back to t = 0, payload still)
        with the loop closed: run 2, a fresh start of both, must stay within
-       the limit over [1, 3] s.
+       the limit over [SETTLE_S, SETTLE_S + window_s].
+
+    The relay and a recorder (truth, /sim/effort to files) are separate rclpy
+    processes (relay.py): recording 1 kHz topics in this interpreter made the
+    relay's latency jitter by 5-15 ms and, on a loaded machine, fell seconds
+    behind. The recorder runs below the loop's real-time priority.
     """
+    truth_file, effort_file = tmp_path / 'truth.rec', tmp_path / 'sim_effort.rec'
+    recorder = launch('recorder', raw_args=[
+        f'record=geometry_msgs/msg/Vector3Stamped:/gimbal_sim/truth/payload_rate:reliable:{truth_file}',
+        f'record=sensor_msgs/msg/JointState:/sim/effort:reliable:{effort_file}',
+    ], program=[sys.executable, str(RELAY)], realtime=max(1, RT_PRIORITY - 5))
+    relay = launch('relay', raw_args=ROUTES, program=[sys.executable, str(RELAY)], realtime=True)
+    for p in (recorder, relay):
+        wait_for(lambda: 'ready' in p.output(), 10.0, f'{p.binary} to start', lambda: p.describe())
     sim = launch('gimbal_sim', '-p', 'mode:=realtime', '-r', 'imu:=/sim/imu', '-r', 'joint_states:=/sim/joint_states',
                  '-r', 'effort:=/sim/effort', realtime=True)
-    truth = peer.record(Vector3Stamped, '/gimbal_sim/truth/payload_rate', reliable(20000), raw=True)
-    runs = Runs(truth)
-    # The relay is a separate rclpy process (see relay.py): sharing this
-    # interpreter with the 1 kHz truth recording adds 5-15 ms of jitter.
-    relay = launch('relay', raw_args=ROUTES, program=[sys.executable, str(RELAY)], realtime=True)
-    engaged = []
+    runs = Runs(FileRecord(truth_file))
+    efforts = FileRecord(effort_file)
+    engaged_from = [0]
 
-    def on_sim_effort(raw):
-        if not engaged and any(deserialize_message(raw, JointState).effort):
-            engaged.append(True)
-    peer.node.create_subscription(JointState, '/sim/effort', on_sim_effort, reliable(10), raw=True)
+    def engaged():
+        msgs = efforts.msgs()
+        for raw in msgs[engaged_from[0]:]:
+            if any(deserialize_message(raw, JointState).effort):
+                return True
+        engaged_from[0] = len(msgs)
+        return False
+
+    def where():
+        rs = runs.update()
+        return (f'{sum(map(len, rs))} truth samples in {len(rs)} runs, last stamp {runs.last_t():.3f} s; '
+                f'{sim.describe()}; {relay.describe()}; {recorder.describe()}')
 
     # 1. Baseline: the plant alone, the payload dragged along by the base.
-    wait_for(lambda: runs.last_t() >= 1.3, 10.0, '1.3 s of truth from gimbal_sim',
-             lambda: f'{truth.count()} truth samples; {sim.describe()}; {relay.describe()}')
-    n_base, base_max = max_abs(runs.update()[0], 0.3, 1.3)
-    assert n_base >= 500, f'only {n_base} truth samples in the baseline second'
+    def baseline_ready():
+        r = runs.update()[0]
+        return r and r[-1][0] >= 1.3 and r[-1][0] - max(r[0][0], 0.3) >= 1.0
+    wait_for(baseline_ready, 15.0, '1 s of truth from gimbal_sim (run 1)', where)
+    n_base, base_max = max_abs(runs.update()[0], 0.3, 1e9)
+    assert n_base >= 500, f'only {n_base} truth samples in the baseline'
 
     # 2. Close the loop.
     ctl_args = ['--params-file', str(ROOT / params_file)] if params_file else []
     ctl = launch('gimbal_controller', *ctl_args, realtime=True)
-    wait_for(lambda: engaged, 10.0, 'non-zero efforts relayed to /sim/effort',
-             lambda: f'{ctl.describe()}; {relay.describe()}')
+    wait_for(engaged, 10.0, 'non-zero efforts relayed to /sim/effort', lambda: f'{ctl.describe()}; {where()}')
 
     # 3. Restart both under control.
     for node in ('gimbal_controller', 'gimbal_sim'):
@@ -128,9 +147,7 @@ def test_payload_stabilized_through_an_rclpy_relay(launch, peer, params_file, wi
     def run2_done():
         rs = runs.update()
         return len(rs) >= 2 and rs[-1][-1][0] >= SETTLE_S + window_s
-    wait_for(run2_done, 30.0, f'{SETTLE_S + window_s} s of truth after /gimbal_sim/reset',
-             lambda: f'{truth.count()} truth samples, {len(runs.runs)} runs, last stamp {runs.last_t():.3f} s; '
-                     f'{relay.describe()}')
+    wait_for(run2_done, 20.0 + 2 * window_s, f'{SETTLE_S + window_s} s of truth after /gimbal_sim/reset', where)
     n, ctl_max = max_abs(runs.update()[-1], SETTLE_S, SETTLE_S + window_s)
     assert n >= 0.75 * window_s * 1000, f'only {n} truth samples in the {window_s} s window (1 kHz expected)'
     relay.stop()
@@ -144,4 +161,3 @@ def test_payload_stabilized_through_an_rclpy_relay(launch, peer, params_file, wi
         f'without it {[round(m, 3) for m in base_max]} °/s; relay latency: {relay_latency(relay)}')
     assert max(base_max) > 3 * LIMIT_DEG_S, (
         f'without the controller the payload is already still ({base_max} °/s): the check proves nothing')
-    peer.check_errors()
