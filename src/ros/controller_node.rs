@@ -531,8 +531,11 @@ fn control_loop(mut rt: ControllerRuntime, inputs: &Receiver<Input>, outputs: &S
         };
     match rt.params().trigger {
         Trigger::Timer => {
-            // With sim time the deadlines follow /clock, checked every 100 µs.
-            let mut ticker = Ticker::new(if clock.uses_sim_time() { 100_000 } else { period_ns });
+            // With sim time the deadlines follow /clock, checked every 100 µs;
+            // the ticker is rebuilt when `use_sim_time` changes at run time.
+            let ticker_for = |sim: bool| Ticker::new(if sim { 100_000 } else { period_ns });
+            let mut sim_mode = clock.uses_sim_time();
+            let mut ticker = ticker_for(sim_mode);
             let mut sim_next: Option<i64> = None;
             loop {
                 let (start, late) = ticker.wait();
@@ -547,11 +550,20 @@ fn control_loop(mut rt: ControllerRuntime, inputs: &Receiver<Input>, outputs: &S
                         Err(TryRecvError::Disconnected) => return,
                     }
                 }
+                if clock.uses_sim_time() != sim_mode {
+                    sim_mode = clock.uses_sim_time();
+                    ticker = ticker_for(sim_mode);
+                    sim_next = None;
+                    continue;
+                }
                 let now = clock.now_ns();
-                if clock.uses_sim_time() {
+                if sim_mode {
                     let next = *sim_next.get_or_insert(now);
-                    if now + 2 * period_ns < next {
-                        sim_next = Some(now); // time jumped back (simulation reset)
+                    // A jump of the simulated time (reset backwards, or a
+                    // start far ahead) resynchronizes instead of replaying
+                    // every missed period.
+                    if now + 2 * period_ns < next || now > next + 2 * period_ns {
+                        sim_next = Some(now);
                         continue;
                     }
                     if now < next {

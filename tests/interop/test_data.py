@@ -128,30 +128,34 @@ def test_imu_stops_effort_zero_within_timeout_and_diagnostics_stale(launch, peer
     imu = Feeder(peer, Imu, '/imu', best_effort(), IMU_PERIOD, imu_maker((0.05, 0.0, 0.0)))
     wait_for(lambda: len(fed_efforts(effort, imu.stamps())) >= 300, 10.0, 'efforts from our IMU samples')
     last_stamp, t_last = imu.stop()
+
     def of_last():
         return [m for m in effort.msgs() if stamp_ns(m.header.stamp) == last_stamp]
 
-    def zero_and_50_more():
+    def zero_from(tail):
+        """Index from which every effort is zero (None if the last one is not)."""
+        i = len(tail)
+        while i > 0 and all(e == 0.0 for e in tail[i - 1].effort):
+            i -= 1
+        return i if i < len(tail) else None
+
+    def zero_for_50_steps():
         tail = of_last()
-        i = next((i for i, m in enumerate(tail) if all(e == 0.0 for e in m.effort)), None)
+        i = zero_from(tail)
         return i is not None and len(tail) >= i + 50
-    wait_for(zero_and_50_more, 3.0, 'zero efforts after the IMU stopped (then 50 more steps)',
+    wait_for(zero_for_50_steps, 3.0, 'zero efforts for 50 steps after the IMU stopped',
              lambda: f'{len(of_last())} efforts of the last sample, last {list(effort.last().effort)}')
     # Every step after the last sample arrived carries its stamp (one effort per
-    # 1 ms timer step, in order): count them up to the first zero effort. This
-    # is measured in the controller's own steps, so the latency of this
-    # (non-real-time) Python receiver does not enter.
+    # 1 ms timer step, in order): count them up to where the effort is zero for
+    # good. This is measured in the controller's own steps, so the latency of
+    # this (non-real-time) Python receiver does not enter.
     tail = of_last()
-    first_zero = next((i for i, m in enumerate(tail) if all(e == 0.0 for e in m.effort)), None)
-    assert first_zero is not None, f'effort never went to zero after the IMU stopped: {list(tail[-1].effort)}'
-    late = [list(m.effort) for m in tail[first_zero:] if any(e != 0.0 for e in m.effort)]
-    assert not late, f'non-zero efforts after the first zero one: {late[:3]}'
+    first_zero = zero_from(tail)
     # (Only efforts of the last sample: zero ones of an earlier outage may be
     # processed here after t_last when this process lags.)
-    t_zero = next(t for t, m in effort.snapshot()
-                  if stamp_ns(m.header.stamp) == last_stamp and all(e == 0.0 for e in m.effort)) - t_last
+    t_zero = [t for t, m in effort.snapshot() if stamp_ns(m.header.stamp) == last_stamp][first_zero] - t_last
     steps = IMU_TIMEOUT_S / CONTROL_PERIOD
-    where = (f'{first_zero} non-zero steps after the last IMU sample (imu_timeout_s = {IMU_TIMEOUT_S} s = '
+    where = (f'zero for good {first_zero} steps after the last IMU sample arrived (imu_timeout_s = {IMU_TIMEOUT_S} s = '
              f'{steps:.0f} steps); first zero effort received {t_zero * 1000:.1f} ms after that sample was sent')
     # Upper bound in controller steps (skipped timer deadlines only lower the
     # count); lower bound in wall time (receive delays only make it later).

@@ -85,12 +85,7 @@ def test_controller_follows_sim_clock(launch, peer):
     peer.check_errors()
 
 
-@pytest.mark.xfail(strict=True, raises=KnownIssue, reason=(
-    'BUG (src/ros/controller_node.rs control_loop, sim-time branch): sim_next starts at the sim time of '
-    'the first check (0 before any /clock) and only advances by one period per step, and only a '
-    'backward jump resynchronizes it. When /clock starts at 1000 s (or jumps forward), the controller '
-    'steps on every 100 µs poll (about 10 kHz wall, ~9000 steps per simulated second here) until it has '
-    'caught up the whole jump, integrating with dt = 1 ms each time'))
+# Was a bug (sim_next did not resynchronize after a forward jump of /clock); fixed.
 def test_sim_time_steps_once_per_period_of_sim_time(launch, peer):
     launch('gimbal_controller', '-p', 'use_sim_time:=true')
     diags = peer.record(DiagnosticArray, '/diagnostics', reliable(10))
@@ -113,10 +108,7 @@ def test_sim_time_steps_once_per_period_of_sim_time(launch, peer):
         f'{SIM_START_NS / 1e9:.0f} s'))
 
 
-@pytest.mark.xfail(strict=True, raises=KnownIssue, reason=(
-    'BUG (src/ros/controller_node.rs control_loop): the Ticker period is chosen once at start (100 µs '
-    'polling when use_sim_time is true); after `use_sim_time` is set to false at run time the wall-clock '
-    'branch steps on every 100 µs tick, ~9000-10000 steps per second instead of rate_hz = 1000'))
+# Was a bug (the ticker period was fixed at start); fixed.
 def test_use_sim_time_switched_off_at_run_time_steps_at_rate_hz(launch, peer):
     from rclpy.parameter import Parameter
     from rclpy.parameter_client import AsyncParameterClient
