@@ -504,6 +504,10 @@ fn apply(rt: &mut ControllerRuntime, input: Input, rejected_log: &mut u64) -> bo
     true
 }
 
+/// With sim time, a `/clock` that advances by up to this many periods at
+/// once is caught up step by step; a larger leap resynchronizes.
+const SIM_CATCH_UP_PERIODS: i64 = 100;
+
 fn control_loop(mut rt: ControllerRuntime, inputs: &Receiver<Input>, outputs: &Sender<Output>, clock: &NodeClock) {
     if !rt::minimize_timer_slack() {
         log::warn!("could not reduce the control thread's timer slack; wake-ups may be up to 50 µs late");
@@ -559,19 +563,20 @@ fn control_loop(mut rt: ControllerRuntime, inputs: &Receiver<Input>, outputs: &S
                 let now = clock.now_ns();
                 if sim_mode {
                     let next = *sim_next.get_or_insert(now);
-                    // A jump of the simulated time (reset backwards, or a
-                    // start far ahead) resynchronizes instead of replaying
-                    // every missed period.
-                    if now + 2 * period_ns < next || now > next + 2 * period_ns {
+                    // A reset backwards or a leap far ahead resynchronizes;
+                    // a /clock coarser than the period is caught up step by
+                    // step (as many steps as periods elapsed, dt = period).
+                    if now + 2 * period_ns < next || now > next + SIM_CATCH_UP_PERIODS * period_ns {
                         sim_next = Some(now);
                         continue;
                     }
-                    if now < next {
-                        continue;
+                    let mut next = next;
+                    while next <= now {
+                        let out = rt.step_timer(now);
+                        emit(&rt, out, start, 0, false, &mut last_start);
+                        next += period_ns;
                     }
-                    sim_next = Some(next + period_ns);
-                    let out = rt.step_timer(now);
-                    emit(&rt, out, start, 0, false, &mut last_start);
+                    sim_next = Some(next);
                 } else {
                     let out = rt.step_timer(now);
                     emit(&rt, out, start, late, false, &mut last_start);
