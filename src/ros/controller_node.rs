@@ -147,6 +147,12 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
     };
     let params = ControllerNodeParams::default().with(&overrides)?;
     let runtime = ControllerRuntime::new(params.clone())?;
+    if params.lock_memory {
+        match rt::lock_memory() {
+            Ok(()) => log::info!("memory locked (mlockall)"),
+            Err(e) => log::warn!("realtime.lock_memory refused ({e}); memory not locked"),
+        }
+    }
     log::info!(
         "{}: {} at {} Hz, trigger {}, joints {:?}, domain {}, discovery {:?}",
         st.fqn(),
@@ -511,6 +517,13 @@ const SIM_CATCH_UP_PERIODS: i64 = 100;
 fn control_loop(mut rt: ControllerRuntime, inputs: &Receiver<Input>, outputs: &Sender<Output>, clock: &NodeClock) {
     if !rt::minimize_timer_slack() {
         log::warn!("could not reduce the control thread's timer slack; wake-ups may be up to 50 µs late");
+    }
+    let prio = rt.params().fifo_priority;
+    if prio > 0 {
+        match rt::set_fifo_priority(prio as i32) {
+            Ok(()) => log::info!("control thread runs SCHED_FIFO at priority {prio}"),
+            Err(e) => log::warn!("realtime.fifo_priority = {prio} refused ({e}); normal scheduling"),
+        }
     }
     let period_ns = s_to_ns(rt.params().period_s());
     let mut rejected = 0u64;

@@ -116,6 +116,13 @@ pub struct ControllerNodeParams {
     pub recovery_ramp_s: f64,
     /// Rate of `~/sliding_surface` and `~/sigma`, Hz, > 0. `debug_rate_hz`, default 50.
     pub debug_rate_hz: f64,
+    /// `SCHED_FIFO` priority of the control thread, 0 = normal scheduling,
+    /// 1..=99. Needs CAP_SYS_NICE or an rtprio limit; refused → a warning
+    /// and normal scheduling. `realtime.fifo_priority`, default 0. Start-up only.
+    pub fifo_priority: i64,
+    /// Lock the process's memory (`mlockall`) so the loop never page-faults;
+    /// refused → a warning. `realtime.lock_memory`, default false. Start-up only.
+    pub lock_memory: bool,
     /// Gyro readings beyond this magnitude are rejected, rad/s, > 0. `limits.max_gyro_rate_rad_s`, default 35 (2000 °/s).
     pub max_gyro_rate_rad_s: f64,
     /// Rate setpoints beyond this are rejected, rad/s, > 0. `limits.max_setpoint_rate_rad_s`, default 3.
@@ -151,6 +158,8 @@ impl Default for ControllerNodeParams {
             joint_state_timeout_s: 0.0,
             recovery_ramp_s: 0.05,
             debug_rate_hz: 50.0,
+            fifo_priority: 0,
+            lock_memory: false,
             max_gyro_rate_rad_s: 35.0,
             max_setpoint_rate_rad_s: 3.0,
             max_setpoint_angle_rad: std::f64::consts::PI,
@@ -165,7 +174,9 @@ impl Default for ControllerNodeParams {
     }
 }
 
-const READ_ONLY: [&str; 7] = [
+const READ_ONLY: [&str; 9] = [
+    "realtime.fifo_priority",
+    "realtime.lock_memory",
     "rate_hz",
     "joints",
     "trigger",
@@ -222,6 +233,12 @@ impl Parameters for ControllerNodeParams {
                 "joint state staleness timeout, s (0: joint states not required)",
             ),
             d("recovery_ramp_s", ParamValue::Double(self.recovery_ramp_s), "effort ramp after an outage, s, >= 0"),
+            d(
+                "realtime.fifo_priority",
+                ParamValue::Integer(self.fifo_priority),
+                "SCHED_FIFO priority of the control thread, 0 = off, 1..=99",
+            ),
+            d("realtime.lock_memory", ParamValue::Bool(self.lock_memory), "mlockall the process memory"),
             d(
                 "debug_rate_hz",
                 ParamValue::Double(self.debug_rate_hz),
@@ -306,6 +323,8 @@ impl Parameters for ControllerNodeParams {
             "setpoint_sync" => self.setpoint_sync = params::as_bool(name, value)?,
             "joint_state_sync" => self.joint_state_sync = params::as_bool(name, value)?,
             "debug_rate_hz" => self.debug_rate_hz = params::as_f64(name, value)?,
+            "realtime.fifo_priority" => self.fifo_priority = params::as_i64(name, value)?,
+            "realtime.lock_memory" => self.lock_memory = params::as_bool(name, value)?,
             "joint_state_timeout_s" => self.joint_state_timeout_s = params::as_f64(name, value)?,
             "recovery_ramp_s" => self.recovery_ramp_s = params::as_f64(name, value)?,
             "limits.max_future_stamp_s" => self.max_future_stamp_s = params::as_f64(name, value)?,
@@ -339,6 +358,13 @@ impl Parameters for ControllerNodeParams {
         }
         params::require_positive("imu_timeout_s", self.imu_timeout_s)?;
         params::require_positive("debug_rate_hz", self.debug_rate_hz)?;
+        if !(0..=99).contains(&self.fifo_priority) {
+            return Err(ParamError::invalid(
+                "realtime.fifo_priority",
+                self.fifo_priority,
+                "must be in 0..=99 (0: off)",
+            ));
+        }
         params::require_non_negative("joint_state_timeout_s", self.joint_state_timeout_s)?;
         params::require_non_negative("recovery_ramp_s", self.recovery_ramp_s)?;
         params::require_positive("limits.max_future_stamp_s", self.max_future_stamp_s)?;
