@@ -7,6 +7,11 @@
 gimbal_controller:
   ros__parameters:
     rate_hz: 1000.0
+    # The control thread at SCHED_FIFO 50 with memory locked, when the OS
+    # allows it (root, CAP_SYS_NICE or an rtprio limit); otherwise a warning.
+    realtime:
+      fifo_priority: 50
+      lock_memory: true
     controller: fsmc
     joints: [azimuth_joint, roll_joint, pitch_joint]
     effort_limit_nm: [1.0, 1.0, 1.0]
