@@ -369,15 +369,26 @@ async fn collect(
     let scenario = protocol.sim_params(&PlantParams::default(), axis).scenario;
     let command = scenario.command();
     let mut acc = Accumulator::new(axis, period, protocol.window_s, protocol.record);
+    let mut missing = 0u64;
     for k in 0..n {
         let t = k as f64 * period;
         let stamp = s_to_ns(t);
-        let rate = *g.truth.get(&stamp).ok_or_else(|| {
-            NodeError::Runtime(format!(
-                "{axis}: truth sample {k} (t = {t} s) missing: {} of {n} received",
-                g.truth.len()
-            ))
-        })?;
+        let rate = match g.truth.get(&stamp) {
+            Some(r) => *r,
+            // Real time cannot wait for a lost sample: it is left out of the
+            // metrics and counted (a reliable writer drops a sample when its
+            // send window stays full for 100 ms on a loaded machine).
+            None if realtime => {
+                missing += 1;
+                continue;
+            }
+            None => {
+                return Err(NodeError::Runtime(format!(
+                    "{axis}: truth sample {k} (t = {t} s) missing: {} of {n} received",
+                    g.truth.len()
+                )));
+            }
+        };
         let cmd = command.as_ref().map_or([0.0; 3], |c| [c[0].value(t), c[1].value(t), c[2].value(t)]);
         let effort = g.effort.get(&stamp).copied().unwrap_or([f64::NAN; 3]);
         let saturated = g.state.get(&stamp).is_some_and(|s| s.saturated.iter().any(|&x| x));
@@ -386,6 +397,10 @@ async fn collect(
     let last_state =
         if realtime { g.state.iter().max_by_key(|(k, _)| **k).map(|(_, v)| v) } else { g.state.get(&last_stamp) };
     let (f, sigma) = last_state.map_or(([f64::NAN; 9], [f64::NAN; 3]), |s| (s.f, s.sigma));
+    if missing > 0 {
+        log::warn!("{axis}: {missing} of {n} truth samples lost in real time; the metrics leave them out");
+        eprintln!("  {axis}: {missing} of {n} truth samples lost in real time (left out of the metrics)");
+    }
     if !realtime && g.state.len() as u64 != n {
         log::warn!("{axis}: {} of {n} controller states received; saturation counts may be low", g.state.len());
     }

@@ -266,7 +266,10 @@ fn publish_sensors(p: &SimPublishers, params: &SimNodeParams, s: &SimSample, sta
 
 fn publish_truth(p: &SimPublishers, params: &SimNodeParams, s: &SimSample, stamp_ns: i64) {
     let m = convert::truth_messages(params, s, stamp_ns);
-    let _ = p.truth_payload.publish(m.payload_rate);
+    if let Err(e) = p.truth_payload.publish(m.payload_rate) {
+        // Reliable writers give up after 100 ms of a full send window.
+        log::warn!("~/truth/payload_rate: sample {} not sent: {e:?}", s.index);
+    }
     let _ = p.truth_base.publish(m.base_rate);
     let _ = p.truth_joints.publish(m.joint_states);
 }
