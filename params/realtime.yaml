@@ -27,7 +27,7 @@ gimbal_controller:
       sigma_initial: [0.0, 0.0, 0.0]
       adaptation: bounded
       f_max_nm: 0.15
-      sigma_max: 5.0
+      sigma_max: 1.0
       leakage_per_s: 0.01
       dead_zone_rad_s: 0.0
       freeze_on_saturation: true

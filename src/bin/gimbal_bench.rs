@@ -115,7 +115,7 @@ struct Cli {
     /// estimated wall time is below this, s; otherwise extrapolate.
     #[arg(long, default_value_t = 60.0)]
     demo_budget_s: f64,
-    /// First ROS_DOMAIN_ID; each DDS run takes its own (base .. base+5).
+    /// First ROS_DOMAIN_ID; each DDS run takes its own (base .. base+6).
     /// Default: $ROS_DOMAIN_ID if set, else 80.
     #[arg(long)]
     domain_id: Option<u16>,
@@ -141,6 +141,9 @@ struct Cli {
     /// Exit with status 1 when a target is missed (status 2 on errors always).
     #[arg(long)]
     strict: bool,
+    /// Internal: be the minimal ros2-client relay of the relay phase (imu -> effort, same stamp).
+    #[arg(long, hide = true)]
+    serve_relay: bool,
 }
 
 // ---------------------------------------------------------------------------
@@ -443,6 +446,20 @@ fn status_kib(pid: u32, field: &str) -> Option<f64> {
     line.split_whitespace().nth(1)?.parse().ok()
 }
 
+/// Context switches (voluntary + involuntary) of all threads of a process.
+fn context_switches(pid: u32) -> Option<f64> {
+    let mut n = 0.0;
+    for t in std::fs::read_dir(format!("/proc/{pid}/task")).ok()?.flatten() {
+        let text = std::fs::read_to_string(t.path().join("status")).unwrap_or_default();
+        for l in text.lines() {
+            if l.starts_with("voluntary_ctxt_switches:") || l.starts_with("nonvoluntary_ctxt_switches:") {
+                n += l.split_whitespace().nth(1).and_then(|x| x.parse::<f64>().ok()).unwrap_or(0.0);
+            }
+        }
+    }
+    Some(n)
+}
+
 /// Busy CPU time of the whole machine (all cores), s, from /proc/stat.
 fn machine_busy_seconds() -> Option<f64> {
     let text = std::fs::read_to_string("/proc/stat").ok()?;
@@ -457,12 +474,15 @@ struct CpuWindow {
     t0: Instant,
     machine0: Option<f64>,
     procs0: Vec<(u32, Option<f64>)>,
+    switches0: Vec<Option<f64>>,
     self0: Option<f64>,
 }
 
 struct CpuUse {
     /// Per process, % of one core.
     pct: Vec<Option<f64>>,
+    /// Per process, context switches per second (all threads).
+    switches_per_s: Vec<Option<f64>>,
     /// The rest of the machine (other processes, not this one), % of one core.
     background_pct: Option<f64>,
 }
@@ -473,6 +493,7 @@ impl CpuWindow {
             t0: Instant::now(),
             machine0: machine_busy_seconds(),
             procs0: pids.iter().map(|&p| (p, cpu_seconds(p))).collect(),
+            switches0: pids.iter().map(|&p| context_switches(p)).collect(),
             self0: cpu_seconds(std::process::id()),
         }
     }
@@ -496,7 +517,13 @@ impl CpuWindow {
             (Some(a), Some(b)) => Some((100.0 * (b - a - sum) / dt).max(0.0)),
             _ => None,
         };
-        CpuUse { pct, background_pct }
+        let switches_per_s = self
+            .procs0
+            .iter()
+            .zip(&self.switches0)
+            .map(|(&(p, _), s0)| Some((context_switches(p)? - (*s0)?) / dt))
+            .collect();
+        CpuUse { pct, switches_per_s, background_pct }
     }
 }
 
@@ -752,7 +779,7 @@ impl Setup {
             },
         };
         if domain > 226 {
-            return Err(format!("domain id {domain}: the runs use {domain}..{}, above 232", domain + 5));
+            return Err(format!("domain id {domain}: the runs use {domain}..{}, above 232", domain + 6));
         }
         let logs = match &cli.logs {
             Some(l) => l.clone(),
@@ -895,11 +922,13 @@ fn compute_phase(s: &Setup, rep: &mut Report) -> Result<(), String> {
         eprintln!("  {name}: median {} ns, p99 {} ns (on CPU {:.0} %)", fmt_num(p50), fmt_num(p99), 100.0 * share);
     };
 
+    // The report (about 360 bytes) is consumed through a reference: passing
+    // it to black_box by value would time a copy made by this harness.
     let mut fsmc = Fsmc::new(FsmcParams::default(), [1.0; 3]);
     let mut bad = 0u64;
     let ns = time_blocks(block, budget, |k| match fsmc.step(black_box(&inputs[k & 1023]), black_box(dt)) {
         Ok(r) => {
-            black_box(r);
+            black_box(&r);
         }
         Err(_) => bad += 1,
     });
@@ -911,7 +940,7 @@ fn compute_phase(s: &Setup, rep: &mut Report) -> Result<(), String> {
     let mut pi = Pi::new(PiParams::default(), [1.0; 3]);
     let ns = time_blocks(block, budget, |k| match pi.step(black_box(&inputs[k & 1023]), black_box(dt)) {
         Ok(r) => {
-            black_box(r);
+            black_box(&r);
         }
         Err(_) => bad += 1,
     });
@@ -930,7 +959,7 @@ fn compute_phase(s: &Setup, rep: &mut Report) -> Result<(), String> {
         if plant.step_rk4(&mut x, black_box(t), black_box(1e-4), black_box(&torque), &base).is_err() {
             bad += 1;
         }
-        black_box(x);
+        black_box(&x);
     });
     if bad > 0 {
         return Err(format!("RK4 substep failed ({bad} errors)"));
@@ -954,7 +983,7 @@ fn sim_phase(rep: &mut Report) -> Result<(), String> {
         for kind in [ControllerKind::Fsmc, ControllerKind::Pi] {
             let config = ControllerConfig { kind, ..cfg.controller.clone() };
             let r = run_inprocess(&cfg.protocol, &cfg.plant, &config, &mut |_, _| {}).map_err(|e| e.to_string())?;
-            black_box(r);
+            black_box(&r);
         }
         let w = t0.elapsed().as_secs_f64();
         let c = (sys::thread_cpu_ns() - c0) as f64 / 1e9;
@@ -1266,6 +1295,70 @@ impl Drop for DiagListener {
     }
 }
 
+/// What this machine's timer can do without DDS: a SCHED_FIFO thread (when
+/// permitted) on the same absolute-deadline ticker as the controller, at
+/// `rate` for `seconds`. Periods (wake to wake) and wake-up lateness, µs.
+fn timer_baseline(rep: &mut Report, rate: f64, seconds: f64) -> Result<(), String> {
+    let period_ns = (1e9 / rate).round() as i64;
+    let n = (seconds * rate) as usize;
+    let h = thread::Builder::new()
+        .name("timer_baseline".into())
+        .spawn(move || {
+            rt::minimize_timer_slack();
+            let fifo = rt::set_fifo_priority(50).is_ok();
+            let mut t = Ticker::new(period_ns);
+            let (mut periods, mut late) = (Vec::with_capacity(n), Vec::with_capacity(n));
+            let mut last: Option<i64> = None;
+            for _ in 0..n {
+                let (now, l) = t.wait();
+                if let Some(p) = last {
+                    periods.push((now - p) as f64 / 1e3);
+                }
+                last = Some(now);
+                late.push(l as f64 / 1e3);
+            }
+            (fifo, periods, late)
+        })
+        .map_err(|e| format!("timer thread: {e}"))?;
+    let cpu = CpuWindow::start(&[]);
+    let (fifo, periods, late) = h.join().map_err(|_| "timer thread panicked".to_string())?;
+    let bg = cpu.finish().background_pct;
+    let misses = late.iter().filter(|&&l| l > 0.5e-3 * period_ns as f64).count();
+    let (p, l) = (sorted(periods), sorted(late));
+    let tag = rt_name(rate);
+    rep.set(
+        &format!("timer_baseline_{tag}_period_p99_us"),
+        pct(&p, 0.99),
+        format!(
+            "bare timer thread, no DDS, {}: period p50 {} µs, max {} µs; wake-up lateness p50 {} µs, p99 {} µs, max {} µs; {misses} misses in {seconds} s; background CPU {} %",
+            if fifo { "SCHED_FIFO 50" } else { "SCHED_OTHER (FIFO refused)" },
+            fmt_num(pct(&p, 0.5)),
+            fmt_num(pct(&p, 1.0)),
+            fmt_num(pct(&l, 0.5)),
+            fmt_num(pct(&l, 0.99)),
+            fmt_num(pct(&l, 1.0)),
+            bg.map_or("?".into(), fmt_num)
+        ),
+        extra(&[
+            ("fifo", json!(fifo)),
+            ("period_p50", json!(pct(&p, 0.5))),
+            ("period_max", json!(pct(&p, 1.0))),
+            ("lateness_p50", json!(pct(&l, 0.5))),
+            ("lateness_p99", json!(pct(&l, 0.99))),
+            ("lateness_max", json!(pct(&l, 1.0))),
+            ("misses", json!(misses)),
+            ("background_cpu_pct", json!(bg)),
+        ]),
+    );
+    eprintln!(
+        "  {tag} timer baseline: period p99 {} µs, lateness p50 {} µs / max {} µs, {misses} misses",
+        fmt_num(pct(&p, 0.99)),
+        fmt_num(pct(&l, 0.5)),
+        fmt_num(pct(&l, 1.0))
+    );
+    Ok(())
+}
+
 fn rt_name(rate: f64) -> String {
     format!("rt_{}hz", rate.round())
 }
@@ -1352,12 +1445,17 @@ fn realtime_run(s: &Setup, rep: &mut Report, rate: f64, domain: u16) -> Result<(
                 &format!("{tag}_cpu_{who}_pct"),
                 c,
                 format!(
-                    "utime+stime over {} s; RSS {} MiB (peak {} MiB)",
+                    "utime+stime over {} s; {} context switches per step; RSS {} MiB (peak {} MiB)",
                     s.cli.rt_seconds,
+                    u.switches_per_s[i].map_or("?".into(), |x| fmt_num(x / rate)),
                     mib(rss[i].0).map_or("?".into(), fmt_num),
                     mib(rss[i].1).map_or("?".into(), fmt_num)
                 ),
-                extra(&[("rss_mib", json!(mib(rss[i].0))), ("rss_peak_mib", json!(mib(rss[i].1)))]),
+                extra(&[
+                    ("rss_mib", json!(mib(rss[i].0))),
+                    ("rss_peak_mib", json!(mib(rss[i].1))),
+                    ("switches_per_step", json!(u.switches_per_s[i].map(|x| x / rate))),
+                ]),
             );
         }
         if let Some(r) = mib(rss[i].0) {
@@ -1390,6 +1488,8 @@ struct Latency {
     sent: usize,
     /// CPU of the peer over the measured window, % of one core.
     peer_cpu_pct: Option<f64>,
+    /// Context switches of the peer per sample.
+    peer_switches_per_sample: Option<f64>,
     background_pct: Option<f64>,
     /// publish() of the IMU, sorted, µs.
     publish_us: Vec<f64>,
@@ -1536,6 +1636,7 @@ fn measure_latency(s: &Setup, domain: u16, peer: &mut Proc) -> Result<Latency, S
             us: sorted(us),
             sent: n,
             peer_cpu_pct: u.pct[0],
+            peer_switches_per_sample: u.switches_per_s[0].map(|x| x / s.cli.latency_rate_hz),
             background_pct: u.background_pct,
             publish_us: sorted(publish_us),
         })
@@ -1557,13 +1658,14 @@ fn latency_figures(rep: &mut Report, prefix: &str, l: &Latency) -> Result<(), St
     let mean = l.us.iter().sum::<f64>() / l.us.len() as f64;
     let lost = l.sent.saturating_sub(l.us.len());
     let detail = format!(
-        "{} of {} samples back ({lost} lost); mean {} µs, max {} µs; IMU publish() p50 {} µs; peer CPU {} %, background {} %",
+        "{} of {} samples back ({lost} lost); mean {} µs, max {} µs; IMU publish() p50 {} µs; peer CPU {} % ({} context switches per sample), background {} %",
         l.us.len(),
         l.sent,
         fmt_num(mean),
         fmt_num(max),
         fmt_num(pct(&l.publish_us, 0.5)),
         l.peer_cpu_pct.map_or("?".into(), fmt_num),
+        l.peer_switches_per_sample.map_or("?".into(), fmt_num),
         l.background_pct.map_or("?".into(), fmt_num)
     );
     let ex = extra(&[
@@ -1576,6 +1678,7 @@ fn latency_figures(rep: &mut Report, prefix: &str, l: &Latency) -> Result<(), St
         ("lost", json!(lost)),
         ("publish_p50_us", json!(pct(&l.publish_us, 0.5))),
         ("peer_cpu_pct", json!(l.peer_cpu_pct)),
+        ("peer_switches_per_sample", json!(l.peer_switches_per_sample)),
         ("background_cpu_pct", json!(l.background_pct)),
     ]);
     rep.set(&format!("{prefix}_p50_us"), p50, detail, ex.clone());
@@ -1610,6 +1713,15 @@ fn relay_phase(s: &Setup, rep: &mut Report, domain: u16) -> Result<(), String> {
     let l = l?;
     st?;
     latency_figures(rep, "latency_rclpy", &l)?;
+    // The floor of our middleware: a minimal ros2-client relay (this binary, --serve-relay).
+    let me = std::env::current_exe().map_err(|e| format!("current_exe: {e}"))?;
+    let mut rs = s.spawn("latency_rs_relay", &me, &["--serve-relay"], domain + 1, Capture::Stdout)?;
+    rs.wait_for_line("ready", Duration::from_secs(10))?;
+    let l = measure_latency(s, domain + 1, &mut rs);
+    let st = rs.stop(Duration::from_secs(5));
+    let l = l?;
+    st?;
+    latency_figures(rep, "latency_rs_relay", &l)?;
     match (rep.value("latency_rclpy_p50_us"), rep.value("latency_ours_p50_us")) {
         (Some(py), Some(ours)) if ours > 0.0 => rep.set(
             "latency_ratio_rclpy_over_ours",
@@ -1707,6 +1819,15 @@ fn declare_all(rep: &mut Report, s: &Setup) {
             Within { center: period, tol: 50.0 },
         );
         rep.declare(Realtime, &format!("{tag}_deadline_misses"), &format!("{hz}: deadline misses"), "count", Zero);
+        if (rate - 1000.0).abs() < 0.5 {
+            rep.declare(
+                Realtime,
+                &format!("timer_baseline_{tag}_period_p99_us"),
+                &format!("{hz}: bare timer thread period p99"),
+                "us",
+                Info,
+            );
+        }
         let cpu_target = if (rate - 1000.0).abs() < 0.5 { Below(10.0) } else { Info };
         rep.declare(Realtime, &format!("{tag}_cpu_controller_pct"), &format!("{hz}: controller CPU"), "%", cpu_target);
         rep.declare(Realtime, &format!("{tag}_cpu_sim_pct"), &format!("{hz}: simulator CPU"), "%", Info);
@@ -1720,10 +1841,94 @@ fn declare_all(rep: &mut Report, s: &Setup) {
     rep.declare(Relay, "latency_rclpy_p99_us", "IMU -> effort p99 (rclpy relay)", "us", Info);
     rep.declare(Relay, "latency_rclpy_max_us", "IMU -> effort max (rclpy relay)", "us", Info);
     rep.declare(Relay, "latency_ratio_rclpy_over_ours", "p50 ratio rclpy / ours", "x", AtLeast(5.0));
+    rep.declare(Relay, "latency_rs_relay_p50_us", "IMU -> effort p50 (minimal ros2-client relay)", "us", Info);
+    rep.declare(Relay, "latency_rs_relay_p99_us", "IMU -> effort p99 (minimal ros2-client relay)", "us", Info);
+    rep.declare(Relay, "latency_rs_relay_max_us", "IMU -> effort max (minimal ros2-client relay)", "us", Info);
+}
+
+/// `--serve-relay`: for every Imu on /imu (best effort), a JointState on
+/// /effort with the same stamp (reliable, keep last 10), from one task of a
+/// single-threaded tokio runtime: the least a ros2-client node can do per
+/// sample, the counterpart of launch_scripts/bench_relay.py.
+fn serve_relay() -> ExitCode {
+    let domain = std::env::var("ROS_DOMAIN_ID").ok().and_then(|d| d.trim().parse().ok()).unwrap_or(0);
+    let run = || -> Result<u64, String> {
+        let ctx = context(domain)?;
+        let mut node = ctx
+            .new_node(
+                NodeName::new("/", "bench_rs_relay").map_err(err("node name"))?,
+                NodeOptions::new().enable_rosout(false),
+            )
+            .map_err(err("node"))?;
+        let sensor = qos(TopicQos { reliability: Reliability::BestEffort, depth: 5 });
+        let command = qos(TopicQos { reliability: Reliability::Reliable, depth: 10 });
+        let imu_t = node
+            .create_topic(&Name::new("/", "imu").map_err(err("name"))?, Imu::type_name(), &sensor)
+            .map_err(err("imu"))?;
+        let eff_t = node
+            .create_topic(&Name::new("/", "effort").map_err(err("name"))?, JointState::type_name(), &command)
+            .map_err(err("effort"))?;
+        let sub = node.create_subscription::<Imu>(&imu_t, None).map_err(err("subscription /imu"))?;
+        let publ = node.create_publisher::<JointState>(&eff_t, None).map_err(err("publisher /effort"))?;
+        let rt = tokio::runtime::Builder::new_current_thread().enable_all().build().map_err(|e| e.to_string())?;
+        let names: Vec<String> = JOINTS.iter().map(|s| (*s).to_owned()).collect();
+        println!("ready");
+        let n = rt.block_on(async {
+            let mut n = 0u64;
+            let stream = sub.async_stream();
+            pin_mut!(stream);
+            let mut term = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()).ok();
+            let stop = async {
+                tokio::select! {
+                    _ = tokio::signal::ctrl_c() => {}
+                    _ = async { if let Some(t) = term.as_mut() { t.recv().await; } else { std::future::pending::<()>().await } } => {}
+                }
+            };
+            pin_mut!(stop);
+            loop {
+                tokio::select! {
+                    r = stream.next() => match r {
+                        Some(Ok((m, _))) => {
+                            let out = JointState {
+                                header: m.header,
+                                name: names.clone(),
+                                position: Vec::new(),
+                                velocity: Vec::new(),
+                                effort: vec![0.0; 3],
+                            };
+                            n += u64::from(publ.publish(out).is_ok());
+                        }
+                        Some(Err(_)) => {}
+                        None => break,
+                    },
+                    () = &mut stop => break,
+                }
+            }
+            n
+        });
+        drop(publ);
+        drop(sub);
+        drop(node);
+        drop(ctx);
+        Ok(n)
+    };
+    match run() {
+        Ok(n) => {
+            println!("relayed {n}");
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("gimbal_bench --serve-relay: error: {e}");
+            ExitCode::from(2)
+        }
+    }
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    if cli.serve_relay {
+        return serve_relay();
+    }
     install_interrupt_handler();
     let s = match Setup::new(cli) {
         Ok(s) => s,
@@ -1753,7 +1958,7 @@ fn main() -> ExitCode {
         thread::available_parallelism().map_or(0, std::num::NonZero::get),
         s.logs.display(),
         s.domain,
-        s.domain + 5
+        s.domain + 6
     );
     for &ph in &phases {
         eprintln!("== {} ({:.0} s)", ph.title(), started.elapsed().as_secs_f64());
@@ -1776,7 +1981,16 @@ fn main() -> ExitCode {
                 for (i, &rate) in s.cli.rt_rates.iter().enumerate() {
                     let d = s.domain + 1 + u16::try_from(i % 3).unwrap_or(0);
                     let tag = rt_name(rate);
-                    if let Err(e) = run_guarded(&mut rep, &tag, |rep| realtime_run(&s, rep, rate, d)) {
+                    // Only the 1 kHz run (the one with the brief's targets) is repeated when disturbed: budget.
+                    let r = if (rate - 1000.0).abs() < 0.5 {
+                        if let Err(e) = timer_baseline(&mut rep, rate, 10.0) {
+                            rep.errors.push((ph, format!("timer baseline: {e}")));
+                        }
+                        run_guarded(&mut rep, &tag, |rep| realtime_run(&s, rep, rate, d))
+                    } else {
+                        realtime_run(&s, &mut rep, rate, d)
+                    };
+                    if let Err(e) = r {
                         eprintln!("  {tag} failed: {e}");
                         rep.errors.push((ph, format!("{tag}: {e}")));
                         out = Err(String::new());
@@ -1821,7 +2035,7 @@ fn main() -> ExitCode {
             "load_average_start": load_start,
             "load_average_end": load_end,
             "netns": s.in_netns,
-            "domain_ids": [s.domain, s.domain + 5],
+            "domain_ids": [s.domain, s.domain + 6],
             "logs": s.logs.display().to_string(),
             "phases": phases.iter().map(|p| format!("{p:?}").to_lowercase()).collect::<Vec<_>>(),
         });

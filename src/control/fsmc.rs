@@ -85,7 +85,9 @@ pub struct FsmcParams {
     /// Bounded law: |f_ij| ≤ f_max, N·m, > 0. `fsmc.f_max_nm`, default 0.15
     /// (the chatter threshold 2·J·φ/T_s is ≈ 0.28 N·m for the pitch axis at 1 kHz).
     pub f_max_nm: f64,
-    /// Bounded law: σ_i ≤ σ_max, ≥ 0. `fsmc.sigma_max`, default 5.
+    /// Bounded law: σ_i ≤ σ_max, ≥ 0. `fsmc.sigma_max`, default 1 (a + σ
+    /// at most doubles the output gain: with loop latency a larger gain
+    /// destabilizes the lightest axis).
     pub sigma_max: f64,
     /// Bounded law: leakage rate λ, 1/s, ≥ 0: ḟ = γ s u_f − λ (f − f(0)),
     /// σ̇ = η s² − λ (σ − σ(0)). `fsmc.leakage_per_s`, default 0.01.
@@ -110,7 +112,7 @@ impl Default for FsmcParams {
             sigma_initial: [0.0; 3],
             adaptation: AdaptationLaw::Paper,
             f_max_nm: 0.15,
-            sigma_max: 5.0,
+            sigma_max: 1.0,
             leakage_per_s: 0.01,
             dead_zone_rad_s: 0.0,
             freeze_on_saturation: true,

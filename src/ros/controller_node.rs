@@ -445,9 +445,18 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
         let (joints, snapshot) = (params.joints.to_vec(), Arc::clone(&snapshot));
         let decimate = (params.rate_hz / params.debug_rate_hz).round().max(1.0) as u64;
         let nominal = params.period_s();
+        let prio = params.fifo_priority;
         thread::Builder::new()
             .name("publish".into())
-            .spawn(move || publish_loop(&out_rx, &pubs, &joints, decimate, nominal, &snapshot))
+            .spawn(move || {
+                // The effort must not wait behind ordinary threads either.
+                if prio > 0
+                    && let Err(e) = rt::set_fifo_priority((prio - 1).max(1) as i32)
+                {
+                    log::warn!("publisher thread: SCHED_FIFO refused ({e})");
+                }
+                publish_loop(&out_rx, &pubs, &joints, decimate, nominal, &snapshot)
+            })
             .map_err(|e| NodeError::Runtime(e.to_string()))?
     };
 

@@ -559,6 +559,8 @@ pub struct ControllerRuntime {
     /// Whether the controller has run since start or reset (the first start
     /// is not ramped: it starts from zero state anyway).
     has_run: bool,
+    /// Freeze adaptation in the next step (its sample is late).
+    freeze_next: bool,
     ramp_left: u32,
     ramp_total: u32,
 }
@@ -588,6 +590,7 @@ impl ControllerRuntime {
             counters: Counters::default(),
             status: Status::Stale,
             has_run: false,
+            freeze_next: false,
             ramp_left: 0,
             ramp_total: 0,
         })
@@ -918,7 +921,11 @@ impl ControllerRuntime {
                     self.counters.recoveries += 1;
                 }
                 self.has_run = true;
-                let input = ControlInput { rate_rad_s: imu.value, reference: self.reference, freeze_adaptation: false };
+                let input = ControlInput {
+                    rate_rad_s: imu.value,
+                    reference: self.reference,
+                    freeze_adaptation: self.freeze_next,
+                };
                 match self.controller.step(&input, dt) {
                     Ok(report) => {
                         let mut effort = report.effort_nm;
@@ -998,12 +1005,13 @@ impl ControllerRuntime {
     pub fn step_timer(&mut self, now_ns: i64) -> StepOutput {
         let status = self.freshness(now_ns);
         let stamp = self.imu.map_or(now_ns, |s| s.stamp_ns);
-        if status == Status::Running
-            && self.imu.is_some_and(|s| (now_ns - s.received_ns) as f64 > 1.5e9 * self.params.period_s())
-        {
-            self.counters.late_samples += 1;
-        }
+        let late = status == Status::Running
+            && self.imu.is_some_and(|s| (now_ns - s.received_ns) as f64 > 1.5e9 * self.params.period_s());
+        self.counters.late_samples += u64::from(late);
         self.apply_setpoints_up_to(i64::MAX);
+        // A late sample still gets an answer, but the gains do not learn
+        // from data that no longer describes the plant.
+        self.freeze_next = late;
         self.run(stamp, status)
     }
 
@@ -1024,6 +1032,7 @@ impl ControllerRuntime {
         }
         self.apply_setpoints_up_to(imu.stamp_ns);
         self.last_sample_ns = Some(imu.stamp_ns);
+        self.freeze_next = false;
         Some(self.run(imu.stamp_ns, Status::Running))
     }
 
