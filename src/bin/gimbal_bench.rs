@@ -588,7 +588,7 @@ fn fmt_num(v: f64) -> String {
         return format!("{v}");
     }
     let a = v.abs();
-    if (v.fract() == 0.0 && a < 1e9) || a >= 100.0 {
+    if (v.fract() == 0.0 && a < 1e9) || a >= 1000.0 {
         format!("{v:.0}")
     } else if a >= 10.0 {
         format!("{v:.1}")
@@ -926,11 +926,10 @@ fn compute_phase(s: &Setup, rep: &mut Report) -> Result<(), String> {
     // it to black_box by value would time a copy made by this harness.
     let mut fsmc = Fsmc::new(FsmcParams::default(), [1.0; 3]);
     let mut bad = 0u64;
-    let ns = time_blocks(block, budget, |k| match fsmc.step(black_box(&inputs[k & 1023]), black_box(dt)) {
-        Ok(r) => {
-            black_box(&r);
-        }
-        Err(_) => bad += 1,
+    let ns = time_blocks(block, budget, |k| {
+        let r = fsmc.step(black_box(&inputs[k & 1023]), black_box(dt));
+        bad += u64::from(r.is_err());
+        black_box(&r);
     });
     if bad > 0 || !fsmc.sigma().iter().all(|x| x.is_finite()) {
         return Err(format!("FSMC step failed ({bad} errors, σ = {:?})", fsmc.sigma()));
@@ -938,11 +937,10 @@ fn compute_phase(s: &Setup, rep: &mut Report) -> Result<(), String> {
     put(rep, "fsmc_step_ns", ns);
 
     let mut pi = Pi::new(PiParams::default(), [1.0; 3]);
-    let ns = time_blocks(block, budget, |k| match pi.step(black_box(&inputs[k & 1023]), black_box(dt)) {
-        Ok(r) => {
-            black_box(&r);
-        }
-        Err(_) => bad += 1,
+    let ns = time_blocks(block, budget, |k| {
+        let r = pi.step(black_box(&inputs[k & 1023]), black_box(dt));
+        bad += u64::from(r.is_err());
+        black_box(&r);
     });
     if bad > 0 {
         return Err(format!("PI step failed ({bad} errors)"));
@@ -1789,7 +1787,8 @@ fn run_guarded(
             .join(", ")
     };
     rep.notes.push(format!(
-        "{prefix}: disturbed run repeated (other load {bg1:.0} % then {} % of a core); kept the {} run. First: {}. Second: {}",
+        "{prefix}: disturbed run repeated (other load {} % then {} % of a core); kept the {} run. First: {}. Second: {}",
+        fmt_num(bg1),
         fmt_num(bg2),
         if keep_first { "first" } else { "second" },
         summary(&first),

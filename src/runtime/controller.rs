@@ -111,8 +111,8 @@ pub struct ControllerNodeParams {
     /// them). `joint_state_timeout_s`, default 0.
     pub joint_state_timeout_s: f64,
     /// After an outage (stale data, disabled), the effort ramps from zero to
-    /// the computed value over this long, with the integrators restarted:
-    /// no torque jump, s, ≥ 0. `recovery_ramp_s`, default 0.05.
+    /// the computed value over this long: no torque jump, s, ≥ 0.
+    /// `recovery_ramp_s`, default 0.05.
     pub recovery_ramp_s: f64,
     /// Rate of `~/sliding_surface` and `~/sigma`, Hz, > 0. `debug_rate_hz`, default 50.
     pub debug_rate_hz: f64,
@@ -913,9 +913,12 @@ impl ControllerRuntime {
         let out = match (status, self.imu) {
             (Status::Running, Some(imu)) => {
                 if recovering {
-                    // Bumpless restart: the integrated error of before the
-                    // outage means nothing now; the effort ramps in.
-                    self.controller.reset_integrators();
+                    // Bumpless restart: the effort ramps in. The integrated
+                    // error is kept: it holds the inertial attitude
+                    // reference, and dropping it at every outage lets the
+                    // attitude, and with it the joint angles, drift
+                    // (seen in a soak: hundreds of outages on a loaded
+                    // machine walked the roll joint towards gimbal lock).
                     self.ramp_total = (self.params.recovery_ramp_s * self.params.rate_hz).round() as u32;
                     self.ramp_left = self.ramp_total;
                     self.counters.recoveries += 1;
