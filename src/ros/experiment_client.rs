@@ -161,6 +161,22 @@ pub fn run_ros(
     let spinner = node.spinner().map_err(mw)?;
     let _g = rt.enter();
     let spin = rt.spawn(spinner.spin());
+    // The run must not start before our readers are matched to the nodes'
+    // writers, or its first samples are lost.
+    let matched = rt.block_on(async {
+        tokio::time::timeout(Duration::from_secs(20), async {
+            truth_sub.wait_for_publisher(&node).await;
+            effort_sub.wait_for_publisher(&node).await;
+            state_sub.wait_for_publisher(&node).await;
+        })
+        .await
+    });
+    if matched.is_err() {
+        return Err(NodeError::Runtime(format!(
+            "the truth, effort and state topics of {} and {} did not appear within 20 s (are both nodes running on ROS_DOMAIN_ID={}?)",
+            targets.sim, targets.controller, env.domain_id
+        )));
+    }
     let collected = Arc::new(Mutex::new(Collected::default()));
     let mut tasks = Vec::new();
     {

@@ -266,9 +266,23 @@ fn publish_sensors(p: &SimPublishers, params: &SimNodeParams, s: &SimSample, sta
 
 fn publish_truth(p: &SimPublishers, params: &SimNodeParams, s: &SimSample, stamp_ns: i64) {
     let m = convert::truth_messages(params, s, stamp_ns);
-    if let Err(e) = p.truth_payload.publish(m.payload_rate) {
-        // Reliable writers give up after 100 ms of a full send window.
-        log::warn!("~/truth/payload_rate: sample {} not sent: {e:?}", s.index);
+    // Reliable writers give up after 100 ms of a full send window. The
+    // experiment's metrics need every truth sample: in lockstep, where time
+    // waits for us, try again (for up to 5 s).
+    let mut msg = m.payload_rate;
+    let mut tries = if params.mode == SimMode::Lockstep { 50 } else { 1 };
+    loop {
+        match p.truth_payload.publish(msg) {
+            Ok(()) => break,
+            Err(e) => {
+                tries -= 1;
+                if tries == 0 {
+                    log::warn!("~/truth/payload_rate: sample {} not sent: {e:?}", s.index);
+                    break;
+                }
+                msg = convert::truth_messages(params, s, stamp_ns).payload_rate;
+            }
+        }
     }
     let _ = p.truth_base.publish(m.base_rate);
     let _ = p.truth_joints.publish(m.joint_states);
