@@ -320,6 +320,26 @@ pub fn service_qos() -> QosProfile {
     QosProfile::publisher_default().history(ros2_client::qos::History::KeepLast { depth: 10 })
 }
 
+/// A server for service type `S` at `written` (e.g. `~/reset`), resolved and
+/// remapped like every other name, with the services' QoS.
+///
+/// # Errors
+/// [`NodeError`] for a bad name or a middleware failure.
+pub fn server<S: super::msgs::RosService>(
+    node: &mut ros2_client::Node,
+    st: &Startup,
+    written: &str,
+) -> Result<ros2_client::Server<S::Request, S::Response>, NodeError> {
+    node.create_server::<S::Request, S::Response>(
+        ros2_client::ServiceMapping::Enhanced,
+        &st.service_name(written)?,
+        &S::type_name(),
+        service_qos(),
+        service_qos(),
+    )
+    .map_err(mw)
+}
+
 /// Ours → ros2-client.
 #[must_use]
 pub fn to_ros(v: &ParamValue) -> RosValue {

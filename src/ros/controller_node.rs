@@ -16,16 +16,16 @@ use std::time::Duration;
 
 use crossbeam_channel::{Receiver, RecvTimeoutError, Sender, TryRecvError, TrySendError, bounded};
 use futures::{StreamExt, pin_mut};
-use ros2_client::{Publisher, ServiceMapping};
+use ros2_client::Publisher;
 
 use super::common::{
-    LiveParams, NodeClock, NodeError, Startup, mw, node_runtime, qos, service_qos, shutdown, spawn_parameter_upkeep,
+    LiveParams, NodeClock, NodeError, Startup, mw, node_runtime, qos, server, shutdown, spawn_parameter_upkeep,
     wait_for_shutdown_signal, wall_ns,
 };
 use super::convert::{self, LoopTiming};
 use super::msgs::{
     Clock, ControllerState, DiagnosticArray, DiagnosticStatus, Float64MultiArray, Header, Imu, JointState, KeyValue,
-    RosMessage, RosService, SetBool, SetBoolResponse, Time, Trigger as TriggerSrv, TriggerResponse, Vector3Stamped,
+    RosMessage, SetBool, SetBoolResponse, Time, Trigger as TriggerSrv, TriggerResponse, Vector3Stamped,
 };
 use crate::control::ControllerKind;
 use crate::params::{self, ParamValue, Parameters};
@@ -264,24 +264,8 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
             None,
         )
         .map_err(mw)?;
-    let enable_srv = node
-        .create_server::<<SetBool as RosService>::Request, SetBoolResponse>(
-            ServiceMapping::Enhanced,
-            &st.service_name("~/enable")?,
-            &SetBool::type_name(),
-            service_qos(),
-            service_qos(),
-        )
-        .map_err(mw)?;
-    let reset_srv = node
-        .create_server::<<TriggerSrv as RosService>::Request, TriggerResponse>(
-            ServiceMapping::Enhanced,
-            &st.service_name("~/reset")?,
-            &TriggerSrv::type_name(),
-            service_qos(),
-            service_qos(),
-        )
-        .map_err(mw)?;
+    let enable_srv = server::<SetBool>(&mut node, &st, "~/enable")?;
+    let reset_srv = server::<TriggerSrv>(&mut node, &st, "~/reset")?;
     let spinner = node.spinner().map_err(mw)?;
     let logging = node.logging_handle();
     let node = Arc::new(node);

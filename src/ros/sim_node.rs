@@ -16,17 +16,15 @@ use std::time::{Duration, Instant};
 
 use crossbeam_channel::{Receiver, RecvTimeoutError, TryRecvError, bounded};
 use futures::{StreamExt, pin_mut};
-use ros2_client::{Publisher, ServiceMapping};
+use ros2_client::Publisher;
 use tokio::sync::oneshot;
 
 use super::common::{
-    LiveParams, NodeError, Startup, mw, node_runtime, qos, service_qos, shutdown, spawn_parameter_upkeep,
+    LiveParams, NodeError, Startup, mw, node_runtime, qos, server, shutdown, spawn_parameter_upkeep,
     wait_for_shutdown_signal, wall_ns,
 };
 use super::convert;
-use super::msgs::{
-    Clock, Imu, JointState, RosMessage, RosService, Time, Trigger as TriggerSrv, TriggerResponse, Vector3Stamped,
-};
+use super::msgs::{Clock, Imu, JointState, RosMessage, Time, Trigger as TriggerSrv, TriggerResponse, Vector3Stamped};
 use crate::params::{ParamValue, Parameters};
 use crate::rt::{self, Ticker};
 use crate::runtime::controller::{Reliability, TopicQos};
@@ -127,24 +125,8 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
             None,
         )
         .map_err(mw)?;
-    let run_srv = node
-        .create_server::<<TriggerSrv as RosService>::Request, TriggerResponse>(
-            ServiceMapping::Enhanced,
-            &st.service_name("~/run")?,
-            &TriggerSrv::type_name(),
-            service_qos(),
-            service_qos(),
-        )
-        .map_err(mw)?;
-    let reset_srv = node
-        .create_server::<<TriggerSrv as RosService>::Request, TriggerResponse>(
-            ServiceMapping::Enhanced,
-            &st.service_name("~/reset")?,
-            &TriggerSrv::type_name(),
-            service_qos(),
-            service_qos(),
-        )
-        .map_err(mw)?;
+    let run_srv = server::<TriggerSrv>(&mut node, &st, "~/run")?;
+    let reset_srv = server::<TriggerSrv>(&mut node, &st, "~/reset")?;
     let spinner = node.spinner().map_err(mw)?;
     let logging = node.logging_handle();
     let node = Arc::new(node);
