@@ -1,9 +1,16 @@
-//! Frame rotations of the paper's Eq. (1) and angular velocities of Eq. (3).
+//! Frame rotations of the paper's Eq. (1), angular velocities of Eq. (3),
+//! the payload Jacobian and the joint ↔ attitude relations.
+//!
+//! The one kinematics module: the simulator (plant, truth) and the
+//! controller (torque mapping, attitude from joints) both use it.
 //!
 //! The matrices are passive (parent → child): `r_ba(θ) * v_B` gives the
 //! components in frame A of a vector whose components in B are `v_B`.
+//! Attitudes ([`UnitQuaternion`]) are active, child → parent, as ROS has
+//! them: `q * v_child` gives the parent components, so the passive matrix
+//! of a frame is the transpose of its attitude's rotation matrix.
 
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 
 /// R_BA: base → azimuth frame, rotation by `theta_a_rad` about z (Eq. 1).
 #[must_use]
@@ -65,9 +72,96 @@ pub fn frame_rates(rot: &Rotations, omega_b: &Vector3<f64>, qd: &Vector3<f64>) -
     FrameRates { azimuth, roll, pitch }
 }
 
+/// J(q): the joint axes in payload (pitch-frame) components, columns
+/// azimuth, roll, pitch, so that ω_E = J(q) q̇ + R_RE R_AR R_BA ω_B.
+///
+/// J = [R_RE R_AR e3, R_RE e1, e2]; det J = cos θ_R (singular only at
+/// θ_R = ±90°, where the azimuth axis lines up with the pitch axis). At
+/// q = 0 it is exactly the paper's pairing (azimuth ↔ z, roll ↔ x, pitch ↔ y).
+#[must_use]
+pub fn jacobian(q: &Vector3<f64>) -> Matrix3<f64> {
+    let (sr, cr) = q[1].sin_cos();
+    let (se, ce) = q[2].sin_cos();
+    // Written out (not as products of the rotations) so that J(0) has exact
+    // zeros and ones; `jacobian_matches_the_rotations` checks it against them.
+    Matrix3::new(-se * cr, ce, 0.0, sr, 0.0, 1.0, ce * cr, se, 0.0)
+}
+
+/// Passive rotation base → payload, R_RE R_AR R_BA.
+#[must_use]
+pub fn base_to_payload(rot: &Rotations) -> Matrix3<f64> {
+    rot.re * rot.ar * rot.ba
+}
+
+/// Attitude of the payload relative to the base (active, payload → base)
+/// at joint angles `q` (azimuth, roll, pitch), rad: Rz(θ_A) Rx(θ_R) Ry(θ_E).
+#[must_use]
+pub fn payload_in_base(q: &Vector3<f64>) -> UnitQuaternion<f64> {
+    UnitQuaternion::from_axis_angle(&Vector3::z_axis(), q[0])
+        * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), q[1])
+        * UnitQuaternion::from_axis_angle(&Vector3::y_axis(), q[2])
+}
+
+/// Joint angles (azimuth, roll, pitch), rad, that give the payload the
+/// attitude `rel` relative to the base (the inverse of [`payload_in_base`]):
+/// θ_R in [−90°, 90°], θ_A and θ_E in (−180°, 180°]. At the roll
+/// singularity (θ_R = ±90°) θ_E is taken as 0 and θ_A carries the rest.
+#[must_use]
+pub fn joint_angles_for(rel: &UnitQuaternion<f64>) -> Vector3<f64> {
+    let m = rel.to_rotation_matrix();
+    let m = m.matrix();
+    // atan2 rather than asin: well conditioned next to ±90° as well.
+    let cr = m[(2, 0)].hypot(m[(2, 2)]);
+    let roll = m[(2, 1)].atan2(cr);
+    if cr < 1e-12 {
+        // Rz(a) Rx(±90°): the pitch axis is the azimuth axis; put it all on azimuth.
+        let azimuth = m[(1, 0)].atan2(m[(0, 0)]);
+        return Vector3::new(azimuth, roll, 0.0);
+    }
+    let azimuth = (-m[(0, 1)]).atan2(m[(1, 1)]);
+    let pitch = (-m[(2, 0)]).atan2(m[(2, 2)]);
+    Vector3::new(azimuth, roll, pitch)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn jacobian_matches_the_rotations() {
+        for q in [Vector3::new(0.3, -0.7, 1.1), Vector3::new(-2.0, 1.2, -1.5), Vector3::new(0.0, 0.0, -1.57)] {
+            let rot = Rotations::new(&q);
+            let from_rot =
+                Matrix3::from_columns(&[rot.re * rot.ar * Vector3::z(), rot.re * Vector3::x(), Vector3::y()]);
+            assert!((jacobian(&q) - from_rot).norm() < 1e-15, "{q:?}");
+            assert!((jacobian(&q).determinant() - q[1].cos()).abs() < 1e-14);
+        }
+    }
+
+    #[test]
+    fn jacobian_at_zero_is_exactly_the_paper_pairing() {
+        // Columns azimuth, roll, pitch → payload z, x, y.
+        assert_eq!(jacobian(&Vector3::zeros()), Matrix3::new(0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0));
+    }
+
+    #[test]
+    fn payload_in_base_is_the_transpose_of_the_passive_chain() {
+        let q = Vector3::new(0.4, -0.3, 1.2);
+        let passive = base_to_payload(&Rotations::new(&q));
+        let active = payload_in_base(&q).to_rotation_matrix().into_inner();
+        assert!((passive.transpose() - active).norm() < 1e-15);
+    }
+
+    #[test]
+    fn joint_angles_invert_payload_in_base() {
+        for q in [Vector3::new(0.4, -0.3, 1.2), Vector3::new(-3.0, 1.4, -2.9), Vector3::new(0.0, 0.0, -1.5708)] {
+            let back = joint_angles_for(&payload_in_base(&q));
+            assert!((back - q).norm() < 1e-12, "{q:?} -> {back:?}");
+        }
+        let lock = payload_in_base(&Vector3::new(0.5, std::f64::consts::FRAC_PI_2, 0.3));
+        let back = joint_angles_for(&lock);
+        assert!(payload_in_base(&back).angle_to(&lock) < 1e-9, "{back:?}");
+    }
 
     #[test]
     fn rotations_are_orthonormal_with_unit_determinant() {

@@ -4,6 +4,7 @@
 //! Joint order everywhere in this module is (azimuth, roll, pitch), the
 //! order of the chain base → A → R → E.
 
+pub mod attitude;
 pub mod kinematics;
 pub mod plant;
 pub mod sensors;
