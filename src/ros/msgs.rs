@@ -285,6 +285,22 @@ ros_message!(
     [("header", "std_msgs/Header"), ("vector", "geometry_msgs/Vector3"),]
 );
 
+/// `geometry_msgs/msg/QuaternionStamped`: an attitude (active, child →
+/// `header.frame_id`), x, y, z, w.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct QuaternionStamped {
+    /// Stamp and reference frame of `quaternion`.
+    pub header: Header,
+    /// The attitude.
+    pub quaternion: Quaternion,
+}
+ros_message!(
+    QuaternionStamped,
+    "geometry_msgs",
+    "QuaternionStamped",
+    [("header", "std_msgs/Header"), ("quaternion", "geometry_msgs/Quaternion"),]
+);
+
 // ---------------------------------------------------------------------------
 // sensor_msgs
 
