@@ -17,8 +17,9 @@ fn input(k: u32) -> ControlInput {
     let x = f64::from(k % 100) * 1e-4;
     ControlInput {
         rate_rad_s: [x, -0.5 * x, 0.3 * x],
-        reference: Reference { rate_rad_s: [0.01, 0.0, 0.0], angle_rad: None },
+        reference: Reference { rate_rad_s: [0.01, 0.0, 0.0], angle_error_rad: None },
         freeze_adaptation: false,
+        torque_map: None,
     }
 }
 

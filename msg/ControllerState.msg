@@ -22,3 +22,9 @@ float64 loop_period_p99_s
 float64 loop_period_max_s
 uint64 deadline_misses
 uint64 rejected_inputs
+string kinematics                # payload -> joint torque mapping: "jacobian" or "paper"
+float64[4] attitude             # attitude estimate x, y, z, w (payload -> reference frame)
+float64[3] attitude_rpy         # REP-103 roll, pitch, yaw of the estimate, rad
+float64[3] gyro_bias            # gyro-bias estimate (payload x, y, z), rad/s
+float64 jacobian_condition      # condition number of J(q); 0 = not computed (paper mapping)
+bool jacobian_damped            # mapping damped near the roll singularity

@@ -887,8 +887,9 @@ fn compute_inputs() -> Vec<ControlInput> {
             let a = 2.0_f64.to_radians();
             ControlInput {
                 rate_rad_s: [r[0] + a * (3.0 * ph).sin(), a * (7.0 * ph).sin(), a * (11.0 * ph).cos()],
-                reference: Reference { rate_rad_s: r, angle_rad: None },
+                reference: Reference { rate_rad_s: r, angle_error_rad: None },
                 freeze_adaptation: false,
+                torque_map: None,
             }
         })
         .collect()

@@ -14,7 +14,7 @@ use std::fmt;
 use std::str::FromStr;
 
 use super::fuzzy::FiveTermFis;
-use super::{ControlError, ControlInput, Controller, StepReport, check_step_input, saturate};
+use super::{ControlError, ControlInput, Controller, StepReport, check_step_input, map_and_saturate};
 use crate::params::{self, ParamDescriptor, ParamError, ParamValue, Parameters};
 
 /// How the adaptive gains f and σ evolve.
@@ -258,8 +258,6 @@ pub struct Fsmc {
     effort_limit_nm: [f64; 3],
     /// e = ψ − ψ_d, rad.
     e: [f64; 3],
-    /// ψ = ∫ω, rad (for angle references).
-    psi: [f64; 3],
     f: [[f64; 3]; 3],
     sigma: [f64; 3],
     last: StepReport,
@@ -277,7 +275,6 @@ impl Fsmc {
             params,
             effort_limit_nm,
             e: [0.0; 3],
-            psi: [0.0; 3],
             last: StepReport::default(),
         };
         c.reset();
@@ -351,9 +348,8 @@ impl Controller for Fsmc {
         let mut u_f = [0.0; 3];
         for i in 0..3 {
             e_dot[i] = w[i] - r.rate_rad_s[i];
-            self.psi[i] += dt_s * w[i];
-            self.e[i] = match &r.angle_rad {
-                Some(psi_d) => self.psi[i] - psi_d[i],
+            self.e[i] = match &r.angle_error_rad {
+                Some(e) => e[i],
                 None => self.e[i] + dt_s * e_dot[i],
             };
             s[i] = e_dot[i] + p.c[i] * self.e[i];
@@ -367,11 +363,14 @@ impl Controller for Fsmc {
             u_o[i] = (p.a[i] + self.sigma[i]) * s[i];
             t[i] = -(u_o[i] + u_c[i]);
         }
-        let (effort, saturated) = saturate(t, &self.effort_limit_nm);
+        let (effort, unsaturated, saturated, axis_saturated) =
+            map_and_saturate(t, input.torque_map.as_ref(), &self.effort_limit_nm);
         let report = StepReport {
             effort_nm: effort,
-            effort_unsaturated_nm: t,
+            demand_nm: t,
+            effort_unsaturated_nm: unsaturated,
             saturated,
+            axis_saturated,
             e: self.e,
             e_dot,
             s,
@@ -384,7 +383,7 @@ impl Controller for Fsmc {
             adaptation_frozen: input.freeze_adaptation,
         };
         if !input.freeze_adaptation {
-            self.adapt(&s, &u_f, &saturated, dt_s);
+            self.adapt(&s, &u_f, &axis_saturated, dt_s);
         }
         self.last = report;
         Ok(report)
@@ -392,12 +391,10 @@ impl Controller for Fsmc {
 
     fn reset_integrators(&mut self) {
         self.e = [0.0; 3];
-        self.psi = [0.0; 3];
     }
 
     fn reset(&mut self) {
         self.e = [0.0; 3];
-        self.psi = [0.0; 3];
         self.f = self.params.f_initial;
         self.sigma = self.params.sigma_initial;
         self.last = StepReport { f: self.f, sigma: self.sigma, ..StepReport::default() };
@@ -565,12 +562,12 @@ mod tests {
     }
 
     #[test]
-    fn angle_reference_uses_the_integrated_gyro() {
+    fn angle_reference_uses_the_given_attitude_error() {
         let mut c = Fsmc::new(FsmcParams::default(), [1.0; 3]);
         let inp = ControlInput {
             rate_rad_s: [0.0; 3],
-            reference: Reference { rate_rad_s: [0.0; 3], angle_rad: Some([0.1, 0.0, 0.0]) },
-            freeze_adaptation: false,
+            reference: Reference { rate_rad_s: [0.0; 3], angle_error_rad: Some([-0.1, 0.0, 0.0]) },
+            ..ControlInput::default()
         };
         let r = c.step(&inp, DT).unwrap();
         assert!((r.e[0] + 0.1).abs() < 1e-15);

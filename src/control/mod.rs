@@ -13,8 +13,10 @@
 //! unchanged under this relabelling, with γ permuted accordingly
 //! (γ_joint[i][j] = γ_paper[2−i][2−j]; the paper's γ is symmetric under it).
 
+pub mod attitude;
 pub mod fsmc;
 pub mod fuzzy;
+pub mod mapping;
 pub mod pi;
 
 use std::fmt;
@@ -86,10 +88,23 @@ impl FromStr for ControllerKind {
 pub struct Reference {
     /// Commanded inertial rate ω_d on each joint's payload axis, rad/s.
     pub rate_rad_s: [f64; 3],
-    /// Commanded inertial angle ψ_d, rad, relative to the attitude at start
-    /// or reset; `None` tracks the rate alone (ψ_d = ∫ω_d).
-    pub angle_rad: Option<[f64; 3]>,
+    /// Attitude error e = ψ − ψ_d, rad, when an attitude is commanded: the
+    /// rotation vector log(q_d⁻¹ ⊗ q) in payload axes, computed by the caller
+    /// from its attitude estimate. `None` tracks the rate alone: the
+    /// controller integrates e = ∫(ω − ω_d) itself (the paper's experiment).
+    pub angle_error_rad: Option<[f64; 3]>,
 }
+
+/// Payload torque demand → joint torques, joint order on both sides:
+/// τ_j = Σ_k m[j][k]·T_k, where T_k is the demand on the payload axis paired
+/// with joint k at q = 0 (z, x, y). For the Jacobian mapping this is Jᵀ(q)
+/// with rows and columns in that order; the identity is the paper's pairing.
+pub type TorqueMap = [[f64; 3]; 3];
+
+/// Above this coupling a joint's saturation counts for a payload axis's
+/// anti-windup (|m[j][i]| > 0.2: the joint carries a fifth of that axis's
+/// demand or more; at q = 0 only the paired joint does).
+const SATURATION_COUPLING: f64 = 0.2;
 
 /// One step's input. Joint order.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -100,6 +115,9 @@ pub struct ControlInput {
     pub reference: Reference,
     /// Hold the adaptive gains (disabled, stale data, external request).
     pub freeze_adaptation: bool,
+    /// Payload torque demand → joint torques; `None` is the paper's pairing
+    /// (joint i drives payload axis i), exact only at q = 0.
+    pub torque_map: Option<TorqueMap>,
 }
 
 /// Everything one step did, for the effort topic and the tuner. Joint order.
@@ -107,10 +125,15 @@ pub struct ControlInput {
 pub struct StepReport {
     /// Effort to apply, N·m, clamped to the effort limit.
     pub effort_nm: [f64; 3],
+    /// The controller's torque demand on the payload axes before the
+    /// mapping to joints, N·m, joint-paired order (z, x, y).
+    pub demand_nm: [f64; 3],
     /// Effort before the clamp, N·m.
     pub effort_unsaturated_nm: [f64; 3],
     /// Which joints hit the limit.
     pub saturated: [bool; 3],
+    /// Which payload axes are held back by a saturated joint (anti-windup).
+    pub axis_saturated: [bool; 3],
     /// Integrated error e = ψ − ψ_d, rad (FSMC; PI: the angle error if an angle is commanded).
     pub e: [f64; 3],
     /// Rate error ė = ω − ω_d, rad/s (both controllers).
@@ -166,7 +189,7 @@ pub trait Controller {
     /// Integrators and adaptive gains back to their initial values.
     fn reset(&mut self);
 
-    /// Integrators (e, ψ; the PI integral) to zero, adaptive gains kept:
+    /// Integrators (e; the PI integral) to zero, adaptive gains kept:
     /// for a bumpless restart after an outage, when the integrated error no
     /// longer means anything.
     fn reset_integrators(&mut self);
@@ -187,10 +210,39 @@ pub(crate) fn check_step_input(input: &ControlInput, dt_s: f64) -> Result<(), Co
     };
     check("rate_rad_s", &input.rate_rad_s)?;
     check("reference.rate_rad_s", &input.reference.rate_rad_s)?;
-    if let Some(a) = &input.reference.angle_rad {
-        check("reference.angle_rad", a)?;
+    if let Some(a) = &input.reference.angle_error_rad {
+        check("reference.angle_error_rad", a)?;
+    }
+    if let Some(m) = &input.torque_map {
+        for row in m {
+            check("torque_map", row)?;
+        }
     }
     Ok(())
+}
+
+/// The joint efforts of a payload torque demand `t`: mapped by `map`, then
+/// clamped. Returns (effort, effort before the clamp, joint saturation,
+/// payload-axis saturation for anti-windup).
+pub(crate) fn map_and_saturate(
+    t: [f64; 3],
+    map: Option<&TorqueMap>,
+    limit: &[f64; 3],
+) -> ([f64; 3], [f64; 3], [bool; 3], [bool; 3]) {
+    let Some(m) = map else {
+        let (effort, sat) = saturate(t, limit);
+        return (effort, t, sat, sat);
+    };
+    let mut tau = [0.0; 3];
+    for j in 0..3 {
+        tau[j] = m[j][0] * t[0] + m[j][1] * t[1] + m[j][2] * t[2];
+    }
+    let (effort, sat) = saturate(tau, limit);
+    let mut axis = [false; 3];
+    for i in 0..3 {
+        axis[i] = (0..3).any(|j| sat[j] && m[j][i].abs() > SATURATION_COUPLING);
+    }
+    (effort, tau, sat, axis)
 }
 
 /// Clamps `u` to ±`limit` per joint, returning the clamped value and the flags.

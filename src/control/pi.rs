@@ -2,7 +2,7 @@
 //! I_k = I_{k−1} + dt·e_k, T = Kp e + Ki I (note the signs differ from the
 //! FSMC's, DESIGN.md pitfall 2).
 
-use super::{ControlError, ControlInput, Controller, StepReport, check_step_input, saturate};
+use super::{ControlError, ControlInput, Controller, StepReport, check_step_input, map_and_saturate};
 use crate::params::{self, ParamDescriptor, ParamError, ParamValue, Parameters};
 
 /// PI gains per joint axis (azimuth, roll, pitch).
@@ -66,7 +66,6 @@ pub struct Pi {
     params: PiParams,
     effort_limit_nm: [f64; 3],
     integral: [f64; 3],
-    psi: [f64; 3],
     last: StepReport,
 }
 
@@ -74,7 +73,7 @@ impl Pi {
     /// A controller with zero integrators. `params` must be validated.
     #[must_use]
     pub fn new(params: PiParams, effort_limit_nm: [f64; 3]) -> Self {
-        Self { params, effort_limit_nm, integral: [0.0; 3], psi: [0.0; 3], last: StepReport::default() }
+        Self { params, effort_limit_nm, integral: [0.0; 3], last: StepReport::default() }
     }
 
     /// New gains, integrators kept.
@@ -96,21 +95,23 @@ impl Controller for Pi {
         let mut report = StepReport { adaptation_frozen: input.freeze_adaptation, ..StepReport::default() };
         let mut t = [0.0; 3];
         for i in 0..3 {
-            self.psi[i] += dt_s * w[i];
             let mut rate_cmd = r.rate_rad_s[i];
-            if let Some(psi_d) = &r.angle_rad {
-                report.e[i] = self.psi[i] - psi_d[i];
-                rate_cmd -= p.angle_kp_per_s[i] * report.e[i];
+            if let Some(e) = &r.angle_error_rad {
+                report.e[i] = e[i];
+                rate_cmd -= p.angle_kp_per_s[i] * e[i];
             }
             let err = rate_cmd - w[i];
             self.integral[i] += dt_s * err;
             t[i] = p.kp[i] * err + p.ki[i] * self.integral[i];
             report.e_dot[i] = -err;
         }
-        let (effort, saturated) = saturate(t, &self.effort_limit_nm);
+        let (effort, unsaturated, saturated, axis_saturated) =
+            map_and_saturate(t, input.torque_map.as_ref(), &self.effort_limit_nm);
         report.effort_nm = effort;
-        report.effort_unsaturated_nm = t;
+        report.demand_nm = t;
+        report.effort_unsaturated_nm = unsaturated;
         report.saturated = saturated;
+        report.axis_saturated = axis_saturated;
         report.pi_integral = self.integral;
         self.last = report;
         Ok(report)
@@ -118,12 +119,10 @@ impl Controller for Pi {
 
     fn reset_integrators(&mut self) {
         self.integral = [0.0; 3];
-        self.psi = [0.0; 3];
     }
 
     fn reset(&mut self) {
         self.integral = [0.0; 3];
-        self.psi = [0.0; 3];
         self.last = StepReport::default();
     }
 }
@@ -135,8 +134,8 @@ mod tests {
     fn input(rate: [f64; 3], cmd: [f64; 3]) -> ControlInput {
         ControlInput {
             rate_rad_s: rate,
-            reference: crate::control::Reference { rate_rad_s: cmd, angle_rad: None },
-            freeze_adaptation: false,
+            reference: crate::control::Reference { rate_rad_s: cmd, angle_error_rad: None },
+            ..ControlInput::default()
         }
     }
 

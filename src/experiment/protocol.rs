@@ -4,10 +4,11 @@ use std::fmt;
 use std::str::FromStr;
 
 use super::metrics::{Accumulator, ExperimentResult, RunResult};
+use crate::control::attitude::AttitudeSource;
 use crate::control::{AnyController, ControllerConfig, StepReport};
 use crate::model::{PlantError, PlantParams, SensorParams};
 use crate::params::{ParamError, Parameters};
-use crate::runtime::controller::{ControllerNodeParams, InputError, StepOutput, Trigger};
+use crate::runtime::controller::{ControllerNodeParams, InputError, Kinematics, StepOutput, Trigger};
 use crate::runtime::sim::SimSample;
 use crate::runtime::sim::{Scenario, SimMode, SimNodeParams};
 use crate::runtime::{ControllerRuntime, SimRuntime};
@@ -137,6 +138,12 @@ pub struct Protocol {
     /// zero-order hold of DESIGN.md; a real-time loop on one host adds one
     /// to two periods).
     pub actuation_delay_s: f64,
+    /// The controller's torque mapping. Default `paper` (the paper's
+    /// pairing, so the default run reproduces its tables exactly).
+    pub kinematics: Kinematics,
+    /// The controller's attitude source. Default `gyro` (the paper's
+    /// rate-integrating controller; the accelerometer plays no part).
+    pub attitude_source: AttitudeSource,
 }
 
 impl Default for Protocol {
@@ -151,6 +158,8 @@ impl Default for Protocol {
             axes: Axis::ALL.to_vec(),
             record: false,
             actuation_delay_s: 0.0,
+            kinematics: Kinematics::Paper,
+            attitude_source: AttitudeSource::Gyro,
         }
     }
 }
@@ -216,16 +225,34 @@ impl Protocol {
     }
 
     /// The controller node's parameters for the protocol: sample trigger
-    /// with setpoint sync, so each step uses exactly its sample's command.
+    /// with setpoint and joint-state sync, so each step uses exactly its
+    /// sample's command and joint angles.
     #[must_use]
     pub fn controller_params(&self, config: &ControllerConfig) -> ControllerNodeParams {
-        ControllerNodeParams {
+        let mut p = ControllerNodeParams {
             rate_hz: self.control_rate_hz,
             trigger: Trigger::Sample,
             setpoint_sync: true,
+            joint_state_sync: true,
+            kinematics: self.kinematics,
             control: config.clone(),
             ..ControllerNodeParams::default()
-        }
+        };
+        p.attitude.source = self.attitude_source;
+        p
+    }
+
+    /// The controller parameters besides the gains that the protocol sets
+    /// on a running `gimbal_controller` (ROS transport).
+    #[must_use]
+    pub fn controller_node_settings(&self) -> Vec<(String, crate::params::ParamValue)> {
+        use crate::params::ParamValue;
+        vec![
+            ("setpoint_sync".into(), ParamValue::Bool(true)),
+            ("joint_state_sync".into(), ParamValue::Bool(true)),
+            ("kinematics".into(), ParamValue::String(self.kinematics.as_str().into())),
+            ("attitude.source".into(), ParamValue::String(self.attitude_source.as_str().into())),
+        ]
     }
 }
 

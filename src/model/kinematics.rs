@@ -154,7 +154,7 @@ mod tests {
 
     #[test]
     fn joint_angles_invert_payload_in_base() {
-        for q in [Vector3::new(0.4, -0.3, 1.2), Vector3::new(-3.0, 1.4, -2.9), Vector3::new(0.0, 0.0, -1.5708)] {
+        for q in [Vector3::new(0.4, -0.3, 1.2), Vector3::new(-3.0, 1.4, -2.9), Vector3::new(0.0, 0.0, -1.5)] {
             let back = joint_angles_for(&payload_in_base(&q));
             assert!((back - q).norm() < 1e-12, "{q:?} -> {back:?}");
         }

@@ -25,12 +25,13 @@ use super::common::{
 use super::convert::{self, LoopTiming};
 use super::msgs::{
     Clock, ControllerState, DiagnosticArray, DiagnosticStatus, Float64MultiArray, Header, Imu, JointState, KeyValue,
-    RosMessage, SetBool, SetBoolResponse, Time, Trigger as TriggerSrv, TriggerResponse, Vector3Stamped,
+    QuaternionStamped, RosMessage, SetBool, SetBoolResponse, Time, Trigger as TriggerSrv, TriggerResponse,
+    Vector3Stamped,
 };
 use crate::control::ControllerKind;
 use crate::params::{self, ParamValue, Parameters};
 use crate::rt::{self, Ticker};
-use crate::runtime::controller::{Counters, Status, StepOutput, Trigger, match_joint_state};
+use crate::runtime::controller::{Counters, ImuExtras, Status, StepOutput, Trigger, match_joint_state};
 use crate::runtime::{ControllerNodeParams, ControllerRuntime, ns_to_s, s_to_ns};
 
 /// Default node name.
@@ -40,11 +41,12 @@ pub const NODE_NAME: &str = "gimbal_controller";
 /// drop work on the control thread), except the rare parameter update.
 #[derive(Debug)]
 enum Input {
-    Imu { stamp_ns: i64, rate: [f64; 3], rx_ns: i64 },
+    Imu { stamp_ns: i64, rate: [f64; 3], extras: ImuExtras, rx_ns: i64 },
     Joints { stamp_ns: i64, pos: [f64; 3], vel: [f64; 3], rx_ns: i64 },
     JointsRejected,
     RateSetpoint { stamp_ns: i64, v: [f64; 3], rx_ns: i64 },
     AngleSetpoint { stamp_ns: i64, v: [f64; 3], rx_ns: i64 },
+    AttitudeSetpoint { stamp_ns: i64, q: [f64; 4], rx_ns: i64 },
     Enable(bool),
     Reset,
     Params(Box<ControllerNodeParams>),
@@ -211,6 +213,14 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
             None,
         )
         .map_err(mw)?;
+    let attitude_sub = node
+        .create_subscription::<QuaternionStamped>(
+            &node
+                .create_topic(&st.name("setpoint/attitude")?, QuaternionStamped::type_name(), &command_qos)
+                .map_err(mw)?,
+            None,
+        )
+        .map_err(mw)?;
     let clock_qos = qos(crate::runtime::controller::TopicQos {
         reliability: crate::runtime::controller::Reliability::BestEffort,
         depth: 1,
@@ -257,6 +267,14 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
                 None,
             )
             .map_err(mw)?,
+        attitude: node
+            .create_publisher(
+                &node
+                    .create_topic(&st.name("~/attitude")?, QuaternionStamped::type_name(), &command_qos)
+                    .map_err(mw)?,
+                None,
+            )
+            .map_err(mw)?,
     };
     let diag_pub: Publisher<DiagnosticArray> = node
         .create_publisher(
@@ -289,6 +307,7 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
                         let input = Input::Imu {
                             stamp_ns: m.header.stamp.to_nanos(),
                             rate: [v.x, v.y, v.z],
+                            extras: convert::imu_extras(&m),
                             rx_ns: clock.now_ns(),
                         };
                         offer(&tx, input, "imu");
@@ -342,6 +361,27 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
                         offer(&tx, input, "setpoint");
                     }
                     Err(e) => log::warn!("setpoint: receive error {e:?}"),
+                }
+            }
+        }));
+    }
+    {
+        let (tx, clock) = (in_tx.clone(), clock.clone());
+        tasks.push(tokio_rt.spawn(async move {
+            let s = attitude_sub.async_stream();
+            pin_mut!(s);
+            while let Some(r) = s.next().await {
+                match r {
+                    Ok((m, _)) => {
+                        let o = m.quaternion;
+                        let input = Input::AttitudeSetpoint {
+                            stamp_ns: m.header.stamp.to_nanos(),
+                            q: [o.x, o.y, o.z, o.w],
+                            rx_ns: clock.now_ns(),
+                        };
+                        offer(&tx, input, "setpoint/attitude");
+                    }
+                    Err(e) => log::warn!("setpoint/attitude: receive error {e:?}"),
                 }
             }
         }));
@@ -465,11 +505,12 @@ struct Publishers {
     state: Publisher<ControllerState>,
     sliding_surface: Publisher<Vector3Stamped>,
     sigma: Publisher<Vector3Stamped>,
+    attitude: Publisher<QuaternionStamped>,
 }
 
 fn apply(rt: &mut ControllerRuntime, input: Input, rejected_log: &mut u64) -> bool {
     let result = match input {
-        Input::Imu { stamp_ns, rate, rx_ns } => rt.on_imu(stamp_ns, rate, rx_ns),
+        Input::Imu { stamp_ns, rate, extras, rx_ns } => rt.on_imu_full(stamp_ns, rate, extras, rx_ns),
         Input::Joints { stamp_ns, pos, vel, rx_ns } => rt.on_joint_arrays(stamp_ns, pos, vel, rx_ns),
         Input::JointsRejected => {
             rt.count_rejected_joint_state();
@@ -477,6 +518,7 @@ fn apply(rt: &mut ControllerRuntime, input: Input, rejected_log: &mut u64) -> bo
         }
         Input::RateSetpoint { stamp_ns, v, rx_ns } => rt.on_rate_setpoint(stamp_ns, v, rx_ns),
         Input::AngleSetpoint { stamp_ns, v, rx_ns } => rt.on_angle_setpoint(stamp_ns, v, rx_ns),
+        Input::AttitudeSetpoint { stamp_ns, q, rx_ns } => rt.on_attitude_setpoint(stamp_ns, q, rx_ns),
         Input::Enable(on) => {
             rt.set_enabled(on);
             Ok(())
@@ -626,6 +668,11 @@ fn last_output_placeholder() -> StepOutput {
         report: crate::control::StepReport::default(),
         status: Status::Running,
         joint_limited: [false; 3],
+        attitude_xyzw: [0.0, 0.0, 0.0, 1.0],
+        gyro_bias_rad_s: [0.0; 3],
+        jacobian_condition: 0.0,
+        jacobian_damped: false,
+        kinematics: crate::runtime::controller::Kinematics::Paper,
     }
 }
 
@@ -721,6 +768,7 @@ fn publish_loop(
         if n.is_multiple_of(decimate) {
             failures += u64::from(pubs.sliding_surface.publish(m.sliding_surface).is_err());
             failures += u64::from(pubs.sigma.publish(m.sigma).is_err());
+            failures += u64::from(pubs.attitude.publish(m.attitude).is_err());
         }
     }
     log_final(&stats, last.as_ref());
@@ -739,6 +787,14 @@ fn diagnostics(name: &str, rate_hz: f64, snap: &Snapshot, now_ns: i64) -> Diagno
                 format!("running; effort limited near a soft joint limit {:?}", o.out.joint_limited),
             ),
             Status::Disabled => (DiagnosticStatus::OK, "disabled: zero effort, adaptation frozen".to_owned()),
+            Status::Running if o.out.jacobian_damped => (
+                DiagnosticStatus::WARN,
+                format!(
+                    "running near the roll singularity (|roll joint| near 90 deg): Jacobian mapping damped, \
+                     condition number {:.1}; one payload axis is weakly controlled",
+                    o.out.jacobian_condition
+                ),
+            ),
             Status::Running if o.out.report.saturated.iter().any(|&s| s) => {
                 (DiagnosticStatus::WARN, "running; effort saturated".to_owned())
             }
@@ -763,6 +819,12 @@ fn diagnostics(name: &str, rate_hz: f64, snap: &Snapshot, now_ns: i64) -> Diagno
             KeyValue::new("time_jumps", c.time_jumps),
             KeyValue::new("recoveries", c.recoveries),
             KeyValue::new("late_samples", c.late_samples),
+            KeyValue::new("kinematics", o.out.kinematics.as_str()),
+            KeyValue::new("jacobian_condition", o.out.jacobian_condition),
+            KeyValue::new("jacobian_damped_steps", c.damped_steps),
+            KeyValue::new("accel_ignored", c.accel_ignored),
+            KeyValue::new("attitude_xyzw", format!("{:?}", o.out.attitude_xyzw)),
+            KeyValue::new("gyro_bias_rad_s", format!("{:?}", o.out.gyro_bias_rad_s)),
             KeyValue::new("effort_nm", format!("{:?}", o.out.effort_nm)),
             KeyValue::new("saturated", format!("{:?}", r.saturated)),
             KeyValue::new("sigma", format!("{:?}", r.sigma)),

@@ -3,7 +3,8 @@
 //! exactly what the nodes would have sent.
 
 use super::msgs::{
-    ControllerState, Float64MultiArray, Header, Imu, JointState, Quaternion, Time, Vector3, Vector3Stamped,
+    ControllerState, Float64MultiArray, Header, Imu, JointState, Quaternion, QuaternionStamped, Time, Vector3,
+    Vector3Stamped,
 };
 use crate::control::{ControllerKind, axes};
 use crate::experiment::protocol::flatten;
@@ -125,7 +126,30 @@ pub struct ControllerMessages {
     pub sliding_surface: Vector3Stamped,
     /// `~/sigma`: σ on the payload axes (x, y, z).
     pub sigma: Vector3Stamped,
+    /// `~/attitude`: the attitude estimate, payload → [`ATTITUDE_FRAME`].
+    pub attitude: QuaternionStamped,
 }
+
+/// The accelerometer and orientation of an IMU message, each only when the
+/// driver fills it (REP-145: covariance element 0 = −1 means "not provided").
+/// An all-zero acceleration with zero covariance is taken as "not provided"
+/// too: many drivers without an accelerometer leave the field at its default.
+#[must_use]
+pub fn imu_extras(m: &Imu) -> crate::runtime::controller::ImuExtras {
+    let a = &m.linear_acceleration;
+    let accel_given = m.linear_acceleration_covariance[0] != -1.0
+        && !(a.x == 0.0 && a.y == 0.0 && a.z == 0.0 && m.linear_acceleration_covariance.iter().all(|&c| c == 0.0));
+    let o = &m.orientation;
+    let orientation_given = m.orientation_covariance[0] != -1.0;
+    crate::runtime::controller::ImuExtras {
+        accel_m_s2: accel_given.then_some([a.x, a.y, a.z]),
+        orientation_xyzw: orientation_given.then_some([o.x, o.y, o.z, o.w]),
+    }
+}
+
+/// `header.frame_id` of `~/attitude`: the controller's reference frame
+/// (earth-fixed, z up, yaw zero at start/reset).
+pub const ATTITUDE_FRAME: &str = "gimbal_reference";
 
 /// The messages of one controller step.
 #[must_use]
@@ -172,6 +196,24 @@ pub fn controller_messages(
             loop_period_max_s: timing.max_s,
             deadline_misses: timing.misses,
             rejected_inputs,
+            kinematics: out.kinematics.as_str().into(),
+            attitude: out.attitude_xyzw,
+            attitude_rpy: {
+                let [x, y, z, w] = out.attitude_xyzw;
+                crate::model::attitude::to_euler(&nalgebra::UnitQuaternion::new_normalize(nalgebra::Quaternion::new(
+                    w, x, y, z,
+                )))
+            },
+            gyro_bias: out.gyro_bias_rad_s,
+            jacobian_condition: out.jacobian_condition,
+            jacobian_damped: out.jacobian_damped,
+        },
+        attitude: QuaternionStamped {
+            header: header(out.stamp_ns, ATTITUDE_FRAME),
+            quaternion: {
+                let [x, y, z, w] = out.attitude_xyzw;
+                Quaternion { x, y, z, w }
+            },
         },
         sliding_surface: Vector3Stamped { header: header(out.stamp_ns, ""), vector: on_payload(r.s) },
         sigma: Vector3Stamped { header: header(out.stamp_ns, ""), vector: on_payload(r.sigma) },

@@ -271,7 +271,7 @@ pub fn run_ros(
             let mut cp = config.describe();
             cp.retain(|d| !d.read_only);
             let mut set: Vec<(String, ParamValue)> = cp.into_iter().map(|d| (d.name, d.value)).collect();
-            set.push(("setpoint_sync".into(), ParamValue::Bool(true)));
+            set.extend(protocol.controller_node_settings());
             set_params(&ctl_set, &targets.controller, &set).await?;
             let mut experiments = Vec::new();
             for &axis in &protocol.axes {

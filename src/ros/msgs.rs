@@ -569,6 +569,18 @@ pub struct ControllerState {
     pub deadline_misses: u64,
     /// Input messages rejected (bad size, NaN, stale).
     pub rejected_inputs: u64,
+    /// Payload → joint torque mapping in force: "jacobian" or "paper".
+    pub kinematics: String,
+    /// Attitude estimate (x, y, z, w): payload → reference frame.
+    pub attitude: [f64; 4],
+    /// REP-103 roll, pitch, yaw of the attitude estimate, rad.
+    pub attitude_rpy: [f64; 3],
+    /// Gyro-bias estimate (payload x, y, z), rad/s.
+    pub gyro_bias: [f64; 3],
+    /// Condition number of J(q); 0 when not computed (paper mapping).
+    pub jacobian_condition: f64,
+    /// The Jacobian mapping is damped (near the roll singularity).
+    pub jacobian_damped: bool,
 }
 ros_message!(
     ControllerState,
@@ -598,6 +610,12 @@ ros_message!(
         ("loop_period_max_s", "float64"),
         ("deadline_misses", "uint64"),
         ("rejected_inputs", "uint64"),
+        ("kinematics", "string"),
+        ("attitude", "float64[4]"),
+        ("attitude_rpy", "float64[3]"),
+        ("gyro_bias", "float64[3]"),
+        ("jacobian_condition", "float64"),
+        ("jacobian_damped", "bool"),
     ]
 );
 

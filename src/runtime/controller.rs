@@ -4,7 +4,11 @@
 use std::fmt;
 use std::str::FromStr;
 
+use nalgebra::{UnitQuaternion, Vector3};
+
+use crate::control::attitude::{AttitudeEstimator, AttitudeParams, AttitudeSource};
 use crate::control::{AnyController, ControlInput, Controller, ControllerConfig, Reference, StepReport, axes};
+use crate::model::{attitude, kinematics};
 use crate::params::{self, ParamDescriptor, ParamError, ParamValue, Parameters};
 
 use super::s_to_ns;
@@ -44,6 +48,79 @@ impl FromStr for Trigger {
             "timer" => Ok(Trigger::Timer),
             "sample" => Ok(Trigger::Sample),
             o => Err(format!("unknown trigger '{o}' (valid: timer, sample)")),
+        }
+    }
+}
+
+/// How the controller's torque demand on the payload axes becomes joint
+/// torques.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kinematics {
+    /// τ = J(q)ᵀ T_E from the measured joint angles (virtual work), damped
+    /// near the roll singularity: correct at any pose. Needs `joint_states`.
+    Jacobian,
+    /// The paper's fixed pairing (azimuth ↔ z, roll ↔ x, pitch ↔ y), exact
+    /// only at zero joint angles: kept to reproduce the paper's tables.
+    Paper,
+}
+
+impl Kinematics {
+    /// Parameter spelling.
+    #[must_use]
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Kinematics::Jacobian => "jacobian",
+            Kinematics::Paper => "paper",
+        }
+    }
+}
+
+impl fmt::Display for Kinematics {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl FromStr for Kinematics {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "jacobian" => Ok(Kinematics::Jacobian),
+            "paper" => Ok(Kinematics::Paper),
+            o => Err(format!("unknown kinematics '{o}' (valid: jacobian, paper)")),
+        }
+    }
+}
+
+/// What the yaw of an attitude setpoint means (MAVLink gimbal protocol v2,
+/// GIMBAL_MANAGER_FLAGS_YAW_LOCK).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum YawMode {
+    /// Yaw relative to the vehicle: the payload turns with it (smoothly,
+    /// `yaw_follow_time_s`); roll and pitch stay earth-stabilized.
+    Follow,
+    /// Yaw in the earth frame, whatever the vehicle does.
+    Lock,
+}
+
+impl YawMode {
+    /// Parameter spelling.
+    #[must_use]
+    pub fn as_str(self) -> &'static str {
+        match self {
+            YawMode::Follow => "follow",
+            YawMode::Lock => "lock",
+        }
+    }
+}
+
+impl FromStr for YawMode {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "follow" => Ok(YawMode::Follow),
+            "lock" => Ok(YawMode::Lock),
+            o => Err(format!("unknown yaw mode '{o}' (valid: follow, lock)")),
         }
     }
 }
@@ -142,6 +219,24 @@ pub struct ControllerNodeParams {
     pub sensor_qos: TopicQos,
     /// QoS of setpoints and of everything published. `qos.command.reliability` (reliable), `qos.command.depth` (10). Read-only.
     pub command_qos: TopicQos,
+    /// Payload torque → joint torque mapping. `kinematics`, default `jacobian`.
+    pub kinematics: Kinematics,
+    /// The Jacobian mapping is damped (least squares) while the smallest
+    /// singular value of J(q) is below this (J's columns are unit joint
+    /// axes; σ_min ≈ |cos θ_R| near the singularity), in (0, 1].
+    /// `jacobian.min_singular_value`, default 0.2 (θ_R beyond ≈ 78°).
+    pub jacobian_min_singular_value: f64,
+    /// Largest damping factor λ of the damped mapping (reached at the
+    /// singularity), > 0. `jacobian.damping`, default 0.2.
+    pub jacobian_damping: f64,
+    /// Attitude estimation (`attitude.*`).
+    pub attitude: AttitudeParams,
+    /// Meaning of the yaw of attitude setpoints. `yaw_mode`, default `follow`.
+    pub yaw_mode: YawMode,
+    /// Time constant of the yaw target's approach (follow: to the vehicle's
+    /// heading plus the setpoint; lock: to the setpoint), s, > 0.
+    /// `yaw_follow_time_s`, default 0.5.
+    pub yaw_follow_time_s: f64,
     /// Controller choice and gains.
     pub control: ControllerConfig,
 }
@@ -169,6 +264,12 @@ impl Default for ControllerNodeParams {
             joint_margin_rad: 0.05,
             sensor_qos: TopicQos { reliability: Reliability::BestEffort, depth: 5 },
             command_qos: TopicQos { reliability: Reliability::Reliable, depth: 10 },
+            kinematics: Kinematics::Jacobian,
+            jacobian_min_singular_value: 0.2,
+            jacobian_damping: 0.2,
+            attitude: AttitudeParams::default(),
+            yaw_mode: YawMode::Follow,
+            yaw_follow_time_s: 0.5,
             control: ControllerConfig::default(),
         }
     }
@@ -295,6 +396,56 @@ impl Parameters for ControllerNodeParams {
                 ParamValue::Integer(self.command_qos.depth),
                 "setpoints and published topics: history depth, >= 1",
             ),
+            d(
+                "kinematics",
+                ParamValue::String(self.kinematics.as_str().into()),
+                "payload torque -> joint torque: jacobian (tau = J(q)^T T, needs joint_states) | paper (fixed pairing, exact only at q = 0)",
+            ),
+            d(
+                "jacobian.min_singular_value",
+                ParamValue::Double(self.jacobian_min_singular_value),
+                "damp the Jacobian mapping below this smallest singular value of J(q), (0, 1]",
+            ),
+            d(
+                "jacobian.damping",
+                ParamValue::Double(self.jacobian_damping),
+                "largest damping factor of the Jacobian mapping (at the roll singularity), > 0",
+            ),
+            d(
+                "attitude.source",
+                ParamValue::String(self.attitude.source.as_str().into()),
+                "attitude estimate: gyro | complementary (accelerometer-corrected, gyro bias estimated) | imu_orientation",
+            ),
+            d(
+                "attitude.kp_per_s",
+                ParamValue::Double(self.attitude.kp_per_s),
+                "complementary filter proportional gain, 1/s, >= 0",
+            ),
+            d(
+                "attitude.ki_per_s2",
+                ParamValue::Double(self.attitude.ki_per_s2),
+                "complementary filter bias (integral) gain, 1/s^2, >= 0",
+            ),
+            d(
+                "attitude.accel_tolerance_m_s2",
+                ParamValue::Double(self.attitude.accel_tolerance_m_s2),
+                "ignore the accelerometer while | |a| - g | exceeds this, m/s^2, > 0",
+            ),
+            d(
+                "attitude.max_bias_rad_s",
+                ParamValue::Double(self.attitude.max_bias_rad_s),
+                "clamp of the gyro-bias estimate per axis, rad/s, >= 0",
+            ),
+            d(
+                "yaw_mode",
+                ParamValue::String(self.yaw_mode.as_str().into()),
+                "yaw of attitude setpoints: follow (relative to the vehicle) | lock (earth frame)",
+            ),
+            d(
+                "yaw_follow_time_s",
+                ParamValue::Double(self.yaw_follow_time_s),
+                "time constant of the yaw target's approach, s, > 0",
+            ),
         ];
         v.extend(self.control.describe());
         v
@@ -338,6 +489,25 @@ impl Parameters for ControllerNodeParams {
             "qos.sensor.depth" => self.sensor_qos.depth = params::as_i64(name, value)?,
             "qos.command.reliability" => self.command_qos.reliability = parse(name, value)?,
             "qos.command.depth" => self.command_qos.depth = params::as_i64(name, value)?,
+            "kinematics" => {
+                let s = params::as_string(name, value)?;
+                self.kinematics = s.parse().map_err(|r: String| ParamError::invalid(name, &s, r))?;
+            }
+            "jacobian.min_singular_value" => self.jacobian_min_singular_value = params::as_f64(name, value)?,
+            "jacobian.damping" => self.jacobian_damping = params::as_f64(name, value)?,
+            "attitude.source" => {
+                let s = params::as_string(name, value)?;
+                self.attitude.source = s.parse().map_err(|r: String| ParamError::invalid(name, &s, r))?;
+            }
+            "attitude.kp_per_s" => self.attitude.kp_per_s = params::as_f64(name, value)?,
+            "attitude.ki_per_s2" => self.attitude.ki_per_s2 = params::as_f64(name, value)?,
+            "attitude.accel_tolerance_m_s2" => self.attitude.accel_tolerance_m_s2 = params::as_f64(name, value)?,
+            "attitude.max_bias_rad_s" => self.attitude.max_bias_rad_s = params::as_f64(name, value)?,
+            "yaw_mode" => {
+                let s = params::as_string(name, value)?;
+                self.yaw_mode = s.parse().map_err(|r: String| ParamError::invalid(name, &s, r))?;
+            }
+            "yaw_follow_time_s" => self.yaw_follow_time_s = params::as_f64(name, value)?,
             _ => return self.control.set_one(name, value),
         }
         Ok(())
@@ -383,6 +553,16 @@ impl Parameters for ControllerNodeParams {
         params::require_positive("limits.max_gyro_rate_rad_s", self.max_gyro_rate_rad_s)?;
         params::require_positive("limits.max_setpoint_rate_rad_s", self.max_setpoint_rate_rad_s)?;
         params::require_positive("limits.max_setpoint_angle_rad", self.max_setpoint_angle_rad)?;
+        let m = self.jacobian_min_singular_value;
+        if !(m.is_finite() && m > 0.0 && m <= 1.0) {
+            return Err(ParamError::invalid("jacobian.min_singular_value", m, "must be in (0, 1]"));
+        }
+        params::require_positive("jacobian.damping", self.jacobian_damping)?;
+        params::require_non_negative("attitude.kp_per_s", self.attitude.kp_per_s)?;
+        params::require_non_negative("attitude.ki_per_s2", self.attitude.ki_per_s2)?;
+        params::require_positive("attitude.accel_tolerance_m_s2", self.attitude.accel_tolerance_m_s2)?;
+        params::require_non_negative("attitude.max_bias_rad_s", self.attitude.max_bias_rad_s)?;
+        params::require_positive("yaw_follow_time_s", self.yaw_follow_time_s)?;
         for (name, q) in [("qos.sensor.depth", self.sensor_qos), ("qos.command.depth", self.command_qos)] {
             if !(1..=10_000).contains(&q.depth) {
                 return Err(ParamError::invalid(name, q.depth, "must be in 1..=10000"));
@@ -455,6 +635,24 @@ pub enum InputError {
         /// Now.
         now_ns: i64,
     },
+    /// A field is outside its valid range (not a parameter: a definition).
+    #[error("{topic}: {field} = {value} {reason}")]
+    Invalid {
+        /// The topic.
+        topic: &'static str,
+        /// Which field.
+        field: &'static str,
+        /// The value.
+        value: f64,
+        /// Why.
+        reason: &'static str,
+    },
+    /// `attitude.source` is `imu_orientation` but the IMU message has none.
+    #[error(
+        "imu: no orientation (orientation_covariance[0] = -1) but attitude.source = imu_orientation: \
+         use a driver that fills orientation or set attitude.source to complementary or gyro"
+    )]
+    NoOrientation,
     /// A stamp went backwards.
     #[error("{topic}: stamp {stamp_ns} ns is older than the previous {previous_ns} ns")]
     OutOfOrder {
@@ -491,6 +689,11 @@ pub struct Counters {
     /// Timer steps that used an IMU sample older than 1.5 periods (late or
     /// dropped samples; still fresh within `imu_timeout_s`).
     pub late_samples: u64,
+    /// Accelerometer readings ignored by the complementary filter
+    /// (|‖a‖ − g| beyond `attitude.accel_tolerance_m_s2`, or no accelerometer).
+    pub accel_ignored: u64,
+    /// Steps with the Jacobian mapping damped (near the roll singularity).
+    pub damped_steps: u64,
 }
 
 impl Counters {
@@ -529,6 +732,45 @@ pub struct StepOutput {
     pub joint_limited: [bool; 3],
     /// The state the step ran in.
     pub status: Status,
+    /// The attitude estimate (x, y, z, w): payload → reference frame.
+    pub attitude_xyzw: [f64; 4],
+    /// The gyro-bias estimate (x, y, z), rad/s.
+    pub gyro_bias_rad_s: [f64; 3],
+    /// Condition number of J(q) (1 at q = 0, ∞ at the roll singularity;
+    /// 0 when not computed: `kinematics: paper` or no joint state).
+    pub jacobian_condition: f64,
+    /// The Jacobian mapping was damped in this step.
+    pub jacobian_damped: bool,
+    /// The mapping in force.
+    pub kinematics: Kinematics,
+}
+
+/// What the controller tracks, in payload axes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Command {
+    /// Inertial rate of the payload (x, y, z), rad/s (`setpoint/rate`).
+    Rate([f64; 3]),
+    /// Attitude of the payload as REP-103 roll, pitch, yaw in the reference
+    /// frame, rad (`setpoint/angle`, `setpoint/attitude`); the yaw's meaning
+    /// depends on `yaw_mode`.
+    Attitude([f64; 3]),
+}
+
+impl Default for Command {
+    fn default() -> Self {
+        Command::Rate([0.0; 3])
+    }
+}
+
+/// The accelerometer and orientation parts of an IMU message.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ImuExtras {
+    /// `linear_acceleration` (x, y, z), m/s², if the driver fills it
+    /// (`linear_acceleration_covariance[0]` ≠ −1).
+    pub accel_m_s2: Option<[f64; 3]>,
+    /// `orientation` (x, y, z, w), if the driver fills it
+    /// (`orientation_covariance[0]` ≠ −1).
+    pub orientation_xyzw: Option<[f64; 4]>,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -549,10 +791,14 @@ pub struct ControllerRuntime {
     imu: Option<Stamped<[f64; 3]>>,
     joints: Option<Stamped<([f64; 3], [f64; 3])>>,
     /// Setpoints not yet in force, oldest first (sample trigger with sync).
-    pending: [(i64, Reference); SETPOINT_QUEUE],
+    pending: [(i64, Command); SETPOINT_QUEUE],
     pending_len: usize,
     newest_setpoint_ns: Option<i64>,
-    reference: Reference,
+    reference: Command,
+    imu_extras: ImuExtras,
+    estimator: AttitudeEstimator,
+    /// Filtered yaw target of an attitude command, rad (None: not yet / rate command).
+    yaw_target_rad: Option<f64>,
     last_sample_ns: Option<i64>,
     counters: Counters,
     status: Status,
@@ -582,10 +828,13 @@ impl ControllerRuntime {
             enabled: true,
             imu: None,
             joints: None,
-            pending: [(0, Reference::default()); SETPOINT_QUEUE],
+            pending: [(0, Command::default()); SETPOINT_QUEUE],
             pending_len: 0,
             newest_setpoint_ns: None,
-            reference: Reference::default(),
+            reference: Command::default(),
+            imu_extras: ImuExtras::default(),
+            estimator: AttitudeEstimator::default(),
+            yaw_target_rad: None,
             last_sample_ns: None,
             counters: Counters::default(),
             status: Status::Stale,
@@ -669,7 +918,10 @@ impl ControllerRuntime {
         self.joints = None;
         self.pending_len = 0;
         self.newest_setpoint_ns = None;
-        self.reference = Reference::default();
+        self.reference = Command::default();
+        self.imu_extras = ImuExtras::default();
+        self.estimator.reset();
+        self.yaw_target_rad = None;
         self.last_sample_ns = None;
         self.has_run = false;
         self.ramp_left = 0;
@@ -718,6 +970,53 @@ impl ControllerRuntime {
         }
         self.imu = Some(Stamped { stamp_ns, received_ns: now_ns, value: axes::payload_to_joint(rate_xyz) });
         Ok(())
+    }
+
+    /// An IMU message with its accelerometer and orientation parts: as
+    /// [`Self::on_imu`], and the extras kept for the attitude estimator.
+    ///
+    /// # Errors
+    /// As [`Self::on_imu`]; also, for the source that uses them, a
+    /// non-finite acceleration (`complementary`), or an orientation that is
+    /// missing or not a unit quaternion (`imu_orientation`). Nothing is kept then.
+    pub fn on_imu_full(
+        &mut self,
+        stamp_ns: i64,
+        rate_xyz: [f64; 3],
+        extras: ImuExtras,
+        now_ns: i64,
+    ) -> Result<(), InputError> {
+        // Only what the attitude source uses is looked at (a driver may
+        // leave the other fields at zero or garbage).
+        let source = self.params.attitude.source;
+        let extras = ImuExtras {
+            accel_m_s2: extras.accel_m_s2.filter(|_| source == AttitudeSource::Complementary),
+            orientation_xyzw: extras.orientation_xyzw.filter(|_| source == AttitudeSource::ImuOrientation),
+        };
+        let r = self.check_imu_extras(&extras);
+        if r.is_err() {
+            self.counters.imu_rejected += 1;
+            return r;
+        }
+        self.on_imu(stamp_ns, rate_xyz, now_ns)?;
+        self.imu_extras = extras;
+        Ok(())
+    }
+
+    fn check_imu_extras(&self, extras: &ImuExtras) -> Result<(), InputError> {
+        if let Some(a) = extras.accel_m_s2 {
+            for (x, field) in a.iter().zip(["linear_acceleration.x", "linear_acceleration.y", "linear_acceleration.z"])
+            {
+                if !x.is_finite() {
+                    return Err(InputError::NonFinite { topic: "imu", field, value: *x });
+                }
+            }
+        }
+        match extras.orientation_xyzw {
+            Some(o) => check_quaternion("imu", o).map(|_| ()),
+            None if self.params.attitude.source == AttitudeSource::ImuOrientation => Err(InputError::NoOrientation),
+            None => Ok(()),
+        }
     }
 
     fn check_imu(&self, rate_xyz: [f64; 3]) -> Result<(), InputError> {
@@ -846,31 +1145,59 @@ impl ControllerRuntime {
     pub fn on_rate_setpoint(&mut self, stamp_ns: i64, rate_xyz: [f64; 3], now_ns: i64) -> Result<(), InputError> {
         let lim = self.params.max_setpoint_rate_rad_s;
         let r = check_vector("setpoint/rate", rate_xyz, lim, "limits.max_setpoint_rate_rad_s");
-        let reference = Reference { rate_rad_s: axes::payload_to_joint(rate_xyz), angle_rad: None };
-        self.accept_setpoint(r, stamp_ns, reference, now_ns)
+        self.accept_setpoint(r, stamp_ns, Command::Rate(rate_xyz), now_ns)
     }
 
-    /// An angle setpoint ψ_d (x, y, z), rad, relative to the attitude at
-    /// start or reset: angle tracking from its stamp on, zero feed-forward rate.
+    /// An angle setpoint: the payload's REP-103 roll, pitch, yaw (x, y, z),
+    /// rad, in the reference frame (yaw per `yaw_mode`): attitude hold from
+    /// its stamp on, zero feed-forward rate.
     ///
     /// # Errors
-    /// [`InputError`] if non-finite or beyond `limits.max_setpoint_angle_rad`.
+    /// [`InputError`] if non-finite, beyond `limits.max_setpoint_angle_rad`,
+    /// or with |pitch| > 90°.
     pub fn on_angle_setpoint(&mut self, stamp_ns: i64, angle_xyz: [f64; 3], now_ns: i64) -> Result<(), InputError> {
         let lim = self.params.max_setpoint_angle_rad;
-        let r = check_vector("setpoint/angle", angle_xyz, lim, "limits.max_setpoint_angle_rad");
-        self.accept_setpoint(
-            r,
-            stamp_ns,
-            Reference { rate_rad_s: [0.0; 3], angle_rad: Some(axes::payload_to_joint(angle_xyz)) },
-            now_ns,
-        )
+        let r = check_vector("setpoint/angle", angle_xyz, lim, "limits.max_setpoint_angle_rad").and_then(|()| {
+            if angle_xyz[1].abs() > std::f64::consts::FRAC_PI_2 {
+                Err(InputError::Invalid {
+                    topic: "setpoint/angle",
+                    field: "vector.y",
+                    value: angle_xyz[1],
+                    reason: "is not a pitch in [-pi/2, pi/2] (REP-103 roll, pitch, yaw)",
+                })
+            } else {
+                Ok(())
+            }
+        });
+        self.accept_setpoint(r, stamp_ns, Command::Attitude(angle_xyz), now_ns)
+    }
+
+    /// An attitude setpoint (x, y, z, w): payload → reference frame. A
+    /// quaternion whose norm is within 10 % of 1 is normalised; the yaw it
+    /// contains is read per `yaw_mode`.
+    ///
+    /// # Errors
+    /// [`InputError`] if non-finite or its norm is not within [0.9, 1.1].
+    pub fn on_attitude_setpoint(&mut self, stamp_ns: i64, xyzw: [f64; 4], now_ns: i64) -> Result<(), InputError> {
+        let check = check_quaternion("setpoint/attitude", xyzw);
+        let euler = match check {
+            Ok(q) => attitude::to_euler(&q),
+            Err(_) => [0.0; 3],
+        };
+        self.accept_setpoint(check.map(|_| ()), stamp_ns, Command::Attitude(euler), now_ns)
+    }
+
+    /// The command in force.
+    #[must_use]
+    pub fn command(&self) -> Command {
+        self.reference
     }
 
     fn accept_setpoint(
         &mut self,
         check: Result<(), InputError>,
         stamp_ns: i64,
-        r: Reference,
+        r: Command,
         now_ns: i64,
     ) -> Result<(), InputError> {
         let prev = self.newest_setpoint_ns;
@@ -910,6 +1237,17 @@ impl ControllerRuntime {
         let recovering = status == Status::Running && self.status != Status::Running && self.has_run;
         self.status = status;
         let mut joint_limited = [false; 3];
+        // The Jacobian mapping cannot act without the joint angles.
+        let status =
+            if status == Status::Running && self.params.kinematics == Kinematics::Jacobian && self.joints.is_none() {
+                Status::StaleJointStates
+            } else {
+                status
+            };
+        let mut attitude_xyzw = [0.0, 0.0, 0.0, 1.0];
+        let mut gyro_bias_rad_s = [0.0; 3];
+        let mut jacobian_condition = 0.0;
+        let mut jacobian_damped = false;
         let out = match (status, self.imu) {
             (Status::Running, Some(imu)) => {
                 if recovering {
@@ -924,10 +1262,35 @@ impl ControllerRuntime {
                     self.counters.recoveries += 1;
                 }
                 self.has_run = true;
+                let rate_xyz = self.update_attitude(axes::joint_to_payload(imu.value), dt);
+                let reference = match self.reference {
+                    Command::Rate(r) => {
+                        self.yaw_target_rad = None;
+                        Reference { rate_rad_s: axes::payload_to_joint(r), angle_error_rad: None }
+                    }
+                    Command::Attitude(euler) => Reference {
+                        rate_rad_s: [0.0; 3],
+                        angle_error_rad: Some(axes::payload_to_joint(self.attitude_error(euler, dt))),
+                    },
+                };
+                let torque_map = match (self.params.kinematics, self.joints) {
+                    (Kinematics::Jacobian, Some(j)) => {
+                        let m = crate::control::mapping::jacobian_map(
+                            &j.value.0,
+                            self.params.jacobian_min_singular_value,
+                            self.params.jacobian_damping,
+                        );
+                        jacobian_condition = m.condition;
+                        jacobian_damped = m.damped;
+                        Some(m.map)
+                    }
+                    _ => None,
+                };
                 let input = ControlInput {
-                    rate_rad_s: imu.value,
-                    reference: self.reference,
+                    rate_rad_s: axes::payload_to_joint(rate_xyz),
+                    reference,
                     freeze_adaptation: self.freeze_next,
+                    torque_map,
                 };
                 match self.controller.step(&input, dt) {
                     Ok(report) => {
@@ -938,7 +1301,21 @@ impl ControllerRuntime {
                             self.ramp_left -= 1;
                         }
                         joint_limited = self.apply_soft_limits(&mut effort);
-                        StepOutput { stamp_ns, effort_nm: effort, report, status, joint_limited }
+                        let (q, b) = (self.estimator.attitude(), self.estimator.bias());
+                        attitude_xyzw = [q.i, q.j, q.k, q.w];
+                        gyro_bias_rad_s = [b[0], b[1], b[2]];
+                        StepOutput {
+                            stamp_ns,
+                            effort_nm: effort,
+                            report,
+                            status,
+                            joint_limited,
+                            attitude_xyzw,
+                            gyro_bias_rad_s,
+                            jacobian_condition,
+                            jacobian_damped,
+                            kinematics: self.params.kinematics,
+                        }
                     }
                     // Inputs are validated on arrival, so this is unreachable
                     // in practice; zero effort is the safe answer anyway.
@@ -948,6 +1325,11 @@ impl ControllerRuntime {
                         report: StepReport::default(),
                         status,
                         joint_limited,
+                        attitude_xyzw,
+                        gyro_bias_rad_s,
+                        jacobian_condition,
+                        jacobian_damped,
+                        kinematics: self.params.kinematics,
                     },
                 }
             }
@@ -956,12 +1338,25 @@ impl ControllerRuntime {
                 let (f, sigma) = crate::experiment::protocol::final_gains(&self.controller);
                 let f = [[f[0], f[1], f[2]], [f[3], f[4], f[5]], [f[6], f[7], f[8]]];
                 let report = StepReport { adaptation_frozen: true, f, sigma, ..StepReport::default() };
-                StepOutput { stamp_ns, effort_nm: self.controller.safe_effort(), report, status, joint_limited }
+                let (q, b) = (self.estimator.attitude(), self.estimator.bias());
+                StepOutput {
+                    stamp_ns,
+                    effort_nm: self.controller.safe_effort(),
+                    report,
+                    status,
+                    joint_limited,
+                    attitude_xyzw: [q.i, q.j, q.k, q.w],
+                    gyro_bias_rad_s: [b[0], b[1], b[2]],
+                    jacobian_condition,
+                    jacobian_damped,
+                    kinematics: self.params.kinematics,
+                }
             }
         };
         self.counters.steps += 1;
         self.counters.saturated_steps += u64::from(out.report.saturated.iter().any(|&s| s));
         self.counters.limited_steps += u64::from(joint_limited.iter().any(|&s| s));
+        self.counters.damped_steps += u64::from(out.jacobian_damped);
         out
     }
 
@@ -993,13 +1388,95 @@ impl ControllerRuntime {
         if self.imu.is_none_or(|s| now_ns - s.received_ns > imu_timeout) {
             return Status::Stale;
         }
-        if self.params.joint_state_timeout_s > 0.0 {
-            let t = s_to_ns(self.params.joint_state_timeout_s);
+        if let Some(t) = self.joint_state_timeout_s() {
+            let t = s_to_ns(t);
             if self.joints.is_none_or(|j| now_ns - j.received_ns > t) {
                 return Status::StaleJointStates;
             }
         }
         Status::Running
+    }
+
+    /// How old joint states may be, s, or `None` when they are not required:
+    /// `joint_state_timeout_s` when set (> 0); else, with the Jacobian
+    /// mapping (which cannot work without the joint angles), `imu_timeout_s`.
+    #[must_use]
+    pub fn joint_state_timeout_s(&self) -> Option<f64> {
+        if self.params.joint_state_timeout_s > 0.0 {
+            Some(self.params.joint_state_timeout_s)
+        } else if self.params.kinematics == Kinematics::Jacobian {
+            Some(self.params.imu_timeout_s)
+        } else {
+            None
+        }
+    }
+
+    /// The attitude estimate (payload → reference) and the gyro-bias
+    /// estimate (x, y, z), rad/s.
+    #[must_use]
+    pub fn attitude(&self) -> (UnitQuaternion<f64>, Vector3<f64>) {
+        (self.estimator.attitude(), self.estimator.bias())
+    }
+
+    /// Brings the attitude estimate forward by this step's sample and
+    /// returns the rate (x, y, z) to control with (bias-corrected).
+    fn update_attitude(&mut self, gyro_xyz: [f64; 3], dt: f64) -> [f64; 3] {
+        let joints_q = self.joints.map(|j| kinematics::payload_in_base(&Vector3::from(j.value.0)));
+        let accel = self.imu_extras.accel_m_s2.map(Vector3::from);
+        let orientation = self
+            .imu_extras
+            .orientation_xyzw
+            .map(|o| UnitQuaternion::new_normalize(nalgebra::Quaternion::new(o[3], o[0], o[1], o[2])));
+        let p = self.params.attitude;
+        if !self.estimator.initialized() {
+            // The first attitude: the driver's, or the joint chain's with the
+            // vehicle taken as level and its heading as yaw zero, levelled by
+            // the accelerometer when there is a plausible one.
+            let from_joints = joints_q.unwrap_or_else(UnitQuaternion::identity);
+            let q0 = match (p.source, orientation, accel) {
+                (AttitudeSource::ImuOrientation, Some(o), _) => o,
+                (AttitudeSource::Complementary, _, Some(a))
+                    if (a.norm() - crate::control::attitude::GRAVITY_M_S2).abs() <= p.accel_tolerance_m_s2 =>
+                {
+                    AttitudeEstimator::levelled(&a, &from_joints)
+                }
+                _ => from_joints,
+            };
+            self.estimator.set(q0);
+        }
+        let gyro = Vector3::from(gyro_xyz);
+        let (rate, used) = self.estimator.update(&p, &gyro, accel.as_ref(), dt);
+        if let (AttitudeSource::ImuOrientation, Some(o)) = (p.source, orientation) {
+            self.estimator.set(o);
+        }
+        self.counters.accel_ignored +=
+            u64::from(used.accel_ignored || (accel.is_none() && p.source == AttitudeSource::Complementary));
+        [rate[0], rate[1], rate[2]]
+    }
+
+    /// The attitude error log(q_d⁻¹ ⊗ q) (payload x, y, z), rad, for an
+    /// attitude command (REP-103 roll, pitch, yaw), with the yaw target
+    /// brought towards its goal (vehicle heading + yaw in follow, the yaw in
+    /// lock) through a first-order lag of `yaw_follow_time_s`: no jump when
+    /// the mode or the command changes.
+    fn attitude_error(&mut self, euler: [f64; 3], dt: f64) -> [f64; 3] {
+        let q = self.estimator.attitude();
+        let vehicle_yaw = match (self.params.yaw_mode, self.joints) {
+            (YawMode::Follow, Some(j)) => {
+                let base = q * kinematics::payload_in_base(&Vector3::from(j.value.0)).inverse();
+                Some(attitude::to_euler(&base)[2])
+            }
+            // Without joint angles the vehicle's heading is unknown: follow acts as lock.
+            _ => None,
+        };
+        let goal = vehicle_yaw.map_or(euler[2], |v| v + euler[2]);
+        let y = *self.yaw_target_rad.get_or_insert_with(|| attitude::to_euler(&q)[2]);
+        let k = 1.0 - (-dt / self.params.yaw_follow_time_s).exp();
+        let y = wrap_pi(y + k * wrap_pi(goal - y));
+        self.yaw_target_rad = Some(y);
+        let qd = attitude::from_euler(euler[0], euler[1], y);
+        let e = attitude::log(&(qd.inverse() * q));
+        [e[0], e[1], e[2]]
     }
 
     /// Timer trigger: one step at `now_ns` with the latest samples. Zero
@@ -1046,6 +1523,32 @@ impl ControllerRuntime {
     }
 }
 
+/// A finite quaternion of norm within [0.9, 1.1], normalised.
+fn check_quaternion(topic: &'static str, xyzw: [f64; 4]) -> Result<UnitQuaternion<f64>, InputError> {
+    for (x, field) in xyzw.iter().zip(["quaternion.x", "quaternion.y", "quaternion.z", "quaternion.w"]) {
+        if !x.is_finite() {
+            return Err(InputError::NonFinite { topic, field, value: *x });
+        }
+    }
+    let q = nalgebra::Quaternion::new(xyzw[3], xyzw[0], xyzw[1], xyzw[2]);
+    let n = q.norm();
+    if !(0.9..=1.1).contains(&n) {
+        return Err(InputError::Invalid {
+            topic,
+            field: "quaternion (norm)",
+            value: n,
+            reason: "is not a unit quaternion (norm must be within [0.9, 1.1]; it is normalised)",
+        });
+    }
+    Ok(UnitQuaternion::new_normalize(q))
+}
+
+/// `a` wrapped into (−π, π].
+fn wrap_pi(a: f64) -> f64 {
+    let w = a.rem_euclid(std::f64::consts::TAU);
+    if w > std::f64::consts::PI { w - std::f64::consts::TAU } else { w }
+}
+
 fn check_vector(topic: &'static str, v: [f64; 3], limit: f64, parameter: &'static str) -> Result<(), InputError> {
     for (x, field) in v.iter().zip(["vector.x", "vector.y", "vector.z"]) {
         if !x.is_finite() {
@@ -1064,9 +1567,141 @@ mod tests {
 
     const MS: i64 = 1_000_000;
 
+    /// The paper's pairing, so that these IMU-only tests need no joint
+    /// states (the Jacobian mapping has tests of its own below).
+    fn paper() -> ControllerNodeParams {
+        ControllerNodeParams { kinematics: Kinematics::Paper, ..ControllerNodeParams::default() }
+    }
+
     fn runtime(trigger: Trigger, sync: bool) -> ControllerRuntime {
-        ControllerRuntime::new(ControllerNodeParams { trigger, setpoint_sync: sync, ..ControllerNodeParams::default() })
-            .unwrap()
+        ControllerRuntime::new(ControllerNodeParams { trigger, setpoint_sync: sync, ..paper() }).unwrap()
+    }
+
+    fn names() -> Vec<String> {
+        ["azimuth_joint", "roll_joint", "pitch_joint"].map(String::from).to_vec()
+    }
+
+    #[test]
+    fn jacobian_mapping_without_joint_states_gives_zero_effort() {
+        let mut r = ControllerRuntime::new(ControllerNodeParams::default()).unwrap();
+        r.on_imu(0, [0.05, 0.0, 0.0], 0).unwrap();
+        let out = r.step_timer(0);
+        assert_eq!((out.status, out.effort_nm), (Status::StaleJointStates, [0.0; 3]));
+        // Stale joint states (older than imu_timeout_s when joint_state_timeout_s is 0) too.
+        r.on_joint_state(0, &names(), &[0.0; 3], &[], 0).unwrap();
+        r.on_imu(MS, [0.05, 0.0, 0.0], MS).unwrap();
+        assert_eq!(r.step_timer(MS).status, Status::Running);
+        r.on_imu(60 * MS, [0.05, 0.0, 0.0], 60 * MS).unwrap();
+        assert_eq!(r.step_timer(60 * MS).status, Status::StaleJointStates);
+    }
+
+    #[test]
+    fn jacobian_and_paper_agree_bit_for_bit_at_zero_angles() {
+        let mut outs = Vec::new();
+        for kinematics in [Kinematics::Jacobian, Kinematics::Paper] {
+            for kind in [crate::control::ControllerKind::Fsmc, crate::control::ControllerKind::Pi] {
+                let mut p = ControllerNodeParams { kinematics, ..ControllerNodeParams::default() };
+                p.control.kind = kind;
+                let mut r = ControllerRuntime::new(p).unwrap();
+                r.on_joint_state(0, &names(), &[0.0; 3], &[], 0).unwrap();
+                r.on_imu(0, [0.03, -0.02, 0.01], 0).unwrap();
+                outs.push(r.step_timer(0).effort_nm);
+            }
+        }
+        assert_eq!(outs[0], outs[2], "fsmc");
+        assert_eq!(outs[1], outs[3], "pi");
+        assert!(outs[0].iter().all(|&e| e != 0.0));
+    }
+
+    #[test]
+    fn at_nadir_a_roll_rate_is_answered_by_the_azimuth_joint() {
+        let mut r = ControllerRuntime::new(ControllerNodeParams::default()).unwrap();
+        r.on_joint_state(0, &names(), &[0.0, 0.0, -std::f64::consts::FRAC_PI_2], &[], 0).unwrap();
+        r.on_imu(0, [0.05, 0.0, 0.0], 0).unwrap();
+        let out = r.step_timer(0);
+        // Payload x is the azimuth axis at pitch −90°: a restoring torque on azimuth only.
+        assert!(out.effort_nm[0] < 0.0 && out.effort_nm[1].abs() < 1e-15 && out.effort_nm[2].abs() < 1e-15);
+        assert!((out.jacobian_condition - 1.0).abs() < 1e-12 && !out.jacobian_damped);
+        let mut p = paper();
+        p.kinematics = Kinematics::Paper;
+        let mut r = ControllerRuntime::new(p).unwrap();
+        r.on_imu(0, [0.05, 0.0, 0.0], 0).unwrap();
+        let out = r.step_timer(0);
+        assert!(out.effort_nm[1] < 0.0 && out.effort_nm[0] == 0.0, "paper pairing: roll joint, {:?}", out.effort_nm);
+    }
+
+    #[test]
+    fn attitude_setpoints_hold_the_reference_frame_attitude() {
+        // The payload is at pitch −60° (joints, vehicle level); the command
+        // is pitch −50°: the error is +10° about payload y... i.e. the
+        // payload must pitch up: a positive pitch-joint effort.
+        let mut p = ControllerNodeParams { yaw_mode: YawMode::Lock, ..ControllerNodeParams::default() };
+        p.attitude.source = AttitudeSource::Gyro;
+        let mut r = ControllerRuntime::new(p).unwrap();
+        r.on_joint_state(0, &names(), &[0.0, 0.0, -60_f64.to_radians()], &[], 0).unwrap();
+        r.on_angle_setpoint(0, [0.0, -50_f64.to_radians(), 0.0], 0).unwrap();
+        r.on_imu(0, [0.0; 3], 0).unwrap();
+        let out = r.step_timer(0);
+        let e = axes::joint_to_payload(out.report.e);
+        assert!((e[1] + 10_f64.to_radians()).abs() < 1e-9 && e[0].abs() < 1e-9 && e[2].abs() < 1e-9, "{e:?}");
+        assert!(out.effort_nm[2] > 0.0, "{:?}", out.effort_nm);
+        let rpy = attitude::to_euler(&r.attitude().0);
+        assert!((rpy[1] + 60_f64.to_radians()).abs() < 1e-9, "start attitude from the joints: {rpy:?}");
+    }
+
+    #[test]
+    fn quaternion_setpoints_are_validated_and_normalised() {
+        let mut r = runtime(Trigger::Timer, false);
+        assert!(r.on_attitude_setpoint(0, [0.0, 0.0, 0.0, 0.0], 0).is_err());
+        assert!(r.on_attitude_setpoint(0, [f64::NAN, 0.0, 0.0, 1.0], 0).is_err());
+        let e = r.on_attitude_setpoint(0, [0.0, 0.0, 0.0, 2.0], 0).unwrap_err().to_string();
+        assert!(e.contains("norm") && e.contains("setpoint/attitude"), "{e}");
+        assert_eq!(r.counters().setpoints_rejected, 3);
+        let h = (0.5_f64).sqrt() * 1.05;
+        r.on_attitude_setpoint(MS, [0.0, h, 0.0, h], MS).unwrap();
+        match r.command() {
+            Command::Attitude(rpy) => assert!((rpy[1] - std::f64::consts::FRAC_PI_2).abs() < 1e-6, "{rpy:?}"),
+            c => panic!("{c:?}"),
+        }
+        let e = r.on_angle_setpoint(2 * MS, [0.0, 2.0, 0.0], 2 * MS).unwrap_err().to_string();
+        assert!(e.contains("vector.y") && e.contains("pitch"), "{e}");
+    }
+
+    #[test]
+    fn imu_orientation_source_refuses_an_imu_without_orientation() {
+        let mut p = paper();
+        p.attitude.source = AttitudeSource::ImuOrientation;
+        let mut r = ControllerRuntime::new(p).unwrap();
+        let e = r.on_imu_full(0, [0.0; 3], ImuExtras::default(), 0).unwrap_err();
+        assert!(matches!(e, InputError::NoOrientation) && e.to_string().contains("attitude.source"), "{e}");
+        let q = attitude::from_euler(0.1, -0.4, 0.3);
+        let extras = ImuExtras { accel_m_s2: None, orientation_xyzw: Some([q.i, q.j, q.k, q.w]) };
+        r.on_imu_full(MS, [0.0; 3], extras, MS).unwrap();
+        r.step_timer(MS);
+        assert!(r.attitude().0.angle_to(&q) < 1e-12);
+    }
+
+    #[test]
+    fn yaw_follow_turns_the_target_with_the_vehicle_and_lock_holds_it() {
+        for (mode, want_deg) in [(YawMode::Follow, 30.0), (YawMode::Lock, 0.0)] {
+            let mut p = ControllerNodeParams { yaw_mode: mode, ..ControllerNodeParams::default() };
+            p.attitude.source = AttitudeSource::Gyro;
+            let mut r = ControllerRuntime::new(p).unwrap();
+            r.on_angle_setpoint(0, [0.0, -0.5, 0.0], 0).unwrap();
+            // The vehicle has turned +30° while the payload stayed put: the
+            // azimuth joint reads −30°.
+            let mut t = 0;
+            for k in 0..5000 {
+                t = k * MS;
+                let az = if k == 0 { 0.0 } else { -30_f64.to_radians() };
+                r.on_joint_state(t, &names(), &[az, 0.0, -0.5], &[], t).unwrap();
+                r.on_imu(t, [0.0; 3], t).unwrap();
+                r.step_timer(t);
+            }
+            let _ = t;
+            let y = r.yaw_target_rad.unwrap().to_degrees();
+            assert!((y - want_deg).abs() < 0.1, "{mode:?}: yaw target {y}");
+        }
     }
 
     #[test]
@@ -1221,11 +1856,8 @@ mod tests {
 
     #[test]
     fn effort_towards_a_soft_limit_fades_and_away_from_it_is_kept() {
-        let p = ControllerNodeParams {
-            joint_upper_rad: [1e9, 0.5, 1e9],
-            joint_lower_rad: [-1e9, -0.5, -1e9],
-            ..ControllerNodeParams::default()
-        };
+        let p =
+            ControllerNodeParams { joint_upper_rad: [1e9, 0.5, 1e9], joint_lower_rad: [-1e9, -0.5, -1e9], ..paper() };
         let mut r = ControllerRuntime::new(p).unwrap();
         let names: Vec<String> = ["azimuth_joint", "roll_joint", "pitch_joint"].map(String::from).to_vec();
         // Roll joint 0.48 rad: 0.02 from the upper limit, inside the 0.05 margin.
@@ -1276,7 +1908,7 @@ mod tests {
 
     #[test]
     fn required_joint_states_going_stale_stop_the_effort() {
-        let p = ControllerNodeParams { joint_state_timeout_s: 0.02, ..ControllerNodeParams::default() };
+        let p = ControllerNodeParams { joint_state_timeout_s: 0.02, ..paper() };
         let mut r = ControllerRuntime::new(p).unwrap();
         let names: Vec<String> = ["azimuth_joint", "roll_joint", "pitch_joint"].map(String::from).to_vec();
         r.on_joint_state(0, &names, &[0.0; 3], &[], 0).unwrap();
