@@ -6,9 +6,9 @@
 //! point, each inertia diagonal in its own frame, projected on the joint
 //! axes, gives `M(q) q̈ + h(q, q̇, ω_B, ω̇_B) = τ`, solved every evaluation.
 
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 
-use super::kinematics::{Rotations, frame_rates};
+use super::kinematics::{FrameRates, Rotations, frame_rates};
 use super::signal::BaseMotion;
 use crate::params::{self, ParamDescriptor, ParamError, ParamValue, Parameters};
 
@@ -31,7 +31,32 @@ pub struct PlantParams {
     pub torque_limit_nm: [f64; 3],
     /// Rate scale of the smoothed sign in Coulomb friction, tanh(θ̇/scale), rad/s, > 0. Default 1e-3.
     pub friction_smoothing_rad_s: f64,
+    /// Joint angles at t = 0 (azimuth, roll, pitch), rad, finite, |roll| < 90°;
+    /// the run starts with the payload inertially still there. Default 0.
+    pub initial_joint_angles_rad: [f64; 3],
+    /// Mass of each frame (azimuth, roll, pitch frame + payload), kg, ≥ 0.
+    /// Only `mass · cg_offset` matters (gravity torque, parallel-axis inertia).
+    /// Default 0 (balanced: no gravity torque).
+    pub mass_kg: [f64; 3],
+    /// Centre of mass of each frame relative to the common rotation point,
+    /// m, in that frame's own axes: 9 values, rows azimuth, roll, pitch,
+    /// each (x, y, z). Default 0.
+    pub cg_offset_m: [f64; 9],
+    /// Lower joint end stop (azimuth, roll, pitch), rad. Default −1e9 (none).
+    pub joint_lower_rad: [f64; 3],
+    /// Upper joint end stop (azimuth, roll, pitch), rad, > lower. Default 1e9 (none).
+    pub joint_upper_rad: [f64; 3],
+    /// Stiffness of the end stops (a spring beyond the stop), N·m/rad, ≥ 0. Default 1000.
+    pub end_stop_stiffness_nm_per_rad: f64,
+    /// Damping of the end stops while in contact, N·m·s/rad, ≥ 0. Default 5.
+    pub end_stop_damping_nm_s_per_rad: f64,
 }
+
+/// Standard gravity, m/s², along −z of the reference frame.
+pub const GRAVITY_M_S2: f64 = 9.80665;
+
+/// An end-stop bound this far out (or farther), rad, counts as no stop.
+pub const NO_STOP_RAD: f64 = 1e6;
 
 impl Default for PlantParams {
     fn default() -> Self {
@@ -43,6 +68,13 @@ impl Default for PlantParams {
             viscous_friction_nm_s_per_rad: [0.03, 0.02, 0.02],
             torque_limit_nm: [1.0, 1.0, 1.0],
             friction_smoothing_rad_s: 1e-3,
+            initial_joint_angles_rad: [0.0; 3],
+            mass_kg: [0.0; 3],
+            cg_offset_m: [0.0; 9],
+            joint_lower_rad: [-1e9; 3],
+            joint_upper_rad: [1e9; 3],
+            end_stop_stiffness_nm_per_rad: 1000.0,
+            end_stop_damping_nm_s_per_rad: 5.0,
         }
     }
 }
@@ -55,6 +87,18 @@ impl PlantParams {
         self.viscous_friction_nm_s_per_rad = [0.0; 3];
         self
     }
+
+    /// Whether any end stop is configured (a bound within ±[`NO_STOP_RAD`]).
+    #[must_use]
+    pub fn has_end_stops(&self) -> bool {
+        self.joint_lower_rad.iter().chain(&self.joint_upper_rad).any(|x| x.abs() < NO_STOP_RAD)
+    }
+
+    /// The centre-of-mass offset of frame `k` (0 azimuth, 1 roll, 2 pitch), m.
+    #[must_use]
+    pub fn cg_offset(&self, k: usize) -> Vector3<f64> {
+        Vector3::new(self.cg_offset_m[3 * k], self.cg_offset_m[3 * k + 1], self.cg_offset_m[3 * k + 2])
+    }
 }
 
 const P_INERTIA_A: &str = "plant.inertia_azimuth_kg_m2";
@@ -64,6 +108,13 @@ const P_COULOMB: &str = "plant.coulomb_friction_nm";
 const P_VISCOUS: &str = "plant.viscous_friction_nm_s_per_rad";
 const P_TORQUE_LIMIT: &str = "plant.torque_limit_nm";
 const P_SMOOTHING: &str = "plant.friction_smoothing_rad_s";
+const P_INITIAL: &str = "plant.initial_joint_angles_rad";
+const P_MASS: &str = "plant.mass_kg";
+const P_CG: &str = "plant.cg_offset_m";
+const P_LOWER: &str = "plant.joint_lower_rad";
+const P_UPPER: &str = "plant.joint_upper_rad";
+const P_STOP_K: &str = "plant.end_stop_stiffness_nm_per_rad";
+const P_STOP_C: &str = "plant.end_stop_damping_nm_s_per_rad";
 
 impl Parameters for PlantParams {
     fn describe(&self) -> Vec<ParamDescriptor> {
@@ -102,6 +153,33 @@ impl Parameters for PlantParams {
                 ParamValue::Double(self.friction_smoothing_rad_s),
                 "rate scale of the smoothed Coulomb sign, rad/s, > 0",
             ),
+            d(
+                P_INITIAL,
+                arr(&self.initial_joint_angles_rad),
+                "joint angles at t = 0 (azimuth, roll, pitch), rad, |roll| < 90°; payload starts inertially still",
+            ),
+            d(
+                P_MASS,
+                arr(&self.mass_kg),
+                "mass per frame (azimuth, roll, pitch + payload), kg, >= 0 (with plant.cg_offset_m: gravity torque)",
+            ),
+            d(
+                P_CG,
+                ParamValue::DoubleArray(self.cg_offset_m.to_vec()),
+                "centre of mass from the rotation point, m, 9 values: rows azimuth, roll, pitch, each (x, y, z) in that frame",
+            ),
+            d(P_LOWER, arr(&self.joint_lower_rad), "lower joint end stop (azimuth, roll, pitch), rad (-1e9: none)"),
+            d(P_UPPER, arr(&self.joint_upper_rad), "upper joint end stop (azimuth, roll, pitch), rad (1e9: none)"),
+            d(
+                P_STOP_K,
+                ParamValue::Double(self.end_stop_stiffness_nm_per_rad),
+                "end stop stiffness beyond a stop, N·m/rad, >= 0",
+            ),
+            d(
+                P_STOP_C,
+                ParamValue::Double(self.end_stop_damping_nm_s_per_rad),
+                "end stop damping in contact, N·m·s/rad, >= 0",
+            ),
         ]
     }
 
@@ -114,6 +192,13 @@ impl Parameters for PlantParams {
             P_VISCOUS => self.viscous_friction_nm_s_per_rad = params::as_f64_array(name, value)?,
             P_TORQUE_LIMIT => self.torque_limit_nm = params::as_f64_array(name, value)?,
             P_SMOOTHING => self.friction_smoothing_rad_s = params::as_f64(name, value)?,
+            P_INITIAL => self.initial_joint_angles_rad = params::as_f64_array(name, value)?,
+            P_MASS => self.mass_kg = params::as_f64_array(name, value)?,
+            P_CG => self.cg_offset_m = params::as_f64_array(name, value)?,
+            P_LOWER => self.joint_lower_rad = params::as_f64_array(name, value)?,
+            P_UPPER => self.joint_upper_rad = params::as_f64_array(name, value)?,
+            P_STOP_K => self.end_stop_stiffness_nm_per_rad = params::as_f64(name, value)?,
+            P_STOP_C => self.end_stop_damping_nm_s_per_rad = params::as_f64(name, value)?,
             _ => return Err(ParamError::Unknown { name: name.to_owned() }),
         }
         Ok(())
@@ -127,6 +212,40 @@ impl Parameters for PlantParams {
         params::require_non_negative_all(P_VISCOUS, &self.viscous_friction_nm_s_per_rad)?;
         params::require_positive_all(P_TORQUE_LIMIT, &self.torque_limit_nm)?;
         params::require_positive(P_SMOOTHING, self.friction_smoothing_rad_s)?;
+        params::require_non_negative_all(P_MASS, &self.mass_kg)?;
+        for (i, x) in self.cg_offset_m.iter().enumerate() {
+            params::require_finite(&format!("{P_CG}[{i}]"), *x)?;
+        }
+        params::require_non_negative(P_STOP_K, self.end_stop_stiffness_nm_per_rad)?;
+        params::require_non_negative(P_STOP_C, self.end_stop_damping_nm_s_per_rad)?;
+        for i in 0..3 {
+            let (lo, hi, q0) = (self.joint_lower_rad[i], self.joint_upper_rad[i], self.initial_joint_angles_rad[i]);
+            params::require_finite(&format!("{P_LOWER}[{i}]"), lo)?;
+            params::require_finite(&format!("{P_UPPER}[{i}]"), hi)?;
+            params::require_finite(&format!("{P_INITIAL}[{i}]"), q0)?;
+            if hi <= lo {
+                return Err(ParamError::invalid(
+                    &format!("{P_UPPER}[{i}]"),
+                    hi,
+                    format!("must be > {P_LOWER}[{i}] = {lo}"),
+                ));
+            }
+            if !(lo..=hi).contains(&q0) {
+                return Err(ParamError::invalid(
+                    &format!("{P_INITIAL}[{i}]"),
+                    q0,
+                    format!("must lie within the end stops [{lo}, {hi}]"),
+                ));
+            }
+        }
+        let roll = self.initial_joint_angles_rad[1];
+        if roll.cos().abs() < 1e-3 {
+            return Err(ParamError::invalid(
+                &format!("{P_INITIAL}[1]"),
+                roll,
+                "roll at ±90° is gimbal lock: the payload cannot start inertially still",
+            ));
+        }
         Ok(())
     }
 }
@@ -195,13 +314,34 @@ impl PlantState {
     }
 }
 
+/// Gravity on unbalanced frames: what the plant needs of `mass_kg` and `cg_offset_m`.
+#[derive(Debug, Clone, PartialEq)]
+struct Unbalance {
+    /// Inertia of each frame about the common rotation point, kg·m²:
+    /// diag(J_k) + m_k (|r_k|² I − r_k r_kᵀ) (parallel-axis theorem).
+    inertia: [Matrix3<f64>; 3],
+    /// m_k r_k of each frame in its own axes, kg·m.
+    moment: [Vector3<f64>; 3],
+}
+
 /// The gimbal dynamics with validated parameters.
+///
+/// `plant.inertia_*` are the principal inertias about each frame's centre
+/// of mass. With a centre-of-mass offset r_k and mass m_k the frame turns
+/// about the common rotation point, so its inertia there is
+/// J_k + m_k (|r_k|² I − r_k r_kᵀ) (parallel axis, in full, off-diagonal
+/// terms included), and gravity adds the torque m_k r_k × g_k about that
+/// point (g_k gravity in frame k's axes, from the base attitude and the
+/// joint angles). The pivot does not translate, so Euler's equation about
+/// it holds exactly. With every m_k r_k = 0 (the default) the plant runs the
+/// balanced equations unchanged, bit for bit.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Plant {
     params: PlantParams,
     j_a: Vector3<f64>,
     j_r: Vector3<f64>,
     j_e: Vector3<f64>,
+    unbalance: Option<Unbalance>,
 }
 
 impl Plant {
@@ -211,10 +351,21 @@ impl Plant {
     /// [`PlantError::Param`] if a parameter fails [`PlantParams::validate`].
     pub fn new(params: PlantParams) -> Result<Self, PlantError> {
         params.validate()?;
+        let j = [params.inertia_azimuth_kg_m2, params.inertia_roll_kg_m2, params.inertia_pitch_kg_m2];
+        let moment: [Vector3<f64>; 3] = std::array::from_fn(|k| params.cg_offset(k) * params.mass_kg[k]);
+        let unbalance = moment.iter().any(|m| m.iter().any(|&x| x != 0.0)).then(|| Unbalance {
+            inertia: std::array::from_fn(|k| {
+                let r = params.cg_offset(k);
+                Matrix3::from_diagonal(&Vector3::from(j[k]))
+                    + (Matrix3::identity() * r.norm_squared() - r * r.transpose()) * params.mass_kg[k]
+            }),
+            moment,
+        });
         Ok(Self {
             j_a: Vector3::from(params.inertia_azimuth_kg_m2),
             j_r: Vector3::from(params.inertia_roll_kg_m2),
             j_e: Vector3::from(params.inertia_pitch_kg_m2),
+            unbalance,
             params,
         })
     }
@@ -228,7 +379,8 @@ impl Plant {
     /// Inverse dynamics (recursive Newton–Euler): the joint torques that
     /// produce joint accelerations `qdd` at state (`q`, `qd`) with base rate
     /// `omega_b` and base acceleration `omega_b_dot` (both in B, rad/s, rad/s²).
-    /// Friction is not included. Joint order (azimuth, roll, pitch), N·m.
+    /// Friction, gravity ([`Plant::gravity_torque`]) and end stops are not
+    /// included. Joint order (azimuth, roll, pitch), N·m.
     #[must_use]
     pub fn inverse_dynamics(
         &self,
@@ -257,16 +409,32 @@ impl Plant {
         let wd_a = rot.ba * omega_b_dot + w.azimuth.cross(&(e3 * qd[0])) + e3 * qdd[0];
         let wd_r = rot.ar * wd_a + w.roll.cross(&(e1 * qd[1])) + e1 * qdd[1];
         let wd_e = rot.re * wd_r + w.pitch.cross(&(e2 * qd[2])) + e2 * qdd[2];
-        let euler =
-            |j: &Vector3<f64>, w: &Vector3<f64>, wd: &Vector3<f64>| j.component_mul(wd) + w.cross(&j.component_mul(w));
-        let n_e = euler(&self.j_e, &w.pitch, &wd_e);
-        let n_r = euler(&self.j_r, &w.roll, &wd_r) + rot.re.transpose() * n_e;
-        let n_a = euler(&self.j_a, &w.azimuth, &wd_a) + rot.ar.transpose() * n_r;
-        Vector3::new(n_a[2], n_r[0], n_e[1])
+        let [n_a, n_r, n_e] = match &self.unbalance {
+            None => {
+                let euler = |j: &Vector3<f64>, w: &Vector3<f64>, wd: &Vector3<f64>| {
+                    j.component_mul(wd) + w.cross(&j.component_mul(w))
+                };
+                [
+                    euler(&self.j_a, &w.azimuth, &wd_a),
+                    euler(&self.j_r, &w.roll, &wd_r),
+                    euler(&self.j_e, &w.pitch, &wd_e),
+                ]
+            }
+            Some(u) => {
+                let euler = |i: &Matrix3<f64>, w: &Vector3<f64>, wd: &Vector3<f64>| i * wd + w.cross(&(i * w));
+                [
+                    euler(&u.inertia[0], &w.azimuth, &wd_a),
+                    euler(&u.inertia[1], &w.roll, &wd_r),
+                    euler(&u.inertia[2], &w.pitch, &wd_e),
+                ]
+            }
+        };
+        project_on_joints(rot, &n_a, &n_r, &n_e)
     }
 
     /// Joint-space mass matrix M(q), from the angular Jacobians of the frames:
-    /// M = Σ_k Jac_kᵀ J_k Jac_k. Symmetric positive definite for positive inertias.
+    /// M = Σ_k Jac_kᵀ I_k Jac_k (I_k about the rotation point). Symmetric
+    /// positive definite for positive inertias.
     #[must_use]
     pub fn mass_matrix(&self, q: &Vector3<f64>) -> Matrix3<f64> {
         self.mass_matrix_at(&Rotations::new(q))
@@ -275,10 +443,21 @@ impl Plant {
     /// M from the sparse Jacobians: Jac_A = [e3, 0, 0], Jac_R = [a, e1, 0],
     /// Jac_E = [R_RE a, R_RE e1, e2] with a = R_AR e3.
     fn mass_matrix_at(&self, rot: &Rotations) -> Matrix3<f64> {
-        let (ja, jr, je) = (&self.j_a, &self.j_r, &self.j_e);
         let a = rot.ar.column(2).into_owned();
         let b = rot.re * a;
         let c = rot.re.column(0).into_owned();
+        if let Some(u) = &self.unbalance {
+            let zero = Vector3::<f64>::zeros();
+            let jac_a = Matrix3::from_columns(&[Vector3::z(), zero, zero]);
+            let jac_r = Matrix3::from_columns(&[a, Vector3::x(), zero]);
+            let jac_e = Matrix3::from_columns(&[b, c, Vector3::y()]);
+            let m: Matrix3<f64> = jac_a.transpose() * u.inertia[0] * jac_a
+                + jac_r.transpose() * u.inertia[1] * jac_r
+                + jac_e.transpose() * u.inertia[2] * jac_e;
+            // Exactly symmetric, as the cofactor solve assumes.
+            return (m + m.transpose()) * 0.5;
+        }
+        let (ja, jr, je) = (&self.j_a, &self.j_r, &self.j_e);
         let quad =
             |j: &Vector3<f64>, u: &Vector3<f64>, v: &Vector3<f64>| j.x * u.x * v.x + j.y * u.y * v.y + j.z * u.z * v.z;
         let m00 = ja.z + quad(jr, &a, &a) + quad(je, &b, &b);
@@ -300,6 +479,62 @@ impl Plant {
         })
     }
 
+    /// Joint torques of gravity on the unbalanced frames (the generalized
+    /// forces −∂V/∂q), N·m, at joint angles `q` with the base attitude
+    /// `base_attitude` (active, base → reference frame, z up). Zero for a
+    /// balanced gimbal.
+    #[must_use]
+    pub fn gravity_torque(&self, q: &Vector3<f64>, base_attitude: &UnitQuaternion<f64>) -> Vector3<f64> {
+        self.gravity_torque_at(&Rotations::new(q), &gravity_in_base(base_attitude)).unwrap_or_else(Vector3::zeros)
+    }
+
+    /// m_k r_k × g_k on each frame about the rotation point, projected on the
+    /// joints like the Newton–Euler torques; `None` when balanced.
+    fn gravity_torque_at(&self, rot: &Rotations, g_base: &Vector3<f64>) -> Option<Vector3<f64>> {
+        let u = self.unbalance.as_ref()?;
+        let g_a = rot.ba * g_base;
+        let g_r = rot.ar * g_a;
+        let g_e = rot.re * g_r;
+        let t = [u.moment[0].cross(&g_a), u.moment[1].cross(&g_r), u.moment[2].cross(&g_e)];
+        Some(project_on_joints(rot, &t[0], &t[1], &t[2]))
+    }
+
+    /// Gravitational potential energy of the unbalanced frames, J, relative
+    /// to the centres of mass at the rotation point's height:
+    /// V = −Σ m_k r_k · g_k.
+    #[must_use]
+    pub fn potential_energy(&self, q: &Vector3<f64>, base_attitude: &UnitQuaternion<f64>) -> f64 {
+        let Some(u) = &self.unbalance else { return 0.0 };
+        let rot = Rotations::new(q);
+        let g_a = rot.ba * gravity_in_base(base_attitude);
+        let g_r = rot.ar * g_a;
+        let g_e = rot.re * g_r;
+        -(u.moment[0].dot(&g_a) + u.moment[1].dot(&g_r) + u.moment[2].dot(&g_e))
+    }
+
+    /// Torque of the joint end stops at state (`q`, `qd`), N·m: beyond a stop
+    /// a spring (`end_stop_stiffness_nm_per_rad` × penetration) and a damper
+    /// (`end_stop_damping_nm_s_per_rad` × rate), never pulling the joint
+    /// into the stop (the damper only brakes: the contact torque is one-sided).
+    /// `None` while no joint is beyond a stop.
+    #[must_use]
+    pub fn end_stop_torque(&self, q: &Vector3<f64>, qd: &Vector3<f64>) -> Option<Vector3<f64>> {
+        let p = &self.params;
+        let (k, c) = (p.end_stop_stiffness_nm_per_rad, p.end_stop_damping_nm_s_per_rad);
+        let mut out: Option<Vector3<f64>> = None;
+        for i in 0..3 {
+            let t = if q[i] > p.joint_upper_rad[i] {
+                (-k * (q[i] - p.joint_upper_rad[i]) - c * qd[i]).min(0.0)
+            } else if q[i] < p.joint_lower_rad[i] {
+                (k * (p.joint_lower_rad[i] - q[i]) - c * qd[i]).max(0.0)
+            } else {
+                continue;
+            };
+            out.get_or_insert_with(Vector3::zeros)[i] = t;
+        }
+        out
+    }
+
     /// The drive torque after the motor limits, N·m.
     #[must_use]
     pub fn clamp_drive(&self, drive_nm: &Vector3<f64>) -> Vector3<f64> {
@@ -308,7 +543,8 @@ impl Plant {
     }
 
     /// Forward dynamics: q̈ for drive torque `drive_nm` (clamped to the limits),
-    /// with friction, at the given state and base motion.
+    /// with friction and end stops, at the given state and base motion, the
+    /// base level (no gravity torque; see [`Plant::acceleration_with_attitude`]).
     #[must_use]
     pub fn acceleration(
         &self,
@@ -317,9 +553,43 @@ impl Plant {
         omega_b: &Vector3<f64>,
         omega_b_dot: &Vector3<f64>,
     ) -> Vector3<f64> {
+        self.acceleration_in(state, drive_nm, omega_b, omega_b_dot, None)
+    }
+
+    /// Forward dynamics as [`Plant::acceleration`], with gravity on the
+    /// unbalanced frames for the base attitude `base_attitude` (active,
+    /// base → reference frame, z up).
+    #[must_use]
+    pub fn acceleration_with_attitude(
+        &self,
+        state: &PlantState,
+        drive_nm: &Vector3<f64>,
+        omega_b: &Vector3<f64>,
+        omega_b_dot: &Vector3<f64>,
+        base_attitude: &UnitQuaternion<f64>,
+    ) -> Vector3<f64> {
+        self.acceleration_in(state, drive_nm, omega_b, omega_b_dot, Some(&gravity_in_base(base_attitude)))
+    }
+
+    fn acceleration_in(
+        &self,
+        state: &PlantState,
+        drive_nm: &Vector3<f64>,
+        omega_b: &Vector3<f64>,
+        omega_b_dot: &Vector3<f64>,
+        g_base: Option<&Vector3<f64>>,
+    ) -> Vector3<f64> {
         let rot = Rotations::new(&state.q);
         let h = self.inverse_dynamics_at(&rot, &state.qd, &Vector3::zeros(), omega_b, omega_b_dot);
-        let rhs = self.clamp_drive(drive_nm) - self.friction(&state.qd) - h;
+        let mut rhs = self.clamp_drive(drive_nm) - self.friction(&state.qd) - h;
+        // Added only when present, so a balanced gimbal without stops computes
+        // exactly what it always did.
+        if let Some(g) = g_base.and_then(|g| self.gravity_torque_at(&rot, g)) {
+            rhs += g;
+        }
+        if let Some(t) = self.end_stop_torque(&state.q, &state.qd) {
+            rhs += t;
+        }
         solve_spd(&self.mass_matrix_at(&rot), &rhs)
     }
 
@@ -330,13 +600,16 @@ impl Plant {
         frame_rates(&Rotations::new(&state.q), omega_b, &state.qd).pitch
     }
 
-    /// Total rotational kinetic energy of the three frames, J.
+    /// Total rotational kinetic energy of the three frames about the
+    /// rotation point, J.
     #[must_use]
     pub fn kinetic_energy(&self, state: &PlantState, omega_b: &Vector3<f64>) -> f64 {
         let w = frame_rates(&Rotations::new(&state.q), omega_b, &state.qd);
-        0.5 * (w.azimuth.dot(&self.j_a.component_mul(&w.azimuth))
-            + w.roll.dot(&self.j_r.component_mul(&w.roll))
-            + w.pitch.dot(&self.j_e.component_mul(&w.pitch)))
+        if let Some(u) = &self.unbalance {
+            let e = |i: &Matrix3<f64>, w: &Vector3<f64>| w.dot(&(i * w));
+            return 0.5 * (e(&u.inertia[0], &w.azimuth) + e(&u.inertia[1], &w.roll) + e(&u.inertia[2], &w.pitch));
+        }
+        kinetic_diagonal(&w, &self.j_a, &self.j_r, &self.j_e)
     }
 
     /// Joint rates that make the payload inertially still (ω_E = 0) at
@@ -352,16 +625,39 @@ impl Plant {
 
     /// One classical RK4 step of length `dt_s` from time `t_s`, with the drive
     /// torque held constant (zero-order hold) and the base motion evaluated
-    /// at t, t + dt/2 and t + dt.
+    /// at t, t + dt/2 and t + dt. The base counts as level at `t_s` (for the
+    /// gravity torque of an unbalanced gimbal); [`Plant::step_rk4_with_attitude`]
+    /// carries the base attitude along.
+    ///
+    /// # Errors
+    /// As [`Plant::step_rk4_with_attitude`].
+    pub fn step_rk4(
+        &self,
+        state: &mut PlantState,
+        t_s: f64,
+        dt_s: f64,
+        drive_nm: &Vector3<f64>,
+        base: &BaseMotion,
+    ) -> Result<(), PlantError> {
+        let mut level = UnitQuaternion::identity();
+        self.step_rk4_with_attitude(state, &mut level, t_s, dt_s, drive_nm, base)
+    }
+
+    /// One classical RK4 step of the joints and of the base attitude
+    /// together: `base_attitude` (active, base → reference frame) follows
+    /// q̇_B = ½ q_B ⊗ ω_B through the same stages (4th order; renormalized
+    /// at the end), and the gravity torque at each stage uses the stage's
+    /// base attitude. The drive torque is held (zero-order hold).
     ///
     /// # Errors
     /// [`PlantError::InvalidStep`] for a non-finite or non-positive `dt_s`,
     /// [`PlantError::NonFiniteTorque`] for a non-finite drive torque,
     /// [`PlantError::Diverged`] if the new state is not finite. On error the
-    /// state is unchanged.
-    pub fn step_rk4(
+    /// state and the attitude are unchanged.
+    pub fn step_rk4_with_attitude(
         &self,
         state: &mut PlantState,
+        base_attitude: &mut UnitQuaternion<f64>,
         t_s: f64,
         dt_s: f64,
         drive_nm: &Vector3<f64>,
@@ -373,33 +669,61 @@ impl Plant {
         if let Some(index) = drive_nm.iter().position(|x| !x.is_finite()) {
             return Err(PlantError::NonFiniteTorque { index, value: drive_nm[index] });
         }
-        let f = |base: &(Vector3<f64>, Vector3<f64>), s: &PlantState| -> (Vector3<f64>, Vector3<f64>) {
-            (s.qd, self.acceleration(s, drive_nm, &base.0, &base.1))
+        let gravity = self.unbalance.is_some();
+        // Quaternion rate ½ q ⊗ (0, ω).
+        let qdot = |q: &Quaternion<f64>, w: &Vector3<f64>| q * Quaternion::from_imag(*w) * 0.5;
+        let f = |b: &(Vector3<f64>, Vector3<f64>), s: &PlantState, att: &Quaternion<f64>| {
+            let g = gravity.then(|| gravity_in_base(&UnitQuaternion::new_normalize(*att)));
+            (s.qd, self.acceleration_in(s, drive_nm, &b.0, &b.1, g.as_ref()), qdot(att, &b.0))
         };
-        let offset = |s: &PlantState, k: &(Vector3<f64>, Vector3<f64>), h: f64| PlantState {
+        let offset = |s: &PlantState, k: &(Vector3<f64>, Vector3<f64>, Quaternion<f64>), h: f64| PlantState {
             q: s.q + k.0 * h,
             qd: s.qd + k.1 * h,
         };
+        let q0 = base_attitude.into_inner();
         let half = 0.5 * dt_s;
         let (b0, b1, b2) = (
             base.rate_and_acceleration(t_s),
             base.rate_and_acceleration(t_s + half),
             base.rate_and_acceleration(t_s + dt_s),
         );
-        let k1 = f(&b0, state);
-        let k2 = f(&b1, &offset(state, &k1, half));
-        let k3 = f(&b1, &offset(state, &k2, half));
-        let k4 = f(&b2, &offset(state, &k3, dt_s));
+        let k1 = f(&b0, state, &q0);
+        let k2 = f(&b1, &offset(state, &k1, half), &(q0 + k1.2 * half));
+        let k3 = f(&b1, &offset(state, &k2, half), &(q0 + k2.2 * half));
+        let k4 = f(&b2, &offset(state, &k3, dt_s), &(q0 + k3.2 * dt_s));
         let next = PlantState {
             q: state.q + (k1.0 + 2.0 * k2.0 + 2.0 * k3.0 + k4.0) * (dt_s / 6.0),
             qd: state.qd + (k1.1 + 2.0 * k2.1 + 2.0 * k3.1 + k4.1) * (dt_s / 6.0),
         };
-        if !next.is_finite() {
+        let att = q0 + (k1.2 + k2.2 * 2.0 + k3.2 * 2.0 + k4.2) * (dt_s / 6.0);
+        if !next.is_finite() || !att.coords.iter().all(|x| x.is_finite()) {
             return Err(PlantError::Diverged { t_s: t_s + dt_s });
         }
         *state = next;
+        *base_attitude = UnitQuaternion::new_normalize(att);
         Ok(())
     }
+}
+
+/// Gravity (0, 0, −g) of the reference frame in base components, m/s².
+#[must_use]
+pub fn gravity_in_base(base_attitude: &UnitQuaternion<f64>) -> Vector3<f64> {
+    base_attitude.inverse_transform_vector(&Vector3::new(0.0, 0.0, -GRAVITY_M_S2))
+}
+
+/// Per-frame torques (each in its own frame) projected on the joint axes
+/// down the chain: τ_E = e2·N_E; τ_R = e1·(N_R + R_REᵀ N_E);
+/// τ_A = e3·(N_A + R_ARᵀ(N_R + R_REᵀ N_E)).
+fn project_on_joints(rot: &Rotations, n_a: &Vector3<f64>, n_r: &Vector3<f64>, n_e: &Vector3<f64>) -> Vector3<f64> {
+    let n_r = n_r + rot.re.transpose() * n_e;
+    let n_a = n_a + rot.ar.transpose() * n_r;
+    Vector3::new(n_a[2], n_r[0], n_e[1])
+}
+
+fn kinetic_diagonal(w: &FrameRates, j_a: &Vector3<f64>, j_r: &Vector3<f64>, j_e: &Vector3<f64>) -> f64 {
+    0.5 * (w.azimuth.dot(&j_a.component_mul(&w.azimuth))
+        + w.roll.dot(&j_r.component_mul(&w.roll))
+        + w.pitch.dot(&j_e.component_mul(&w.pitch)))
 }
 
 #[cfg(test)]

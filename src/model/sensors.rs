@@ -1,9 +1,11 @@
-//! Sensor models: the payload gyro and the joint encoders.
+//! Sensor models: the payload gyro and accelerometer, the joint encoders.
 
+use nalgebra::Vector3;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 
+use super::plant::GRAVITY_M_S2;
 use super::sim::Sample;
 
 /// Sensor imperfections.
@@ -16,6 +18,13 @@ pub struct SensorParams {
     pub encoder_resolution_rad: f64,
     /// Seed of the noise generator.
     pub seed: u64,
+    /// Constant gyro bias added to each axis (x, y, z), rad/s. Default 0.
+    pub gyro_bias_rad_s: [f64; 3],
+    /// White-noise standard deviation per sample added to each
+    /// accelerometer axis, m/s², ≥ 0. Default 0.
+    pub accel_noise_m_s2: f64,
+    /// Constant accelerometer bias (x, y, z), m/s². Default 0.
+    pub accel_bias_m_s2: [f64; 3],
 }
 
 impl Default for SensorParams {
@@ -24,6 +33,9 @@ impl Default for SensorParams {
             gyro_noise_rad_s: 0.0,
             encoder_resolution_rad: (360.0_f64 / f64::from(1u32 << 19)).to_radians(),
             seed: 0,
+            gyro_bias_rad_s: [0.0; 3],
+            accel_noise_m_s2: 0.0,
+            accel_bias_m_s2: [0.0; 3],
         }
     }
 }
@@ -37,6 +49,18 @@ pub struct Measurement {
     pub joint_position_rad: [f64; 3],
     /// Joint rates (azimuth, roll, pitch), rad/s, as a motor driver reports them (exact).
     pub joint_velocity_rad_s: [f64; 3],
+    /// Accelerometer on the pitch frame (x, y, z), m/s²: the specific force
+    /// −g in payload axes (the rotation point does not translate), so
+    /// (0, 0, +9.80665) when the payload is level, plus noise and bias.
+    pub accel_m_s2: [f64; 3],
+}
+
+/// The true specific force at the payload in payload axes, m/s²: −g_E,
+/// gravity (0, 0, −g) of the reference frame seen from the payload attitude
+/// (active, payload → reference).
+#[must_use]
+pub fn specific_force(payload_attitude: &nalgebra::UnitQuaternion<f64>) -> [f64; 3] {
+    payload_attitude.inverse_transform_vector(&Vector3::new(0.0, 0.0, GRAVITY_M_S2)).into()
 }
 
 /// Stateful sensor model (owns the noise generator).
@@ -45,7 +69,14 @@ pub struct Sensors {
     params: SensorParams,
     rng: ChaCha8Rng,
     noise: Option<Normal<f64>>,
+    /// The accelerometer's own stream of the same seed, so that adding
+    /// accelerometer noise leaves the gyro noise sequence unchanged.
+    accel_rng: ChaCha8Rng,
+    accel_noise: Option<Normal<f64>>,
 }
+
+/// ChaCha stream of the accelerometer noise (the gyro uses stream 0).
+const ACCEL_STREAM: u64 = 1;
 
 impl Sensors {
     /// Builds the sensors. A negative or non-finite noise RMS is treated as
@@ -53,7 +84,11 @@ impl Sensors {
     #[must_use]
     pub fn new(params: SensorParams) -> Self {
         let noise = (params.gyro_noise_rad_s > 0.0).then(|| Normal::new(0.0, params.gyro_noise_rad_s).ok()).flatten();
-        Self { rng: ChaCha8Rng::seed_from_u64(params.seed), noise, params }
+        let accel_noise =
+            (params.accel_noise_m_s2 > 0.0).then(|| Normal::new(0.0, params.accel_noise_m_s2).ok()).flatten();
+        let mut accel_rng = ChaCha8Rng::seed_from_u64(params.seed);
+        accel_rng.set_stream(ACCEL_STREAM);
+        Self { rng: ChaCha8Rng::seed_from_u64(params.seed), noise, accel_rng, accel_noise, params }
     }
 
     /// The parameters in use.
@@ -62,7 +97,7 @@ impl Sensors {
         &self.params
     }
 
-    /// Measures `sample`, advancing the noise generator.
+    /// Measures `sample`, advancing the noise generators.
     pub fn measure(&mut self, sample: &Sample) -> Measurement {
         let mut gyro = sample.payload_rate_rad_s;
         if let Some(n) = &self.noise {
@@ -70,12 +105,27 @@ impl Sensors {
                 *g += n.sample(&mut self.rng);
             }
         }
+        // A zero bias is not added: x + 0.0 turns −0.0 into +0.0, and the
+        // reference set must stay bit for bit.
+        for (g, b) in gyro.iter_mut().zip(self.params.gyro_bias_rad_s) {
+            if b != 0.0 {
+                *g += b;
+            }
+        }
+        let mut accel = specific_force(&sample.payload_attitude);
+        for (a, b) in accel.iter_mut().zip(self.params.accel_bias_m_s2) {
+            if let Some(n) = &self.accel_noise {
+                *a += n.sample(&mut self.accel_rng);
+            }
+            *a += b;
+        }
         let res = self.params.encoder_resolution_rad;
         let quantize = |x: f64| if res > 0.0 { (x / res).round() * res } else { x };
         Measurement {
             gyro_rad_s: gyro,
             joint_position_rad: sample.joint_position_rad.map(quantize),
             joint_velocity_rad_s: sample.joint_velocity_rad_s,
+            accel_m_s2: accel,
         }
     }
 }
@@ -91,6 +141,8 @@ mod tests {
             base_rate_rad_s: [0.0; 3],
             joint_position_rad: [0.123_456_7, -0.5, 1e-7],
             joint_velocity_rad_s: [0.0; 3],
+            payload_attitude: nalgebra::UnitQuaternion::identity(),
+            base_attitude: nalgebra::UnitQuaternion::identity(),
         }
     }
 

@@ -1,8 +1,9 @@
 //! The plant on its base, advanced one control period at a time with the
 //! drive torque held (zero-order hold) over RK4 substeps.
 
-use nalgebra::Vector3;
+use nalgebra::{UnitQuaternion, Vector3};
 
+use super::kinematics::payload_in_base;
 use super::plant::{Plant, PlantError, PlantState};
 use super::signal::BaseMotion;
 
@@ -30,6 +31,12 @@ pub struct Sample {
     pub joint_position_rad: [f64; 3],
     /// Joint rates (azimuth, roll, pitch), rad/s.
     pub joint_velocity_rad_s: [f64; 3],
+    /// Attitude of the payload (pitch frame) in the reference frame (active,
+    /// payload → reference; z up, yaw 0 at the start of the run).
+    pub payload_attitude: UnitQuaternion<f64>,
+    /// Attitude of the base in the reference frame (active, base →
+    /// reference), integrated from ω_B; identity (level, yaw 0) at t = 0.
+    pub base_attitude: UnitQuaternion<f64>,
 }
 
 /// Plant + base motion + fixed-step time keeping.
@@ -38,13 +45,16 @@ pub struct Simulator {
     plant: Plant,
     base: BaseMotion,
     state: PlantState,
+    base_attitude: UnitQuaternion<f64>,
     step: u64,
     period_s: f64,
     substeps: u32,
 }
 
 impl Simulator {
-    /// A simulator at t = 0 with q = 0 and the payload inertially still.
+    /// A simulator at t = 0 with the joints at the plant's
+    /// `initial_joint_angles_rad` (default 0), the payload inertially still
+    /// and the base level (attitude identity).
     ///
     /// # Errors
     /// [`SimulatorError`] for a bad period or substep count.
@@ -56,9 +66,9 @@ impl Simulator {
             return Err(SimulatorError::Substeps(substeps));
         }
         let (wb, _) = base.rate_and_acceleration(0.0);
-        let q = Vector3::zeros();
+        let q = Vector3::from(plant.params().initial_joint_angles_rad);
         let state = PlantState { q, qd: plant.still_payload_rates(&q, &wb) };
-        Ok(Self { plant, base, state, step: 0, period_s, substeps })
+        Ok(Self { plant, base, state, base_attitude: UnitQuaternion::identity(), step: 0, period_s, substeps })
     }
 
     /// Time of the current sample, s (computed from the step count, so it never drifts).
@@ -91,6 +101,12 @@ impl Simulator {
         &self.state
     }
 
+    /// The base attitude (active, base → reference frame).
+    #[must_use]
+    pub fn base_attitude(&self) -> &UnitQuaternion<f64> {
+        &self.base_attitude
+    }
+
     /// Replaces the base motion (e.g. a fault injection's sudden step).
     pub fn set_base_motion(&mut self, base: BaseMotion) {
         self.base = base;
@@ -108,6 +124,8 @@ impl Simulator {
             base_rate_rad_s: wb.into(),
             joint_position_rad: self.state.q.into(),
             joint_velocity_rad_s: self.state.qd.into(),
+            payload_attitude: self.base_attitude * payload_in_base(&self.state.q),
+            base_attitude: self.base_attitude,
         }
     }
 
@@ -120,11 +138,12 @@ impl Simulator {
         let h = self.period_s / f64::from(self.substeps);
         let t0 = self.time_s();
         let drive = Vector3::from(drive_nm);
-        let mut s = self.state;
+        let (mut s, mut att) = (self.state, self.base_attitude);
         for i in 0..self.substeps {
-            self.plant.step_rk4(&mut s, t0 + f64::from(i) * h, h, &drive, &self.base)?;
+            self.plant.step_rk4_with_attitude(&mut s, &mut att, t0 + f64::from(i) * h, h, &drive, &self.base)?;
         }
         self.state = s;
+        self.base_attitude = att;
         self.step += 1;
         Ok(())
     }

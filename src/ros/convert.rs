@@ -2,8 +2,11 @@
 //! the nodes and by the recorder of in-process runs, so a recording holds
 //! exactly what the nodes would have sent.
 
+use nalgebra::UnitQuaternion;
+
 use super::msgs::{
-    ControllerState, Float64MultiArray, Header, Imu, JointState, Quaternion, Time, Vector3, Vector3Stamped,
+    ControllerState, Float64MultiArray, Header, Imu, JointState, Quaternion, QuaternionStamped, Time, Vector3,
+    Vector3Stamped,
 };
 use crate::control::{ControllerKind, axes};
 use crate::experiment::protocol::flatten;
@@ -23,6 +26,17 @@ pub fn vec3(v: [f64; 3]) -> Vector3 {
     Vector3 { x: v[0], y: v[1], z: v[2] }
 }
 
+/// A `Quaternion` message from an attitude (x, y, z, w).
+#[must_use]
+pub fn quaternion(q: &UnitQuaternion<f64>) -> Quaternion {
+    Quaternion { x: q.i, y: q.j, z: q.k, w: q.w }
+}
+
+/// `header.frame_id` of the simulator's attitudes (`~/truth/payload_attitude`,
+/// `~/truth/base_attitude`): the reference frame, earth-fixed, z up, yaw 0
+/// where the base pointed at the start of the run.
+pub const REFERENCE_FRAME: &str = "world";
+
 /// What the simulator publishes as sensors for one sample.
 #[derive(Debug, Clone)]
 pub struct SensorMessages {
@@ -30,7 +44,8 @@ pub struct SensorMessages {
     pub setpoint: Option<Vector3Stamped>,
     /// Encoder angles, joint rates and the torque applied (`joint_states`).
     pub joint_states: JointState,
-    /// The gyro (`imu`): no orientation or acceleration estimate (REP-145: covariance[0] = −1).
+    /// The gyro and accelerometer (`imu`); the orientation only with
+    /// `sensors.publish_orientation` (else REP-145's covariance[0] = −1).
     pub imu: Imu,
 }
 
@@ -56,16 +71,27 @@ pub fn sensor_messages(params: &SimNodeParams, s: &SimSample, stamp_ns: i64, app
     cov[0] = noise_var;
     cov[4] = noise_var;
     cov[8] = noise_var;
-    let mut no_estimate = [0.0; 9];
-    no_estimate[0] = -1.0;
+    let accel_var = params.accel_noise_m_s2 * params.accel_noise_m_s2;
+    let mut accel_cov = [0.0; 9];
+    accel_cov[0] = accel_var;
+    accel_cov[4] = accel_var;
+    accel_cov[8] = accel_var;
+    let (orientation, orientation_covariance) = if params.publish_orientation {
+        // The truth: exact, so a zero covariance.
+        (quaternion(&s.truth.payload_attitude), [0.0; 9])
+    } else {
+        let mut none = [0.0; 9];
+        none[0] = -1.0;
+        (Quaternion::default(), none)
+    };
     let imu = Imu {
         header: header(stamp_ns, "payload"),
-        orientation: Quaternion::default(),
-        orientation_covariance: no_estimate,
+        orientation,
+        orientation_covariance,
         angular_velocity: vec3(m.gyro_rad_s),
         angular_velocity_covariance: cov,
-        linear_acceleration: Vector3 { x: 0.0, y: 0.0, z: 0.0 },
-        linear_acceleration_covariance: no_estimate,
+        linear_acceleration: vec3(m.accel_m_s2),
+        linear_acceleration_covariance: accel_cov,
     };
     SensorMessages { setpoint, joint_states, imu }
 }
@@ -79,6 +105,10 @@ pub struct TruthMessages {
     pub base_rate: Vector3Stamped,
     /// Exact joint angles and rates.
     pub joint_states: JointState,
+    /// True payload attitude (active, payload → [`REFERENCE_FRAME`]).
+    pub payload_attitude: QuaternionStamped,
+    /// Base attitude (active, base → [`REFERENCE_FRAME`]), integrated from ω_B.
+    pub base_attitude: QuaternionStamped,
 }
 
 /// The truth messages of sample `s`, stamped `stamp_ns`.
@@ -93,6 +123,14 @@ pub fn truth_messages(params: &SimNodeParams, s: &SimSample, stamp_ns: i64) -> T
             position: s.truth.joint_position_rad.to_vec(),
             velocity: s.truth.joint_velocity_rad_s.to_vec(),
             effort: Vec::new(),
+        },
+        payload_attitude: QuaternionStamped {
+            header: header(stamp_ns, REFERENCE_FRAME),
+            quaternion: quaternion(&s.truth.payload_attitude),
+        },
+        base_attitude: QuaternionStamped {
+            header: header(stamp_ns, REFERENCE_FRAME),
+            quaternion: quaternion(&s.truth.base_attitude),
         },
     }
 }

@@ -24,7 +24,9 @@ use super::common::{
     wait_for_shutdown_signal, wall_ns,
 };
 use super::convert;
-use super::msgs::{Clock, Imu, JointState, RosMessage, Time, Trigger as TriggerSrv, TriggerResponse, Vector3Stamped};
+use super::msgs::{
+    Clock, Imu, JointState, QuaternionStamped, RosMessage, Time, Trigger as TriggerSrv, TriggerResponse, Vector3Stamped,
+};
 use crate::params::{ParamValue, Parameters};
 use crate::rt::{self, Ticker};
 use crate::runtime::controller::{Reliability, TopicQos};
@@ -49,6 +51,8 @@ struct SimPublishers {
     truth_payload: Publisher<Vector3Stamped>,
     truth_base: Publisher<Vector3Stamped>,
     truth_joints: Publisher<JointState>,
+    truth_payload_attitude: Publisher<QuaternionStamped>,
+    truth_base_attitude: Publisher<QuaternionStamped>,
 }
 
 /// Runs the node until SIGINT/SIGTERM. `args` excludes argv[0].
@@ -118,6 +122,8 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
         truth_payload: publisher!("~/truth/payload_rate", Vector3Stamped, truth_qos),
         truth_base: publisher!("~/truth/base_rate", Vector3Stamped, truth_qos),
         truth_joints: publisher!("~/truth/joint_states", JointState, truth_qos),
+        truth_payload_attitude: publisher!("~/truth/payload_attitude", QuaternionStamped, truth_qos),
+        truth_base_attitude: publisher!("~/truth/base_attitude", QuaternionStamped, truth_qos),
     };
     let effort_sub = node
         .create_subscription::<JointState>(
@@ -268,6 +274,8 @@ fn publish_truth(p: &SimPublishers, params: &SimNodeParams, s: &SimSample, stamp
     }
     let _ = p.truth_base.publish(m.base_rate);
     let _ = p.truth_joints.publish(m.joint_states);
+    let _ = p.truth_payload_attitude.publish(m.payload_attitude);
+    let _ = p.truth_base_attitude.publish(m.base_attitude);
 }
 
 fn lockstep_loop(

@@ -5,6 +5,8 @@
 use std::fmt;
 use std::str::FromStr;
 
+use nalgebra::UnitQuaternion;
+
 use crate::experiment::Axis;
 use crate::model::{
     BaseMotion, Plant, PlantParams, SensorParams, Sensors, Signal, Simulator, sensors::Measurement, sim::Sample,
@@ -78,6 +80,14 @@ pub struct Scenario {
     pub base_step_time_s: f64,
     /// Size of the base-rate step, rad/s.
     pub base_step_rad_s: [f64; 3],
+    /// Base-yaw manoeuvre (the UAV turning): this rate is added to the base
+    /// z rate during [`Scenario::yaw_turn_start_s`], start + duration), rad/s.
+    /// `scenario.yaw_turn_rate_rad_s`, default 0 (off).
+    pub yaw_turn_rate_rad_s: f64,
+    /// Start of the turn, s, ≥ 0. `scenario.yaw_turn_start_s`, default 0.
+    pub yaw_turn_start_s: f64,
+    /// Length of the turn, s, ≥ 0 (0: off). `scenario.yaw_turn_duration_s`, default 0.
+    pub yaw_turn_duration_s: f64,
 }
 
 impl Default for Scenario {
@@ -93,6 +103,9 @@ impl Default for Scenario {
             duration_s: 0.0,
             base_step_time_s: -1.0,
             base_step_rad_s: [0.0; 3],
+            yaw_turn_rate_rad_s: 0.0,
+            yaw_turn_start_s: 0.0,
+            yaw_turn_duration_s: 0.0,
         }
     }
 }
@@ -109,13 +122,18 @@ impl Scenario {
                     phase_rad: self.base_phase_rad[i],
                     offset: self.base_offset_rad_s[i],
                 };
+                let mut parts = vec![wave];
                 if self.base_step_time_s >= 0.0 && self.base_step_rad_s[i] != 0.0 {
-                    let step =
-                        Signal::Steps { times_s: vec![self.base_step_time_s], values: vec![self.base_step_rad_s[i]] };
-                    Signal::Sum(vec![wave, step])
-                } else {
-                    wave
+                    parts.push(Signal::Steps {
+                        times_s: vec![self.base_step_time_s],
+                        values: vec![self.base_step_rad_s[i]],
+                    });
                 }
+                if i == 2 && self.yaw_turn_rate_rad_s != 0.0 && self.yaw_turn_duration_s > 0.0 {
+                    let (t0, t1) = (self.yaw_turn_start_s, self.yaw_turn_start_s + self.yaw_turn_duration_s);
+                    parts.push(Signal::Steps { times_s: vec![t0, t1], values: vec![self.yaw_turn_rate_rad_s, 0.0] });
+                }
+                if parts.len() == 1 { parts.remove(0) } else { Signal::Sum(parts) }
             }),
         }
     }
@@ -199,6 +217,17 @@ pub struct SimNodeParams {
     pub encoder_resolution_rad: f64,
     /// Noise seed. `sensors.seed`, default 0.
     pub seed: i64,
+    /// Gyro bias (x, y, z), rad/s. `sensors.gyro_bias_rad_s`, default 0.
+    pub gyro_bias_rad_s: [f64; 3],
+    /// Accelerometer white noise, standard deviation per sample, m/s², ≥ 0.
+    /// `sensors.accel_noise_m_s2`, default 0.
+    pub accel_noise_m_s2: f64,
+    /// Accelerometer bias (x, y, z), m/s². `sensors.accel_bias_m_s2`, default 0.
+    pub accel_bias_m_s2: [f64; 3],
+    /// Fill `imu.orientation` with the payload's true attitude (an AHRS-like
+    /// driver); otherwise `orientation_covariance[0] = −1` (REP-145: none).
+    /// `sensors.publish_orientation`, default false.
+    pub publish_orientation: bool,
     /// The scenario (`scenario.*`).
     pub scenario: Scenario,
     /// Publish the scenario's command (if it has one) on `setpoint/rate` with each sample. `publish_setpoints`, default true.
@@ -231,6 +260,10 @@ impl Default for SimNodeParams {
             gyro_noise_rad_s: 0.0,
             encoder_resolution_rad: SensorParams::default().encoder_resolution_rad,
             seed: 0,
+            gyro_bias_rad_s: [0.0; 3],
+            accel_noise_m_s2: 0.0,
+            accel_bias_m_s2: [0.0; 3],
+            publish_orientation: false,
             scenario: Scenario::default(),
             publish_setpoints: true,
             autostart: true,
@@ -258,11 +291,50 @@ impl SimNodeParams {
         1.0 / self.rate_hz
     }
 
+    /// The end stops must be resolved by the physics step: RK4 is stable
+    /// to ω h ≈ 2.8; this asks ω h ≤ 1 for the spring and (c/J) h ≤ 1 for
+    /// the damper against the smallest principal inertia, when a stop is set.
+    fn validate_end_stops(&self) -> Result<(), ParamError> {
+        let p = &self.plant;
+        if !p.has_end_stops() {
+            return Ok(());
+        }
+        let j_min = p
+            .inertia_azimuth_kg_m2
+            .iter()
+            .chain(&p.inertia_roll_kg_m2)
+            .chain(&p.inertia_pitch_kg_m2)
+            .fold(f64::INFINITY, |a, &b| a.min(b));
+        let h = self.period_s() / f64::from(self.physics_substeps);
+        let k = p.end_stop_stiffness_nm_per_rad;
+        if (k / j_min).sqrt() * h > 1.0 {
+            let max = j_min / (h * h);
+            return Err(ParamError::invalid(
+                "plant.end_stop_stiffness_nm_per_rad",
+                k,
+                format!("too stiff for the physics step {h} s: at most {max:.4e} (or raise physics_substeps)"),
+            ));
+        }
+        let c = p.end_stop_damping_nm_s_per_rad;
+        if c / j_min * h > 1.0 {
+            let max = j_min / h;
+            return Err(ParamError::invalid(
+                "plant.end_stop_damping_nm_s_per_rad",
+                c,
+                format!("too large for the physics step {h} s: at most {max:.4e} (or raise physics_substeps)"),
+            ));
+        }
+        Ok(())
+    }
+
     fn sensor_params(&self) -> SensorParams {
         SensorParams {
             gyro_noise_rad_s: self.gyro_noise_rad_s,
             encoder_resolution_rad: self.encoder_resolution_rad,
             seed: self.seed as u64,
+            gyro_bias_rad_s: self.gyro_bias_rad_s,
+            accel_noise_m_s2: self.accel_noise_m_s2,
+            accel_bias_m_s2: self.accel_bias_m_s2,
         }
     }
 }
@@ -297,6 +369,18 @@ impl Parameters for SimNodeParams {
                 "encoder resolution, rad, >= 0 (0: exact)",
             ),
             d("sensors.seed", ParamValue::Integer(self.seed), "noise seed"),
+            d("sensors.gyro_bias_rad_s", arr(&self.gyro_bias_rad_s), "gyro bias (x, y, z), rad/s"),
+            d(
+                "sensors.accel_noise_m_s2",
+                ParamValue::Double(self.accel_noise_m_s2),
+                "accelerometer white noise, std per sample, m/s², >= 0",
+            ),
+            d("sensors.accel_bias_m_s2", arr(&self.accel_bias_m_s2), "accelerometer bias (x, y, z), m/s²"),
+            d(
+                "sensors.publish_orientation",
+                ParamValue::Bool(self.publish_orientation),
+                "imu.orientation carries the payload's true attitude (else covariance[0] = -1: none)",
+            ),
             d(
                 "scenario.base_amplitude_rad_s",
                 arr(&s.base_amplitude_rad_s),
@@ -349,6 +433,17 @@ impl Parameters for SimNodeParams {
                 "fault: base-rate step time, s (< 0: none)",
             ),
             d("scenario.base_step_rad_s", arr(&s.base_step_rad_s), "fault: base-rate step (x, y, z), rad/s"),
+            d(
+                "scenario.yaw_turn_rate_rad_s",
+                ParamValue::Double(s.yaw_turn_rate_rad_s),
+                "base-yaw turn: rate added to the base z rate, rad/s (0: off)",
+            ),
+            d("scenario.yaw_turn_start_s", ParamValue::Double(s.yaw_turn_start_s), "base-yaw turn start, s, >= 0"),
+            d(
+                "scenario.yaw_turn_duration_s",
+                ParamValue::Double(s.yaw_turn_duration_s),
+                "base-yaw turn length, s, >= 0 (0: off)",
+            ),
             d(
                 "faults.dropout_start_s",
                 ParamValue::Double(self.faults.dropout_start_s),
@@ -425,6 +520,10 @@ impl Parameters for SimNodeParams {
             "sensors.gyro_noise_rad_s" => self.gyro_noise_rad_s = params::as_f64(name, value)?,
             "sensors.encoder_resolution_rad" => self.encoder_resolution_rad = params::as_f64(name, value)?,
             "sensors.seed" => self.seed = params::as_i64(name, value)?,
+            "sensors.gyro_bias_rad_s" => self.gyro_bias_rad_s = params::as_f64_array(name, value)?,
+            "sensors.accel_noise_m_s2" => self.accel_noise_m_s2 = params::as_f64(name, value)?,
+            "sensors.accel_bias_m_s2" => self.accel_bias_m_s2 = params::as_f64_array(name, value)?,
+            "sensors.publish_orientation" => self.publish_orientation = params::as_bool(name, value)?,
             "scenario.base_amplitude_rad_s" => s.base_amplitude_rad_s = params::as_f64_array(name, value)?,
             "scenario.base_frequency_hz" => s.base_frequency_hz = params::as_f64_array(name, value)?,
             "scenario.base_phase_rad" => s.base_phase_rad = params::as_f64_array(name, value)?,
@@ -448,6 +547,9 @@ impl Parameters for SimNodeParams {
             "faults.actuation_delay_s" => self.actuation_delay_s = params::as_f64(name, value)?,
             "scenario.base_step_time_s" => s.base_step_time_s = params::as_f64(name, value)?,
             "scenario.base_step_rad_s" => s.base_step_rad_s = params::as_f64_array(name, value)?,
+            "scenario.yaw_turn_rate_rad_s" => s.yaw_turn_rate_rad_s = params::as_f64(name, value)?,
+            "scenario.yaw_turn_start_s" => s.yaw_turn_start_s = params::as_f64(name, value)?,
+            "scenario.yaw_turn_duration_s" => s.yaw_turn_duration_s = params::as_f64(name, value)?,
             "faults.dropout_start_s" => self.faults.dropout_start_s = params::as_f64(name, value)?,
             "faults.dropout_duration_s" => self.faults.dropout_duration_s = params::as_f64(name, value)?,
             "faults.noise_burst_start_s" => self.faults.noise_burst_start_s = params::as_f64(name, value)?,
@@ -492,6 +594,11 @@ impl Parameters for SimNodeParams {
         }
         params::require_non_negative("sensors.gyro_noise_rad_s", self.gyro_noise_rad_s)?;
         params::require_non_negative("sensors.encoder_resolution_rad", self.encoder_resolution_rad)?;
+        params::require_non_negative("sensors.accel_noise_m_s2", self.accel_noise_m_s2)?;
+        for i in 0..3 {
+            params::require_finite(&format!("sensors.gyro_bias_rad_s[{i}]"), self.gyro_bias_rad_s[i])?;
+            params::require_finite(&format!("sensors.accel_bias_m_s2[{i}]"), self.accel_bias_m_s2[i])?;
+        }
         let s = &self.scenario;
         for (name, a) in [
             ("scenario.base_amplitude_rad_s", &s.base_amplitude_rad_s),
@@ -506,6 +613,9 @@ impl Parameters for SimNodeParams {
         params::require_finite("scenario.command_amplitude_rad_s", s.command_amplitude_rad_s)?;
         params::require_non_negative("scenario.command_frequency_hz", s.command_frequency_hz)?;
         params::require_non_negative("scenario.duration_s", s.duration_s)?;
+        params::require_finite("scenario.yaw_turn_rate_rad_s", s.yaw_turn_rate_rad_s)?;
+        params::require_non_negative("scenario.yaw_turn_start_s", s.yaw_turn_start_s)?;
+        params::require_non_negative("scenario.yaw_turn_duration_s", s.yaw_turn_duration_s)?;
         params::require_positive("effort_timeout_s", self.effort_timeout_s)?;
         params::require_positive("resend_period_s", self.resend_period_s)?;
         params::require_positive("effort_stale_s", self.effort_stale_s)?;
@@ -529,7 +639,8 @@ impl Parameters for SimNodeParams {
         if self.actuation_delay_s > 0.1 {
             return Err(ParamError::invalid("faults.actuation_delay_s", self.actuation_delay_s, "must be <= 0.1"));
         }
-        self.plant.validate()
+        self.plant.validate()?;
+        self.validate_end_stops()
     }
 }
 
@@ -568,7 +679,8 @@ pub struct SimRuntime {
 const MAX_DELAY_STEPS: usize = 2048;
 
 impl SimRuntime {
-    /// A run at t = 0 (q = 0, payload inertially still).
+    /// A run at t = 0 (joints at `plant.initial_joint_angles_rad`, payload
+    /// inertially still, base level).
     ///
     /// # Errors
     /// [`ParamError`] if `params` do not validate.
@@ -582,6 +694,7 @@ impl SimRuntime {
             gyro_noise_rad_s: params.faults.noise_burst_rad_s,
             encoder_resolution_rad: 0.0,
             seed: (params.seed as u64) ^ 0x5eed_b0b5,
+            ..SensorParams::default()
         };
         let mut rt = Self {
             burst: Sensors::new(burst_params),
@@ -599,6 +712,7 @@ impl SimRuntime {
                     gyro_rad_s: [0.0; 3],
                     joint_position_rad: [0.0; 3],
                     joint_velocity_rad_s: [0.0; 3],
+                    accel_m_s2: [0.0; 3],
                 },
                 truth: Sample {
                     t_s: 0.0,
@@ -606,6 +720,8 @@ impl SimRuntime {
                     base_rate_rad_s: [0.0; 3],
                     joint_position_rad: [0.0; 3],
                     joint_velocity_rad_s: [0.0; 3],
+                    payload_attitude: UnitQuaternion::identity(),
+                    base_attitude: UnitQuaternion::identity(),
                 },
                 command_rad_s: None,
                 dropped: false,
