@@ -171,4 +171,70 @@ mod tests {
         let rms = (sum_sq / f64::from(n)).sqrt();
         assert!((rms - 0.01).abs() < 0.0005, "rms {rms}");
     }
+
+    fn at(payload_attitude: nalgebra::UnitQuaternion<f64>) -> Sample {
+        Sample { payload_attitude, ..sample() }
+    }
+
+    #[test]
+    fn accelerometer_reads_plus_g_up_when_level() {
+        let mut s = Sensors::new(SensorParams::default());
+        assert_eq!(s.measure(&sample()).accel_m_s2, [0.0, 0.0, 9.80665]);
+    }
+
+    #[test]
+    fn accelerometer_reads_the_rotated_gravity_at_a_pose() {
+        let mut s = Sensors::new(SensorParams::default());
+        // Pitched by θ about y (nose down for θ > 0): up is (−sin θ, 0, cos θ) in payload axes.
+        let theta: f64 = 0.7;
+        let a = s.measure(&at(crate::model::attitude::from_euler(0.0, theta, 0.4))).accel_m_s2;
+        let g = 9.80665;
+        let expected = [-theta.sin() * g, 0.0, theta.cos() * g];
+        for i in 0..3 {
+            assert!((a[i] - expected[i]).abs() < 1e-12, "{a:?} vs {expected:?}");
+        }
+        // Any attitude: the reference z axis seen in payload axes, times g (rows of Rᵀ).
+        let q = crate::model::attitude::from_euler(-0.3, 1.1, 2.0);
+        let r = q.to_rotation_matrix();
+        let a = s.measure(&at(q)).accel_m_s2;
+        for i in 0..3 {
+            assert!((a[i] - g * r[(2, i)]).abs() < 1e-12, "{a:?}");
+        }
+        // Camera straight down (pitch +90°): gravity along the payload's +x... up is −x.
+        let a = s.measure(&at(crate::model::attitude::from_euler(0.0, std::f64::consts::FRAC_PI_2, 0.0))).accel_m_s2;
+        assert!((a[0] + g).abs() < 1e-12 && a[1].abs() < 1e-12 && a[2].abs() < 1e-12, "{a:?}");
+    }
+
+    #[test]
+    fn biases_are_added() {
+        let p = SensorParams {
+            gyro_bias_rad_s: [0.01, -0.02, 0.03],
+            accel_bias_m_s2: [0.1, 0.2, -0.3],
+            ..SensorParams::default()
+        };
+        let m = Sensors::new(p).measure(&sample());
+        assert_eq!(m.gyro_rad_s, [0.1 + 0.01, 0.2 - 0.02, 0.3 + 0.03]);
+        assert_eq!(m.accel_m_s2, [0.1, 0.2, 9.80665 - 0.3]);
+    }
+
+    #[test]
+    fn accelerometer_noise_has_its_rms_and_leaves_the_gyro_sequence_unchanged() {
+        let gyro_only = SensorParams { gyro_noise_rad_s: 0.01, seed: 3, ..SensorParams::default() };
+        let both = SensorParams { accel_noise_m_s2: 0.05, ..gyro_only.clone() };
+        let (mut a, mut b) = (Sensors::new(gyro_only), Sensors::new(both));
+        let n = 20_000;
+        let mut sum_sq = [0.0; 3];
+        for _ in 0..n {
+            let (ma, mb) = (a.measure(&sample()), b.measure(&sample()));
+            assert_eq!(ma.gyro_rad_s, mb.gyro_rad_s, "same gyro noise with accelerometer noise on");
+            assert_eq!(ma.accel_m_s2, [0.0, 0.0, 9.80665]);
+            for i in 0..3 {
+                sum_sq[i] += (mb.accel_m_s2[i] - ma.accel_m_s2[i]).powi(2);
+            }
+        }
+        for x in sum_sq {
+            let rms = (x / f64::from(n)).sqrt();
+            assert!((rms - 0.05).abs() < 0.0025, "rms {rms}");
+        }
+    }
 }

@@ -148,3 +148,35 @@ impl Simulator {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::PlantParams;
+
+    #[test]
+    fn start_pose_begins_inertially_still() {
+        let q0 = [0.3, -0.4, -1.2];
+        let plant = Plant::new(PlantParams { initial_joint_angles_rad: q0, ..PlantParams::default() }).unwrap();
+        let sim = Simulator::new(plant, BaseMotion::paper(), 1e-3, 10).unwrap();
+        let s = sim.sample();
+        assert_eq!(s.joint_position_rad, q0);
+        assert!(Vector3::from(s.payload_rate_rad_s).norm() < 1e-15, "{:?}", s.payload_rate_rad_s);
+        assert!(Vector3::from(s.base_rate_rad_s).norm() > 0.1, "the base moves");
+        assert_eq!(s.payload_attitude, payload_in_base(&Vector3::from(q0)));
+        assert_eq!(s.base_attitude, UnitQuaternion::identity());
+    }
+
+    #[test]
+    fn payload_attitude_is_the_base_attitude_composed_with_the_joints() {
+        let mut sim =
+            Simulator::new(Plant::new(PlantParams::default()).unwrap(), BaseMotion::paper(), 1e-3, 10).unwrap();
+        for _ in 0..300 {
+            sim.advance([0.05, -0.03, 0.02]).unwrap();
+        }
+        let s = sim.sample();
+        assert!(s.base_attitude.angle() > 1e-3, "the base has turned");
+        let composed = s.base_attitude * payload_in_base(&Vector3::from(s.joint_position_rad));
+        assert!(s.payload_attitude.angle_to(&composed) < 1e-15);
+    }
+}

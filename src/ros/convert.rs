@@ -215,3 +215,51 @@ pub fn controller_messages(
         sigma: Vector3Stamped { header: header(out.stamp_ns, ""), vector: on_payload(r.sigma) },
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::runtime::SimRuntime;
+
+    fn sample_at_pitch(pitch_rad: f64) -> (SimNodeParams, SimSample) {
+        let mut p = SimNodeParams::default();
+        p.plant.initial_joint_angles_rad = [0.0, 0.0, pitch_rad];
+        let rt = SimRuntime::new(p.clone()).unwrap();
+        (p, *rt.sample())
+    }
+
+    #[test]
+    fn imu_carries_the_accelerometer_and_says_it_has_no_orientation_by_default() {
+        let (p, s) = sample_at_pitch(0.3);
+        let imu = sensor_messages(&p, &s, 7, [0.0; 3]).imu;
+        assert_eq!(imu.orientation_covariance[0], -1.0);
+        let a = s.measurement.accel_m_s2;
+        assert_eq!([imu.linear_acceleration.x, imu.linear_acceleration.y, imu.linear_acceleration.z], a);
+        assert!((a[0] + 9.80665 * 0.3_f64.sin()).abs() < 1e-12, "{a:?}");
+        assert_eq!(imu.linear_acceleration_covariance, [0.0; 9]);
+    }
+
+    #[test]
+    fn imu_orientation_is_the_true_payload_attitude_when_asked() {
+        let (mut p, s) = sample_at_pitch(-0.5);
+        p.publish_orientation = true;
+        p.accel_noise_m_s2 = 0.1;
+        let imu = sensor_messages(&p, &s, 7, [0.0; 3]).imu;
+        assert_eq!(imu.orientation_covariance, [0.0; 9]);
+        let o = imu.orientation;
+        let q = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(o.w, o.x, o.y, o.z));
+        assert!(q.angle_to(&crate::model::attitude::from_euler(0.0, -0.5, 0.0)) < 1e-12);
+        assert!((imu.linear_acceleration_covariance[4] - 0.01).abs() < 1e-15);
+    }
+
+    #[test]
+    fn truth_attitudes_are_stamped_in_the_reference_frame() {
+        let (p, s) = sample_at_pitch(0.2);
+        let t = truth_messages(&p, &s, 42);
+        assert_eq!(t.payload_attitude.header, header(42, REFERENCE_FRAME));
+        assert_eq!(t.base_attitude.quaternion, Quaternion::default());
+        let expected = quaternion(&s.truth.payload_attitude);
+        assert_eq!(t.payload_attitude.quaternion, expected);
+        assert!((expected.y - 0.1_f64.sin()).abs() < 1e-15, "{expected:?}");
+    }
+}

@@ -1002,4 +1002,134 @@ mod tests {
         p.faults.noise_burst_rad_s = -1.0;
         assert!(p.validate().unwrap_err().to_string().contains("faults.noise_burst_rad_s"));
     }
+
+    #[test]
+    fn a_yaw_turn_integrates_to_the_right_heading() {
+        // Still base otherwise; 20 °/s for 5 s from 0.5 s: the heading ends at 100°.
+        let mut rt = with_faults(|p| {
+            p.scenario.base_amplitude_rad_s = [0.0; 3];
+            p.scenario.yaw_turn_rate_rad_s = 20.0_f64.to_radians();
+            p.scenario.yaw_turn_start_s = 0.5;
+            p.scenario.yaw_turn_duration_s = 5.0;
+        });
+        let s = run_for(&mut rt, 6000, [0.0; 3]);
+        assert_eq!(s[499].truth.base_rate_rad_s[2], 0.0);
+        assert!((s[500].truth.base_rate_rad_s[2] - 20.0_f64.to_radians()).abs() < 1e-15);
+        assert_eq!(s[5500].truth.base_rate_rad_s[2], 0.0);
+        let yaw = |k: usize| crate::model::attitude::to_euler(&s[k].truth.base_attitude)[2];
+        // RK4's last stage of the substep ending at the onset already sees the
+        // new rate: +rate·h/6 while turning (h = 0.1 ms), given back at the end.
+        let edge = 20.0_f64.to_radians() * 1e-4 / 6.0;
+        assert!((yaw(3000) - 50.0_f64.to_radians() - edge).abs() < 1e-9, "{}", yaw(3000).to_degrees());
+        assert!((yaw(5999) - 100.0_f64.to_radians()).abs() < 1e-9, "{}", yaw(5999).to_degrees());
+        // The payload is dragged along only through the azimuth friction (no torque applied).
+        assert!(crate::model::attitude::to_euler(&s[5999].truth.payload_attitude)[2] > 0.0);
+    }
+
+    #[test]
+    fn a_yaw_turn_adds_to_the_base_step() {
+        let mut p = SimNodeParams::default();
+        p.scenario.base_step_time_s = 1.0;
+        p.scenario.base_step_rad_s = [0.0, 0.0, 0.1];
+        p.scenario.yaw_turn_rate_rad_s = 0.2;
+        p.scenario.yaw_turn_start_s = 2.0;
+        p.scenario.yaw_turn_duration_s = 1.0;
+        let base = p.scenario.base_motion();
+        let wave = Scenario::default().base_motion();
+        let dz = |t: f64| base.rate_and_acceleration(t).0[2] - wave.rate_and_acceleration(t).0[2];
+        assert!(dz(0.5).abs() < 1e-15 && (dz(1.5) - 0.1).abs() < 1e-15);
+        assert!((dz(2.5) - 0.3).abs() < 1e-15 && (dz(3.5) - 0.1).abs() < 1e-15);
+        assert_eq!(base.rate_and_acceleration(2.5).0[0], wave.rate_and_acceleration(2.5).0[0]);
+    }
+
+    #[test]
+    fn a_start_pose_starts_still_and_the_accelerometer_sees_it() {
+        let mut rt = with_faults(|p| p.plant.initial_joint_angles_rad = [0.0, 0.0, std::f64::consts::FRAC_PI_2]);
+        let s = *rt.sample();
+        assert!(nalgebra::Vector3::from(s.truth.payload_rate_rad_s).norm() < 1e-15);
+        // Camera down: up is the payload's −x.
+        let a = s.measurement.accel_m_s2;
+        assert!((a[0] + 9.80665).abs() < 1e-12 && a[1].abs() < 1e-12 && a[2].abs() < 1e-12, "{a:?}");
+        rt.advance([0.0; 3]).unwrap();
+        assert!(rt.sample().measurement.accel_m_s2.iter().all(|x| x.is_finite()));
+    }
+
+    #[test]
+    fn gyro_bias_and_accelerometer_parameters_reach_the_sensors() {
+        let mut plain = with_faults(|_| {});
+        let mut biased = with_faults(|p| {
+            p.set_one("sensors.gyro_bias_rad_s", &ParamValue::DoubleArray(vec![0.01, 0.0, -0.01])).unwrap();
+            p.set_one("sensors.accel_bias_m_s2", &ParamValue::DoubleArray(vec![0.0, 0.5, 0.0])).unwrap();
+            p.set_one("sensors.accel_noise_m_s2", &ParamValue::Double(0.02)).unwrap();
+        });
+        let (a, b) = (run_for(&mut plain, 5, [0.0; 3]), run_for(&mut biased, 5, [0.0; 3]));
+        for k in 0..5 {
+            assert_eq!(a[k].truth, b[k].truth);
+            let (ga, gb) = (a[k].measurement.gyro_rad_s, b[k].measurement.gyro_rad_s);
+            assert!((gb[0] - ga[0] - 0.01).abs() < 1e-15 && gb[1] == ga[1] && (gb[2] - ga[2] + 0.01).abs() < 1e-15);
+            let (aa, ab) = (a[k].measurement.accel_m_s2, b[k].measurement.accel_m_s2);
+            assert!(ab[0] != aa[0] && (ab[1] - aa[1] - 0.5).abs() < 0.2, "{aa:?} {ab:?}");
+        }
+    }
+
+    #[test]
+    fn new_sim_parameters_are_validated_by_name() {
+        let refused = |name: &str, v: ParamValue| {
+            let mut p = SimNodeParams::default();
+            let r = p.set_one(name, &v).and_then(|()| p.validate());
+            let msg = r.unwrap_err().to_string();
+            assert!(msg.contains(name), "{name}: {msg}");
+        };
+        refused("sensors.gyro_bias_rad_s", ParamValue::DoubleArray(vec![0.0, 0.0]));
+        refused("sensors.gyro_bias_rad_s", ParamValue::DoubleArray(vec![0.0, f64::NAN, 0.0]));
+        refused("sensors.accel_bias_m_s2", ParamValue::DoubleArray(vec![f64::INFINITY, 0.0, 0.0]));
+        refused("sensors.accel_noise_m_s2", ParamValue::Double(-0.1));
+        refused("sensors.publish_orientation", ParamValue::Double(1.0));
+        refused("scenario.yaw_turn_rate_rad_s", ParamValue::Double(f64::NAN));
+        refused("scenario.yaw_turn_start_s", ParamValue::Double(-1.0));
+        refused("scenario.yaw_turn_duration_s", ParamValue::Double(-5.0));
+        refused("plant.mass_kg", ParamValue::DoubleArray(vec![0.0, -0.5, 0.0]));
+        refused("plant.cg_offset_m", ParamValue::DoubleArray(vec![0.0; 8]));
+        refused("plant.end_stop_stiffness_nm_per_rad", ParamValue::Double(-1.0));
+        // A stop that the physics step cannot resolve.
+        let mut p = SimNodeParams::default();
+        p.plant.joint_upper_rad[2] = 1.0;
+        p.plant.end_stop_stiffness_nm_per_rad = 1e8;
+        let msg = p.validate().unwrap_err().to_string();
+        assert!(msg.contains("plant.end_stop_stiffness_nm_per_rad") && msg.contains("physics_substeps"), "{msg}");
+        p.plant.joint_upper_rad[2] = 1e9;
+        assert!(p.validate().is_ok(), "no stop set: the stiffness is never used");
+        let names: Vec<String> = SimNodeParams::default().describe().into_iter().map(|d| d.name).collect();
+        for n in [
+            "sensors.gyro_bias_rad_s",
+            "sensors.accel_noise_m_s2",
+            "sensors.accel_bias_m_s2",
+            "sensors.publish_orientation",
+            "scenario.yaw_turn_rate_rad_s",
+            "scenario.yaw_turn_start_s",
+            "scenario.yaw_turn_duration_s",
+            "plant.initial_joint_angles_rad",
+            "plant.mass_kg",
+            "plant.cg_offset_m",
+            "plant.joint_lower_rad",
+            "plant.joint_upper_rad",
+        ] {
+            assert!(names.iter().any(|x| x == n), "{n} described");
+        }
+    }
+
+    #[test]
+    fn a_gravity_loaded_run_differs_from_the_balanced_one_only_when_unbalanced() {
+        let mut balanced = with_faults(|_| {});
+        let mut massive_but_centred = with_faults(|p| p.plant.mass_kg = [1.0, 1.0, 1.0]);
+        let mut offset = with_faults(|p| {
+            p.plant.mass_kg = [0.0, 0.0, 0.5];
+            p.plant.cg_offset_m[6] = 0.005;
+        });
+        let a = run_for(&mut balanced, 200, [0.0; 3]);
+        let b = run_for(&mut massive_but_centred, 200, [0.0; 3]);
+        let c = run_for(&mut offset, 200, [0.0; 3]);
+        assert_eq!(a[199].truth, b[199].truth, "mass at the rotation point changes nothing");
+        assert!(c[199].truth.joint_position_rad[2] > a[199].truth.joint_position_rad[2] + 1e-5, "the nose drops");
+    }
 }
