@@ -65,6 +65,10 @@ struct Output {
     imu_age_s: f64,
     /// The same output again (the simulator re-sent a sample we answered).
     resend: bool,
+    /// IMU rate measured from the stamps, Hz (NaN until two samples).
+    sample_rate_hz: f64,
+    /// `trigger: sample` and the measured rate is more than 10 % off `rate_hz`.
+    sample_rate_warn: bool,
 }
 
 /// Loop-timing statistics over the whole run: a histogram of the measured
@@ -536,9 +540,13 @@ fn control_loop(mut rt: ControllerRuntime, inputs: &Receiver<Input>, outputs: &S
                 counters: *rt.counters(),
                 imu_age_s: rt.imu_age_s(clock.now_ns()).unwrap_or(f64::NAN),
                 resend,
+                sample_rate_hz: rt.measured_sample_rate_hz().unwrap_or(f64::NAN),
+                sample_rate_warn: rt.params().trigger == Trigger::Sample && rt.sample_rate_mismatch(),
             };
             let _ = outputs.try_send(o);
         };
+    let stale_check_ns = (s_to_ns(rt.params().imu_timeout_s) / 4).clamp(1_000_000, 100_000_000);
+    let mut next_stale_check = rt::monotonic_ns() + stale_check_ns;
     match rt.params().trigger {
         Trigger::Timer => {
             // With sim time the deadlines follow /clock, checked every 100 µs;
@@ -590,7 +598,21 @@ fn control_loop(mut rt: ControllerRuntime, inputs: &Receiver<Input>, outputs: &S
             }
         }
         Trigger::Sample => loop {
-            match inputs.recv_timeout(Duration::from_millis(100)) {
+            // The IMU's freshness is checked a few times per imu_timeout_s
+            // between samples: an IMU that stops gets zero effort, as with
+            // the timer trigger. In lockstep (a sync option on) the
+            // simulator owns time and may run slower than the wall clock, so
+            // there only sim time (/clock stops with the samples) counts.
+            let now_mono = rt::monotonic_ns();
+            let lockstep = rt.params().setpoint_sync || rt.params().joint_state_sync;
+            if now_mono >= next_stale_check && (clock.uses_sim_time() || !lockstep) {
+                next_stale_check = now_mono + stale_check_ns;
+                if let Some(out) = rt.step_sample_stale(clock.now_ns()) {
+                    emit(&rt, out, now_mono, 0, false, &mut last_start);
+                }
+            }
+            let wait = Duration::from_nanos((next_stale_check - now_mono).clamp(0, stale_check_ns) as u64);
+            match inputs.recv_timeout(wait) {
                 Ok(i) => {
                     let duplicate = matches!(i, Input::Imu { stamp_ns, .. } if Some(stamp_ns) == rt.last_sample_ns());
                     if !apply(&mut rt, i, &mut rejected) {
@@ -738,6 +760,13 @@ fn diagnostics(name: &str, rate_hz: f64, snap: &Snapshot, now_ns: i64) -> Diagno
                 DiagnosticStatus::WARN,
                 format!("running; effort limited near a soft joint limit {:?}", o.out.joint_limited),
             ),
+            Status::Running if o.sample_rate_warn => (
+                DiagnosticStatus::WARN,
+                format!(
+                    "running; IMU samples arrive at {:.1} Hz but rate_hz is {rate_hz}: the step uses the measured spacing, set rate_hz to the IMU rate",
+                    o.sample_rate_hz
+                ),
+            ),
             Status::Disabled => (DiagnosticStatus::OK, "disabled: zero effort, adaptation frozen".to_owned()),
             Status::Running if o.out.report.saturated.iter().any(|&s| s) => {
                 (DiagnosticStatus::WARN, "running; effort saturated".to_owned())
@@ -763,6 +792,9 @@ fn diagnostics(name: &str, rate_hz: f64, snap: &Snapshot, now_ns: i64) -> Diagno
             KeyValue::new("time_jumps", c.time_jumps),
             KeyValue::new("recoveries", c.recoveries),
             KeyValue::new("late_samples", c.late_samples),
+            KeyValue::new("measured_sample_rate_hz", o.sample_rate_hz),
+            KeyValue::new("dt_outliers", c.dt_outliers),
+            KeyValue::new("stale_joint_state_steps", c.stale_joint_state_steps),
             KeyValue::new("effort_nm", format!("{:?}", o.out.effort_nm)),
             KeyValue::new("saturated", format!("{:?}", r.saturated)),
             KeyValue::new("sigma", format!("{:?}", r.sigma)),

@@ -489,8 +489,16 @@ pub struct Counters {
     /// Recoveries from an outage.
     pub recoveries: u64,
     /// Timer steps that used an IMU sample older than 1.5 periods (late or
-    /// dropped samples; still fresh within `imu_timeout_s`).
+    /// dropped samples; still fresh within `imu_timeout_s`). The period is
+    /// the longer of the control period and the measured IMU spacing.
     pub late_samples: u64,
+    /// Sample-trigger steps whose spacing to the previous sample was outside
+    /// [0.25, 4] control periods (a gap or a burst): they ran with the
+    /// nominal period as dt.
+    pub dt_outliers: u64,
+    /// Steps with zero effort because required joint states were stale
+    /// (`joint_state_timeout_s`), in either trigger.
+    pub stale_joint_state_steps: u64,
 }
 
 impl Counters {
@@ -561,6 +569,12 @@ pub struct ControllerRuntime {
     has_run: bool,
     /// Freeze adaptation in the next step (its sample is late).
     freeze_next: bool,
+    /// Time step of the next `run`, s: the control period (timer trigger)
+    /// or the bounded spacing of the samples (sample trigger).
+    dt_s: f64,
+    /// Mean spacing of the accepted IMU stamps (exponential average over
+    /// about [`SPACING_AVERAGE_SAMPLES`] samples), s; `None` until two samples.
+    imu_spacing_s: Option<f64>,
     ramp_left: u32,
     ramp_total: u32,
 }
@@ -569,6 +583,25 @@ pub struct ControllerRuntime {
 /// restarted (a simulator run from t = 0): the input history is dropped.
 const TIME_JUMP_NS: i64 = 100_000_000;
 
+/// A sample spacing outside [`DT_MIN_PERIODS`, `DT_MAX_PERIODS`] control
+/// periods is an outlier (a gap or a burst): the step uses the nominal period.
+const DT_MIN_PERIODS: f64 = 0.25;
+/// See [`DT_MIN_PERIODS`].
+const DT_MAX_PERIODS: f64 = 4.0;
+/// A timer step whose IMU sample arrived longer ago than this many sample
+/// periods used a late (or dropped) sample.
+const LATE_SAMPLE_PERIODS: f64 = 1.5;
+/// Averaging length of the measured IMU spacing, samples.
+const SPACING_AVERAGE_SAMPLES: f64 = 100.0;
+/// The measured sample rate may differ from `rate_hz` by this fraction
+/// before the diagnostics warn (sample trigger).
+pub const SAMPLE_RATE_TOLERANCE: f64 = 0.1;
+
+/// Age at `now_ns` of something received at `received_ns`, s.
+fn age_s(now_ns: i64, received_ns: i64) -> f64 {
+    super::ns_to_s(now_ns - received_ns)
+}
+
 impl ControllerRuntime {
     /// Builds the runtime.
     ///
@@ -576,6 +609,7 @@ impl ControllerRuntime {
     /// [`ParamError`] if `params` do not validate.
     pub fn new(params: ControllerNodeParams) -> Result<Self, ParamError> {
         params.validate()?;
+        let dt_s = params.period_s();
         Ok(Self {
             controller: AnyController::new(&params.control)?,
             params,
@@ -591,6 +625,8 @@ impl ControllerRuntime {
             status: Status::Stale,
             has_run: false,
             freeze_next: false,
+            dt_s,
+            imu_spacing_s: None,
             ramp_left: 0,
             ramp_total: 0,
         })
@@ -635,7 +671,49 @@ impl ControllerRuntime {
     /// Age of the last IMU sample at `now_ns` by its arrival time, s.
     #[must_use]
     pub fn imu_age_s(&self, now_ns: i64) -> Option<f64> {
-        self.imu.map(|s| super::ns_to_s(now_ns - s.received_ns))
+        self.imu.map(|s| age_s(now_ns, s.received_ns))
+    }
+
+    /// IMU sample rate measured from the stamps (mean over about the last
+    /// 100 samples; gaps longer than `imu_timeout_s` are left out), Hz.
+    /// `None` until two samples have arrived.
+    #[must_use]
+    pub fn measured_sample_rate_hz(&self) -> Option<f64> {
+        self.imu_spacing_s.map(|s| 1.0 / s)
+    }
+
+    /// Whether the measured sample rate differs from `rate_hz` by more than
+    /// [`SAMPLE_RATE_TOLERANCE`]: with `trigger: sample` the gains are then
+    /// discretized at another rate than configured (they are continuous-time
+    /// gains, the step uses the measured spacing as dt, but `rate_hz` no
+    /// longer describes the loop).
+    #[must_use]
+    pub fn sample_rate_mismatch(&self) -> bool {
+        self.measured_sample_rate_hz()
+            .is_some_and(|r| (r - self.params.rate_hz).abs() > SAMPLE_RATE_TOLERANCE * self.params.rate_hz)
+    }
+
+    /// A timer step's sample is late when it arrived longer ago than this:
+    /// 1.5 × the longer of the control period and the measured IMU spacing
+    /// (an IMU slower than the loop is not late every other step), s.
+    fn late_threshold_s(&self) -> f64 {
+        LATE_SAMPLE_PERIODS * self.params.period_s().max(self.imu_spacing_s.unwrap_or(0.0))
+    }
+
+    /// dt for a sample-trigger step on a sample stamped `stamp_ns`: its
+    /// spacing to the previous sample used, bounded to [0.25, 4] control
+    /// periods; outside (a gap, a burst, the first sample), the nominal
+    /// period (outliers counted), s.
+    fn sample_dt_s(&mut self, stamp_ns: i64) -> f64 {
+        let nominal_s = self.params.period_s();
+        let Some(prev_ns) = self.last_sample_ns else { return nominal_s };
+        let spacing_s = super::ns_to_s(stamp_ns - prev_ns);
+        if (DT_MIN_PERIODS * nominal_s..=DT_MAX_PERIODS * nominal_s).contains(&spacing_s) {
+            spacing_s
+        } else {
+            self.counters.dt_outliers += 1;
+            nominal_s
+        }
     }
 
     /// New parameters, applied live: gains retune bumplessly; a change of
@@ -675,12 +753,22 @@ impl ControllerRuntime {
         self.ramp_left = 0;
     }
 
-    fn forget_inputs(&mut self) {
-        self.imu = None;
-        self.joints = None;
-        self.pending_len = 0;
-        self.newest_setpoint_ns = None;
-        self.last_sample_ns = None;
+    /// `topic`'s source restarted its clock: its history (only its own; the
+    /// other topics may come from other sources) is forgotten.
+    fn forget_inputs(&mut self, topic: &'static str) {
+        match topic {
+            "imu" => {
+                self.imu = None;
+                self.imu_spacing_s = None;
+                self.last_sample_ns = None;
+            }
+            "joint_states" => self.joints = None,
+            // setpoint/rate and setpoint/angle share one history.
+            _ => {
+                self.pending_len = 0;
+                self.newest_setpoint_ns = None;
+            }
+        }
         self.counters.time_jumps += 1;
     }
 
@@ -696,7 +784,7 @@ impl ControllerRuntime {
         }
         if let Some(previous_ns) = prev {
             if stamp_ns < previous_ns.saturating_sub(TIME_JUMP_NS) {
-                self.forget_inputs();
+                self.forget_inputs(topic);
             } else if stamp_ns < previous_ns {
                 return Err(InputError::OutOfOrder { topic, stamp_ns, previous_ns });
             }
@@ -715,6 +803,14 @@ impl ControllerRuntime {
         if r.is_err() {
             self.counters.imu_rejected += 1;
             return r;
+        }
+        // After a restart `self.imu` is None: no spacing across it.
+        if let Some(prev) = self.imu {
+            let spacing_s = super::ns_to_s(stamp_ns - prev.stamp_ns);
+            if spacing_s > 0.0 && spacing_s <= self.params.imu_timeout_s {
+                let mean = self.imu_spacing_s.get_or_insert(spacing_s);
+                *mean += (spacing_s - *mean) / SPACING_AVERAGE_SAMPLES;
+            }
         }
         self.imu = Some(Stamped { stamp_ns, received_ns: now_ns, value: axes::payload_to_joint(rate_xyz) });
         Ok(())
@@ -873,6 +969,11 @@ impl ControllerRuntime {
         r: Reference,
         now_ns: i64,
     ) -> Result<(), InputError> {
+        // An unstamped setpoint (`ros2 topic pub` fills in zero) is in force
+        // from its arrival. With setpoint_sync the stamp is the lockstep
+        // sample's, and t = 0 is the first sample: used as is.
+        let synced = self.params.trigger == Trigger::Sample && self.params.setpoint_sync;
+        let stamp_ns = if stamp_ns == 0 && !synced { now_ns } else { stamp_ns };
         let prev = self.newest_setpoint_ns;
         if let Err(e) = check.and_then(|()| self.check_stamp("setpoint", stamp_ns, prev, now_ns)) {
             self.counters.setpoints_rejected += 1;
@@ -905,7 +1006,7 @@ impl ControllerRuntime {
     }
 
     fn run(&mut self, stamp_ns: i64, status: Status) -> StepOutput {
-        let dt = self.params.period_s();
+        let dt = self.dt_s;
         let status = if status == Status::Running && !self.enabled { Status::Disabled } else { status };
         let recovering = status == Status::Running && self.status != Status::Running && self.has_run;
         self.status = status;
@@ -919,7 +1020,7 @@ impl ControllerRuntime {
                     // attitude, and with it the joint angles, drift
                     // (seen in a soak: hundreds of outages on a loaded
                     // machine walked the roll joint towards gimbal lock).
-                    self.ramp_total = (self.params.recovery_ramp_s * self.params.rate_hz).round() as u32;
+                    self.ramp_total = (self.params.recovery_ramp_s / dt).round() as u32;
                     self.ramp_left = self.ramp_total;
                     self.counters.recoveries += 1;
                 }
@@ -953,6 +1054,7 @@ impl ControllerRuntime {
             }
             _ => {
                 self.counters.stale_steps += u64::from(matches!(status, Status::Stale | Status::StaleJointStates));
+                self.counters.stale_joint_state_steps += u64::from(status == Status::StaleJointStates);
                 let (f, sigma) = crate::experiment::protocol::final_gains(&self.controller);
                 let f = [[f[0], f[1], f[2]], [f[3], f[4], f[5]], [f[6], f[7], f[8]]];
                 let report = StepReport { adaptation_frozen: true, f, sigma, ..StepReport::default() };
@@ -1008,9 +1110,10 @@ impl ControllerRuntime {
     pub fn step_timer(&mut self, now_ns: i64) -> StepOutput {
         let status = self.freshness(now_ns);
         let stamp = self.imu.map_or(now_ns, |s| s.stamp_ns);
-        let late = status == Status::Running
-            && self.imu.is_some_and(|s| (now_ns - s.received_ns) as f64 > 1.5e9 * self.params.period_s());
+        let late_s = self.late_threshold_s();
+        let late = status == Status::Running && self.imu.is_some_and(|s| age_s(now_ns, s.received_ns) > late_s);
         self.counters.late_samples += u64::from(late);
+        self.dt_s = self.params.period_s();
         self.apply_setpoints_up_to(i64::MAX);
         // A late sample still gets an answer, but the gains do not learn
         // from data that no longer describes the plant.
@@ -1022,6 +1125,12 @@ impl ControllerRuntime {
     /// been used yet and is complete (setpoint / joint state of its stamp
     /// arrived when `setpoint_sync` / `joint_state_sync` ask for it).
     /// Returns `None` when there is nothing to do yet.
+    ///
+    /// dt is the sample's spacing to the previous one used (bounded, see
+    /// [`Counters::dt_outliers`]). The freshness rules are the timer's, at
+    /// the sample's arrival: required joint states older than
+    /// `joint_state_timeout_s` give zero effort ([`Status::StaleJointStates`]);
+    /// a missing IMU is [`Self::step_sample_stale`]'s.
     pub fn step_sample(&mut self) -> Option<StepOutput> {
         let imu = self.imu?;
         if self.last_sample_ns.is_some_and(|t| imu.stamp_ns <= t) {
@@ -1034,9 +1143,27 @@ impl ControllerRuntime {
             return None;
         }
         self.apply_setpoints_up_to(imu.stamp_ns);
+        self.dt_s = self.sample_dt_s(imu.stamp_ns);
         self.last_sample_ns = Some(imu.stamp_ns);
         self.freeze_next = false;
-        Some(self.run(imu.stamp_ns, Status::Running))
+        let status = self.freshness(imu.received_ns);
+        Some(self.run(imu.stamp_ns, status))
+    }
+
+    /// Sample trigger, between samples: when the IMU is missing or older
+    /// than `imu_timeout_s` at `now_ns` (by arrival), a zero-effort
+    /// [`Status::Stale`] step, as the timer trigger would give; `None`
+    /// while the IMU is fresh. The node calls it a few times per
+    /// `imu_timeout_s`, so an IMU that stops does not leave the last effort
+    /// applied.
+    pub fn step_sample_stale(&mut self, now_ns: i64) -> Option<StepOutput> {
+        if self.freshness(now_ns) != Status::Stale {
+            return None;
+        }
+        self.dt_s = self.params.period_s();
+        self.freeze_next = false;
+        let stamp = self.imu.map_or(now_ns, |s| s.stamp_ns);
+        Some(self.run(stamp, Status::Stale))
     }
 
     /// Stamp of the last sample `step_sample` used, ns.
@@ -1285,5 +1412,161 @@ mod tests {
         r.on_imu(30 * MS, [0.1, 0.0, 0.0], 30 * MS).unwrap();
         let out = r.step_timer(30 * MS);
         assert_eq!((out.status, out.effort_nm), (Status::StaleJointStates, [0.0; 3]));
+    }
+
+    fn sample_runtime(rate_hz: f64) -> ControllerRuntime {
+        ControllerRuntime::new(ControllerNodeParams {
+            trigger: Trigger::Sample,
+            rate_hz,
+            ..ControllerNodeParams::default()
+        })
+        .unwrap()
+    }
+
+    #[test]
+    fn sample_trigger_integrates_over_the_sample_spacing_not_the_configured_period() {
+        // An IMU at 500 Hz: with rate_hz 1000 the integrators and both
+        // adaptation laws must advance as with rate_hz 500.
+        let run = |rate_hz: f64| {
+            let mut r = sample_runtime(rate_hz);
+            let mut last = None;
+            for k in 0..300 {
+                let t = 2 * k * MS;
+                // The first sample has no spacing (it runs with the nominal
+                // period): zero rates, so that step integrates nothing.
+                let w = 0.02 * (0.01 * k as f64).sin();
+                let z = if k == 0 { 0.0 } else { 0.01 };
+                r.on_imu(t, [w, -0.5 * w, z], t).unwrap();
+                last = r.step_sample();
+            }
+            (last.unwrap(), r)
+        };
+        let ((a, ra), (b, rb)) = (run(1000.0), run(500.0));
+        for i in 0..3 {
+            for (x, y, what) in [(a.report.e[i], b.report.e[i], "e"), (a.report.sigma[i], b.report.sigma[i], "sigma")] {
+                assert!((x - y).abs() <= 1e-12 * y.abs().max(1e-9), "{what}[{i}]: {x} (rate_hz 1000) vs {y} (500)");
+            }
+        }
+        assert!(a.report.sigma.iter().any(|&s| s.abs() > 1e-6), "sigma adapted: {:?}", a.report.sigma);
+        assert!(!a.report.adaptation_frozen);
+        assert_eq!((ra.counters().dt_outliers, ra.counters().late_samples), (0, 0));
+        let hz = ra.measured_sample_rate_hz().unwrap();
+        assert!((hz - 500.0).abs() < 1e-6, "measured {hz} Hz");
+        assert!(ra.sample_rate_mismatch() && !rb.sample_rate_mismatch());
+    }
+
+    #[test]
+    fn sample_spacing_outliers_use_the_nominal_period_and_are_counted() {
+        let mut r = sample_runtime(1000.0);
+        for t in [0, MS, 2 * MS, 50 * MS, 51 * MS] {
+            r.on_imu(t, [0.01, 0.0, 0.0], t).unwrap();
+            assert!(r.step_sample().is_some());
+        }
+        // 2 → 50 ms is 48 periods: an outlier, integrated as one period.
+        assert_eq!(r.counters().dt_outliers, 1);
+        let e = r.step_sample_with_e();
+        assert!((e - 0.01 * 0.006).abs() < 1e-15, "e after 6 samples of 1 ms each: {e}");
+    }
+
+    impl ControllerRuntime {
+        fn step_sample_with_e(&mut self) -> f64 {
+            let t = self.last_sample_ns.unwrap() + MS;
+            self.on_imu(t, [0.01, 0.0, 0.0], t).unwrap();
+            self.step_sample().unwrap().report.e[1]
+        }
+    }
+
+    #[test]
+    fn a_slow_imu_is_not_late_on_every_other_timer_step() {
+        // IMU at 500 Hz arriving 0.2 ms after its stamp, timer at 1 kHz: the
+        // sample used is up to 1.8 ms old, which is on time for a 2 ms IMU.
+        // Until two samples have arrived the IMU's spacing is unknown, so
+        // only steps after the first 4 ms count.
+        let mut r = runtime(Trigger::Timer, false);
+        let (mut frozen, mut late_at_start) = (0, 0);
+        for m in 0..400 {
+            if m % 2 == 0 {
+                r.on_imu(m * MS, [0.01, 0.0, 0.0], m * MS + MS / 5).unwrap();
+            }
+            let out = r.step_timer(m * MS + MS / 10 + MS);
+            if m == 3 {
+                late_at_start = r.counters().late_samples;
+            }
+            frozen += u32::from(m > 3 && out.report.adaptation_frozen);
+        }
+        assert_eq!((r.counters().late_samples - late_at_start, frozen), (0, 0));
+        // A sample that really is late (4 ms, two IMU periods) still counts.
+        r.on_imu(400 * MS, [0.01, 0.0, 0.0], 400 * MS).unwrap();
+        r.step_timer(404 * MS);
+        assert_eq!(r.counters().late_samples - late_at_start, 1);
+    }
+
+    #[test]
+    fn sample_trigger_enforces_the_joint_state_timeout() {
+        let p = ControllerNodeParams {
+            trigger: Trigger::Sample,
+            joint_state_timeout_s: 0.02,
+            ..ControllerNodeParams::default()
+        };
+        let mut r = ControllerRuntime::new(p).unwrap();
+        let names: Vec<String> = ["azimuth_joint", "roll_joint", "pitch_joint"].map(String::from).to_vec();
+        r.on_joint_state(0, &names, &[0.0; 3], &[], 0).unwrap();
+        for k in 0..=30 {
+            r.on_imu(k * MS, [0.1, 0.0, 0.0], k * MS).unwrap();
+            let out = r.step_sample().unwrap();
+            let want = if k <= 20 { Status::Running } else { Status::StaleJointStates };
+            assert_eq!(out.status, want, "sample at {k} ms");
+            if k > 20 {
+                assert_eq!(out.effort_nm, [0.0; 3]);
+            }
+        }
+        assert_eq!(r.counters().stale_joint_state_steps, 10);
+    }
+
+    #[test]
+    fn sample_trigger_gives_zero_effort_when_the_imu_stops() {
+        let mut r = sample_runtime(1000.0);
+        r.on_imu(0, [0.1, 0.0, 0.0], 0).unwrap();
+        assert_ne!(r.step_sample().unwrap().effort_nm, [0.0; 3]);
+        assert!(r.step_sample_stale(40 * MS).is_none(), "fresh within imu_timeout_s");
+        let out = r.step_sample_stale(60 * MS).unwrap();
+        assert_eq!((out.status, out.effort_nm), (Status::Stale, [0.0; 3]));
+        assert_eq!(r.counters().stale_steps, 1);
+    }
+
+    #[test]
+    fn an_unstamped_setpoint_after_stamped_ones_keeps_the_other_inputs() {
+        let mut r = runtime(Trigger::Timer, false);
+        let t = 10_000 * MS;
+        let names: Vec<String> = ["azimuth_joint", "roll_joint", "pitch_joint"].map(String::from).to_vec();
+        r.on_joint_state(t, &names, &[0.0; 3], &[], t).unwrap();
+        r.on_rate_setpoint(t, [0.0, 0.1, 0.0], t).unwrap();
+        r.on_imu(t, [0.0; 3], t).unwrap();
+        assert_eq!(r.step_timer(t).status, Status::Running);
+        // `ros2 topic pub` with a zero stamp: takes its arrival time.
+        r.on_rate_setpoint(0, [0.0, 0.2, 0.0], t + MS).unwrap();
+        let out = r.step_timer(t + MS);
+        assert_eq!(out.status, Status::Running, "IMU and joint states kept");
+        assert!((out.report.e_dot[2] + 0.2).abs() < 1e-15, "the new setpoint is in force: {:?}", out.report.e_dot);
+        assert_eq!(r.counters().time_jumps, 0);
+        assert_eq!(r.counters().recoveries, 0);
+    }
+
+    #[test]
+    fn one_topic_restarting_its_clock_forgets_only_its_own_history() {
+        let mut r = runtime(Trigger::Timer, false);
+        let t = 10_000 * MS;
+        r.on_rate_setpoint(t, [0.0, 0.1, 0.0], t).unwrap();
+        r.on_imu(t, [0.0; 3], t).unwrap();
+        // A setpoint source restarting at 1 ms: accepted, IMU kept.
+        r.on_rate_setpoint(MS, [0.0, 0.2, 0.0], t).unwrap();
+        assert_eq!(r.counters().time_jumps, 1);
+        assert_eq!(r.step_timer(t).status, Status::Running);
+        // ... and its next message, slightly later, is in order.
+        r.on_rate_setpoint(2 * MS, [0.0, 0.3, 0.0], t).unwrap();
+        // The IMU restarting keeps the setpoint history.
+        r.on_imu(MS, [0.0; 3], t + MS).unwrap();
+        assert!(r.on_rate_setpoint(2 * MS - 1, [0.0; 3], t + MS).is_err(), "setpoint order still checked");
+        assert_eq!(r.counters().time_jumps, 2);
     }
 }
