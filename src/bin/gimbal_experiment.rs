@@ -5,15 +5,18 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use clap::{Parser, ValueEnum};
+use gimbal_fsmc::control::attitude::AttitudeSource;
 use gimbal_fsmc::control::{AdaptationLaw, ControllerConfig, ControllerKind};
 use gimbal_fsmc::experiment::config::ExperimentConfig;
 use gimbal_fsmc::experiment::protocol::{StepView, run_inprocess_observed};
-use gimbal_fsmc::experiment::{Axis, RunResult, csv, plots, report};
+use gimbal_fsmc::experiment::{Axis, RunResult, csv, envelope, plots, report};
+use gimbal_fsmc::params::Parameters;
 use gimbal_fsmc::ros::convert::{self, LoopTiming};
 use gimbal_fsmc::ros::experiment_client::{RosTargets, run_ros};
 use gimbal_fsmc::ros::msgs::{Clock, Time};
 use gimbal_fsmc::ros::record::{RecordError, Recorder};
 use gimbal_fsmc::runtime::controller::StepOutput;
+use gimbal_fsmc::runtime::controller::{Kinematics, YawMode};
 use gimbal_fsmc::runtime::s_to_ns;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -41,9 +44,75 @@ enum Adaptation {
 
 /// The paper's experiment (Zhou, Zhang, Mao, Sensors 2019, section 4):
 /// azimuth, pitch and roll tracking under base disturbance, PI vs MIMO FSMC.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum KinematicsArg {
+    Paper,
+    Jacobian,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum SourceArg {
+    Gyro,
+    Complementary,
+    ImuOrientation,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum YawArg {
+    Follow,
+    Lock,
+}
+
+/// Runs the paper's experiment (Tables 1 and 2) in-process or over ROS 2;
+/// or, with --envelope / --hold, holds the payload at poses across the
+/// pointing envelope.
 #[derive(Debug, Parser)]
 #[command(version, about)]
 struct Cli {
+    /// The controller's payload -> joint torque mapping (default: the paper's
+    /// pairing, which reproduces its tables).
+    #[arg(long, value_enum, default_value = "paper")]
+    kinematics: KinematicsArg,
+    /// The controller's attitude source.
+    #[arg(long, value_enum, default_value = "gyro")]
+    attitude_source: SourceArg,
+    /// Start (and, with --hold, hold) the payload at this REP-103 pose:
+    /// roll,pitch,yaw in degrees, the vehicle level.
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true, num_args = 1)]
+    pose: Option<Vec<f64>>,
+    /// Hold the payload over the envelope grid (pitch -90..+30 x roll -30, 0, 30,
+    /// three yaws at nadir) for both mappings and print the payload-rate RMS table.
+    #[arg(long)]
+    envelope: bool,
+    /// Hold --pose with an angle setpoint for --duration and report the
+    /// attitude error and yaw trace (drift and yaw-mode studies).
+    #[arg(long)]
+    hold: bool,
+    /// Gyro bias added on each axis by the simulator, deg/s.
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    gyro_bias_dps: f64,
+    /// Centre-of-mass offset of the pitch frame (payload), mm: X or X,Y,Z in
+    /// pitch-frame axes (a single value is along x), with --payload-mass-kg.
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true, num_args = 1)]
+    cg_offset_mm: Option<Vec<f64>>,
+    /// Mass of the pitch frame and payload for the gravity torque, kg.
+    #[arg(long, default_value_t = 0.5)]
+    payload_mass_kg: f64,
+    /// Yaw mode of the controller for --hold.
+    #[arg(long, value_enum, default_value = "follow")]
+    yaw_mode: YawArg,
+    /// A vehicle turn: constant base yaw rate, deg/s (with --yaw-turn-start-s, --yaw-turn-duration-s).
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    yaw_turn_dps: f64,
+    /// Start of the vehicle turn, s.
+    #[arg(long, default_value_t = 2.0)]
+    yaw_turn_start_s: f64,
+    /// Length of the vehicle turn, s.
+    #[arg(long, default_value_t = 5.0)]
+    yaw_turn_duration_s: f64,
+    /// Base disturbance amplitude scale (1 = the paper's 2*pi*cos(2*pi*t) deg/s; 0 = still base).
+    #[arg(long, default_value_t = 1.0)]
+    base_scale: f64,
     /// Where the plant and controller run.
     #[arg(long, value_enum, default_value = "inprocess")]
     transport: Transport,
@@ -140,7 +209,60 @@ fn run(cli: &Cli) -> Result<(), String> {
         Adaptation::Paper => AdaptationLaw::Paper,
         Adaptation::Bounded => AdaptationLaw::Bounded,
     };
+    cfg.protocol.kinematics = match cli.kinematics {
+        KinematicsArg::Paper => Kinematics::Paper,
+        KinematicsArg::Jacobian => Kinematics::Jacobian,
+    };
+    cfg.protocol.attitude_source = match cli.attitude_source {
+        SourceArg::Gyro => AttitudeSource::Gyro,
+        SourceArg::Complementary => AttitudeSource::Complementary,
+        SourceArg::ImuOrientation => AttitudeSource::ImuOrientation,
+    };
+    if !cli.gyro_bias_dps.is_finite() {
+        return Err(format!("--gyro-bias-dps {}: must be finite", cli.gyro_bias_dps));
+    }
+    cfg.protocol.sensors.gyro_bias_rad_s = [cli.gyro_bias_dps.to_radians(); 3];
+    if let Some(v) = &cli.cg_offset_mm {
+        let mm: [f64; 3] = match v.as_slice() {
+            [x] => [*x, 0.0, 0.0],
+            [x, y, z] => [*x, *y, *z],
+            _ => return Err(format!("--cg-offset-mm {v:?}: give X or X,Y,Z")),
+        };
+        if mm.iter().any(|x| !x.is_finite()) {
+            return Err(format!("--cg-offset-mm {v:?}: must be finite"));
+        }
+        if !(cli.payload_mass_kg.is_finite() && cli.payload_mass_kg > 0.0) {
+            return Err(format!("--payload-mass-kg {}: must be finite and > 0", cli.payload_mass_kg));
+        }
+        cfg.plant.mass_kg[2] = cli.payload_mass_kg;
+        for i in 0..3 {
+            cfg.plant.cg_offset_m[6 + i] = mm[i] / 1000.0;
+        }
+    }
+    let pose = match &cli.pose {
+        None => None,
+        Some(v) => match v.as_slice() {
+            [r, p, y] if v.iter().all(|x| x.is_finite()) && p.abs() <= 90.0 => Some([*r, *p, *y]),
+            _ => return Err(format!("--pose {v:?}: give roll,pitch,yaw in degrees, finite, |pitch| <= 90")),
+        },
+    };
+    if let Some(p) = pose {
+        cfg.plant.initial_joint_angles_rad = envelope::joint_angles_for_pose(p);
+    }
+    if !(cli.yaw_turn_dps.is_finite() && cli.yaw_turn_start_s.is_finite() && cli.yaw_turn_duration_s >= 0.0) {
+        return Err("--yaw-turn-*: must be finite, the duration >= 0".into());
+    }
+    cfg.protocol.scenario.yaw_turn_rate_rad_s = cli.yaw_turn_dps.to_radians();
+    cfg.protocol.scenario.yaw_turn_start_s = cli.yaw_turn_start_s;
+    cfg.protocol.scenario.yaw_turn_duration_s = cli.yaw_turn_duration_s;
+    if !(cli.base_scale.is_finite() && cli.base_scale >= 0.0) {
+        return Err(format!("--base-scale {}: must be finite and >= 0", cli.base_scale));
+    }
+    for a in &mut cfg.protocol.scenario.base_amplitude_rad_s {
+        *a *= cli.base_scale;
+    }
     cfg.protocol.validate().map_err(|e| e.to_string())?;
+    cfg.plant.validate().map_err(|e| e.to_string())?;
     let kinds: Vec<ControllerKind> = match cli.controller {
         Which::Fsmc => vec![ControllerKind::Fsmc],
         Which::Pi => vec![ControllerKind::Pi],
@@ -149,6 +271,16 @@ fn run(cli: &Cli) -> Result<(), String> {
     let started = Instant::now();
     let configs: Vec<ControllerConfig> =
         kinds.iter().map(|&kind| ControllerConfig { kind, ..cfg.controller.clone() }).collect();
+    if cli.envelope || cli.hold {
+        if cli.transport != Transport::Inprocess {
+            return Err("--envelope and --hold run in-process (--transport inprocess)".into());
+        }
+        return if cli.envelope {
+            run_envelope_cli(cli, &cfg, &configs, started)
+        } else {
+            run_hold_cli(cli, &cfg, &configs, pose.unwrap_or([0.0; 3]), started)
+        };
+    }
     let mut runs = Vec::new();
     match cli.transport {
         Transport::Inprocess => {
@@ -219,6 +351,144 @@ fn run(cli: &Cli) -> Result<(), String> {
         }
     }
     print_and_write(cli, &runs, started.elapsed().as_secs_f64())
+}
+
+fn run_envelope_cli(
+    cli: &Cli,
+    cfg: &ExperimentConfig,
+    configs: &[ControllerConfig],
+    started: Instant,
+) -> Result<(), String> {
+    let mut progress = |r: &envelope::HoldResult| {
+        if r.diverged {
+            eprintln!("  {} {} {:?}: diverged at t = {:.2} s", r.controller, r.kinematics, r.pose_deg, r.t_end_s);
+        }
+    };
+    let results =
+        envelope::run_envelope(&cfg.protocol, &cfg.plant, configs, &mut progress).map_err(|e| e.to_string())?;
+    println!("{}", envelope::format_table(&results));
+    let wall_s = started.elapsed().as_secs_f64();
+    println!("wall time {wall_s:.2} s");
+    if let Some(path) = &cli.json {
+        let doc = serde_json::json!({
+            "envelope": envelope::to_json(&results),
+            "settle_s": envelope::SETTLE_S,
+            "duration_s": cfg.protocol.duration_s,
+            "gyro_noise_dps": cli.gyro_noise_dps,
+            "cg_offset_m": cfg.plant.cg_offset_m,
+            "mass_kg": cfg.plant.mass_kg,
+            "adaptation": cfg.controller.fsmc.adaptation.as_str(),
+            "wall_time_s": wall_s,
+        });
+        let text = serde_json::to_string_pretty(&doc).map_err(|e| e.to_string())?;
+        std::fs::write(path, text).map_err(|e| format!("{}: {e}", path.display()))?;
+    }
+    if let Some(dir) = &cli.plots {
+        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        for config in configs {
+            let panels: Vec<(&str, Vec<plots::HeatCell>)> = [Kinematics::Jacobian, Kinematics::Paper]
+                .into_iter()
+                .map(|k| {
+                    let cells = results
+                        .iter()
+                        .filter(|r| r.controller == config.kind && r.kinematics == k && r.pose_deg[2] == 0.0)
+                        .map(|r| plots::HeatCell {
+                            roll_deg: r.pose_deg[0],
+                            pitch_deg: r.pose_deg[1],
+                            rms_dps: (!r.diverged).then(|| r.worst_rms_dps()),
+                        })
+                        .collect();
+                    (if k == Kinematics::Jacobian { "kinematics: jacobian" } else { "kinematics: paper" }, cells)
+                })
+                .collect();
+            let p = dir.join(format!("envelope_{}.svg", config.kind));
+            plots::write_envelope_svg(
+                &p,
+                &format!("{}: payload-rate RMS holding each pose, deg/s (colour: ratio to level)", config.kind),
+                &panels,
+            )
+            .map_err(|e| e.to_string())?;
+        }
+    }
+    Ok(())
+}
+
+fn run_hold_cli(
+    cli: &Cli,
+    cfg: &ExperimentConfig,
+    configs: &[ControllerConfig],
+    pose: [f64; 3],
+    started: Instant,
+) -> Result<(), String> {
+    let mut docs = Vec::new();
+    for config in configs {
+        let mut protocol = cfg.protocol.clone();
+        protocol.yaw_mode = match cli.yaw_mode {
+            YawArg::Follow => YawMode::Follow,
+            YawArg::Lock => YawMode::Lock,
+        };
+        let r =
+            envelope::run_hold(&protocol, &cfg.plant, config, protocol.kinematics, pose, envelope::HoldCommand::Angle)
+                .map_err(|e| e.to_string())?;
+        let e = r.final_error_rpy_deg;
+        println!(
+            "{} {} hold {:?} for {:.0} s ({}, {}): rate RMS {:.4} {:.4} {:.4} deg/s{}; final error roll {:+.3} pitch {:+.3} yaw {:+.3} deg",
+            r.controller,
+            r.kinematics,
+            pose,
+            r.t_end_s,
+            protocol.attitude_source.as_str(),
+            protocol.yaw_mode.as_str(),
+            r.rate_rms_dps[0],
+            r.rate_rms_dps[1],
+            r.rate_rms_dps[2],
+            if r.diverged { " DIVERGED" } else { "" },
+            e[0],
+            e[1],
+            e[2]
+        );
+        if cli.yaw_turn_dps != 0.0 {
+            let at =
+                |t: f64| r.yaw_trace_deg.iter().min_by(|a, b| (a.0 - t).abs().total_cmp(&(b.0 - t).abs())).copied();
+            let t0 = cli.yaw_turn_start_s;
+            let t1 = t0 + cli.yaw_turn_duration_s;
+            let wrap = |a: f64| (a + 180.0).rem_euclid(360.0) - 180.0;
+            if let (Some(a), Some(b), Some(c)) = (at(t0), at(t1), at(t1 + 1.5)) {
+                println!(
+                    "  vehicle turn {:+.1} deg/s for {:.1} s: payload yaw {:+.2} -> {:+.2} -> {:+.2} deg (start, end, end + 1.5 s); \
+                     vehicle {:+.2} -> {:+.2} -> {:+.2}; payload - vehicle at end + 1.5 s {:+.2} deg; payload yaw change {:+.2} deg",
+                    cli.yaw_turn_dps,
+                    cli.yaw_turn_duration_s,
+                    a.1,
+                    b.1,
+                    c.1,
+                    a.2,
+                    b.2,
+                    c.2,
+                    wrap(c.1 - c.2),
+                    wrap(c.1 - a.1)
+                );
+            }
+        }
+        docs.push(serde_json::json!({
+            "controller": r.controller.as_str(),
+            "kinematics": r.kinematics.as_str(),
+            "attitude_source": protocol.attitude_source.as_str(),
+            "yaw_mode": protocol.yaw_mode.as_str(),
+            "pose_deg": r.pose_deg,
+            "duration_s": r.t_end_s,
+            "rate_rms_dps": r.rate_rms_dps,
+            "diverged": r.diverged,
+            "final_error_rpy_deg": r.final_error_rpy_deg,
+            "yaw_trace_deg": r.yaw_trace_deg,
+        }));
+    }
+    println!("wall time {:.2} s", started.elapsed().as_secs_f64());
+    if let Some(path) = &cli.json {
+        let text = serde_json::to_string_pretty(&serde_json::json!({ "hold": docs })).map_err(|e| e.to_string())?;
+        std::fs::write(path, text).map_err(|e| format!("{}: {e}", path.display()))?;
+    }
+    Ok(())
 }
 
 fn record_step(

@@ -3,6 +3,7 @@
 
 pub mod config;
 pub mod csv;
+pub mod envelope;
 pub mod metrics;
 pub mod plots;
 pub mod protocol;

@@ -8,7 +8,9 @@ use crate::control::attitude::AttitudeSource;
 use crate::control::{AnyController, ControllerConfig, StepReport};
 use crate::model::{PlantError, PlantParams, SensorParams};
 use crate::params::{ParamError, Parameters};
-use crate::runtime::controller::{ControllerNodeParams, InputError, Kinematics, StepOutput, Trigger};
+use crate::runtime::controller::{
+    ControllerNodeParams, ImuExtras, InputError, Kinematics, StepOutput, Trigger, YawMode,
+};
 use crate::runtime::sim::SimSample;
 use crate::runtime::sim::{Scenario, SimMode, SimNodeParams};
 use crate::runtime::{ControllerRuntime, SimRuntime};
@@ -144,6 +146,8 @@ pub struct Protocol {
     /// The controller's attitude source. Default `gyro` (the paper's
     /// rate-integrating controller; the accelerometer plays no part).
     pub attitude_source: AttitudeSource,
+    /// The controller's yaw mode (attitude holds). Default `follow`.
+    pub yaw_mode: YawMode,
 }
 
 impl Default for Protocol {
@@ -160,6 +164,7 @@ impl Default for Protocol {
             actuation_delay_s: 0.0,
             kinematics: Kinematics::Paper,
             attitude_source: AttitudeSource::Gyro,
+            yaw_mode: YawMode::Follow,
         }
     }
 }
@@ -215,6 +220,9 @@ impl Protocol {
             physics_substeps: self.physics_substeps,
             gyro_noise_rad_s: self.sensors.gyro_noise_rad_s,
             encoder_resolution_rad: self.sensors.encoder_resolution_rad,
+            gyro_bias_rad_s: self.sensors.gyro_bias_rad_s,
+            accel_noise_m_s2: self.sensors.accel_noise_m_s2,
+            accel_bias_m_s2: self.sensors.accel_bias_m_s2,
             seed: self.seed_for(axis),
             scenario: Scenario { command_axis: Some(axis), duration_s: self.duration_s, ..self.scenario.clone() },
             publish_setpoints: true,
@@ -239,6 +247,7 @@ impl Protocol {
             ..ControllerNodeParams::default()
         };
         p.attitude.source = self.attitude_source;
+        p.yaw_mode = self.yaw_mode;
         p
     }
 
@@ -329,9 +338,77 @@ pub fn final_gains(c: &AnyController) -> ([f64; 9], [f64; 3]) {
     }
 }
 
+/// What the experiment sends the controller with each sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Setpoint {
+    /// `setpoint/rate` (payload x, y, z), rad/s.
+    Rate([f64; 3]),
+    /// `setpoint/angle`: REP-103 roll, pitch, yaw, rad.
+    Angle([f64; 3]),
+}
+
 /// The two node runtimes wired back to back, message for message as the
-/// nodes exchange them in lockstep: per sample the simulator's setpoint,
-/// joint state and IMU go to the controller, its effort comes back.
+/// nodes exchange them in lockstep: per sample the setpoint, joint state and
+/// IMU go to the controller, its effort comes back. `on_step` sees every
+/// sample with the torque applied before it and the controller's answer,
+/// and stops the run by returning false. Returns the last step's report.
+///
+/// # Errors
+/// [`ProtocolError`] for a refused input or a diverging plant (labelled `axis`).
+pub fn run_pair(
+    sim_params: &SimNodeParams,
+    cparams: ControllerNodeParams,
+    axis: Axis,
+    setpoint: &dyn Fn(&SimSample) -> Setpoint,
+    on_step: &mut dyn FnMut(&SimSample, [f64; 3], &StepOutput) -> bool,
+) -> Result<StepReport, ProtocolError> {
+    let mut sim = SimRuntime::new(sim_params.clone())?;
+    let mut applied = [0.0; 3];
+    let joints = cparams.joints.clone();
+    let mut ctl = ControllerRuntime::new(cparams)?;
+    let mut last = StepReport::default();
+    let lim = sim_params.plant.torque_limit_nm;
+    while !sim.done() {
+        let s = *sim.sample();
+        let t = s.truth.t_s;
+        let bad = |e: InputError| ProtocolError::Control { axis, t_s: t, message: e.to_string() };
+        match setpoint(&s) {
+            Setpoint::Rate(r) => ctl.on_rate_setpoint(s.stamp_ns, r, s.stamp_ns),
+            Setpoint::Angle(a) => ctl.on_angle_setpoint(s.stamp_ns, a, s.stamp_ns),
+        }
+        .map_err(bad)?;
+        ctl.on_joint_state(
+            s.stamp_ns,
+            &joints,
+            &s.measurement.joint_position_rad,
+            &s.measurement.joint_velocity_rad_s,
+            s.stamp_ns,
+        )
+        .map_err(bad)?;
+        let extras = ImuExtras {
+            accel_m_s2: Some(s.measurement.accel_m_s2),
+            orientation_xyzw: sim_params.publish_orientation.then(|| {
+                let q = s.truth.payload_attitude;
+                [q.i, q.j, q.k, q.w]
+            }),
+        };
+        ctl.on_imu_full(s.stamp_ns, s.measurement.gyro_rad_s, extras, s.stamp_ns).map_err(bad)?;
+        let out = ctl.step_sample().ok_or_else(|| ProtocolError::Control {
+            axis,
+            t_s: t,
+            message: "the controller did not step on a complete sample".into(),
+        })?;
+        last = out.report;
+        if !on_step(&s, applied, &out) {
+            break;
+        }
+        applied = std::array::from_fn(|i| out.effort_nm[i].clamp(-lim[i], lim[i]));
+        sim.advance(out.effort_nm).map_err(|source| ProtocolError::Plant { axis, source })?;
+    }
+    Ok(last)
+}
+
+/// One tracking experiment of the paper's protocol through [`run_pair`].
 fn run_experiment(
     protocol: &Protocol,
     plant: &PlantParams,
@@ -341,45 +418,19 @@ fn run_experiment(
     observer: &mut dyn FnMut(StepView<'_>),
 ) -> Result<ExperimentResult, ProtocolError> {
     let sim_params = protocol.sim_params(plant, axis);
-    let mut sim = SimRuntime::new(sim_params.clone())?;
-    let mut applied = [0.0; 3];
-    let cparams = protocol.controller_params(config);
-    let joints = cparams.joints.clone();
-    let mut ctl = ControllerRuntime::new(cparams)?;
     let mut acc = Accumulator::new(axis, protocol.period_s(), protocol.window_s, protocol.record);
     let mut k = 0u64;
-    let mut last = StepReport::default();
-    while !sim.done() {
-        let s = *sim.sample();
-        let t = s.truth.t_s;
+    let command = |s: &SimSample| Setpoint::Rate(s.command_rad_s.unwrap_or([0.0; 3]));
+    let last = run_pair(&sim_params, protocol.controller_params(config), axis, &command, &mut |s, applied, out| {
         let cmd = s.command_rad_s.unwrap_or([0.0; 3]);
-        let bad = |e: InputError| ProtocolError::Control { axis, t_s: t, message: e.to_string() };
-        ctl.on_rate_setpoint(s.stamp_ns, cmd, s.stamp_ns).map_err(bad)?;
-        ctl.on_joint_state(
-            s.stamp_ns,
-            &joints,
-            &s.measurement.joint_position_rad,
-            &s.measurement.joint_velocity_rad_s,
-            s.stamp_ns,
-        )
-        .map_err(bad)?;
-        ctl.on_imu(s.stamp_ns, s.measurement.gyro_rad_s, s.stamp_ns).map_err(bad)?;
-        let out = ctl.step_sample().ok_or_else(|| ProtocolError::Control {
-            axis,
-            t_s: t,
-            message: "the controller did not step on a complete sample".into(),
-        })?;
-        acc.push(t, cmd, s.truth.payload_rate_rad_s, out.effort_nm, out.report.saturated.iter().any(|&x| x));
-        observer(StepView { axis, sim: &sim_params, sample: &s, applied_nm: applied, output: &out, kind: config.kind });
-        let lim = &plant.torque_limit_nm;
-        applied = std::array::from_fn(|i| out.effort_nm[i].clamp(-lim[i], lim[i]));
-        sim.advance(out.effort_nm).map_err(|source| ProtocolError::Plant { axis, source })?;
-        last = out.report;
+        acc.push(s.truth.t_s, cmd, s.truth.payload_rate_rad_s, out.effort_nm, out.report.saturated.iter().any(|&x| x));
+        observer(StepView { axis, sim: &sim_params, sample: s, applied_nm: applied, output: out, kind: config.kind });
         k += 1;
         if k.is_multiple_of(1000) {
-            progress(axis, sim.sample().truth.t_s);
+            progress(axis, s.truth.t_s);
         }
-    }
+        true
+    })?;
     // "Final" = the gains in use at the last sample, as the last `~/state` reports them.
     Ok(acc.finish(flatten(&last.f), last.sigma))
 }
