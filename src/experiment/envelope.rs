@@ -17,8 +17,8 @@ use crate::runtime::controller::Kinematics;
 
 /// Samples before this time are not in the RMS (start-up transient), s.
 pub const SETTLE_S: f64 = 1.0;
-/// A hold whose payload rate exceeds this, °/s, or whose joints travel more
-/// than [`DIVERGED_TRAVEL_DEG`] from the start, has lost the payload.
+/// A hold whose payload rate exceeds this, °/s, or whose roll or pitch joint
+/// travels more than [`DIVERGED_TRAVEL_DEG`] from the start, has lost the payload.
 pub const DIVERGED_RATE_DPS: f64 = 100.0;
 /// See [`DIVERGED_RATE_DPS`], °.
 pub const DIVERGED_TRAVEL_DEG: f64 = 180.0;
@@ -131,7 +131,9 @@ pub fn run_hold(
             next_trace += 0.1;
         }
         let w = s.truth.payload_rate_rad_s.map(f64::to_degrees);
-        let travel = (0..3).map(|i| (s.truth.joint_position_rad[i] - q0[i]).abs().to_degrees()).fold(0.0, f64::max);
+        // Roll and pitch joints only: the azimuth joint may turn for ever
+        // (slip ring), as it does when a locked yaw drifts with a gyro bias.
+        let travel = (1..3).map(|i| (s.truth.joint_position_rad[i] - q0[i]).abs().to_degrees()).fold(0.0, f64::max);
         if w.iter().any(|x| !x.is_finite() || x.abs() > DIVERGED_RATE_DPS) || travel > DIVERGED_TRAVEL_DEG {
             diverged = true;
             return false;
@@ -200,11 +202,7 @@ pub fn run_envelope(
 
 /// The level (0, 0, 0) result of `controller` with `kinematics` in `results`.
 #[must_use]
-pub fn level<'a>(
-    results: &'a [HoldResult],
-    controller: ControllerKind,
-    kinematics: Kinematics,
-) -> Option<&'a HoldResult> {
+pub fn level(results: &[HoldResult], controller: ControllerKind, kinematics: Kinematics) -> Option<&HoldResult> {
     results.iter().find(|r| r.controller == controller && r.kinematics == kinematics && r.pose_deg == [0.0; 3])
 }
 

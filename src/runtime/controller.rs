@@ -234,9 +234,15 @@ pub struct ControllerNodeParams {
     /// Meaning of the yaw of attitude setpoints. `yaw_mode`, default `follow`.
     pub yaw_mode: YawMode,
     /// Time constant of the yaw target's approach (follow: to the vehicle's
-    /// heading plus the setpoint; lock: to the setpoint), s, > 0.
-    /// `yaw_follow_time_s`, default 0.5.
+    /// heading plus the setpoint, which is low-passed with the same time
+    /// constant first; lock: to the setpoint), s, > 0.
+    /// `yaw_follow_time_s`, default 0.3.
     pub yaw_follow_time_s: f64,
+    /// Follow mode: the yaw goal moves only when the vehicle's heading (plus
+    /// the setpoint) is more than this away from it (a backlash), so the
+    /// payload does not copy the vehicle's yaw wobble, rad, ≥ 0.
+    /// `yaw_follow_deadband_rad`, default 0.75° (0.0131).
+    pub yaw_follow_deadband_rad: f64,
     /// Controller choice and gains.
     pub control: ControllerConfig,
 }
@@ -269,7 +275,8 @@ impl Default for ControllerNodeParams {
             jacobian_damping: 0.2,
             attitude: AttitudeParams::default(),
             yaw_mode: YawMode::Follow,
-            yaw_follow_time_s: 0.5,
+            yaw_follow_time_s: 0.3,
+            yaw_follow_deadband_rad: 0.75_f64.to_radians(),
             control: ControllerConfig::default(),
         }
     }
@@ -446,6 +453,11 @@ impl Parameters for ControllerNodeParams {
                 ParamValue::Double(self.yaw_follow_time_s),
                 "time constant of the yaw target's approach, s, > 0",
             ),
+            d(
+                "yaw_follow_deadband_rad",
+                ParamValue::Double(self.yaw_follow_deadband_rad),
+                "follow mode: the yaw goal moves only beyond this from the vehicle's heading, rad, >= 0",
+            ),
         ];
         v.extend(self.control.describe());
         v
@@ -508,6 +520,7 @@ impl Parameters for ControllerNodeParams {
                 self.yaw_mode = s.parse().map_err(|r: String| ParamError::invalid(name, &s, r))?;
             }
             "yaw_follow_time_s" => self.yaw_follow_time_s = params::as_f64(name, value)?,
+            "yaw_follow_deadband_rad" => self.yaw_follow_deadband_rad = params::as_f64(name, value)?,
             _ => return self.control.set_one(name, value),
         }
         Ok(())
@@ -563,6 +576,7 @@ impl Parameters for ControllerNodeParams {
         params::require_positive("attitude.accel_tolerance_m_s2", self.attitude.accel_tolerance_m_s2)?;
         params::require_non_negative("attitude.max_bias_rad_s", self.attitude.max_bias_rad_s)?;
         params::require_positive("yaw_follow_time_s", self.yaw_follow_time_s)?;
+        params::require_non_negative("yaw_follow_deadband_rad", self.yaw_follow_deadband_rad)?;
         for (name, q) in [("qos.sensor.depth", self.sensor_qos), ("qos.command.depth", self.command_qos)] {
             if !(1..=10_000).contains(&q.depth) {
                 return Err(ParamError::invalid(name, q.depth, "must be in 1..=10000"));
@@ -807,6 +821,10 @@ pub struct ControllerRuntime {
     estimator: AttitudeEstimator,
     /// Filtered yaw target of an attitude command, rad (None: not yet / rate command).
     yaw_target_rad: Option<f64>,
+    /// Follow mode: the yaw goal behind the deadband, rad (None: not in follow).
+    yaw_goal_rad: Option<f64>,
+    /// Follow mode: the vehicle's heading, low-passed, rad.
+    vehicle_yaw_lpf_rad: Option<f64>,
     last_sample_ns: Option<i64>,
     counters: Counters,
     status: Status,
@@ -869,6 +887,8 @@ impl ControllerRuntime {
             imu_extras: ImuExtras::default(),
             estimator: AttitudeEstimator::default(),
             yaw_target_rad: None,
+            yaw_goal_rad: None,
+            vehicle_yaw_lpf_rad: None,
             last_sample_ns: None,
             counters: Counters::default(),
             status: Status::Stale,
@@ -1000,6 +1020,8 @@ impl ControllerRuntime {
         self.imu_extras = ImuExtras::default();
         self.estimator.reset();
         self.yaw_target_rad = None;
+        self.yaw_goal_rad = None;
+        self.vehicle_yaw_lpf_rad = None;
         self.last_sample_ns = None;
         self.has_run = false;
         self.ramp_left = 0;
@@ -1367,6 +1389,8 @@ impl ControllerRuntime {
                 let reference = match self.reference {
                     Command::Rate(r) => {
                         self.yaw_target_rad = None;
+                        self.yaw_goal_rad = None;
+                        self.vehicle_yaw_lpf_rad = None;
                         Reference { rate_rad_s: axes::payload_to_joint(r), angle_error_rad: None }
                     }
                     Command::Attitude(euler) => Reference {
@@ -1571,9 +1595,31 @@ impl ControllerRuntime {
             // Without joint angles the vehicle's heading is unknown: follow acts as lock.
             _ => None,
         };
-        let goal = vehicle_yaw.map_or(euler[2], |v| v + euler[2]);
-        let y = *self.yaw_target_rad.get_or_insert_with(|| attitude::to_euler(&q)[2]);
         let k = 1.0 - (-dt / self.params.yaw_follow_time_s).exp();
+        let goal = match vehicle_yaw {
+            Some(v) => {
+                // The vehicle's heading, low-passed (its yaw wobble is a
+                // disturbance to reject, not a turn to follow), then a
+                // backlash: the goal is dragged along only by the part of the
+                // heading change beyond the deadband.
+                let h = *self.vehicle_yaw_lpf_rad.get_or_insert(v);
+                let h = wrap_pi(h + k * wrap_pi(v - h));
+                self.vehicle_yaw_lpf_rad = Some(h);
+                let raw = h + euler[2];
+                let g = *self.yaw_goal_rad.get_or_insert(raw);
+                let d = wrap_pi(raw - g);
+                let db = self.params.yaw_follow_deadband_rad;
+                let g = wrap_pi(g + (d - d.clamp(-db, db)));
+                self.yaw_goal_rad = Some(g);
+                g
+            }
+            None => {
+                self.yaw_goal_rad = None;
+                self.vehicle_yaw_lpf_rad = None;
+                euler[2]
+            }
+        };
+        let y = *self.yaw_target_rad.get_or_insert_with(|| attitude::to_euler(&q)[2]);
         let y = wrap_pi(y + k * wrap_pi(goal - y));
         self.yaw_target_rad = Some(y);
         let qd = attitude::from_euler(euler[0], euler[1], y);
