@@ -81,7 +81,8 @@ pub struct Scenario {
     /// Size of the base-rate step, rad/s.
     pub base_step_rad_s: [f64; 3],
     /// Base-yaw manoeuvre (the UAV turning): this rate is added to the base
-    /// z rate during [`Scenario::yaw_turn_start_s`], start + duration), rad/s.
+    /// z rate over the time window [start, start + duration) given by
+    /// `yaw_turn_start_s` and `yaw_turn_duration_s`, rad/s.
     /// `scenario.yaw_turn_rate_rad_s`, default 0 (off).
     pub yaw_turn_rate_rad_s: f64,
     /// Start of the turn, s, ≥ 0. `scenario.yaw_turn_start_s`, default 0.
