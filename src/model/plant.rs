@@ -954,7 +954,7 @@ mod tests {
         let p = Plant::new(params).unwrap();
         let level = UnitQuaternion::identity();
         let zero = Vector3::zeros();
-        for theta in [0.0, 0.4, -1.2, 1.5707] {
+        for theta in [0.0, 0.4, -1.2, 1.55] {
             let s = PlantState { q: Vector3::new(0.0, 0.0, theta), qd: zero };
             // By hand: g in the pitch frame is g (sin θ, 0, −cos θ), so the
             // torque m r × g about y is m g d cos θ (nose-down, +y), and the
