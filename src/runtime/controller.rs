@@ -1856,7 +1856,8 @@ mod tests {
 
     #[test]
     fn yaw_follow_turns_the_target_with_the_vehicle_and_lock_holds_it() {
-        for (mode, want_deg) in [(YawMode::Follow, 30.0), (YawMode::Lock, 0.0)] {
+        // Follow: the goal stops the deadband (0.75°) short of the vehicle's heading.
+        for (mode, want_deg) in [(YawMode::Follow, 29.25), (YawMode::Lock, 0.0)] {
             let mut p = ControllerNodeParams { yaw_mode: mode, ..ControllerNodeParams::default() };
             p.attitude.source = AttitudeSource::Gyro;
             let mut r = ControllerRuntime::new(p).unwrap();
@@ -1873,7 +1874,7 @@ mod tests {
             }
             let _ = t;
             let y = r.yaw_target_rad.unwrap().to_degrees();
-            assert!((y - want_deg).abs() < 0.1, "{mode:?}: yaw target {y}");
+            assert!((y - want_deg).abs() < 0.01, "{mode:?}: yaw target {y}");
         }
     }
 
