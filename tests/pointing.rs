@@ -1,0 +1,192 @@
+//! Pointing across the envelope (in-process, the two node runtimes back to
+//! back): the Jacobian mapping holds the payload at every pose of the grid,
+//! the paper's pairing loses it at nadir; attitude holds with a gyro bias
+//! and through a vehicle turn in both yaw modes.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use gimbal_fsmc::control::attitude::AttitudeSource;
+use gimbal_fsmc::control::{AdaptationLaw, ControllerConfig, ControllerKind};
+use gimbal_fsmc::experiment::envelope::{self, HoldCommand, HoldResult};
+use gimbal_fsmc::experiment::report::entries;
+use gimbal_fsmc::experiment::{Protocol, run_inprocess};
+use gimbal_fsmc::model::PlantParams;
+use gimbal_fsmc::runtime::controller::{Kinematics, YawMode};
+
+fn configs() -> Vec<ControllerConfig> {
+    ControllerKind::ALL.iter().map(|&kind| ControllerConfig { kind, ..ControllerConfig::default() }).collect()
+}
+
+fn check_envelope(results: &[HoldResult], what: &str) {
+    let level = |c, k| envelope::level(results, c, k).unwrap().worst_rms_dps();
+    let (fsmc0, pi0) =
+        (level(ControllerKind::Fsmc, Kinematics::Jacobian), level(ControllerKind::Pi, Kinematics::Jacobian));
+    for pose in envelope::grid() {
+        let get = |c| {
+            results
+                .iter()
+                .find(|r| r.controller == c && r.kinematics == Kinematics::Jacobian && r.pose_deg == pose)
+                .unwrap()
+        };
+        let (f, p) = (get(ControllerKind::Fsmc), get(ControllerKind::Pi));
+        assert!(!f.diverged && !p.diverged, "{what} {pose:?}: diverged with the Jacobian mapping");
+        let (f, p) = (f.worst_rms_dps(), p.worst_rms_dps());
+        assert!(f <= 1.5 * fsmc0, "{what} {pose:?}: FSMC {f:.3} deg/s > 1.5 x level {fsmc0:.3}");
+        assert!(p <= 3.0 * pi0, "{what} {pose:?}: PI {p:.3} deg/s > 3 x level {pi0:.3}");
+        assert!(f < p, "{what} {pose:?}: FSMC {f:.3} not below PI {p:.3}");
+    }
+}
+
+#[test]
+fn the_jacobian_mapping_holds_the_whole_envelope_and_the_paper_pairing_loses_nadir() {
+    let results = envelope::run_envelope(&Protocol::default(), &PlantParams::default(), &configs(), &mut |_| {})
+        .expect("envelope runs");
+    print!("{}", envelope::format_table(&results));
+    check_envelope(&results, "balanced");
+    for c in ControllerKind::ALL {
+        let nadir = results
+            .iter()
+            .find(|r| r.controller == c && r.kinematics == Kinematics::Paper && r.pose_deg == [0.0, -90.0, 0.0])
+            .unwrap();
+        assert!(
+            nadir.diverged,
+            "{c}: the paper pairing at nadir should lose the payload, got {:?}",
+            nadir.rate_rms_dps
+        );
+    }
+}
+
+#[test]
+fn an_unbalanced_payload_still_meets_the_envelope_bounds() {
+    // 5 mm centre-of-mass offset on the pitch frame (payload 0.5 kg), along x and along z.
+    for offset in [[0.005, 0.0, 0.0], [0.0, 0.0, 0.005]] {
+        let mut plant = PlantParams::default();
+        plant.mass_kg[2] = 0.5;
+        plant.cg_offset_m[6..9].copy_from_slice(&offset);
+        let mut results = Vec::new();
+        for config in configs() {
+            for pose in envelope::grid() {
+                results.push(
+                    envelope::run_hold(
+                        &Protocol::default(),
+                        &plant,
+                        &config,
+                        Kinematics::Jacobian,
+                        pose,
+                        HoldCommand::Rate,
+                    )
+                    .unwrap(),
+                );
+            }
+        }
+        check_envelope(&results, &format!("cg offset {offset:?} m"));
+    }
+}
+
+#[test]
+fn with_the_jacobian_mapping_fsmc_still_beats_pi_on_every_table_entry() {
+    let protocol = Protocol { kinematics: Kinematics::Jacobian, ..Protocol::default() };
+    let run = |kind| {
+        let config = ControllerConfig { kind, ..ControllerConfig::default() };
+        run_inprocess(&protocol, &PlantParams::default(), &config, &mut |_, _| {}).unwrap()
+    };
+    let (pi, fsmc) = (run(ControllerKind::Pi), run(ControllerKind::Fsmc));
+    let e = entries(&pi, &fsmc);
+    assert_eq!(e.len(), 9, "3 tracking + 6 coupling entries, IAE and ISE each");
+    for x in &e {
+        assert!(
+            x.fsmc.iae < x.pi.iae && x.fsmc.ise < x.pi.ise,
+            "{} / {:?}: FSMC {:?} vs PI {:?}",
+            x.experiment,
+            x.coupling_into,
+            x.fsmc,
+            x.pi
+        );
+    }
+}
+
+fn bounded() -> ControllerConfig {
+    let mut c = ControllerConfig::default();
+    c.fsmc.adaptation = AdaptationLaw::Bounded;
+    c
+}
+
+#[test]
+fn a_biased_gyro_drifts_with_gyro_integration_and_not_with_the_complementary_filter() {
+    let mut protocol = Protocol { duration_s: 600.0, kinematics: Kinematics::Jacobian, ..Protocol::default() };
+    protocol.sensors.gyro_bias_rad_s = [0.5_f64.to_radians(); 3];
+    let hold = |source| {
+        let p = Protocol { attitude_source: source, ..protocol.clone() };
+        envelope::run_hold(
+            &p,
+            &PlantParams::default(),
+            &bounded(),
+            Kinematics::Jacobian,
+            [0.0, -60.0, 0.0],
+            HoldCommand::Angle,
+        )
+        .unwrap()
+    };
+    let c = hold(AttitudeSource::Complementary);
+    println!("complementary: {:?} after {} s", c.final_error_rpy_deg, c.t_end_s);
+    assert!(!c.diverged && c.t_end_s > 599.0);
+    assert!(
+        c.final_error_rpy_deg[0].abs() < 0.5 && c.final_error_rpy_deg[1].abs() < 0.5,
+        "{:?}",
+        c.final_error_rpy_deg
+    );
+    let g = hold(AttitudeSource::Gyro);
+    println!("gyro: {:?} after {} s, diverged {}", g.final_error_rpy_deg, g.t_end_s, g.diverged);
+    assert!(
+        g.diverged || g.final_error_rpy_deg[0].abs() > 5.0 || g.final_error_rpy_deg[1].abs() > 5.0,
+        "gyro integration alone should drift: {:?}",
+        g.final_error_rpy_deg
+    );
+}
+
+#[test]
+fn a_vehicle_turn_is_ignored_in_lock_and_followed_in_follow() {
+    let wrap = |a: f64| (a + 180.0).rem_euclid(360.0) - 180.0;
+    for yaw_mode in [YawMode::Lock, YawMode::Follow] {
+        let mut protocol = Protocol {
+            duration_s: 9.0,
+            kinematics: Kinematics::Jacobian,
+            attitude_source: AttitudeSource::Complementary,
+            yaw_mode,
+            ..Protocol::default()
+        };
+        protocol.scenario.yaw_turn_rate_rad_s = 20_f64.to_radians();
+        protocol.scenario.yaw_turn_start_s = 2.0;
+        protocol.scenario.yaw_turn_duration_s = 5.0;
+        for config in [bounded(), ControllerConfig { kind: ControllerKind::Pi, ..bounded() }] {
+            let r = envelope::run_hold(
+                &protocol,
+                &PlantParams::default(),
+                &config,
+                Kinematics::Jacobian,
+                [0.0, -60.0, 0.0],
+                HoldCommand::Angle,
+            )
+            .unwrap();
+            let at = |t: f64| *r.yaw_trace_deg.iter().find(|s| (s.0 - t).abs() < 0.05).unwrap();
+            let (start, after) = (at(2.0), at(8.5));
+            match yaw_mode {
+                YawMode::Lock => {
+                    assert!(
+                        wrap(after.1 - start.1).abs() < 1.0,
+                        "{}: lock moved the payload yaw {start:?} -> {after:?}",
+                        config.kind
+                    );
+                    assert!(wrap(after.2 - start.2) > 99.0, "the vehicle turned");
+                }
+                YawMode::Follow => {
+                    assert!(
+                        wrap(after.1 - after.2).abs() < 2.0,
+                        "{}: follow 1.5 s after the turn {after:?}",
+                        config.kind
+                    );
+                }
+            }
+        }
+    }
+}
