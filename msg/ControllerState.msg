@@ -22,3 +22,5 @@ float64 loop_period_p99_s
 float64 loop_period_max_s
 uint64 deadline_misses
 uint64 rejected_inputs
+uint64 dropped_inputs            # input messages dropped: the control thread's queue was full
+uint64 dropped_outputs           # steps not published: the publisher's queue was full

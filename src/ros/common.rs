@@ -415,13 +415,15 @@ impl<T: Parameters + Send + 'static> LiveParams<T> {
     /// Node options declaring every parameter, with `use_sim_time`.
     ///
     /// `read_only(name)` names parameters refused at run time.
-    /// `on_change(new)` runs after each accepted set with the new table,
-    /// and `normalize(name, value)` when a coerced value should be written back.
+    /// `on_change(new)` runs for each valid set with the new table; an
+    /// `Err(reason)` (e.g. the node's queue is full: it must not block the
+    /// spinner) refuses the set, which then changes nothing. `normalize(name,
+    /// value)` runs when a coerced value should be written back.
     pub fn node_options(
         &self,
         use_sim_time: bool,
         read_only: fn(&str) -> bool,
-        on_change: impl Fn(T) + Send + Sync + 'static,
+        on_change: impl Fn(T) -> Result<(), String> + Send + Sync + 'static,
         normalize: impl Fn(String, ParamValue) + Send + Sync + 'static,
     ) -> NodeOptions {
         let mut opts = NodeOptions::new()
@@ -446,11 +448,11 @@ impl<T: Parameters + Send + 'static> LiveParams<T> {
             }
             let next = check(&shared, read_only, name, value)?;
             let canonical = next.describe().into_iter().find(|d| d.name == name).map(|d| d.value);
+            on_change(next.clone())?;
             match shared.lock() {
-                Ok(mut g) => *g = next.clone(),
-                Err(p) => *p.into_inner() = next.clone(),
+                Ok(mut g) => *g = next,
+                Err(p) => *p.into_inner() = next,
             }
-            on_change(next);
             if let (Some(c), Some(given)) = (canonical, from_ros(value))
                 && c != given
             {

@@ -10,7 +10,8 @@
 //! outputs cross bounded lock-free channels, and messages (which allocate)
 //! are built and published off it.
 
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::thread;
 use std::time::Duration;
 
@@ -69,6 +70,11 @@ struct Output {
     sample_rate_hz: f64,
     /// `trigger: sample` and the measured rate is more than 10 % off `rate_hz`.
     sample_rate_warn: bool,
+    /// Input messages dropped because the control thread's queue was full.
+    dropped_inputs: u64,
+    /// Outputs the control thread dropped because the publisher's queue was
+    /// full (before this one).
+    dropped_outputs: u64,
 }
 
 /// Loop-timing statistics over the whole run: a histogram of the measured
@@ -124,8 +130,10 @@ impl LoopStats {
     }
 }
 
-/// The latest state, for the diagnostics task.
-#[derive(Debug, Clone, Default)]
+/// The latest state, for the diagnostics task. Handed over by value through
+/// a bounded channel (see [`offer_snapshot`]): the publisher thread, which
+/// may run `SCHED_FIFO`, shares no lock with the tokio task.
+#[derive(Debug, Clone, Copy, Default)]
 struct Snapshot {
     last: Option<Output>,
     p50_s: f64,
@@ -171,6 +179,7 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
     let tokio_rt = node_runtime()?;
     let ctx = st.env.context()?;
     let (in_tx, in_rx) = bounded::<Input>(4096);
+    let dropped_inputs = Arc::new(AtomicU64::new(0));
     let (norm_tx, norm_rx) = bounded::<(String, ParamValue)>(64);
     let live = LiveParams::new(params.clone());
     let opts = {
@@ -178,8 +187,11 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
         live.node_options(
             use_sim_time,
             ControllerNodeParams::is_read_only,
-            move |p| {
-                let _ = in_tx.send(Input::Params(Box::new(p)));
+            // Never block the spinner: a full queue refuses the set.
+            move |p| match in_tx.try_send(Input::Params(Box::new(p))) {
+                Ok(()) => Ok(()),
+                Err(TrySendError::Full(_)) => Err("control thread input queue full; try again".into()),
+                Err(TrySendError::Disconnected(_)) => Err("control thread stopped".into()),
             },
             move |n, v| {
                 let _ = norm_tx.try_send((n, v));
@@ -282,7 +294,7 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
         tasks.push(tokio_rt.spawn(super::common::forward_rosout(logging, rx)));
     }
     {
-        let (tx, clock) = (in_tx.clone(), clock.clone());
+        let (tx, clock, dropped) = (in_tx.clone(), clock.clone(), Arc::clone(&dropped_inputs));
         tasks.push(tokio_rt.spawn(async move {
             let s = imu_sub.async_stream();
             pin_mut!(s);
@@ -295,7 +307,7 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
                             rate: [v.x, v.y, v.z],
                             rx_ns: clock.now_ns(),
                         };
-                        offer(&tx, input, "imu");
+                        offer(&tx, input, "imu", &dropped);
                     }
                     Err(e) => log::warn!("imu: receive error {e:?}"),
                 }
@@ -304,6 +316,7 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
     }
     {
         let (tx, clock, joints) = (in_tx.clone(), clock.clone(), params.joints.clone());
+        let dropped = Arc::clone(&dropped_inputs);
         tasks.push(tokio_rt.spawn(async move {
             let s = js_sub.async_stream();
             pin_mut!(s);
@@ -313,14 +326,15 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
                     Ok((m, _)) => match match_joint_state(&joints, &m.name, &m.position, &m.velocity) {
                         Ok((pos, vel)) => {
                             let stamp_ns = m.header.stamp.to_nanos();
-                            offer(&tx, Input::Joints { stamp_ns, pos, vel, rx_ns: clock.now_ns() }, "joint_states");
+                            let input = Input::Joints { stamp_ns, pos, vel, rx_ns: clock.now_ns() };
+                            offer(&tx, input, "joint_states", &dropped);
                         }
                         Err(e) => {
                             rejected += 1;
                             if rejected.is_power_of_two() {
                                 log::warn!("rejected joint_states ({rejected} so far): {e}");
                             }
-                            offer(&tx, Input::JointsRejected, "joint_states");
+                            offer(&tx, Input::JointsRejected, "joint_states", &dropped);
                         }
                     },
                     Err(e) => log::warn!("joint_states: receive error {e:?}"),
@@ -329,7 +343,7 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
         }));
     }
     for (sub, angle) in [(rate_sub, false), (angle_sub, true)] {
-        let (tx, clock) = (in_tx.clone(), clock.clone());
+        let (tx, clock, dropped) = (in_tx.clone(), clock.clone(), Arc::clone(&dropped_inputs));
         tasks.push(tokio_rt.spawn(async move {
             let s = sub.async_stream();
             pin_mut!(s);
@@ -343,7 +357,7 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
                         } else {
                             Input::RateSetpoint { stamp_ns, v, rx_ns }
                         };
-                        offer(&tx, input, "setpoint");
+                        offer(&tx, input, "setpoint", &dropped);
                     }
                     Err(e) => log::warn!("setpoint: receive error {e:?}"),
                 }
@@ -363,14 +377,18 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
         }));
     }
     {
-        let tx = in_tx.clone();
+        let (tx, dropped) = (in_tx.clone(), Arc::clone(&dropped_inputs));
         tasks.push(tokio_rt.spawn(async move {
             let reqs = enable_srv.receive_request_stream();
             pin_mut!(reqs);
             while let Some(r) = reqs.next().await {
                 if let Ok((id, req)) = r {
-                    let ok = tx.send(Input::Enable(req.data)).is_ok();
-                    let message = if req.data { "enabled" } else { "disabled: zero effort, adaptation frozen" };
+                    let ok = offer(&tx, Input::Enable(req.data), "~/enable", &dropped);
+                    let message = match (ok, req.data) {
+                        (false, _) => "refused: control thread input queue full",
+                        (true, true) => "enabled",
+                        (true, false) => "disabled: zero effort, adaptation frozen",
+                    };
                     let resp = SetBoolResponse { success: ok, message: message.into() };
                     if let Err(e) = enable_srv.async_send_response(id, resp).await {
                         log::warn!("~/enable: response failed: {e:?}");
@@ -381,17 +399,19 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
         }));
     }
     {
-        let tx = in_tx.clone();
+        let (tx, dropped) = (in_tx.clone(), Arc::clone(&dropped_inputs));
         tasks.push(tokio_rt.spawn(async move {
             let reqs = reset_srv.receive_request_stream();
             pin_mut!(reqs);
             while let Some(r) = reqs.next().await {
                 if let Ok((id, _)) = r {
-                    let ok = tx.send(Input::Reset).is_ok();
-                    let resp = TriggerResponse {
-                        success: ok,
-                        message: "adaptive gains and integrators back to their initial values".into(),
+                    let ok = offer(&tx, Input::Reset, "~/reset", &dropped);
+                    let message = if ok {
+                        "adaptive gains and integrators back to their initial values"
+                    } else {
+                        "refused: control thread input queue full"
                     };
+                    let resp = TriggerResponse { success: ok, message: message.into() };
                     if let Err(e) = reset_srv.async_send_response(id, resp).await {
                         log::warn!("~/reset: response failed: {e:?}");
                     }
@@ -401,18 +421,20 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
         }));
     }
     tasks.push(spawn_parameter_upkeep(&tokio_rt, Arc::clone(&node), norm_rx, Some(clock.clone())));
-    let snapshot = Arc::new(Mutex::new(Snapshot::default()));
+    let (snap_tx, snap_rx) = bounded::<Snapshot>(SNAPSHOT_QUEUE);
     {
-        let (snapshot, clock, name) = (Arc::clone(&snapshot), clock.clone(), format!("{}: control", st.node_name));
+        let (clock, name) = (clock.clone(), format!("{}: control", st.node_name));
         let rate_hz = params.rate_hz;
         tasks.push(tokio_rt.spawn(async move {
             let mut tick = tokio::time::interval(Duration::from_secs(1));
+            let mut snap = Snapshot::default();
             loop {
                 tick.tick().await;
-                let snap = match snapshot.lock() {
-                    Ok(g) => g.clone(),
-                    Err(p) => p.into_inner().clone(),
-                };
+                // try_recv only: a receiver that never blocks never
+                // registers a waker, so the sender takes no lock either.
+                while let Ok(s) = snap_rx.try_recv() {
+                    snap = s;
+                }
                 let msg = diagnostics(&name, rate_hz, &snap, clock.now_ns());
                 if let Err(e) = diag_pub.async_publish(msg).await {
                     log::debug!("/diagnostics publish failed: {e:?}");
@@ -426,11 +448,11 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
         let clock = clock.clone();
         thread::Builder::new()
             .name("control".into())
-            .spawn(move || control_loop(runtime, &in_rx, &out_tx, &clock))
+            .spawn(move || control_loop(runtime, &in_rx, &out_tx, &clock, &dropped_inputs))
             .map_err(|e| NodeError::Runtime(e.to_string()))?
     };
     let publisher = {
-        let (joints, snapshot) = (params.joints.to_vec(), Arc::clone(&snapshot));
+        let joints = params.joints.to_vec();
         let decimate = (params.rate_hz / params.debug_rate_hz).round().max(1.0) as u64;
         let nominal = params.period_s();
         let prio = params.fifo_priority;
@@ -443,7 +465,7 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
                 {
                     log::warn!("publisher thread: SCHED_FIFO refused ({e})");
                 }
-                publish_loop(&out_rx, &pubs, &joints, decimate, nominal, &snapshot)
+                publish_loop(&out_rx, &pubs, &joints, decimate, nominal, &snap_tx)
             })
             .map_err(|e| NodeError::Runtime(e.to_string()))?
     };
@@ -457,10 +479,32 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
     Ok(())
 }
 
-fn offer(tx: &Sender<Input>, input: Input, topic: &str) {
-    if let Err(TrySendError::Full(_)) = tx.try_send(input) {
-        log::warn!("{topic}: control thread input queue full, message dropped");
+/// Queues `input` for the control thread without blocking (this runs on a
+/// tokio worker or the spinner); a full queue drops it, counted in
+/// `dropped`. Returns whether it was queued.
+fn offer(tx: &Sender<Input>, input: Input, topic: &str, dropped: &AtomicU64) -> bool {
+    match tx.try_send(input) {
+        Ok(()) => true,
+        Err(TrySendError::Full(_)) => {
+            let n = dropped.fetch_add(1, Ordering::Relaxed) + 1;
+            if n.is_power_of_two() {
+                log::warn!("{topic}: control thread input queue full, message dropped ({n} inputs dropped so far)");
+            }
+            false
+        }
+        Err(TrySendError::Disconnected(_)) => false,
     }
+}
+
+/// Capacity of the publisher → diagnostics snapshot queue (offers every
+/// 0.5 s, read every 1 s).
+const SNAPSHOT_QUEUE: usize = 4;
+
+/// Hands a snapshot to the diagnostics task: no lock, no allocation, never
+/// blocks; when the queue is full (the task is behind) this one is skipped
+/// and the next offer, 0.5 s later, carries the news.
+fn offer_snapshot(tx: &Sender<Snapshot>, s: Snapshot) {
+    let _ = tx.try_send(s);
 }
 
 struct Publishers {
@@ -511,7 +555,13 @@ fn apply(rt: &mut ControllerRuntime, input: Input, rejected_log: &mut u64) -> bo
 /// once is caught up step by step; a larger leap resynchronizes.
 const SIM_CATCH_UP_PERIODS: i64 = 100;
 
-fn control_loop(mut rt: ControllerRuntime, inputs: &Receiver<Input>, outputs: &Sender<Output>, clock: &NodeClock) {
+fn control_loop(
+    mut rt: ControllerRuntime,
+    inputs: &Receiver<Input>,
+    outputs: &Sender<Output>,
+    clock: &NodeClock,
+    dropped_inputs: &AtomicU64,
+) {
     if !rt::minimize_timer_slack() {
         log::warn!("could not reduce the control thread's timer slack; wake-ups may be up to 50 µs late");
     }
@@ -525,6 +575,7 @@ fn control_loop(mut rt: ControllerRuntime, inputs: &Receiver<Input>, outputs: &S
     let period_ns = s_to_ns(rt.params().period_s());
     let mut rejected = 0u64;
     let mut last_start: Option<i64> = None;
+    let dropped_outputs = std::cell::Cell::new(0u64);
     let emit =
         |rt: &ControllerRuntime, out: StepOutput, start: i64, late_ns: i64, resend: bool, last: &mut Option<i64>| {
             let period_s = if resend { 0.0 } else { last.map_or(0.0, |l| ns_to_s(start - l)) };
@@ -542,8 +593,12 @@ fn control_loop(mut rt: ControllerRuntime, inputs: &Receiver<Input>, outputs: &S
                 resend,
                 sample_rate_hz: rt.measured_sample_rate_hz().unwrap_or(f64::NAN),
                 sample_rate_warn: rt.params().trigger == Trigger::Sample && rt.sample_rate_mismatch(),
+                dropped_inputs: dropped_inputs.load(Ordering::Relaxed),
+                dropped_outputs: dropped_outputs.get(),
             };
-            let _ = outputs.try_send(o);
+            if outputs.try_send(o).is_err() {
+                dropped_outputs.set(dropped_outputs.get() + 1);
+            }
         };
     let stale_check_ns = (s_to_ns(rt.params().imu_timeout_s) / 4).clamp(1_000_000, 100_000_000);
     let mut next_stale_check = rt::monotonic_ns() + stale_check_ns;
@@ -684,7 +739,7 @@ fn publish_loop(
     joints: &[String],
     decimate: u64,
     nominal_s: f64,
-    snapshot: &Mutex<Snapshot>,
+    snapshot: &Sender<Snapshot>,
 ) {
     let mut stats = LoopStats::new(nominal_s);
     let mut last: Option<Output> = None;
@@ -705,7 +760,8 @@ fn publish_loop(
         last = Some(o);
         let timing =
             LoopTiming { period_s: o.period_s, p50_s: p50, p99_s: p99, max_s: stats.max_s, misses: stats.misses };
-        let m = convert::controller_messages(&o.out, o.kind, o.enabled, joints, timing, o.counters.rejected());
+        let mut m = convert::controller_messages(&o.out, o.kind, o.enabled, joints, timing, o.counters.rejected());
+        (m.state.dropped_inputs, m.state.dropped_outputs) = (o.dropped_inputs, o.dropped_outputs);
         failures += u64::from(pubs.effort.publish(m.effort).is_err());
         failures += u64::from(pubs.effort_commands.publish(m.effort_commands).is_err());
         if o.resend {
@@ -716,17 +772,16 @@ fn publish_loop(
         if now - last_snapshot_ns > 500_000_000 {
             (p50, p99) = stats.percentiles();
             last_snapshot_ns = now;
-            if let Ok(mut s) = snapshot.lock() {
-                *s = Snapshot {
-                    last: Some(o),
-                    p50_s: p50,
-                    p99_s: p99,
-                    max_s: stats.max_s,
-                    misses: stats.misses,
-                    published: n,
-                    publish_failures: failures,
-                };
-            }
+            let s = Snapshot {
+                last: Some(o),
+                p50_s: p50,
+                p99_s: p99,
+                max_s: stats.max_s,
+                misses: stats.misses,
+                published: n,
+                publish_failures: failures,
+            };
+            offer_snapshot(snapshot, s);
         }
         failures += u64::from(pubs.state.publish(m.state).is_err());
         if n == 1 || n.is_multiple_of(60_000) {
@@ -795,6 +850,8 @@ fn diagnostics(name: &str, rate_hz: f64, snap: &Snapshot, now_ns: i64) -> Diagno
             KeyValue::new("measured_sample_rate_hz", o.sample_rate_hz),
             KeyValue::new("dt_outliers", c.dt_outliers),
             KeyValue::new("stale_joint_state_steps", c.stale_joint_state_steps),
+            KeyValue::new("dropped_inputs", o.dropped_inputs),
+            KeyValue::new("dropped_outputs", o.dropped_outputs),
             KeyValue::new("effort_nm", format!("{:?}", o.out.effort_nm)),
             KeyValue::new("saturated", format!("{:?}", r.saturated)),
             KeyValue::new("sigma", format!("{:?}", r.sigma)),
@@ -812,5 +869,71 @@ fn diagnostics(name: &str, rate_hz: f64, snap: &Snapshot, now_ns: i64) -> Diagno
     DiagnosticArray {
         header: header(now_ns),
         status: vec![DiagnosticStatus { level, name: name.into(), message, hardware_id: "gimbal".into(), values }],
+    }
+}
+
+/// The real control thread ([`control_loop`] with its input handling and
+/// output hand-off) on a thread of its own, driven through its channels:
+/// what `tests/no_alloc.rs` counts allocations on. Not part of the API.
+#[doc(hidden)]
+pub mod test_support {
+    use super::{Arc, AtomicU64, ControllerNodeParams, ControllerRuntime, Input, NodeClock, Output, bounded};
+    use crossbeam_channel::{Receiver, Sender};
+    use std::thread::JoinHandle;
+    use std::time::Duration;
+
+    /// A running control thread.
+    pub struct ControlThread {
+        tx: Sender<Input>,
+        rx: Receiver<Output>,
+        thread: Option<JoinHandle<()>>,
+    }
+
+    impl ControlThread {
+        /// Starts `control_loop` for `params` on the wall clock; `on_start`
+        /// runs first on that thread. Output queue of `output_capacity`.
+        ///
+        /// # Errors
+        /// The parameters' validation error, as text.
+        pub fn spawn(params: ControllerNodeParams, output_capacity: usize, on_start: fn()) -> Result<Self, String> {
+            let rt = ControllerRuntime::new(params).map_err(|e| e.to_string())?;
+            let (tx, in_rx) = bounded::<Input>(4096);
+            let (out_tx, rx) = bounded::<Output>(output_capacity);
+            let thread = std::thread::spawn(move || {
+                on_start();
+                super::control_loop(rt, &in_rx, &out_tx, &NodeClock::new(false), &Arc::new(AtomicU64::new(0)));
+            });
+            Ok(Self { tx, rx, thread: Some(thread) })
+        }
+
+        /// An IMU sample (rate x, y, z in rad/s), received at `rx_ns`.
+        pub fn imu(&self, stamp_ns: i64, rate: [f64; 3], rx_ns: i64) {
+            let _ = self.tx.send(Input::Imu { stamp_ns, rate, rx_ns });
+        }
+
+        /// A joint state in `joints` order, rad and rad/s.
+        pub fn joints(&self, stamp_ns: i64, pos: [f64; 3], vel: [f64; 3], rx_ns: i64) {
+            let _ = self.tx.send(Input::Joints { stamp_ns, pos, vel, rx_ns });
+        }
+
+        /// A rate setpoint (x, y, z), rad/s.
+        pub fn rate_setpoint(&self, stamp_ns: i64, v: [f64; 3], rx_ns: i64) {
+            let _ = self.tx.send(Input::RateSetpoint { stamp_ns, v, rx_ns });
+        }
+
+        /// The next output's (stamp ns, effort N·m, dropped outputs so far).
+        #[must_use]
+        pub fn next_output(&self, timeout: Duration) -> Option<(i64, [f64; 3], u64)> {
+            self.rx.recv_timeout(timeout).ok().map(|o| (o.out.stamp_ns, o.out.effort_nm, o.dropped_outputs))
+        }
+    }
+
+    impl Drop for ControlThread {
+        fn drop(&mut self) {
+            let _ = self.tx.send(Input::Stop);
+            if let Some(t) = self.thread.take() {
+                let _ = t.join();
+            }
+        }
     }
 }

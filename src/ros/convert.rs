@@ -172,6 +172,9 @@ pub fn controller_messages(
             loop_period_max_s: timing.max_s,
             deadline_misses: timing.misses,
             rejected_inputs,
+            // Filled in by the node, which counts them.
+            dropped_inputs: 0,
+            dropped_outputs: 0,
         },
         sliding_surface: Vector3Stamped { header: header(out.stamp_ns, ""), vector: on_payload(r.s) },
         sigma: Vector3Stamped { header: header(out.stamp_ns, ""), vector: on_payload(r.sigma) },

@@ -553,6 +553,10 @@ pub struct ControllerState {
     pub deadline_misses: u64,
     /// Input messages rejected (bad size, NaN, stale).
     pub rejected_inputs: u64,
+    /// Input messages dropped because the control thread's queue was full.
+    pub dropped_inputs: u64,
+    /// Steps not published because the publisher's queue was full.
+    pub dropped_outputs: u64,
 }
 ros_message!(
     ControllerState,
@@ -582,6 +586,8 @@ ros_message!(
         ("loop_period_max_s", "float64"),
         ("deadline_misses", "uint64"),
         ("rejected_inputs", "uint64"),
+        ("dropped_inputs", "uint64"),
+        ("dropped_outputs", "uint64"),
     ]
 );
 

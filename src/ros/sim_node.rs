@@ -14,7 +14,7 @@ use std::sync::Arc;
 use std::thread;
 use std::time::{Duration, Instant};
 
-use crossbeam_channel::{Receiver, RecvTimeoutError, TryRecvError, bounded};
+use crossbeam_channel::{Receiver, RecvTimeoutError, TryRecvError, TrySendError, bounded};
 use futures::{StreamExt, pin_mut};
 use ros2_client::Publisher;
 use tokio::sync::oneshot;
@@ -89,8 +89,11 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
         live.node_options(
             false,
             SimNodeParams::is_read_only,
-            move |p| {
-                let _ = cmd_tx.send(Command::Params(Box::new(p)));
+            // The spinner must not block on a full queue: the set is refused instead.
+            move |p| match cmd_tx.try_send(Command::Params(Box::new(p))) {
+                Ok(()) => Ok(()),
+                Err(TrySendError::Full(_)) => Err("simulator command queue full; try again".into()),
+                Err(TrySendError::Disconnected(_)) => Err("simulator stopped".into()),
             },
             move |n, v| {
                 let _ = norm_tx.try_send((n, v));
