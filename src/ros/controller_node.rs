@@ -75,6 +75,9 @@ struct Output {
     /// Outputs the control thread dropped because the publisher's queue was
     /// full (before this one).
     dropped_outputs: u64,
+    /// Publish `~/sliding_surface` and `~/sigma` every this many steps
+    /// (`debug_rate_hz` in force, against the step rate).
+    debug_every: u64,
 }
 
 /// Loop-timing statistics over the whole run: a histogram of the measured
@@ -453,7 +456,6 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
     };
     let publisher = {
         let joints = params.joints.to_vec();
-        let decimate = (params.rate_hz / params.debug_rate_hz).round().max(1.0) as u64;
         let nominal = params.period_s();
         let prio = params.fifo_priority;
         thread::Builder::new()
@@ -465,7 +467,7 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
                 {
                     log::warn!("publisher thread: SCHED_FIFO refused ({e})");
                 }
-                publish_loop(&out_rx, &pubs, &joints, decimate, nominal, &snap_tx)
+                publish_loop(&out_rx, &pubs, &joints, nominal, &snap_tx)
             })
             .map_err(|e| NodeError::Runtime(e.to_string()))?
     };
@@ -499,6 +501,9 @@ fn offer(tx: &Sender<Input>, input: Input, topic: &str, dropped: &AtomicU64) -> 
 /// Capacity of the publisher → diagnostics snapshot queue (offers every
 /// 0.5 s, read every 1 s).
 const SNAPSHOT_QUEUE: usize = 4;
+
+/// How often the publisher thread offers a snapshot.
+const SNAPSHOT_PERIOD: Duration = Duration::from_millis(500);
 
 /// Hands a snapshot to the diagnostics task: no lock, no allocation, never
 /// blocks; when the queue is full (the task is behind) this one is skipped
@@ -551,6 +556,18 @@ fn apply(rt: &mut ControllerRuntime, input: Input, rejected_log: &mut u64) -> bo
     true
 }
 
+/// Steps per `~/sliding_surface` / `~/sigma` message: the step rate
+/// (`rate_hz`, or the measured sample rate with `trigger: sample`) over the
+/// `debug_rate_hz` in force, at least 1.
+fn debug_every(rt: &ControllerRuntime) -> u64 {
+    let p = rt.params();
+    let step_hz = match p.trigger {
+        Trigger::Timer => p.rate_hz,
+        Trigger::Sample => rt.measured_sample_rate_hz().unwrap_or(p.rate_hz),
+    };
+    (step_hz / p.debug_rate_hz).round().max(1.0) as u64
+}
+
 /// With sim time, a `/clock` that advances by up to this many periods at
 /// once is caught up step by step; a larger leap resynchronizes.
 const SIM_CATCH_UP_PERIODS: i64 = 100;
@@ -595,6 +612,7 @@ fn control_loop(
                 sample_rate_warn: rt.params().trigger == Trigger::Sample && rt.sample_rate_mismatch(),
                 dropped_inputs: dropped_inputs.load(Ordering::Relaxed),
                 dropped_outputs: dropped_outputs.get(),
+                debug_every: debug_every(rt),
             };
             if outputs.try_send(o).is_err() {
                 dropped_outputs.set(dropped_outputs.get() + 1);
@@ -737,7 +755,6 @@ fn publish_loop(
     outputs: &Receiver<Output>,
     pubs: &Publishers,
     joints: &[String],
-    decimate: u64,
     nominal_s: f64,
     snapshot: &Sender<Snapshot>,
 ) {
@@ -746,8 +763,35 @@ fn publish_loop(
     let mut n = 0u64;
     let mut failures = 0u64;
     let mut last_snapshot_ns = 0i64;
+    let mut snapshot_n = 0u64;
+    let mut since_debug = 0u64;
     let (mut p50, mut p99) = (0.0, 0.0);
-    while let Ok(o) = outputs.recv() {
+    loop {
+        let o = match outputs.recv_timeout(SNAPSHOT_PERIOD) {
+            Ok(o) => o,
+            // Idle (a lockstep run ended, the IMU stopped in sample mode):
+            // the diagnostics still get the last step's counts.
+            Err(RecvTimeoutError::Timeout) => {
+                if let Some(o) = last
+                    && snapshot_n != n
+                {
+                    (p50, p99) = stats.percentiles();
+                    snapshot_n = n;
+                    let s = Snapshot {
+                        last: Some(o),
+                        p50_s: p50,
+                        p99_s: p99,
+                        max_s: stats.max_s,
+                        misses: stats.misses,
+                        published: n,
+                        publish_failures: failures,
+                    };
+                    offer_snapshot(snapshot, s);
+                }
+                continue;
+            }
+            Err(RecvTimeoutError::Disconnected) => break,
+        };
         let o = if o.resend {
             match last {
                 Some(l) => l,
@@ -769,9 +813,10 @@ fn publish_loop(
         }
         n += 1;
         let now = wall_ns();
-        if now - last_snapshot_ns > 500_000_000 {
+        if now - last_snapshot_ns > s_to_ns(SNAPSHOT_PERIOD.as_secs_f64()) {
             (p50, p99) = stats.percentiles();
             last_snapshot_ns = now;
+            snapshot_n = n;
             let s = Snapshot {
                 last: Some(o),
                 p50_s: p50,
@@ -795,7 +840,10 @@ fn publish_loop(
                 stats.misses
             );
         }
-        if n.is_multiple_of(decimate) {
+        // The decimation follows debug_rate_hz live (it comes with each output).
+        since_debug += 1;
+        if since_debug >= o.debug_every {
+            since_debug = 0;
             failures += u64::from(pubs.sliding_surface.publish(m.sliding_surface).is_err());
             failures += u64::from(pubs.sigma.publish(m.sigma).is_err());
         }
