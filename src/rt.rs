@@ -62,7 +62,7 @@ pub fn lock_memory() -> Result<(), std::io::Error> {
     if r == 0 { Ok(()) } else { Err(std::io::Error::last_os_error()) }
 }
 
-/// Periodic deadlines: `next()` sleeps until the next one and reports how
+/// Periodic deadlines: [`Ticker::wait`] sleeps until the next one and reports how
 /// late the wake-up was.
 #[derive(Debug, Clone)]
 pub struct Ticker {

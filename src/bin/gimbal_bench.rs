@@ -178,7 +178,7 @@ mod sys {
         ts.tv_sec * 1_000_000_000 + ts.tv_nsec
     }
 
-    /// Clock ticks per second of /proc/<pid>/stat.
+    /// Clock ticks per second of `/proc/<pid>/stat`.
     pub fn clock_ticks_per_s() -> f64 {
         // SAFETY: sysconf(3) takes a constant and has no memory effects.
         let t = unsafe { libc::sysconf(libc::_SC_CLK_TCK) };
@@ -439,7 +439,7 @@ fn cpu_seconds(pid: u32) -> Option<f64> {
     Some(ticks / sys::clock_ticks_per_s())
 }
 
-/// A field of /proc/<pid>/status in kB (VmRSS, VmHWM).
+/// A field of `/proc/<pid>/status` in kB (VmRSS, VmHWM).
 fn status_kib(pid: u32, field: &str) -> Option<f64> {
     let text = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
     let line = text.lines().find(|l| l.starts_with(field))?;

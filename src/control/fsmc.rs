@@ -71,7 +71,7 @@ pub struct FsmcParams {
     /// σ adaptation rate η_i, ≥ 0 (Eq. 30). `fsmc.eta`, default 16.
     pub eta: [f64; 3],
     /// f adaptation rates γ_ij, row-major, ≥ 0 (Eq. 29). `fsmc.gamma`,
-    /// default [[10,1,1],[1,10,1],[1,1,10]].
+    /// default `[[10,1,1],[1,10,1],[1,1,10]]`.
     pub gamma: [[f64; 3]; 3],
     /// Half-width φ of the fuzzy partition on s (sets centred at
     /// (−1, −½, 0, ½, 1)·φ), rad/s, > 0. `fsmc.fuzzy_phi_rad_s`, default 0.5 °/s.

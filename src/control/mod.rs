@@ -11,7 +11,7 @@
 //! The paper indexes the same pairs as ψ = [ψ_y, ψ_x, ψ_z] ↔
 //! T = [T_pitch, T_roll, T_azimuth], the reverse order; its equations are
 //! unchanged under this relabelling, with γ permuted accordingly
-//! (γ_joint[i][j] = γ_paper[2−i][2−j]; the paper's γ is symmetric under it).
+//! (`γ_joint[i][j] = γ_paper[2−i][2−j]`; the paper's γ is symmetric under it).
 
 pub mod attitude;
 pub mod fsmc;
@@ -96,7 +96,7 @@ pub struct Reference {
 }
 
 /// Payload torque demand → joint torques, joint order on both sides:
-/// τ_j = Σ_k m[j][k]·T_k, where T_k is the demand on the payload axis paired
+/// `τ_j = Σ_k m[j][k]·T_k`, where T_k is the demand on the payload axis paired
 /// with joint k at q = 0 (z, x, y). For the Jacobian mapping this is Jᵀ(q)
 /// with rows and columns in that order; the identity is the paper's pairing.
 pub type TorqueMap = [[f64; 3]; 3];

@@ -6,7 +6,7 @@
 //! and [`ParamsDocument::load`] touch the filesystem (to read a file the user
 //! named).
 //!
-//! Names are dotted (`fsmc.c`, `plant.inertia_a_kg_m2`), exactly as
+//! Names are dotted (`fsmc.c`, `plant.inertia_pitch_kg_m2`), exactly as
 //! `ros2 param list` shows them and as nested YAML maps flatten.
 //!
 //! ```
@@ -554,7 +554,7 @@ impl ParamSet {
     }
 
     /// Entries whose name starts with `prefix.`, with the prefix stripped
-    /// (prefix `"plant"`: `plant.inertia_a_kg_m2` → `inertia_a_kg_m2`).
+    /// (prefix `"plant"`: `plant.inertia_pitch_kg_m2` → `inertia_a_kg_m2`).
     #[must_use]
     pub fn with_prefix(&self, prefix: &str) -> ParamSet {
         let dotted = format!("{prefix}.");

@@ -152,7 +152,7 @@ pub struct Startup {
 }
 
 impl Startup {
-    /// Parses `args` (without argv[0]) for a node called `default_name` by
+    /// Parses `args` (without `argv[0]`) for a node called `default_name` by
     /// default. Arguments outside `--ros-args` are refused.
     ///
     /// # Errors

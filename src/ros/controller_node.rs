@@ -149,7 +149,7 @@ struct Snapshot {
     publish_failures: u64,
 }
 
-/// Runs the node until SIGINT/SIGTERM. `args` excludes argv[0].
+/// Runs the node until SIGINT/SIGTERM. `args` excludes `argv[0]`.
 ///
 /// # Errors
 /// [`NodeError`] for bad arguments, files, parameters or environment
@@ -982,7 +982,7 @@ fn diagnostics(name: &str, rate_hz: f64, snap: &Snapshot, now_ns: i64) -> Diagno
     }
 }
 
-/// The real control thread ([`control_loop`] with its input handling and
+/// The real control thread (`control_loop` with its input handling and
 /// output hand-off) on a thread of its own, driven through its channels:
 /// what `tests/no_alloc.rs` counts allocations on. Not part of the API.
 #[doc(hidden)]

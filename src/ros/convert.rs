@@ -45,7 +45,7 @@ pub struct SensorMessages {
     /// Encoder angles, joint rates and the torque applied (`joint_states`).
     pub joint_states: JointState,
     /// The gyro and accelerometer (`imu`); the orientation only with
-    /// `sensors.publish_orientation` (else REP-145's covariance[0] = −1).
+    /// `sensors.publish_orientation` (else REP-145's `covariance[0] = −1`).
     pub imu: Imu,
 }
 

@@ -55,7 +55,7 @@ struct SimPublishers {
     truth_base_attitude: Publisher<QuaternionStamped>,
 }
 
-/// Runs the node until SIGINT/SIGTERM. `args` excludes argv[0].
+/// Runs the node until SIGINT/SIGTERM. `args` excludes `argv[0]`.
 ///
 /// # Errors
 /// [`NodeError`] for bad arguments, files, parameters or environment
