@@ -6,9 +6,9 @@ string[] joint_names
 float64[3] e                    # integrated rate error psi - psi_d, rad
 float64[3] e_dot                # rate error omega - omega_d, rad/s
 float64[3] s                    # sliding surface, rad/s
-float64[3] sigma
-float64[9] f
-float64[3] u_f
+float64[3] sigma                # adaptive gain, N·m·s/rad (u_o = (a + sigma) s)
+float64[9] f                    # adaptive coupling factors, N·m (u_c = f u_f)
+float64[3] u_f                  # fuzzy outputs, dimensionless, in [-1, 1]
 float64[3] u_o                  # N·m
 float64[3] u_c                  # N·m
 float64[3] pi_integral          # PI integrator (rad), zero under fsmc

@@ -68,9 +68,11 @@ pub struct FsmcParams {
     pub c: [f64; 3],
     /// Fixed output gain a_i, N·m·s/rad, > 0 (Eq. 25). `fsmc.a`, default 1.
     pub a: [f64; 3],
-    /// σ adaptation rate η_i, ≥ 0 (Eq. 30). `fsmc.eta`, default 16.
+    /// σ adaptation rate η_i, N·m·s²/rad³ (σ̇ = η s², σ in N·m·s/rad), ≥ 0
+    /// (Eq. 30). `fsmc.eta`, default 16.
     pub eta: [f64; 3],
-    /// f adaptation rates γ_ij, row-major, ≥ 0 (Eq. 29). `fsmc.gamma`,
+    /// f adaptation rates γ_ij, N·m/rad (ḟ = γ s u_f, f in N·m, u_f
+    /// dimensionless), row-major, ≥ 0 (Eq. 29). `fsmc.gamma`,
     /// default `[[10,1,1],[1,10,1],[1,1,10]]`.
     pub gamma: [[f64; 3]; 3],
     /// Half-width φ of the fuzzy partition on s (sets centred at
@@ -78,14 +80,14 @@ pub struct FsmcParams {
     pub fuzzy_phi_rad_s: f64,
     /// f(0), row-major, N·m. `fsmc.f_initial`, default 0.
     pub f_initial: [[f64; 3]; 3],
-    /// σ(0), ≥ 0. `fsmc.sigma_initial`, default 0.
+    /// σ(0), N·m·s/rad (σ adds to a: u_o = (a + σ) s), ≥ 0. `fsmc.sigma_initial`, default 0.
     pub sigma_initial: [f64; 3],
     /// Adaptation law. `fsmc.adaptation`, default `paper`.
     pub adaptation: AdaptationLaw,
     /// Bounded law: |f_ij| ≤ f_max, N·m, > 0. `fsmc.f_max_nm`, default 0.15
     /// (the chatter threshold 2·J·φ/T_s is ≈ 0.28 N·m for the pitch axis at 1 kHz).
     pub f_max_nm: f64,
-    /// Bounded law: σ_i ≤ σ_max, ≥ 0. `fsmc.sigma_max`, default 1 (a + σ
+    /// Bounded law: σ_i ≤ σ_max, N·m·s/rad, ≥ 0. `fsmc.sigma_max`, default 1 (a + σ
     /// at most doubles the output gain: with loop latency a larger gain
     /// destabilizes the lightest axis).
     pub sigma_max: f64,
@@ -155,11 +157,15 @@ impl Parameters for FsmcParams {
         vec![
             d(P_C, arr(&self.c), "sliding surface slope c per joint axis (azimuth, roll, pitch), 1/s, > 0"),
             d(P_A, arr(&self.a), "fixed output gain a per joint axis, N·m·s/rad, > 0"),
-            d(P_ETA, arr(&self.eta), "sigma adaptation rate eta per joint axis, >= 0"),
+            d(
+                P_ETA,
+                arr(&self.eta),
+                "sigma adaptation rate eta per joint axis, N·m·s²/rad³ (sigma_dot = eta s²), >= 0",
+            ),
             d(
                 P_GAMMA,
                 ParamValue::DoubleArray(flat(&self.gamma)),
-                "f adaptation rates gamma, 3x3 row-major (row: surface, column: fuzzy output), joint order, >= 0",
+                "f adaptation rates gamma, N·m/rad (f_dot = gamma s u_f), 3x3 row-major (row: surface, column: fuzzy output), joint order, >= 0",
             ),
             d(P_PHI, ParamValue::Double(self.fuzzy_phi_rad_s), "fuzzy partition half-width phi on s, rad/s, > 0"),
             d(
@@ -167,10 +173,14 @@ impl Parameters for FsmcParams {
                 ParamValue::DoubleArray(flat(&self.f_initial)),
                 "initial coupling factors f(0), 3x3 row-major, N·m",
             ),
-            d(P_SIGMA0, arr(&self.sigma_initial), "initial sigma(0) per joint axis, >= 0"),
+            d(P_SIGMA0, arr(&self.sigma_initial), "initial sigma(0) per joint axis, N·m·s/rad, >= 0"),
             d(P_ADAPT, ParamValue::String(self.adaptation.as_str().into()), "adaptation law: paper | bounded"),
             d(P_FMAX, ParamValue::Double(self.f_max_nm), "bounded law: projection bound on |f_ij|, N·m, > 0"),
-            d(P_SIGMAMAX, ParamValue::Double(self.sigma_max), "bounded law: projection bound on sigma_i, >= 0"),
+            d(
+                P_SIGMAMAX,
+                ParamValue::Double(self.sigma_max),
+                "bounded law: projection bound on sigma_i, N·m·s/rad, >= 0",
+            ),
             d(
                 P_LEAK,
                 ParamValue::Double(self.leakage_per_s),
@@ -601,5 +611,29 @@ mod tests {
         let mut p = FsmcParams::default();
         let err = p.set_one("fsmc.gamma", &ParamValue::DoubleArray(vec![1.0; 8])).unwrap_err();
         assert!(matches!(err, ParamError::WrongLength { expected: 9, got: 8, .. }));
+    }
+
+    #[test]
+    fn every_gain_and_the_state_message_state_their_units() {
+        // σ adds to a in u_o = (a + σ) s: N·m·s/rad; σ̇ = η s²: η in
+        // N·m·s²/rad³; ḟ = γ s u_f with f in N·m: γ in N·m/rad.
+        let want = [
+            ("fsmc.a", "N·m·s/rad"),
+            ("fsmc.eta", "N·m·s²/rad³"),
+            ("fsmc.gamma", "N·m/rad"),
+            ("fsmc.sigma_initial", "N·m·s/rad"),
+            ("fsmc.sigma_max", "N·m·s/rad"),
+            ("fsmc.f_initial", "N·m"),
+        ];
+        let d = FsmcParams::default().describe();
+        for (name, unit) in want {
+            let p = d.iter().find(|p| p.name == name).unwrap();
+            assert!(p.description.contains(unit), "{name}: {:?} should name {unit}", p.description);
+        }
+        let msg = include_str!("../../msg/ControllerState.msg");
+        for (field, unit) in [("float64[3] sigma ", "N·m·s/rad"), ("float64[9] f ", "N·m")] {
+            let line = msg.lines().find(|l| l.starts_with(field)).unwrap();
+            assert!(line.contains(unit), "msg/ControllerState.msg: {line:?} should name {unit}");
+        }
     }
 }

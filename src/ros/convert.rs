@@ -161,7 +161,7 @@ pub struct ControllerMessages {
     pub state: ControllerState,
     /// `~/sliding_surface`: s on the payload axes (x, y, z), rad/s.
     pub sliding_surface: Vector3Stamped,
-    /// `~/sigma`: σ on the payload axes (x, y, z).
+    /// `~/sigma`: σ on the payload axes (x, y, z), N·m·s/rad.
     pub sigma: Vector3Stamped,
     /// `~/attitude`: the attitude estimate, payload → [`ATTITUDE_FRAME`].
     pub attitude: QuaternionStamped,

@@ -537,11 +537,11 @@ pub struct ControllerState {
     pub e_dot: [f64; 3],
     /// Sliding surface, rad/s.
     pub s: [f64; 3],
-    /// Adaptive gain σ.
+    /// Adaptive gain σ, N·m·s/rad (u_o = (a + σ) s).
     pub sigma: [f64; 3],
-    /// Adaptive coupling matrix f, 3x3 row-major (row: s_i, column: u_f_j).
+    /// Adaptive coupling matrix f, N·m, 3x3 row-major (row: s_i, column: u_f_j).
     pub f: [f64; 9],
-    /// Fuzzy outputs.
+    /// Fuzzy outputs, dimensionless, in [−1, 1].
     pub u_f: [f64; 3],
     /// Equivalent/ordinary control part, N·m.
     pub u_o: [f64; 3],
