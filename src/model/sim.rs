@@ -49,6 +49,9 @@ pub struct Simulator {
     step: u64,
     period_s: f64,
     substeps: u32,
+    /// Time and step count when the period last changed (0, 0 from the start).
+    epoch_s: f64,
+    epoch_step: u64,
 }
 
 impl Simulator {
@@ -68,13 +71,48 @@ impl Simulator {
         let (wb, _) = base.rate_and_acceleration(0.0);
         let q = Vector3::from(plant.params().initial_joint_angles_rad);
         let state = PlantState { q, qd: plant.still_payload_rates(&q, &wb) };
-        Ok(Self { plant, base, state, base_attitude: UnitQuaternion::identity(), step: 0, period_s, substeps })
+        Ok(Self {
+            plant,
+            base,
+            state,
+            base_attitude: UnitQuaternion::identity(),
+            step: 0,
+            period_s,
+            substeps,
+            epoch_s: 0.0,
+            epoch_step: 0,
+        })
     }
 
     /// Time of the current sample, s (computed from the step count, so it never drifts).
     #[must_use]
     pub fn time_s(&self) -> f64 {
-        self.step as f64 * self.period_s
+        self.epoch_s + (self.step - self.epoch_step) as f64 * self.period_s
+    }
+
+    /// Replaces the plant's parameters from now on; the joint state and
+    /// time are kept (a live `plant.*` set).
+    pub fn set_plant(&mut self, plant: Plant) {
+        self.plant = plant;
+    }
+
+    /// A new period and substep count from now on; time continues from the
+    /// current sample (a live `rate_hz` / `physics_substeps` set).
+    ///
+    /// # Errors
+    /// [`SimulatorError`] for a bad period or substep count; nothing changes then.
+    pub fn set_timing(&mut self, period_s: f64, substeps: u32) -> Result<(), SimulatorError> {
+        if !(period_s.is_finite() && period_s > 0.0) {
+            return Err(SimulatorError::Period(period_s));
+        }
+        if substeps == 0 {
+            return Err(SimulatorError::Substeps(substeps));
+        }
+        self.epoch_s = self.time_s();
+        self.epoch_step = self.step;
+        self.period_s = period_s;
+        self.substeps = substeps;
+        Ok(())
     }
 
     /// Index of the current sample.

@@ -602,6 +602,48 @@ impl<'a> IntoIterator for &'a ParamSet {
     }
 }
 
+/// Other values worth trying for a parameter currently at `v`, for tests
+/// that walk every parameter: scaled, shifted and typical values of the
+/// same type, arrays changed as a whole and in their first element,
+/// strings from `words`. Which of them are valid is for the table's
+/// `validate` to say.
+#[doc(hidden)]
+#[must_use]
+pub fn candidate_values(v: &ParamValue, words: &[&str]) -> Vec<ParamValue> {
+    let scalars = |x: f64| -> Vec<f64> {
+        let mut c = vec![x * 0.5, x * 2.0, x + 0.3, x - 0.3, 0.3, 0.15, 1.0, 0.05, 0.02, -0.3, 3.0];
+        if x.abs() >= 1e8 {
+            c.extend([0.3_f64.copysign(x), 0.5_f64.copysign(x)]);
+        }
+        c.retain(|y| y != &x);
+        c
+    };
+    match v {
+        ParamValue::Bool(b) => vec![ParamValue::Bool(!b)],
+        ParamValue::Integer(i) => {
+            [i + 1, i - 1, i * 2, 0, 1, 2, -1].into_iter().filter(|j| j != i).map(ParamValue::Integer).collect()
+        }
+        ParamValue::Double(x) => scalars(*x).into_iter().map(ParamValue::Double).collect(),
+        ParamValue::String(s) => words.iter().filter(|w| *w != s).map(|w| ParamValue::String((*w).into())).collect(),
+        ParamValue::DoubleArray(a) => {
+            let mut out = Vec::new();
+            for k in 0..11 {
+                let whole: Vec<f64> = a.iter().map(|x| scalars(*x).get(k).copied().unwrap_or(*x)).collect();
+                out.push(ParamValue::DoubleArray(whole));
+                let mut first = a.clone();
+                if let (Some(f), Some(c)) = (first.first_mut(), a.first().and_then(|x| scalars(*x).get(k).copied())) {
+                    *f = c;
+                }
+                out.push(ParamValue::DoubleArray(first));
+            }
+            out
+        }
+        ParamValue::IntegerArray(a) => vec![ParamValue::IntegerArray(a.iter().map(|i| i + 1).collect())],
+        ParamValue::BoolArray(a) => vec![ParamValue::BoolArray(a.iter().map(|b| !b).collect())],
+        ParamValue::StringArray(a) => vec![ParamValue::StringArray(a.iter().rev().cloned().collect())],
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

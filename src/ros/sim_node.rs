@@ -424,7 +424,8 @@ fn realtime_loop(
     if !rt::minimize_timer_slack() {
         log::warn!("could not reduce the simulation thread's timer slack");
     }
-    let mut ticker = Ticker::new(s_to_ns(rt.params().period_s()));
+    let mut ticker_period_ns = s_to_ns(rt.params().period_s());
+    let mut ticker = Ticker::new(ticker_period_ns);
     let mut effort = [0.0; 3];
     let mut effort_at: Option<Instant> = None;
     let mut stale_logged = false;
@@ -451,6 +452,11 @@ fn realtime_loop(
                 }
                 Err(TryRecvError::Empty) => break,
             }
+        }
+        // A live rate_hz: the ticker follows.
+        if s_to_ns(rt.params().period_s()) != ticker_period_ns {
+            ticker_period_ns = s_to_ns(rt.params().period_s());
+            ticker = Ticker::new(ticker_period_ns);
         }
         while let Ok((_, e, at)) = efforts.try_recv() {
             effort = e;

@@ -774,8 +774,10 @@ impl SimRuntime {
     /// Whether the scenario's duration has been reached.
     #[must_use]
     pub fn done(&self) -> bool {
+        // By time, not by sample count: `rate_hz` may change during a run.
+        // Half a period of tolerance = the sample count round(d · rate_hz).
         let d = self.params.scenario.duration_s;
-        d > 0.0 && self.current.index >= (d * self.params.rate_hz).round() as u64
+        d > 0.0 && self.current.truth.t_s >= d - 0.5 * self.params.period_s()
     }
 
     /// Applies `effort_nm` (joint order) over one period and takes the next sample.
@@ -807,8 +809,14 @@ impl SimRuntime {
     }
 
     /// New parameters; the run restarts from t = 0 if `restart`, otherwise
-    /// the plant state is kept and only the scenario and sensors change
-    /// from now on.
+    /// the plant state is kept and every live parameter takes effect from
+    /// the next sample on, by group: `plant.*` (the whole plant table),
+    /// `sensors.*` (the whole sensor table: a change restarts the noise
+    /// streams from `sensors.seed`), `rate_hz` and `physics_substeps`
+    /// (time continues from the current sample), `scenario.*`, `faults.*`,
+    /// `actuation_delay_s`; the rest is read from [`Self::params`] where it
+    /// is used. A parameter added to one of these tables falls under its
+    /// group's rule without more code.
     ///
     /// # Errors
     /// [`ParamError`] if `params` do not validate; nothing changes then.
@@ -817,6 +825,19 @@ impl SimRuntime {
         if restart {
             *self = fresh;
         } else {
+            if fresh.params.plant != self.params.plant {
+                self.sim.set_plant(fresh.sim.plant().clone());
+            }
+            if fresh.params.sensor_params() != self.params.sensor_params() {
+                self.sensors = fresh.sensors;
+            }
+            if (fresh.params.rate_hz, fresh.params.physics_substeps)
+                != (self.params.rate_hz, self.params.physics_substeps)
+            {
+                self.sim
+                    .set_timing(fresh.params.period_s(), fresh.params.physics_substeps)
+                    .map_err(|e| ParamError::invalid("rate_hz", fresh.params.rate_hz, e.to_string()))?;
+            }
             self.sim.set_base_motion(fresh.params.scenario.base_motion());
             self.command = fresh.command;
             self.burst = fresh.burst;
@@ -1131,5 +1152,90 @@ mod tests {
         let c = run_for(&mut offset, 200, [0.0; 3]);
         assert_eq!(a[199].truth, b[199].truth, "mass at the rotation point changes nothing");
         assert!(c[199].truth.joint_position_rad[2] > a[199].truth.joint_position_rad[2] + 1e-5, "the nose drops");
+    }
+
+    /// Live parameters the node, not [`SimRuntime`], reads (each where it is
+    /// used, from `params()`, so a live set applies): the lockstep
+    /// hand-shake and message options.
+    /// plant.initial_joint_angles_rad is the pose at t = 0: it applies
+    /// from the next run (`~/run`, `~/reset`), not mid-run.
+    const READ_BY_THE_NODE: [&str; 7] = [
+        "plant.initial_joint_angles_rad",
+        "publish_setpoints",
+        "autostart",
+        "effort_timeout_s",
+        "resend_period_s",
+        "effort_stale_s",
+        "sensors.publish_orientation",
+    ];
+
+    /// What a run shows from sample 100 on (a live set there), 400 samples.
+    fn fingerprint(p: &SimNodeParams, change: Option<&SimNodeParams>) -> Vec<String> {
+        let mut rt = SimRuntime::new(p.clone()).unwrap();
+        let mut out = Vec::new();
+        for k in 0..500 {
+            if k == 100
+                && let Some(c) = change
+            {
+                rt.reconfigure(c.clone(), false).unwrap();
+            }
+            if k >= 100 {
+                out.push(format!("{:?} {}", rt.sample(), rt.done()));
+            }
+            let w = 0.05 * (k as f64 * 0.05).sin();
+            if rt.advance([w, -w, 0.5 * w]).is_err() {
+                out.push("diverged".into());
+                break;
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn every_live_parameter_changes_the_run_when_set_during_it() {
+        // Faults armed later in the run, so their times and sizes matter.
+        let mut base = SimNodeParams {
+            faults: Faults {
+                dropout_start_s: 0.3,
+                dropout_duration_s: 0.05,
+                noise_burst_start_s: 0.3,
+                noise_burst_duration_s: 0.1,
+                noise_burst_rad_s: 0.01,
+                stuck_gyro_axis: Some(0),
+                stuck_gyro_start_s: 0.35,
+                dead_motor: Some(1),
+                dead_motor_start_s: 0.4,
+            },
+            ..SimNodeParams::default()
+        };
+        base.scenario.base_step_time_s = 0.35;
+        base.scenario.base_step_rad_s = [0.05, 0.0, 0.02];
+        (base.scenario.yaw_turn_rate_rad_s, base.scenario.yaw_turn_start_s) = (0.5, 0.3);
+        base.scenario.yaw_turn_duration_s = 0.1;
+        // Gravity acts (a mass off the axes), end stops are reached.
+        base.plant.mass_kg = [0.3; 3];
+        base.plant.cg_offset_m = [0.0, 0.0, 0.01, 0.0, 0.0, 0.01, 0.01, 0.0, 0.0];
+        base.plant.joint_lower_rad = [-0.005; 3];
+        base.plant.joint_upper_rad = [0.005; 3];
+        base.scenario.command_axis = Some(crate::experiment::Axis::Pitch);
+        base.validate().unwrap();
+        let reference = fingerprint(&base, None);
+        let words = ["none", "x", "y", "z", "pitch", "roll", "azimuth", "lockstep", "realtime"];
+        let mut no_effect = Vec::new();
+        for d in base.describe().into_iter().filter(|d| !d.read_only) {
+            if READ_BY_THE_NODE.contains(&d.name.as_str()) {
+                continue;
+            }
+            let changed = crate::params::candidate_values(&d.value, &words).into_iter().find_map(|v| {
+                let mut q = base.clone();
+                q.set_one(&d.name, &v).ok()?;
+                q.validate().ok()?;
+                (fingerprint(&base, Some(&q)) != reference).then_some(v)
+            });
+            if changed.is_none() {
+                no_effect.push(d.name);
+            }
+        }
+        assert!(no_effect.is_empty(), "accepted live but no effect on the run: {no_effect:?}");
     }
 }
