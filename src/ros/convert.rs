@@ -161,7 +161,7 @@ pub struct ControllerMessages {
     pub state: ControllerState,
     /// `~/sliding_surface`: s on the payload axes (x, y, z), rad/s.
     pub sliding_surface: Vector3Stamped,
-    /// `~/sigma`: σ on the payload axes (x, y, z).
+    /// `~/sigma`: σ on the payload axes (x, y, z), N·m·s/rad.
     pub sigma: Vector3Stamped,
     /// `~/attitude`: the attitude estimate, payload → [`ATTITUDE_FRAME`].
     pub attitude: QuaternionStamped,
@@ -244,6 +244,9 @@ pub fn controller_messages(
             gyro_bias: out.gyro_bias_rad_s,
             jacobian_condition: out.jacobian_condition,
             jacobian_damped: out.jacobian_damped,
+            // Filled in by the node, which counts them.
+            dropped_inputs: 0,
+            dropped_outputs: 0,
         },
         attitude: QuaternionStamped {
             header: header(out.stamp_ns, ATTITUDE_FRAME),

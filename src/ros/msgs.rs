@@ -537,11 +537,11 @@ pub struct ControllerState {
     pub e_dot: [f64; 3],
     /// Sliding surface, rad/s.
     pub s: [f64; 3],
-    /// Adaptive gain σ.
+    /// Adaptive gain σ, N·m·s/rad (u_o = (a + σ) s).
     pub sigma: [f64; 3],
-    /// Adaptive coupling matrix f, 3x3 row-major (row: s_i, column: u_f_j).
+    /// Adaptive coupling matrix f, N·m, 3x3 row-major (row: s_i, column: u_f_j).
     pub f: [f64; 9],
-    /// Fuzzy outputs.
+    /// Fuzzy outputs, dimensionless, in [−1, 1].
     pub u_f: [f64; 3],
     /// Equivalent/ordinary control part, N·m.
     pub u_o: [f64; 3],
@@ -581,6 +581,10 @@ pub struct ControllerState {
     pub jacobian_condition: f64,
     /// The Jacobian mapping is damped (near the roll singularity).
     pub jacobian_damped: bool,
+    /// Input messages dropped because the control thread's queue was full.
+    pub dropped_inputs: u64,
+    /// Steps not published because the publisher's queue was full.
+    pub dropped_outputs: u64,
 }
 ros_message!(
     ControllerState,
@@ -616,6 +620,8 @@ ros_message!(
         ("gyro_bias", "float64[3]"),
         ("jacobian_condition", "float64"),
         ("jacobian_damped", "bool"),
+        ("dropped_inputs", "uint64"),
+        ("dropped_outputs", "uint64"),
     ]
 );
 

@@ -14,7 +14,7 @@ use std::sync::Arc;
 use std::thread;
 use std::time::{Duration, Instant};
 
-use crossbeam_channel::{Receiver, RecvTimeoutError, TryRecvError, bounded};
+use crossbeam_channel::{Receiver, RecvTimeoutError, TryRecvError, TrySendError, bounded};
 use futures::{StreamExt, pin_mut};
 use ros2_client::Publisher;
 use tokio::sync::oneshot;
@@ -93,8 +93,11 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
         live.node_options(
             false,
             SimNodeParams::is_read_only,
-            move |p| {
-                let _ = cmd_tx.send(Command::Params(Box::new(p)));
+            // The spinner must not block on a full queue: the set is refused instead.
+            move |p| match cmd_tx.try_send(Command::Params(Box::new(p))) {
+                Ok(()) => Ok(()),
+                Err(TrySendError::Full(_)) => Err("simulator command queue full; try again".into()),
+                Err(TrySendError::Disconnected(_)) => Err("simulator stopped".into()),
             },
             move |n, v| {
                 let _ = norm_tx.try_send((n, v));
@@ -421,7 +424,8 @@ fn realtime_loop(
     if !rt::minimize_timer_slack() {
         log::warn!("could not reduce the simulation thread's timer slack");
     }
-    let mut ticker = Ticker::new(s_to_ns(rt.params().period_s()));
+    let mut ticker_period_ns = s_to_ns(rt.params().period_s());
+    let mut ticker = Ticker::new(ticker_period_ns);
     let mut effort = [0.0; 3];
     let mut effort_at: Option<Instant> = None;
     let mut stale_logged = false;
@@ -448,6 +452,11 @@ fn realtime_loop(
                 }
                 Err(TryRecvError::Empty) => break,
             }
+        }
+        // A live rate_hz: the ticker follows.
+        if s_to_ns(rt.params().period_s()) != ticker_period_ns {
+            ticker_period_ns = s_to_ns(rt.params().period_s());
+            ticker = Ticker::new(ticker_period_ns);
         }
         while let Ok((_, e, at)) = efforts.try_recv() {
             effort = e;
