@@ -14,6 +14,25 @@ gimbal_controller:
       lock_memory: true
     controller: fsmc
     joints: [azimuth_joint, roll_joint, pitch_joint]
+    # Payload torque -> joint torques by the Jacobian, tau = J(q)^T T (needs
+    # joint_states; correct at any pose). `paper` is the paper's fixed
+    # pairing, exact only at zero joint angles (it loses the payload near nadir).
+    kinematics: jacobian
+    jacobian:
+      min_singular_value: 0.2
+      damping: 0.2
+    # Attitude: gyro integration corrected in roll and pitch by the
+    # accelerometer, gyro bias estimated (Mahony).
+    attitude:
+      source: complementary
+      kp_per_s: 1.0
+      ki_per_s2: 0.05
+      accel_tolerance_m_s2: 1.0
+      max_bias_rad_s: 0.1
+    # Yaw of angle setpoints: follow the vehicle (MAVLink gimbal v2 default) or lock to the earth.
+    yaw_mode: follow
+    yaw_follow_time_s: 0.3
+    yaw_follow_deadband_rad: 0.013089969389957472   # 0.75 °
     effort_limit_nm: [1.0, 1.0, 1.0]
     fsmc:
       c: [10.0, 10.0, 10.0]

@@ -74,6 +74,56 @@ fn lockstep_over_ros_gives_the_in_process_numbers() {
 }
 
 #[test]
+fn a_nadir_hold_with_the_jacobian_mapping_over_ros_gives_the_in_process_numbers() {
+    // The paper's protocol about the nadir pose (pitch −90°): the start pose
+    // and the Jacobian mapping are set on the nodes by the experiment.
+    let domain = 65;
+    let dir = scratch("nadir");
+    let p = params_file("default.yaml");
+    let _sim = Proc::start(
+        "gimbal_sim",
+        &["--ros-args", "--params-file", &p, "-p", "autostart:=false"],
+        domain,
+        dir.join("sim.log"),
+    );
+    let _ctl = Proc::start(
+        "gimbal_controller",
+        &["--ros-args", "--params-file", &p, "-p", "trigger:=sample", "-p", "setpoint_sync:=true"],
+        domain,
+        dir.join("ctl.log"),
+    );
+    let (ros_json, inp_json) = (dir.join("ros.json"), dir.join("inp.json"));
+    let common = [
+        "--params",
+        p.as_str(),
+        "--duration",
+        "1",
+        "--gyro-noise-dps",
+        "0.1",
+        "--seed",
+        "3",
+        "--pose",
+        "0,-90,0",
+        "--kinematics",
+        "jacobian",
+    ];
+    let mut args = vec!["--transport", "ros", "--json", ros_json.to_str().unwrap()];
+    args.extend(common);
+    let (code, out, err) = run("gimbal_experiment", &args, domain, Duration::from_secs(120));
+    assert_eq!(code, Some(0), "ros run failed:\n{out}\n{err}");
+    let mut args = vec!["--transport", "inprocess", "--json", inp_json.to_str().unwrap()];
+    args.extend(common);
+    let (code, _, err) = run("gimbal_experiment", &args, domain, Duration::from_secs(60));
+    assert_eq!(code, Some(0), "{err}");
+    let (a, b) = (metrics(&ros_json), metrics(&inp_json));
+    assert_eq!(a.len(), 2 * 3 * (6 + 3));
+    for ((name, x), (_, y)) in a.iter().zip(&b) {
+        let rel = (x - y).abs() / x.abs().max(y.abs()).max(1e-300);
+        assert!(rel <= 1e-9, "{name}: ros {x} vs in-process {y} (relative {rel:e})");
+    }
+}
+
+#[test]
 fn a_sample_without_an_answer_is_an_error_naming_it() {
     let domain = 62;
     let dir = scratch("noanswer");
