@@ -103,6 +103,8 @@ def test_positive_payload_rate_gives_negative_effort_on_its_joint_only(launch, p
     launch('gimbal_controller')
     effort = peer.record(JointState, '/effort', reliable(2000))
     Feeder(peer, Vector3Stamped, '/setpoint/rate', reliable(), 0.02, vector_maker())
+    # Zero joint angles: the Jacobian mapping (the default) is the paper's pairing there.
+    Feeder(peer, JointState, '/joint_states', best_effort(), IMU_PERIOD, joint_state_maker())
     rate = [0.0, 0.0, 0.0]
     rate[axis] = 0.05
     imu = Feeder(peer, Imu, '/imu', best_effort(), IMU_PERIOD, imu_maker(tuple(rate)))
@@ -125,6 +127,7 @@ def test_imu_stops_effort_zero_within_timeout_and_diagnostics_stale(launch, peer
     launch('gimbal_controller')
     effort = peer.record(JointState, '/effort', reliable(5000))
     diags = peer.record(DiagnosticArray, '/diagnostics', reliable(10))
+    Feeder(peer, JointState, '/joint_states', best_effort(), IMU_PERIOD, joint_state_maker())
     imu = Feeder(peer, Imu, '/imu', best_effort(), IMU_PERIOD, imu_maker((0.05, 0.0, 0.0)))
     wait_for(lambda: len(fed_efforts(effort, imu.stamps())) >= 300, 10.0, 'efforts from our IMU samples')
     last_stamp, t_last = imu.stop()

@@ -10,6 +10,7 @@ GRAPH_TIMEOUT = 10.0
 
 V3 = 'geometry_msgs/msg/Vector3Stamped'
 JS = 'sensor_msgs/msg/JointState'
+QS = 'geometry_msgs/msg/QuaternionStamped'
 
 
 def controller_topics(ns: str = '', node: str = 'gimbal_controller', effort: str | None = None) -> dict:
@@ -20,11 +21,13 @@ def controller_topics(ns: str = '', node: str = 'gimbal_controller', effort: str
         rel('joint_states'): JS,
         rel('setpoint/rate'): V3,
         rel('setpoint/angle'): V3,
+        rel('setpoint/attitude'): QS,
         effort or rel('effort'): JS,
         rel('effort_commands'): 'std_msgs/msg/Float64MultiArray',
         priv('state'): 'gimbal_fsmc/msg/ControllerState',
         priv('sliding_surface'): V3,
         priv('sigma'): V3,
+        priv('attitude'): QS,
         '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
         '/clock': 'rosgraph_msgs/msg/Clock',
         '/parameter_events': 'rcl_interfaces/msg/ParameterEvent',
@@ -43,6 +46,8 @@ def sim_topics(ns: str = '', node: str = 'gimbal_sim', effort: str | None = None
         priv('truth/payload_rate'): V3,
         priv('truth/base_rate'): V3,
         priv('truth/joint_states'): JS,
+        priv('truth/payload_attitude'): QS,
+        priv('truth/base_attitude'): QS,
         '/clock': 'rosgraph_msgs/msg/Clock',
     }
 

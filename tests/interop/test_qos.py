@@ -19,7 +19,7 @@ IMU_PERIOD = 0.005
 
 
 def test_reliable_and_best_effort_imu_publishers_both_drive_the_controller(launch, peer):
-    launch('gimbal_controller')
+    launch('gimbal_controller', '-p', 'kinematics:=paper')
     effort = peer.record(JointState, '/effort', reliable(5000))
     for name, qos in (('reliable', reliable()), ('best effort', best_effort())):
         imu = Feeder(peer, Imu, '/imu', qos, IMU_PERIOD, imu_maker((0.05, 0.0, 0.0)))
@@ -36,7 +36,7 @@ def test_reliable_and_best_effort_imu_publishers_both_drive_the_controller(launc
 
 
 def test_effort_reaches_reliable_and_best_effort_subscribers(launch, peer):
-    launch('gimbal_controller')
+    launch('gimbal_controller', '-p', 'kinematics:=paper')
     rel = peer.record(JointState, '/effort', reliable(1000))
     be = peer.record(JointState, '/effort', best_effort(1000))
     rel.wait_count(200, 10.0, '200 efforts on a reliable rclpy subscriber')
@@ -58,7 +58,7 @@ def test_sim_best_effort_imu_reaches_only_best_effort_subscribers(launch, peer):
 
 
 def test_reliable_setpoint_subscription_ignores_best_effort_publishers(launch, peer):
-    launch('gimbal_controller')
+    launch('gimbal_controller', '-p', 'kinematics:=paper')
     effort = peer.record(JointState, '/effort', reliable(5000))
     imu = Feeder(peer, Imu, '/imu', best_effort(), IMU_PERIOD, imu_maker((0.0, 0.0, 0.0)))
     # A roll-rate setpoint of 0.05 rad/s with the payload still: a positive roll effort, if it arrives.

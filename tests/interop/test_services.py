@@ -19,7 +19,7 @@ def controller_status(arr):
 
 
 def test_enable_and_reset(launch, peer):
-    ctl = launch('gimbal_controller')
+    ctl = launch('gimbal_controller', '-p', 'kinematics:=paper')
     effort = peer.record(JointState, '/effort', reliable(5000))
     state = peer.record(controller_state_type(), '/gimbal_controller/state', reliable(5000), raw=True)
     diags = peer.record(DiagnosticArray, '/diagnostics', reliable(10))

@@ -54,7 +54,7 @@ class SimClock:
 
 
 def test_controller_follows_sim_clock(launch, peer):
-    ctl = launch('gimbal_controller', '-p', 'use_sim_time:=true')
+    ctl = launch('gimbal_controller', '-p', 'kinematics:=paper', '-p', 'use_sim_time:=true')
     diags = peer.record(DiagnosticArray, '/diagnostics', reliable(10))
     effort = peer.record(JointState, '/effort', reliable(2000))
     clock = SimClock(peer)
@@ -87,7 +87,7 @@ def test_controller_follows_sim_clock(launch, peer):
 
 # Was a bug (sim_next did not resynchronize after a forward jump of /clock); fixed.
 def test_sim_time_steps_once_per_period_of_sim_time(launch, peer):
-    launch('gimbal_controller', '-p', 'use_sim_time:=true')
+    launch('gimbal_controller', '-p', 'kinematics:=paper', '-p', 'use_sim_time:=true')
     diags = peer.record(DiagnosticArray, '/diagnostics', reliable(10))
     SimClock(peer)
 
@@ -112,7 +112,7 @@ def test_sim_time_steps_once_per_period_of_sim_time(launch, peer):
 def test_use_sim_time_switched_off_at_run_time_steps_at_rate_hz(launch, peer):
     from rclpy.parameter import Parameter
     from rclpy.parameter_client import AsyncParameterClient
-    launch('gimbal_controller', '-p', 'use_sim_time:=true')
+    launch('gimbal_controller', '-p', 'kinematics:=paper', '-p', 'use_sim_time:=true')
     diags = peer.record(DiagnosticArray, '/diagnostics', reliable(10))
     pc = AsyncParameterClient(peer.node, '/gimbal_controller')
     assert pc.wait_for_services(timeout_sec=10.0)

@@ -20,7 +20,7 @@ IMU_PERIOD = 0.004
 
 
 def test_state_bytes_decode_with_rosbags_and_match_effort(launch, peer):
-    launch('gimbal_controller', '-p', 'trigger:=sample')
+    launch('gimbal_controller', '-p', 'kinematics:=paper', '-p', 'trigger:=sample')
     state = peer.record(controller_state_type(), '/gimbal_controller/state', reliable(2000), raw=True)
     effort = peer.record(JointState, '/effort', reliable(2000))
     imu = Feeder(peer, Imu, '/imu', best_effort(), IMU_PERIOD,
