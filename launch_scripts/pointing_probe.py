@@ -31,6 +31,8 @@ def main():
     ap.add_argument('--settle', type=float, default=3.0)
     ap.add_argument('--measure', type=float, default=8.0)
     ap.add_argument('--controllers', default='fsmc,pi')
+    ap.add_argument('--warmup', type=float, default=10.0,
+                    help='level hold before the first measurement, s (the FSMC starts with f = sigma = 0)')
     ap.add_argument('--json')
     args = ap.parse_args()
     rclpy.init()
@@ -38,8 +40,13 @@ def main():
     ex = SingleThreadedExecutor()
     ex.add_node(node)
     stop = threading.Event()
-    threading.Thread(target=lambda: [ex.spin_once(timeout_sec=0.05) for _ in iter(stop.is_set, True)],
-                     daemon=True).start()
+
+    def spin():
+        while not stop.is_set():
+            ex.spin_once(timeout_sec=0.05)
+
+    spinner = threading.Thread(target=spin, daemon=True)
+    spinner.start()
     lock = threading.Lock()
     samples: list[tuple[float, float, float, float]] = []
 
@@ -102,7 +109,7 @@ def main():
     for kind in args.controllers.split(','):
         set_controller(kind)
         ramp_to(0.0, 0.0)
-        hold(2.0)
+        hold(args.warmup)
         for name, roll, pitch in POSES:
             ramp_to(roll, pitch)
             hold(args.settle)
@@ -131,6 +138,8 @@ def main():
         with open(args.json, 'w') as fh:
             json.dump({'pointing_realtime': results, 'settle_s': args.settle, 'measure_s': args.measure}, fh, indent=1)
     stop.set()
+    spinner.join(timeout=2.0)
+    ex.shutdown()
     node.destroy_node()
     rclpy.shutdown()
 
