@@ -1048,3 +1048,116 @@ pub mod test_support {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::control::AdaptationLaw;
+    use crate::runtime::controller::ImuExtras;
+
+    const MS: i64 = 1_000_000;
+
+    /// What the control thread shows over 400 steps from a live set at step
+    /// 100 (as `Input::Params` applies it): outputs, counters, and the
+    /// debug-topic decimation. The inputs reach near the soft limits, exceed
+    /// some input limits, have gaps, and carry accelerometer and orientation.
+    fn fingerprint(p: &ControllerNodeParams, change: Option<&ControllerNodeParams>) -> Vec<String> {
+        let mut rt = ControllerRuntime::new(p.clone()).unwrap();
+        let mut out = Vec::new();
+        for k in 0..500_i64 {
+            let t = k * MS;
+            if k == 100
+                && let Some(c) = change
+            {
+                rt.retune(c.clone()).unwrap();
+            }
+            let w = 0.3 * (k as f64 * 0.02).sin();
+            let q = 0.48 * (k as f64 / 500.0);
+            if !(350..380).contains(&k) {
+                let _ = rt.on_joint_arrays(t, [0.2 * q, q, -q], [0.0, w, -w], t);
+            }
+            // Rate setpoints, then (from 200 ms) angle setpoints.
+            match k {
+                150 => drop(rt.on_rate_setpoint(t, [2.0, 0.0, 0.0], t)),
+                210 => drop(rt.on_angle_setpoint(t, [1.2, 0.0, 0.0], t)),
+                _ if k % 10 == 0 && k < 200 => drop(rt.on_rate_setpoint(t, [0.05, 0.0, 0.02], t)),
+                _ if k % 10 == 0 => drop(rt.on_angle_setpoint(t, [0.1, -0.05, 0.3 + 0.001 * k as f64], t)),
+                _ => {}
+            }
+            let extras = ImuExtras {
+                accel_m_s2: Some([0.3 * w, -0.2, 9.81 + w]),
+                orientation_xyzw: Some([0.01 * w, 0.0, 0.2 * q, 1.0]),
+            };
+            match k {
+                300..370 => {}
+                250 => drop(rt.on_imu_full(t, [20.0, 0.0, 0.0], extras, t)),
+                260 => drop(rt.on_imu_full(t + 700 * MS, [w, 0.0, 0.0], extras, t)),
+                _ => drop(rt.on_imu_full(t, [w, -0.5 * w, 0.3 * w], extras, t)),
+            }
+            let o = match p.trigger {
+                Trigger::Timer => Some(rt.step_timer(t)),
+                Trigger::Sample => rt.step_sample().or_else(|| rt.step_sample_stale(t)),
+            };
+            if k >= 100 {
+                out.push(format!("{o:?} {:?} {}", rt.counters(), debug_every(&rt)));
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn every_live_parameter_changes_what_the_control_thread_does() {
+        let words = [
+            "fsmc",
+            "pi",
+            "paper",
+            "bounded",
+            "jacobian",
+            "gyro",
+            "complementary",
+            "imu_orientation",
+            "follow",
+            "lock",
+            "best_effort",
+            "reliable",
+        ];
+        let mut baselines = Vec::new();
+        for trigger in [Trigger::Timer, Trigger::Sample] {
+            for kind in [ControllerKind::Fsmc, ControllerKind::Pi] {
+                for (adaptation, source) in [(AdaptationLaw::Bounded, "gyro"), (AdaptationLaw::Paper, "complementary")]
+                {
+                    let mut p = ControllerNodeParams {
+                        trigger,
+                        joint_lower_rad: [-0.5; 3],
+                        joint_upper_rad: [0.5; 3],
+                        ..ControllerNodeParams::default()
+                    };
+                    p.control.kind = kind;
+                    p.control.fsmc.adaptation = adaptation;
+                    p.set_one("attitude.source", &ParamValue::String(source.into())).unwrap();
+                    p.validate().unwrap();
+                    let reference = fingerprint(&p, None);
+                    baselines.push((p, reference));
+                }
+            }
+        }
+        // Act only in states this 0.5 s scenario does not reach: the roll
+        // singularity (damping) and a gyro-bias estimate at its clamp.
+        const NOT_REACHED: [&str; 2] = ["jacobian.damping", "attitude.max_bias_rad_s"];
+        let mut no_effect = Vec::new();
+        let names = baselines[0].0.describe();
+        for d in names.into_iter().filter(|d| !d.read_only && !NOT_REACHED.contains(&d.name.as_str())) {
+            let shows = baselines.iter().any(|(base, reference)| {
+                let value = base.describe().into_iter().find(|x| x.name == d.name).unwrap().value;
+                params::candidate_values(&value, &words).into_iter().any(|v| {
+                    let mut q = base.clone();
+                    q.set_one(&d.name, &v).is_ok() && q.validate().is_ok() && fingerprint(base, Some(&q)) != *reference
+                })
+            });
+            if !shows {
+                no_effect.push(d.name);
+            }
+        }
+        assert!(no_effect.is_empty(), "accepted live but no effect on the control thread: {no_effect:?}");
+    }
+}
