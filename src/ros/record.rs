@@ -988,7 +988,7 @@ mod tests {
             "RIHS01_5a8a36efb05fb25070fa0fb3810290c0e6cd4862b54a8fb975a1ee8dc55a333e",
         ),
         ("rosgraph_msgs/msg/Clock", "RIHS01_692f7a66e93a3c83e71765d033b60349ba68023a8c689a79e48078bcb5c58564"),
-        ("gimbal_fsmc/msg/ControllerState", "RIHS01_9b2426d57ffffe152496453799359c76f22f7867177bfed3e9d69706382164f3"),
+        ("gimbal_fsmc/msg/ControllerState", "RIHS01_e27021d7a6915d89c8a1c68e2a1085a1fa04f290ab4a503c773066d3cfc7108c"),
     ];
 
     fn temp_path(name: &str) -> PathBuf {
