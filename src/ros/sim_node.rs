@@ -128,9 +128,15 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
         truth_payload_attitude: publisher!("~/truth/payload_attitude", QuaternionStamped, truth_qos),
         truth_base_attitude: publisher!("~/truth/base_attitude", QuaternionStamped, truth_qos),
     };
+    // In real time the newest effort is the only one worth applying: a
+    // reliable reader would hold every later effort back until a lost one is
+    // repaired (RustDDS delivers in order), so one lost packet stalls the
+    // torque. A best-effort reader also matches a reliable writer. Lockstep
+    // waits for every sample's effort, so it keeps the reliable reader.
+    let effort_qos = if params.mode == SimMode::Realtime { sensor_qos.clone() } else { reliable.clone() };
     let effort_sub = node
         .create_subscription::<JointState>(
-            &node.create_topic(&st.name("effort")?, JointState::type_name(), &reliable).map_err(mw)?,
+            &node.create_topic(&st.name("effort")?, JointState::type_name(), &effort_qos).map_err(mw)?,
             None,
         )
         .map_err(mw)?;
