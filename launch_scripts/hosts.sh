@@ -36,6 +36,7 @@ addr_of() {
   esac
 }
 ns() { echo "$prefix-$1"; }
+port() { echo "$prefix-${1:0:1}"; } # the switch-side end of HOST's cable (names <= 15 bytes)
 
 up() {
   need_root
@@ -52,9 +53,9 @@ up() {
   for h in "${hosts[@]}"; do
     n="$(ns "$h")"
     ip netns add "$n"
-    ip link add "$prefix-$h" netns "$sw" type veth peer name eth0 netns "$n"
-    ip -n "$sw" link set "$prefix-$h" master br0
-    ip -n "$sw" link set "$prefix-$h" up
+    ip link add "$(port "$h")" netns "$sw" type veth peer name eth0 netns "$n"
+    ip -n "$sw" link set "$(port "$h")" master br0
+    ip -n "$sw" link set "$(port "$h")" up
     ip -n "$n" link set lo up
     ip -n "$n" addr add "$(addr_of "$h")/24" dev eth0
     ip -n "$n" link set eth0 multicast on
@@ -107,7 +108,7 @@ link() {
   [ $# -eq 2 ] || die "usage: hosts.sh link HOST down|up"
   addr_of "$1" >/dev/null
   case "$2" in
-    down | up) ip -n "$(ns switch)" link set "$prefix-$1" "$2" ;;
+    down | up) ip -n "$(ns switch)" link set "$(port "$1")" "$2" ;;
     *) die "link state must be down or up, got '$2'" ;;
   esac
 }
@@ -123,6 +124,7 @@ status() {
 }
 
 cmd="${1:-}"
+[ ${#prefix} -le 12 ] || die "GIMBAL_HOSTS_PREFIX '$prefix' is longer than 12 characters"
 [ -n "$cmd" ] || die "usage: hosts.sh up|down|exec|loss|link|status ..."
 shift
 case "$cmd" in

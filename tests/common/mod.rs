@@ -241,3 +241,5 @@ impl Drop for Observer {
         }
     }
 }
+
+pub mod hosts;

@@ -1,0 +1,356 @@
+//! The multi-host harness of the node tests: three network namespaces
+//! (`vehicle`, `platform`, `ground`) on a bridge, made by
+//! `launch_scripts/hosts.sh`; the real binaries started on a host; probes
+//! (DDS readers in this process, moved into a host's namespace) that record
+//! what a host sees; faults on the wire (nftables loss, link down/up).
+
+#![allow(dead_code, unsafe_code, clippy::unwrap_used, clippy::expect_used)]
+
+use std::collections::HashSet;
+use std::fs;
+use std::os::fd::AsRawFd;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex, MutexGuard};
+use std::time::{Duration, Instant};
+
+use futures::{StreamExt, pin_mut};
+use gimbal_fsmc::ros::common::{DiscoveryRange, Environment, qos};
+use gimbal_fsmc::ros::msgs::{DiagnosticArray, JointState, RosMessage, Vector3Stamped};
+use gimbal_fsmc::runtime::controller::{Reliability, TopicQos};
+
+use super::{Proc, bin};
+
+/// One harness at a time in this process: the pairs run in real time on a
+/// shared machine, so tests that overlap would measure each other.
+static SERIAL: Mutex<()> = Mutex::new(());
+
+fn script() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("launch_scripts").join("hosts.sh")
+}
+
+/// Why the harness cannot run here, or `None` when it can.
+pub fn unavailable() -> Option<String> {
+    if std::env::var("GIMBAL_SKIP_HOSTS").as_deref() == Ok("1") {
+        return Some("GIMBAL_SKIP_HOSTS=1".into());
+    }
+    // SAFETY: geteuid has no preconditions and cannot fail.
+    if unsafe { libc::geteuid() } != 0 {
+        return Some("the multi-host harness needs root (ip netns add, nft); run .ci/run as root".into());
+    }
+    for tool in ["ip", "nft"] {
+        let found = Command::new("sh")
+            .args(["-c", &format!("command -v {tool}")])
+            .stdout(Stdio::null())
+            .status()
+            .is_ok_and(|s| s.success());
+        if !found {
+            return Some(format!("{tool} not found (apt-get install iproute2 nftables)"));
+        }
+    }
+    None
+}
+
+/// The three hosts; removed on drop.
+pub struct Hosts {
+    /// Namespace name prefix (`<prefix>-vehicle`, ...).
+    pub prefix: String,
+    _serial: MutexGuard<'static, ()>,
+}
+
+impl Hosts {
+    /// Creates the hosts, or prints why not and returns `None` (the test is skipped).
+    pub fn up(test: &str) -> Option<Hosts> {
+        if let Some(why) = unavailable() {
+            eprintln!("SKIPPED {test}: {why}");
+            return None;
+        }
+        let serial = SERIAL.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        let prefix = format!("gt{}", std::process::id() % 100_000);
+        let h = Hosts { prefix, _serial: serial };
+        h.sh(&["up"]);
+        Some(h)
+    }
+
+    fn sh(&self, args: &[&str]) -> String {
+        let out = Command::new(script()).args(args).env("GIMBAL_HOSTS_PREFIX", &self.prefix).output().unwrap();
+        assert!(
+            out.status.success(),
+            "hosts.sh {args:?} failed: {}{}",
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8_lossy(&out.stdout).into_owned()
+    }
+
+    /// The namespace of `host`.
+    pub fn ns(&self, host: &str) -> String {
+        format!("{}-{host}", self.prefix)
+    }
+
+    /// Starts binary `name` on `host`; `extra` environment on top of the domain.
+    pub fn start(
+        &self,
+        host: &str,
+        name: &str,
+        args: &[&str],
+        domain: u16,
+        log: PathBuf,
+        extra: &[(&str, &str)],
+    ) -> Proc {
+        let mut cmd = Command::new("ip");
+        cmd.args(["netns", "exec", &self.ns(host)]).arg(bin(name)).args(args);
+        cmd.stdout(Stdio::null()).stderr(fs::File::create(&log).unwrap());
+        cmd.env("ROS_DOMAIN_ID", domain.to_string())
+            .env("ROS_DISTRO", "kilted")
+            .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "SUBNET")
+            .env_remove("RUST_LOG");
+        for (k, v) in extra {
+            cmd.env(k, v);
+        }
+        Proc { child: cmd.spawn().unwrap(), log }
+    }
+
+    /// Drops `pct` % of UDP packets in and out of `host`'s link (0: none).
+    pub fn loss(&self, host: &str, pct: u32) {
+        self.sh(&["loss", host, &pct.to_string()]);
+    }
+
+    /// Pulls (`false`) or plugs (`true`) `host`'s cable.
+    pub fn link(&self, host: &str, up: bool) {
+        self.sh(&["link", host, if up { "up" } else { "down" }]);
+    }
+
+    /// Packets the loss rules of `host` dropped so far (both directions).
+    pub fn dropped(&self, host: &str) -> u64 {
+        let out = Command::new("ip")
+            .args(["netns", "exec", &self.ns(host), "nft", "list", "table", "inet", "gimbal_loss"])
+            .output()
+            .unwrap();
+        let text = String::from_utf8_lossy(&out.stdout);
+        text.split("packets ").skip(1).filter_map(|s| s.split_whitespace().next()?.parse::<u64>().ok()).sum()
+    }
+}
+
+impl Drop for Hosts {
+    fn drop(&mut self) {
+        let _ = Command::new(script()).arg("down").env("GIMBAL_HOSTS_PREFIX", &self.prefix).status();
+    }
+}
+
+/// Moves the calling thread into network namespace `ns` (`ip netns` name).
+fn enter_netns(ns: &str) -> std::io::Result<()> {
+    let f = fs::File::open(format!("/run/netns/{ns}"))?;
+    // SAFETY: setns with a valid descriptor only changes the calling thread's
+    // network namespace; the file outlives the call.
+    let r = unsafe { libc::setns(f.as_raw_fd(), libc::CLONE_NEWNET) };
+    if r == 0 { Ok(()) } else { Err(std::io::Error::last_os_error()) }
+}
+
+/// One `/diagnostics` status: (arrival, level, message, key values).
+pub type Diag = (Instant, u8, String, Vec<(String, String)>);
+
+/// What a probe saw.
+#[derive(Default)]
+pub struct Seen {
+    /// `/gimbal_sim/truth/payload_rate`: (arrival, stamp ns, rad/s).
+    pub truth: Vec<(Instant, i64, [f64; 3])>,
+    /// `/effort`: (arrival, stamp ns, N·m).
+    pub effort: Vec<(Instant, i64, Vec<f64>)>,
+    /// `/joint_states` (the simulator's, effort = the torque it applied): (arrival, stamp ns, N·m).
+    pub applied: Vec<(Instant, i64, Vec<f64>)>,
+    /// `/joint_states` positions: (arrival, rad).
+    pub joint_pos: Vec<(Instant, Vec<f64>)>,
+    /// `/diagnostics`.
+    pub diagnostics: Vec<Diag>,
+    /// Writers seen on `/effort` and `/joint_states`.
+    pub writers: HashSet<ros2_client::Gid>,
+}
+
+/// DDS readers of one host's view (best effort: the probe asks for no
+/// repairs and holds nothing back), in this process, in the host's namespace.
+pub struct Probe {
+    stop: Arc<AtomicBool>,
+    thread: Option<std::thread::JoinHandle<()>>,
+    /// What was seen so far.
+    pub seen: Arc<Mutex<Seen>>,
+}
+
+impl Probe {
+    /// Starts a probe on `host` of `hosts` (or in this process's namespace for `None`).
+    pub fn start(hosts: Option<&Hosts>, host: &str, domain: u16) -> Probe {
+        let stop = Arc::new(AtomicBool::new(false));
+        let seen = Arc::new(Mutex::new(Seen::default()));
+        let (stop2, seen2) = (Arc::clone(&stop), Arc::clone(&seen));
+        let ns = hosts.map(|h| h.ns(host));
+        let node_name = format!("probe_{host}");
+        let (ready_tx, ready_rx) = std::sync::mpsc::channel::<()>();
+        let thread = std::thread::spawn(move || {
+            if let Some(ns) = &ns {
+                enter_netns(ns).unwrap_or_else(|e| panic!("setns {ns}: {e}"));
+            }
+            let env = Environment { domain_id: domain, discovery: DiscoveryRange::Subnet };
+            let rt = tokio::runtime::Builder::new_current_thread().enable_all().build().unwrap();
+            let ctx = env.context().unwrap();
+            let mut node = ctx
+                .new_node(ros2_client::NodeName::new("/", &node_name).unwrap(), ros2_client::NodeOptions::new())
+                .unwrap();
+            let be = qos(TopicQos { reliability: Reliability::BestEffort, depth: 200 });
+            let name = |s: &str| ros2_client::Name::parse(s).unwrap();
+            let truth = node
+                .create_subscription::<Vector3Stamped>(
+                    &node
+                        .create_topic(&name("/gimbal_sim/truth/payload_rate"), Vector3Stamped::type_name(), &be)
+                        .unwrap(),
+                    None,
+                )
+                .unwrap();
+            let effort = node
+                .create_subscription::<JointState>(
+                    &node.create_topic(&name("/effort"), JointState::type_name(), &be).unwrap(),
+                    None,
+                )
+                .unwrap();
+            let applied = node
+                .create_subscription::<JointState>(
+                    &node.create_topic(&name("/joint_states"), JointState::type_name(), &be).unwrap(),
+                    None,
+                )
+                .unwrap();
+            let diag = node
+                .create_subscription::<DiagnosticArray>(
+                    &node.create_topic(&name("/diagnostics"), DiagnosticArray::type_name(), &be).unwrap(),
+                    None,
+                )
+                .unwrap();
+            let _ = ready_tx.send(());
+            rt.block_on(async {
+                let (t, e, a, d) = (truth.async_stream(), effort.async_stream(), applied.async_stream(), diag.async_stream());
+                pin_mut!(t, e, a, d);
+                let mut tick = tokio::time::interval(Duration::from_millis(20));
+                loop {
+                    tokio::select! {
+                        Some(Ok((m, _))) = t.next() => seen2.lock().unwrap().truth.push((Instant::now(), m.header.stamp.to_nanos(), [m.vector.x, m.vector.y, m.vector.z])),
+                        Some(Ok((m, i))) = e.next() => {
+                            let mut s = seen2.lock().unwrap();
+                            s.writers.insert(i.publisher_gid());
+                            s.effort.push((Instant::now(), m.header.stamp.to_nanos(), m.effort));
+                        }
+                        Some(Ok((m, i))) = a.next() => {
+                            let mut s = seen2.lock().unwrap();
+                            s.writers.insert(i.publisher_gid());
+                            s.joint_pos.push((Instant::now(), m.position));
+                            s.applied.push((Instant::now(), m.header.stamp.to_nanos(), m.effort));
+                        }
+                        Some(Ok((m, _))) = d.next() => {
+                            for s in m.status {
+                                let kv = s.values.into_iter().map(|k| (k.key, k.value)).collect();
+                                seen2.lock().unwrap().diagnostics.push((Instant::now(), s.level, s.message, kv));
+                            }
+                        }
+                        _ = tick.tick() => if stop2.load(Ordering::SeqCst) { break },
+                    }
+                }
+            });
+            drop((truth, effort, applied, diag));
+            drop(node);
+            drop(ctx);
+        });
+        let _ = ready_rx.recv_timeout(Duration::from_secs(10));
+        Probe { stop, thread: Some(thread), seen }
+    }
+
+    /// Polls `cond` until it holds or `timeout` passes.
+    pub fn wait_for(&self, what: &str, timeout: Duration, cond: impl Fn(&Seen) -> bool) {
+        let t0 = Instant::now();
+        loop {
+            if cond(&self.seen.lock().unwrap()) {
+                return;
+            }
+            assert!(t0.elapsed() < timeout, "timed out after {timeout:?} waiting for {what}");
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+
+    /// A locked view.
+    pub fn seen(&self) -> MutexGuard<'_, Seen> {
+        self.seen.lock().unwrap()
+    }
+}
+
+impl Drop for Probe {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::SeqCst);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+/// Payload-rate figures over the truth that arrived in `[from, to)`.
+#[derive(Debug, Clone, Copy)]
+pub struct RateStats {
+    /// RMS of |payload rate|, °/s.
+    pub rms_dps: f64,
+    /// Largest |payload rate| component, °/s.
+    pub max_dps: f64,
+    /// Samples.
+    pub n: usize,
+}
+
+/// [`RateStats`] of `truth` between two instants.
+pub fn rate_stats(truth: &[(Instant, i64, [f64; 3])], from: Instant, to: Instant) -> RateStats {
+    let (mut sum, mut max, mut n) = (0.0, 0.0_f64, 0usize);
+    for (_, _, w) in truth.iter().filter(|t| t.0 >= from && t.0 < to) {
+        let d = w.map(f64::to_degrees);
+        sum += d.iter().map(|x| x * x).sum::<f64>();
+        max = d.iter().fold(max, |m, x| if x.is_finite() { m.max(x.abs()) } else { f64::INFINITY });
+        n += 1;
+    }
+    RateStats { rms_dps: if n > 0 { (sum / n as f64).sqrt() } else { f64::NAN }, max_dps: max, n }
+}
+
+/// The latest value of diagnostic key `key` of the controller at or before `t`.
+pub fn diag_value(d: &[Diag], key: &str, t: Instant) -> Option<f64> {
+    d.iter()
+        .filter(|x| x.0 <= t)
+        .filter_map(|x| x.3.iter().find(|(k, _)| k == key).and_then(|(_, v)| v.parse::<f64>().ok()))
+        .next_back()
+}
+
+/// How old the torque the simulator applied was: for each applied sample in
+/// `[from, to)` whose torque equals a controller effort, its stamp minus that
+/// effort's stamp (the IMU stamp it answered), ms; applied samples that match
+/// no effort (zero torque, or the effort was never seen) are left out.
+pub fn applied_age_ms(
+    applied: &[(Instant, i64, Vec<f64>)],
+    effort: &[(Instant, i64, Vec<f64>)],
+    from: Instant,
+    to: Instant,
+) -> Vec<f64> {
+    let mut by_value: std::collections::HashMap<[u64; 3], i64> = std::collections::HashMap::new();
+    for (_, stamp, e) in effort {
+        if e.len() == 3 && e.iter().any(|x| *x != 0.0) {
+            by_value.entry([e[0].to_bits(), e[1].to_bits(), e[2].to_bits()]).or_insert(*stamp);
+        }
+    }
+    applied
+        .iter()
+        .filter(|a| a.0 >= from && a.0 < to && a.2.len() == 3)
+        .filter_map(|(_, stamp, e)| {
+            by_value.get(&[e[0].to_bits(), e[1].to_bits(), e[2].to_bits()]).map(|s| (stamp - s) as f64 * 1e-6)
+        })
+        .collect()
+}
+
+/// (p50, p99, max) of `v`.
+pub fn percentiles(v: &[f64]) -> (f64, f64, f64) {
+    if v.is_empty() {
+        return (f64::NAN, f64::NAN, f64::NAN);
+    }
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    let at = |q: f64| s[((s.len() - 1) as f64 * q).round() as usize];
+    (at(0.5), at(0.99), s[s.len() - 1])
+}
