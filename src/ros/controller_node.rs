@@ -962,6 +962,7 @@ fn diagnostics(name: &str, rate_hz: f64, snap: &Snapshot, now_ns: i64) -> Diagno
             KeyValue::new("stale_joint_state_steps", c.stale_joint_state_steps),
             KeyValue::new("dropped_inputs", o.dropped_inputs),
             KeyValue::new("dropped_outputs", o.dropped_outputs),
+            KeyValue::new("imu_gaps", c.imu_gaps),
             KeyValue::new("effort_nm", format!("{:?}", o.out.effort_nm)),
             KeyValue::new("saturated", format!("{:?}", r.saturated)),
             KeyValue::new("sigma", format!("{:?}", r.sigma)),

@@ -716,6 +716,10 @@ pub struct Counters {
     /// Steps with zero effort because required joint states were stale
     /// (`joint_state_timeout_s`), in either trigger.
     pub stale_joint_state_steps: u64,
+    /// IMU samples missing by stamp: an interval between consecutive IMU
+    /// stamps over 1.5 periods counts the periods it spans minus one (lost
+    /// packets, or a source that fell behind).
+    pub imu_gaps: u64,
 }
 
 impl Counters {
@@ -1080,7 +1084,15 @@ impl ControllerRuntime {
         }
         // After a restart `self.imu` is None: no spacing across it.
         if let Some(prev) = self.imu {
-            let spacing_s = super::ns_to_s(stamp_ns - prev.stamp_ns);
+            let gap_ns = stamp_ns - prev.stamp_ns;
+            // Missing samples, in units of the longer of the control period
+            // and the measured IMU spacing (as for late samples), before the
+            // spacing learns from this interval.
+            let period_ns = s_to_ns(self.params.period_s().max(self.imu_spacing_s.unwrap_or(0.0))).max(1);
+            if gap_ns > period_ns + period_ns / 2 {
+                self.counters.imu_gaps += u64::try_from((gap_ns + period_ns / 2) / period_ns - 1).unwrap_or(0);
+            }
+            let spacing_s = super::ns_to_s(gap_ns);
             if spacing_s > 0.0 && spacing_s <= self.params.imu_timeout_s {
                 let mean = self.imu_spacing_s.get_or_insert(spacing_s);
                 *mean += (spacing_s - *mean) / SPACING_AVERAGE_SAMPLES;
@@ -1876,6 +1888,17 @@ mod tests {
             let y = r.yaw_target_rad.unwrap().to_degrees();
             assert!((y - want_deg).abs() < 0.01, "{mode:?}: yaw target {y}");
         }
+    }
+
+    #[test]
+    fn missing_imu_stamps_are_counted_as_gaps() {
+        let mut r = ControllerRuntime::new(ControllerNodeParams::default()).unwrap();
+        let ms = 1_000_000;
+        for (k, stamp) in [0, 1, 2, 5, 6, 7, 9].iter().enumerate() {
+            r.on_imu(stamp * ms, [0.0; 3], i64::try_from(k).unwrap() * ms).unwrap();
+        }
+        // 2 -> 5 misses two samples, 7 -> 9 one; 1 ms steps miss none.
+        assert_eq!(r.counters().imu_gaps, 3);
     }
 
     #[test]
