@@ -7,10 +7,419 @@
 
 mod common;
 
+use std::path::Path;
 use std::time::{Duration, Instant};
 
-use common::hosts::{Hosts, Probe, applied_age_ms, percentiles, rate_stats};
-use common::{params_file, scratch};
+use common::hosts::{Ground, Hosts, Probe, RateStats, applied_age_ms, diag_value, epoch_s, percentiles, rate_stats};
+use common::{Proc, params_file, scratch};
+
+/// The controller's `imu_timeout_s` (its default) and period at 1 kHz.
+const IMU_TIMEOUT: Duration = Duration::from_millis(50);
+const PERIOD: Duration = Duration::from_millis(1);
+/// Largest |payload rate| component that still counts as stabilized, °/s
+/// (clean runs stay under 1 °/s; the base disturbance alone reaches tens).
+const DIVERGED_DPS: f64 = 10.0;
+
+/// gimbal_sim on `sim_host` and gimbal_controller on `ctl_host`, params/realtime.yaml.
+struct Pair {
+    _sim: Proc,
+    _ctl: Proc,
+}
+
+fn pair(h: &Hosts, domain: u16, dir: &Path, tag: &str, sim_host: &str, ctl_host: &str, extra: &[&str]) -> Pair {
+    let p = params_file("realtime.yaml");
+    let mut sim_args = vec!["--ros-args", "--params-file", &p, "-p", "mode:=realtime"];
+    sim_args.extend(extra);
+    let sim = h.start(sim_host, "gimbal_sim", &sim_args, domain, dir.join(format!("sim_{tag}.log")), &[]);
+    let mut ctl_args = vec!["--ros-args", "--params-file", &p];
+    ctl_args.extend(extra);
+    let ctl = h.start(ctl_host, "gimbal_controller", &ctl_args, domain, dir.join(format!("ctl_{tag}.log")), &[]);
+    Pair { _sim: sim, _ctl: ctl }
+}
+
+/// Waits until the simulator applies the controller's torque (discovery done).
+fn wait_engaged(plat: &Probe, since: Instant, what: &str) {
+    plat.wait_for(what, Duration::from_secs(30), |s| {
+        s.applied.iter().rev().take_while(|a| a.0 > since).filter(|a| a.2.iter().any(|x| *x != 0.0)).nth(200).is_some()
+    });
+}
+
+/// Sleeps `d`, then the payload-rate figures over it.
+fn measure(plat: &Probe, d: Duration) -> (RateStats, Instant, Instant) {
+    let t0 = Instant::now();
+    std::thread::sleep(d);
+    let t1 = Instant::now();
+    (rate_stats(&plat.seen().truth, t0, t1), t0, t1)
+}
+
+/// Every effort the vehicle saw in [t0, t1) is finite and within the 1 N·m limit.
+fn efforts_bounded(veh: &Probe, t0: Instant, t1: Instant) -> f64 {
+    let s = veh.seen();
+    let mut max = 0.0_f64;
+    for (_, stamp, e) in s.effort.iter().filter(|e| e.0 >= t0 && e.0 < t1) {
+        assert!(e.len() == 3 && e.iter().all(|x| x.is_finite() && x.abs() <= 1.0), "effort {e:?} at {stamp}");
+        max = e.iter().fold(max, |m, x| m.max(x.abs()));
+    }
+    max
+}
+
+/// The controller's `imu_gaps` diagnostic (IMU samples missing by stamp) at `t`.
+fn gaps(veh: &Probe, t: Instant) -> f64 {
+    diag_value(&veh.seen().diagnostics, "imu_gaps", t).unwrap_or(f64::NAN)
+}
+
+#[test]
+fn across_hosts_the_pair_stabilizes_clean_and_through_5_and_20_percent_loss() {
+    let Some(h) = Hosts::up("across_hosts_loss") else { return };
+    let domain = 81;
+    let dir = scratch("hosts_loss");
+    let plat = Probe::start(Some(&h), "platform", domain);
+    let veh = Probe::start(Some(&h), "vehicle", domain);
+    // Reference: both nodes on one host.
+    let single = {
+        let t = Instant::now();
+        let _p = pair(&h, domain, &dir, "single", "platform", "platform", &[]);
+        wait_engaged(&plat, t, "the single-host pair engaged");
+        std::thread::sleep(Duration::from_secs(3));
+        measure(&plat, Duration::from_secs(8)).0
+    };
+    eprintln!(
+        "single host: payload-rate RMS {:.3} °/s, max {:.2} °/s ({} samples)",
+        single.rms_dps, single.max_dps, single.n
+    );
+    assert!(single.n > 7000 && single.max_dps < DIVERGED_DPS, "single host: {single:?}");
+    std::thread::sleep(Duration::from_secs(1));
+    let ground = Ground::start(&h, domain, &dir);
+    let mut worst_ratio = 0.0_f64;
+    for run in 0..5 {
+        let t = Instant::now();
+        let _p = pair(&h, domain, &dir, &format!("run{run}"), "platform", "vehicle", &[]);
+        wait_engaged(&plat, t, "the pair across hosts engaged");
+        std::thread::sleep(Duration::from_secs(3));
+        let (clean, c0, c1) = measure(&plat, Duration::from_secs(if run == 0 { 8 } else { 5 }));
+        // Per 10 s, as the loss window.
+        let gaps_clean = (gaps(&veh, c1) - gaps(&veh, c0)) * 10.0 / c1.duration_since(c0).as_secs_f64();
+        if run == 0 {
+            eprintln!(
+                "across hosts: payload-rate RMS {:.3} °/s ({:.2}x single host), max {:.2} °/s",
+                clean.rms_dps,
+                clean.rms_dps / single.rms_dps,
+                clean.max_dps
+            );
+            assert!(clean.rms_dps <= 1.2 * single.rms_dps, "across hosts {clean:?} vs single host {single:?}");
+            if let Some(g) = &ground {
+                g.wait_for_diagnostics(Duration::from_secs(10));
+            }
+        }
+        let dropped0 = h.dropped("vehicle");
+        h.loss("vehicle", 5);
+        let (e0, lossy, l0, l1) = {
+            let e0 = epoch_s();
+            let (r, l0, l1) = measure(&plat, Duration::from_secs(10));
+            (e0, r, l0, l1)
+        };
+        let dropped = h.dropped("vehicle") - dropped0;
+        h.loss("vehicle", 0);
+        let gaps_lossy = gaps(&veh, l1) - gaps(&veh, l0);
+        let (_, age_p99, age_max) = percentiles(&applied_age_ms(&plat.seen().applied, &veh.seen().effort, l0, l1));
+        let max_effort = efforts_bounded(&veh, l0, l1);
+        let ratio = lossy.rms_dps / clean.rms_dps;
+        worst_ratio = worst_ratio.max(ratio);
+        eprintln!(
+            "run {run}: clean {:.3} °/s, 5 % loss {:.3} °/s ({ratio:.2}x), max {:.2} °/s, {dropped} packets dropped in 10 s, IMU gaps counted {gaps_clean:.0} (clean) / {gaps_lossy:.0} (loss) per 10 s, applied torque age p99 {age_p99:.1} ms max {age_max:.1} ms, max |effort| {max_effort:.2} N·m",
+            clean.rms_dps, lossy.rms_dps, lossy.max_dps
+        );
+        assert!(dropped > 500, "the loss rule dropped only {dropped} packets");
+        assert!(lossy.n > 9000, "truth kept flowing: {lossy:?}");
+        assert!(
+            lossy.rms_dps.is_finite() && lossy.max_dps < DIVERGED_DPS,
+            "run {run}: diverged under 5 % loss: {lossy:?}"
+        );
+        assert!(
+            ratio <= 1.5,
+            "run {run}: 5 % loss RMS {:.3} °/s is {ratio:.2}x clean {:.3} °/s",
+            lossy.rms_dps,
+            clean.rms_dps
+        );
+        // Diagnostics count the gaps: lost IMU samples show up as late ones.
+        // 5 % of 10 000 IMU samples are lost: the controller's diagnostics count them.
+        assert!(gaps_lossy >= gaps_clean + 250.0, "imu_gaps under loss {gaps_lossy} vs clean {gaps_clean} per 10 s");
+        if let Some(g) = &ground {
+            let gap = g.longest_gap_s(e0, epoch_s());
+            assert!(
+                gap < 2.5,
+                "run {run}: the ground monitor went {gap:.1} s without diagnostics under 5 % loss on the vehicle link"
+            );
+        }
+    }
+    eprintln!("5 % loss: worst run {worst_ratio:.2}x clean");
+    // 20 % loss: bounded effort, no divergence; figures reported.
+    let t = Instant::now();
+    let _p = pair(&h, domain, &dir, "loss20", "platform", "vehicle", &[]);
+    wait_engaged(&plat, t, "the pair engaged (20 % run)");
+    std::thread::sleep(Duration::from_secs(3));
+    let (clean, ..) = measure(&plat, Duration::from_secs(5));
+    let dropped0 = h.dropped("vehicle");
+    h.loss("vehicle", 20);
+    let (lossy, l0, l1) = measure(&plat, Duration::from_secs(10));
+    let dropped = h.dropped("vehicle") - dropped0;
+    h.loss("vehicle", 0);
+    let max_effort = efforts_bounded(&veh, l0, l1);
+    let halves = [
+        rate_stats(&plat.seen().truth, l0, l0 + (l1 - l0) / 2),
+        rate_stats(&plat.seen().truth, l0 + (l1 - l0) / 2, l1),
+    ];
+    eprintln!(
+        "20 % loss: clean {:.3} °/s, loss {:.3} °/s ({:.2}x; halves {:.3} / {:.3}), max {:.2} °/s, {dropped} packets dropped, max |effort| {max_effort:.2} N·m",
+        clean.rms_dps,
+        lossy.rms_dps,
+        lossy.rms_dps / clean.rms_dps,
+        halves[0].rms_dps,
+        halves[1].rms_dps,
+        lossy.max_dps
+    );
+    assert!(lossy.rms_dps.is_finite() && lossy.max_dps < DIVERGED_DPS, "diverged under 20 % loss: {lossy:?}");
+}
+
+#[test]
+fn a_2_s_link_outage_gives_stale_and_zero_effort_then_a_bumpless_recovery() {
+    let Some(h) = Hosts::up("link_outage") else { return };
+    let domain = 82;
+    let dir = scratch("hosts_outage");
+    let plat = Probe::start(Some(&h), "platform", domain);
+    let veh = Probe::start(Some(&h), "vehicle", domain);
+    let ground = Ground::start(&h, domain, &dir);
+    let mut last_pair = None;
+    let mut clean = None;
+    // Five runs, each a fresh pair: consecutive outages in one run add up
+    // (the payload drifts while the effort is zero, and the joints with it).
+    for run in 0..5 {
+        drop(last_pair.take());
+        let t = Instant::now();
+        last_pair = Some(pair(&h, domain, &dir, &format!("outage{run}"), "platform", "vehicle", &[]));
+        wait_engaged(&plat, t, "the pair across hosts engaged");
+        std::thread::sleep(Duration::from_secs(3));
+        let (c, ..) = measure(&plat, Duration::from_secs(4));
+        eprintln!("run {run} clean: payload-rate RMS {:.3} °/s, max {:.2} °/s", c.rms_dps, c.max_dps);
+        let clean = *clean.insert(c);
+        let down = Instant::now();
+        h.link("vehicle", false);
+        std::thread::sleep(Duration::from_secs(2));
+        h.link("vehicle", true);
+        let up = Instant::now();
+        std::thread::sleep(Duration::from_millis(4500));
+        let s = veh.seen();
+        // The controller's view: the last IMU before the gap and the first after.
+        let w = s
+            .imu
+            .windows(2)
+            .filter(|w| w[0] >= down - Duration::from_millis(200) && w[1] <= up + Duration::from_secs(2))
+            .max_by_key(|w| w[1] - w[0])
+            .expect("IMU samples around the outage");
+        let (last_imu, resumed) = (w[0], w[1]);
+        assert!(resumed - last_imu > Duration::from_millis(1500), "run {run}: no IMU gap: {:?}", resumed - last_imu);
+        // STALE and zero effort within imu_timeout_s plus one period (plus
+        // this probe's delivery slack, as in tests/faults.rs).
+        let deadline = last_imu + IMU_TIMEOUT + PERIOD + Duration::from_millis(30);
+        let during: Vec<_> = s.effort.iter().filter(|e| e.0 > deadline && e.0 < resumed).collect();
+        assert!(during.len() > 1000, "run {run}: the controller kept publishing during the outage ({})", during.len());
+        let nonzero = during.iter().filter(|e| e.2.iter().any(|x| *x != 0.0)).count();
+        assert_eq!(nonzero, 0, "run {run}: non-zero efforts later than {:?} after the last IMU", deadline - last_imu);
+        let first_zero =
+            s.effort.iter().find(|e| e.0 > last_imu && e.2.iter().all(|x| *x == 0.0)).map(|e| e.0 - last_imu);
+        let stale = s.diagnostics.iter().any(|d| d.0 > last_imu && d.0 < resumed && d.1 == 3);
+        assert!(stale, "run {run}: a STALE diagnostic during the outage");
+        // Recovery: non-zero effort within 100 ms of the link coming back, ramped in.
+        let first =
+            s.effort.iter().find(|e| e.0 > resumed && e.2.iter().any(|x| *x != 0.0)).expect("effort after the outage");
+        let recovery = first.0.saturating_duration_since(up);
+        let ramp_start = s
+            .effort
+            .iter()
+            .filter(|e| e.0 >= first.0 && e.0 < first.0 + Duration::from_millis(5))
+            .map(|e| e.2.iter().fold(0.0_f64, |m, x| m.max(x.abs())))
+            .fold(0.0, f64::max);
+        let in_ramp = s
+            .effort
+            .iter()
+            .filter(|e| e.0 >= first.0 && e.0 < first.0 + Duration::from_millis(60))
+            .map(|e| e.2.iter().fold(0.0_f64, |m, x| m.max(x.abs())))
+            .fold(0.0, f64::max);
+        let gains = |t: Instant| {
+            s.diagnostics
+                .iter()
+                .rfind(|d| d.0 <= t && d.3.iter().any(|(k, _)| k == "sigma"))
+                .map(|d| {
+                    d.3.iter()
+                        .filter(|(k, _)| k == "sigma" || k == "f_diagonal")
+                        .map(|(k, v)| format!("{k} {v}"))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                })
+                .unwrap_or_default()
+        };
+        eprintln!("  before: {}\n  after:  {}", gains(down), gains(Instant::now()));
+        drop(s);
+        let ps = plat.seen();
+        let after = rate_stats(&ps.truth, up, up + Duration::from_secs(2));
+        let settled = rate_stats(&ps.truth, up + Duration::from_secs(2), up + Duration::from_secs(4));
+        let during_rate = rate_stats(&ps.truth, down, up);
+        // The first ~200 ms remove the drift the payload picked up while the
+        // effort was zero (2-4 °/s at link up, the base motion's phase decides);
+        // that transient is reported (0-2 s), the rest must be back to clean.
+        let recovered = rate_stats(&ps.truth, up + Duration::from_millis(200), up + Duration::from_secs(2));
+        let profile: Vec<String> = [(0, 50), (50, 100), (100, 200), (200, 500), (500, 1000), (1000, 2000)]
+            .iter()
+            .map(|(a, b)| {
+                let r = rate_stats(&ps.truth, up + Duration::from_millis(*a), up + Duration::from_millis(*b));
+                format!("{a}-{b} ms {:.2}/{:.2}", r.rms_dps, r.max_dps)
+            })
+            .collect();
+        eprintln!("  recovery profile (RMS/max °/s): {}", profile.join(", "));
+        drop(ps);
+        eprintln!(
+            "outage {run}: zero effort {:?} after the last IMU, effort back {:?} after link up (first 5 ms <= {ramp_start:.3} N·m, first 60 ms <= {in_ramp:.3} N·m); payload rate during {:.2} °/s RMS; 0-2 s after {:.3} °/s ({:.1}x clean, max {:.2}), 0.2-2 s after {:.3} °/s ({:.2}x clean), 2-4 s after {:.3} °/s ({:.2}x clean)",
+            first_zero.unwrap_or_default(),
+            recovery,
+            during_rate.rms_dps,
+            after.rms_dps,
+            after.rms_dps / clean.rms_dps,
+            after.max_dps,
+            recovered.rms_dps,
+            recovered.rms_dps / clean.rms_dps,
+            settled.rms_dps,
+            settled.rms_dps / clean.rms_dps
+        );
+        assert!(recovery <= Duration::from_millis(100), "run {run}: effort came back {recovery:?} after the link");
+        assert!(ramp_start <= 0.25, "run {run}: the effort jumped to {ramp_start} N·m at the recovery (not bumpless)");
+        assert!(after.max_dps.is_finite() && settled.max_dps < DIVERGED_DPS, "run {run}: {after:?} {settled:?}");
+        for (what, r) in [("0.2-2 s", recovered), ("2-4 s", settled)] {
+            assert!(
+                r.rms_dps <= 1.5 * clean.rms_dps,
+                "run {run}: {what} after the link came back the RMS is {:.3} °/s, {:.2}x clean",
+                r.rms_dps,
+                r.rms_dps / clean.rms_dps
+            );
+        }
+    }
+    let clean = clean.unwrap();
+    // The ground link goes down: the monitor misses diagnostics only then,
+    // and the pair does not notice.
+    if let Some(g) = &ground {
+        g.wait_for_diagnostics(Duration::from_secs(5));
+        let e0 = epoch_s();
+        std::thread::sleep(Duration::from_secs(3));
+        let before_gap = g.longest_gap_s(e0, epoch_s());
+        let down = epoch_s();
+        h.link("ground", false);
+        let (r, ..) = measure(&plat, Duration::from_secs(2));
+        h.link("ground", true);
+        let up = epoch_s();
+        std::thread::sleep(Duration::from_secs(4));
+        let d = g.diagnostics();
+        let in_outage = d.iter().filter(|x| x.0 > down + 0.1 && x.0 < up).count();
+        let after = d.iter().filter(|x| x.0 > up).count();
+        let surface = g.surface_samples(up + 1.0, up + 3.0);
+        eprintln!(
+            "ground link outage: diagnostics {in_outage} during, {after} in 4 s after (longest gap before {before_gap:.2} s), sliding surface {surface} samples in 2 s after; pair RMS {:.3} °/s meanwhile",
+            r.rms_dps
+        );
+        assert!(before_gap < 2.5, "the monitor had a {before_gap:.1} s gap before its outage");
+        assert_eq!(in_outage, 0, "diagnostics reached the ground while its link was down");
+        assert!(after >= 2, "diagnostics came back to the ground after its link did ({after})");
+        assert!(surface > 50, "~/sliding_surface came back to the ground ({surface} in 2 s)");
+        assert!(r.rms_dps <= 1.5 * clean.rms_dps, "the pair suffered from the ground's outage: {r:?}");
+    }
+    drop(last_pair);
+}
+
+#[test]
+fn discovery_re_forms_after_a_controller_restart_and_after_a_platform_restart() {
+    let Some(h) = Hosts::up("restarts") else { return };
+    let domain = 83;
+    let dir = scratch("hosts_restarts");
+    let p = params_file("realtime.yaml");
+    let plat = Probe::start(Some(&h), "platform", domain);
+    let ground = Ground::start(&h, domain, &dir);
+    let sim_args = ["--ros-args", "--params-file", &p, "-p", "mode:=realtime"];
+    let ctl_args = ["--ros-args", "--params-file", &p];
+    let t = Instant::now();
+    let mut sim = h.start("platform", "gimbal_sim", &sim_args, domain, dir.join("sim1.log"), &[]);
+    let mut ctl = h.start("vehicle", "gimbal_controller", &ctl_args, domain, dir.join("ctl1.log"), &[]);
+    wait_engaged(&plat, t, "the pair engaged");
+    std::thread::sleep(Duration::from_secs(3));
+    let (clean, ..) = measure(&plat, Duration::from_secs(4));
+    // The controller restarts on the vehicle while the platform runs.
+    ctl.interrupt_and_wait(Duration::from_secs(10));
+    let t = Instant::now();
+    let _ctl2 = h.start("vehicle", "gimbal_controller", &ctl_args, domain, dir.join("ctl2.log"), &[]);
+    wait_engaged(&plat, t, "the simulator applying the restarted controller's effort");
+    let back_ctl = t.elapsed();
+    std::thread::sleep(Duration::from_secs(2));
+    let (after_ctl, ..) = measure(&plat, Duration::from_secs(3));
+    // The platform restarts while the controller runs.
+    sim.interrupt_and_wait(Duration::from_secs(10));
+    let t = Instant::now();
+    let _sim2 = h.start("platform", "gimbal_sim", &sim_args, domain, dir.join("sim2.log"), &[]);
+    wait_engaged(&plat, t, "the restarted simulator applying the controller's effort");
+    let back_sim = t.elapsed();
+    std::thread::sleep(Duration::from_secs(2));
+    let (after_sim, ..) = measure(&plat, Duration::from_secs(3));
+    eprintln!(
+        "restarts: clean {:.3} °/s; controller restart: effort applied again after {back_ctl:?}, then {:.3} °/s; platform restart: after {back_sim:?}, then {:.3} °/s",
+        clean.rms_dps, after_ctl.rms_dps, after_sim.rms_dps
+    );
+    for (what, r) in [("controller", after_ctl), ("platform", after_sim)] {
+        assert!(r.n > 2500 && r.max_dps < DIVERGED_DPS, "after the {what} restart: {r:?}");
+        assert!(r.rms_dps <= 1.5 * clean.rms_dps, "after the {what} restart: {r:?} vs clean {clean:?}");
+    }
+    if let Some(g) = &ground {
+        let d = g.diagnostics();
+        let now = epoch_s();
+        assert!(d.iter().any(|x| x.0 > now - 3.0), "the ground monitor gets diagnostics from the restarted controller");
+    }
+}
+
+#[test]
+fn a_second_pair_on_another_domain_on_the_same_links_never_exchanges_a_sample() {
+    let Some(h) = Hosts::up("isolation") else { return };
+    let (a, b) = (84, 85);
+    let dir = scratch("hosts_isolation");
+    let joints_b = "joints:=[b_azimuth, b_roll, b_pitch]";
+    let ga = Probe::start(Some(&h), "ground", a);
+    let gb = Probe::start(Some(&h), "ground", b);
+    let _pa = pair(&h, a, &dir, "a", "platform", "vehicle", &[]);
+    let _pb = pair(&h, b, &dir, "b", "platform", "vehicle", &["-p", joints_b]);
+    for (g, what) in [(&ga, "domain a"), (&gb, "domain b")] {
+        g.wait_for(what, Duration::from_secs(40), |s| {
+            ["effort", "joint_states"].iter().all(|t| s.by_joint_name.iter().any(|((tt, _), n)| tt == t && *n > 3000))
+        });
+    }
+    let (sa, sb) = (ga.seen(), gb.seen());
+    let count = |s: &common::hosts::Seen, prefix: &str| -> usize {
+        s.by_joint_name.iter().filter(|((_, name), _)| name.starts_with(prefix)).map(|(_, n)| n).sum()
+    };
+    let crossed_into_a = count(&sa, "b_");
+    let crossed_into_b = count(&sb, "azimuth");
+    eprintln!(
+        "isolation: domain {a} saw {:?}, domain {b} saw {:?}; writers {} / {}; crossed {crossed_into_a} / {crossed_into_b}",
+        sa.by_joint_name,
+        sb.by_joint_name,
+        sa.writers.len(),
+        sb.writers.len()
+    );
+    assert_eq!(crossed_into_a, 0, "samples of domain {b} reached domain {a}");
+    assert_eq!(crossed_into_b, 0, "samples of domain {a} reached domain {b}");
+    assert_eq!(sa.writers.len(), 2, "domain {a}: one effort and one joint_states writer");
+    assert_eq!(sb.writers.len(), 2, "domain {b}: one effort and one joint_states writer");
+    assert!(sa.writers.is_disjoint(&sb.writers));
+    drop((sa, sb));
+    // And each pair's own nodes saw nothing foreign: no rejected effort (wrong joint names) in either simulator.
+    for log in ["sim_a.log", "sim_b.log"] {
+        let text = std::fs::read_to_string(dir.join(log)).unwrap_or_default();
+        assert!(!text.contains("rejected effort"), "{log}:\n{text}");
+    }
+}
 
 /// Not a test: prints the figures of one pair under `PROBE_LOSS` % loss.
 #[test]
@@ -65,6 +474,47 @@ fn probe_loss() {
             .unwrap_or_default();
         let pos = ps.joint_pos.iter().rev().find(|d| d.0 < t1).map(|d| format!("{:.3?}", d.1)).unwrap_or_default();
         eprintln!("  q {pos} {kv}");
+        if std::env::var("PROBE_TIMELINE").is_ok() {
+            if let Some(m) = ps.truth.iter().filter(|t| t.0 >= t0 && t.0 < t1).max_by(|a, b| {
+                let f = |w: &[f64; 3]| w.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+                f(&a.2).total_cmp(&f(&b.2))
+            }) {
+                let tm = m.0;
+                for k in -30..6 {
+                    let b0 = if k < 0 {
+                        tm - Duration::from_millis(5 * (-k) as u64)
+                    } else {
+                        tm + Duration::from_millis(5 * k as u64)
+                    };
+                    let b1 = b0 + Duration::from_millis(5);
+                    let imu_gap = vs
+                        .imu
+                        .windows(2)
+                        .filter(|w| w[1] >= b0 && w[1] < b1)
+                        .map(|w| (w[1] - w[0]).as_secs_f64() * 1e3)
+                        .fold(0.0, f64::max);
+                    let age = percentiles(&applied_age_ms(&ps.applied, &vs.effort, b0, b1)).2;
+                    let rate = ps
+                        .truth
+                        .iter()
+                        .filter(|t| t.0 >= b0 && t.0 < b1)
+                        .map(|t| t.2.iter().fold(0.0_f64, |m, x| m.max(x.abs())).to_degrees())
+                        .fold(0.0, f64::max);
+                    let eff = ps
+                        .applied
+                        .iter()
+                        .filter(|t| t.0 >= b0 && t.0 < b1)
+                        .map(|t| t.2.iter().fold(0.0_f64, |m, x| m.max(x.abs())))
+                        .fold(0.0, f64::max);
+                    let n_eff = vs.effort.iter().filter(|t| t.0 >= b0 && t.0 < b1).count();
+                    let n_app = ps.applied.iter().filter(|t| t.0 >= b0 && t.0 < b1).count();
+                    eprintln!(
+                        "   {:+4} ms: max rate {rate:6.2} °/s, imu gap {imu_gap:5.1} ms, applied age max {age:5.1} ms, |applied| {eff:.3}, efforts {n_eff} applied {n_app}",
+                        5 * k
+                    );
+                }
+            }
+        }
         eprintln!(
             "{what}: rms {:.3} °/s max {:.2} °/s (n {}); applied torque age ms p50 {p50:.1} p99 {p99:.1} max {max:.1}; matched {}/{n_applied}, zero {zero}",
             r.rms_dps,

@@ -17,7 +17,7 @@ use std::time::{Duration, Instant};
 
 use futures::{StreamExt, pin_mut};
 use gimbal_fsmc::ros::common::{DiscoveryRange, Environment, qos};
-use gimbal_fsmc::ros::msgs::{DiagnosticArray, JointState, RosMessage, Vector3Stamped};
+use gimbal_fsmc::ros::msgs::{DiagnosticArray, Imu, JointState, RosMessage, Vector3Stamped};
 use gimbal_fsmc::runtime::controller::{Reliability, TopicQos};
 
 use super::{Proc, bin};
@@ -162,10 +162,14 @@ pub struct Seen {
     pub applied: Vec<(Instant, i64, Vec<f64>)>,
     /// `/joint_states` positions: (arrival, rad).
     pub joint_pos: Vec<(Instant, Vec<f64>)>,
+    /// `/imu`: arrival.
+    pub imu: Vec<Instant>,
     /// `/diagnostics`.
     pub diagnostics: Vec<Diag>,
     /// Writers seen on `/effort` and `/joint_states`.
     pub writers: HashSet<ros2_client::Gid>,
+    /// Samples per (topic, first joint name) on `/effort` and `/joint_states`.
+    pub by_joint_name: std::collections::HashMap<(&'static str, String), usize>,
 }
 
 /// DDS readers of one host's view (best effort: the probe asks for no
@@ -224,10 +228,14 @@ impl Probe {
                     None,
                 )
                 .unwrap();
+            let imu = node
+                .create_subscription::<Imu>(&node.create_topic(&name("/imu"), Imu::type_name(), &be).unwrap(), None)
+                .unwrap();
             let _ = ready_tx.send(());
             rt.block_on(async {
                 let (t, e, a, d) = (truth.async_stream(), effort.async_stream(), applied.async_stream(), diag.async_stream());
-                pin_mut!(t, e, a, d);
+                let i = imu.async_stream();
+                pin_mut!(t, e, a, d, i);
                 let mut tick = tokio::time::interval(Duration::from_millis(20));
                 loop {
                     tokio::select! {
@@ -235,11 +243,13 @@ impl Probe {
                         Some(Ok((m, i))) = e.next() => {
                             let mut s = seen2.lock().unwrap();
                             s.writers.insert(i.publisher_gid());
+                            *s.by_joint_name.entry(("effort", m.name.first().cloned().unwrap_or_default())).or_default() += 1;
                             s.effort.push((Instant::now(), m.header.stamp.to_nanos(), m.effort));
                         }
                         Some(Ok((m, i))) = a.next() => {
                             let mut s = seen2.lock().unwrap();
                             s.writers.insert(i.publisher_gid());
+                            *s.by_joint_name.entry(("joint_states", m.name.first().cloned().unwrap_or_default())).or_default() += 1;
                             s.joint_pos.push((Instant::now(), m.position));
                             s.applied.push((Instant::now(), m.header.stamp.to_nanos(), m.effort));
                         }
@@ -249,11 +259,12 @@ impl Probe {
                                 seen2.lock().unwrap().diagnostics.push((Instant::now(), s.level, s.message, kv));
                             }
                         }
+                        Some(Ok(_)) = i.next() => seen2.lock().unwrap().imu.push(Instant::now()),
                         _ = tick.tick() => if stop2.load(Ordering::SeqCst) { break },
                     }
                 }
             });
-            drop((truth, effort, applied, diag));
+            drop((truth, effort, applied, diag, imu));
             drop(node);
             drop(ctx);
         });
@@ -353,4 +364,91 @@ pub fn percentiles(v: &[f64]) -> (f64, f64, f64) {
     s.sort_by(f64::total_cmp);
     let at = |q: f64| s[((s.len() - 1) as f64 * q).round() as usize];
     (at(0.5), at(0.99), s[s.len() - 1])
+}
+
+/// Seconds since the epoch (the rclpy monitor's time base).
+pub fn epoch_s() -> f64 {
+    std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0.0, |d| d.as_secs_f64())
+}
+
+/// The rclpy ground station (`launch_scripts/ground_monitor.py`, the interop
+/// venv's python) on host `ground`; stopped on drop.
+pub struct Ground {
+    proc: Proc,
+    csv: PathBuf,
+}
+
+impl Ground {
+    /// Starts the monitor, or returns `None` (with a message) when the venv is missing.
+    pub fn start(hosts: &Hosts, domain: u16, dir: &Path) -> Option<Ground> {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+        let py = root.join(".venv").join("bin").join("python");
+        if !py.exists() {
+            eprintln!(
+                "no {} (python3 -m venv .venv && .venv/bin/pip install -r tests/interop/requirements.txt): no rclpy ground monitor",
+                py.display()
+            );
+            return None;
+        }
+        let csv = dir.join("ground.csv");
+        let log = dir.join("ground.log");
+        let mut cmd = Command::new("ip");
+        cmd.args(["netns", "exec", &hosts.ns("ground")])
+            .arg(&py)
+            .arg(root.join("launch_scripts").join("ground_monitor.py"))
+            .arg(&csv);
+        cmd.stdout(Stdio::null()).stderr(fs::File::create(&log).unwrap());
+        cmd.env("ROS_DOMAIN_ID", domain.to_string()).env("ROS_AUTOMATIC_DISCOVERY_RANGE", "SUBNET");
+        Some(Ground { proc: Proc { child: cmd.spawn().unwrap(), log }, csv })
+    }
+
+    /// Arrival times (epoch s) of the controller's diagnostics, with their level.
+    pub fn diagnostics(&self) -> Vec<(f64, u8)> {
+        fs::read_to_string(&self.csv)
+            .unwrap_or_default()
+            .lines()
+            .filter_map(|l| {
+                let p: Vec<&str> = l.splitn(5, ',').collect();
+                (p.len() == 5 && p[0] == "diag" && p[3].contains("control"))
+                    .then(|| Some((p[1].parse().ok()?, p[2].parse().ok()?)))
+                    .flatten()
+            })
+            .collect()
+    }
+
+    /// `~/sliding_surface` samples that arrived in [from, to) (epoch s).
+    pub fn surface_samples(&self, from: f64, to: f64) -> usize {
+        fs::read_to_string(&self.csv)
+            .unwrap_or_default()
+            .lines()
+            .filter_map(|l| {
+                let p: Vec<&str> = l.split(',').collect();
+                (p.len() == 4 && p[0] == "surface")
+                    .then(|| Some((p[1].parse::<f64>().ok()?, p[2].parse::<usize>().ok()?)))?
+            })
+            .filter(|(t, _)| *t >= from && *t < to)
+            .map(|(_, n)| n)
+            .sum()
+    }
+
+    /// Waits until the monitor has seen a diagnostics message.
+    pub fn wait_for_diagnostics(&self, timeout: Duration) {
+        let t0 = Instant::now();
+        while self.diagnostics().is_empty() {
+            assert!(
+                t0.elapsed() < timeout,
+                "the ground monitor saw no diagnostics within {timeout:?}; log:\n{}",
+                self.proc.log()
+            );
+            std::thread::sleep(Duration::from_millis(100));
+        }
+    }
+
+    /// The longest gap between diagnostics arrivals within [from, to] (epoch s), s.
+    pub fn longest_gap_s(&self, from: f64, to: f64) -> f64 {
+        let mut t: Vec<f64> = self.diagnostics().into_iter().map(|d| d.0).filter(|x| *x >= from && *x <= to).collect();
+        t.insert(0, from);
+        t.push(to);
+        t.windows(2).map(|w| w[1] - w[0]).fold(0.0, f64::max)
+    }
 }
