@@ -126,6 +126,15 @@ impl Environment {
     /// # Errors
     /// [`NodeError::Middleware`] if DDS cannot start.
     pub fn context(&self) -> Result<Context, NodeError> {
+        if let Ok(peers) = std::env::var("ROS_STATIC_PEERS")
+            && !peers.trim().is_empty()
+        {
+            // RustDDS 0.15 sends SPDP only to multicast and to 127.0.0.1; it has
+            // no way to add unicast discovery peers (README "Across hosts").
+            log::warn!(
+                "ROS_STATIC_PEERS={peers:?} is ignored: RustDDS cannot discover by unicast peers; discovery needs multicast on the link"
+            );
+        }
         let mut b = DomainParticipantBuilder::new(self.domain_id);
         match self.discovery {
             DiscoveryRange::Subnet => {}
