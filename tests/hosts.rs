@@ -392,7 +392,7 @@ fn a_second_pair_on_another_domain_on_the_same_links_never_exchanges_a_sample() 
     let _pb = pair(&h, b, &dir, "b", "platform", "vehicle", &["-p", joints_b]);
     for (g, what) in [(&ga, "domain a"), (&gb, "domain b")] {
         g.wait_for(what, Duration::from_secs(40), |s| {
-            ["effort", "joint_states"].iter().all(|t| s.by_joint_name.iter().any(|((tt, _), n)| tt == t && *n > 3000))
+            ["effort", "joint_states"].iter().all(|t| s.by_joint_name.iter().any(|((tt, _), n)| tt == t && *n > 5000))
         });
     }
     let (sa, sb) = (ga.seen(), gb.seen());
