@@ -3,7 +3,7 @@
 Fast DDS) that watches /diagnostics and the controller's ~/sliding_surface
 and writes what arrived, as CSV lines, to OUT (flushed per line):
 
-    diag,<wall s>,<level>,<name>,<key>=<value>;...   one line per status
+    diag,<wall s>,<level>,<name>,<key>=<value>;...   one line per status (commas in values become spaces)
     surface,<wall s>,<count>,<max |s|>                 every 100 ms: samples since the last line
 
     ground_monitor.py OUT [--controller /gimbal_controller] [--seconds S]
@@ -42,7 +42,7 @@ def main() -> int:
     def on_diag(msg):
         now = time.time()
         for s in msg.status:
-            kv = ';'.join(f'{k.key}={k.value}' for k in s.values if ',' not in k.value)
+            kv = ';'.join(f'{k.key}={k.value.replace(",", " ")}' for k in s.values)
             level = s.level if isinstance(s.level, int) else int.from_bytes(s.level, 'little')
             out.write(f'diag,{now:.3f},{level},{s.name.replace(",", " ")},{kv}\n')
 

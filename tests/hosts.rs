@@ -142,8 +142,10 @@ fn across_hosts_the_pair_stabilizes_clean_and_through_5_and_20_percent_loss() {
             clean.rms_dps
         );
         // Diagnostics count the gaps: lost IMU samples show up as late ones.
-        // 5 % of 10 000 IMU samples are lost: the controller's diagnostics count them.
-        assert!(gaps_lossy >= gaps_clean + 250.0, "imu_gaps under loss {gaps_lossy} vs clean {gaps_clean} per 10 s");
+        // 5 % of 10 000 IMU samples are lost: the controller's diagnostics
+        // count them (clean windows count a few too, when the loaded machine
+        // delays the simulator).
+        assert!(gaps_lossy >= 300.0, "imu_gaps counted {gaps_lossy} of ~500 lost IMU samples in 10 s (clean: {gaps_clean:.0})");
         if let Some(g) = &ground {
             let gap = g.longest_gap_s(e0, epoch_s());
             assert!(
