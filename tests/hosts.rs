@@ -145,7 +145,10 @@ fn across_hosts_the_pair_stabilizes_clean_and_through_5_and_20_percent_loss() {
         // 5 % of 10 000 IMU samples are lost: the controller's diagnostics
         // count them (clean windows count a few too, when the loaded machine
         // delays the simulator).
-        assert!(gaps_lossy >= 300.0, "imu_gaps counted {gaps_lossy} of ~500 lost IMU samples in 10 s (clean: {gaps_clean:.0})");
+        assert!(
+            gaps_lossy >= 300.0,
+            "imu_gaps counted {gaps_lossy} of ~500 lost IMU samples in 10 s (clean: {gaps_clean:.0})"
+        );
         if let Some(g) = &ground {
             let gap = g.longest_gap_s(e0, epoch_s());
             assert!(
@@ -476,45 +479,45 @@ fn probe_loss() {
             .unwrap_or_default();
         let pos = ps.joint_pos.iter().rev().find(|d| d.0 < t1).map(|d| format!("{:.3?}", d.1)).unwrap_or_default();
         eprintln!("  q {pos} {kv}");
-        if std::env::var("PROBE_TIMELINE").is_ok() {
-            if let Some(m) = ps.truth.iter().filter(|t| t.0 >= t0 && t.0 < t1).max_by(|a, b| {
+        if std::env::var("PROBE_TIMELINE").is_ok()
+            && let Some(m) = ps.truth.iter().filter(|t| t.0 >= t0 && t.0 < t1).max_by(|a, b| {
                 let f = |w: &[f64; 3]| w.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
                 f(&a.2).total_cmp(&f(&b.2))
-            }) {
-                let tm = m.0;
-                for k in -30..6 {
-                    let b0 = if k < 0 {
-                        tm - Duration::from_millis(5 * (-k) as u64)
-                    } else {
-                        tm + Duration::from_millis(5 * k as u64)
-                    };
-                    let b1 = b0 + Duration::from_millis(5);
-                    let imu_gap = vs
-                        .imu
-                        .windows(2)
-                        .filter(|w| w[1] >= b0 && w[1] < b1)
-                        .map(|w| (w[1] - w[0]).as_secs_f64() * 1e3)
-                        .fold(0.0, f64::max);
-                    let age = percentiles(&applied_age_ms(&ps.applied, &vs.effort, b0, b1)).2;
-                    let rate = ps
-                        .truth
-                        .iter()
-                        .filter(|t| t.0 >= b0 && t.0 < b1)
-                        .map(|t| t.2.iter().fold(0.0_f64, |m, x| m.max(x.abs())).to_degrees())
-                        .fold(0.0, f64::max);
-                    let eff = ps
-                        .applied
-                        .iter()
-                        .filter(|t| t.0 >= b0 && t.0 < b1)
-                        .map(|t| t.2.iter().fold(0.0_f64, |m, x| m.max(x.abs())))
-                        .fold(0.0, f64::max);
-                    let n_eff = vs.effort.iter().filter(|t| t.0 >= b0 && t.0 < b1).count();
-                    let n_app = ps.applied.iter().filter(|t| t.0 >= b0 && t.0 < b1).count();
-                    eprintln!(
-                        "   {:+4} ms: max rate {rate:6.2} °/s, imu gap {imu_gap:5.1} ms, applied age max {age:5.1} ms, |applied| {eff:.3}, efforts {n_eff} applied {n_app}",
-                        5 * k
-                    );
-                }
+            })
+        {
+            let tm = m.0;
+            for k in -30..6 {
+                let b0 = if k < 0 {
+                    tm - Duration::from_millis(5 * (-k) as u64)
+                } else {
+                    tm + Duration::from_millis(5 * k as u64)
+                };
+                let b1 = b0 + Duration::from_millis(5);
+                let imu_gap = vs
+                    .imu
+                    .windows(2)
+                    .filter(|w| w[1] >= b0 && w[1] < b1)
+                    .map(|w| (w[1] - w[0]).as_secs_f64() * 1e3)
+                    .fold(0.0, f64::max);
+                let age = percentiles(&applied_age_ms(&ps.applied, &vs.effort, b0, b1)).2;
+                let rate = ps
+                    .truth
+                    .iter()
+                    .filter(|t| t.0 >= b0 && t.0 < b1)
+                    .map(|t| t.2.iter().fold(0.0_f64, |m, x| m.max(x.abs())).to_degrees())
+                    .fold(0.0, f64::max);
+                let eff = ps
+                    .applied
+                    .iter()
+                    .filter(|t| t.0 >= b0 && t.0 < b1)
+                    .map(|t| t.2.iter().fold(0.0_f64, |m, x| m.max(x.abs())))
+                    .fold(0.0, f64::max);
+                let n_eff = vs.effort.iter().filter(|t| t.0 >= b0 && t.0 < b1).count();
+                let n_app = ps.applied.iter().filter(|t| t.0 >= b0 && t.0 < b1).count();
+                eprintln!(
+                    "   {:+4} ms: max rate {rate:6.2} °/s, imu gap {imu_gap:5.1} ms, applied age max {age:5.1} ms, |applied| {eff:.3}, efforts {n_eff} applied {n_app}",
+                    5 * k
+                );
             }
         }
         eprintln!(
