@@ -39,6 +39,15 @@ pub fn unavailable() -> Option<String> {
     if unsafe { libc::geteuid() } != 0 {
         return Some("the multi-host harness needs root (ip netns add, nft); run .ci/run as root".into());
     }
+    // Root mapped in a user namespace (netns-run as a normal user) cannot
+    // mount /run/netns: the whole uid range must be the host's.
+    let map = fs::read_to_string("/proc/self/uid_map").unwrap_or_default();
+    if map.split_whitespace().collect::<Vec<_>>() != ["0", "0", "4294967295"] {
+        return Some(format!(
+            "the multi-host harness needs real root, not root in a user namespace (uid_map {:?})",
+            map.trim()
+        ));
+    }
     for tool in ["ip", "nft"] {
         let found = Command::new("sh")
             .args(["-c", &format!("command -v {tool}")])
