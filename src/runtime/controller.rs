@@ -1084,7 +1084,7 @@ impl ControllerRuntime {
         }
         // After a restart `self.imu` is None: no spacing across it.
         if let Some(prev) = self.imu {
-            let gap_ns = stamp_ns - prev.stamp_ns;
+            let gap_ns = stamp_ns.saturating_sub(prev.stamp_ns);
             // Missing samples, in units of the longer of the control period
             // and the measured IMU spacing (as for late samples), before the
             // spacing learns from this interval.
