@@ -69,8 +69,8 @@ def svg(path: Path, rows: list[dict]):
                      f'font-size="11" fill="{color}">{name}</text>')
         return '\n'.join(s)
 
-    body = [panel(30, 150, [('controller RSS MB', 'ctl_rss_mb', '#c00'), ('sim RSS MB', 'sim_rss_mb', '#00c')],
-                  'RSS, MB'),
+    body = [panel(30, 150, [('controller RSS MiB', 'ctl_rss_mib', '#c00'), ('sim RSS MiB', 'sim_rss_mib', '#00c')],
+                  'RSS, MiB'),
             panel(230, 150, [('tracking IAE per minute', 'iae_minute', '#080')], 'tracking IAE per minute, °/s·s'),
             f'<text x="{w / 2 - 30}" y="{h - 8}" font-size="12">minute</text>']
     path.write_text(f'<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}">\n' + '\n'.join(body)
@@ -92,8 +92,8 @@ def main() -> int:
         iae = sum(windows[(m - 1) * 6:m * 6]) if m >= 1 and len(windows) >= m * 6 else math.nan
         row = {
             'minute': m,
-            'ctl_rss_mb': float(r['ctl_rss_kb']) / 1024, 'ctl_anon_mb': float(r['ctl_anon_kb']) / 1024,
-            'sim_rss_mb': float(r['sim_rss_kb']) / 1024, 'sim_anon_mb': float(r['sim_anon_kb']) / 1024,
+            'ctl_rss_mib': float(r['ctl_rss_kb']) / 1024, 'ctl_anon_mib': float(r['ctl_anon_kb']) / 1024,
+            'sim_rss_mib': float(r['sim_rss_kb']) / 1024, 'sim_anon_mib': float(r['sim_anon_kb']) / 1024,
             'loop_p50_us': num(kv, 'loop_period_p50_s') * 1e6, 'loop_p99_us': num(kv, 'loop_period_p99_s') * 1e6,
             'loop_max_us': num(kv, 'loop_period_max_s') * 1e6,
             'deadline_misses': num(kv, 'deadline_misses') - (num(prev, 'deadline_misses') if prev else 0),
@@ -110,17 +110,17 @@ def main() -> int:
         for r in rows:
             wr.writerow([r[k] if k == 'minute' else f'{r[k]:.6g}' for k in keys])
     svg(out / 'soak.svg', rows)
-    print('minute  ctl RSS MB  sim RSS MB  p99 us  misses  late  stale  IAE/min')
+    print('minute  ctl RSS MiB  sim RSS MiB  p99 us  misses  late  stale  IAE/min')
     for r in rows:
         if r['minute'] in (0, 1, 5, 10, 15, 20, 25, 30) or r is rows[-1]:
-            print(f'{r["minute"]:6d}  {r["ctl_rss_mb"]:10.2f}  {r["sim_rss_mb"]:10.2f}  {r["loop_p99_us"]:6.0f}  '
+            print(f'{r["minute"]:6d}  {r["ctl_rss_mib"]:10.2f}  {r["sim_rss_mib"]:10.2f}  {r["loop_p99_us"]:6.0f}  '
                   f'{r["deadline_misses"]:6.0f}  {r["late_samples"]:4.0f}  {r["stale_steps"]:5.0f}  {r["iae_minute"]:.3f}')
     by = {r['minute']: r for r in rows}
     last = rows[-1]['minute']
     if last >= 20 and (last - 20) in by:
         a, b = by[last - 20], by[last]
-        print(f'RSS growth over the last 20 minutes: controller {b["ctl_rss_mb"] - a["ctl_rss_mb"]:+.2f} MB, '
-              f'simulator {b["sim_rss_mb"] - a["sim_rss_mb"]:+.2f} MB')
+        print(f'RSS growth over the last 20 minutes: controller {b["ctl_rss_mib"] - a["ctl_rss_mib"]:+.2f} MiB, '
+              f'simulator {b["sim_rss_mib"] - a["sim_rss_mib"]:+.2f} MiB')
     if windows:
         s = sorted(windows)
         print(f'tracking IAE per 10 s window: first {windows[0]:.3f}, median {s[len(s) // 2]:.3f}, '
