@@ -170,10 +170,11 @@ fn across_hosts_the_pair_stabilizes_clean_and_through_5_and_20_percent_loss() {
     let dropped = h.dropped("vehicle") - dropped0;
     h.loss("vehicle", 0);
     let max_effort = efforts_bounded(&veh, l0, l1);
-    let halves = [
-        rate_stats(&plat.seen().truth, l0, l0 + (l1 - l0) / 2),
-        rate_stats(&plat.seen().truth, l0 + (l1 - l0) / 2, l1),
-    ];
+    let halves = {
+        // One guard: a second `plat.seen()` in the same statement would deadlock.
+        let seen = plat.seen();
+        [rate_stats(&seen.truth, l0, l0 + (l1 - l0) / 2), rate_stats(&seen.truth, l0 + (l1 - l0) / 2, l1)]
+    };
     eprintln!(
         "20 % loss: clean {:.3} °/s, loss {:.3} °/s ({:.2}x; halves {:.3} / {:.3}), max {:.2} °/s, {dropped} packets dropped, max |effort| {max_effort:.2} N·m",
         clean.rms_dps,
