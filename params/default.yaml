@@ -1,4 +1,4 @@
-# The reference set (DESIGN.md "Default simulation"): the paper's plant
+# The reference set (docs/design.md "Default simulation"): the paper's plant
 # figures read as SI and the paper's section 4 gains, with the bounded
 # adaptation law on (a product must not wind up; gimbal_experiment's
 # --adaptation flag, default `paper`, selects the law for the tables).

@@ -1,6 +1,6 @@
 //! The MIMO fuzzy sliding-mode controller, paper Eqs. (19)–(30).
 //!
-//! Per step k with period dt (DESIGN.md "Discretization"):
+//! Per step k with period dt (docs/design.md "Discretization"):
 //! ė_k = ω_k − ω_d,k; e_k = e_{k−1} + dt·ė_k (or ψ_k − ψ_d with an angle
 //! reference); s_k = ė_k + c e_k (Eq. 20); u_f = FIS(s) (Eq. 26);
 //! u_c = F u_f (Eq. 28); u_o = (a + σ) s; T = −(u_o + u_c) (Eq. 25), from
@@ -8,7 +8,7 @@
 //! ḟ_ij = γ_ij s_i u_f,j (Eq. 29) and σ̇_i = η_i s_i² (Eq. 30).
 //!
 //! All quantities are in rad and rad/s: σ's law is not unit invariant
-//! (DESIGN.md pitfall 3), so the paper's gains are read as SI.
+//! (docs/design.md pitfall 3), so the paper's gains are read as SI.
 
 use std::fmt;
 use std::str::FromStr;

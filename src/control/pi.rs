@@ -1,6 +1,6 @@
 //! The per-axis PI baseline of the paper's section 4: e = ω_d − ω,
 //! I_k = I_{k−1} + dt·e_k, T = Kp e + Ki I (note the signs differ from the
-//! FSMC's, DESIGN.md pitfall 2).
+//! FSMC's, docs/design.md pitfall 2).
 
 use super::{ControlError, ControlInput, Controller, StepReport, check_step_input, map_and_saturate};
 use crate::params::{self, ParamDescriptor, ParamError, ParamValue, Parameters};

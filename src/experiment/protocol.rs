@@ -115,7 +115,7 @@ pub enum ProtocolError {
     },
 }
 
-/// The experiment protocol. Defaults are DESIGN.md's default simulation.
+/// The experiment protocol. Defaults are docs/design.md's default simulation.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Protocol {
     /// Length of each experiment, s, > 0. Default 10.
@@ -137,7 +137,7 @@ pub struct Protocol {
     /// Keep the time series.
     pub record: bool,
     /// Actuation delay modelled by the simulator, s (0: the ideal
-    /// zero-order hold of DESIGN.md; a real-time loop on one host adds one
+    /// zero-order hold of docs/design.md; a real-time loop on one host adds one
     /// to two periods).
     pub actuation_delay_s: f64,
     /// The controller's torque mapping. Default `paper` (the paper's

@@ -1,5 +1,5 @@
 //! Tables 1 and 2 side by side with the paper's figures, and the JSON shape
-//! of DESIGN.md.
+//! of docs/design.md.
 
 use std::fmt::Write as _;
 
@@ -170,7 +170,7 @@ fn metrics_json(m: &Metrics) -> Value {
     json!({"iae": m.iae, "ise": m.ise})
 }
 
-/// One run in the DESIGN.md JSON shape, plus `final_f`, `final_sigma`,
+/// One run in the docs/design.md JSON shape, plus `final_f`, `final_sigma`,
 /// `tracking_iae_windows` and `saturated_steps` per experiment.
 #[must_use]
 pub fn run_json(run: &RunResult) -> Value {

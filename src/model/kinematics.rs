@@ -139,6 +139,33 @@ mod tests {
     }
 
     #[test]
+    fn jacobian_matches_finite_differences_of_the_rotations_at_random_angles() {
+        // Body rate of the payload from a small joint step: R(q)ᵀ R(q + h e_j) ≈ I + h [J e_j]×,
+        // with R the active payload-in-base rotation built from the plant's rotations.
+        let mut seed = 0x2545_f491_4f6c_dd1d_u64;
+        let mut rnd = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed as f64 / u64::MAX as f64) * 6.0 - 3.0
+        };
+        let h = 1e-6;
+        for _ in 0..50 {
+            let q = Vector3::new(rnd(), rnd() * 0.5, rnd());
+            let r = |q: &Vector3<f64>| base_to_payload(&Rotations::new(q)).transpose();
+            let j = jacobian(&q);
+            for col in 0..3 {
+                let mut dq = Vector3::zeros();
+                dq[col] = h;
+                let d = (r(&q).transpose() * (r(&(q + dq)) - r(&(q - dq)))) / (2.0 * h);
+                // d is the skew matrix [ω]× of the body rate per unit joint rate.
+                let w = Vector3::new(d[(2, 1)], d[(0, 2)], d[(1, 0)]);
+                assert!((w - j.column(col)).norm() < 1e-8, "q {q:?} column {col}: {w:?} vs {:?}", j.column(col));
+            }
+        }
+    }
+
+    #[test]
     fn jacobian_at_zero_is_exactly_the_paper_pairing() {
         // Columns azimuth, roll, pitch → payload z, x, y.
         assert_eq!(jacobian(&Vector3::zeros()), Matrix3::new(0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0));

@@ -1,7 +1,7 @@
 //! Full nonlinear dynamics of the three nested frames on a moving base.
 //!
 //! Derived from the rigid-body laws, not from the paper's printed
-//! Eqs. (13), (14), (17), (18), which contain algebra slips (DESIGN.md).
+//! Eqs. (13), (14), (17), (18), which contain algebra slips (docs/design.md).
 //! Newton–Euler on the chain base → A → R → E, all frames rotating about one
 //! point, each inertia diagonal in its own frame, projected on the joint
 //! axes, gives `M(q) q̈ + h(q, q̇, ω_B, ω̇_B) = τ`, solved every evaluation.

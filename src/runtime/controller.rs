@@ -1835,6 +1835,38 @@ mod tests {
     }
 
     #[test]
+    fn switching_the_yaw_mode_live_does_not_jump_the_attitude_error() {
+        let mut p = ControllerNodeParams { yaw_mode: YawMode::Lock, ..ControllerNodeParams::default() };
+        p.attitude.source = AttitudeSource::Gyro;
+        let mut r = ControllerRuntime::new(p.clone()).unwrap();
+        r.on_angle_setpoint(0, [0.0, -0.5, 0.0], 0).unwrap();
+        let mut prev: Option<[f64; 3]> = None;
+        let mut largest = 0.0_f64;
+        for k in 0..3000 {
+            let t = k * MS;
+            // The vehicle has turned 20° (the payload held): lock keeps the
+            // earth yaw, follow walks the target over to the vehicle's.
+            r.on_joint_state(t, &names(), &[-20_f64.to_radians(), 0.0, -0.5], &[], t).unwrap();
+            r.on_imu(t, [0.0; 3], t).unwrap();
+            if k == 1000 {
+                p.yaw_mode = YawMode::Follow;
+                r.retune(p.clone()).unwrap();
+            }
+            if k == 2000 {
+                p.yaw_mode = YawMode::Lock;
+                r.retune(p.clone()).unwrap();
+            }
+            let e = r.step_timer(t).report.e;
+            if let Some(pe) = prev {
+                largest = largest.max((0..3).map(|i| (e[i] - pe[i]).abs()).fold(0.0, f64::max));
+            }
+            prev = Some(e);
+        }
+        // 20° approached with a 0.3 s time constant: at most ~1.1 mrad per 1 ms step.
+        assert!(largest < 2e-3, "largest step change of the attitude error {largest} rad");
+    }
+
+    #[test]
     fn quaternion_setpoints_are_validated_and_normalised() {
         let mut r = runtime(Trigger::Timer, false);
         assert!(r.on_attitude_setpoint(0, [0.0, 0.0, 0.0, 0.0], 0).is_err());
