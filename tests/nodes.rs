@@ -37,10 +37,11 @@ fn metrics(path: &Path) -> Vec<(String, f64)> {
     out
 }
 
-#[test]
-fn lockstep_over_ros_gives_the_in_process_numbers() {
-    let domain = 61;
-    let dir = scratch("lockstep");
+/// Runs the protocol over ROS 2 in lockstep against a fresh pair and
+/// in-process with the same arguments; every metric and final gain must
+/// agree to 1e-9.
+fn lockstep_equals_in_process(domain: u16, tag: &str, extra: &[&str]) {
+    let dir = scratch(tag);
     let p = params_file("default.yaml");
     let _sim = Proc::start(
         "gimbal_sim",
@@ -55,13 +56,14 @@ fn lockstep_over_ros_gives_the_in_process_numbers() {
         dir.join("ctl.log"),
     );
     let (ros_json, inp_json) = (dir.join("ros.json"), dir.join("inp.json"));
-    let common = ["--params", p.as_str(), "--duration", "1", "--gyro-noise-dps", "0.1", "--seed", "5"];
+    let mut common = vec!["--params", p.as_str(), "--duration", "1", "--gyro-noise-dps", "0.1"];
+    common.extend(extra);
     let mut args = vec!["--transport", "ros", "--json", ros_json.to_str().unwrap()];
-    args.extend(common);
+    args.extend(&common);
     let (code, out, err) = run("gimbal_experiment", &args, domain, Duration::from_secs(120));
     assert_eq!(code, Some(0), "ros run failed:\n{out}\n{err}");
     let mut args = vec!["--transport", "inprocess", "--json", inp_json.to_str().unwrap()];
-    args.extend(common);
+    args.extend(&common);
     let (code, _, err) = run("gimbal_experiment", &args, domain, Duration::from_secs(60));
     assert_eq!(code, Some(0), "{err}");
     let (a, b) = (metrics(&ros_json), metrics(&inp_json));
@@ -74,53 +76,15 @@ fn lockstep_over_ros_gives_the_in_process_numbers() {
 }
 
 #[test]
+fn lockstep_over_ros_gives_the_in_process_numbers() {
+    lockstep_equals_in_process(61, "lockstep", &["--seed", "5"]);
+}
+
+#[test]
 fn a_nadir_hold_with_the_jacobian_mapping_over_ros_gives_the_in_process_numbers() {
     // The paper's protocol about the nadir pose (pitch −90°): the start pose
     // and the Jacobian mapping are set on the nodes by the experiment.
-    let domain = 65;
-    let dir = scratch("nadir");
-    let p = params_file("default.yaml");
-    let _sim = Proc::start(
-        "gimbal_sim",
-        &["--ros-args", "--params-file", &p, "-p", "autostart:=false"],
-        domain,
-        dir.join("sim.log"),
-    );
-    let _ctl = Proc::start(
-        "gimbal_controller",
-        &["--ros-args", "--params-file", &p, "-p", "trigger:=sample", "-p", "setpoint_sync:=true"],
-        domain,
-        dir.join("ctl.log"),
-    );
-    let (ros_json, inp_json) = (dir.join("ros.json"), dir.join("inp.json"));
-    let common = [
-        "--params",
-        p.as_str(),
-        "--duration",
-        "1",
-        "--gyro-noise-dps",
-        "0.1",
-        "--seed",
-        "3",
-        "--pose",
-        "0,-90,0",
-        "--kinematics",
-        "jacobian",
-    ];
-    let mut args = vec!["--transport", "ros", "--json", ros_json.to_str().unwrap()];
-    args.extend(common);
-    let (code, out, err) = run("gimbal_experiment", &args, domain, Duration::from_secs(120));
-    assert_eq!(code, Some(0), "ros run failed:\n{out}\n{err}");
-    let mut args = vec!["--transport", "inprocess", "--json", inp_json.to_str().unwrap()];
-    args.extend(common);
-    let (code, _, err) = run("gimbal_experiment", &args, domain, Duration::from_secs(60));
-    assert_eq!(code, Some(0), "{err}");
-    let (a, b) = (metrics(&ros_json), metrics(&inp_json));
-    assert_eq!(a.len(), 2 * 3 * (6 + 3));
-    for ((name, x), (_, y)) in a.iter().zip(&b) {
-        let rel = (x - y).abs() / x.abs().max(y.abs()).max(1e-300);
-        assert!(rel <= 1e-9, "{name}: ros {x} vs in-process {y} (relative {rel:e})");
-    }
+    lockstep_equals_in_process(65, "nadir", &["--seed", "3", "--pose", "0,-90,0", "--kinematics", "jacobian"]);
 }
 
 #[test]
