@@ -14,6 +14,7 @@ use super::protocol::{Axis, Protocol, ProtocolError, Setpoint, run_pair};
 use crate::control::{ControllerConfig, ControllerKind};
 use crate::model::{PlantError, PlantParams, attitude, kinematics};
 use crate::runtime::controller::Kinematics;
+use crate::runtime::sim::SimSample;
 
 /// Samples before this time are not in the RMS (start-up transient), s.
 pub const SETTLE_S: f64 = 1.0;
@@ -107,11 +108,11 @@ pub fn run_hold(
     plant.initial_joint_angles_rad = q0;
     let mut sim_params = protocol.sim_params(&plant, Axis::Pitch);
     sim_params.scenario.command_axis = None;
-    let mut cparams = Protocol { kinematics, ..protocol.clone() }.controller_params(config);
+    let mut cparams = protocol.controller_params(config);
     cparams.kinematics = kinematics;
     let rad = pose_deg.map(f64::to_radians);
     let target = attitude::from_euler(rad[0], rad[1], rad[2]);
-    let setpoint = move |_: &super::super::runtime::sim::SimSample| match command {
+    let setpoint = move |_: &SimSample| match command {
         HoldCommand::Rate => Setpoint::Rate([0.0; 3]),
         HoldCommand::Angle => Setpoint::Angle(rad),
     };

@@ -548,6 +548,21 @@ const SNAPSHOT_PERIOD: Duration = Duration::from_millis(500);
 /// Hands a snapshot to the diagnostics task: no lock, no allocation, never
 /// blocks; when the queue is full (the task is behind) this one is skipped
 /// and the next offer, 0.5 s later, carries the news.
+impl Snapshot {
+    /// The publisher's view after `published` steps, with the loop percentiles given.
+    fn of(last: Output, p50_s: f64, p99_s: f64, stats: &LoopStats, published: u64, publish_failures: u64) -> Self {
+        Snapshot {
+            last: Some(last),
+            p50_s,
+            p99_s,
+            max_s: stats.max_s,
+            misses: stats.misses,
+            published,
+            publish_failures,
+        }
+    }
+}
+
 fn offer_snapshot(tx: &Sender<Snapshot>, s: Snapshot) {
     let _ = tx.try_send(s);
 }
@@ -824,16 +839,7 @@ fn publish_loop(
                 {
                     (p50, p99) = stats.percentiles();
                     snapshot_n = n;
-                    let s = Snapshot {
-                        last: Some(o),
-                        p50_s: p50,
-                        p99_s: p99,
-                        max_s: stats.max_s,
-                        misses: stats.misses,
-                        published: n,
-                        publish_failures: failures,
-                    };
-                    offer_snapshot(snapshot, s);
+                    offer_snapshot(snapshot, Snapshot::of(o, p50, p99, &stats, n, failures));
                 }
                 continue;
             }
@@ -864,16 +870,7 @@ fn publish_loop(
             (p50, p99) = stats.percentiles();
             last_snapshot_ns = now;
             snapshot_n = n;
-            let s = Snapshot {
-                last: Some(o),
-                p50_s: p50,
-                p99_s: p99,
-                max_s: stats.max_s,
-                misses: stats.misses,
-                published: n,
-                publish_failures: failures,
-            };
-            offer_snapshot(snapshot, s);
+            offer_snapshot(snapshot, Snapshot::of(o, p50, p99, &stats, n, failures));
         }
         failures += u64::from(pubs.state.publish(m.state).is_err());
         if n == 1 || n.is_multiple_of(60_000) {

@@ -1379,11 +1379,9 @@ impl ControllerRuntime {
             } else {
                 status
             };
-        let mut attitude_xyzw = [0.0, 0.0, 0.0, 1.0];
-        let mut gyro_bias_rad_s = [0.0; 3];
         let mut jacobian_condition = 0.0;
         let mut jacobian_damped = false;
-        let out = match (status, self.imu) {
+        let (effort_nm, report) = match (status, self.imu) {
             (Status::Running, Some(imu)) => {
                 if recovering {
                     // Bumpless restart: the effort ramps in. The integrated
@@ -1438,36 +1436,11 @@ impl ControllerRuntime {
                             self.ramp_left -= 1;
                         }
                         joint_limited = self.apply_soft_limits(&mut effort);
-                        let (q, b) = (self.estimator.attitude(), self.estimator.bias());
-                        attitude_xyzw = [q.i, q.j, q.k, q.w];
-                        gyro_bias_rad_s = [b[0], b[1], b[2]];
-                        StepOutput {
-                            stamp_ns,
-                            effort_nm: effort,
-                            report,
-                            status,
-                            joint_limited,
-                            attitude_xyzw,
-                            gyro_bias_rad_s,
-                            jacobian_condition,
-                            jacobian_damped,
-                            kinematics: self.params.kinematics,
-                        }
+                        (effort, report)
                     }
                     // Inputs are validated on arrival, so this is unreachable
                     // in practice; zero effort is the safe answer anyway.
-                    Err(_) => StepOutput {
-                        stamp_ns,
-                        effort_nm: [0.0; 3],
-                        report: StepReport::default(),
-                        status,
-                        joint_limited,
-                        attitude_xyzw,
-                        gyro_bias_rad_s,
-                        jacobian_condition,
-                        jacobian_damped,
-                        kinematics: self.params.kinematics,
-                    },
+                    Err(_) => ([0.0; 3], StepReport::default()),
                 }
             }
             _ => {
@@ -1476,20 +1449,21 @@ impl ControllerRuntime {
                 let (f, sigma) = crate::experiment::protocol::final_gains(&self.controller);
                 let f = [[f[0], f[1], f[2]], [f[3], f[4], f[5]], [f[6], f[7], f[8]]];
                 let report = StepReport { adaptation_frozen: true, f, sigma, ..StepReport::default() };
-                let (q, b) = (self.estimator.attitude(), self.estimator.bias());
-                StepOutput {
-                    stamp_ns,
-                    effort_nm: self.controller.safe_effort(),
-                    report,
-                    status,
-                    joint_limited,
-                    attitude_xyzw: [q.i, q.j, q.k, q.w],
-                    gyro_bias_rad_s: [b[0], b[1], b[2]],
-                    jacobian_condition,
-                    jacobian_damped,
-                    kinematics: self.params.kinematics,
-                }
+                (self.controller.safe_effort(), report)
             }
+        };
+        let (q, b) = (self.estimator.attitude(), self.estimator.bias());
+        let out = StepOutput {
+            stamp_ns,
+            effort_nm,
+            report,
+            status,
+            joint_limited,
+            attitude_xyzw: [q.i, q.j, q.k, q.w],
+            gyro_bias_rad_s: [b[0], b[1], b[2]],
+            jacobian_condition,
+            jacobian_damped,
+            kinematics: self.params.kinematics,
         };
         self.counters.steps += 1;
         self.counters.saturated_steps += u64::from(out.report.saturated.iter().any(|&s| s));
