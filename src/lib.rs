@@ -17,6 +17,8 @@
 //!   validation, staleness, stamps, the step
 //!   ([`runtime::ControllerRuntime`], [`runtime::SimRuntime`]).
 //! - [`experiment`]: the paper's protocol, metrics (IAE, ISE), tables and plots.
+//! - [`gimbal_device`]: the MAVLink gimbal protocol v2 device logic (frames,
+//!   flags, status) behind `gimbal_mavlink`.
 //! - [`params`]: typed parameter tables and the ROS 2 parameter YAML reader.
 //! - [`ros`]: the only place that uses `ros2_client`: messages, node
 //!   wiring, parameters over ROS.
@@ -67,6 +69,7 @@
 
 pub mod control;
 pub mod experiment;
+pub mod gimbal_device;
 pub mod model;
 pub mod params;
 pub mod ros;
