@@ -5,6 +5,7 @@ pub mod common;
 pub mod controller_node;
 pub mod convert;
 pub mod experiment_client;
+pub mod mavlink_bridge;
 pub mod msgs;
 pub mod record;
 pub mod sim_node;

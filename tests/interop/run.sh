@@ -27,7 +27,7 @@ if ! "$venv/bin/python" -m pip install -q --disable-pip-version-check -r "$here/
   exit 1
 fi
 
-bins=(gimbal_controller gimbal_sim)
+bins=(gimbal_controller gimbal_sim gimbal_mavlink)
 need_build=${INTEROP_REBUILD:-0}
 for b in "${bins[@]}"; do
   [ -x "$root/target/release/$b" ] || need_build=1
