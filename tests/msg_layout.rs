@@ -59,6 +59,9 @@ const STD_DEFS: &[(&str, &str)] = &[
     ),
     ("diagnostic_msgs/DiagnosticArray", "std_msgs/Header header\nDiagnosticStatus[] status\n"),
     ("rosgraph_msgs/Clock", "builtin_interfaces/Time clock\n"),
+    ("geometry_msgs/Transform", "Vector3 translation\nQuaternion rotation\n"),
+    ("geometry_msgs/TransformStamped", "std_msgs/Header header\nstring child_frame_id\nTransform transform\n"),
+    ("tf2_msgs/TFMessage", "geometry_msgs/TransformStamped[] transforms\n"),
 ];
 
 /// Standard services (`.srv` text).
@@ -382,6 +385,9 @@ fn registry() -> Vec<(&'static str, fn(&Defs))> {
         ("diagnostic_msgs/DiagnosticStatus", check_msg::<DiagnosticStatus>),
         ("diagnostic_msgs/DiagnosticArray", check_msg::<DiagnosticArray>),
         ("rosgraph_msgs/Clock", check_msg::<Clock>),
+        ("geometry_msgs/Transform", check_msg::<Transform>),
+        ("geometry_msgs/TransformStamped", check_msg::<TransformStamped>),
+        ("tf2_msgs/TFMessage", check_msg::<TFMessage>),
         ("gimbal_fsmc/ControllerState", check_msg::<ControllerState>),
     ]
 }
@@ -437,6 +443,11 @@ fn embedded_definitions_match_installed_ones_if_present() {
     }
     for (name, text) in STD_DEFS {
         let (pkg, ty) = name.split_once('/').unwrap();
+        // No PyPI wheel carries tf2_msgs: its layout is checked by decoding
+        // our /tf with rosbags' own definition (tests/interop/test_tf.py).
+        if pkg == "tf2_msgs" {
+            continue;
+        }
         let path = share.join(pkg).join("msg").join(format!("{ty}.msg"));
         let installed = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
         let a: Vec<String> = parse_msg(pkg, text).iter().map(|f| format!("{} {}", f.type_string(), f.name)).collect();

@@ -5,6 +5,7 @@
 //! order of the chain base → A → R → E.
 
 pub mod attitude;
+pub mod frames;
 pub mod kinematics;
 pub mod plant;
 pub mod sensors;

@@ -301,6 +301,49 @@ ros_message!(
     [("header", "std_msgs/Header"), ("quaternion", "geometry_msgs/Quaternion"),]
 );
 
+/// `geometry_msgs/msg/Transform`: a pose (translation m, rotation).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Transform {
+    /// Translation, m.
+    pub translation: Vector3,
+    /// Rotation.
+    pub rotation: Quaternion,
+}
+ros_message!(
+    Transform,
+    "geometry_msgs",
+    "Transform",
+    [("translation", "geometry_msgs/Vector3"), ("rotation", "geometry_msgs/Quaternion"),]
+);
+
+/// `geometry_msgs/msg/TransformStamped`: `child_frame_id`'s pose in `header.frame_id`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct TransformStamped {
+    /// Stamp and parent frame.
+    pub header: Header,
+    /// The child frame.
+    pub child_frame_id: String,
+    /// The child's pose in the parent.
+    pub transform: Transform,
+}
+ros_message!(
+    TransformStamped,
+    "geometry_msgs",
+    "TransformStamped",
+    [("header", "std_msgs/Header"), ("child_frame_id", "string"), ("transform", "geometry_msgs/Transform"),]
+);
+
+// ---------------------------------------------------------------------------
+// tf2_msgs
+
+/// `tf2_msgs/msg/TFMessage`: what `/tf` and `/tf_static` carry.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct TFMessage {
+    /// The transforms.
+    pub transforms: Vec<TransformStamped>,
+}
+ros_message!(TFMessage, "tf2_msgs", "TFMessage", [("transforms", "geometry_msgs/TransformStamped[]"),]);
+
 // ---------------------------------------------------------------------------
 // sensor_msgs
 
