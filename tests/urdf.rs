@@ -1,6 +1,7 @@
 //! `urdf/gimbal.urdf` describes the gimbal the controller and the simulator
 //! compute with: the controller's default joint names, in chain order, with
 //! the kinematics' axes, and the simulator's default inertias.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use gimbal_fsmc::model::{PlantParams, frames, kinematics};
 use gimbal_fsmc::runtime::ControllerNodeParams;
