@@ -62,12 +62,23 @@ const STD_DEFS: &[(&str, &str)] = &[
     ("geometry_msgs/Transform", "Vector3 translation\nQuaternion rotation\n"),
     ("geometry_msgs/TransformStamped", "std_msgs/Header header\nstring child_frame_id\nTransform transform\n"),
     ("tf2_msgs/TFMessage", "geometry_msgs/TransformStamped[] transforms\n"),
+    ("lifecycle_msgs/State", "uint8 PRIMARY_STATE_UNKNOWN = 0\nuint8 id\nstring label\n"),
+    ("lifecycle_msgs/Transition", "uint8 TRANSITION_CREATE = 0\nuint8 id\nstring label\n"),
+    ("lifecycle_msgs/TransitionDescription", "Transition transition\nState start_state\nState goal_state\n"),
+    (
+        "lifecycle_msgs/TransitionEvent",
+        "uint64 timestamp\nTransition transition\nState start_state\nState goal_state\n",
+    ),
 ];
 
 /// Standard services (`.srv` text).
 const STD_SRVS: &[(&str, &str)] = &[
     ("std_srvs/SetBool", "bool data\n---\nbool success\nstring message\n"),
     ("std_srvs/Trigger", "---\nbool success\nstring message\n"),
+    ("lifecycle_msgs/ChangeState", "Transition transition\n---\nbool success\n"),
+    ("lifecycle_msgs/GetState", "---\nState current_state\n"),
+    ("lifecycle_msgs/GetAvailableStates", "---\nState[] available_states\n"),
+    ("lifecycle_msgs/GetAvailableTransitions", "---\nTransitionDescription[] available_transitions\n"),
 ];
 
 const PRIMITIVES: &[&str] = &[
@@ -388,6 +399,10 @@ fn registry() -> Vec<(&'static str, fn(&Defs))> {
         ("geometry_msgs/Transform", check_msg::<Transform>),
         ("geometry_msgs/TransformStamped", check_msg::<TransformStamped>),
         ("tf2_msgs/TFMessage", check_msg::<TFMessage>),
+        ("lifecycle_msgs/State", check_msg::<LifecycleState>),
+        ("lifecycle_msgs/Transition", check_msg::<LifecycleTransition>),
+        ("lifecycle_msgs/TransitionDescription", check_msg::<TransitionDescription>),
+        ("lifecycle_msgs/TransitionEvent", check_msg::<TransitionEvent>),
         ("gimbal_fsmc/ControllerState", check_msg::<ControllerState>),
     ]
 }
@@ -406,6 +421,10 @@ fn services_match_their_definitions() {
     let defs = defs();
     check_srv::<SetBool>(&defs);
     check_srv::<Trigger>(&defs);
+    check_srv::<ChangeState>(&defs);
+    check_srv::<GetState>(&defs);
+    check_srv::<GetAvailableStates>(&defs);
+    check_srv::<GetAvailableTransitions>(&defs);
     assert_eq!(SetBool::type_name().type_name(), "SetBool");
     assert_eq!(Trigger::type_name().package_name(), "std_srvs");
 }
