@@ -15,7 +15,7 @@ use std::str::FromStr;
 
 use super::fuzzy::FiveTermFis;
 use super::{ControlError, ControlInput, Controller, StepReport, check_step_input, map_and_saturate};
-use crate::params::{self, ParamDescriptor, ParamError, ParamValue, Parameters};
+use crate::params::{Field, ParamError, Rule, Table};
 
 /// How the adaptive gains f and σ evolve.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -122,136 +122,122 @@ impl Default for FsmcParams {
     }
 }
 
-fn flat(m: &[[f64; 3]; 3]) -> Vec<f64> {
-    m.iter().flatten().copied().collect()
-}
+crate::choice_slot!(AdaptationLaw);
 
-fn unflat(name: &str, v: &ParamValue) -> Result<[[f64; 3]; 3], ParamError> {
-    let a: [f64; 9] = params::as_f64_array(name, v)?;
-    Ok([[a[0], a[1], a[2]], [a[3], a[4], a[5]], [a[6], a[7], a[8]]])
-}
-
-const P_C: &str = "fsmc.c";
-const P_A: &str = "fsmc.a";
-const P_ETA: &str = "fsmc.eta";
-const P_GAMMA: &str = "fsmc.gamma";
-const P_PHI: &str = "fsmc.fuzzy_phi_rad_s";
-const P_F0: &str = "fsmc.f_initial";
-const P_SIGMA0: &str = "fsmc.sigma_initial";
-const P_ADAPT: &str = "fsmc.adaptation";
-const P_FMAX: &str = "fsmc.f_max_nm";
-const P_SIGMAMAX: &str = "fsmc.sigma_max";
-const P_LEAK: &str = "fsmc.leakage_per_s";
-const P_DEAD: &str = "fsmc.dead_zone_rad_s";
-const P_FREEZE: &str = "fsmc.freeze_on_saturation";
-
-impl Parameters for FsmcParams {
-    fn describe(&self) -> Vec<ParamDescriptor> {
-        let d = |name: &str, value: ParamValue, description: &str| ParamDescriptor {
-            name: name.to_owned(),
-            value,
-            description: description.to_owned(),
-            read_only: false,
-        };
-        let arr = |a: &[f64; 3]| ParamValue::DoubleArray(a.to_vec());
+impl Table for FsmcParams {
+    fn fields(&mut self) -> Vec<Field<'_>> {
         vec![
-            d(P_C, arr(&self.c), "sliding surface slope c per joint axis (azimuth, roll, pitch), 1/s, > 0"),
-            d(P_A, arr(&self.a), "fixed output gain a per joint axis, N·m·s/rad, > 0"),
-            d(
-                P_ETA,
-                arr(&self.eta),
-                "sigma adaptation rate eta per joint axis, N·m·s²/rad³ (sigma_dot = eta s²), >= 0",
+            Field::new(
+                "fsmc.c",
+                &mut self.c,
+                "1/s",
+                Rule::Positive,
+                "sliding surface slope c per joint axis (azimuth, roll, pitch), Eq. (20)",
             ),
-            d(
-                P_GAMMA,
-                ParamValue::DoubleArray(flat(&self.gamma)),
-                "f adaptation rates gamma, N·m/rad (f_dot = gamma s u_f), 3x3 row-major (row: surface, column: fuzzy output), joint order, >= 0",
+            Field::new(
+                "fsmc.a",
+                &mut self.a,
+                "N·m·s/rad",
+                Rule::Positive,
+                "fixed output gain a per joint axis, u_o = (a + sigma) s, Eq. (25)",
             ),
-            d(P_PHI, ParamValue::Double(self.fuzzy_phi_rad_s), "fuzzy partition half-width phi on s, rad/s, > 0"),
-            d(
-                P_F0,
-                ParamValue::DoubleArray(flat(&self.f_initial)),
-                "initial coupling factors f(0), 3x3 row-major, N·m",
+            Field::new(
+                "fsmc.eta",
+                &mut self.eta,
+                "N·m·s²/rad³",
+                Rule::NonNegative,
+                "sigma adaptation rate eta per joint axis, sigma_dot = eta s², Eq. (30)",
             ),
-            d(P_SIGMA0, arr(&self.sigma_initial), "initial sigma(0) per joint axis, N·m·s/rad, >= 0"),
-            d(P_ADAPT, ParamValue::String(self.adaptation.as_str().into()), "adaptation law: paper | bounded"),
-            d(P_FMAX, ParamValue::Double(self.f_max_nm), "bounded law: projection bound on |f_ij|, N·m, > 0"),
-            d(
-                P_SIGMAMAX,
-                ParamValue::Double(self.sigma_max),
-                "bounded law: projection bound on sigma_i, N·m·s/rad, >= 0",
+            Field::new(
+                "fsmc.gamma",
+                &mut self.gamma,
+                "N·m/rad",
+                Rule::NonNegative,
+                "f adaptation rates gamma, f_dot = gamma s u_f, Eq. (29): 3x3 row-major (row: surface s_i, column: fuzzy output u_f,j)",
             ),
-            d(
-                P_LEAK,
-                ParamValue::Double(self.leakage_per_s),
-                "bounded law: leakage towards the initial gains, 1/s, >= 0",
+            Field::new(
+                "fsmc.fuzzy_phi_rad_s",
+                &mut self.fuzzy_phi_rad_s,
+                "rad/s",
+                Rule::Positive,
+                "fuzzy partition half-width phi on s",
             ),
-            d(
-                P_DEAD,
-                ParamValue::Double(self.dead_zone_rad_s),
-                "bounded law: no adaptation while |s_i| is below this, rad/s, >= 0",
+            Field::new(
+                "fsmc.f_initial",
+                &mut self.f_initial,
+                "N·m",
+                Rule::Finite,
+                "initial coupling factors f(0), 3x3 row-major",
             ),
-            d(
-                P_FREEZE,
-                ParamValue::Bool(self.freeze_on_saturation),
+            Field::new(
+                "fsmc.sigma_initial",
+                &mut self.sigma_initial,
+                "N·m·s/rad",
+                Rule::NonNegative,
+                "initial sigma(0) per joint axis",
+            ),
+            Field::new(
+                "fsmc.adaptation",
+                &mut self.adaptation,
+                "",
+                Rule::None,
+                "adaptation law: bounded (dead zone, leakage, projection, anti-windup) | paper (Eqs. 29, 30 exactly)",
+            ),
+            Field::new(
+                "fsmc.f_max_nm",
+                &mut self.f_max_nm,
+                "N·m",
+                Rule::Positive,
+                "bounded law: projection bound on |f_ij|",
+            ),
+            Field::new(
+                "fsmc.sigma_max",
+                &mut self.sigma_max,
+                "N·m·s/rad",
+                Rule::NonNegative,
+                "bounded law: projection bound on sigma_i",
+            ),
+            Field::new(
+                "fsmc.leakage_per_s",
+                &mut self.leakage_per_s,
+                "1/s",
+                Rule::NonNegative,
+                "bounded law: leakage towards the initial gains",
+            ),
+            Field::new(
+                "fsmc.dead_zone_rad_s",
+                &mut self.dead_zone_rad_s,
+                "rad/s",
+                Rule::NonNegative,
+                "bounded law: no adaptation while |s_i| is below this",
+            ),
+            Field::new(
+                "fsmc.freeze_on_saturation",
+                &mut self.freeze_on_saturation,
+                "",
+                Rule::None,
                 "bounded law: hold an axis's gains while its effort saturates",
             ),
         ]
     }
 
-    fn set_one(&mut self, name: &str, value: &ParamValue) -> Result<(), ParamError> {
-        match name {
-            P_C => self.c = params::as_f64_array(name, value)?,
-            P_A => self.a = params::as_f64_array(name, value)?,
-            P_ETA => self.eta = params::as_f64_array(name, value)?,
-            P_GAMMA => self.gamma = unflat(name, value)?,
-            P_PHI => self.fuzzy_phi_rad_s = params::as_f64(name, value)?,
-            P_F0 => self.f_initial = unflat(name, value)?,
-            P_SIGMA0 => self.sigma_initial = params::as_f64_array(name, value)?,
-            P_ADAPT => {
-                let s = params::as_string(name, value)?;
-                self.adaptation = s.parse().map_err(|reason: String| ParamError::invalid(name, &s, reason))?;
-            }
-            P_FMAX => self.f_max_nm = params::as_f64(name, value)?,
-            P_SIGMAMAX => self.sigma_max = params::as_f64(name, value)?,
-            P_LEAK => self.leakage_per_s = params::as_f64(name, value)?,
-            P_DEAD => self.dead_zone_rad_s = params::as_f64(name, value)?,
-            P_FREEZE => self.freeze_on_saturation = params::as_bool(name, value)?,
-            _ => return Err(ParamError::Unknown { name: name.to_owned() }),
-        }
-        Ok(())
-    }
-
-    fn validate(&self) -> Result<(), ParamError> {
-        params::require_positive_all(P_C, &self.c)?;
-        params::require_positive_all(P_A, &self.a)?;
-        params::require_non_negative_all(P_ETA, &self.eta)?;
-        params::require_non_negative_all(P_GAMMA, &flat(&self.gamma))?;
-        params::require_positive(P_PHI, self.fuzzy_phi_rad_s)?;
-        for (i, x) in flat(&self.f_initial).iter().enumerate() {
-            params::require_finite(&format!("{P_F0}[{i}]"), *x)?;
-        }
-        params::require_non_negative_all(P_SIGMA0, &self.sigma_initial)?;
-        params::require_positive(P_FMAX, self.f_max_nm)?;
-        params::require_non_negative(P_SIGMAMAX, self.sigma_max)?;
-        params::require_non_negative(P_LEAK, self.leakage_per_s)?;
-        params::require_non_negative(P_DEAD, self.dead_zone_rad_s)?;
+    fn check(&self) -> Result<(), ParamError> {
         if self.adaptation == AdaptationLaw::Bounded {
-            for (i, x) in flat(&self.f_initial).iter().enumerate() {
+            for (i, x) in self.f_initial.iter().flatten().enumerate() {
                 if x.abs() > self.f_max_nm {
                     return Err(ParamError::invalid(
-                        &format!("{P_F0}[{i}]"),
+                        &format!("fsmc.f_initial[{i}]"),
                         x,
-                        format!("must lie within ±{P_FMAX} = {} under the bounded law", self.f_max_nm),
+                        format!("must lie within ±fsmc.f_max_nm = {} under the bounded law", self.f_max_nm),
                     ));
                 }
             }
             for (i, x) in self.sigma_initial.iter().enumerate() {
                 if *x > self.sigma_max {
                     return Err(ParamError::invalid(
-                        &format!("{P_SIGMA0}[{i}]"),
+                        &format!("fsmc.sigma_initial[{i}]"),
                         x,
-                        format!("must be <= {P_SIGMAMAX} = {} under the bounded law", self.sigma_max),
+                        format!("must be <= fsmc.sigma_max = {} under the bounded law", self.sigma_max),
                     ));
                 }
             }
@@ -415,6 +401,7 @@ impl Controller for Fsmc {
 mod tests {
     use super::*;
     use crate::control::Reference;
+    use crate::params::{ParamValue, Parameters};
 
     const DT: f64 = 1e-3;
 
@@ -628,7 +615,7 @@ mod tests {
         let d = FsmcParams::default().describe();
         for (name, unit) in want {
             let p = d.iter().find(|p| p.name == name).unwrap();
-            assert!(p.description.contains(unit), "{name}: {:?} should name {unit}", p.description);
+            assert_eq!(p.meta.unit, unit, "{name}");
         }
         let msg = include_str!("../../msg/ControllerState.msg");
         for (field, unit) in [("float64[3] sigma ", "N·m·s/rad"), ("float64[9] f ", "N·m")] {

@@ -25,7 +25,7 @@ use std::str::FromStr;
 pub use fsmc::{AdaptationLaw, Fsmc, FsmcParams};
 pub use pi::{Pi, PiParams};
 
-use crate::params::{self, ParamDescriptor, ParamError, ParamValue, Parameters};
+use crate::params::{Field, ParamError, Parameters, Rule, Table};
 
 /// Conversions between payload (x, y, z) and joint (azimuth, roll, pitch) order.
 pub mod axes {
@@ -285,51 +285,47 @@ impl Default for ControllerConfig {
     }
 }
 
-const P_CONTROLLER: &str = "controller";
-const P_EFFORT_LIMIT: &str = "effort_limit_nm";
+crate::choice_slot!(ControllerKind);
 
-impl Parameters for ControllerConfig {
-    fn describe(&self) -> Vec<ParamDescriptor> {
+impl Table for ControllerConfig {
+    fn fields(&mut self) -> Vec<Field<'_>> {
         let mut v = vec![
-            ParamDescriptor {
-                name: P_CONTROLLER.into(),
-                value: ParamValue::String(self.kind.as_str().into()),
-                description: "controller: fsmc | pi".into(),
-                read_only: false,
-            },
-            ParamDescriptor {
-                name: P_EFFORT_LIMIT.into(),
-                value: ParamValue::DoubleArray(self.effort_limit_nm.to_vec()),
-                description: "effort limit per joint (azimuth, roll, pitch), N·m, > 0".into(),
-                read_only: false,
-            },
+            Field::new(
+                "controller",
+                &mut self.kind,
+                "",
+                Rule::None,
+                "controller: fsmc | pi (a change starts the new controller from its initial state)",
+            ),
+            Field::new(
+                "effort_limit_nm",
+                &mut self.effort_limit_nm,
+                "N·m",
+                Rule::Positive,
+                "effort clamp per joint (azimuth, roll, pitch), saturation reported",
+            ),
         ];
-        v.extend(self.fsmc.describe());
-        v.extend(self.pi.describe());
+        v.extend(self.fsmc.fields());
+        v.extend(self.pi.fields());
         v
     }
 
-    fn set_one(&mut self, name: &str, value: &ParamValue) -> Result<(), ParamError> {
-        match name {
-            P_CONTROLLER => {
-                let s = params::as_string(name, value)?;
-                self.kind = s.parse().map_err(|reason: String| ParamError::invalid(name, &s, reason))?;
-                Ok(())
-            }
-            P_EFFORT_LIMIT => {
-                self.effort_limit_nm = params::as_f64_array(name, value)?;
-                Ok(())
-            }
-            n if n.starts_with("fsmc.") => self.fsmc.set_one(name, value),
-            n if n.starts_with("pi.") => self.pi.set_one(name, value),
-            _ => Err(ParamError::Unknown { name: name.to_owned() }),
-        }
+    fn check(&self) -> Result<(), ParamError> {
+        self.fsmc.check()?;
+        self.pi.check()
     }
+}
 
-    fn validate(&self) -> Result<(), ParamError> {
-        params::require_positive_all(P_EFFORT_LIMIT, &self.effort_limit_nm)?;
-        self.fsmc.validate()?;
-        self.pi.validate()
+impl ControllerConfig {
+    /// The product's configuration: the paper's gains with the bounded
+    /// adaptation law (what `gimbal_controller` starts with when no
+    /// parameter says otherwise). [`ControllerConfig::default`] keeps the
+    /// paper's law, for the experiment.
+    #[must_use]
+    pub fn product() -> Self {
+        let mut c = Self::default();
+        c.fsmc.adaptation = AdaptationLaw::Bounded;
+        c
     }
 }
 

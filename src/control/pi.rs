@@ -3,7 +3,7 @@
 //! FSMC's, docs/design.md pitfall 2).
 
 use super::{ControlError, ControlInput, Controller, StepReport, check_step_input, map_and_saturate};
-use crate::params::{self, ParamDescriptor, ParamError, ParamValue, Parameters};
+use crate::params::{Field, Rule, Table};
 
 /// PI gains per joint axis (azimuth, roll, pitch).
 #[derive(Debug, Clone, PartialEq)]
@@ -24,39 +24,25 @@ impl Default for PiParams {
     }
 }
 
-const P_KP: &str = "pi.kp";
-const P_KI: &str = "pi.ki";
-const P_ANGLE: &str = "pi.angle_kp_per_s";
-
-impl Parameters for PiParams {
-    fn describe(&self) -> Vec<ParamDescriptor> {
-        let d = |name: &str, a: &[f64; 3], description: &str| ParamDescriptor {
-            name: name.to_owned(),
-            value: ParamValue::DoubleArray(a.to_vec()),
-            description: description.to_owned(),
-            read_only: false,
-        };
+impl Table for PiParams {
+    fn fields(&mut self) -> Vec<Field<'_>> {
         vec![
-            d(P_KP, &self.kp, "PI proportional gain per joint axis (azimuth, roll, pitch), N·m·s/rad, >= 0"),
-            d(P_KI, &self.ki, "PI integral gain per joint axis, N·m/rad, >= 0"),
-            d(P_ANGLE, &self.angle_kp_per_s, "PI outer angle-loop gain used with angle setpoints, 1/s, >= 0"),
+            Field::new(
+                "pi.kp",
+                &mut self.kp,
+                "N·m·s/rad",
+                Rule::NonNegative,
+                "PI proportional gain per joint axis (azimuth, roll, pitch)",
+            ),
+            Field::new("pi.ki", &mut self.ki, "N·m/rad", Rule::NonNegative, "PI integral gain per joint axis"),
+            Field::new(
+                "pi.angle_kp_per_s",
+                &mut self.angle_kp_per_s,
+                "1/s",
+                Rule::NonNegative,
+                "PI outer angle-loop gain, used with angle and attitude setpoints",
+            ),
         ]
-    }
-
-    fn set_one(&mut self, name: &str, value: &ParamValue) -> Result<(), ParamError> {
-        match name {
-            P_KP => self.kp = params::as_f64_array(name, value)?,
-            P_KI => self.ki = params::as_f64_array(name, value)?,
-            P_ANGLE => self.angle_kp_per_s = params::as_f64_array(name, value)?,
-            _ => return Err(ParamError::Unknown { name: name.to_owned() }),
-        }
-        Ok(())
-    }
-
-    fn validate(&self) -> Result<(), ParamError> {
-        params::require_non_negative_all(P_KP, &self.kp)?;
-        params::require_non_negative_all(P_KI, &self.ki)?;
-        params::require_non_negative_all(P_ANGLE, &self.angle_kp_per_s)
     }
 }
 
@@ -167,6 +153,7 @@ mod tests {
 
     #[test]
     fn negative_gain_is_rejected_by_name() {
+        use crate::params::Parameters;
         let p = PiParams { ki: [20.0, -3.0, 6.0], ..PiParams::default() };
         assert!(p.validate().unwrap_err().to_string().contains("pi.ki[1]"));
     }

@@ -10,7 +10,7 @@ use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 
 use super::kinematics::{FrameRates, Rotations, frame_rates};
 use super::signal::BaseMotion;
-use crate::params::{self, ParamDescriptor, ParamError, ParamValue, Parameters};
+use crate::params::{Field, ParamError, Parameters, Rule, Table};
 
 /// Physical parameters of the gimbal. Joint-indexed arrays are in joint
 /// order (azimuth, roll, pitch); inertias are the principal moments
@@ -101,138 +101,126 @@ impl PlantParams {
     }
 }
 
-const P_INERTIA_A: &str = "plant.inertia_azimuth_kg_m2";
-const P_INERTIA_R: &str = "plant.inertia_roll_kg_m2";
-const P_INERTIA_E: &str = "plant.inertia_pitch_kg_m2";
-const P_COULOMB: &str = "plant.coulomb_friction_nm";
-const P_VISCOUS: &str = "plant.viscous_friction_nm_s_per_rad";
-const P_TORQUE_LIMIT: &str = "plant.torque_limit_nm";
-const P_SMOOTHING: &str = "plant.friction_smoothing_rad_s";
-const P_INITIAL: &str = "plant.initial_joint_angles_rad";
-const P_MASS: &str = "plant.mass_kg";
-const P_CG: &str = "plant.cg_offset_m";
-const P_LOWER: &str = "plant.joint_lower_rad";
-const P_UPPER: &str = "plant.joint_upper_rad";
-const P_STOP_K: &str = "plant.end_stop_stiffness_nm_per_rad";
-const P_STOP_C: &str = "plant.end_stop_damping_nm_s_per_rad";
-
-impl Parameters for PlantParams {
-    fn describe(&self) -> Vec<ParamDescriptor> {
-        let d = |name: &str, value: ParamValue, description: &str| ParamDescriptor {
-            name: name.to_owned(),
-            value,
-            description: description.to_owned(),
-            read_only: false,
-        };
-        let arr = |a: &[f64; 3]| ParamValue::DoubleArray(a.to_vec());
+impl Table for PlantParams {
+    fn fields(&mut self) -> Vec<Field<'_>> {
         vec![
-            d(P_INERTIA_A, arr(&self.inertia_azimuth_kg_m2), "azimuth frame principal inertia (x, y, z), kg·m², > 0"),
-            d(P_INERTIA_R, arr(&self.inertia_roll_kg_m2), "roll frame principal inertia (x, y, z), kg·m², > 0"),
-            d(
-                P_INERTIA_E,
-                arr(&self.inertia_pitch_kg_m2),
-                "pitch frame + payload principal inertia (x, y, z), kg·m², > 0",
+            Field::new(
+                "plant.inertia_azimuth_kg_m2",
+                &mut self.inertia_azimuth_kg_m2,
+                "kg·m²",
+                Rule::Positive,
+                "azimuth frame principal inertia (x, y, z)",
             ),
-            d(
-                P_COULOMB,
-                arr(&self.coulomb_friction_nm),
-                "Coulomb friction per joint (azimuth, roll, pitch), N·m, >= 0",
+            Field::new(
+                "plant.inertia_roll_kg_m2",
+                &mut self.inertia_roll_kg_m2,
+                "kg·m²",
+                Rule::Positive,
+                "roll frame principal inertia (x, y, z)",
             ),
-            d(
-                P_VISCOUS,
-                arr(&self.viscous_friction_nm_s_per_rad),
-                "viscous friction per joint (azimuth, roll, pitch), N·m·s/rad, >= 0",
+            Field::new(
+                "plant.inertia_pitch_kg_m2",
+                &mut self.inertia_pitch_kg_m2,
+                "kg·m²",
+                Rule::Positive,
+                "pitch frame + payload principal inertia (x, y, z)",
             ),
-            d(
-                P_TORQUE_LIMIT,
-                arr(&self.torque_limit_nm),
-                "motor torque limit per joint (azimuth, roll, pitch), N·m, > 0",
+            Field::new(
+                "plant.coulomb_friction_nm",
+                &mut self.coulomb_friction_nm,
+                "N·m",
+                Rule::NonNegative,
+                "Coulomb friction per joint (azimuth, roll, pitch)",
             ),
-            d(
-                P_SMOOTHING,
-                ParamValue::Double(self.friction_smoothing_rad_s),
-                "rate scale of the smoothed Coulomb sign, rad/s, > 0",
+            Field::new(
+                "plant.viscous_friction_nm_s_per_rad",
+                &mut self.viscous_friction_nm_s_per_rad,
+                "N·m·s/rad",
+                Rule::NonNegative,
+                "viscous friction per joint (azimuth, roll, pitch)",
             ),
-            d(
-                P_INITIAL,
-                arr(&self.initial_joint_angles_rad),
-                "joint angles at t = 0 (azimuth, roll, pitch), rad, |roll| < 90°; payload starts inertially still",
+            Field::new(
+                "plant.torque_limit_nm",
+                &mut self.torque_limit_nm,
+                "N·m",
+                Rule::Positive,
+                "motor torque limit per joint (azimuth, roll, pitch): drive torque clamped to ±limit",
             ),
-            d(
-                P_MASS,
-                arr(&self.mass_kg),
-                "mass per frame (azimuth, roll, pitch + payload), kg, >= 0 (with plant.cg_offset_m: gravity torque)",
+            Field::new(
+                "plant.friction_smoothing_rad_s",
+                &mut self.friction_smoothing_rad_s,
+                "rad/s",
+                Rule::Positive,
+                "rate scale of the smoothed Coulomb sign, tanh(rate/scale)",
             ),
-            d(
-                P_CG,
-                ParamValue::DoubleArray(self.cg_offset_m.to_vec()),
-                "centre of mass from the rotation point, m, 9 values: rows azimuth, roll, pitch, each (x, y, z) in that frame",
+            Field::new(
+                "plant.initial_joint_angles_rad",
+                &mut self.initial_joint_angles_rad,
+                "rad",
+                Rule::Finite,
+                "joint angles at t = 0 (azimuth, roll, pitch), within the end stops, |roll| < 90°; the payload starts inertially still (applies from the next run)",
             ),
-            d(P_LOWER, arr(&self.joint_lower_rad), "lower joint end stop (azimuth, roll, pitch), rad (-1e9: none)"),
-            d(P_UPPER, arr(&self.joint_upper_rad), "upper joint end stop (azimuth, roll, pitch), rad (1e9: none)"),
-            d(
-                P_STOP_K,
-                ParamValue::Double(self.end_stop_stiffness_nm_per_rad),
-                "end stop stiffness beyond a stop, N·m/rad, >= 0",
+            Field::new(
+                "plant.mass_kg",
+                &mut self.mass_kg,
+                "kg",
+                Rule::NonNegative,
+                "mass per frame (azimuth, roll, pitch + payload); with plant.cg_offset_m: gravity torque",
             ),
-            d(
-                P_STOP_C,
-                ParamValue::Double(self.end_stop_damping_nm_s_per_rad),
-                "end stop damping in contact, N·m·s/rad, >= 0",
+            Field::new(
+                "plant.cg_offset_m",
+                &mut self.cg_offset_m,
+                "m",
+                Rule::Finite,
+                "centre of mass from the common rotation point, 9 values: rows azimuth, roll, pitch, each (x, y, z) in that frame's axes",
+            ),
+            Field::new(
+                "plant.joint_lower_rad",
+                &mut self.joint_lower_rad,
+                "rad",
+                Rule::Finite,
+                "lower joint end stop (azimuth, roll, pitch); -1e9: none",
+            ),
+            Field::new(
+                "plant.joint_upper_rad",
+                &mut self.joint_upper_rad,
+                "rad",
+                Rule::Finite,
+                "upper joint end stop (azimuth, roll, pitch), above the lower one; 1e9: none",
+            ),
+            Field::new(
+                "plant.end_stop_stiffness_nm_per_rad",
+                &mut self.end_stop_stiffness_nm_per_rad,
+                "N·m/rad",
+                Rule::NonNegative,
+                "end stop stiffness beyond a stop (must be resolved by the physics step)",
+            ),
+            Field::new(
+                "plant.end_stop_damping_nm_s_per_rad",
+                &mut self.end_stop_damping_nm_s_per_rad,
+                "N·m·s/rad",
+                Rule::NonNegative,
+                "end stop damping in contact (must be resolved by the physics step)",
             ),
         ]
     }
 
-    fn set_one(&mut self, name: &str, value: &ParamValue) -> Result<(), ParamError> {
-        match name {
-            P_INERTIA_A => self.inertia_azimuth_kg_m2 = params::as_f64_array(name, value)?,
-            P_INERTIA_R => self.inertia_roll_kg_m2 = params::as_f64_array(name, value)?,
-            P_INERTIA_E => self.inertia_pitch_kg_m2 = params::as_f64_array(name, value)?,
-            P_COULOMB => self.coulomb_friction_nm = params::as_f64_array(name, value)?,
-            P_VISCOUS => self.viscous_friction_nm_s_per_rad = params::as_f64_array(name, value)?,
-            P_TORQUE_LIMIT => self.torque_limit_nm = params::as_f64_array(name, value)?,
-            P_SMOOTHING => self.friction_smoothing_rad_s = params::as_f64(name, value)?,
-            P_INITIAL => self.initial_joint_angles_rad = params::as_f64_array(name, value)?,
-            P_MASS => self.mass_kg = params::as_f64_array(name, value)?,
-            P_CG => self.cg_offset_m = params::as_f64_array(name, value)?,
-            P_LOWER => self.joint_lower_rad = params::as_f64_array(name, value)?,
-            P_UPPER => self.joint_upper_rad = params::as_f64_array(name, value)?,
-            P_STOP_K => self.end_stop_stiffness_nm_per_rad = params::as_f64(name, value)?,
-            P_STOP_C => self.end_stop_damping_nm_s_per_rad = params::as_f64(name, value)?,
-            _ => return Err(ParamError::Unknown { name: name.to_owned() }),
-        }
-        Ok(())
-    }
-
-    fn validate(&self) -> Result<(), ParamError> {
-        params::require_positive_all(P_INERTIA_A, &self.inertia_azimuth_kg_m2)?;
-        params::require_positive_all(P_INERTIA_R, &self.inertia_roll_kg_m2)?;
-        params::require_positive_all(P_INERTIA_E, &self.inertia_pitch_kg_m2)?;
-        params::require_non_negative_all(P_COULOMB, &self.coulomb_friction_nm)?;
-        params::require_non_negative_all(P_VISCOUS, &self.viscous_friction_nm_s_per_rad)?;
-        params::require_positive_all(P_TORQUE_LIMIT, &self.torque_limit_nm)?;
-        params::require_positive(P_SMOOTHING, self.friction_smoothing_rad_s)?;
-        params::require_non_negative_all(P_MASS, &self.mass_kg)?;
-        for (i, x) in self.cg_offset_m.iter().enumerate() {
-            params::require_finite(&format!("{P_CG}[{i}]"), *x)?;
-        }
-        params::require_non_negative(P_STOP_K, self.end_stop_stiffness_nm_per_rad)?;
-        params::require_non_negative(P_STOP_C, self.end_stop_damping_nm_s_per_rad)?;
+    fn check(&self) -> Result<(), ParamError> {
+        const LOWER: &str = "plant.joint_lower_rad";
+        const UPPER: &str = "plant.joint_upper_rad";
+        const INITIAL: &str = "plant.initial_joint_angles_rad";
         for i in 0..3 {
             let (lo, hi, q0) = (self.joint_lower_rad[i], self.joint_upper_rad[i], self.initial_joint_angles_rad[i]);
-            params::require_finite(&format!("{P_LOWER}[{i}]"), lo)?;
-            params::require_finite(&format!("{P_UPPER}[{i}]"), hi)?;
-            params::require_finite(&format!("{P_INITIAL}[{i}]"), q0)?;
             if hi <= lo {
                 return Err(ParamError::invalid(
-                    &format!("{P_UPPER}[{i}]"),
+                    &format!("{UPPER}[{i}]"),
                     hi,
-                    format!("must be > {P_LOWER}[{i}] = {lo}"),
+                    format!("must be > {LOWER}[{i}] = {lo}"),
                 ));
             }
             if !(lo..=hi).contains(&q0) {
                 return Err(ParamError::invalid(
-                    &format!("{P_INITIAL}[{i}]"),
+                    &format!("{INITIAL}[{i}]"),
                     q0,
                     format!("must lie within the end stops [{lo}, {hi}]"),
                 ));
@@ -241,7 +229,7 @@ impl Parameters for PlantParams {
         let roll = self.initial_joint_angles_rad[1];
         if roll.cos().abs() < 1e-3 {
             return Err(ParamError::invalid(
-                &format!("{P_INITIAL}[1]"),
+                &format!("{INITIAL}[1]"),
                 roll,
                 "roll at ±90° is gimbal lock: the payload cannot start inertially still",
             ));
@@ -730,6 +718,7 @@ fn kinetic_diagonal(w: &FrameRates, j_a: &Vector3<f64>, j_r: &Vector3<f64>, j_e:
 mod tests {
     use super::*;
     use crate::model::signal::Signal;
+    use crate::params::{ParamValue, Parameters};
 
     /// Deterministic uniform numbers in [-1, 1) for test states.
     struct Lcg(u64);
@@ -1175,7 +1164,15 @@ mod tests {
         assert!(e.to_string().contains("plant.mass_kg"), "{e}");
         p.set_one("plant.cg_offset_m", &ParamValue::DoubleArray((0..9).map(f64::from).collect())).unwrap();
         assert_eq!(p.cg_offset(1), Vector3::new(3.0, 4.0, 5.0));
-        for name in [P_INITIAL, P_MASS, P_CG, P_LOWER, P_UPPER, P_STOP_K, P_STOP_C] {
+        for name in [
+            "plant.initial_joint_angles_rad",
+            "plant.mass_kg",
+            "plant.cg_offset_m",
+            "plant.joint_lower_rad",
+            "plant.joint_upper_rad",
+            "plant.end_stop_stiffness_nm_per_rad",
+            "plant.end_stop_damping_nm_s_per_rad",
+        ] {
             assert!(PlantParams::default().describe().iter().any(|d| d.name == name), "{name} described");
         }
     }

@@ -21,7 +21,10 @@
 //! assert_eq!(c, [10.0; 3]);
 //! ```
 
+pub mod table;
 pub mod yaml;
+
+pub use table::{Field, Meta, NamedIndex, Rule, Slot, Table, markdown, splice};
 
 pub use yaml::{
     ParamFileError, ParamsDocument, list_nodes_in_params_yaml, load_ros_params_file, load_ros_params_files,
@@ -403,45 +406,42 @@ pub fn require_non_negative_all(name: &str, xs: &[f64]) -> Result<(), ParamError
     xs.iter().enumerate().try_for_each(|(i, &x)| require_non_negative(&format!("{name}[{i}]"), x))
 }
 
-/// One parameter as listed/declared: name (dotted), current value, one-line
-/// description with unit.
+/// One parameter as listed/declared: name (dotted), current value, and what
+/// its table says about it ([`Meta`]: unit, rule, read-only, description).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ParamDescriptor {
     /// Dotted name, e.g. `fsmc.eta`.
     pub name: String,
     /// Current value (its type is the parameter's declared type).
     pub value: ParamValue,
-    /// One line with the unit and range, e.g. `"switching gain η, N·m, > 0"`.
-    pub description: String,
-    /// Settable only at start-up (file or `-p`), not by `ros2 param set`.
-    pub read_only: bool,
+    /// Unit, rule, read-only flag and description.
+    pub meta: Meta,
 }
 
 impl ParamDescriptor {
-    /// A writable parameter.
+    /// Settable only at start-up (file or `-p`), not by `ros2 param set`.
     #[must_use]
-    pub fn new(name: impl Into<String>, value: impl Into<ParamValue>, description: impl Into<String>) -> Self {
-        Self { name: name.into(), value: value.into(), description: description.into(), read_only: false }
+    pub fn read_only(&self) -> bool {
+        self.meta.read_only
     }
 
-    /// Marks the parameter read-only.
+    /// One line for humans: description, unit and rule
+    /// (`"switching gain; N·m; > 0"`).
     #[must_use]
-    pub fn read_only(mut self) -> Self {
-        self.read_only = true;
-        self
-    }
-
-    /// Prepends `prefix.` to the name (for a table that embeds a sub-table).
-    #[must_use]
-    pub fn with_prefix(mut self, prefix: &str) -> Self {
-        if !prefix.is_empty() {
-            self.name = format!("{prefix}.{}", self.name);
+    pub fn summary(&self) -> String {
+        let mut s = self.meta.description.to_owned();
+        for part in [self.meta.unit.to_owned(), self.meta.rule.text()] {
+            if !part.is_empty() {
+                s.push_str("; ");
+                s.push_str(&part);
+            }
         }
-        self
+        s
     }
 }
 
-/// A typed parameter table (implemented by `PlantParams`, `FsmcParams`, …).
+/// A typed parameter table (`PlantParams`, `FsmcParams`, …): every
+/// [`Table`] is one.
 ///
 /// `set_one` only checks the type and stores; `validate` checks ranges and
 /// consistency of the whole table; `with` combines both all-or-nothing, which
@@ -482,6 +482,11 @@ pub trait Parameters: Clone {
     /// The current value of one parameter, if it exists.
     fn get(&self, name: &str) -> Option<ParamValue> {
         self.describe().into_iter().find(|d| d.name == name).map(|d| d.value)
+    }
+
+    /// Whether `name` is a start-up-only parameter of this table.
+    fn is_read_only(&self, name: &str) -> bool {
+        self.describe().iter().any(|d| d.name == name && d.meta.read_only)
     }
 
     /// All current values as a [`ParamSet`].
@@ -774,23 +779,14 @@ mod tests {
         limit: f64,
     }
 
-    impl Parameters for Toy {
-        fn describe(&self) -> Vec<ParamDescriptor> {
+    impl Table for Toy {
+        fn fields(&mut self) -> Vec<Field<'_>> {
             vec![
-                ParamDescriptor::new("gain", self.gain, "gain, 1, > 0"),
-                ParamDescriptor::new("limit", self.limit, "limit, N·m, >= gain"),
+                Field::new("gain", &mut self.gain, "1", Rule::Positive, "gain"),
+                Field::new("limit", &mut self.limit, "N·m", Rule::Finite, "limit, >= gain").read_only(),
             ]
         }
-        fn set_one(&mut self, name: &str, value: &ParamValue) -> Result<(), ParamError> {
-            match name {
-                "gain" => self.gain = as_f64(name, value)?,
-                "limit" => self.limit = as_f64(name, value)?,
-                _ => return Err(ParamError::Unknown { name: name.into() }),
-            }
-            Ok(())
-        }
-        fn validate(&self) -> Result<(), ParamError> {
-            require_positive("gain", self.gain)?;
+        fn check(&self) -> Result<(), ParamError> {
             if self.limit < self.gain {
                 return Err(ParamError::invalid("limit", self.limit, "must be >= gain"));
             }
@@ -833,9 +829,30 @@ mod tests {
     }
 
     #[test]
-    fn descriptor_builders() {
-        let d = ParamDescriptor::new("c", vec![1.0], "surface slope, 1/s").read_only().with_prefix("fsmc");
-        assert_eq!(d.name, "fsmc.c");
-        assert!(d.read_only);
+    fn descriptors_carry_the_table() {
+        let d = Toy { gain: 1.0, limit: 2.0 }.describe();
+        assert_eq!(d[1].name, "limit");
+        assert!(d[1].read_only() && !d[0].read_only());
+        assert_eq!(d[0].summary(), "gain; 1; > 0");
+        assert!(Toy { gain: 1.0, limit: 2.0 }.is_read_only("limit"));
+        let md = markdown(&Toy { gain: 1.0, limit: 2.0 });
+        assert!(md.contains("| `gain` | double | `1.0` | 1 | > 0 | live | gain |"), "{md}");
+        let doc = "a\n<!-- begin t -->\nold\n<!-- end t -->\nb";
+        assert_eq!(splice(doc, "t", "new\n").unwrap(), "a\n<!-- begin t -->\nnew\n<!-- end t -->\nb");
+        assert_eq!(splice(doc, "u", ""), None);
+    }
+
+    #[test]
+    fn rules_name_the_element_and_value() {
+        let e = Rule::Positive.check("c", &ParamValue::DoubleArray(vec![1.0, 0.0])).unwrap_err();
+        assert_eq!(e.to_string(), "parameter 'c[1]' = 0.0: must be finite and > 0");
+        let e = Rule::AboveUpTo(0.0, 20000.0).check("rate_hz", &ParamValue::Double(2e4 + 1.0)).unwrap_err();
+        assert_eq!(e.to_string(), "parameter 'rate_hz' = 20001.0: must be finite and in (0, 20000]");
+        assert!(Rule::Int(1, 99).check("p", &ParamValue::Integer(0)).is_err());
+        assert!(Rule::Int(1, 99).check("p", &ParamValue::Integer(99)).is_ok());
+        let names = ParamValue::StringArray(vec!["a".into(), "a".into()]);
+        assert_eq!(Rule::Names.check("joints", &names).unwrap_err().name(), "joints[1]");
+        assert_eq!(Rule::Positive.float_range(), Some((0.0, f64::MAX)));
+        assert_eq!(Rule::Int(1, 5).integer_range(), Some((1, 5)));
     }
 }

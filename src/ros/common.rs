@@ -423,15 +423,14 @@ impl<T: Parameters + Send + 'static> LiveParams<T> {
 
     /// Node options declaring every parameter, with `use_sim_time`.
     ///
-    /// `read_only(name)` names parameters refused at run time.
-    /// `on_change(new)` runs for each valid set with the new table; an
+    /// Start-up-only parameters (the table's read-only flag) are refused at
+    /// run time. `on_change(new)` runs for each valid set with the new table; an
     /// `Err(reason)` (e.g. the node's queue is full: it must not block the
     /// spinner) refuses the set, which then changes nothing. `normalize(name,
     /// value)` runs when a coerced value should be written back.
     pub fn node_options(
         &self,
         use_sim_time: bool,
-        read_only: fn(&str) -> bool,
         on_change: impl Fn(T) -> Result<(), String> + Send + Sync + 'static,
         normalize: impl Fn(String, ParamValue) + Send + Sync + 'static,
     ) -> NodeOptions {
@@ -448,14 +447,14 @@ impl<T: Parameters + Send + 'static> LiveParams<T> {
             if !started.load(Ordering::SeqCst) {
                 return Ok(());
             }
-            check(&shared, read_only, name, value).map(|_| ())
+            check(&shared, name, value).map(|_| ())
         };
         let (shared, started) = (Arc::clone(&self.shared), Arc::clone(&self.started));
         let action = move |name: &str, value: &RosValue| -> Result<(), String> {
             if !started.load(Ordering::SeqCst) {
                 return Ok(());
             }
-            let next = check(&shared, read_only, name, value)?;
+            let next = check(&shared, name, value)?;
             let canonical = next.describe().into_iter().find(|d| d.name == name).map(|d| d.value);
             on_change(next.clone())?;
             match shared.lock() {
@@ -473,12 +472,7 @@ impl<T: Parameters + Send + 'static> LiveParams<T> {
     }
 }
 
-fn check<T: Parameters>(
-    shared: &Mutex<T>,
-    read_only: fn(&str) -> bool,
-    name: &str,
-    value: &RosValue,
-) -> Result<T, String> {
+fn check<T: Parameters>(shared: &Mutex<T>, name: &str, value: &RosValue) -> Result<T, String> {
     let Some(v) = from_ros(value) else {
         return Err(format!("parameter '{name}': cannot be unset or a byte array"));
     };
@@ -489,7 +483,7 @@ fn check<T: Parameters>(
     if !current.describe().iter().any(|d| d.name == name) {
         return Err(format!("unknown parameter '{name}'"));
     }
-    if read_only(name) {
+    if current.is_read_only(name) {
         let now = current.describe().into_iter().find(|d| d.name == name).map(|d| d.value);
         if now.as_ref() != Some(&v) {
             return Err(format!(
@@ -654,15 +648,13 @@ mod tests {
     fn live_check_accepts_an_integer_for_a_double_and_refuses_read_only() {
         use crate::runtime::ControllerNodeParams;
         let shared = Mutex::new(ControllerNodeParams::default());
-        let next = check(&shared, ControllerNodeParams::is_read_only, "imu_timeout_s", &RosValue::Integer(1)).unwrap();
+        let next = check(&shared, "imu_timeout_s", &RosValue::Integer(1)).unwrap();
         assert_eq!(next.imu_timeout_s, 1.0);
-        let e = check(&shared, ControllerNodeParams::is_read_only, "rate_hz", &RosValue::Double(500.0)).unwrap_err();
+        let e = check(&shared, "rate_hz", &RosValue::Double(500.0)).unwrap_err();
         assert!(e.contains("read-only"), "{e}");
-        let e =
-            check(&shared, ControllerNodeParams::is_read_only, "fsmc.c", &RosValue::DoubleArray(vec![1.0, -1.0, 1.0]))
-                .unwrap_err();
+        let e = check(&shared, "fsmc.c", &RosValue::DoubleArray(vec![1.0, -1.0, 1.0])).unwrap_err();
         assert!(e.contains("fsmc.c[1]"), "{e}");
-        let e = check(&shared, ControllerNodeParams::is_read_only, "no_such", &RosValue::Double(1.0)).unwrap_err();
+        let e = check(&shared, "no_such", &RosValue::Double(1.0)).unwrap_err();
         assert!(e.contains("unknown parameter 'no_such'"), "{e}");
     }
 }

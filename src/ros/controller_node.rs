@@ -191,7 +191,6 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
         let in_tx = in_tx.clone();
         live.node_options(
             use_sim_time,
-            ControllerNodeParams::is_read_only,
             // Never block the spinner: a full queue refuses the set.
             move |p| match in_tx.try_send(Input::Params(Box::new(p))) {
                 Ok(()) => Ok(()),
@@ -1144,7 +1143,7 @@ mod tests {
         const NOT_REACHED: [&str; 2] = ["jacobian.damping", "attitude.max_bias_rad_s"];
         let mut no_effect = Vec::new();
         let names = baselines[0].0.describe();
-        for d in names.into_iter().filter(|d| !d.read_only && !NOT_REACHED.contains(&d.name.as_str())) {
+        for d in names.into_iter().filter(|d| !d.read_only() && !NOT_REACHED.contains(&d.name.as_str())) {
             let shows = baselines.iter().any(|(base, reference)| {
                 let value = base.describe().into_iter().find(|x| x.name == d.name).unwrap().value;
                 params::candidate_values(&value, &words).into_iter().any(|v| {

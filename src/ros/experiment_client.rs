@@ -269,19 +269,15 @@ pub fn run_ros(
         let mut runs = Vec::new();
         for config in configs {
             let mut cp = config.describe();
-            cp.retain(|d| !d.read_only);
+            cp.retain(|d| !d.read_only());
             let mut set: Vec<(String, ParamValue)> = cp.into_iter().map(|d| (d.name, d.value)).collect();
             set.extend(protocol.controller_node_settings());
             set_params(&ctl_set, &targets.controller, &set).await?;
             let mut experiments = Vec::new();
             for &axis in &protocol.axes {
                 let sp: SimNodeParams = protocol.sim_params(plant, axis);
-                let set: Vec<(String, ParamValue)> = sp
-                    .describe()
-                    .into_iter()
-                    .filter(|d| !SimNodeParams::is_read_only(&d.name))
-                    .map(|d| (d.name, d.value))
-                    .collect();
+                let set: Vec<(String, ParamValue)> =
+                    sp.describe().into_iter().filter(|d| !d.read_only()).map(|d| (d.name, d.value)).collect();
                 set_params(&sim_set, &targets.sim, &set).await?;
                 let r = call(&ctl_reset, TriggerRequest::default(), 10.0).await?;
                 if !r.success {

@@ -92,7 +92,6 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
         let cmd_tx = cmd_tx.clone();
         live.node_options(
             false,
-            SimNodeParams::is_read_only,
             // The spinner must not block on a full queue: the set is refused instead.
             move |p| match cmd_tx.try_send(Command::Params(Box::new(p))) {
                 Ok(()) => Ok(()),

@@ -9,7 +9,7 @@ use nalgebra::{UnitQuaternion, Vector3};
 use crate::control::attitude::{AttitudeEstimator, AttitudeParams, AttitudeSource};
 use crate::control::{AnyController, ControlInput, Controller, ControllerConfig, Reference, StepReport, axes};
 use crate::model::{attitude, kinematics};
-use crate::params::{self, ParamDescriptor, ParamError, ParamValue, Parameters};
+use crate::params::{Field, ParamError, Parameters, Rule, Table};
 
 use super::s_to_ns;
 
@@ -243,7 +243,8 @@ pub struct ControllerNodeParams {
     /// payload does not copy the vehicle's yaw wobble, rad, ≥ 0.
     /// `yaw_follow_deadband_rad`, default 0.75° (0.0131).
     pub yaw_follow_deadband_rad: f64,
-    /// Controller choice and gains.
+    /// Controller choice and gains; default [`ControllerConfig::product`]
+    /// (bounded adaptation).
     pub control: ControllerConfig,
 }
 
@@ -277,30 +278,14 @@ impl Default for ControllerNodeParams {
             yaw_mode: YawMode::Follow,
             yaw_follow_time_s: 0.3,
             yaw_follow_deadband_rad: 0.75_f64.to_radians(),
-            control: ControllerConfig::default(),
+            // The product's law; the paper's (`paper`) stays selectable and
+            // is the experiment's default (ControllerConfig::default()).
+            control: ControllerConfig::product(),
         }
     }
 }
 
-const READ_ONLY: [&str; 9] = [
-    "realtime.fifo_priority",
-    "realtime.lock_memory",
-    "rate_hz",
-    "joints",
-    "trigger",
-    "qos.sensor.reliability",
-    "qos.sensor.depth",
-    "qos.command.reliability",
-    "qos.command.depth",
-];
-
 impl ControllerNodeParams {
-    /// Whether `name` can only be set at start-up (file or `-p`).
-    #[must_use]
-    pub fn is_read_only(name: &str) -> bool {
-        READ_ONLY.contains(&name)
-    }
-
     /// Control period, s.
     #[must_use]
     pub fn period_s(&self) -> f64 {
@@ -308,253 +293,246 @@ impl ControllerNodeParams {
     }
 }
 
-impl Parameters for ControllerNodeParams {
-    fn describe(&self) -> Vec<ParamDescriptor> {
-        let d = |name: &str, value: ParamValue, description: &str| ParamDescriptor {
-            name: name.to_owned(),
-            value,
-            description: description.to_owned(),
-            read_only: Self::is_read_only(name),
-        };
+crate::choice_slot!(Trigger, Kinematics, YawMode, Reliability, crate::control::attitude::AttitudeSource);
+
+impl Table for ControllerNodeParams {
+    fn fields(&mut self) -> Vec<Field<'_>> {
+        let a = &mut self.attitude;
         let mut v = vec![
-            d("rate_hz", ParamValue::Double(self.rate_hz), "control rate, Hz, (0, 20000]"),
-            d(
+            Field::new("rate_hz", &mut self.rate_hz, "Hz", Rule::AboveUpTo(0.0, 20_000.0), "control rate").read_only(),
+            Field::new(
                 "joints",
-                ParamValue::StringArray(self.joints.to_vec()),
+                &mut self.joints,
+                "",
+                Rule::Names,
                 "names of the azimuth, roll and pitch joints, in that order",
+            )
+            .read_only(),
+            Field::new(
+                "imu_timeout_s",
+                &mut self.imu_timeout_s,
+                "s",
+                Rule::Positive,
+                "no IMU sample for this long: zero effort, adaptation frozen, STALE",
             ),
-            d("imu_timeout_s", ParamValue::Double(self.imu_timeout_s), "IMU staleness timeout, s, > 0"),
-            d("trigger", ParamValue::String(self.trigger.as_str().into()), "step on: timer | sample"),
-            d(
+            Field::new(
+                "trigger",
+                &mut self.trigger,
+                "",
+                Rule::None,
+                "step on: timer (own fixed-rate timer, latest samples) | sample (one step per IMU sample)",
+            )
+            .read_only(),
+            Field::new(
                 "setpoint_sync",
-                ParamValue::Bool(self.setpoint_sync),
+                &mut self.setpoint_sync,
+                "",
+                Rule::None,
                 "sample trigger: wait for the setpoint of each sample",
             ),
-            d(
+            Field::new(
                 "joint_state_sync",
-                ParamValue::Bool(self.joint_state_sync),
+                &mut self.joint_state_sync,
+                "",
+                Rule::None,
                 "sample trigger: wait for the joint state of each sample",
             ),
-            d(
+            Field::new(
                 "joint_state_timeout_s",
-                ParamValue::Double(self.joint_state_timeout_s),
-                "joint state staleness timeout, s (0: joint states not required)",
+                &mut self.joint_state_timeout_s,
+                "s",
+                Rule::NonNegative,
+                "no joint state for this long: zero effort, STALE; 0: imu_timeout_s with kinematics jacobian, not required with paper",
             ),
-            d("recovery_ramp_s", ParamValue::Double(self.recovery_ramp_s), "effort ramp after an outage, s, >= 0"),
-            d(
+            Field::new(
+                "recovery_ramp_s",
+                &mut self.recovery_ramp_s,
+                "s",
+                Rule::NonNegative,
+                "after an outage the effort ramps in from zero over this long",
+            ),
+            Field::new(
                 "realtime.fifo_priority",
-                ParamValue::Integer(self.fifo_priority),
-                "SCHED_FIFO priority of the control thread, 0 = off, 1..=99",
-            ),
-            d("realtime.lock_memory", ParamValue::Bool(self.lock_memory), "mlockall the process memory"),
-            d(
+                &mut self.fifo_priority,
+                "",
+                Rule::Int(0, 99),
+                "SCHED_FIFO priority of the control thread, 0: normal scheduling",
+            )
+            .read_only(),
+            Field::new("realtime.lock_memory", &mut self.lock_memory, "", Rule::None, "mlockall the process memory")
+                .read_only(),
+            Field::new(
                 "debug_rate_hz",
-                ParamValue::Double(self.debug_rate_hz),
-                "rate of ~/sliding_surface and ~/sigma, Hz, > 0",
+                &mut self.debug_rate_hz,
+                "Hz",
+                Rule::Positive,
+                "rate of ~/sliding_surface, ~/sigma and ~/attitude",
             ),
-            d(
+            Field::new(
                 "limits.max_gyro_rate_rad_s",
-                ParamValue::Double(self.max_gyro_rate_rad_s),
-                "reject gyro readings beyond this, rad/s",
+                &mut self.max_gyro_rate_rad_s,
+                "rad/s",
+                Rule::Positive,
+                "reject gyro readings beyond this",
             ),
-            d(
+            Field::new(
                 "limits.max_setpoint_rate_rad_s",
-                ParamValue::Double(self.max_setpoint_rate_rad_s),
-                "reject rate setpoints beyond this, rad/s",
+                &mut self.max_setpoint_rate_rad_s,
+                "rad/s",
+                Rule::Positive,
+                "reject rate setpoints beyond this",
             ),
-            d(
+            Field::new(
                 "limits.max_setpoint_angle_rad",
-                ParamValue::Double(self.max_setpoint_angle_rad),
-                "reject angle setpoints beyond this, rad",
+                &mut self.max_setpoint_angle_rad,
+                "rad",
+                Rule::Positive,
+                "reject angle setpoints beyond this",
             ),
-            d(
+            Field::new(
                 "limits.max_future_stamp_s",
-                ParamValue::Double(self.max_future_stamp_s),
-                "reject input stamps later than now plus this, s",
+                &mut self.max_future_stamp_s,
+                "s",
+                Rule::Positive,
+                "reject input stamps later than now plus this",
             ),
-            d(
+            Field::new(
                 "limits.joint_lower_rad",
-                ParamValue::DoubleArray(self.joint_lower_rad.to_vec()),
-                "soft joint limits, lower (azimuth, roll, pitch), rad",
+                &mut self.joint_lower_rad,
+                "rad",
+                Rule::Finite,
+                "soft joint limits, lower (azimuth, roll, pitch); -1e9: none",
             ),
-            d(
+            Field::new(
                 "limits.joint_upper_rad",
-                ParamValue::DoubleArray(self.joint_upper_rad.to_vec()),
-                "soft joint limits, upper (azimuth, roll, pitch), rad",
+                &mut self.joint_upper_rad,
+                "rad",
+                Rule::Finite,
+                "soft joint limits, upper (azimuth, roll, pitch), above the lower; 1e9: none",
             ),
-            d(
+            Field::new(
                 "limits.joint_margin_rad",
-                ParamValue::Double(self.joint_margin_rad),
-                "effort towards a soft limit fades to zero over this distance, rad",
+                &mut self.joint_margin_rad,
+                "rad",
+                Rule::Positive,
+                "effort towards a soft limit fades to zero over this distance",
             ),
-            d(
+            Field::new(
                 "qos.sensor.reliability",
-                ParamValue::String(self.sensor_qos.reliability.as_str().into()),
+                &mut self.sensor_qos.reliability,
+                "",
+                Rule::None,
                 "imu, joint_states: best_effort | reliable",
-            ),
-            d("qos.sensor.depth", ParamValue::Integer(self.sensor_qos.depth), "imu, joint_states: history depth, >= 1"),
-            d(
+            )
+            .read_only(),
+            Field::new(
+                "qos.sensor.depth",
+                &mut self.sensor_qos.depth,
+                "",
+                Rule::Int(1, 10_000),
+                "imu, joint_states: history depth",
+            )
+            .read_only(),
+            Field::new(
                 "qos.command.reliability",
-                ParamValue::String(self.command_qos.reliability.as_str().into()),
+                &mut self.command_qos.reliability,
+                "",
+                Rule::None,
                 "setpoints and published topics: best_effort | reliable",
-            ),
-            d(
+            )
+            .read_only(),
+            Field::new(
                 "qos.command.depth",
-                ParamValue::Integer(self.command_qos.depth),
-                "setpoints and published topics: history depth, >= 1",
-            ),
-            d(
+                &mut self.command_qos.depth,
+                "",
+                Rule::Int(1, 10_000),
+                "setpoints and published topics: history depth",
+            )
+            .read_only(),
+            Field::new(
                 "kinematics",
-                ParamValue::String(self.kinematics.as_str().into()),
-                "payload torque -> joint torque: jacobian (tau = J(q)^T T, needs joint_states) | paper (fixed pairing, exact only at q = 0)",
+                &mut self.kinematics,
+                "",
+                Rule::None,
+                "payload torque to joint torques: jacobian (tau = J(q)^T T, needs joint_states) | paper (fixed pairing, exact only at q = 0)",
             ),
-            d(
+            Field::new(
                 "jacobian.min_singular_value",
-                ParamValue::Double(self.jacobian_min_singular_value),
-                "damp the Jacobian mapping below this smallest singular value of J(q), (0, 1]",
+                &mut self.jacobian_min_singular_value,
+                "1",
+                Rule::AboveUpTo(0.0, 1.0),
+                "damp the Jacobian mapping below this smallest singular value of J(q)",
             ),
-            d(
+            Field::new(
                 "jacobian.damping",
-                ParamValue::Double(self.jacobian_damping),
-                "largest damping factor of the Jacobian mapping (at the roll singularity), > 0",
+                &mut self.jacobian_damping,
+                "1",
+                Rule::Positive,
+                "largest damping factor of the Jacobian mapping (at the roll singularity)",
             ),
-            d(
+            Field::new(
                 "attitude.source",
-                ParamValue::String(self.attitude.source.as_str().into()),
+                &mut a.source,
+                "",
+                Rule::None,
                 "attitude estimate: gyro | complementary (accelerometer-corrected, gyro bias estimated) | imu_orientation",
             ),
-            d(
+            Field::new(
                 "attitude.kp_per_s",
-                ParamValue::Double(self.attitude.kp_per_s),
-                "complementary filter proportional gain, 1/s, >= 0",
+                &mut a.kp_per_s,
+                "1/s",
+                Rule::NonNegative,
+                "complementary filter proportional gain",
             ),
-            d(
+            Field::new(
                 "attitude.ki_per_s2",
-                ParamValue::Double(self.attitude.ki_per_s2),
-                "complementary filter bias (integral) gain, 1/s^2, >= 0",
+                &mut a.ki_per_s2,
+                "1/s²",
+                Rule::NonNegative,
+                "complementary filter bias (integral) gain",
             ),
-            d(
+            Field::new(
                 "attitude.accel_tolerance_m_s2",
-                ParamValue::Double(self.attitude.accel_tolerance_m_s2),
-                "ignore the accelerometer while | |a| - g | exceeds this, m/s^2, > 0",
+                &mut a.accel_tolerance_m_s2,
+                "m/s²",
+                Rule::Positive,
+                "ignore the accelerometer while | |a| - g | exceeds this",
             ),
-            d(
+            Field::new(
                 "attitude.max_bias_rad_s",
-                ParamValue::Double(self.attitude.max_bias_rad_s),
-                "clamp of the gyro-bias estimate per axis, rad/s, >= 0",
+                &mut a.max_bias_rad_s,
+                "rad/s",
+                Rule::NonNegative,
+                "clamp of the gyro-bias estimate per axis",
             ),
-            d(
+            Field::new(
                 "yaw_mode",
-                ParamValue::String(self.yaw_mode.as_str().into()),
-                "yaw of attitude setpoints: follow (relative to the vehicle) | lock (earth frame)",
+                &mut self.yaw_mode,
+                "",
+                Rule::None,
+                "yaw of angle and attitude setpoints: follow (relative to the vehicle) | lock (earth frame)",
             ),
-            d(
+            Field::new(
                 "yaw_follow_time_s",
-                ParamValue::Double(self.yaw_follow_time_s),
-                "time constant of the yaw target's approach, s, > 0",
+                &mut self.yaw_follow_time_s,
+                "s",
+                Rule::Positive,
+                "time constant of the yaw target's approach",
             ),
-            d(
+            Field::new(
                 "yaw_follow_deadband_rad",
-                ParamValue::Double(self.yaw_follow_deadband_rad),
-                "follow mode: the yaw goal moves only beyond this from the vehicle's heading, rad, >= 0",
+                &mut self.yaw_follow_deadband_rad,
+                "rad",
+                Rule::NonNegative,
+                "follow mode: the yaw goal moves only beyond this from the vehicle's heading",
             ),
         ];
-        v.extend(self.control.describe());
+        v.extend(self.control.fields());
         v
     }
 
-    fn set_one(&mut self, name: &str, value: &ParamValue) -> Result<(), ParamError> {
-        let parse = |name: &str, value: &ParamValue| -> Result<Reliability, ParamError> {
-            let s = params::as_string(name, value)?;
-            s.parse().map_err(|r: String| ParamError::invalid(name, &s, r))
-        };
-        match name {
-            "rate_hz" => self.rate_hz = params::as_f64(name, value)?,
-            "joints" => {
-                let v = params::as_string_array(name, value)?;
-                self.joints = <[String; 3]>::try_from(v.clone()).map_err(|_| ParamError::WrongLength {
-                    name: name.into(),
-                    expected: 3,
-                    got: v.len(),
-                })?;
-            }
-            "imu_timeout_s" => self.imu_timeout_s = params::as_f64(name, value)?,
-            "trigger" => {
-                let s = params::as_string(name, value)?;
-                self.trigger = s.parse().map_err(|r: String| ParamError::invalid(name, &s, r))?;
-            }
-            "setpoint_sync" => self.setpoint_sync = params::as_bool(name, value)?,
-            "joint_state_sync" => self.joint_state_sync = params::as_bool(name, value)?,
-            "debug_rate_hz" => self.debug_rate_hz = params::as_f64(name, value)?,
-            "realtime.fifo_priority" => self.fifo_priority = params::as_i64(name, value)?,
-            "realtime.lock_memory" => self.lock_memory = params::as_bool(name, value)?,
-            "joint_state_timeout_s" => self.joint_state_timeout_s = params::as_f64(name, value)?,
-            "recovery_ramp_s" => self.recovery_ramp_s = params::as_f64(name, value)?,
-            "limits.max_future_stamp_s" => self.max_future_stamp_s = params::as_f64(name, value)?,
-            "limits.joint_lower_rad" => self.joint_lower_rad = params::as_f64_array(name, value)?,
-            "limits.joint_upper_rad" => self.joint_upper_rad = params::as_f64_array(name, value)?,
-            "limits.joint_margin_rad" => self.joint_margin_rad = params::as_f64(name, value)?,
-            "limits.max_gyro_rate_rad_s" => self.max_gyro_rate_rad_s = params::as_f64(name, value)?,
-            "limits.max_setpoint_rate_rad_s" => self.max_setpoint_rate_rad_s = params::as_f64(name, value)?,
-            "limits.max_setpoint_angle_rad" => self.max_setpoint_angle_rad = params::as_f64(name, value)?,
-            "qos.sensor.reliability" => self.sensor_qos.reliability = parse(name, value)?,
-            "qos.sensor.depth" => self.sensor_qos.depth = params::as_i64(name, value)?,
-            "qos.command.reliability" => self.command_qos.reliability = parse(name, value)?,
-            "qos.command.depth" => self.command_qos.depth = params::as_i64(name, value)?,
-            "kinematics" => {
-                let s = params::as_string(name, value)?;
-                self.kinematics = s.parse().map_err(|r: String| ParamError::invalid(name, &s, r))?;
-            }
-            "jacobian.min_singular_value" => self.jacobian_min_singular_value = params::as_f64(name, value)?,
-            "jacobian.damping" => self.jacobian_damping = params::as_f64(name, value)?,
-            "attitude.source" => {
-                let s = params::as_string(name, value)?;
-                self.attitude.source = s.parse().map_err(|r: String| ParamError::invalid(name, &s, r))?;
-            }
-            "attitude.kp_per_s" => self.attitude.kp_per_s = params::as_f64(name, value)?,
-            "attitude.ki_per_s2" => self.attitude.ki_per_s2 = params::as_f64(name, value)?,
-            "attitude.accel_tolerance_m_s2" => self.attitude.accel_tolerance_m_s2 = params::as_f64(name, value)?,
-            "attitude.max_bias_rad_s" => self.attitude.max_bias_rad_s = params::as_f64(name, value)?,
-            "yaw_mode" => {
-                let s = params::as_string(name, value)?;
-                self.yaw_mode = s.parse().map_err(|r: String| ParamError::invalid(name, &s, r))?;
-            }
-            "yaw_follow_time_s" => self.yaw_follow_time_s = params::as_f64(name, value)?,
-            "yaw_follow_deadband_rad" => self.yaw_follow_deadband_rad = params::as_f64(name, value)?,
-            _ => return self.control.set_one(name, value),
-        }
-        Ok(())
-    }
-
-    fn validate(&self) -> Result<(), ParamError> {
-        params::require_positive("rate_hz", self.rate_hz)?;
-        if self.rate_hz > 20_000.0 {
-            return Err(ParamError::invalid("rate_hz", self.rate_hz, "must be <= 20000"));
-        }
-        for (i, j) in self.joints.iter().enumerate() {
-            if j.is_empty() {
-                return Err(ParamError::invalid(&format!("joints[{i}]"), "\"\"", "must not be empty"));
-            }
-            if self.joints[..i].contains(j) {
-                return Err(ParamError::invalid(&format!("joints[{i}]"), j, "duplicate joint name"));
-            }
-        }
-        params::require_positive("imu_timeout_s", self.imu_timeout_s)?;
-        params::require_positive("debug_rate_hz", self.debug_rate_hz)?;
-        if !(0..=99).contains(&self.fifo_priority) {
-            return Err(ParamError::invalid(
-                "realtime.fifo_priority",
-                self.fifo_priority,
-                "must be in 0..=99 (0: off)",
-            ));
-        }
-        params::require_non_negative("joint_state_timeout_s", self.joint_state_timeout_s)?;
-        params::require_non_negative("recovery_ramp_s", self.recovery_ramp_s)?;
-        params::require_positive("limits.max_future_stamp_s", self.max_future_stamp_s)?;
-        params::require_positive("limits.joint_margin_rad", self.joint_margin_rad)?;
+    fn check(&self) -> Result<(), ParamError> {
         for i in 0..3 {
-            params::require_finite(&format!("limits.joint_lower_rad[{i}]"), self.joint_lower_rad[i])?;
-            params::require_finite(&format!("limits.joint_upper_rad[{i}]"), self.joint_upper_rad[i])?;
             if self.joint_lower_rad[i] >= self.joint_upper_rad[i] {
                 return Err(ParamError::invalid(
                     &format!("limits.joint_upper_rad[{i}]"),
@@ -563,26 +541,7 @@ impl Parameters for ControllerNodeParams {
                 ));
             }
         }
-        params::require_positive("limits.max_gyro_rate_rad_s", self.max_gyro_rate_rad_s)?;
-        params::require_positive("limits.max_setpoint_rate_rad_s", self.max_setpoint_rate_rad_s)?;
-        params::require_positive("limits.max_setpoint_angle_rad", self.max_setpoint_angle_rad)?;
-        let m = self.jacobian_min_singular_value;
-        if !(m.is_finite() && m > 0.0 && m <= 1.0) {
-            return Err(ParamError::invalid("jacobian.min_singular_value", m, "must be in (0, 1]"));
-        }
-        params::require_positive("jacobian.damping", self.jacobian_damping)?;
-        params::require_non_negative("attitude.kp_per_s", self.attitude.kp_per_s)?;
-        params::require_non_negative("attitude.ki_per_s2", self.attitude.ki_per_s2)?;
-        params::require_positive("attitude.accel_tolerance_m_s2", self.attitude.accel_tolerance_m_s2)?;
-        params::require_non_negative("attitude.max_bias_rad_s", self.attitude.max_bias_rad_s)?;
-        params::require_positive("yaw_follow_time_s", self.yaw_follow_time_s)?;
-        params::require_non_negative("yaw_follow_deadband_rad", self.yaw_follow_deadband_rad)?;
-        for (name, q) in [("qos.sensor.depth", self.sensor_qos), ("qos.command.depth", self.command_qos)] {
-            if !(1..=10_000).contains(&q.depth) {
-                return Err(ParamError::invalid(name, q.depth, "must be in 1..=10000"));
-            }
-        }
-        self.control.validate()
+        self.control.check()
     }
 }
 

@@ -11,7 +11,7 @@ use crate::experiment::Axis;
 use crate::model::{
     BaseMotion, Plant, PlantParams, SensorParams, Sensors, Signal, Simulator, sensors::Measurement, sim::Sample,
 };
-use crate::params::{self, ParamDescriptor, ParamError, ParamValue, Parameters};
+use crate::params::{self, Field, NamedIndex, ParamError, ParamValue, Parameters, Rule, Slot, Table};
 
 use super::s_to_ns;
 
@@ -277,15 +277,7 @@ impl Default for SimNodeParams {
     }
 }
 
-const SIM_READ_ONLY: [&str; 2] = ["mode", "joints"];
-
 impl SimNodeParams {
-    /// Whether `name` can only be set at start-up.
-    #[must_use]
-    pub fn is_read_only(name: &str) -> bool {
-        SIM_READ_ONLY.contains(&name)
-    }
-
     /// The period, s.
     #[must_use]
     pub fn period_s(&self) -> f64 {
@@ -340,307 +332,297 @@ impl SimNodeParams {
     }
 }
 
-impl Parameters for SimNodeParams {
-    fn describe(&self) -> Vec<ParamDescriptor> {
-        let d = |name: &str, value: ParamValue, description: &str| ParamDescriptor {
-            name: name.to_owned(),
-            value,
-            description: description.to_owned(),
-            read_only: Self::is_read_only(name),
+impl Slot for Option<Axis> {
+    fn get(&self) -> ParamValue {
+        ParamValue::String(self.map_or("none", Axis::as_str).into())
+    }
+    fn set(&mut self, name: &str, v: &ParamValue) -> Result<(), ParamError> {
+        let t = params::as_string(name, v)?;
+        *self = if t == "none" {
+            None
+        } else {
+            Some(t.parse().map_err(|r: String| ParamError::invalid(name, &t, format!("{r} or none")))?)
         };
-        let arr = |a: &[f64; 3]| ParamValue::DoubleArray(a.to_vec());
-        let s = &self.scenario;
+        Ok(())
+    }
+}
+
+crate::choice_slot!(SimMode);
+
+impl Table for SimNodeParams {
+    fn fields(&mut self) -> Vec<Field<'_>> {
+        let (s, f) = (&mut self.scenario, &mut self.faults);
         let mut v = vec![
-            d("mode", ParamValue::String(self.mode.as_str().into()), "lockstep | realtime"),
-            d("rate_hz", ParamValue::Double(self.rate_hz), "sample rate (lockstep step, IMU and joint-state rate), Hz"),
-            d(
+            Field::new(
+                "mode",
+                &mut self.mode,
+                "",
+                Rule::None,
+                "lockstep (owns /clock, one period per effort) | realtime (wall-clock physics, latest effort)",
+            )
+            .read_only(),
+            Field::new(
+                "rate_hz",
+                &mut self.rate_hz,
+                "Hz",
+                Rule::AboveUpTo(0.0, 20_000.0),
+                "sample rate: one lockstep step, the IMU and joint-state rate",
+            ),
+            Field::new(
                 "physics_substeps",
-                ParamValue::Integer(i64::from(self.physics_substeps)),
-                "RK4 substeps per sample period, >= 1",
+                &mut self.physics_substeps,
+                "",
+                Rule::Int(1, 1000),
+                "RK4 substeps per sample period",
             ),
-            d("joints", ParamValue::StringArray(self.joints.to_vec()), "names of the azimuth, roll and pitch joints"),
-            d(
+            Field::new("joints", &mut self.joints, "", Rule::Names, "names of the azimuth, roll and pitch joints")
+                .read_only(),
+            Field::new(
                 "sensors.gyro_noise_rad_s",
-                ParamValue::Double(self.gyro_noise_rad_s),
-                "gyro white noise RMS, rad/s, >= 0",
+                &mut self.gyro_noise_rad_s,
+                "rad/s",
+                Rule::NonNegative,
+                "gyro white noise RMS",
             ),
-            d(
+            Field::new(
                 "sensors.encoder_resolution_rad",
-                ParamValue::Double(self.encoder_resolution_rad),
-                "encoder resolution, rad, >= 0 (0: exact)",
+                &mut self.encoder_resolution_rad,
+                "rad",
+                Rule::NonNegative,
+                "encoder resolution (0: exact; default the paper's 360/2^19 °)",
             ),
-            d("sensors.seed", ParamValue::Integer(self.seed), "noise seed"),
-            d("sensors.gyro_bias_rad_s", arr(&self.gyro_bias_rad_s), "gyro bias (x, y, z), rad/s"),
-            d(
+            Field::new("sensors.seed", &mut self.seed, "", Rule::None, "noise seed"),
+            Field::new(
+                "sensors.gyro_bias_rad_s",
+                &mut self.gyro_bias_rad_s,
+                "rad/s",
+                Rule::Finite,
+                "gyro bias (x, y, z)",
+            ),
+            Field::new(
                 "sensors.accel_noise_m_s2",
-                ParamValue::Double(self.accel_noise_m_s2),
-                "accelerometer white noise, std per sample, m/s², >= 0",
+                &mut self.accel_noise_m_s2,
+                "m/s²",
+                Rule::NonNegative,
+                "accelerometer white noise, standard deviation per sample (its own random stream)",
             ),
-            d("sensors.accel_bias_m_s2", arr(&self.accel_bias_m_s2), "accelerometer bias (x, y, z), m/s²"),
-            d(
+            Field::new(
+                "sensors.accel_bias_m_s2",
+                &mut self.accel_bias_m_s2,
+                "m/s²",
+                Rule::Finite,
+                "accelerometer bias (x, y, z)",
+            ),
+            Field::new(
                 "sensors.publish_orientation",
-                ParamValue::Bool(self.publish_orientation),
-                "imu.orientation carries the payload's true attitude (else covariance[0] = -1: none)",
+                &mut self.publish_orientation,
+                "",
+                Rule::None,
+                "imu.orientation carries the payload's true attitude (else orientation_covariance[0] = -1: none)",
             ),
-            d(
+            Field::new(
                 "scenario.base_amplitude_rad_s",
-                arr(&s.base_amplitude_rad_s),
-                "base rate sinusoid amplitude (x, y, z), rad/s",
+                &mut s.base_amplitude_rad_s,
+                "rad/s",
+                Rule::Finite,
+                "base rate sinusoid amplitude (x, y, z)",
             ),
-            d(
+            Field::new(
                 "scenario.base_frequency_hz",
-                arr(&s.base_frequency_hz),
-                "base rate sinusoid frequency (x, y, z), Hz, >= 0",
+                &mut s.base_frequency_hz,
+                "Hz",
+                Rule::NonNegative,
+                "base rate sinusoid frequency (x, y, z)",
             ),
-            d("scenario.base_phase_rad", arr(&s.base_phase_rad), "base rate sinusoid phase (x, y, z), rad"),
-            d("scenario.base_offset_rad_s", arr(&s.base_offset_rad_s), "base rate offset (x, y, z), rad/s"),
-            d(
+            Field::new(
+                "scenario.base_phase_rad",
+                &mut s.base_phase_rad,
+                "rad",
+                Rule::Finite,
+                "base rate sinusoid phase (x, y, z); pi/2: cosine",
+            ),
+            Field::new(
+                "scenario.base_offset_rad_s",
+                &mut s.base_offset_rad_s,
+                "rad/s",
+                Rule::Finite,
+                "base rate offset (x, y, z)",
+            ),
+            Field::new(
                 "scenario.command_axis",
-                ParamValue::String(s.command_axis.map_or("none", Axis::as_str).into()),
+                &mut s.command_axis,
+                "",
+                Rule::None,
                 "frame tracking the experiment command: none | azimuth | pitch | roll",
             ),
-            d(
+            Field::new(
                 "scenario.command_amplitude_rad_s",
-                ParamValue::Double(s.command_amplitude_rad_s),
-                "command amplitude, rad/s",
+                &mut s.command_amplitude_rad_s,
+                "rad/s",
+                Rule::Finite,
+                "command amplitude",
             ),
-            d(
+            Field::new(
                 "scenario.command_frequency_hz",
-                ParamValue::Double(s.command_frequency_hz),
-                "command frequency, Hz, >= 0",
+                &mut s.command_frequency_hz,
+                "Hz",
+                Rule::NonNegative,
+                "command frequency",
             ),
-            d("scenario.duration_s", ParamValue::Double(s.duration_s), "length of a run, s (0: until stopped)"),
-            d("publish_setpoints", ParamValue::Bool(self.publish_setpoints), "lockstep: publish the scenario command"),
-            d("autostart", ParamValue::Bool(self.autostart), "lockstep: run at launch (else wait for ~/run)"),
-            d("effort_timeout_s", ParamValue::Double(self.effort_timeout_s), "lockstep: effort wait timeout, s"),
-            d(
+            Field::new(
+                "scenario.duration_s",
+                &mut s.duration_s,
+                "s",
+                Rule::NonNegative,
+                "length of a run (0: until stopped)",
+            ),
+            Field::new(
+                "publish_setpoints",
+                &mut self.publish_setpoints,
+                "",
+                Rule::None,
+                "publish the scenario's command on setpoint/rate with each sample",
+            ),
+            Field::new(
+                "autostart",
+                &mut self.autostart,
+                "",
+                Rule::None,
+                "lockstep: run at launch (else wait for ~/run)",
+            ),
+            Field::new(
+                "effort_timeout_s",
+                &mut self.effort_timeout_s,
+                "s",
+                Rule::Positive,
+                "lockstep: give up on a sample whose effort has not come back after this long (wall)",
+            ),
+            Field::new(
                 "resend_period_s",
-                ParamValue::Double(self.resend_period_s),
-                "lockstep: republish an unanswered sample after, s",
+                &mut self.resend_period_s,
+                "s",
+                Rule::Positive,
+                "lockstep: publish an unanswered sample again after this long",
             ),
-            d(
+            Field::new(
                 "effort_stale_s",
-                ParamValue::Double(self.effort_stale_s),
-                "real time: zero torque after no effort for, s",
+                &mut self.effort_stale_s,
+                "s",
+                Rule::Positive,
+                "real time: zero torque after no effort for this long",
             ),
-            d(
+            Field::new(
                 "faults.actuation_delay_s",
-                ParamValue::Double(self.actuation_delay_s),
-                "fault: apply each effort this much later, s, [0, 0.1]",
+                &mut self.actuation_delay_s,
+                "s",
+                Rule::Within(0.0, 0.1),
+                "fault: apply each effort this much later (rounded to periods)",
             ),
-            d(
+            Field::new(
                 "scenario.base_step_time_s",
-                ParamValue::Double(s.base_step_time_s),
-                "fault: base-rate step time, s (< 0: none)",
+                &mut s.base_step_time_s,
+                "s",
+                Rule::Finite,
+                "fault: base-rate step time (< 0: none)",
             ),
-            d("scenario.base_step_rad_s", arr(&s.base_step_rad_s), "fault: base-rate step (x, y, z), rad/s"),
-            d(
+            Field::new(
+                "scenario.base_step_rad_s",
+                &mut s.base_step_rad_s,
+                "rad/s",
+                Rule::Finite,
+                "fault: base-rate step (x, y, z)",
+            ),
+            Field::new(
                 "scenario.yaw_turn_rate_rad_s",
-                ParamValue::Double(s.yaw_turn_rate_rad_s),
-                "base-yaw turn: rate added to the base z rate, rad/s (0: off)",
+                &mut s.yaw_turn_rate_rad_s,
+                "rad/s",
+                Rule::Finite,
+                "base-yaw turn: rate added to the base z rate over [start, start + duration) (0: off)",
             ),
-            d("scenario.yaw_turn_start_s", ParamValue::Double(s.yaw_turn_start_s), "base-yaw turn start, s, >= 0"),
-            d(
+            Field::new(
+                "scenario.yaw_turn_start_s",
+                &mut s.yaw_turn_start_s,
+                "s",
+                Rule::NonNegative,
+                "base-yaw turn start",
+            ),
+            Field::new(
                 "scenario.yaw_turn_duration_s",
-                ParamValue::Double(s.yaw_turn_duration_s),
-                "base-yaw turn length, s, >= 0 (0: off)",
+                &mut s.yaw_turn_duration_s,
+                "s",
+                Rule::NonNegative,
+                "base-yaw turn length (0: off)",
             ),
-            d(
+            Field::new(
                 "faults.dropout_start_s",
-                ParamValue::Double(self.faults.dropout_start_s),
-                "fault: sensor dropout start, s (< 0: none)",
+                &mut f.dropout_start_s,
+                "s",
+                Rule::Finite,
+                "fault: no imu or joint_states from this time (< 0: never)",
             ),
-            d(
+            Field::new(
                 "faults.dropout_duration_s",
-                ParamValue::Double(self.faults.dropout_duration_s),
-                "fault: sensor dropout length, s",
+                &mut f.dropout_duration_s,
+                "s",
+                Rule::NonNegative,
+                "fault: sensor dropout length",
             ),
-            d(
+            Field::new(
                 "faults.noise_burst_start_s",
-                ParamValue::Double(self.faults.noise_burst_start_s),
-                "fault: gyro noise burst start, s (< 0: none)",
+                &mut f.noise_burst_start_s,
+                "s",
+                Rule::Finite,
+                "fault: extra gyro noise from this time (< 0: never)",
             ),
-            d(
+            Field::new(
                 "faults.noise_burst_duration_s",
-                ParamValue::Double(self.faults.noise_burst_duration_s),
-                "fault: noise burst length, s",
+                &mut f.noise_burst_duration_s,
+                "s",
+                Rule::NonNegative,
+                "fault: noise burst length",
             ),
-            d(
+            Field::new(
                 "faults.noise_burst_rad_s",
-                ParamValue::Double(self.faults.noise_burst_rad_s),
-                "fault: noise burst RMS, rad/s",
+                &mut f.noise_burst_rad_s,
+                "rad/s",
+                Rule::NonNegative,
+                "fault: noise burst RMS",
             ),
-            d(
+            Field::new(
                 "faults.stuck_gyro_axis",
-                ParamValue::String(self.faults.stuck_gyro_axis.map_or("none", |i| ["x", "y", "z"][i]).into()),
+                NamedIndex { index: &mut f.stuck_gyro_axis, names: &["x", "y", "z"] },
+                "",
+                Rule::None,
                 "fault: gyro axis that freezes: none | x | y | z",
             ),
-            d(
+            Field::new(
                 "faults.stuck_gyro_start_s",
-                ParamValue::Double(self.faults.stuck_gyro_start_s),
-                "fault: gyro freezes from, s",
+                &mut f.stuck_gyro_start_s,
+                "s",
+                Rule::Finite,
+                "fault: the gyro axis freezes from this time (< 0: never)",
             ),
-            d(
+            Field::new(
                 "faults.dead_motor",
-                ParamValue::String(self.faults.dead_motor.map_or("none", |i| ["azimuth", "roll", "pitch"][i]).into()),
+                NamedIndex { index: &mut f.dead_motor, names: &["azimuth", "roll", "pitch"] },
+                "",
+                Rule::None,
                 "fault: motor without torque: none | azimuth | roll | pitch",
             ),
-            d(
+            Field::new(
                 "faults.dead_motor_start_s",
-                ParamValue::Double(self.faults.dead_motor_start_s),
-                "fault: motor dies at, s",
+                &mut f.dead_motor_start_s,
+                "s",
+                Rule::Finite,
+                "fault: the motor dies at this time (< 0: never)",
             ),
         ];
-        v.extend(self.plant.describe());
+        v.extend(self.plant.fields());
         v
     }
 
-    fn set_one(&mut self, name: &str, value: &ParamValue) -> Result<(), ParamError> {
-        let s = &mut self.scenario;
-        match name {
-            "mode" => {
-                let t = params::as_string(name, value)?;
-                self.mode = t.parse().map_err(|r: String| ParamError::invalid(name, &t, r))?;
-            }
-            "rate_hz" => self.rate_hz = params::as_f64(name, value)?,
-            "physics_substeps" => {
-                let n = params::as_i64(name, value)?;
-                self.physics_substeps = u32::try_from(n)
-                    .ok()
-                    .filter(|&n| (1..=1000).contains(&n))
-                    .ok_or_else(|| ParamError::invalid(name, n, "must be in 1..=1000"))?;
-            }
-            "joints" => {
-                let v = params::as_string_array(name, value)?;
-                self.joints = <[String; 3]>::try_from(v.clone()).map_err(|_| ParamError::WrongLength {
-                    name: name.into(),
-                    expected: 3,
-                    got: v.len(),
-                })?;
-            }
-            "sensors.gyro_noise_rad_s" => self.gyro_noise_rad_s = params::as_f64(name, value)?,
-            "sensors.encoder_resolution_rad" => self.encoder_resolution_rad = params::as_f64(name, value)?,
-            "sensors.seed" => self.seed = params::as_i64(name, value)?,
-            "sensors.gyro_bias_rad_s" => self.gyro_bias_rad_s = params::as_f64_array(name, value)?,
-            "sensors.accel_noise_m_s2" => self.accel_noise_m_s2 = params::as_f64(name, value)?,
-            "sensors.accel_bias_m_s2" => self.accel_bias_m_s2 = params::as_f64_array(name, value)?,
-            "sensors.publish_orientation" => self.publish_orientation = params::as_bool(name, value)?,
-            "scenario.base_amplitude_rad_s" => s.base_amplitude_rad_s = params::as_f64_array(name, value)?,
-            "scenario.base_frequency_hz" => s.base_frequency_hz = params::as_f64_array(name, value)?,
-            "scenario.base_phase_rad" => s.base_phase_rad = params::as_f64_array(name, value)?,
-            "scenario.base_offset_rad_s" => s.base_offset_rad_s = params::as_f64_array(name, value)?,
-            "scenario.command_axis" => {
-                let t = params::as_string(name, value)?;
-                s.command_axis = if t == "none" {
-                    None
-                } else {
-                    Some(t.parse().map_err(|r: String| ParamError::invalid(name, &t, format!("{r} or none")))?)
-                };
-            }
-            "scenario.command_amplitude_rad_s" => s.command_amplitude_rad_s = params::as_f64(name, value)?,
-            "scenario.command_frequency_hz" => s.command_frequency_hz = params::as_f64(name, value)?,
-            "scenario.duration_s" => s.duration_s = params::as_f64(name, value)?,
-            "publish_setpoints" => self.publish_setpoints = params::as_bool(name, value)?,
-            "autostart" => self.autostart = params::as_bool(name, value)?,
-            "effort_timeout_s" => self.effort_timeout_s = params::as_f64(name, value)?,
-            "resend_period_s" => self.resend_period_s = params::as_f64(name, value)?,
-            "effort_stale_s" => self.effort_stale_s = params::as_f64(name, value)?,
-            "faults.actuation_delay_s" => self.actuation_delay_s = params::as_f64(name, value)?,
-            "scenario.base_step_time_s" => s.base_step_time_s = params::as_f64(name, value)?,
-            "scenario.base_step_rad_s" => s.base_step_rad_s = params::as_f64_array(name, value)?,
-            "scenario.yaw_turn_rate_rad_s" => s.yaw_turn_rate_rad_s = params::as_f64(name, value)?,
-            "scenario.yaw_turn_start_s" => s.yaw_turn_start_s = params::as_f64(name, value)?,
-            "scenario.yaw_turn_duration_s" => s.yaw_turn_duration_s = params::as_f64(name, value)?,
-            "faults.dropout_start_s" => self.faults.dropout_start_s = params::as_f64(name, value)?,
-            "faults.dropout_duration_s" => self.faults.dropout_duration_s = params::as_f64(name, value)?,
-            "faults.noise_burst_start_s" => self.faults.noise_burst_start_s = params::as_f64(name, value)?,
-            "faults.noise_burst_duration_s" => self.faults.noise_burst_duration_s = params::as_f64(name, value)?,
-            "faults.noise_burst_rad_s" => self.faults.noise_burst_rad_s = params::as_f64(name, value)?,
-            "faults.stuck_gyro_axis" => {
-                let t = params::as_string(name, value)?;
-                self.faults.stuck_gyro_axis = match t.as_str() {
-                    "none" => None,
-                    "x" => Some(0),
-                    "y" => Some(1),
-                    "z" => Some(2),
-                    _ => return Err(ParamError::invalid(name, &t, "valid: none, x, y, z")),
-                };
-            }
-            "faults.stuck_gyro_start_s" => self.faults.stuck_gyro_start_s = params::as_f64(name, value)?,
-            "faults.dead_motor" => {
-                let t = params::as_string(name, value)?;
-                self.faults.dead_motor = match t.as_str() {
-                    "none" => None,
-                    "azimuth" => Some(0),
-                    "roll" => Some(1),
-                    "pitch" => Some(2),
-                    _ => return Err(ParamError::invalid(name, &t, "valid: none, azimuth, roll, pitch")),
-                };
-            }
-            "faults.dead_motor_start_s" => self.faults.dead_motor_start_s = params::as_f64(name, value)?,
-            _ => return self.plant.set_one(name, value),
-        }
-        Ok(())
-    }
-
-    fn validate(&self) -> Result<(), ParamError> {
-        params::require_positive("rate_hz", self.rate_hz)?;
-        if self.rate_hz > 20_000.0 {
-            return Err(ParamError::invalid("rate_hz", self.rate_hz, "must be <= 20000"));
-        }
-        for (i, j) in self.joints.iter().enumerate() {
-            if j.is_empty() || self.joints[..i].contains(j) {
-                return Err(ParamError::invalid(&format!("joints[{i}]"), j, "must be non-empty and unique"));
-            }
-        }
-        params::require_non_negative("sensors.gyro_noise_rad_s", self.gyro_noise_rad_s)?;
-        params::require_non_negative("sensors.encoder_resolution_rad", self.encoder_resolution_rad)?;
-        params::require_non_negative("sensors.accel_noise_m_s2", self.accel_noise_m_s2)?;
-        for i in 0..3 {
-            params::require_finite(&format!("sensors.gyro_bias_rad_s[{i}]"), self.gyro_bias_rad_s[i])?;
-            params::require_finite(&format!("sensors.accel_bias_m_s2[{i}]"), self.accel_bias_m_s2[i])?;
-        }
-        let s = &self.scenario;
-        for (name, a) in [
-            ("scenario.base_amplitude_rad_s", &s.base_amplitude_rad_s),
-            ("scenario.base_phase_rad", &s.base_phase_rad),
-            ("scenario.base_offset_rad_s", &s.base_offset_rad_s),
-        ] {
-            for (i, x) in a.iter().enumerate() {
-                params::require_finite(&format!("{name}[{i}]"), *x)?;
-            }
-        }
-        params::require_non_negative_all("scenario.base_frequency_hz", &s.base_frequency_hz)?;
-        params::require_finite("scenario.command_amplitude_rad_s", s.command_amplitude_rad_s)?;
-        params::require_non_negative("scenario.command_frequency_hz", s.command_frequency_hz)?;
-        params::require_non_negative("scenario.duration_s", s.duration_s)?;
-        params::require_finite("scenario.yaw_turn_rate_rad_s", s.yaw_turn_rate_rad_s)?;
-        params::require_non_negative("scenario.yaw_turn_start_s", s.yaw_turn_start_s)?;
-        params::require_non_negative("scenario.yaw_turn_duration_s", s.yaw_turn_duration_s)?;
-        params::require_positive("effort_timeout_s", self.effort_timeout_s)?;
-        params::require_positive("resend_period_s", self.resend_period_s)?;
-        params::require_positive("effort_stale_s", self.effort_stale_s)?;
-        params::require_non_negative("faults.actuation_delay_s", self.actuation_delay_s)?;
-        let f = &self.faults;
-        for (n, x) in [
-            ("scenario.base_step_time_s", s.base_step_time_s),
-            ("faults.dropout_start_s", f.dropout_start_s),
-            ("faults.noise_burst_start_s", f.noise_burst_start_s),
-            ("faults.stuck_gyro_start_s", f.stuck_gyro_start_s),
-            ("faults.dead_motor_start_s", f.dead_motor_start_s),
-        ] {
-            params::require_finite(n, x)?;
-        }
-        for i in 0..3 {
-            params::require_finite(&format!("scenario.base_step_rad_s[{i}]"), s.base_step_rad_s[i])?;
-        }
-        params::require_non_negative("faults.dropout_duration_s", f.dropout_duration_s)?;
-        params::require_non_negative("faults.noise_burst_duration_s", f.noise_burst_duration_s)?;
-        params::require_non_negative("faults.noise_burst_rad_s", f.noise_burst_rad_s)?;
-        if self.actuation_delay_s > 0.1 {
-            return Err(ParamError::invalid("faults.actuation_delay_s", self.actuation_delay_s, "must be <= 0.1"));
-        }
-        self.plant.validate()?;
+    fn check(&self) -> Result<(), ParamError> {
+        self.plant.check()?;
         self.validate_end_stops()
     }
 }
@@ -925,13 +907,9 @@ mod tests {
         let mut p = SimNodeParams::default();
         p.plant.inertia_azimuth_kg_m2[0] = 0.0;
         assert!(SimRuntime::new(p).unwrap_err().to_string().contains("plant.inertia_azimuth_kg_m2[0]"));
-        let mut p = SimNodeParams::default();
-        assert!(
-            p.set_one("physics_substeps", &ParamValue::Integer(0))
-                .unwrap_err()
-                .to_string()
-                .contains("physics_substeps")
-        );
+        let mut set = crate::params::ParamSet::new();
+        set.insert("physics_substeps", ParamValue::Integer(0));
+        assert!(SimNodeParams::default().with(&set).unwrap_err().to_string().contains("physics_substeps"));
     }
 
     fn with_faults(f: impl FnOnce(&mut SimNodeParams)) -> SimRuntime {
@@ -1223,7 +1201,7 @@ mod tests {
         let reference = fingerprint(&base, None);
         let words = ["none", "x", "y", "z", "pitch", "roll", "azimuth", "lockstep", "realtime"];
         let mut no_effect = Vec::new();
-        for d in base.describe().into_iter().filter(|d| !d.read_only) {
+        for d in base.describe().into_iter().filter(|d| !d.read_only()) {
             if READ_BY_THE_NODE.contains(&d.name.as_str()) {
                 continue;
             }
