@@ -5,7 +5,10 @@
 # Arrays of three are in joint order (azimuth, roll, pitch) = the `joints`
 # parameter's order; fsmc.gamma and fsmc.f_initial are 3x3 row-major in that
 # order (row: sliding surface s_i, column: fuzzy output u_f_j).
-gimbal_controller:
+# Sections keyed /**/<node> apply to the node in any namespace
+# (e.g. --ros-args -r __ns:=/gimbal); a bare `gimbal_controller:` would
+# match only /gimbal_controller.
+/**/gimbal_controller:
   ros__parameters:
     rate_hz: 1000.0
     controller: fsmc
@@ -51,7 +54,7 @@ gimbal_controller:
       ki: [20.0, 20.0, 6.0]
       angle_kp_per_s: [10.0, 10.0, 10.0]
 
-gimbal_sim:
+/**/gimbal_sim:
   ros__parameters:
     physics_substeps: 10
     plant:

@@ -600,6 +600,15 @@ impl RawRosArgs {
     }
 }
 
+/// A `--params-file` with no section that applies to the node.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct FileWithoutSection {
+    /// The file.
+    pub path: PathBuf,
+    /// The node keys it has, as written.
+    pub keys: Vec<String>,
+}
+
 impl RosArgs {
     /// The node name: the remapped one, else `default`.
     #[must_use]
@@ -668,15 +677,35 @@ impl RosArgs {
     /// # Errors
     /// The first file that cannot be read or parsed.
     pub fn load_parameter_overrides(&self, node_fqn: &str) -> Result<ParamSet, ParamFileError> {
+        Ok(self.load_parameter_overrides_with_report(node_fqn)?.0)
+    }
+
+    /// As [`RosArgs::load_parameter_overrides`], plus the files that have
+    /// no section for `node_fqn` with the node keys they do have: a file
+    /// keyed `gimbal_controller:` silently gives nothing to the node at
+    /// `/gimbal/gimbal_controller` otherwise.
+    ///
+    /// # Errors
+    /// The first file that cannot be read or parsed.
+    pub fn load_parameter_overrides_with_report(
+        &self,
+        node_fqn: &str,
+    ) -> Result<(ParamSet, Vec<FileWithoutSection>), ParamFileError> {
         let mut doc = ParamsDocument::default();
+        let mut unmatched = Vec::new();
         for path in &self.params_files {
-            doc.merge(ParamsDocument::load(Path::new(path))?);
+            let file = ParamsDocument::load(Path::new(path))?;
+            let keys = file.node_names();
+            if !keys.iter().any(|k| crate::params::node_pattern_matches(k, node_fqn)) {
+                unmatched.push(FileWithoutSection { path: path.clone(), keys });
+            }
+            doc.merge(file);
         }
         let mut set = doc.for_node(node_fqn);
         for (name, value) in &self.params {
             set.insert(name.clone(), value.clone());
         }
-        Ok(set)
+        Ok((set, unmatched))
     }
 
     /// The level for a named logger: its `--log-level name:=level` (last

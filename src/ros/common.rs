@@ -186,12 +186,25 @@ impl Startup {
         }
     }
 
-    /// Parameter values from `--params-file` and `-p`, for this node.
+    /// Parameter values from `--params-file` and `-p`, for this node. A
+    /// file without a section for this node is reported with a warning
+    /// naming the node's full name and the keys the file has.
     ///
     /// # Errors
     /// [`NodeError::File`] for unreadable or malformed files.
     pub fn overrides(&self) -> Result<ParamSet, NodeError> {
-        Ok(self.ros.load_parameter_overrides(&self.fqn())?)
+        let fqn = self.fqn();
+        let (set, unmatched) = self.ros.load_parameter_overrides_with_report(&fqn)?;
+        for f in unmatched {
+            log::warn!(
+                "{}: no section for node {fqn} (node keys found: {}); its parameters are not applied. \
+                 Key the section /**/{} to match the node in any namespace",
+                f.path.display(),
+                if f.keys.is_empty() { "none".to_owned() } else { f.keys.join(", ") },
+                self.node_name
+            );
+        }
+        Ok(set)
     }
 
     /// Sets up `log` → stderr at `--log-level` (default info; `RUST_LOG`
@@ -262,6 +275,55 @@ impl Startup {
     }
 }
 
+/// What a node starts from: identity, logging, its parameter table
+/// (compiled-in defaults, then `--params-file`, then `-p`, validated by the
+/// table) and `use_sim_time` (taken out of the overrides: it is the node's,
+/// not the component's).
+pub struct NodeStart<T> {
+    /// Identity, command line and environment.
+    pub st: Startup,
+    /// The validated parameters.
+    pub params: T,
+    /// `use_sim_time` as given (file or `-p`), if it was.
+    pub use_sim_time: Option<ParamValue>,
+    /// Our log records for `/rosout`, unless `--disable-rosout-logs`.
+    pub log_rx: Option<Receiver<(log::Level, String)>>,
+}
+
+/// The flag that prints the parameter table (with the values the rest of
+/// the command line gives) and exits: `gimbal_controller --list-parameters
+/// [--ros-args ...]`.
+pub const LIST_PARAMETERS: &str = "--list-parameters";
+
+/// Parses the command line, starts logging and loads the parameters of a
+/// node called `default_name` by default, starting from `defaults`. With
+/// [`LIST_PARAMETERS`] before `--ros-args`, prints the table as Markdown
+/// to stdout and returns `None`.
+///
+/// # Errors
+/// [`NodeError`] naming the argument, file, parameter or variable.
+pub fn start_node<T: Parameters>(
+    mut args: Vec<String>,
+    default_name: &str,
+    defaults: T,
+) -> Result<Option<NodeStart<T>>, NodeError> {
+    let ros_args_at = args.iter().position(|a| a == "--ros-args").unwrap_or(args.len());
+    let list = args[..ros_args_at].iter().position(|a| a == LIST_PARAMETERS);
+    if let Some(i) = list {
+        args.remove(i);
+    }
+    let st = Startup::parse(args, default_name)?;
+    let log_rx = st.init_logging();
+    let mut overrides = st.overrides()?;
+    let use_sim_time = overrides.remove("use_sim_time");
+    let params = defaults.with(&overrides)?;
+    if list.is_some() {
+        print!("{}", crate::params::markdown(&params));
+        return Ok(None);
+    }
+    Ok(Some(NodeStart { st, params, use_sim_time, log_rx }))
+}
+
 /// `log` → stderr (env_logger), plus a copy of our records for `/rosout`.
 struct Forwarder {
     inner: env_logger::Logger,
@@ -321,6 +383,36 @@ pub fn qos(q: TopicQos) -> QosProfile {
         Reliability::BestEffort => p.reliability_best_effort(),
         Reliability::Reliable => p.reliability_reliable(ros2_client::qos::WhenFull::DEFAULT),
     }
+}
+
+/// A publisher of `M` on `written` (e.g. `effort`, `~/state`), resolved and
+/// remapped like every other name.
+///
+/// # Errors
+/// [`NodeError`] for a bad name or a middleware failure.
+pub fn publisher<M: super::msgs::RosMessage>(
+    node: &mut ros2_client::Node,
+    st: &Startup,
+    written: &str,
+    qos: &QosProfile,
+) -> Result<ros2_client::Publisher<M>, NodeError> {
+    let topic = node.create_topic(&st.name(written)?, M::type_name(), qos).map_err(mw)?;
+    node.create_publisher(&topic, None).map_err(mw)
+}
+
+/// A subscription to `M` on `written`, resolved and remapped like every
+/// other name.
+///
+/// # Errors
+/// [`NodeError`] for a bad name or a middleware failure.
+pub fn subscription<M: super::msgs::RosMessage>(
+    node: &mut ros2_client::Node,
+    st: &Startup,
+    written: &str,
+    qos: &QosProfile,
+) -> Result<ros2_client::Subscription<M>, NodeError> {
+    let topic = node.create_topic(&st.name(written)?, M::type_name(), qos).map_err(mw)?;
+    node.create_subscription(&topic, None).map_err(mw)
 }
 
 /// The services' QoS (reliable, keep last 10, as rmw's services default).

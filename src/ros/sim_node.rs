@@ -20,14 +20,14 @@ use ros2_client::Publisher;
 use tokio::sync::oneshot;
 
 use super::common::{
-    LiveParams, NodeError, Startup, mw, node_runtime, qos, server, shutdown, spawn_parameter_upkeep,
-    wait_for_shutdown_signal, wall_ns,
+    LiveParams, NodeError, NodeStart, mw, node_runtime, publisher, qos, server, shutdown, spawn_parameter_upkeep,
+    start_node, subscription, wait_for_shutdown_signal, wall_ns,
 };
 use super::convert;
 use super::msgs::{
-    Clock, Imu, JointState, QuaternionStamped, RosMessage, Time, Trigger as TriggerSrv, TriggerResponse, Vector3Stamped,
+    Clock, Imu, JointState, QuaternionStamped, Time, Trigger as TriggerSrv, TriggerResponse, Vector3Stamped,
 };
-use crate::params::{ParamValue, Parameters};
+use crate::params::ParamValue;
 use crate::rt::{self, Ticker};
 use crate::runtime::controller::{Reliability, TopicQos};
 use crate::runtime::sim::{SimMode, SimSample};
@@ -61,16 +61,14 @@ struct SimPublishers {
 /// [`NodeError`] for bad arguments, files, parameters or environment
 /// (before any DDS traffic), or a middleware failure.
 pub fn run(args: Vec<String>) -> Result<(), NodeError> {
-    let st = Startup::parse(args, NODE_NAME)?;
-    let log_rx = st.init_logging();
-    let mut overrides = st.overrides()?;
+    let Some(NodeStart { st, params, use_sim_time, log_rx }) = start_node(args, NODE_NAME, SimNodeParams::default())?
+    else {
+        return Ok(());
+    };
     // The simulator owns time; it never follows another /clock.
-    if let Some(v) = overrides.remove("use_sim_time")
-        && v != ParamValue::Bool(false)
-    {
+    if use_sim_time.is_some_and(|v| v != ParamValue::Bool(false)) {
         log::warn!("use_sim_time is ignored by gimbal_sim: it is the clock");
     }
-    let params = SimNodeParams::default().with(&overrides)?;
     let runtime = SimRuntime::new(params.clone())?;
     log::info!(
         "{}: {} at {} Hz, {} substeps, joints {:?}, domain {}, discovery {:?}",
@@ -110,22 +108,16 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
     let reliable = qos(TopicQos { reliability: Reliability::Reliable, depth: 10 });
     // Truth feeds the experiment's metrics: every sample must arrive.
     let truth_qos = reliable.clone().history(ros2_client::qos::History::KeepAll);
-    macro_rules! publisher {
-        ($name:expr, $t:ty, $q:expr) => {
-            node.create_publisher::<$t>(&node.create_topic(&st.name($name)?, <$t>::type_name(), &$q).map_err(mw)?, None)
-                .map_err(mw)?
-        };
-    }
     let pubs = SimPublishers {
-        clock: publisher!("/clock", Clock, reliable),
-        setpoint: publisher!("setpoint/rate", Vector3Stamped, reliable),
-        joint_states: publisher!("joint_states", JointState, sensor_qos),
-        imu: publisher!("imu", Imu, sensor_qos),
-        truth_payload: publisher!("~/truth/payload_rate", Vector3Stamped, truth_qos),
-        truth_base: publisher!("~/truth/base_rate", Vector3Stamped, truth_qos),
-        truth_joints: publisher!("~/truth/joint_states", JointState, truth_qos),
-        truth_payload_attitude: publisher!("~/truth/payload_attitude", QuaternionStamped, truth_qos),
-        truth_base_attitude: publisher!("~/truth/base_attitude", QuaternionStamped, truth_qos),
+        clock: publisher(&mut node, &st, "/clock", &reliable)?,
+        setpoint: publisher(&mut node, &st, "setpoint/rate", &reliable)?,
+        joint_states: publisher(&mut node, &st, "joint_states", &sensor_qos)?,
+        imu: publisher(&mut node, &st, "imu", &sensor_qos)?,
+        truth_payload: publisher(&mut node, &st, "~/truth/payload_rate", &truth_qos)?,
+        truth_base: publisher(&mut node, &st, "~/truth/base_rate", &truth_qos)?,
+        truth_joints: publisher(&mut node, &st, "~/truth/joint_states", &truth_qos)?,
+        truth_payload_attitude: publisher(&mut node, &st, "~/truth/payload_attitude", &truth_qos)?,
+        truth_base_attitude: publisher(&mut node, &st, "~/truth/base_attitude", &truth_qos)?,
     };
     // In real time the newest effort is the only one worth applying: a
     // reliable reader would hold every later effort back until a lost one is
@@ -133,12 +125,7 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
     // torque. A best-effort reader also matches a reliable writer. Lockstep
     // waits for every sample's effort, so it keeps the reliable reader.
     let effort_qos = if params.mode == SimMode::Realtime { sensor_qos.clone() } else { reliable.clone() };
-    let effort_sub = node
-        .create_subscription::<JointState>(
-            &node.create_topic(&st.name("effort")?, JointState::type_name(), &effort_qos).map_err(mw)?,
-            None,
-        )
-        .map_err(mw)?;
+    let effort_sub = subscription::<JointState>(&mut node, &st, "effort", &effort_qos)?;
     let run_srv = server::<TriggerSrv>(&mut node, &st, "~/run")?;
     let reset_srv = server::<TriggerSrv>(&mut node, &st, "~/reset")?;
     let spinner = node.spinner().map_err(mw)?;

@@ -1,0 +1,401 @@
+//! The control thread: owns the [`ControllerRuntime`], applies the inputs
+//! the subscription and service tasks queue ([`Input`]), steps it (an
+//! absolute-deadline timer, or once per complete sample) and hands each
+//! step's [`Output`] to the publisher thread. It shares no lock with the DDS
+//! threads and allocates nothing per step (`tests/no_alloc.rs`).
+
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::Duration;
+
+use crossbeam_channel::{Receiver, RecvTimeoutError, Sender, TryRecvError, TrySendError};
+
+use super::super::common::NodeClock;
+use crate::control::ControllerKind;
+use crate::rt::{self, Ticker};
+use crate::runtime::controller::{Counters, ImuExtras, Status, StepOutput, Trigger};
+use crate::runtime::{ControllerNodeParams, ControllerRuntime, ns_to_s, s_to_ns};
+
+/// A message for the control thread. Copy payloads only (no allocation, no
+/// drop work on the control thread), except the rare parameter update.
+#[derive(Debug)]
+pub(crate) enum Input {
+    Imu { stamp_ns: i64, rate: [f64; 3], extras: ImuExtras, rx_ns: i64 },
+    Joints { stamp_ns: i64, pos: [f64; 3], vel: [f64; 3], rx_ns: i64 },
+    JointsRejected,
+    RateSetpoint { stamp_ns: i64, v: [f64; 3], rx_ns: i64 },
+    AngleSetpoint { stamp_ns: i64, v: [f64; 3], rx_ns: i64 },
+    AttitudeSetpoint { stamp_ns: i64, q: [f64; 4], rx_ns: i64 },
+    Enable(bool),
+    Reset,
+    Params(Box<ControllerNodeParams>),
+    Stop,
+}
+
+/// What the control thread hands to the publisher thread per step.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Output {
+    pub(crate) out: StepOutput,
+    pub(crate) kind: ControllerKind,
+    pub(crate) enabled: bool,
+    /// Time since the previous step started (monotonic), s; 0 for the first.
+    pub(crate) period_s: f64,
+    /// Timer wake-up lateness, s (0 with the sample trigger).
+    pub(crate) late_s: f64,
+    pub(crate) counters: Counters,
+    pub(crate) imu_age_s: f64,
+    /// The same output again (the simulator re-sent a sample we answered).
+    pub(crate) resend: bool,
+    /// IMU rate measured from the stamps, Hz (NaN until two samples).
+    pub(crate) sample_rate_hz: f64,
+    /// `trigger: sample` and the measured rate is more than 10 % off `rate_hz`.
+    pub(crate) sample_rate_warn: bool,
+    /// Input messages dropped because the control thread's queue was full.
+    pub(crate) dropped_inputs: u64,
+    /// Outputs the control thread dropped because the publisher's queue was
+    /// full (before this one).
+    pub(crate) dropped_outputs: u64,
+    /// Publish `~/sliding_surface` and `~/sigma` every this many steps
+    /// (`debug_rate_hz` in force, against the step rate).
+    pub(crate) debug_every: u64,
+}
+
+/// Queues `input` for the control thread without blocking (this runs on a
+/// tokio worker or the spinner); a full queue drops it, counted in
+/// `dropped`. Returns whether it was queued.
+pub(super) fn offer(tx: &Sender<Input>, input: Input, topic: &str, dropped: &AtomicU64) -> bool {
+    match tx.try_send(input) {
+        Ok(()) => true,
+        Err(TrySendError::Full(_)) => {
+            let n = dropped.fetch_add(1, Ordering::Relaxed) + 1;
+            if n.is_power_of_two() {
+                log::warn!("{topic}: control thread input queue full, message dropped ({n} inputs dropped so far)");
+            }
+            false
+        }
+        Err(TrySendError::Disconnected(_)) => false,
+    }
+}
+
+fn apply(rt: &mut ControllerRuntime, input: Input, rejected_log: &mut u64) -> bool {
+    let result = match input {
+        Input::Imu { stamp_ns, rate, extras, rx_ns } => rt.on_imu_full(stamp_ns, rate, extras, rx_ns),
+        Input::Joints { stamp_ns, pos, vel, rx_ns } => rt.on_joint_arrays(stamp_ns, pos, vel, rx_ns),
+        Input::JointsRejected => {
+            rt.count_rejected_joint_state();
+            Ok(())
+        }
+        Input::RateSetpoint { stamp_ns, v, rx_ns } => rt.on_rate_setpoint(stamp_ns, v, rx_ns),
+        Input::AngleSetpoint { stamp_ns, v, rx_ns } => rt.on_angle_setpoint(stamp_ns, v, rx_ns),
+        Input::AttitudeSetpoint { stamp_ns, q, rx_ns } => rt.on_attitude_setpoint(stamp_ns, q, rx_ns),
+        Input::Enable(on) => {
+            rt.set_enabled(on);
+            Ok(())
+        }
+        Input::Reset => {
+            rt.reset();
+            Ok(())
+        }
+        Input::Params(p) => {
+            if let Err(e) = rt.retune(*p) {
+                log::error!("parameter update refused by the runtime: {e}");
+            }
+            Ok(())
+        }
+        Input::Stop => return false,
+    };
+    if let Err(e) = result {
+        *rejected_log += 1;
+        // Logging allocates: keep it rare on the control thread.
+        if rejected_log.is_power_of_two() {
+            log::warn!("rejected input ({} so far): {e}", *rejected_log);
+        }
+    }
+    true
+}
+
+/// Steps per `~/sliding_surface` / `~/sigma` message: the step rate
+/// (`rate_hz`, or the measured sample rate with `trigger: sample`) over the
+/// `debug_rate_hz` in force, at least 1.
+fn debug_every(rt: &ControllerRuntime) -> u64 {
+    let p = rt.params();
+    let step_hz = match p.trigger {
+        Trigger::Timer => p.rate_hz,
+        Trigger::Sample => rt.measured_sample_rate_hz().unwrap_or(p.rate_hz),
+    };
+    (step_hz / p.debug_rate_hz).round().max(1.0) as u64
+}
+
+/// With sim time, a `/clock` that advances by up to this many periods at
+/// once is caught up step by step; a larger leap resynchronizes.
+const SIM_CATCH_UP_PERIODS: i64 = 100;
+
+pub(super) fn control_loop(
+    mut rt: ControllerRuntime,
+    inputs: &Receiver<Input>,
+    outputs: &Sender<Output>,
+    clock: &NodeClock,
+    dropped_inputs: &AtomicU64,
+) {
+    if !rt::minimize_timer_slack() {
+        log::warn!("could not reduce the control thread's timer slack; wake-ups may be up to 50 µs late");
+    }
+    let prio = rt.params().fifo_priority;
+    if prio > 0 {
+        match rt::set_fifo_priority(prio as i32) {
+            Ok(()) => log::info!("control thread runs SCHED_FIFO at priority {prio}"),
+            Err(e) => log::warn!("realtime.fifo_priority = {prio} refused ({e}); normal scheduling"),
+        }
+    }
+    let period_ns = s_to_ns(rt.params().period_s());
+    let mut rejected = 0u64;
+    let mut last_start: Option<i64> = None;
+    let dropped_outputs = std::cell::Cell::new(0u64);
+    let emit =
+        |rt: &ControllerRuntime, out: StepOutput, start: i64, late_ns: i64, resend: bool, last: &mut Option<i64>| {
+            let period_s = if resend { 0.0 } else { last.map_or(0.0, |l| ns_to_s(start - l)) };
+            if !resend {
+                *last = Some(start);
+            }
+            let o = Output {
+                out,
+                kind: rt.controller().kind(),
+                enabled: rt.enabled(),
+                period_s,
+                late_s: ns_to_s(late_ns),
+                counters: *rt.counters(),
+                imu_age_s: rt.imu_age_s(clock.now_ns()).unwrap_or(f64::NAN),
+                resend,
+                sample_rate_hz: rt.measured_sample_rate_hz().unwrap_or(f64::NAN),
+                sample_rate_warn: rt.params().trigger == Trigger::Sample && rt.sample_rate_mismatch(),
+                dropped_inputs: dropped_inputs.load(Ordering::Relaxed),
+                dropped_outputs: dropped_outputs.get(),
+                debug_every: debug_every(rt),
+            };
+            if outputs.try_send(o).is_err() {
+                dropped_outputs.set(dropped_outputs.get() + 1);
+            }
+        };
+    let stale_check_ns = (s_to_ns(rt.params().imu_timeout_s) / 4).clamp(1_000_000, 100_000_000);
+    let mut next_stale_check = rt::monotonic_ns() + stale_check_ns;
+    match rt.params().trigger {
+        Trigger::Timer => {
+            // With sim time the deadlines follow /clock, checked every 100 µs;
+            // the ticker is rebuilt when `use_sim_time` changes at run time.
+            let ticker_for = |sim: bool| Ticker::new(if sim { 100_000 } else { period_ns });
+            let mut sim_mode = clock.uses_sim_time();
+            let mut ticker = ticker_for(sim_mode);
+            let mut sim_next: Option<i64> = None;
+            loop {
+                let (start, late) = ticker.wait();
+                loop {
+                    match inputs.try_recv() {
+                        Ok(i) => {
+                            if !apply(&mut rt, i, &mut rejected) {
+                                return;
+                            }
+                        }
+                        Err(TryRecvError::Empty) => break,
+                        Err(TryRecvError::Disconnected) => return,
+                    }
+                }
+                if clock.uses_sim_time() != sim_mode {
+                    sim_mode = clock.uses_sim_time();
+                    ticker = ticker_for(sim_mode);
+                    sim_next = None;
+                    continue;
+                }
+                let now = clock.now_ns();
+                if sim_mode {
+                    let next = *sim_next.get_or_insert(now);
+                    // A reset backwards or a leap far ahead resynchronizes;
+                    // a /clock coarser than the period is caught up step by
+                    // step (as many steps as periods elapsed, dt = period).
+                    if now + 2 * period_ns < next || now > next + SIM_CATCH_UP_PERIODS * period_ns {
+                        sim_next = Some(now);
+                        continue;
+                    }
+                    let mut next = next;
+                    while next <= now {
+                        let out = rt.step_timer(now);
+                        emit(&rt, out, start, 0, false, &mut last_start);
+                        next += period_ns;
+                    }
+                    sim_next = Some(next);
+                } else {
+                    let out = rt.step_timer(now);
+                    emit(&rt, out, start, late, false, &mut last_start);
+                }
+            }
+        }
+        Trigger::Sample => loop {
+            // The IMU's freshness is checked a few times per imu_timeout_s
+            // between samples: an IMU that stops gets zero effort, as with
+            // the timer trigger. In lockstep (a sync option on) the
+            // simulator owns time and may run slower than the wall clock, so
+            // there only sim time (/clock stops with the samples) counts.
+            let now_mono = rt::monotonic_ns();
+            let lockstep = rt.params().setpoint_sync || rt.params().joint_state_sync;
+            if now_mono >= next_stale_check && (clock.uses_sim_time() || !lockstep) {
+                next_stale_check = now_mono + stale_check_ns;
+                if let Some(out) = rt.step_sample_stale(clock.now_ns()) {
+                    emit(&rt, out, now_mono, 0, false, &mut last_start);
+                }
+            }
+            let wait = Duration::from_nanos((next_stale_check - now_mono).clamp(0, stale_check_ns) as u64);
+            match inputs.recv_timeout(wait) {
+                Ok(i) => {
+                    let duplicate = matches!(i, Input::Imu { stamp_ns, .. } if Some(stamp_ns) == rt.last_sample_ns());
+                    if !apply(&mut rt, i, &mut rejected) {
+                        return;
+                    }
+                    let start = rt::monotonic_ns();
+                    while let Some(out) = rt.step_sample() {
+                        emit(&rt, out, start, 0, false, &mut last_start);
+                    }
+                    if duplicate {
+                        emit(
+                            &rt,
+                            StepOutput { status: rt.status(), ..last_output_placeholder() },
+                            start,
+                            0,
+                            true,
+                            &mut last_start,
+                        );
+                    }
+                }
+                Err(RecvTimeoutError::Timeout) => {}
+                Err(RecvTimeoutError::Disconnected) => return,
+            }
+        },
+    }
+}
+
+/// A resend carries no new output: the publisher repeats its last one.
+fn last_output_placeholder() -> StepOutput {
+    StepOutput {
+        stamp_ns: 0,
+        effort_nm: [0.0; 3],
+        report: crate::control::StepReport::default(),
+        status: Status::Running,
+        joint_limited: [false; 3],
+        attitude_xyzw: [0.0, 0.0, 0.0, 1.0],
+        gyro_bias_rad_s: [0.0; 3],
+        jacobian_condition: 0.0,
+        jacobian_damped: false,
+        kinematics: crate::runtime::controller::Kinematics::Paper,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::control::AdaptationLaw;
+    use crate::params::{self, ParamValue, Parameters};
+    use crate::runtime::controller::ImuExtras;
+
+    const MS: i64 = 1_000_000;
+
+    /// What the control thread shows over 400 steps from a live set at step
+    /// 100 (as `Input::Params` applies it): outputs, counters, and the
+    /// debug-topic decimation. The inputs reach near the soft limits, exceed
+    /// some input limits, have gaps, and carry accelerometer and orientation.
+    fn fingerprint(p: &ControllerNodeParams, change: Option<&ControllerNodeParams>) -> Vec<String> {
+        let mut rt = ControllerRuntime::new(p.clone()).unwrap();
+        let mut out = Vec::new();
+        for k in 0..500_i64 {
+            let t = k * MS;
+            if k == 100
+                && let Some(c) = change
+            {
+                rt.retune(c.clone()).unwrap();
+            }
+            let w = 0.3 * (k as f64 * 0.02).sin();
+            let q = 0.48 * (k as f64 / 500.0);
+            if !(350..380).contains(&k) {
+                let _ = rt.on_joint_arrays(t, [0.2 * q, q, -q], [0.0, w, -w], t);
+            }
+            // Rate setpoints, then (from 200 ms) angle setpoints.
+            match k {
+                150 => drop(rt.on_rate_setpoint(t, [2.0, 0.0, 0.0], t)),
+                210 => drop(rt.on_angle_setpoint(t, [1.2, 0.0, 0.0], t)),
+                _ if k % 10 == 0 && k < 200 => drop(rt.on_rate_setpoint(t, [0.05, 0.0, 0.02], t)),
+                _ if k % 10 == 0 => drop(rt.on_angle_setpoint(t, [0.1, -0.05, 0.3 + 0.001 * k as f64], t)),
+                _ => {}
+            }
+            let extras = ImuExtras {
+                accel_m_s2: Some([0.3 * w, -0.2, 9.81 + w]),
+                orientation_xyzw: Some([0.01 * w, 0.0, 0.2 * q, 1.0]),
+            };
+            match k {
+                300..370 => {}
+                250 => drop(rt.on_imu_full(t, [20.0, 0.0, 0.0], extras, t)),
+                260 => drop(rt.on_imu_full(t + 700 * MS, [w, 0.0, 0.0], extras, t)),
+                _ => drop(rt.on_imu_full(t, [w, -0.5 * w, 0.3 * w], extras, t)),
+            }
+            let o = match p.trigger {
+                Trigger::Timer => Some(rt.step_timer(t)),
+                Trigger::Sample => rt.step_sample().or_else(|| rt.step_sample_stale(t)),
+            };
+            if k >= 100 {
+                out.push(format!("{o:?} {:?} {}", rt.counters(), debug_every(&rt)));
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn every_live_parameter_changes_what_the_control_thread_does() {
+        let words = [
+            "fsmc",
+            "pi",
+            "paper",
+            "bounded",
+            "jacobian",
+            "gyro",
+            "complementary",
+            "imu_orientation",
+            "follow",
+            "lock",
+            "best_effort",
+            "reliable",
+        ];
+        let mut baselines = Vec::new();
+        for trigger in [Trigger::Timer, Trigger::Sample] {
+            for kind in [ControllerKind::Fsmc, ControllerKind::Pi] {
+                for (adaptation, source) in [(AdaptationLaw::Bounded, "gyro"), (AdaptationLaw::Paper, "complementary")]
+                {
+                    let mut p = ControllerNodeParams {
+                        trigger,
+                        joint_lower_rad: [-0.5; 3],
+                        joint_upper_rad: [0.5; 3],
+                        ..ControllerNodeParams::default()
+                    };
+                    p.control.kind = kind;
+                    p.control.fsmc.adaptation = adaptation;
+                    p.set_one("attitude.source", &ParamValue::String(source.into())).unwrap();
+                    p.validate().unwrap();
+                    let reference = fingerprint(&p, None);
+                    baselines.push((p, reference));
+                }
+            }
+        }
+        // Act only in states this 0.5 s scenario does not reach: the roll
+        // singularity (damping) and a gyro-bias estimate at its clamp.
+        const NOT_REACHED: [&str; 2] = ["jacobian.damping", "attitude.max_bias_rad_s"];
+        let mut no_effect = Vec::new();
+        let names = baselines[0].0.describe();
+        for d in names.into_iter().filter(|d| !d.read_only() && !NOT_REACHED.contains(&d.name.as_str())) {
+            let shows = baselines.iter().any(|(base, reference)| {
+                let value = base.describe().into_iter().find(|x| x.name == d.name).unwrap().value;
+                params::candidate_values(&value, &words).into_iter().any(|v| {
+                    let mut q = base.clone();
+                    q.set_one(&d.name, &v).is_ok() && q.validate().is_ok() && fingerprint(base, Some(&q)) != *reference
+                })
+            });
+            if !shows {
+                no_effect.push(d.name);
+            }
+        }
+        assert!(no_effect.is_empty(), "accepted live but no effect on the control thread: {no_effect:?}");
+    }
+}

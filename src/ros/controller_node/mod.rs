@@ -1,0 +1,214 @@
+//! `gimbal_controller`: the runtime of [`crate::runtime::controller`] on
+//! ROS 2. [`run`] reads top to bottom as the node starts:
+//!
+//! 1. parameters: compiled-in defaults, `--params-file`, `-p`, validated
+//!    by the table ([`start_node`]);
+//! 2. endpoints: subscriptions ([`endpoints`]), publishers
+//!    ([`publisher::Publishers`]), services ([`services`]);
+//! 3. tasks on the tokio runtime: the spinner (parameter services,
+//!    `/parameter_events`), one task per subscription and service, the
+//!    1 Hz diagnostics;
+//! 4. threads: the control thread ([`control`]) owns the
+//!    [`ControllerRuntime`] and steps it (absolute-deadline timer, or once
+//!    per complete sample); the publisher thread ([`publisher`]) turns its
+//!    outputs into messages.
+//!
+//! The control thread shares no lock with the DDS threads: inputs and
+//! outputs cross bounded lock-free channels, and messages (which allocate)
+//! are built and published off it.
+
+mod control;
+mod endpoints;
+mod publisher;
+mod services;
+
+use std::sync::Arc;
+use std::sync::atomic::AtomicU64;
+
+use crossbeam_channel::{TrySendError, bounded};
+
+use super::common::{
+    LiveParams, NodeClock, NodeError, NodeStart, mw, node_runtime, shutdown, spawn_parameter_upkeep, start_node,
+    wait_for_shutdown_signal,
+};
+use crate::params::{self, ParamValue};
+use crate::rt;
+use crate::runtime::{ControllerNodeParams, ControllerRuntime};
+use control::{Input, Output};
+
+/// Default node name.
+pub const NODE_NAME: &str = "gimbal_controller";
+
+/// Capacity of the input queue to the control thread and of its output
+/// queue to the publisher thread.
+const QUEUE: usize = 4096;
+
+/// Runs the node until SIGINT/SIGTERM. `args` excludes `argv[0]`.
+///
+/// # Errors
+/// [`NodeError`] for bad arguments, files, parameters or environment
+/// (before any DDS traffic), or a middleware failure.
+pub fn run(args: Vec<String>) -> Result<(), NodeError> {
+    // 1. Parameters.
+    let Some(NodeStart { st, params, use_sim_time, log_rx }) =
+        start_node(args, NODE_NAME, ControllerNodeParams::default())?
+    else {
+        return Ok(());
+    };
+    let use_sim_time = match use_sim_time {
+        Some(v) => params::as_bool("use_sim_time", &v)?,
+        None => false,
+    };
+    let runtime = ControllerRuntime::new(params.clone())?;
+    if params.lock_memory {
+        match rt::lock_memory() {
+            Ok(()) => log::info!("memory locked (mlockall)"),
+            Err(e) => log::warn!("realtime.lock_memory refused ({e}); memory not locked"),
+        }
+    }
+    log::info!(
+        "{}: {} ({} adaptation) at {} Hz, trigger {}, joints {:?}, domain {}, discovery {:?}",
+        st.fqn(),
+        params.control.kind,
+        params.control.fsmc.adaptation,
+        params.rate_hz,
+        params.trigger,
+        params.joints,
+        st.env.domain_id,
+        st.env.discovery
+    );
+
+    // 2. Endpoints.
+    let tokio_rt = node_runtime()?;
+    let ctx = st.env.context()?;
+    let (in_tx, in_rx) = bounded::<Input>(QUEUE);
+    let dropped_inputs = Arc::new(AtomicU64::new(0));
+    let (norm_tx, norm_rx) = bounded::<(String, ParamValue)>(64);
+    let live = LiveParams::new(params.clone());
+    let opts = {
+        let in_tx = in_tx.clone();
+        live.node_options(
+            use_sim_time,
+            // Never block the spinner: a full queue refuses the set.
+            move |p| match in_tx.try_send(Input::Params(Box::new(p))) {
+                Ok(()) => Ok(()),
+                Err(TrySendError::Full(_)) => Err("control thread input queue full; try again".into()),
+                Err(TrySendError::Disconnected(_)) => Err("control thread stopped".into()),
+            },
+            move |n, v| {
+                let _ = norm_tx.try_send((n, v));
+            },
+        )
+    };
+    let mut node = ctx.new_node(st.ros_node_name()?, opts).map_err(mw)?;
+    live.start();
+    let subscriptions = endpoints::Subscriptions::create(&mut node, &st, &params)?;
+    let publishers = publisher::Publishers::create(&mut node, &st, &params)?;
+    let diag_pub = super::common::publisher(&mut node, &st, "/diagnostics", &super::common::qos(params.command_qos))?;
+    let services = services::Services::create(&mut node, &st)?;
+    let spinner = node.spinner().map_err(mw)?;
+    let logging = node.logging_handle();
+    let node = Arc::new(node);
+    let clock = NodeClock::new(use_sim_time);
+
+    // 3. Tasks.
+    let _guard = tokio_rt.enter();
+    let spin_task = tokio_rt.spawn(spinner.spin());
+    let mut tasks = Vec::new();
+    if let Some(rx) = log_rx {
+        tasks.push(tokio_rt.spawn(super::common::forward_rosout(logging, rx)));
+    }
+    tasks.extend(subscriptions.spawn(&tokio_rt, &in_tx, &clock, &params.joints, &dropped_inputs));
+    tasks.extend(services.spawn(&tokio_rt, &in_tx, &dropped_inputs));
+    tasks.push(spawn_parameter_upkeep(&tokio_rt, Arc::clone(&node), norm_rx, Some(clock.clone())));
+    let (snap_tx, snap_rx) = bounded(publisher::SNAPSHOT_QUEUE);
+    let name = format!("{}: control", st.node_name);
+    tasks.push(publisher::spawn_diagnostics(&tokio_rt, diag_pub, snap_rx, clock.clone(), name, params.rate_hz));
+
+    // 4. Threads.
+    let (out_tx, out_rx) = bounded::<Output>(QUEUE);
+    let control = {
+        let clock = clock.clone();
+        std::thread::Builder::new()
+            .name("control".into())
+            .spawn(move || control::control_loop(runtime, &in_rx, &out_tx, &clock, &dropped_inputs))
+            .map_err(|e| NodeError::Runtime(e.to_string()))?
+    };
+    let publisher = publisher::spawn(out_rx, publishers, &params, snap_tx)?;
+
+    wait_for_shutdown_signal(&tokio_rt);
+    log::info!("{}: shutting down", st.fqn());
+    let _ = in_tx.send(Input::Stop);
+    let _ = control.join();
+    let _ = publisher.join();
+    shutdown(&tokio_rt, tasks, node, spin_task, ctx);
+    Ok(())
+}
+
+/// The real control thread (`control_loop` with its input handling and
+/// output hand-off) on a thread of its own, driven through its channels:
+/// what `tests/no_alloc.rs` counts allocations on. Not part of the API.
+#[doc(hidden)]
+pub mod test_support {
+    use super::control::{Input, Output};
+    use super::{Arc, AtomicU64, ControllerNodeParams, ControllerRuntime, NodeClock, bounded};
+    use crossbeam_channel::{Receiver, Sender};
+    use std::thread::JoinHandle;
+    use std::time::Duration;
+
+    /// A running control thread.
+    pub struct ControlThread {
+        tx: Sender<Input>,
+        rx: Receiver<Output>,
+        thread: Option<JoinHandle<()>>,
+    }
+
+    impl ControlThread {
+        /// Starts `control_loop` for `params` on the wall clock; `on_start`
+        /// runs first on that thread. Output queue of `output_capacity`.
+        ///
+        /// # Errors
+        /// The parameters' validation error, as text.
+        pub fn spawn(params: ControllerNodeParams, output_capacity: usize, on_start: fn()) -> Result<Self, String> {
+            let rt = ControllerRuntime::new(params).map_err(|e| e.to_string())?;
+            let (tx, in_rx) = bounded::<Input>(4096);
+            let (out_tx, rx) = bounded::<Output>(output_capacity);
+            let thread = std::thread::spawn(move || {
+                on_start();
+                super::control::control_loop(rt, &in_rx, &out_tx, &NodeClock::new(false), &Arc::new(AtomicU64::new(0)));
+            });
+            Ok(Self { tx, rx, thread: Some(thread) })
+        }
+
+        /// An IMU sample (rate x, y, z in rad/s), received at `rx_ns`.
+        pub fn imu(&self, stamp_ns: i64, rate: [f64; 3], rx_ns: i64) {
+            let extras = crate::runtime::controller::ImuExtras::default();
+            let _ = self.tx.send(Input::Imu { stamp_ns, rate, extras, rx_ns });
+        }
+
+        /// A joint state in `joints` order, rad and rad/s.
+        pub fn joints(&self, stamp_ns: i64, pos: [f64; 3], vel: [f64; 3], rx_ns: i64) {
+            let _ = self.tx.send(Input::Joints { stamp_ns, pos, vel, rx_ns });
+        }
+
+        /// A rate setpoint (x, y, z), rad/s.
+        pub fn rate_setpoint(&self, stamp_ns: i64, v: [f64; 3], rx_ns: i64) {
+            let _ = self.tx.send(Input::RateSetpoint { stamp_ns, v, rx_ns });
+        }
+
+        /// The next output's (stamp ns, effort N·m, dropped outputs so far).
+        #[must_use]
+        pub fn next_output(&self, timeout: Duration) -> Option<(i64, [f64; 3], u64)> {
+            self.rx.recv_timeout(timeout).ok().map(|o| (o.out.stamp_ns, o.out.effort_nm, o.dropped_outputs))
+        }
+    }
+
+    impl Drop for ControlThread {
+        fn drop(&mut self) {
+            let _ = self.tx.send(Input::Stop);
+            if let Some(t) = self.thread.take() {
+                let _ = t.join();
+            }
+        }
+    }
+}

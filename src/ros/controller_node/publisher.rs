@@ -1,0 +1,390 @@
+//! The publisher thread: turns each [`Output`] of the control thread into
+//! the messages (`effort`, `effort_commands`, `~/state`, and at
+//! `debug_rate_hz` `~/sliding_surface`, `~/sigma`, `~/attitude`), keeps the
+//! loop-timing statistics, and hands a [`Snapshot`] to the 1 Hz
+//! `/diagnostics` task.
+
+use std::time::Duration;
+
+use crossbeam_channel::{Receiver, RecvTimeoutError, Sender};
+use ros2_client::Publisher;
+
+use super::super::common::{NodeClock, NodeError, Startup, publisher, wall_ns};
+use super::super::convert::{self, LoopTiming};
+use super::super::msgs::{
+    ControllerState, DiagnosticArray, DiagnosticStatus, Float64MultiArray, Header, JointState, KeyValue,
+    QuaternionStamped, Time, Vector3Stamped,
+};
+use super::control::Output;
+use crate::runtime::controller::Status;
+use crate::runtime::{ControllerNodeParams, s_to_ns};
+
+/// Loop-timing statistics over the whole run: a histogram of the measured
+/// periods at 1 µs resolution up to 20 ms (longer ones count as 20 ms in
+/// the percentiles; the maximum is exact).
+#[derive(Debug, Clone)]
+struct LoopStats {
+    bins: Vec<u64>,
+    count: u64,
+    max_s: f64,
+    misses: u64,
+    nominal_s: f64,
+}
+
+const BIN_S: f64 = 1e-6;
+
+impl LoopStats {
+    fn new(nominal_s: f64) -> Self {
+        Self { bins: vec![0; 20_001], count: 0, max_s: 0.0, misses: 0, nominal_s }
+    }
+
+    fn push(&mut self, period_s: f64, late_s: f64) {
+        if period_s <= 0.0 {
+            return;
+        }
+        let i = ((period_s / BIN_S).round() as usize).min(self.bins.len() - 1);
+        self.bins[i] += 1;
+        self.count += 1;
+        self.max_s = self.max_s.max(period_s);
+        // A deadline is missed when the step starts more than half a period late.
+        self.misses += u64::from(late_s > 0.5 * self.nominal_s);
+    }
+
+    /// (p50, p99) of all periods so far, s.
+    fn percentiles(&self) -> (f64, f64) {
+        if self.count == 0 {
+            return (0.0, 0.0);
+        }
+        let rank = |q: f64| ((q * self.count as f64).ceil() as u64).max(1);
+        let (r50, r99) = (rank(0.5), rank(0.99));
+        let (mut p50, mut p99, mut seen) = (None, None, 0u64);
+        for (i, n) in self.bins.iter().enumerate() {
+            seen += n;
+            if p50.is_none() && seen >= r50 {
+                p50 = Some(i as f64 * BIN_S);
+            }
+            if seen >= r99 {
+                p99 = Some(i as f64 * BIN_S);
+                break;
+            }
+        }
+        (p50.unwrap_or(0.0), p99.unwrap_or(0.0))
+    }
+}
+
+/// The latest state, for the diagnostics task. Handed over by value through
+/// a bounded channel (see [`offer_snapshot`]): the publisher thread, which
+/// may run `SCHED_FIFO`, shares no lock with the tokio task.
+#[derive(Debug, Clone, Copy, Default)]
+pub(super) struct Snapshot {
+    last: Option<Output>,
+    p50_s: f64,
+    p99_s: f64,
+    max_s: f64,
+    misses: u64,
+    published: u64,
+    publish_failures: u64,
+}
+
+/// Capacity of the publisher → diagnostics snapshot queue (offers every
+/// 0.5 s, read every 1 s).
+pub(super) const SNAPSHOT_QUEUE: usize = 4;
+
+/// How often the publisher thread offers a snapshot.
+const SNAPSHOT_PERIOD: Duration = Duration::from_millis(500);
+
+/// Hands a snapshot to the diagnostics task: no lock, no allocation, never
+/// blocks; when the queue is full (the task is behind) this one is skipped
+/// and the next offer, 0.5 s later, carries the news.
+impl Snapshot {
+    /// The publisher's view after `published` steps, with the loop percentiles given.
+    fn of(last: Output, p50_s: f64, p99_s: f64, stats: &LoopStats, published: u64, publish_failures: u64) -> Self {
+        Snapshot {
+            last: Some(last),
+            p50_s,
+            p99_s,
+            max_s: stats.max_s,
+            misses: stats.misses,
+            published,
+            publish_failures,
+        }
+    }
+}
+
+fn offer_snapshot(tx: &Sender<Snapshot>, s: Snapshot) {
+    let _ = tx.try_send(s);
+}
+
+/// What the publisher thread publishes on.
+pub(super) struct Publishers {
+    effort: Publisher<JointState>,
+    effort_commands: Publisher<Float64MultiArray>,
+    state: Publisher<ControllerState>,
+    sliding_surface: Publisher<Vector3Stamped>,
+    sigma: Publisher<Vector3Stamped>,
+    attitude: Publisher<QuaternionStamped>,
+}
+
+impl Publishers {
+    /// All with `qos.command.*`.
+    pub(super) fn create(
+        node: &mut ros2_client::Node,
+        st: &Startup,
+        p: &ControllerNodeParams,
+    ) -> Result<Self, NodeError> {
+        let q = super::super::common::qos(p.command_qos);
+        Ok(Self {
+            effort: publisher(node, st, "effort", &q)?,
+            effort_commands: publisher(node, st, "effort_commands", &q)?,
+            state: publisher(node, st, "~/state", &q)?,
+            sliding_surface: publisher(node, st, "~/sliding_surface", &q)?,
+            sigma: publisher(node, st, "~/sigma", &q)?,
+            attitude: publisher(node, st, "~/attitude", &q)?,
+        })
+    }
+}
+
+/// Starts the publisher thread (at `realtime.fifo_priority − 1` when that
+/// is set: the effort must not wait behind ordinary threads either).
+pub(super) fn spawn(
+    outputs: Receiver<Output>,
+    pubs: Publishers,
+    p: &ControllerNodeParams,
+    snapshots: Sender<Snapshot>,
+) -> Result<std::thread::JoinHandle<()>, NodeError> {
+    let joints = p.joints.to_vec();
+    let nominal = p.period_s();
+    let prio = p.fifo_priority;
+    std::thread::Builder::new()
+        .name("publish".into())
+        .spawn(move || {
+            if prio > 0
+                && let Err(e) = crate::rt::set_fifo_priority((prio - 1).max(1) as i32)
+            {
+                log::warn!("publisher thread: SCHED_FIFO refused ({e})");
+            }
+            publish_loop(&outputs, &pubs, &joints, nominal, &snapshots)
+        })
+        .map_err(|e| NodeError::Runtime(e.to_string()))
+}
+
+/// The 1 Hz `/diagnostics` task: the latest snapshot the publisher offered.
+pub(super) fn spawn_diagnostics(
+    rt: &tokio::runtime::Runtime,
+    diag_pub: Publisher<DiagnosticArray>,
+    snapshots: Receiver<Snapshot>,
+    clock: NodeClock,
+    name: String,
+    rate_hz: f64,
+) -> tokio::task::JoinHandle<()> {
+    rt.spawn(async move {
+        let mut tick = tokio::time::interval(Duration::from_secs(1));
+        let mut snap = Snapshot::default();
+        loop {
+            tick.tick().await;
+            // try_recv only: a receiver that never blocks never
+            // registers a waker, so the sender takes no lock either.
+            while let Ok(s) = snapshots.try_recv() {
+                snap = s;
+            }
+            let msg = diagnostics(&name, rate_hz, &snap, clock.now_ns());
+            if let Err(e) = diag_pub.async_publish(msg).await {
+                log::debug!("/diagnostics publish failed: {e:?}");
+            }
+        }
+    })
+}
+
+fn header(stamp_ns: i64) -> Header {
+    Header { stamp: Time::from_nanos(stamp_ns), frame_id: String::new() }
+}
+
+fn log_final(stats: &LoopStats, last: Option<&Output>) {
+    let (a, b) = stats.percentiles();
+    log::info!(
+        "loop period over the run ({} steps): p50 {:.1} µs, p99 {:.1} µs, max {:.1} µs, {} deadline misses",
+        stats.count,
+        a * 1e6,
+        b * 1e6,
+        stats.max_s * 1e6,
+        stats.misses
+    );
+    if let Some(o) = last {
+        let c = &o.counters;
+        log::info!(
+            "inputs over the run: {} late or dropped IMU samples, {} stale steps, {} rejected inputs, {} recoveries, {} saturated steps",
+            c.late_samples,
+            c.stale_steps,
+            c.rejected(),
+            c.recoveries,
+            c.saturated_steps
+        );
+    }
+}
+
+fn publish_loop(
+    outputs: &Receiver<Output>,
+    pubs: &Publishers,
+    joints: &[String],
+    nominal_s: f64,
+    snapshot: &Sender<Snapshot>,
+) {
+    let mut stats = LoopStats::new(nominal_s);
+    let mut last: Option<Output> = None;
+    let mut n = 0u64;
+    let mut failures = 0u64;
+    let mut last_snapshot_ns = 0i64;
+    let mut snapshot_n = 0u64;
+    let mut since_debug = 0u64;
+    let (mut p50, mut p99) = (0.0, 0.0);
+    loop {
+        let o = match outputs.recv_timeout(SNAPSHOT_PERIOD) {
+            Ok(o) => o,
+            // Idle (a lockstep run ended, the IMU stopped in sample mode):
+            // the diagnostics still get the last step's counts.
+            Err(RecvTimeoutError::Timeout) => {
+                if let Some(o) = last
+                    && snapshot_n != n
+                {
+                    (p50, p99) = stats.percentiles();
+                    snapshot_n = n;
+                    offer_snapshot(snapshot, Snapshot::of(o, p50, p99, &stats, n, failures));
+                }
+                continue;
+            }
+            Err(RecvTimeoutError::Disconnected) => break,
+        };
+        let o = if o.resend {
+            match last {
+                Some(l) => l,
+                None => continue,
+            }
+        } else {
+            stats.push(o.period_s, o.late_s);
+            o
+        };
+        last = Some(o);
+        let timing =
+            LoopTiming { period_s: o.period_s, p50_s: p50, p99_s: p99, max_s: stats.max_s, misses: stats.misses };
+        let mut m = convert::controller_messages(&o.out, o.kind, o.enabled, joints, timing, o.counters.rejected());
+        (m.state.dropped_inputs, m.state.dropped_outputs) = (o.dropped_inputs, o.dropped_outputs);
+        failures += u64::from(pubs.effort.publish(m.effort).is_err());
+        failures += u64::from(pubs.effort_commands.publish(m.effort_commands).is_err());
+        if o.resend {
+            continue;
+        }
+        n += 1;
+        let now = wall_ns();
+        if now - last_snapshot_ns > s_to_ns(SNAPSHOT_PERIOD.as_secs_f64()) {
+            (p50, p99) = stats.percentiles();
+            last_snapshot_ns = now;
+            snapshot_n = n;
+            offer_snapshot(snapshot, Snapshot::of(o, p50, p99, &stats, n, failures));
+        }
+        failures += u64::from(pubs.state.publish(m.state).is_err());
+        if n == 1 || n.is_multiple_of(60_000) {
+            let (a, b) = stats.percentiles();
+            log::info!(
+                "loop period over {} steps: p50 {:.1} µs, p99 {:.1} µs, max {:.1} µs, {} deadline misses",
+                stats.count,
+                a * 1e6,
+                b * 1e6,
+                stats.max_s * 1e6,
+                stats.misses
+            );
+        }
+        // The decimation follows debug_rate_hz live (it comes with each output).
+        since_debug += 1;
+        if since_debug >= o.debug_every {
+            since_debug = 0;
+            failures += u64::from(pubs.sliding_surface.publish(m.sliding_surface).is_err());
+            failures += u64::from(pubs.sigma.publish(m.sigma).is_err());
+            failures += u64::from(pubs.attitude.publish(m.attitude).is_err());
+        }
+    }
+    log_final(&stats, last.as_ref());
+}
+
+fn diagnostics(name: &str, rate_hz: f64, snap: &Snapshot, now_ns: i64) -> DiagnosticArray {
+    let (level, message) = match &snap.last {
+        None => (DiagnosticStatus::STALE, "no control step yet".to_owned()),
+        Some(o) => match o.out.status {
+            Status::Stale => (DiagnosticStatus::STALE, "no fresh IMU data: zero effort, adaptation frozen".to_owned()),
+            Status::StaleJointStates => {
+                (DiagnosticStatus::STALE, "no fresh joint states: zero effort, adaptation frozen".to_owned())
+            }
+            Status::Running if o.out.joint_limited.iter().any(|&s| s) => (
+                DiagnosticStatus::WARN,
+                format!("running; effort limited near a soft joint limit {:?}", o.out.joint_limited),
+            ),
+            Status::Running if o.sample_rate_warn => (
+                DiagnosticStatus::WARN,
+                format!(
+                    "running; IMU samples arrive at {:.1} Hz but rate_hz is {rate_hz}: the step uses the measured spacing, set rate_hz to the IMU rate",
+                    o.sample_rate_hz
+                ),
+            ),
+            Status::Disabled => (DiagnosticStatus::OK, "disabled: zero effort, adaptation frozen".to_owned()),
+            Status::Running if o.out.jacobian_damped => (
+                DiagnosticStatus::WARN,
+                format!(
+                    "running near the roll singularity (|roll joint| near 90 deg): Jacobian mapping damped, \
+                     condition number {:.1}; one payload axis is weakly controlled",
+                    o.out.jacobian_condition
+                ),
+            ),
+            Status::Running if o.out.report.saturated.iter().any(|&s| s) => {
+                (DiagnosticStatus::WARN, "running; effort saturated".to_owned())
+            }
+            Status::Running => (DiagnosticStatus::OK, "running".to_owned()),
+        },
+    };
+    let mut values = vec![KeyValue::new("rate_hz", rate_hz)];
+    if let Some(o) = &snap.last {
+        let c = &o.counters;
+        let r = &o.out.report;
+        values.extend([
+            KeyValue::new("controller", o.kind.as_str()),
+            KeyValue::new("enabled", o.enabled),
+            KeyValue::new("imu_age_s", o.imu_age_s),
+            KeyValue::new("steps", c.steps),
+            KeyValue::new("saturated_steps", c.saturated_steps),
+            KeyValue::new("stale_steps", c.stale_steps),
+            KeyValue::new("rejected_imu", c.imu_rejected),
+            KeyValue::new("rejected_joint_states", c.joint_states_rejected),
+            KeyValue::new("rejected_setpoints", c.setpoints_rejected),
+            KeyValue::new("limited_steps", c.limited_steps),
+            KeyValue::new("time_jumps", c.time_jumps),
+            KeyValue::new("recoveries", c.recoveries),
+            KeyValue::new("late_samples", c.late_samples),
+            KeyValue::new("kinematics", o.out.kinematics.as_str()),
+            KeyValue::new("jacobian_condition", o.out.jacobian_condition),
+            KeyValue::new("jacobian_damped_steps", c.damped_steps),
+            KeyValue::new("accel_ignored", c.accel_ignored),
+            KeyValue::new("attitude_xyzw", format!("{:?}", o.out.attitude_xyzw)),
+            KeyValue::new("gyro_bias_rad_s", format!("{:?}", o.out.gyro_bias_rad_s)),
+            KeyValue::new("measured_sample_rate_hz", o.sample_rate_hz),
+            KeyValue::new("dt_outliers", c.dt_outliers),
+            KeyValue::new("stale_joint_state_steps", c.stale_joint_state_steps),
+            KeyValue::new("dropped_inputs", o.dropped_inputs),
+            KeyValue::new("dropped_outputs", o.dropped_outputs),
+            KeyValue::new("imu_gaps", c.imu_gaps),
+            KeyValue::new("effort_nm", format!("{:?}", o.out.effort_nm)),
+            KeyValue::new("saturated", format!("{:?}", r.saturated)),
+            KeyValue::new("sigma", format!("{:?}", r.sigma)),
+            KeyValue::new("f_diagonal", format!("{:?}", [r.f[0][0], r.f[1][1], r.f[2][2]])),
+        ]);
+    }
+    values.extend([
+        KeyValue::new("loop_period_p50_s", snap.p50_s),
+        KeyValue::new("loop_period_p99_s", snap.p99_s),
+        KeyValue::new("loop_period_max_s", snap.max_s),
+        KeyValue::new("deadline_misses", snap.misses),
+        KeyValue::new("steps_published", snap.published),
+        KeyValue::new("publish_failures", snap.publish_failures),
+    ]);
+    DiagnosticArray {
+        header: header(now_ns),
+        status: vec![DiagnosticStatus { level, name: name.into(), message, hardware_id: "gimbal".into(), values }],
+    }
+}
