@@ -948,10 +948,12 @@ mod tests {
             Err(e) => panic!("{e}"),
         };
         let nodes = doc.node_names();
-        assert!(nodes.iter().any(|n| n == "gimbal_controller"), "{nodes:?}");
-        assert!(nodes.iter().any(|n| n == "gimbal_sim"), "{nodes:?}");
+        // Keyed to match the nodes in any namespace.
+        assert!(nodes.iter().any(|n| n == "/**/gimbal_controller"), "{nodes:?}");
+        assert!(nodes.iter().any(|n| n == "/**/gimbal_sim"), "{nodes:?}");
         assert!(!doc.for_node("/gimbal_controller").is_empty());
         assert!(!doc.for_node("/gimbal_sim").is_empty());
+        assert_eq!(doc.for_node("/uav1/gimbal/gimbal_controller"), doc.for_node("/gimbal_controller"));
     }
 
     #[test]
