@@ -33,22 +33,95 @@ pub fn r_re(theta_e_rad: f64) -> Matrix3<f64> {
     Matrix3::new(c, 0.0, -s, 0.0, 1.0, 0.0, s, 0.0, c)
 }
 
-/// The three rotations at joint angles `q` = (θ_A, θ_R, θ_E), rad.
+/// The three rotations at joint angles `q` = (θ_A, θ_R, θ_E), rad, held as
+/// the (sin, cos) of each angle: the products below use the zeros of each
+/// single-axis rotation, and the plant's RK4 stages build them by angle
+/// addition without a `sin_cos` each.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Rotations {
-    /// Base → azimuth.
-    pub ba: Matrix3<f64>,
-    /// Azimuth → roll.
-    pub ar: Matrix3<f64>,
-    /// Roll → pitch.
-    pub re: Matrix3<f64>,
+    /// (sin, cos) of θ_A, θ_R, θ_E.
+    sin_cos: [(f64, f64); 3],
 }
 
 impl Rotations {
     /// Rotations at joint angles `q` (azimuth, roll, pitch), rad.
     #[must_use]
     pub fn new(q: &Vector3<f64>) -> Self {
-        Self { ba: r_ba(q[0]), ar: r_ar(q[1]), re: r_re(q[2]) }
+        Self { sin_cos: [q[0].sin_cos(), q[1].sin_cos(), q[2].sin_cos()] }
+    }
+
+    /// Rotations from (sin, cos) of each joint angle (azimuth, roll,
+    /// pitch), e.g. shifted by angle addition.
+    #[must_use]
+    pub fn from_sin_cos(sin_cos: &[(f64, f64); 3]) -> Self {
+        Self { sin_cos: *sin_cos }
+    }
+
+    /// (sin, cos) of θ_A, θ_R, θ_E.
+    #[must_use]
+    pub fn sin_cos(&self) -> &[(f64, f64); 3] {
+        &self.sin_cos
+    }
+
+    /// R_BA as a matrix (same as [`r_ba`] of θ_A).
+    #[must_use]
+    pub fn ba(&self) -> Matrix3<f64> {
+        let (s, c) = self.sin_cos[0];
+        Matrix3::new(c, s, 0.0, -s, c, 0.0, 0.0, 0.0, 1.0)
+    }
+
+    /// R_AR as a matrix (same as [`r_ar`] of θ_R).
+    #[must_use]
+    pub fn ar(&self) -> Matrix3<f64> {
+        let (s, c) = self.sin_cos[1];
+        Matrix3::new(1.0, 0.0, 0.0, 0.0, c, s, 0.0, -s, c)
+    }
+
+    /// R_RE as a matrix (same as [`r_re`] of θ_E).
+    #[must_use]
+    pub fn re(&self) -> Matrix3<f64> {
+        let (s, c) = self.sin_cos[2];
+        Matrix3::new(c, 0.0, -s, 0.0, 1.0, 0.0, s, 0.0, c)
+    }
+
+    /// R_BA v.
+    #[must_use]
+    #[inline]
+    pub fn ba_mul(&self, v: &Vector3<f64>) -> Vector3<f64> {
+        let (s, c) = self.sin_cos[0];
+        Vector3::new(c * v.x + s * v.y, c * v.y - s * v.x, v.z)
+    }
+
+    /// R_AR v.
+    #[must_use]
+    #[inline]
+    pub fn ar_mul(&self, v: &Vector3<f64>) -> Vector3<f64> {
+        let (s, c) = self.sin_cos[1];
+        Vector3::new(v.x, c * v.y + s * v.z, c * v.z - s * v.y)
+    }
+
+    /// R_RE v.
+    #[must_use]
+    #[inline]
+    pub fn re_mul(&self, v: &Vector3<f64>) -> Vector3<f64> {
+        let (s, c) = self.sin_cos[2];
+        Vector3::new(c * v.x - s * v.z, v.y, s * v.x + c * v.z)
+    }
+
+    /// R_ARᵀ v.
+    #[must_use]
+    #[inline]
+    pub fn ar_tr_mul(&self, v: &Vector3<f64>) -> Vector3<f64> {
+        let (s, c) = self.sin_cos[1];
+        Vector3::new(v.x, c * v.y - s * v.z, s * v.y + c * v.z)
+    }
+
+    /// R_REᵀ v.
+    #[must_use]
+    #[inline]
+    pub fn re_tr_mul(&self, v: &Vector3<f64>) -> Vector3<f64> {
+        let (s, c) = self.sin_cos[2];
+        Vector3::new(c * v.x + s * v.z, v.y, c * v.z - s * v.x)
     }
 }
 
@@ -66,9 +139,12 @@ pub struct FrameRates {
 /// Frame rates from the base rate `omega_b` (in B) and joint rates `qd`.
 #[must_use]
 pub fn frame_rates(rot: &Rotations, omega_b: &Vector3<f64>, qd: &Vector3<f64>) -> FrameRates {
-    let azimuth = rot.ba * omega_b + Vector3::new(0.0, 0.0, qd[0]);
-    let roll = rot.ar * azimuth + Vector3::new(qd[1], 0.0, 0.0);
-    let pitch = rot.re * roll + Vector3::new(0.0, qd[2], 0.0);
+    let mut azimuth = rot.ba_mul(omega_b);
+    azimuth.z += qd[0];
+    let mut roll = rot.ar_mul(&azimuth);
+    roll.x += qd[1];
+    let mut pitch = rot.re_mul(&roll);
+    pitch.y += qd[2];
     FrameRates { azimuth, roll, pitch }
 }
 
@@ -90,7 +166,7 @@ pub fn jacobian(q: &Vector3<f64>) -> Matrix3<f64> {
 /// Passive rotation base → payload, R_RE R_AR R_BA.
 #[must_use]
 pub fn base_to_payload(rot: &Rotations) -> Matrix3<f64> {
-    rot.re * rot.ar * rot.ba
+    rot.re() * rot.ar() * rot.ba()
 }
 
 /// Attitude of the payload relative to the base (active, payload → base)
@@ -128,11 +204,31 @@ mod tests {
     use super::*;
 
     #[test]
+    fn structured_products_are_the_matrix_products() {
+        let rot = Rotations::new(&Vector3::new(0.3, -0.7, 1.1));
+        let v = Vector3::new(0.2, -1.3, 0.7);
+        let close = |a: Vector3<f64>, b: Vector3<f64>| assert!((a - b).norm() < 1e-16, "{a} vs {b}");
+        close(rot.ba_mul(&v), rot.ba() * v);
+        close(rot.ar_mul(&v), rot.ar() * v);
+        close(rot.re_mul(&v), rot.re() * v);
+        close(rot.ar_tr_mul(&v), rot.ar().transpose() * v);
+        close(rot.re_tr_mul(&v), rot.re().transpose() * v);
+        let q = Vector3::new(0.3, -0.7, 1.1);
+        assert_eq!((rot.ba(), rot.ar(), rot.re()), (r_ba(q[0]), r_ar(q[1]), r_re(q[2])));
+    }
+
+    #[test]
+    fn rotations_from_sin_cos_are_those_of_the_angles() {
+        let q = Vector3::new(0.3_f64, -0.7, 1.1);
+        assert_eq!(Rotations::from_sin_cos(&[q[0].sin_cos(), q[1].sin_cos(), q[2].sin_cos()]), Rotations::new(&q));
+    }
+
+    #[test]
     fn jacobian_matches_the_rotations() {
         for q in [Vector3::new(0.3, -0.7, 1.1), Vector3::new(-2.0, 1.2, -1.5), Vector3::new(0.0, 0.0, -1.57)] {
             let rot = Rotations::new(&q);
             let from_rot =
-                Matrix3::from_columns(&[rot.re * rot.ar * Vector3::z(), rot.re * Vector3::x(), Vector3::y()]);
+                Matrix3::from_columns(&[rot.re() * rot.ar() * Vector3::z(), rot.re() * Vector3::x(), Vector3::y()]);
             assert!((jacobian(&q) - from_rot).norm() < 1e-15, "{q:?}");
             assert!((jacobian(&q).determinant() - q[1].cos()).abs() < 1e-14);
         }

@@ -10,6 +10,7 @@ pub mod plant;
 pub mod sensors;
 pub mod signal;
 pub mod sim;
+pub mod trig;
 
 pub use kinematics::{r_ar, r_ba, r_re};
 pub use plant::{Plant, PlantError, PlantParams, PlantState};

@@ -10,6 +10,7 @@ use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 
 use super::kinematics::{FrameRates, Rotations, frame_rates};
 use super::signal::BaseMotion;
+use super::trig;
 use crate::params::{self, ParamDescriptor, ParamError, ParamValue, Parameters};
 
 /// Physical parameters of the gimbal. Joint-indexed arrays are in joint
@@ -342,6 +343,8 @@ pub struct Plant {
     j_r: Vector3<f64>,
     j_e: Vector3<f64>,
     unbalance: Option<Unbalance>,
+    /// Whether any end stop is configured ([`PlantParams::has_end_stops`]).
+    end_stops: bool,
 }
 
 impl Plant {
@@ -366,6 +369,7 @@ impl Plant {
             j_r: Vector3::from(params.inertia_roll_kg_m2),
             j_e: Vector3::from(params.inertia_pitch_kg_m2),
             unbalance,
+            end_stops: params.has_end_stops(),
             params,
         })
     }
@@ -402,13 +406,20 @@ impl Plant {
         omega_b_dot: &Vector3<f64>,
     ) -> Vector3<f64> {
         let w = frame_rates(rot, omega_b, qd);
-        let e1 = Vector3::x();
-        let e2 = Vector3::y();
-        let e3 = Vector3::z();
-        // ω̇_child = R ω̇_parent + ω_child × (axis θ̇) + axis θ̈.
-        let wd_a = rot.ba * omega_b_dot + w.azimuth.cross(&(e3 * qd[0])) + e3 * qdd[0];
-        let wd_r = rot.ar * wd_a + w.roll.cross(&(e1 * qd[1])) + e1 * qdd[1];
-        let wd_e = rot.re * wd_r + w.pitch.cross(&(e2 * qd[2])) + e2 * qdd[2];
+        // ω̇_child = R ω̇_parent + ω_child × (axis θ̇) + axis θ̈, the cross
+        // products with the unit axes written out (z, x, y in turn).
+        let mut wd_a = rot.ba_mul(omega_b_dot);
+        wd_a.x += w.azimuth.y * qd[0];
+        wd_a.y -= w.azimuth.x * qd[0];
+        wd_a.z += qdd[0];
+        let mut wd_r = rot.ar_mul(&wd_a);
+        wd_r.y += w.roll.z * qd[1];
+        wd_r.z -= w.roll.y * qd[1];
+        wd_r.x += qdd[1];
+        let mut wd_e = rot.re_mul(&wd_r);
+        wd_e.x -= w.pitch.z * qd[2];
+        wd_e.z += w.pitch.x * qd[2];
+        wd_e.y += qdd[2];
         let [n_a, n_r, n_e] = match &self.unbalance {
             None => {
                 let euler = |j: &Vector3<f64>, w: &Vector3<f64>, wd: &Vector3<f64>| {
@@ -443,9 +454,11 @@ impl Plant {
     /// M from the sparse Jacobians: Jac_A = [e3, 0, 0], Jac_R = [a, e1, 0],
     /// Jac_E = [R_RE a, R_RE e1, e2] with a = R_AR e3.
     fn mass_matrix_at(&self, rot: &Rotations) -> Matrix3<f64> {
-        let a = rot.ar.column(2).into_owned();
-        let b = rot.re * a;
-        let c = rot.re.column(0).into_owned();
+        let [_, (sr, cr), (se, ce)] = *rot.sin_cos();
+        // Column 2 of R_AR and column 0 of R_RE.
+        let a = Vector3::new(0.0, sr, cr);
+        let b = rot.re_mul(&a);
+        let c = Vector3::new(ce, 0.0, se);
         if let Some(u) = &self.unbalance {
             let zero = Vector3::<f64>::zeros();
             let jac_a = Matrix3::from_columns(&[Vector3::z(), zero, zero]);
@@ -474,7 +487,7 @@ impl Plant {
     pub fn friction(&self, qd: &Vector3<f64>) -> Vector3<f64> {
         let p = &self.params;
         Vector3::from_fn(|i, _| {
-            p.coulomb_friction_nm[i] * (qd[i] / p.friction_smoothing_rad_s).tanh()
+            p.coulomb_friction_nm[i] * trig::tanh(qd[i] / p.friction_smoothing_rad_s)
                 + p.viscous_friction_nm_s_per_rad[i] * qd[i]
         })
     }
@@ -492,9 +505,9 @@ impl Plant {
     /// joints like the Newton–Euler torques; `None` when balanced.
     fn gravity_torque_at(&self, rot: &Rotations, g_base: &Vector3<f64>) -> Option<Vector3<f64>> {
         let u = self.unbalance.as_ref()?;
-        let g_a = rot.ba * g_base;
-        let g_r = rot.ar * g_a;
-        let g_e = rot.re * g_r;
+        let g_a = rot.ba_mul(g_base);
+        let g_r = rot.ar_mul(&g_a);
+        let g_e = rot.re_mul(&g_r);
         let t = [u.moment[0].cross(&g_a), u.moment[1].cross(&g_r), u.moment[2].cross(&g_e)];
         Some(project_on_joints(rot, &t[0], &t[1], &t[2]))
     }
@@ -506,9 +519,9 @@ impl Plant {
     pub fn potential_energy(&self, q: &Vector3<f64>, base_attitude: &UnitQuaternion<f64>) -> f64 {
         let Some(u) = &self.unbalance else { return 0.0 };
         let rot = Rotations::new(q);
-        let g_a = rot.ba * gravity_in_base(base_attitude);
-        let g_r = rot.ar * g_a;
-        let g_e = rot.re * g_r;
+        let g_a = rot.ba_mul(&gravity_in_base(base_attitude));
+        let g_r = rot.ar_mul(&g_a);
+        let g_e = rot.re_mul(&g_r);
         -(u.moment[0].dot(&g_a) + u.moment[1].dot(&g_r) + u.moment[2].dot(&g_e))
     }
 
@@ -579,18 +592,32 @@ impl Plant {
         omega_b_dot: &Vector3<f64>,
         g_base: Option<&Vector3<f64>>,
     ) -> Vector3<f64> {
-        let rot = Rotations::new(&state.q);
-        let h = self.inverse_dynamics_at(&rot, &state.qd, &Vector3::zeros(), omega_b, omega_b_dot);
+        self.acceleration_at(&Rotations::new(&state.q), state, drive_nm, omega_b, omega_b_dot, g_base)
+    }
+
+    /// [`Plant::acceleration_in`] with the rotations of `state.q` given.
+    fn acceleration_at(
+        &self,
+        rot: &Rotations,
+        state: &PlantState,
+        drive_nm: &Vector3<f64>,
+        omega_b: &Vector3<f64>,
+        omega_b_dot: &Vector3<f64>,
+        g_base: Option<&Vector3<f64>>,
+    ) -> Vector3<f64> {
+        let h = self.inverse_dynamics_at(rot, &state.qd, &Vector3::zeros(), omega_b, omega_b_dot);
         let mut rhs = self.clamp_drive(drive_nm) - self.friction(&state.qd) - h;
         // Added only when present, so a balanced gimbal without stops computes
         // exactly what it always did.
-        if let Some(g) = g_base.and_then(|g| self.gravity_torque_at(&rot, g)) {
+        if let Some(g) = g_base.and_then(|g| self.gravity_torque_at(rot, g)) {
             rhs += g;
         }
-        if let Some(t) = self.end_stop_torque(&state.q, &state.qd) {
+        if self.end_stops
+            && let Some(t) = self.end_stop_torque(&state.q, &state.qd)
+        {
             rhs += t;
         }
-        solve_spd(&self.mass_matrix_at(&rot), &rhs)
+        solve_spd(&self.mass_matrix_at(rot), &rhs)
     }
 
     /// The payload's inertial rate ω_E in the pitch frame (x, y, z), rad/s:
@@ -618,8 +645,9 @@ impl Plant {
     #[must_use]
     pub fn still_payload_rates(&self, q: &Vector3<f64>, omega_b: &Vector3<f64>) -> Vector3<f64> {
         let rot = Rotations::new(q);
-        let jac_e = Matrix3::from_columns(&[rot.re * rot.ar * Vector3::z(), rot.re * Vector3::x(), Vector3::y()]);
-        let base = rot.re * rot.ar * rot.ba * omega_b;
+        let jac_e =
+            Matrix3::from_columns(&[rot.re_mul(&rot.ar_mul(&Vector3::z())), rot.re_mul(&Vector3::x()), Vector3::y()]);
+        let base = rot.re_mul(&rot.ar_mul(&rot.ba_mul(omega_b)));
         jac_e.lu().solve(&(-base)).unwrap_or_else(Vector3::zeros)
     }
 
@@ -672,25 +700,30 @@ impl Plant {
         let gravity = self.unbalance.is_some();
         // Quaternion rate ½ q ⊗ (0, ω).
         let qdot = |q: &Quaternion<f64>, w: &Vector3<f64>| q * Quaternion::from_imag(*w) * 0.5;
-        let f = |b: &(Vector3<f64>, Vector3<f64>), s: &PlantState, att: &Quaternion<f64>| {
-            let g = gravity.then(|| gravity_in_base(&UnitQuaternion::new_normalize(*att)));
-            (s.qd, self.acceleration_in(s, drive_nm, &b.0, &b.1, g.as_ref()), qdot(att, &b.0))
+        // sin/cos of the joint angles once, at the start; each later stage
+        // is the start shifted by δ = k·h, by angle addition.
+        let sc0: [(f64, f64); 3] = std::array::from_fn(|i| state.q[i].sin_cos());
+        let rotations = |dq: &Vector3<f64>| {
+            Rotations::from_sin_cos(&std::array::from_fn(|i| trig::rotate(sc0[i], trig::sin_cos_small(dq[i]))))
         };
-        let offset = |s: &PlantState, k: &(Vector3<f64>, Vector3<f64>, Quaternion<f64>), h: f64| PlantState {
-            q: s.q + k.0 * h,
-            qd: s.qd + k.1 * h,
+        let f = |b: &(Vector3<f64>, Vector3<f64>), rot: &Rotations, s: &PlantState, att: &Quaternion<f64>| {
+            let g = gravity.then(|| gravity_in_base(&UnitQuaternion::new_normalize(*att)));
+            (s.qd, self.acceleration_at(rot, s, drive_nm, &b.0, &b.1, g.as_ref()), qdot(att, &b.0))
+        };
+        let stage = |k: &(Vector3<f64>, Vector3<f64>, Quaternion<f64>), h: f64| {
+            let dq = k.0 * h;
+            (rotations(&dq), PlantState { q: state.q + dq, qd: state.qd + k.1 * h })
         };
         let q0 = base_attitude.into_inner();
         let half = 0.5 * dt_s;
-        let (b0, b1, b2) = (
-            base.rate_and_acceleration(t_s),
-            base.rate_and_acceleration(t_s + half),
-            base.rate_and_acceleration(t_s + dt_s),
-        );
-        let k1 = f(&b0, state, &q0);
-        let k2 = f(&b1, &offset(state, &k1, half), &(q0 + k1.2 * half));
-        let k3 = f(&b1, &offset(state, &k2, half), &(q0 + k2.2 * half));
-        let k4 = f(&b2, &offset(state, &k3, dt_s), &(q0 + k3.2 * dt_s));
+        let [b0, b1, b2] = base.rk4_samples(t_s, dt_s);
+        let k1 = f(&b0, &Rotations::from_sin_cos(&sc0), state, &q0);
+        let (r2, s2) = stage(&k1, half);
+        let k2 = f(&b1, &r2, &s2, &(q0 + k1.2 * half));
+        let (r3, s3) = stage(&k2, half);
+        let k3 = f(&b1, &r3, &s3, &(q0 + k2.2 * half));
+        let (r4, s4) = stage(&k3, dt_s);
+        let k4 = f(&b2, &r4, &s4, &(q0 + k3.2 * dt_s));
         let next = PlantState {
             q: state.q + (k1.0 + 2.0 * k2.0 + 2.0 * k3.0 + k4.0) * (dt_s / 6.0),
             qd: state.qd + (k1.1 + 2.0 * k2.1 + 2.0 * k3.1 + k4.1) * (dt_s / 6.0),
@@ -715,8 +748,8 @@ pub fn gravity_in_base(base_attitude: &UnitQuaternion<f64>) -> Vector3<f64> {
 /// down the chain: τ_E = e2·N_E; τ_R = e1·(N_R + R_REᵀ N_E);
 /// τ_A = e3·(N_A + R_ARᵀ(N_R + R_REᵀ N_E)).
 fn project_on_joints(rot: &Rotations, n_a: &Vector3<f64>, n_r: &Vector3<f64>, n_e: &Vector3<f64>) -> Vector3<f64> {
-    let n_r = n_r + rot.re.transpose() * n_e;
-    let n_a = n_a + rot.ar.transpose() * n_r;
+    let n_r = n_r + rot.re_tr_mul(n_e);
+    let n_a = n_a + rot.ar_tr_mul(&n_r);
     Vector3::new(n_a[2], n_r[0], n_e[1])
 }
 

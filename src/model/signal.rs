@@ -4,6 +4,8 @@ use std::f64::consts::TAU;
 
 use nalgebra::Vector3;
 
+use super::trig;
+
 /// Why a signal definition was refused.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SignalError {
@@ -193,6 +195,40 @@ impl BaseMotion {
         (w, wd)
     }
 
+    /// ω_B and ω̇_B at the RK4 stage times t, t + h/2 and t + h
+    /// (`t_s`, `dt_s` = h): the same values as three calls of
+    /// [`BaseMotion::rate_and_acceleration`] to rounding, with one `sin_cos`
+    /// per distinct (frequency, phase) among the sinusoids (one for the
+    /// paper's disturbance, where the three axes share both); the half and
+    /// full step follow by angle addition.
+    #[must_use]
+    pub fn rk4_samples(&self, t_s: f64, dt_s: f64) -> [(Vector3<f64>, Vector3<f64>); 3] {
+        if let [
+            Signal::Sinusoid { amplitude: a0, frequency_hz: f, phase_rad: p, offset: o0 },
+            Signal::Sinusoid { amplitude: a1, frequency_hz: f1, phase_rad: p1, offset: o1 },
+            Signal::Sinusoid { amplitude: a2, frequency_hz: f2, phase_rad: p2, offset: o2 },
+        ] = &self.axes
+            && f == f1
+            && f == f2
+            && p == p1
+            && p == p2
+        {
+            // The paper's case: one phasor for the three axes.
+            let w = TAU * f;
+            let (amp, off) = (Vector3::new(*a0, *a1, *a2), Vector3::new(*o0, *o1, *o2));
+            return phasor_rk4(w, *p, t_s, dt_s).map(|(sn, cs)| (off + amp * sn, amp * (w * cs)));
+        }
+        let mut phasors = Phasors::default();
+        let mut out = [(Vector3::zeros(), Vector3::zeros()); 3];
+        for i in 0..3 {
+            let v = eval_rk4(&self.axes[i], t_s, dt_s, &mut phasors);
+            for k in 0..3 {
+                (out[k].0[i], out[k].1[i]) = v[k];
+            }
+        }
+        out
+    }
+
     /// Checks the three signals.
     ///
     /// # Errors
@@ -202,6 +238,61 @@ impl BaseMotion {
             s.validate(&format!("{field}.{axis}"))?;
         }
         Ok(())
+    }
+}
+
+/// Most distinct (ω, φ) pairs [`Phasors`] remembers within one call.
+const PHASOR_SLOTS: usize = 4;
+
+/// sin/cos of ω t + φ at t, t + h/2, t + h, per distinct (ω, φ), for one
+/// [`BaseMotion::rk4_samples`] call.
+#[derive(Default)]
+struct Phasors {
+    len: usize,
+    keys: [(f64, f64); PHASOR_SLOTS],
+    values: [[(f64, f64); 3]; PHASOR_SLOTS],
+}
+
+impl Phasors {
+    fn get(&mut self, w: f64, phase: f64, t_s: f64, dt_s: f64) -> [(f64, f64); 3] {
+        if let Some(i) = self.keys[..self.len].iter().position(|k| *k == (w, phase)) {
+            return self.values[i];
+        }
+        let v = phasor_rk4(w, phase, t_s, dt_s);
+        if self.len < PHASOR_SLOTS {
+            self.keys[self.len] = (w, phase);
+            self.values[self.len] = v;
+            self.len += 1;
+        }
+        v
+    }
+}
+
+/// sin/cos of ω t + φ at t, t + h/2, t + h: one `sin_cos`, then angle addition.
+fn phasor_rk4(w: f64, phase: f64, t_s: f64, dt_s: f64) -> [(f64, f64); 3] {
+    let at_t = (w * t_s + phase).sin_cos();
+    let half = trig::sin_cos_small(w * (0.5 * dt_s));
+    let at_half = trig::rotate(at_t, half);
+    [at_t, at_half, trig::rotate(at_half, half)]
+}
+
+/// (value, derivative) of `s` at t, t + h/2, t + h.
+fn eval_rk4(s: &Signal, t_s: f64, dt_s: f64, phasors: &mut Phasors) -> [(f64, f64); 3] {
+    match s {
+        Signal::Sinusoid { amplitude, frequency_hz, phase_rad, offset } => {
+            let w = TAU * frequency_hz;
+            phasors.get(w, *phase_rad, t_s, dt_s).map(|(sn, cs)| (offset + amplitude * sn, amplitude * w * cs))
+        }
+        Signal::Sum(parts) => parts.iter().fold([(0.0, 0.0); 3], |mut acc, p| {
+            let v = eval_rk4(p, t_s, dt_s, phasors);
+            for k in 0..3 {
+                acc[k] = (acc[k].0 + v[k].0, acc[k].1 + v[k].1);
+            }
+            acc
+        }),
+        Signal::Constant { .. } | Signal::Steps { .. } => {
+            [t_s, t_s + 0.5 * dt_s, t_s + dt_s].map(|t| s.value_and_derivative(t))
+        }
     }
 }
 
@@ -245,6 +336,29 @@ mod tests {
     #[test]
     fn nan_amplitude_is_rejected() {
         assert!(Signal::sine(f64::NAN, 1.0).validate("x").is_err());
+    }
+
+    #[test]
+    fn rk4_samples_match_three_separate_evaluations() {
+        let sum = Signal::Sum(vec![
+            Signal::sine(0.4, 1.0),
+            Signal::Steps { times_s: vec![0.30005], values: vec![0.2] },
+            Signal::Sinusoid { amplitude: 0.1, frequency_hz: 3.0, phase_rad: 0.3, offset: 0.05 },
+        ]);
+        for base in [
+            BaseMotion::paper(),
+            BaseMotion::still(),
+            BaseMotion { axes: [Signal::sine(0.3, 1.0), Signal::cosine(-0.2, 1.0), sum] },
+        ] {
+            for (t, h) in [(0.0, 1e-4), (0.3, 1e-4), (0.29999, 1e-4), (123.456, 1e-4), (2.0, 0.05)] {
+                let got = base.rk4_samples(t, h);
+                for (k, tk) in [t, t + 0.5 * h, t + h].into_iter().enumerate() {
+                    let (w, wd) = base.rate_and_acceleration(tk);
+                    let err = (got[k].0 - w).norm() + (got[k].1 - wd).norm();
+                    assert!(err < 1e-12 * (1.0 + wd.norm()), "t = {t}, h = {h}, stage {k}: {err:e}");
+                }
+            }
+        }
     }
 
     #[test]
