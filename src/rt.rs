@@ -94,6 +94,56 @@ impl Ticker {
     }
 }
 
+/// Sends signal `sig` to process `pid`; whether it was delivered.
+pub fn signal(pid: u32, sig: i32) -> bool {
+    let Ok(pid) = libc::pid_t::try_from(pid) else { return false };
+    // SAFETY: kill(2) takes a pid and a signal number; an invalid one is an error, not UB.
+    unsafe { libc::kill(pid, sig) == 0 }
+}
+
+/// Reaps child `pid` if it has exited, without blocking (for an interrupt
+/// path that has no `std::process::Child`); true also if it is not ours.
+pub fn reaped(pid: u32) -> bool {
+    let Ok(pid) = libc::pid_t::try_from(pid) else { return true };
+    let mut status = 0;
+    // SAFETY: waitpid(2) with a valid status pointer, non-blocking.
+    let r = unsafe { libc::waitpid(pid, &mut status, libc::WNOHANG) };
+    r == pid || r < 0
+}
+
+/// CPU time of the calling thread, ns.
+#[must_use]
+pub fn thread_cpu_ns() -> i64 {
+    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: a valid, writable timespec; CLOCK_THREAD_CPUTIME_ID always exists on Linux.
+    unsafe {
+        libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts);
+    }
+    ts.tv_sec * 1_000_000_000 + ts.tv_nsec
+}
+
+/// Clock ticks per second of `/proc/<pid>/stat` (usually 100).
+#[must_use]
+pub fn clock_ticks_per_s() -> f64 {
+    // SAFETY: sysconf(3) takes a constant and has no memory effects.
+    let t = unsafe { libc::sysconf(libc::_SC_CLK_TCK) };
+    if t > 0 { t as f64 } else { 100.0 }
+}
+
+/// The child started by `cmd` gets SIGTERM when the thread that spawned it
+/// ends (spawned from the main thread: when this process dies, even by SIGKILL).
+pub fn die_with_parent(cmd: &mut std::process::Command) {
+    use std::os::unix::process::CommandExt;
+    // SAFETY: the closure runs between fork and exec and only makes one
+    // async-signal-safe syscall (prctl) with constant arguments.
+    unsafe {
+        cmd.pre_exec(|| {
+            libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM as libc::c_ulong, 0, 0, 0);
+            Ok(())
+        });
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

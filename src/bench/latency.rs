@@ -1,0 +1,242 @@
+//! Phase 5: IMU publication → effort arrival through DDS on loopback, this
+//! process as sensor and effort subscriber; also the measurement the relay
+//! phase uses.
+
+use std::collections::HashSet;
+use std::thread;
+use std::time::{Duration, Instant};
+
+use futures::{StreamExt, pin_mut};
+use ros2_client::{Name, NodeName, NodeOptions};
+use serde_json::{Map, json};
+
+use crate::ros::common::qos;
+use crate::ros::msgs::{Header, Imu, JointState, Quaternion, RosMessage, Time, Vector3};
+use crate::rt::{self, Ticker};
+use crate::runtime::controller::{Reliability, TopicQos};
+
+use super::proc::{Capture, CpuWindow, Proc};
+use super::report::{Report, extra, fmt_num, pct, sorted};
+use super::{JOINTS, Setup, context, err, watch};
+
+pub(crate) struct Latency {
+    /// Sorted, µs.
+    pub(crate) us: Vec<f64>,
+    pub(crate) sent: usize,
+    /// CPU of the peer over the measured window, % of one core.
+    pub(crate) peer_cpu_pct: Option<f64>,
+    /// Context switches of the peer per sample.
+    pub(crate) peer_switches_per_sample: Option<f64>,
+    pub(crate) background_pct: Option<f64>,
+    /// publish() of the IMU, sorted, µs.
+    pub(crate) publish_us: Vec<f64>,
+}
+
+/// Publishes IMU (+ joint states) at `rate_hz` stamped with the monotonic
+/// send time, and takes the latency of each effort whose stamp is one of ours.
+pub(crate) fn measure_latency(s: &Setup, domain: u16, peer: &mut Proc) -> Result<Latency, String> {
+    let ctx = context(domain)?;
+    let mut node = ctx
+        .new_node(
+            NodeName::new("/", "gimbal_bench").map_err(err("node name"))?,
+            NodeOptions::new().enable_rosout(false),
+        )
+        .map_err(err("node"))?;
+    let sensor = qos(TopicQos { reliability: Reliability::BestEffort, depth: 5 });
+    let command = qos(TopicQos { reliability: Reliability::Reliable, depth: 10 });
+    let topic =
+        |node: &mut ros2_client::Node, n: &str, ty: ros2_client::MessageTypeName, q: &ros2_client::QosProfile| {
+            node.create_topic(&Name::new("/", n).map_err(err("name"))?, ty, q).map_err(err(n))
+        };
+    let imu_t = topic(&mut node, "imu", Imu::type_name(), &sensor)?;
+    let js_t = topic(&mut node, "joint_states", JointState::type_name(), &sensor)?;
+    let eff_t = topic(&mut node, "effort", JointState::type_name(), &command)?;
+    let imu_pub = node.create_publisher::<Imu>(&imu_t, None).map_err(err("publisher /imu"))?;
+    let js_pub = node.create_publisher::<JointState>(&js_t, None).map_err(err("publisher /joint_states"))?;
+    let eff_sub = node.create_subscription::<JointState>(&eff_t, None).map_err(err("subscription /effort"))?;
+
+    // Receiver: the same async path as the controller's own subscriptions.
+    let (tx, rx) = crossbeam_channel::unbounded::<(i64, i64)>();
+    let (stop_tx, stop_rx) = tokio::sync::oneshot::channel::<()>();
+    let receiver = thread::Builder::new()
+        .name("effort_rx".into())
+        .spawn(move || {
+            let Ok(rt) = tokio::runtime::Builder::new_current_thread().enable_all().build() else { return };
+            rt.block_on(async move {
+                let stream = eff_sub.async_stream();
+                pin_mut!(stream);
+                let mut stop_rx = stop_rx;
+                loop {
+                    tokio::select! {
+                        r = stream.next() => match r {
+                            Some(Ok((m, _))) => {
+                                let now = rt::monotonic_ns();
+                                let _ = tx.send((m.header.stamp.to_nanos(), now));
+                            }
+                            Some(Err(_)) => {}
+                            None => break,
+                        },
+                        _ = &mut stop_rx => break,
+                    }
+                }
+            });
+        })
+        .map_err(|e| format!("receiver thread: {e}"))?;
+
+    let names: Vec<String> = JOINTS.iter().map(|s| (*s).to_owned()).collect();
+    let mut no_estimate = [0.0; 9];
+    no_estimate[0] = -1.0;
+    // One sample: the joint state, then the IMU stamped right before its
+    // publish(). Returns (IMU stamp, duration of its publish(), µs).
+    let publish = |k: u64| -> Result<(i64, f64), String> {
+        let x = 0.01 * ((k % 100) as f64 / 100.0 - 0.5);
+        let js = JointState {
+            header: Header { stamp: Time::from_nanos(rt::monotonic_ns()), frame_id: String::new() },
+            name: names.clone(),
+            position: vec![0.0; 3],
+            velocity: vec![0.0; 3],
+            effort: Vec::new(),
+        };
+        let _ = js_pub.publish(js);
+        let mut imu = Imu {
+            header: Header { stamp: Time::ZERO, frame_id: "payload".into() },
+            orientation: Quaternion::default(),
+            orientation_covariance: no_estimate,
+            angular_velocity: Vector3 { x, y: -x, z: 0.5 * x },
+            angular_velocity_covariance: [0.0; 9],
+            linear_acceleration: Vector3 { x: 0.0, y: 0.0, z: 0.0 },
+            linear_acceleration_covariance: no_estimate,
+        };
+        let t = rt::monotonic_ns();
+        imu.header.stamp = Time::from_nanos(t);
+        imu_pub.publish(imu).map_err(|e| format!("publish /imu: {e:?}"))?;
+        Ok((t, (rt::monotonic_ns() - t) as f64 / 1e3))
+    };
+
+    let result = (|| -> Result<Latency, String> {
+        rt::minimize_timer_slack();
+        let period_ns = (1e9 / s.cli.latency_rate_hz).round() as i64;
+        let mut ticker = Ticker::new(period_ns);
+        let mut k = 0u64;
+        // Warm-up: until efforts come back (discovery), then 500 more samples.
+        let t0 = Instant::now();
+        let mut first: Option<u64> = None;
+        loop {
+            ticker.wait();
+            publish(k)?;
+            k += 1;
+            if first.is_none() && rx.try_recv().is_ok() {
+                first = Some(k);
+                eprintln!("  first effort back after {:.2} s", t0.elapsed().as_secs_f64());
+            }
+            if first.is_some_and(|f| k >= f + 500) {
+                break;
+            }
+            if k.is_multiple_of(100) {
+                peer.check_running()?;
+                if first.is_none() && t0.elapsed() > Duration::from_secs(20) {
+                    return Err(peer.failure("answered no IMU sample with an effort within 20 s"));
+                }
+            }
+        }
+        let cpu = CpuWindow::start(&[peer.pid()]);
+        let n = s.cli.latency_samples;
+        let mut sent = HashSet::with_capacity(n);
+        let mut publish_us = Vec::with_capacity(n);
+        let mut got = Vec::with_capacity(n + 1000);
+        for _ in 0..n {
+            ticker.wait();
+            let (stamp, d) = publish(k)?;
+            k += 1;
+            sent.insert(stamp);
+            publish_us.push(d);
+            while let Ok(x) = rx.try_recv() {
+                got.push(x);
+            }
+        }
+        let u = cpu.finish();
+        let until = Instant::now() + Duration::from_millis(300);
+        while Instant::now() < until {
+            while let Ok(x) = rx.try_recv() {
+                got.push(x);
+            }
+            thread::sleep(Duration::from_millis(10));
+        }
+        peer.check_running()?;
+        let mut seen = HashSet::with_capacity(n);
+        let us = got
+            .iter()
+            .filter(|(stamp, _)| sent.contains(stamp) && seen.insert(*stamp))
+            .map(|&(stamp, at)| (at - stamp) as f64 / 1e3)
+            .collect();
+        Ok(Latency {
+            us: sorted(us),
+            sent: n,
+            peer_cpu_pct: u.pct[0],
+            peer_switches_per_sample: u.switches_per_s[0].map(|x| x / s.cli.latency_rate_hz),
+            background_pct: u.background_pct,
+            publish_us: sorted(publish_us),
+        })
+    })();
+    let _ = stop_tx.send(());
+    let _ = receiver.join();
+    drop(imu_pub);
+    drop(js_pub);
+    drop(node);
+    drop(ctx);
+    result
+}
+
+pub(crate) fn latency_figures(rep: &mut Report, prefix: &str, l: &Latency) -> Result<(), String> {
+    if l.us.is_empty() {
+        return Err(format!("{prefix}: no effort received in the measured window"));
+    }
+    let (p50, p99, max) = (pct(&l.us, 0.5), pct(&l.us, 0.99), pct(&l.us, 1.0));
+    let mean = l.us.iter().sum::<f64>() / l.us.len() as f64;
+    let lost = l.sent.saturating_sub(l.us.len());
+    let detail = format!(
+        "{} of {} samples back ({lost} lost); mean {} µs, max {} µs; IMU publish() p50 {} µs; peer CPU {} % ({} context switches per sample), background {} %",
+        l.us.len(),
+        l.sent,
+        fmt_num(mean),
+        fmt_num(max),
+        fmt_num(pct(&l.publish_us, 0.5)),
+        l.peer_cpu_pct.map_or("?".into(), fmt_num),
+        l.peer_switches_per_sample.map_or("?".into(), fmt_num),
+        l.background_pct.map_or("?".into(), fmt_num)
+    );
+    let ex = extra(&[
+        ("p50", json!(p50)),
+        ("p99", json!(p99)),
+        ("max", json!(max)),
+        ("mean", json!(mean)),
+        ("received", json!(l.us.len())),
+        ("sent", json!(l.sent)),
+        ("lost", json!(lost)),
+        ("publish_p50_us", json!(pct(&l.publish_us, 0.5))),
+        ("peer_cpu_pct", json!(l.peer_cpu_pct)),
+        ("peer_switches_per_sample", json!(l.peer_switches_per_sample)),
+        ("background_cpu_pct", json!(l.background_pct)),
+    ]);
+    rep.set(&format!("{prefix}_p50_us"), p50, detail, ex.clone());
+    rep.set(&format!("{prefix}_p99_us"), p99, format!("max {} µs", fmt_num(max)), ex.clone());
+    rep.set(&format!("{prefix}_max_us"), max, String::new(), Map::new());
+    eprintln!("  {prefix}: p50 {} µs, p99 {} µs, max {} µs, {lost} lost", fmt_num(p50), fmt_num(p99), fmt_num(max));
+    Ok(())
+}
+
+pub(crate) fn latency_phase(s: &Setup, rep: &mut Report, domain: u16) -> Result<(), String> {
+    let mut ctl = s.spawn(
+        "latency_gimbal_controller",
+        &s.exe("gimbal_controller"),
+        &["--ros-args", "-p", "trigger:=sample"],
+        domain,
+        Capture::None,
+    )?;
+    watch(&mut [&mut ctl], Duration::from_millis(200))?;
+    let l = measure_latency(s, domain, &mut ctl);
+    let st = ctl.stop(Duration::from_secs(5));
+    let l = l?;
+    st?;
+    latency_figures(rep, "latency_ours", &l)
+}

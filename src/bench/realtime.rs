@@ -1,0 +1,296 @@
+//! Phase 4: the controller on its timer against the real-time simulator,
+//! beside a bare SCHED_FIFO timer thread of the same ticker.
+
+use std::sync::{Arc, Mutex};
+use std::thread;
+use std::time::{Duration, Instant};
+
+use ros2_client::{Name, NodeName, NodeOptions};
+use serde_json::{Map, json};
+
+use crate::ros::common::qos;
+use crate::ros::msgs::{DiagnosticArray, RosMessage};
+use crate::rt::{self, Ticker};
+use crate::runtime::controller::{Reliability, TopicQos};
+
+use super::proc::{Capture, CpuWindow, status_kib};
+use super::report::{Report, extra, fmt_num, pct, sorted};
+use super::{Setup, context, err, watch};
+
+/// "loop period over the run (N steps): p50 X µs, p99 Y µs, max Z µs, M deadline misses"
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct LoopLine {
+    pub(crate) steps: f64,
+    pub(crate) p50_us: f64,
+    pub(crate) p99_us: f64,
+    pub(crate) max_us: f64,
+    pub(crate) misses: f64,
+}
+
+pub(crate) fn number_after(line: &str, key: &str) -> Option<f64> {
+    let rest = &line[line.find(key)? + key.len()..];
+    let end = rest.find(|c: char| !(c.is_ascii_digit() || c == '.' || c == '-' || c == 'e')).unwrap_or(rest.len());
+    rest[..end].parse().ok()
+}
+
+pub(crate) fn parse_loop_line(log: &str) -> Option<LoopLine> {
+    let line = log.lines().rev().find(|l| l.contains("loop period over the run ("))?;
+    let misses = {
+        let i = line.find(" deadline misses")?;
+        let head = &line[..i];
+        let j = head.rfind(' ')?;
+        head[j + 1..].parse().ok()?
+    };
+    Some(LoopLine {
+        steps: number_after(line, "over the run (")?,
+        p50_us: number_after(line, "p50 ")?,
+        p99_us: number_after(line, "p99 ")?,
+        max_us: number_after(line, "max ")?,
+        misses,
+    })
+}
+
+/// A DDS participant of our own in `domain` (loopback only).
+/// Listens to /diagnostics in the background (1 Hz, cheap): proves the loop is closed.
+pub(crate) struct DiagListener {
+    pub(crate) last: Arc<Mutex<Option<DiagnosticArray>>>,
+    pub(crate) stop: Arc<std::sync::atomic::AtomicBool>,
+    pub(crate) thread: Option<thread::JoinHandle<()>>,
+    pub(crate) _ctx: ros2_client::Context,
+}
+
+impl DiagListener {
+    pub(crate) fn start(domain: u16) -> Result<Self, String> {
+        let ctx = context(domain)?;
+        let mut node = ctx
+            .new_node(
+                NodeName::new("/", "gimbal_bench_diag").map_err(err("node name"))?,
+                NodeOptions::new().enable_rosout(false),
+            )
+            .map_err(err("node"))?;
+        let t = node
+            .create_topic(
+                &Name::new("/", "diagnostics").map_err(err("name"))?,
+                DiagnosticArray::type_name(),
+                &qos(TopicQos { reliability: Reliability::Reliable, depth: 10 }),
+            )
+            .map_err(err("topic /diagnostics"))?;
+        let sub = node.create_subscription::<DiagnosticArray>(&t, None).map_err(err("subscription /diagnostics"))?;
+        let last: Arc<Mutex<Option<DiagnosticArray>>> = Arc::default();
+        let stop = Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let (l, st) = (Arc::clone(&last), Arc::clone(&stop));
+        let thread = thread::spawn(move || {
+            let _node = node;
+            while !st.load(std::sync::atomic::Ordering::Relaxed) {
+                while let Ok(Some((m, _))) = sub.take() {
+                    if let Ok(mut g) = l.lock() {
+                        *g = Some(m);
+                    }
+                }
+                thread::sleep(Duration::from_millis(50));
+            }
+        });
+        Ok(Self { last, stop, thread: Some(thread), _ctx: ctx })
+    }
+
+    /// (level, message, steps, stale_steps) of the last report.
+    pub(crate) fn summary(&self) -> Option<(u8, String, f64, f64)> {
+        let g = self.last.lock().ok()?;
+        let st = g.as_ref()?.status.first()?.clone();
+        let get = |k: &str| st.values.iter().find(|kv| kv.key == k).and_then(|kv| kv.value.parse::<f64>().ok());
+        Some((st.level, st.message.clone(), get("steps").unwrap_or(f64::NAN), get("stale_steps").unwrap_or(f64::NAN)))
+    }
+}
+
+impl Drop for DiagListener {
+    fn drop(&mut self) {
+        self.stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+/// What this machine's timer can do without DDS: a SCHED_FIFO thread (when
+/// permitted) on the same absolute-deadline ticker as the controller, at
+/// `rate` for `seconds`. Periods (wake to wake) and wake-up lateness, µs.
+pub(crate) fn timer_baseline(rep: &mut Report, rate: f64, seconds: f64) -> Result<(), String> {
+    let period_ns = (1e9 / rate).round() as i64;
+    let n = (seconds * rate) as usize;
+    let h = thread::Builder::new()
+        .name("timer_baseline".into())
+        .spawn(move || {
+            rt::minimize_timer_slack();
+            let fifo = rt::set_fifo_priority(50).is_ok();
+            let mut t = Ticker::new(period_ns);
+            let (mut periods, mut late) = (Vec::with_capacity(n), Vec::with_capacity(n));
+            let mut last: Option<i64> = None;
+            for _ in 0..n {
+                let (now, l) = t.wait();
+                if let Some(p) = last {
+                    periods.push((now - p) as f64 / 1e3);
+                }
+                last = Some(now);
+                late.push(l as f64 / 1e3);
+            }
+            (fifo, periods, late)
+        })
+        .map_err(|e| format!("timer thread: {e}"))?;
+    let cpu = CpuWindow::start(&[]);
+    let (fifo, periods, late) = h.join().map_err(|_| "timer thread panicked".to_string())?;
+    let bg = cpu.finish().background_pct;
+    let misses = late.iter().filter(|&&l| l > 0.5e-3 * period_ns as f64).count();
+    let (p, l) = (sorted(periods), sorted(late));
+    let tag = rt_name(rate);
+    rep.set(
+        &format!("timer_baseline_{tag}_period_p99_us"),
+        pct(&p, 0.99),
+        format!(
+            "bare timer thread, no DDS, {}: period p50 {} µs, max {} µs; wake-up lateness p50 {} µs, p99 {} µs, max {} µs; {misses} misses in {seconds} s; background CPU {} %",
+            if fifo { "SCHED_FIFO 50" } else { "SCHED_OTHER (FIFO refused)" },
+            fmt_num(pct(&p, 0.5)),
+            fmt_num(pct(&p, 1.0)),
+            fmt_num(pct(&l, 0.5)),
+            fmt_num(pct(&l, 0.99)),
+            fmt_num(pct(&l, 1.0)),
+            bg.map_or("?".into(), fmt_num)
+        ),
+        extra(&[
+            ("fifo", json!(fifo)),
+            ("period_p50", json!(pct(&p, 0.5))),
+            ("period_max", json!(pct(&p, 1.0))),
+            ("lateness_p50", json!(pct(&l, 0.5))),
+            ("lateness_p99", json!(pct(&l, 0.99))),
+            ("lateness_max", json!(pct(&l, 1.0))),
+            ("misses", json!(misses)),
+            ("background_cpu_pct", json!(bg)),
+        ]),
+    );
+    eprintln!(
+        "  {tag} timer baseline: period p99 {} µs, lateness p50 {} µs / max {} µs, {misses} misses",
+        fmt_num(pct(&p, 0.99)),
+        fmt_num(pct(&l, 0.5)),
+        fmt_num(pct(&l, 1.0))
+    );
+    Ok(())
+}
+
+pub(crate) fn rt_name(rate: f64) -> String {
+    format!("rt_{}hz", rate.round())
+}
+
+pub(crate) fn realtime_run(s: &Setup, rep: &mut Report, rate: f64, domain: u16) -> Result<(), String> {
+    let rtp = Setup::path_arg(&s.rt_params)?;
+    let r = format!("rate_hz:={rate:.1}");
+    let tag = rt_name(rate);
+    let mut sim = s.spawn(
+        &format!("{tag}_gimbal_sim"),
+        &s.exe("gimbal_sim"),
+        &["--ros-args", "--params-file", rtp, "-p", "mode:=realtime", "-p", &r],
+        domain,
+        Capture::None,
+    )?;
+    let mut ctl = s.spawn(
+        &format!("{tag}_gimbal_controller"),
+        &s.exe("gimbal_controller"),
+        &["--ros-args", "--params-file", rtp, "-p", "trigger:=timer", "-p", &r],
+        domain,
+        Capture::None,
+    )?;
+    let diag = DiagListener::start(domain);
+    let started = Instant::now();
+    watch(&mut [&mut sim, &mut ctl], Duration::from_secs(2))?;
+    let cpu = CpuWindow::start(&[sim.pid(), ctl.pid()]);
+    eprintln!("  {tag}: measuring for {} s", s.cli.rt_seconds);
+    watch(&mut [&mut sim, &mut ctl], Duration::from_secs_f64(s.cli.rt_seconds))?;
+    let u = cpu.finish();
+    let rss: Vec<(Option<f64>, Option<f64>)> =
+        [sim.pid(), ctl.pid()].iter().map(|&p| (status_kib(p, "VmRSS:"), status_kib(p, "VmHWM:"))).collect();
+    let diag_summary = diag.as_ref().ok().and_then(DiagListener::summary);
+    let lifetime = started.elapsed().as_secs_f64();
+    let st_ctl = ctl.stop(Duration::from_secs(5));
+    let st_sim = sim.stop(Duration::from_secs(5));
+    drop(diag);
+    st_ctl?;
+    st_sim?;
+    let log = std::fs::read_to_string(&ctl.log).map_err(|e| format!("{}: {e}", ctl.log.display()))?;
+    let Some(l) = parse_loop_line(&log) else {
+        return Err(ctl.failure("logged no 'loop period over the run' line at shutdown"));
+    };
+    let period_us = 1e6 / rate;
+    let closed = match &diag_summary {
+        Some((level, msg, steps, stale)) => {
+            format!("/diagnostics: level {level} '{msg}', {steps} steps, {stale} stale")
+        }
+        None => "no /diagnostics received".into(),
+    };
+    if let Some((_, _, steps, stale)) = &diag_summary
+        && *stale > 0.05 * steps
+    {
+        rep.notes.push(format!("{tag}: {stale} of {steps} steps were stale (no fresh IMU): loop not closed"));
+    }
+    let bg = u.background_pct.map_or("?".into(), fmt_num);
+    rep.set(
+        &format!("{tag}_period_p99_us"),
+        l.p99_us,
+        format!(
+            "p50 {} µs, max {} µs over {} steps ({lifetime:.0} s incl. start-up); background CPU {bg} %",
+            fmt_num(l.p50_us),
+            fmt_num(l.max_us),
+            l.steps
+        ),
+        extra(&[
+            ("p50", json!(l.p50_us)),
+            ("max", json!(l.max_us)),
+            ("steps", json!(l.steps)),
+            ("nominal", json!(period_us)),
+            ("run_s", json!(lifetime)),
+            ("background_cpu_pct", json!(u.background_pct)),
+        ]),
+    );
+    rep.set(
+        &format!("{tag}_deadline_misses"),
+        l.misses,
+        format!("a miss = a step starting more than half a period late; {closed}"),
+        extra(&[("steps", json!(l.steps)), ("run_s", json!(lifetime))]),
+    );
+    let mib = |k: Option<f64>| k.map(|k| k / 1024.0);
+    for (i, who) in ["sim", "controller"].iter().enumerate() {
+        if let Some(c) = u.pct[i] {
+            rep.set(
+                &format!("{tag}_cpu_{who}_pct"),
+                c,
+                format!(
+                    "utime+stime over {} s; {} context switches per step; RSS {} MiB (peak {} MiB)",
+                    s.cli.rt_seconds,
+                    u.switches_per_s[i].map_or("?".into(), |x| fmt_num(x / rate)),
+                    mib(rss[i].0).map_or("?".into(), fmt_num),
+                    mib(rss[i].1).map_or("?".into(), fmt_num)
+                ),
+                extra(&[
+                    ("rss_mib", json!(mib(rss[i].0))),
+                    ("rss_peak_mib", json!(mib(rss[i].1))),
+                    ("switches_per_step", json!(u.switches_per_s[i].map(|x| x / rate))),
+                ]),
+            );
+        }
+        if let Some(r) = mib(rss[i].0) {
+            rep.set(
+                &format!("{tag}_rss_{who}_mib"),
+                r,
+                format!("VmRSS at the end; peak {}", mib(rss[i].1).map_or("?".into(), fmt_num)),
+                Map::new(),
+            );
+        }
+    }
+    eprintln!(
+        "  {tag}: p50 {} µs, p99 {} µs, max {} µs, {} misses; CPU ctl {} %, sim {} %; {closed}",
+        fmt_num(l.p50_us),
+        fmt_num(l.p99_us),
+        fmt_num(l.max_us),
+        l.misses,
+        u.pct[1].map_or("?".into(), fmt_num),
+        u.pct[0].map_or("?".into(), fmt_num)
+    );
+    Ok(())
+}

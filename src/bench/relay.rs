@@ -1,0 +1,126 @@
+//! Phase 6: the same latency through an rclpy relay and through a minimal
+//! ros2-client relay (this binary's `--serve-relay`), the middleware's floor.
+
+use std::process::ExitCode;
+use std::time::Duration;
+
+use futures::{StreamExt, pin_mut};
+use ros2_client::{Name, NodeName, NodeOptions};
+use serde_json::Map;
+
+use crate::ros::common::qos;
+use crate::ros::msgs::{Imu, JointState, RosMessage};
+use crate::runtime::controller::{Reliability, TopicQos};
+
+use super::latency::{latency_figures, measure_latency};
+use super::proc::Capture;
+use super::report::{Report, fmt_num};
+use super::{JOINTS, Setup, context, err};
+
+pub(crate) fn relay_phase(s: &Setup, rep: &mut Report, domain: u16) -> Result<(), String> {
+    let relay = Setup::path_arg(&s.relay)?;
+    let mut py = s.spawn("latency_rclpy_relay", &s.python, &[relay], domain, Capture::Stdout)?;
+    py.wait_for_line("ready", Duration::from_secs(30))?;
+    let l = measure_latency(s, domain, &mut py);
+    let st = py.stop(Duration::from_secs(5));
+    let l = l?;
+    st?;
+    latency_figures(rep, "latency_rclpy", &l)?;
+    // The floor of our middleware: a minimal ros2-client relay (this binary, --serve-relay).
+    let me = std::env::current_exe().map_err(|e| format!("current_exe: {e}"))?;
+    let mut rs = s.spawn("latency_rs_relay", &me, &["--serve-relay"], domain + 1, Capture::Stdout)?;
+    rs.wait_for_line("ready", Duration::from_secs(10))?;
+    let l = measure_latency(s, domain + 1, &mut rs);
+    let st = rs.stop(Duration::from_secs(5));
+    let l = l?;
+    st?;
+    latency_figures(rep, "latency_rs_relay", &l)?;
+    match (rep.value("latency_rclpy_p50_us"), rep.value("latency_ours_p50_us")) {
+        (Some(py), Some(ours)) if ours > 0.0 => rep.set(
+            "latency_ratio_rclpy_over_ours",
+            py / ours,
+            format!("p50 {} µs (rclpy relay) / {} µs (gimbal_controller)", fmt_num(py), fmt_num(ours)),
+            Map::new(),
+        ),
+        _ => rep.notes.push("latency ratio: needs the latency phase too".into()),
+    }
+    Ok(())
+}
+
+/// `--serve-relay`: for every Imu on /imu (best effort), a JointState on
+/// /effort with the same stamp (reliable, keep last 10), from one task of a
+/// single-threaded tokio runtime: the least a ros2-client node can do per
+/// sample, the counterpart of launch_scripts/bench_relay.py.
+pub(crate) fn serve_relay() -> ExitCode {
+    let domain = std::env::var("ROS_DOMAIN_ID").ok().and_then(|d| d.trim().parse().ok()).unwrap_or(0);
+    let run = || -> Result<u64, String> {
+        let ctx = context(domain)?;
+        let mut node = ctx
+            .new_node(
+                NodeName::new("/", "bench_rs_relay").map_err(err("node name"))?,
+                NodeOptions::new().enable_rosout(false),
+            )
+            .map_err(err("node"))?;
+        let sensor = qos(TopicQos { reliability: Reliability::BestEffort, depth: 5 });
+        let command = qos(TopicQos { reliability: Reliability::Reliable, depth: 10 });
+        let imu_t = node
+            .create_topic(&Name::new("/", "imu").map_err(err("name"))?, Imu::type_name(), &sensor)
+            .map_err(err("imu"))?;
+        let eff_t = node
+            .create_topic(&Name::new("/", "effort").map_err(err("name"))?, JointState::type_name(), &command)
+            .map_err(err("effort"))?;
+        let sub = node.create_subscription::<Imu>(&imu_t, None).map_err(err("subscription /imu"))?;
+        let publ = node.create_publisher::<JointState>(&eff_t, None).map_err(err("publisher /effort"))?;
+        let rt = tokio::runtime::Builder::new_current_thread().enable_all().build().map_err(|e| e.to_string())?;
+        let names: Vec<String> = JOINTS.iter().map(|s| (*s).to_owned()).collect();
+        println!("ready");
+        let n = rt.block_on(async {
+            let mut n = 0u64;
+            let stream = sub.async_stream();
+            pin_mut!(stream);
+            let mut term = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()).ok();
+            let stop = async {
+                tokio::select! {
+                    _ = tokio::signal::ctrl_c() => {}
+                    _ = async { if let Some(t) = term.as_mut() { t.recv().await; } else { std::future::pending::<()>().await } } => {}
+                }
+            };
+            pin_mut!(stop);
+            loop {
+                tokio::select! {
+                    r = stream.next() => match r {
+                        Some(Ok((m, _))) => {
+                            let out = JointState {
+                                header: m.header,
+                                name: names.clone(),
+                                position: Vec::new(),
+                                velocity: Vec::new(),
+                                effort: vec![0.0; 3],
+                            };
+                            n += u64::from(publ.publish(out).is_ok());
+                        }
+                        Some(Err(_)) => {}
+                        None => break,
+                    },
+                    () = &mut stop => break,
+                }
+            }
+            n
+        });
+        drop(publ);
+        drop(sub);
+        drop(node);
+        drop(ctx);
+        Ok(n)
+    };
+    match run() {
+        Ok(n) => {
+            println!("relayed {n}");
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("gimbal_bench --serve-relay: error: {e}");
+            ExitCode::from(2)
+        }
+    }
+}
