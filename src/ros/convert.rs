@@ -260,6 +260,37 @@ pub fn controller_messages(
     }
 }
 
+/// `/tf` for one step: reference → base (from the attitude estimate and
+/// the joint angles), then base → azimuth → roll → pitch → camera (from the
+/// joint angles), all stamped `stamp_ns`. `frames`: reference, base,
+/// azimuth, roll, pitch, camera.
+#[must_use]
+pub fn tf_message(
+    frames: &[String; 6],
+    camera_offset_m: [f64; 3],
+    stamp_ns: i64,
+    joints_rad: [f64; 3],
+    attitude_xyzw: [f64; 4],
+) -> super::msgs::TFMessage {
+    use crate::model::frames::{base_in_reference, gimbal_chain};
+    let a = attitude_xyzw;
+    let payload = UnitQuaternion::new_normalize(nalgebra::Quaternion::new(a[3], a[0], a[1], a[2]));
+    let chain = gimbal_chain(joints_rad, camera_offset_m);
+    let all = std::iter::once(base_in_reference(&payload, joints_rad)).chain(chain);
+    super::msgs::TFMessage {
+        transforms: all
+            .map(|t| super::msgs::TransformStamped {
+                header: header(stamp_ns, &frames[t.parent]),
+                child_frame_id: frames[t.child].clone(),
+                transform: super::msgs::Transform {
+                    translation: vec3(t.translation_m),
+                    rotation: quaternion(&t.rotation),
+                },
+            })
+            .collect(),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -193,6 +193,13 @@ pub struct ControllerNodeParams {
     pub recovery_ramp_s: f64,
     /// Rate of `~/sliding_surface` and `~/sigma`, Hz, > 0. `debug_rate_hz`, default 50.
     pub debug_rate_hz: f64,
+    /// Publish the gimbal's frames on `/tf` at `debug_rate_hz`. `tf.publish`, default true. Read-only.
+    pub tf_publish: bool,
+    /// Frame names: reference, base, azimuth, roll, pitch, camera (`urdf/gimbal.urdf`'s links).
+    /// `tf.frames`. Read-only.
+    pub tf_frames: [String; 6],
+    /// The camera's origin in the pitch frame, m. `tf.camera_offset_m`, default 0. Read-only.
+    pub tf_camera_offset_m: [f64; 3],
     /// `SCHED_FIFO` priority of the control thread, 0 = normal scheduling,
     /// 1..=99. Needs CAP_SYS_NICE or an rtprio limit; refused → a warning
     /// and normal scheduling. `realtime.fifo_priority`, default 0. Start-up only.
@@ -260,6 +267,10 @@ impl Default for ControllerNodeParams {
             joint_state_timeout_s: 0.0,
             recovery_ramp_s: 0.05,
             debug_rate_hz: 50.0,
+            tf_publish: true,
+            tf_frames: ["gimbal_reference", "base_link", "azimuth_link", "roll_link", "pitch_link", "camera_link"]
+                .map(String::from),
+            tf_camera_offset_m: [0.0; 3],
             fifo_priority: 0,
             lock_memory: false,
             max_gyro_rate_rad_s: 35.0,
@@ -368,6 +379,24 @@ impl Table for ControllerNodeParams {
                 Rule::Positive,
                 "rate of ~/sliding_surface, ~/sigma and ~/attitude",
             ),
+            Field::new("tf.publish", &mut self.tf_publish, "", Rule::None, "publish the gimbal's frames on /tf")
+                .read_only(),
+            Field::new(
+                "tf.frames",
+                &mut self.tf_frames,
+                "",
+                Rule::Names,
+                "/tf frame names: reference, base, azimuth, roll, pitch, camera",
+            )
+            .read_only(),
+            Field::new(
+                "tf.camera_offset_m",
+                &mut self.tf_camera_offset_m,
+                "m",
+                Rule::Within(-10.0, 10.0),
+                "the camera's origin in the pitch frame (x, y, z)",
+            )
+            .read_only(),
             Field::new(
                 "limits.max_gyro_rate_rad_s",
                 &mut self.max_gyro_rate_rad_s,
@@ -728,6 +757,8 @@ pub struct StepOutput {
     pub jacobian_damped: bool,
     /// The mapping in force.
     pub kinematics: Kinematics,
+    /// The joint angles the step used (azimuth, roll, pitch), rad, if any.
+    pub joint_position_rad: Option<[f64; 3]>,
 }
 
 /// What the controller tracks, in payload axes.
@@ -1423,6 +1454,7 @@ impl ControllerRuntime {
             jacobian_condition,
             jacobian_damped,
             kinematics: self.params.kinematics,
+            joint_position_rad: self.joints.map(|j| j.value.0),
         };
         self.counters.steps += 1;
         self.counters.saturated_steps += u64::from(out.report.saturated.iter().any(|&s| s));

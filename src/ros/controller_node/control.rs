@@ -283,6 +283,7 @@ fn last_output_placeholder() -> StepOutput {
         jacobian_condition: 0.0,
         jacobian_damped: false,
         kinematics: crate::runtime::controller::Kinematics::Paper,
+        joint_position_rad: None,
     }
 }
 

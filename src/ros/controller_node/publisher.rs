@@ -13,7 +13,7 @@ use super::super::common::{NodeClock, NodeError, Startup, publisher, wall_ns};
 use super::super::convert::{self, LoopTiming};
 use super::super::msgs::{
     ControllerState, DiagnosticArray, DiagnosticStatus, Float64MultiArray, Header, JointState, KeyValue,
-    QuaternionStamped, Time, Vector3Stamped,
+    QuaternionStamped, TFMessage, Time, Vector3Stamped,
 };
 use super::control::Output;
 use crate::runtime::controller::Status;
@@ -123,6 +123,8 @@ pub(super) struct Publishers {
     sliding_surface: Publisher<Vector3Stamped>,
     sigma: Publisher<Vector3Stamped>,
     attitude: Publisher<QuaternionStamped>,
+    /// `/tf` (reliable, depth 100, as tf2's broadcaster), when `tf.publish`.
+    tf: Option<Publisher<TFMessage>>,
 }
 
 impl Publishers {
@@ -140,6 +142,15 @@ impl Publishers {
             sliding_surface: publisher(node, st, "~/sliding_surface", &q)?,
             sigma: publisher(node, st, "~/sigma", &q)?,
             attitude: publisher(node, st, "~/attitude", &q)?,
+            tf: if p.tf_publish {
+                let tf_qos = super::super::common::qos(crate::runtime::controller::TopicQos {
+                    reliability: crate::runtime::controller::Reliability::Reliable,
+                    depth: 100,
+                });
+                Some(publisher(node, st, "/tf", &tf_qos)?)
+            } else {
+                None
+            },
         })
     }
 }
@@ -153,6 +164,7 @@ pub(super) fn spawn(
     snapshots: Sender<Snapshot>,
 ) -> Result<std::thread::JoinHandle<()>, NodeError> {
     let joints = p.joints.to_vec();
+    let tf = (p.tf_frames.clone(), p.tf_camera_offset_m);
     let nominal = p.period_s();
     let prio = p.fifo_priority;
     std::thread::Builder::new()
@@ -163,7 +175,7 @@ pub(super) fn spawn(
             {
                 log::warn!("publisher thread: SCHED_FIFO refused ({e})");
             }
-            publish_loop(&outputs, &pubs, &joints, nominal, &snapshots)
+            publish_loop(&outputs, &pubs, &joints, &tf, nominal, &snapshots)
         })
         .map_err(|e| NodeError::Runtime(e.to_string()))
 }
@@ -226,6 +238,7 @@ fn publish_loop(
     outputs: &Receiver<Output>,
     pubs: &Publishers,
     joints: &[String],
+    tf: &([String; 6], [f64; 3]),
     nominal_s: f64,
     snapshot: &Sender<Snapshot>,
 ) {
@@ -300,6 +313,10 @@ fn publish_loop(
             failures += u64::from(pubs.sliding_surface.publish(m.sliding_surface).is_err());
             failures += u64::from(pubs.sigma.publish(m.sigma).is_err());
             failures += u64::from(pubs.attitude.publish(m.attitude).is_err());
+            if let (Some(p), Some(j)) = (&pubs.tf, o.out.joint_position_rad) {
+                let msg = convert::tf_message(&tf.0, tf.1, o.out.stamp_ns, j, o.out.attitude_xyzw);
+                failures += u64::from(p.publish(msg).is_err());
+            }
         }
     }
     log_final(&stats, last.as_ref());
