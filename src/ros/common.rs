@@ -3,7 +3,7 @@
 
 use std::net::{IpAddr, Ipv4Addr};
 use std::sync::atomic::{AtomicBool, AtomicI64, Ordering};
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 
 use crossbeam_channel::{Receiver, Sender};
 
@@ -218,8 +218,7 @@ impl Startup {
         let quiet = if level >= log::LevelFilter::Debug { level } else { log::LevelFilter::Warn };
         b.filter_module("rustdds", quiet);
         b.filter_module("ros2_client", quiet);
-        // Known noise: large discovery datagrams, and the one-off type clash
-        // of ros2-client's own /clock reader with rosgraph_msgs/Clock.
+        // Known noise: large discovery datagrams.
         b.filter_module(
             "rustdds::network::udp_sender",
             log::LevelFilter::Error.max(quiet.min(log::LevelFilter::Error)),
@@ -421,26 +420,6 @@ pub fn service_qos() -> QosProfile {
     QosProfile::publisher_default().history(ros2_client::qos::History::KeepLast { depth: 10 })
 }
 
-/// A server for service type `S` at `written` (e.g. `~/reset`), resolved and
-/// remapped like every other name, with the services' QoS.
-///
-/// # Errors
-/// [`NodeError`] for a bad name or a middleware failure.
-pub fn server<S: super::msgs::RosService>(
-    node: &mut ros2_client::Node,
-    st: &Startup,
-    written: &str,
-) -> Result<ros2_client::Server<S::Request, S::Response>, NodeError> {
-    node.create_server::<S::Request, S::Response>(
-        ros2_client::ServiceMapping::Enhanced,
-        &st.service_name(written)?,
-        &S::type_name(),
-        service_qos(),
-        service_qos(),
-    )
-    .map_err(mw)
-}
-
 /// Ours → ros2-client.
 #[must_use]
 pub fn to_ros(v: &ParamValue) -> RosValue {
@@ -454,139 +433,6 @@ pub fn to_ros(v: &ParamValue) -> RosValue {
         ParamValue::DoubleArray(a) => RosValue::DoubleArray(a.clone()),
         ParamValue::StringArray(a) => RosValue::StringArray(a.clone()),
     }
-}
-
-/// ros2-client → ours (`None` for NotSet and byte arrays, which we never use).
-#[must_use]
-pub fn from_ros(v: &RosValue) -> Option<ParamValue> {
-    Some(match v {
-        RosValue::Boolean(b) => ParamValue::Bool(*b),
-        RosValue::Integer(i) => ParamValue::Integer(*i),
-        RosValue::Double(d) => ParamValue::Double(*d),
-        RosValue::String(s) => ParamValue::String(s.clone()),
-        RosValue::BooleanArray(a) => ParamValue::BoolArray(a.clone()),
-        RosValue::IntegerArray(a) => ParamValue::IntegerArray(a.clone()),
-        RosValue::DoubleArray(a) => ParamValue::DoubleArray(a.clone()),
-        RosValue::StringArray(a) => ParamValue::StringArray(a.clone()),
-        RosValue::NotSet | RosValue::ByteArray(_) => return None,
-    })
-}
-
-/// A parameter table served live through the ROS 2 parameter services.
-///
-/// ros2-client refuses a change of type before any validator runs, so
-/// `ros2 param set … 500` on a double would fail. We therefore let it accept
-/// any type (its "undeclared parameters allowed" mode) and do every check
-/// ourselves: unknown names, read-only names, types (an integer is accepted
-/// for a double), and the table's own validation. After a set with a
-/// coerced type, the canonical value is written back so `ros2 param get`
-/// shows a double.
-pub struct LiveParams<T: Parameters + Send + 'static> {
-    shared: Arc<Mutex<T>>,
-    started: Arc<AtomicBool>,
-}
-
-impl<T: Parameters + Send + 'static> Clone for LiveParams<T> {
-    fn clone(&self) -> Self {
-        Self { shared: Arc::clone(&self.shared), started: Arc::clone(&self.started) }
-    }
-}
-
-impl<T: Parameters + Send + 'static> LiveParams<T> {
-    /// Wraps the start-up values.
-    #[must_use]
-    pub fn new(initial: T) -> Self {
-        Self { shared: Arc::new(Mutex::new(initial)), started: Arc::new(AtomicBool::new(false)) }
-    }
-
-    /// A copy of the values in force.
-    #[must_use]
-    pub fn snapshot(&self) -> T {
-        match self.shared.lock() {
-            Ok(g) => g.clone(),
-            Err(p) => p.into_inner().clone(),
-        }
-    }
-
-    /// From now on, sets come from the parameter services and are checked.
-    pub fn start(&self) {
-        self.started.store(true, Ordering::SeqCst);
-    }
-
-    /// Node options declaring every parameter, with `use_sim_time`.
-    ///
-    /// Start-up-only parameters (the table's read-only flag) are refused at
-    /// run time. `on_change(new)` runs for each valid set with the new table; an
-    /// `Err(reason)` (e.g. the node's queue is full: it must not block the
-    /// spinner) refuses the set, which then changes nothing. `normalize(name,
-    /// value)` runs when a coerced value should be written back.
-    pub fn node_options(
-        &self,
-        use_sim_time: bool,
-        on_change: impl Fn(T) -> Result<(), String> + Send + Sync + 'static,
-        normalize: impl Fn(String, ParamValue) + Send + Sync + 'static,
-    ) -> NodeOptions {
-        let mut opts = NodeOptions::new()
-            .enable_rosout(true)
-            .start_parameter_services(true)
-            .allow_undeclared_parameters(true)
-            .declare_parameter("use_sim_time", RosValue::Boolean(use_sim_time));
-        for d in self.snapshot().describe() {
-            opts = opts.declare_parameter(&d.name, to_ros(&d.value));
-        }
-        let (shared, started) = (Arc::clone(&self.shared), Arc::clone(&self.started));
-        let validator = move |name: &str, value: &RosValue| -> Result<(), String> {
-            if !started.load(Ordering::SeqCst) {
-                return Ok(());
-            }
-            check(&shared, name, value).map(|_| ())
-        };
-        let (shared, started) = (Arc::clone(&self.shared), Arc::clone(&self.started));
-        let action = move |name: &str, value: &RosValue| -> Result<(), String> {
-            if !started.load(Ordering::SeqCst) {
-                return Ok(());
-            }
-            let next = check(&shared, name, value)?;
-            let canonical = next.describe().into_iter().find(|d| d.name == name).map(|d| d.value);
-            on_change(next.clone())?;
-            match shared.lock() {
-                Ok(mut g) => *g = next,
-                Err(p) => *p.into_inner() = next,
-            }
-            if let (Some(c), Some(given)) = (canonical, from_ros(value))
-                && c != given
-            {
-                normalize(name.to_owned(), c);
-            }
-            Ok(())
-        };
-        opts.parameter_validator(Box::new(validator)).parameter_set_action(Box::new(action))
-    }
-}
-
-fn check<T: Parameters>(shared: &Mutex<T>, name: &str, value: &RosValue) -> Result<T, String> {
-    let Some(v) = from_ros(value) else {
-        return Err(format!("parameter '{name}': cannot be unset or a byte array"));
-    };
-    let current = match shared.lock() {
-        Ok(g) => g.clone(),
-        Err(p) => p.into_inner().clone(),
-    };
-    if !current.describe().iter().any(|d| d.name == name) {
-        return Err(format!("unknown parameter '{name}'"));
-    }
-    if current.is_read_only(name) {
-        let now = current.describe().into_iter().find(|d| d.name == name).map(|d| d.value);
-        if now.as_ref() != Some(&v) {
-            return Err(format!(
-                "parameter '{name}' is read-only at run time; set it at start-up (--ros-args -p {name}:=... or --params-file)"
-            ));
-        }
-    }
-    let mut next = current;
-    next.set_one(name, &v).map_err(|e| e.to_string())?;
-    next.validate().map_err(|e| e.to_string())?;
-    Ok(next)
 }
 
 /// The node's notion of "now": wall clock, or the last `/clock` message
@@ -660,38 +506,20 @@ pub fn wait_for_shutdown_signal(rt: &tokio::runtime::Runtime) {
     });
 }
 
-/// Writes coerced parameter values back (ros2-client stores what was sent)
-/// and, with a clock, follows `use_sim_time` (which ros2-client keeps to itself).
-pub fn spawn_parameter_upkeep(
-    rt: &tokio::runtime::Runtime,
-    node: Arc<ros2_client::Node>,
-    normalize: Receiver<(String, ParamValue)>,
-    clock: Option<NodeClock>,
-) -> tokio::task::JoinHandle<()> {
-    rt.spawn(async move {
-        let mut tick = tokio::time::interval(std::time::Duration::from_millis(50));
-        loop {
-            tick.tick().await;
-            while let Ok((name, v)) = normalize.try_recv() {
-                if let Err(e) = node.set_parameter(&name, to_ros(&v)) {
-                    log::warn!("could not normalize parameter {name}: {e}");
-                }
-            }
-            if let (Some(c), Some(RosValue::Boolean(b))) = (&clock, node.get_parameter("use_sim_time")) {
-                c.set_use_sim_time(b);
-            }
-        }
-    })
+/// The ros2-client node options of our nodes: `/rosout`, and nothing of
+/// ros2-client's own parameter handling (no parameter services, no
+/// spinner): [`super::param_server::ParamServer`] serves the parameters.
+#[must_use]
+pub fn node_options() -> NodeOptions {
+    NodeOptions::new().enable_rosout(true).start_parameter_services(false)
 }
 
 /// Clean shutdown in the order RustDDS needs (docs/ros2-notes.md §3): tasks
-/// (and the entities they own) first, then the node, then the spinner, then
-/// the context.
+/// (and the entities they own) first, then the node, then the context.
 pub fn shutdown(
     rt: &tokio::runtime::Runtime,
     tasks: Vec<tokio::task::JoinHandle<()>>,
-    node: Arc<ros2_client::Node>,
-    spinner: tokio::task::JoinHandle<ros2_client::CreateResult<()>>,
+    node: ros2_client::Node,
     ctx: Context,
 ) {
     for t in &tasks {
@@ -703,9 +531,6 @@ pub fn shutdown(
         }
     });
     drop(node);
-    rt.block_on(async {
-        let _ = tokio::time::timeout(std::time::Duration::from_secs(2), spinner).await;
-    });
     drop(ctx);
 }
 
@@ -734,19 +559,5 @@ mod tests {
         assert!(e.contains("ROS_DOMAIN_ID") && e.contains("300"), "{e}");
         let e = env(&[("ROS_AUTOMATIC_DISCOVERY_RANGE", "LAN")]).unwrap_err().to_string();
         assert!(e.contains("ROS_AUTOMATIC_DISCOVERY_RANGE") && e.contains("LAN"), "{e}");
-    }
-
-    #[test]
-    fn live_check_accepts_an_integer_for_a_double_and_refuses_read_only() {
-        use crate::runtime::ControllerNodeParams;
-        let shared = Mutex::new(ControllerNodeParams::default());
-        let next = check(&shared, "imu_timeout_s", &RosValue::Integer(1)).unwrap();
-        assert_eq!(next.imu_timeout_s, 1.0);
-        let e = check(&shared, "rate_hz", &RosValue::Double(500.0)).unwrap_err();
-        assert!(e.contains("read-only"), "{e}");
-        let e = check(&shared, "fsmc.c", &RosValue::DoubleArray(vec![1.0, -1.0, 1.0])).unwrap_err();
-        assert!(e.contains("fsmc.c[1]"), "{e}");
-        let e = check(&shared, "no_such", &RosValue::Double(1.0)).unwrap_err();
-        assert!(e.contains("unknown parameter 'no_such'"), "{e}");
     }
 }

@@ -7,4 +7,6 @@ pub mod convert;
 pub mod experiment_client;
 pub mod msgs;
 pub mod record;
+pub mod param_server;
+pub mod service;
 pub mod sim_node;

@@ -10,7 +10,6 @@
 //! effort, it does not step twice), and after `effort_timeout_s` the run
 //! stops with an error naming the sample.
 
-use std::sync::Arc;
 use std::thread;
 use std::time::{Duration, Instant};
 
@@ -19,8 +18,10 @@ use futures::{StreamExt, pin_mut};
 use ros2_client::Publisher;
 use tokio::sync::oneshot;
 
+use super::param_server::ParamServer;
+use super::service::Server;
 use super::common::{
-    LiveParams, NodeError, NodeStart, mw, node_runtime, publisher, qos, server, shutdown, spawn_parameter_upkeep,
+    NodeError, NodeStart, mw, node_options, node_runtime, publisher, qos, shutdown,
     start_node, subscription, wait_for_shutdown_signal, wall_ns,
 };
 use super::convert;
@@ -84,25 +85,24 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
     let tokio_rt = node_runtime()?;
     let ctx = st.env.context()?;
     let (cmd_tx, cmd_rx) = bounded::<Command>(64);
-    let (norm_tx, norm_rx) = bounded::<(String, ParamValue)>(64);
-    let live = LiveParams::new(params.clone());
-    let opts = {
+    let mut node = ctx.new_node(st.ros_node_name()?, node_options()).map_err(mw)?;
+    let param_server = {
         let cmd_tx = cmd_tx.clone();
-        live.node_options(
+        ParamServer::new(
+            &mut node,
+            &ctx,
+            &st,
+            params.clone(),
             false,
-            // The spinner must not block on a full queue: the set is refused instead.
-            move |p| match cmd_tx.try_send(Command::Params(Box::new(p))) {
+            None,
+            // A service task must not block on a full queue: the set is refused instead.
+            Box::new(move |p| match cmd_tx.try_send(Command::Params(Box::new(p))) {
                 Ok(()) => Ok(()),
                 Err(TrySendError::Full(_)) => Err("simulator command queue full; try again".into()),
                 Err(TrySendError::Disconnected(_)) => Err("simulator stopped".into()),
-            },
-            move |n, v| {
-                let _ = norm_tx.try_send((n, v));
-            },
-        )
+            }),
+        )?
     };
-    let mut node = ctx.new_node(st.ros_node_name()?, opts).map_err(mw)?;
-    live.start();
 
     let sensor_qos = qos(TopicQos { reliability: Reliability::BestEffort, depth: 5 });
     let reliable = qos(TopicQos { reliability: Reliability::Reliable, depth: 10 });
@@ -126,15 +126,12 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
     // waits for every sample's effort, so it keeps the reliable reader.
     let effort_qos = if params.mode == SimMode::Realtime { sensor_qos.clone() } else { reliable.clone() };
     let effort_sub = subscription::<JointState>(&mut node, &st, "effort", &effort_qos)?;
-    let run_srv = server::<TriggerSrv>(&mut node, &st, "~/run")?;
-    let reset_srv = server::<TriggerSrv>(&mut node, &st, "~/reset")?;
-    let spinner = node.spinner().map_err(mw)?;
-    let logging = node.logging_handle();
-    let node = Arc::new(node);
+    let run_srv = Server::of::<TriggerSrv>(&mut node, &ctx, &st, "~/run")?;
+    let reset_srv = Server::of::<TriggerSrv>(&mut node, &ctx, &st, "~/reset")?;
 
     let _guard = tokio_rt.enter();
-    let spin_task = tokio_rt.spawn(spinner.spin());
-    let mut tasks = Vec::new();
+    let mut tasks = param_server.spawn(&tokio_rt, &mut node, &ctx, &st)?;
+    let logging = node.logging_handle();
     if let Some(rx) = log_rx {
         tasks.push(tokio_rt.spawn(super::common::forward_rosout(logging, rx)));
     }
@@ -166,44 +163,36 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
     {
         let tx = cmd_tx.clone();
         tasks.push(tokio_rt.spawn(async move {
-            let reqs = run_srv.receive_request_stream();
-            pin_mut!(reqs);
-            while let Some(r) = reqs.next().await {
-                if let Ok((id, _)) = r {
+            // Answered when the run has ended (or failed).
+            run_srv
+                .serve(|_| {
                     let (done_tx, done_rx) = oneshot::channel();
-                    let resp = if tx.send(Command::Run(Some(done_tx))).is_err() {
-                        TriggerResponse { success: false, message: "simulation thread has stopped".into() }
-                    } else {
+                    let sent = tx.send(Command::Run(Some(done_tx))).is_ok();
+                    async move {
+                        if !sent {
+                            return TriggerResponse { success: false, message: "simulation thread has stopped".into() };
+                        }
                         match done_rx.await {
                             Ok(Ok(m)) => TriggerResponse { success: true, message: m },
                             Ok(Err(m)) => TriggerResponse { success: false, message: m },
                             Err(_) => TriggerResponse { success: false, message: "run interrupted".into() },
                         }
-                    };
-                    if let Err(e) = run_srv.async_send_response(id, resp).await {
-                        log::warn!("~/run: response failed: {e:?}");
                     }
-                }
-            }
+                })
+                .await;
         }));
     }
     {
         let tx = cmd_tx.clone();
         tasks.push(tokio_rt.spawn(async move {
-            let reqs = reset_srv.receive_request_stream();
-            pin_mut!(reqs);
-            while let Some(r) = reqs.next().await {
-                if let Ok((id, _)) = r {
+            reset_srv
+                .serve(|_| {
                     let ok = tx.send(Command::Reset).is_ok();
-                    let resp = TriggerResponse { success: ok, message: "simulation back to t = 0".into() };
-                    if let Err(e) = reset_srv.async_send_response(id, resp).await {
-                        log::warn!("~/reset: response failed: {e:?}");
-                    }
-                }
-            }
+                    std::future::ready(TriggerResponse { success: ok, message: "simulation back to t = 0".into() })
+                })
+                .await;
         }));
     }
-    tasks.push(spawn_parameter_upkeep(&tokio_rt, Arc::clone(&node), norm_rx, None));
 
     let sim = thread::Builder::new()
         .name("sim".into())
@@ -217,7 +206,7 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
     log::info!("{}: shutting down", st.fqn());
     let _ = cmd_tx.send(Command::Stop);
     let _ = sim.join();
-    shutdown(&tokio_rt, tasks, node, spin_task, ctx);
+    shutdown(&tokio_rt, tasks, node, ctx);
     Ok(())
 }
 

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import pytest
 
-from interop_support import PARAM_SERVICES, KnownIssue, expect, wait_graph
+import time
+
+from interop_support import PARAM_SERVICES, wait_for, wait_graph
 
 GRAPH_TIMEOUT = 10.0
 
@@ -132,12 +134,20 @@ def test_topic_remap_moves_effort(launch, peer):
     assert [i.node_name for i in info_sub] == ['gimbal_sim'], info_sub
 
 
-@pytest.mark.xfail(strict=True, raises=KnownIssue, reason=(
-    'ros2-client 0.12.1 limit: the Spinner always creates its own /clock reader with DDS type '
-    'builtin_interfaces::msg::dds_::Time_ (node.rs Spinner::spin), so the graph lists /clock with two '
-    'types and `ros2 topic echo /clock` / `ros2 topic info` report a type conflict'))
 def test_clock_has_a_single_type(launch, peer):
     launch('gimbal_controller')
     wait_for_graph(peer, {('gimbal_controller', '/')}, {'/clock': 'rosgraph_msgs/msg/Clock'}, {})
+    time.sleep(1.0)  # a second type would have been announced by now
     types = peer.topics()['/clock']
-    expect(types == ['rosgraph_msgs/msg/Clock'], f'/clock types {types}')
+    assert types == ['rosgraph_msgs/msg/Clock'], f'/clock types {types}'
+
+
+def test_clock_has_a_single_type_with_sim_time(launch, peer):
+    launch('gimbal_controller', '-p', 'use_sim_time:=true')
+    launch('gimbal_sim')
+    wait_for_graph(peer, {('gimbal_controller', '/'), ('gimbal_sim', '/')}, {'/clock': 'rosgraph_msgs/msg/Clock'}, {})
+    time.sleep(1.0)
+    types = peer.topics()['/clock']
+    assert types == ['rosgraph_msgs/msg/Clock'], f'/clock types {types}'
+    readers = peer.node.get_subscriptions_info_by_topic('/clock')
+    assert [(i.node_name, i.topic_type) for i in readers] == [('gimbal_controller', 'rosgraph_msgs/msg/Clock')], readers

@@ -7,7 +7,9 @@ from rcl_interfaces.msg import ParameterEvent, ParameterType
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 
-from interop_support import JOINTS, KnownIssue, expect, reliable, wait_for
+import time
+
+from interop_support import JOINTS, reliable, wait_for
 
 NODE = '/gimbal_controller'
 T = 5.0
@@ -134,13 +136,88 @@ def test_read_only_rate_hz_is_refused(peer, client):
     assert get(peer, client, 'rate_hz')['rate_hz'] == (D, 1000.0)
 
 
-@pytest.mark.xfail(strict=True, raises=KnownIssue, reason=(
-    'ros2-client 0.12.1 limit: describe_parameters answers read_only=false and the description '
-    '"(description missing, not implemented)" for every parameter (parameters.rs); our read-only '
-    'parameters are refused on set but not described as read-only'))
 def test_describe_reports_read_only_and_description(peer, client):
-    desc = peer.result(client.describe_parameters(['rate_hz', 'imu_timeout_s']), T, 'describe_parameters')
-    rate, timeout = desc.descriptors
-    expect(rate.read_only and not timeout.read_only,
-           f'read_only: rate_hz {rate.read_only}, imu_timeout_s {timeout.read_only}')
-    expect('not implemented' not in timeout.description, f'description {timeout.description!r}')
+    names = ['rate_hz', 'joints', 'trigger', 'qos.sensor.depth', 'realtime.fifo_priority',  # start-up only
+             'imu_timeout_s', 'fsmc.c', 'fsmc.adaptation', 'jacobian.min_singular_value', 'pi.kp', 'use_sim_time']
+    desc = peer.result(client.describe_parameters(names), T, 'describe_parameters')
+    d = {x.name: x for x in desc.descriptors}
+    assert list(d) == names, list(d)
+    for n in names[:5]:
+        assert d[n].read_only, f'{n}: read_only {d[n].read_only}'
+    for n in names[5:]:
+        assert not d[n].read_only, f'{n}: read_only {d[n].read_only}'
+    for n, x in d.items():
+        assert x.description and 'not implemented' not in x.description, f'{n}: {x.description!r}'
+    # Units: in the description and the constraints.
+    for n, unit in [('rate_hz', 'Hz'), ('imu_timeout_s', 's'), ('fsmc.c', '1/s'), ('pi.kp', 'N·m·s/rad')]:
+        assert f'[{unit}]' in d[n].description and f'unit: {unit}' in d[n].additional_constraints, (
+            n, d[n].description, d[n].additional_constraints)
+    # Ranges where the rule has one (step 0), none for strings and bools.
+    assert [(r.from_value, r.to_value, r.step) for r in d['rate_hz'].floating_point_range] == [(0.0, 20000.0, 0.0)]
+    assert 'in (0, 20000]' in d['rate_hz'].additional_constraints
+    assert [(r.from_value, r.to_value) for r in d['jacobian.min_singular_value'].floating_point_range] == [(0.0, 1.0)]
+    assert [(r.from_value, r.to_value, r.step) for r in d['realtime.fifo_priority'].integer_range] == [(0, 99, 0)]
+    assert [(r.from_value, r.to_value) for r in d['qos.sensor.depth'].integer_range] == [(1, 10000)]
+    assert d['imu_timeout_s'].floating_point_range[0].from_value == 0.0 and '> 0' in d['imu_timeout_s'].additional_constraints
+    assert 'each element > 0' in d['fsmc.c'].additional_constraints
+    assert not d['fsmc.adaptation'].floating_point_range and not d['use_sim_time'].floating_point_range
+    assert d['fsmc.adaptation'].type == ParameterType.PARAMETER_STRING and 'bounded' in d['fsmc.adaptation'].description
+
+
+def events_of(peer):
+    events = peer.record(ParameterEvent, '/parameter_events', reliable(1000))
+    wait_for(lambda: events.sub.get_publisher_count() >= 1 and any(
+        i.node_name == 'gimbal_controller' for i in peer.node.get_publishers_info_by_topic('/parameter_events')),
+        T, "our subscription to match gimbal_controller's /parameter_events writer")
+    return events
+
+
+def changes(events, name):
+    return [p for e in events.msgs() if e.node == NODE for p in e.changed_parameters if p.name == name]
+
+
+def test_integer_for_double_reads_back_double_with_one_event(peer, client):
+    events = events_of(peer)
+    r = set_one(peer, client, 'imu_timeout_s', ParameterType.PARAMETER_INTEGER, 1)
+    assert r.successful, r
+    # At once, not after a second internal set.
+    assert get(peer, client, 'imu_timeout_s')['imu_timeout_s'] == (D, 1.0)
+    wait_for(lambda: changes(events, 'imu_timeout_s'), T, 'a ParameterEvent for imu_timeout_s')
+    time.sleep(0.5)
+    got = changes(events, 'imu_timeout_s')
+    assert len(got) == 1, f'{len(got)} events for one set: {got}'
+    assert got[0].value.type == D and got[0].value.double_value == 1.0, got[0]
+
+
+def test_set_atomically_with_one_bad_value_changes_nothing_and_says_which(peer, client):
+    events = events_of(peer)
+    before = get(peer, client, 'imu_timeout_s', 'fsmc.c', 'debug_rate_hz')
+    params = [Parameter('imu_timeout_s', Parameter.Type.DOUBLE, 0.2),
+              Parameter('fsmc.c', Parameter.Type.DOUBLE_ARRAY, [5.0, -1.0, 5.0]),
+              Parameter('debug_rate_hz', Parameter.Type.DOUBLE, 20.0)]
+    resp = peer.result(client.set_parameters_atomically(params), T, 'set_parameters_atomically')
+    assert not resp.result.successful, resp
+    assert 'fsmc.c[1]' in resp.result.reason and '-1.0' in resp.result.reason, resp.result.reason
+    assert get(peer, client, 'imu_timeout_s', 'fsmc.c', 'debug_rate_hz') == before
+    time.sleep(0.3)
+    assert not [e for e in events.msgs() if e.node == NODE and e.changed_parameters], 'an event for a refused set'
+    # The same without the bad value: all three at once, one event.
+    params[1] = Parameter('fsmc.c', Parameter.Type.DOUBLE_ARRAY, [5.0, 6.0, 7.0])
+    resp = peer.result(client.set_parameters_atomically(params), T, 'set_parameters_atomically')
+    assert resp.result.successful, resp
+    assert get(peer, client, 'imu_timeout_s', 'fsmc.c', 'debug_rate_hz') == {
+        'imu_timeout_s': (D, 0.2), 'fsmc.c': (DA, [5.0, 6.0, 7.0]), 'debug_rate_hz': (D, 20.0)}
+    wait_for(lambda: [e for e in events.msgs() if e.node == NODE and e.changed_parameters], T, 'the event')
+    ev = [e for e in events.msgs() if e.node == NODE and e.changed_parameters]
+    assert len(ev) == 1 and sorted(p.name for p in ev[0].changed_parameters) == [
+        'debug_rate_hz', 'fsmc.c', 'imu_timeout_s'], ev
+
+
+def test_list_parameters_prefixes_and_depth(peer, client):
+    resp = peer.result(client.list_parameters(prefixes=['qos'], depth=0), T, 'list_parameters(qos)')
+    assert sorted(resp.result.names) == ['qos.command.depth', 'qos.command.reliability',
+                                         'qos.sensor.depth', 'qos.sensor.reliability'], resp
+    assert sorted(resp.result.prefixes) == ['qos.command', 'qos.sensor'], resp
+    resp = peer.result(client.list_parameters(depth=1), T, 'list_parameters(depth 1)')
+    assert 'rate_hz' in resp.result.names and 'use_sim_time' in resp.result.names
+    assert not [n for n in resp.result.names if '.' in n], resp.result.names

@@ -8,7 +8,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import Imu, JointState
 from std_srvs.srv import SetBool, Trigger
 
-from interop_support import Feeder, best_effort, imu_maker, reliable, stamp_ns, wait_for
+from interop_support import Feeder, Peer, best_effort, imu_maker, reliable, stamp_ns, wait_for
 from msgbuild import controller_state_type, decode_state, state_stamp_ns
 
 IMU_PERIOD = 0.005
@@ -87,3 +87,103 @@ def test_enable_and_reset(launch, peer):
     wait_for(lambda: any(m.effort[1] != 0.0 for m in efforts_after(t_on)), 3.0,
              'a non-zero roll effort after ~/enable(true)')
     peer.check_errors()
+
+
+# --- Replies to clients created just before their call (issue: no lost replies) ---
+
+CALLS = 100
+# A request that reaches our reader before RustDDS has matched the new
+# client's request writer is dropped and comes again with Fast DDS's next
+# periodic heartbeat, 3 s later (README "Known limits"): calls are given 5 s.
+CALL_TIMEOUT_S = 5.0
+
+
+def fresh_calls(peer, calls, timeout_s=CALL_TIMEOUT_S):
+    """`calls` is a list of (service type, name, request); each is made from a
+    client created just before the call, in the long-lived peer node (its graph
+    already knows the server, so wait_for_service returns at once). Returns
+    (unanswered labels, latencies in s of the answered ones)."""
+    unanswered, latencies = [], []
+    for i, (srv_type, name, request) in enumerate(calls):
+        client = peer.node.create_client(srv_type, name)
+        try:
+            assert client.wait_for_service(timeout_sec=5.0), f'{name} not available'
+            t0 = time.monotonic()
+            fut = client.call_async(request)
+            while not fut.done() and time.monotonic() - t0 < timeout_s:
+                time.sleep(0.0005)
+            if fut.done() and fut.exception() is None:
+                latencies.append(time.monotonic() - t0)
+            else:
+                unanswered.append(f'{i}: {name}')
+        finally:
+            peer.node.destroy_client(client)
+    return unanswered, latencies
+
+
+def percentile(xs, q):
+    xs = sorted(xs)
+    return xs[min(len(xs) - 1, max(0, int(round(q * (len(xs) - 1)))))] if xs else float('nan')
+
+
+def report(what, lat):
+    return f'{what}: p50 {percentile(lat, 0.5) * 1e3:.1f} ms, max {max(lat) * 1e3:.1f} ms over {len(lat)}'
+
+
+def reference_server(domain_id):
+    """An rclpy Trigger server in a node (and participant) of its own."""
+    ref = Peer(domain_id, name='interop_reference_server')
+    ref.node.create_service(Trigger, '/reference/trigger',
+                            lambda req, resp: (setattr(resp, 'success', True), resp)[1])
+    return ref
+
+
+def test_fresh_clients_always_get_a_reply_from_gimbal_controller(launch, peer, domain_id):
+    from rcl_interfaces.srv import GetParameters, SetParameters
+    from rcl_interfaces.msg import Parameter as RosParameter, ParameterValue
+    ctl = launch('gimbal_controller')
+    ref = reference_server(domain_id)
+    try:
+        node = '/gimbal_controller'
+        # The peer has been up a while and knows every server (the case that lost replies).
+        for name in (f'{node}/get_parameters', f'{node}/set_parameters', f'{node}/enable', f'{node}/reset',
+                     '/reference/trigger'):
+            wait_for(lambda n=name: n in peer.services(), 10.0, f'{name} in the graph')
+        time.sleep(1.0)
+        set_req = SetParameters.Request(parameters=[RosParameter(
+            name='imu_timeout_s', value=ParameterValue(type=3, double_value=0.05))])
+        kinds = [
+            (GetParameters, f'{node}/get_parameters', GetParameters.Request(names=['rate_hz'])),
+            (SetParameters, f'{node}/set_parameters', set_req),
+            (SetBool, f'{node}/enable', SetBool.Request(data=True)),
+            (Trigger, f'{node}/reset', Trigger.Request()),
+        ]
+        ours_missed, ours = fresh_calls(peer, [kinds[i % 4] for i in range(CALLS)])
+        ref_missed, theirs = fresh_calls(peer, [(Trigger, '/reference/trigger', Trigger.Request())] * (CALLS // 2))
+        print(f'\n{report("gimbal_controller", ours)}; {report("rclpy server", theirs)}')
+        print('over 1 s:', [(i, round(x, 3)) for i, x in enumerate(ours) if x > 1.0])
+        assert not ours_missed, f'{len(ours_missed)} of {CALLS} calls unanswered in {CALL_TIMEOUT_S} s: {ours_missed[:10]}\n{ctl.output()[:5000]}'
+        assert not ref_missed, f'the rclpy reference server missed {ref_missed}'
+    finally:
+        ref.close()
+    peer.check_errors()
+
+
+def test_fresh_clients_always_get_a_reply_from_gimbal_sim(launch, peer, domain_id):
+    # Real time, runs of 20 ms: ~/run answers when the run has ended.
+    launch('gimbal_sim', '-p', 'mode:=realtime', '-p', 'scenario.duration_s:=0.02', '-p', 'autostart:=false')
+    ref = reference_server(domain_id)
+    try:
+        for name in ('/gimbal_sim/run', '/gimbal_sim/reset', '/reference/trigger'):
+            wait_for(lambda n=name: n in peer.services(), 10.0, f'{name} in the graph')
+        time.sleep(1.0)
+        calls = [(Trigger, '/gimbal_sim/run' if i % 2 == 0 else '/gimbal_sim/reset', Trigger.Request())
+                 for i in range(CALLS)]
+        missed, ours = fresh_calls(peer, calls)
+        ref_missed, theirs = fresh_calls(peer, [(Trigger, '/reference/trigger', Trigger.Request())] * (CALLS // 2))
+        print(f'\n{report("gimbal_sim", ours)}; {report("rclpy server", theirs)}')
+        print('over 1 s:', [(i, round(x, 3)) for i, x in enumerate(ours) if x > 1.0])
+        assert not missed, f'{len(missed)} of {CALLS} calls unanswered in {CALL_TIMEOUT_S} s: {missed[:10]}'
+        assert not ref_missed, f'the rclpy reference server missed {ref_missed}'
+    finally:
+        ref.close()

@@ -5,9 +5,11 @@
 //!    by the table ([`start_node`]);
 //! 2. endpoints: subscriptions ([`endpoints`]), publishers
 //!    ([`publisher::Publishers`]), services ([`services`]);
-//! 3. tasks on the tokio runtime: the spinner (parameter services,
-//!    `/parameter_events`), one task per subscription and service, the
-//!    1 Hz diagnostics;
+//! 3. tasks on the tokio runtime: one per service (the six parameter
+//!    services of [`ParamServer`] and ours, all replying only once the
+//!    client can receive, [`super::service`]), one per subscription, the
+//!    1 Hz diagnostics (no ros2-client spinner: `/parameter_events` is
+//!    ours too);
 //! 4. threads: the control thread ([`control`]) owns the
 //!    [`ControllerRuntime`] and steps it (absolute-deadline timer, or once
 //!    per complete sample); the publisher thread ([`publisher`]) turns its
@@ -27,11 +29,9 @@ use std::sync::atomic::AtomicU64;
 
 use crossbeam_channel::{TrySendError, bounded};
 
-use super::common::{
-    LiveParams, NodeClock, NodeError, NodeStart, mw, node_runtime, shutdown, spawn_parameter_upkeep, start_node,
-    wait_for_shutdown_signal,
-};
-use crate::params::{self, ParamValue};
+use super::common::{NodeClock, NodeError, NodeStart, mw, node_options, node_runtime, shutdown, start_node, wait_for_shutdown_signal};
+use super::param_server::ParamServer;
+use crate::params;
 use crate::rt;
 use crate::runtime::{ControllerNodeParams, ControllerRuntime};
 use control::{Input, Output};
@@ -83,44 +83,39 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
     let ctx = st.env.context()?;
     let (in_tx, in_rx) = bounded::<Input>(QUEUE);
     let dropped_inputs = Arc::new(AtomicU64::new(0));
-    let (norm_tx, norm_rx) = bounded::<(String, ParamValue)>(64);
-    let live = LiveParams::new(params.clone());
-    let opts = {
+    let mut node = ctx.new_node(st.ros_node_name()?, node_options()).map_err(mw)?;
+    let clock = NodeClock::new(use_sim_time);
+    let param_server = {
         let in_tx = in_tx.clone();
-        live.node_options(
+        ParamServer::new(
+            &mut node,
+            &ctx,
+            &st,
+            params.clone(),
             use_sim_time,
-            // Never block the spinner: a full queue refuses the set.
-            move |p| match in_tx.try_send(Input::Params(Box::new(p))) {
+            Some(clock.clone()),
+            // Never block a service task: a full queue refuses the set.
+            Box::new(move |p| match in_tx.try_send(Input::Params(Box::new(p))) {
                 Ok(()) => Ok(()),
                 Err(TrySendError::Full(_)) => Err("control thread input queue full; try again".into()),
                 Err(TrySendError::Disconnected(_)) => Err("control thread stopped".into()),
-            },
-            move |n, v| {
-                let _ = norm_tx.try_send((n, v));
-            },
-        )
+            }),
+        )?
     };
-    let mut node = ctx.new_node(st.ros_node_name()?, opts).map_err(mw)?;
-    live.start();
     let subscriptions = endpoints::Subscriptions::create(&mut node, &st, &params)?;
     let publishers = publisher::Publishers::create(&mut node, &st, &params)?;
     let diag_pub = super::common::publisher(&mut node, &st, "/diagnostics", &super::common::qos(params.command_qos))?;
-    let services = services::Services::create(&mut node, &st)?;
-    let spinner = node.spinner().map_err(mw)?;
-    let logging = node.logging_handle();
-    let node = Arc::new(node);
-    let clock = NodeClock::new(use_sim_time);
+    let services = services::Services::create(&mut node, &ctx, &st)?;
 
     // 3. Tasks.
     let _guard = tokio_rt.enter();
-    let spin_task = tokio_rt.spawn(spinner.spin());
-    let mut tasks = Vec::new();
+    let mut tasks = param_server.spawn(&tokio_rt, &mut node, &ctx, &st)?;
+    let logging = node.logging_handle();
     if let Some(rx) = log_rx {
         tasks.push(tokio_rt.spawn(super::common::forward_rosout(logging, rx)));
     }
     tasks.extend(subscriptions.spawn(&tokio_rt, &in_tx, &clock, &params.joints, &dropped_inputs));
     tasks.extend(services.spawn(&tokio_rt, &in_tx, &dropped_inputs));
-    tasks.push(spawn_parameter_upkeep(&tokio_rt, Arc::clone(&node), norm_rx, Some(clock.clone())));
     let (snap_tx, snap_rx) = bounded(publisher::SNAPSHOT_QUEUE);
     let name = format!("{}: control", st.node_name);
     tasks.push(publisher::spawn_diagnostics(&tokio_rt, diag_pub, snap_rx, clock.clone(), name, params.rate_hz));
@@ -141,7 +136,7 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
     let _ = in_tx.send(Input::Stop);
     let _ = control.join();
     let _ = publisher.join();
-    shutdown(&tokio_rt, tasks, node, spin_task, ctx);
+    shutdown(&tokio_rt, tasks, node, ctx);
     Ok(())
 }
 

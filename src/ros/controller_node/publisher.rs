@@ -4,6 +4,7 @@
 //! loop-timing statistics, and hands a [`Snapshot`] to the 1 Hz
 //! `/diagnostics` task.
 
+use std::sync::atomic::Ordering;
 use std::time::Duration;
 
 use crossbeam_channel::{Receiver, RecvTimeoutError, Sender};
@@ -15,6 +16,7 @@ use super::super::msgs::{
     ControllerState, DiagnosticArray, DiagnosticStatus, Float64MultiArray, Header, JointState, KeyValue,
     QuaternionStamped, Time, Vector3Stamped,
 };
+use super::super::service::STATS;
 use super::control::Output;
 use crate::runtime::controller::Status;
 use crate::runtime::{ControllerNodeParams, s_to_ns};
@@ -382,6 +384,10 @@ fn diagnostics(name: &str, rate_hz: f64, snap: &Snapshot, now_ns: i64) -> Diagno
         KeyValue::new("deadline_misses", snap.misses),
         KeyValue::new("steps_published", snap.published),
         KeyValue::new("publish_failures", snap.publish_failures),
+        // Service replies (all services of the node, parameter services included).
+        KeyValue::new("service_replies", STATS.replies.load(Ordering::Relaxed)),
+        KeyValue::new("service_replies_waited_for_match", STATS.waited.load(Ordering::Relaxed)),
+        KeyValue::new("service_replies_unmatched", STATS.unmatched.load(Ordering::Relaxed)),
     ]);
     DiagnosticArray {
         header: header(now_ns),

@@ -6,28 +6,30 @@ use std::sync::Arc;
 use std::sync::atomic::AtomicU64;
 
 use crossbeam_channel::Sender;
-use futures::{StreamExt, pin_mut};
 use tokio::task::JoinHandle;
 
-use super::super::common::{NodeError, Startup, server};
+use super::super::common::{NodeError, Startup};
 use super::super::msgs::{SetBool, SetBoolResponse, Trigger as TriggerSrv, TriggerResponse};
+use super::super::service::{Server, ServerOf};
 use super::control::{Input, offer};
-
-type Server<S> = ros2_client::Server<
-    <S as super::super::msgs::RosService>::Request,
-    <S as super::super::msgs::RosService>::Response,
->;
 
 /// `~/enable` and `~/reset`.
 pub(super) struct Services {
-    enable: Server<SetBool>,
-    reset: Server<TriggerSrv>,
+    enable: ServerOf<SetBool>,
+    reset: ServerOf<TriggerSrv>,
 }
 
 impl Services {
     /// Creates both servers.
-    pub(super) fn create(node: &mut ros2_client::Node, st: &Startup) -> Result<Self, NodeError> {
-        Ok(Self { enable: server::<SetBool>(node, st, "~/enable")?, reset: server::<TriggerSrv>(node, st, "~/reset")? })
+    pub(super) fn create(
+        node: &mut ros2_client::Node,
+        ctx: &ros2_client::Context,
+        st: &Startup,
+    ) -> Result<Self, NodeError> {
+        Ok(Self {
+            enable: Server::of::<SetBool>(node, ctx, st, "~/enable")?,
+            reset: Server::of::<TriggerSrv>(node, ctx, st, "~/reset")?,
+        })
     }
 
     /// One task per service.
@@ -41,45 +43,33 @@ impl Services {
         {
             let (tx, dropped, srv) = (tx.clone(), Arc::clone(dropped), self.enable);
             tasks.push(rt.spawn(async move {
-                let reqs = srv.receive_request_stream();
-                pin_mut!(reqs);
-                while let Some(r) = reqs.next().await {
-                    if let Ok((id, req)) = r {
-                        let ok = offer(&tx, Input::Enable(req.data), "~/enable", &dropped);
-                        let message = match (ok, req.data) {
-                            (false, _) => "refused: control thread input queue full",
-                            (true, true) => "enabled",
-                            (true, false) => "disabled: zero effort, adaptation frozen",
-                        };
-                        let resp = SetBoolResponse { success: ok, message: message.into() };
-                        if let Err(e) = srv.async_send_response(id, resp).await {
-                            log::warn!("~/enable: response failed: {e:?}");
-                        }
-                        log::info!("~/enable({}): {message}", req.data);
-                    }
-                }
+                srv.serve(|req| {
+                    let ok = offer(&tx, Input::Enable(req.data), "~/enable", &dropped);
+                    let message = match (ok, req.data) {
+                        (false, _) => "refused: control thread input queue full",
+                        (true, true) => "enabled",
+                        (true, false) => "disabled: zero effort, adaptation frozen",
+                    };
+                    log::info!("~/enable({}): {message}", req.data);
+                    std::future::ready(SetBoolResponse { success: ok, message: message.into() })
+                })
+                .await;
             }));
         }
         {
             let (tx, dropped, srv) = (tx.clone(), Arc::clone(dropped), self.reset);
             tasks.push(rt.spawn(async move {
-                let reqs = srv.receive_request_stream();
-                pin_mut!(reqs);
-                while let Some(r) = reqs.next().await {
-                    if let Ok((id, _)) = r {
-                        let ok = offer(&tx, Input::Reset, "~/reset", &dropped);
-                        let message = if ok {
-                            "adaptive gains and integrators back to their initial values"
-                        } else {
-                            "refused: control thread input queue full"
-                        };
-                        let resp = TriggerResponse { success: ok, message: message.into() };
-                        if let Err(e) = srv.async_send_response(id, resp).await {
-                            log::warn!("~/reset: response failed: {e:?}");
-                        }
-                        log::info!("~/reset");
-                    }
-                }
+                srv.serve(|_| {
+                    let ok = offer(&tx, Input::Reset, "~/reset", &dropped);
+                    let message = if ok {
+                        "adaptive gains and integrators back to their initial values"
+                    } else {
+                        "refused: control thread input queue full"
+                    };
+                    log::info!("~/reset");
+                    std::future::ready(TriggerResponse { success: ok, message: message.into() })
+                })
+                .await;
             }));
         }
         tasks
