@@ -8,4 +8,6 @@ pub mod experiment_client;
 pub mod mavlink_bridge;
 pub mod msgs;
 pub mod record;
+pub mod param_server;
+pub mod service;
 pub mod sim_node;
