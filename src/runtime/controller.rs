@@ -193,6 +193,9 @@ pub struct ControllerNodeParams {
     pub recovery_ramp_s: f64,
     /// Rate of `~/sliding_surface` and `~/sigma`, Hz, > 0. `debug_rate_hz`, default 50.
     pub debug_rate_hz: f64,
+    /// A managed (lifecycle) node: starts unconfigured with the effort off;
+    /// effort only in `active`. `lifecycle`, default false. Read-only.
+    pub lifecycle: bool,
     /// Publish the gimbal's frames on `/tf` at `debug_rate_hz`. `tf.publish`, default true. Read-only.
     pub tf_publish: bool,
     /// Frame names: reference, base, azimuth, roll, pitch, camera (`urdf/gimbal.urdf`'s links).
@@ -267,6 +270,7 @@ impl Default for ControllerNodeParams {
             joint_state_timeout_s: 0.0,
             recovery_ramp_s: 0.05,
             debug_rate_hz: 50.0,
+            lifecycle: false,
             tf_publish: true,
             tf_frames: ["gimbal_reference", "base_link", "azimuth_link", "roll_link", "pitch_link", "camera_link"]
                 .map(String::from),
@@ -379,6 +383,14 @@ impl Table for ControllerNodeParams {
                 Rule::Positive,
                 "rate of ~/sliding_surface, ~/sigma and ~/attitude",
             ),
+            Field::new(
+                "lifecycle",
+                &mut self.lifecycle,
+                "",
+                Rule::None,
+                "a managed node (~/change_state ...): effort only in the active state",
+            )
+            .read_only(),
             Field::new("tf.publish", &mut self.tf_publish, "", Rule::None, "publish the gimbal's frames on /tf")
                 .read_only(),
             Field::new(

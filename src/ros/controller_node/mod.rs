@@ -21,6 +21,7 @@
 
 mod control;
 mod endpoints;
+mod lifecycle;
 mod publisher;
 mod services;
 
@@ -29,7 +30,9 @@ use std::sync::atomic::AtomicU64;
 
 use crossbeam_channel::{TrySendError, bounded};
 
-use super::common::{NodeClock, NodeError, NodeStart, mw, node_options, node_runtime, shutdown, start_node, wait_for_shutdown_signal};
+use super::common::{
+    NodeClock, NodeError, NodeStart, mw, node_options, node_runtime, shutdown, start_node, wait_for_shutdown_signal,
+};
 use super::param_server::ParamServer;
 use crate::params;
 use crate::rt;
@@ -106,6 +109,11 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
     let publishers = publisher::Publishers::create(&mut node, &st, &params)?;
     let diag_pub = super::common::publisher(&mut node, &st, "/diagnostics", &super::common::qos(params.command_qos))?;
     let services = services::Services::create(&mut node, &ctx, &st)?;
+    let managed = if params.lifecycle { Some(lifecycle::LifecycleNode::create(&mut node, &ctx, &st)?) } else { None };
+    if managed.is_some() {
+        // Unconfigured: no effort until activated (queued before any other input).
+        let _ = in_tx.try_send(Input::Enable(false));
+    }
 
     // 3. Tasks.
     let _guard = tokio_rt.enter();
@@ -115,7 +123,11 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
         tasks.push(tokio_rt.spawn(super::common::forward_rosout(logging, rx)));
     }
     tasks.extend(subscriptions.spawn(&tokio_rt, &in_tx, &clock, &params.joints, &dropped_inputs));
-    tasks.extend(services.spawn(&tokio_rt, &in_tx, &dropped_inputs));
+    let active = managed.as_ref().map(|m| Arc::clone(&m.active));
+    tasks.extend(services.spawn(&tokio_rt, &in_tx, &dropped_inputs, active));
+    if let Some(m) = managed {
+        tasks.extend(m.spawn(&tokio_rt, &in_tx, &dropped_inputs));
+    }
     let (snap_tx, snap_rx) = bounded(publisher::SNAPSHOT_QUEUE);
     let name = format!("{}: control", st.node_name);
     tasks.push(publisher::spawn_diagnostics(&tokio_rt, diag_pub, snap_rx, clock.clone(), name, params.rate_hz));

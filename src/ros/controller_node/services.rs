@@ -3,7 +3,7 @@
 //! queued.
 
 use std::sync::Arc;
-use std::sync::atomic::AtomicU64;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 
 use crossbeam_channel::Sender;
 use tokio::task::JoinHandle;
@@ -38,12 +38,19 @@ impl Services {
         rt: &tokio::runtime::Runtime,
         tx: &Sender<Input>,
         dropped: &Arc<AtomicU64>,
+        lifecycle_active: Option<Arc<AtomicBool>>,
     ) -> Vec<JoinHandle<()>> {
         let mut tasks = Vec::new();
         {
             let (tx, dropped, srv) = (tx.clone(), Arc::clone(dropped), self.enable);
             tasks.push(rt.spawn(async move {
                 srv.serve(|req| {
+                    // A managed node enables only through its lifecycle.
+                    if req.data && lifecycle_active.as_ref().is_some_and(|a| !a.load(Ordering::SeqCst)) {
+                        let message = "refused: the node is not active; activate it with ~/change_state";
+                        log::info!("~/enable(true): {message}");
+                        return std::future::ready(SetBoolResponse { success: false, message: message.into() });
+                    }
                     let ok = offer(&tx, Input::Enable(req.data), "~/enable", &dropped);
                     let message = match (ok, req.data) {
                         (false, _) => "refused: control thread input queue full",
