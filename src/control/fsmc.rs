@@ -10,54 +10,25 @@
 //! All quantities are in rad and rad/s: σ's law is not unit invariant
 //! (docs/design.md pitfall 3), so the paper's gains are read as SI.
 
-use std::fmt;
-use std::str::FromStr;
-
 use super::fuzzy::FiveTermFis;
 use super::{ControlError, ControlInput, Controller, StepReport, check_step_input, map_and_saturate};
 use crate::params::{Field, ParamError, Rule, Table};
 
+crate::spelled_enum! {
 /// How the adaptive gains f and σ evolve.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum AdaptationLaw {
+pub enum AdaptationLaw("adaptation law") {
     /// The paper's laws (29), (30) exactly: f and σ only ever grow in
     /// magnitude (pitfall 5: in a sampled loop f eventually crosses the
     /// chatter threshold).
-    Paper,
+    Paper => "paper",
     /// The paper's laws with the safeguards a product needs: a dead zone on
     /// |s| (noise does not pump the gains), leakage (σ-modification, gains
     /// decay towards their initial values), projection (|f_ij| ≤ f_max,
     /// 0 ≤ σ_i ≤ σ_max), and a per-axis freeze while that axis's effort
     /// saturates (anti-windup).
-    Bounded,
+    Bounded => "bounded",
 }
-
-impl AdaptationLaw {
-    /// The parameter spelling.
-    #[must_use]
-    pub fn as_str(self) -> &'static str {
-        match self {
-            AdaptationLaw::Paper => "paper",
-            AdaptationLaw::Bounded => "bounded",
-        }
-    }
-}
-
-impl fmt::Display for AdaptationLaw {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.as_str())
-    }
-}
-
-impl FromStr for AdaptationLaw {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s {
-            "paper" => Ok(AdaptationLaw::Paper),
-            "bounded" => Ok(AdaptationLaw::Bounded),
-            other => Err(format!("unknown adaptation law '{other}' (valid: paper, bounded)")),
-        }
-    }
 }
 
 /// FSMC gains, joint order (azimuth, roll, pitch). Defaults are the paper's
@@ -121,8 +92,6 @@ impl Default for FsmcParams {
         }
     }
 }
-
-crate::choice_slot!(AdaptationLaw);
 
 impl Table for FsmcParams {
     fn fields(&mut self) -> Vec<Field<'_>> {

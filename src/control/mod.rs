@@ -19,9 +19,6 @@ pub mod fuzzy;
 pub mod mapping;
 pub mod pi;
 
-use std::fmt;
-use std::str::FromStr;
-
 pub use fsmc::{AdaptationLaw, Fsmc, FsmcParams};
 pub use pi::{Pi, PiParams};
 
@@ -42,45 +39,21 @@ pub mod axes {
     }
 }
 
+crate::spelled_enum! {
 /// Which controller runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
-pub enum ControllerKind {
+pub enum ControllerKind("controller") {
     /// The paper's MIMO fuzzy sliding-mode controller.
-    Fsmc,
+    Fsmc => "fsmc",
     /// Per-axis PI on the rate error (the paper's baseline).
-    Pi,
+    Pi => "pi",
+}
 }
 
 impl ControllerKind {
     /// Both kinds, in the order the experiment reports them.
     pub const ALL: [ControllerKind; 2] = [ControllerKind::Fsmc, ControllerKind::Pi];
-
-    /// The name used in parameters and reports.
-    #[must_use]
-    pub fn as_str(self) -> &'static str {
-        match self {
-            ControllerKind::Fsmc => "fsmc",
-            ControllerKind::Pi => "pi",
-        }
-    }
-}
-
-impl fmt::Display for ControllerKind {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.as_str())
-    }
-}
-
-impl FromStr for ControllerKind {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s {
-            "fsmc" => Ok(ControllerKind::Fsmc),
-            "pi" => Ok(ControllerKind::Pi),
-            other => Err(format!("unknown controller '{other}' (valid: fsmc, pi)")),
-        }
-    }
 }
 
 /// What the controller should track. Joint order.
@@ -284,8 +257,6 @@ impl Default for ControllerConfig {
         }
     }
 }
-
-crate::choice_slot!(ControllerKind);
 
 impl Table for ControllerConfig {
     fn fields(&mut self) -> Vec<Field<'_>> {

@@ -300,6 +300,68 @@ macro_rules! choice_slot {
     )+};
 }
 
+/// Declares an enum whose values are spelled as parameter strings: the
+/// enum, `as_str()`, `Display`, `FromStr` (the error names the kind and
+/// lists the valid spellings) and its [`Slot`], from one list.
+///
+/// ```
+/// gimbal_fsmc::spelled_enum! {
+///     /// A mode.
+///     #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+///     pub enum Mode("mode") {
+///         /// Fast.
+///         Fast => "fast",
+///         /// Slow.
+///         Slow => "slow",
+///     }
+/// }
+/// assert_eq!("slow".parse::<Mode>(), Ok(Mode::Slow));
+/// assert_eq!(Mode::Fast.to_string(), "fast");
+/// assert_eq!("x".parse::<Mode>(), Err("unknown mode 'x' (valid: fast, slow)".to_owned()));
+/// ```
+#[macro_export]
+macro_rules! spelled_enum {
+    (
+        $(#[$m:meta])*
+        $vis:vis enum $name:ident ($what:literal) {
+            $($(#[$vm:meta])* $v:ident => $s:literal),+ $(,)?
+        }
+    ) => {
+        $(#[$m])*
+        $vis enum $name {
+            $($(#[$vm])* $v),+
+        }
+
+        impl $name {
+            /// The parameter spelling.
+            #[must_use]
+            pub fn as_str(self) -> &'static str {
+                match self {
+                    $(Self::$v => $s),+
+                }
+            }
+        }
+
+        impl ::std::fmt::Display for $name {
+            fn fmt(&self, f: &mut ::std::fmt::Formatter<'_>) -> ::std::fmt::Result {
+                f.write_str(self.as_str())
+            }
+        }
+
+        impl ::std::str::FromStr for $name {
+            type Err = String;
+            fn from_str(s: &str) -> Result<Self, Self::Err> {
+                match s {
+                    $($s => Ok(Self::$v),)+
+                    other => Err(format!("unknown {} '{}' (valid: {})", $what, other, [$($s),+].join(", "))),
+                }
+            }
+        }
+
+        $crate::choice_slot!($name);
+    };
+}
+
 /// An optional index spelled by name: `none` or one of `names` (e.g. a
 /// joint: `none | azimuth | roll | pitch`).
 #[derive(Debug)]

@@ -2,8 +2,8 @@
 //! context, names, QoS, live parameters, and the clock.
 
 use std::net::{IpAddr, Ipv4Addr};
-use std::sync::atomic::{AtomicBool, AtomicI64, Ordering};
 use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicI64, Ordering};
 
 use crossbeam_channel::{Receiver, Sender};
 
@@ -509,7 +509,6 @@ pub fn wait_for_shutdown_signal(rt: &tokio::runtime::Runtime) {
 /// The ros2-client node options of our nodes: `/rosout`, and nothing of
 /// ros2-client's own parameter handling (no parameter services, no
 /// spinner): [`super::param_server::ParamServer`] serves the parameters.
-#[must_use]
 pub fn node_options() -> NodeOptions {
     NodeOptions::new().enable_rosout(true).start_parameter_services(false)
 }

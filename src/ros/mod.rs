@@ -7,7 +7,7 @@ pub mod convert;
 pub mod experiment_client;
 pub mod mavlink_bridge;
 pub mod msgs;
-pub mod record;
 pub mod param_server;
+pub mod record;
 pub mod service;
 pub mod sim_node;

@@ -186,9 +186,8 @@ pub fn list(names: &[String], prefixes: &[String], depth: u64) -> ListParameters
     let mut out = ListParametersResult { names: Vec::new(), prefixes: Vec::new() };
     for name in names {
         let get_all = prefixes.is_empty() && within(name);
-        let prefix_matches = prefixes.iter().any(|p| {
-            name == p || (name.starts_with(&format!("{p}.")) && within(&name[p.len()..]))
-        });
+        let prefix_matches =
+            prefixes.iter().any(|p| name == p || (name.starts_with(&format!("{p}.")) && within(&name[p.len()..])));
         if get_all || prefix_matches {
             out.names.push(name.clone());
             if let Some(i) = name.rfind('.') {
@@ -530,10 +529,8 @@ mod tests {
         let same = plan(&t, &[p("rate_hz", ParamValue::Integer(1000))]).unwrap();
         assert!(same.table.is_none() && same.stored.is_empty());
         // One bad value refuses the whole set, naming it.
-        let set = [
-            p("imu_timeout_s", ParamValue::Double(0.2)),
-            p("fsmc.c", ParamValue::DoubleArray(vec![1.0, -1.0, 1.0])),
-        ];
+        let set =
+            [p("imu_timeout_s", ParamValue::Double(0.2)), p("fsmc.c", ParamValue::DoubleArray(vec![1.0, -1.0, 1.0]))];
         let e = plan(&t, &set).unwrap_err();
         assert!(e.contains("fsmc.c[1]") && e.contains("-1.0"), "{e}");
         let e = plan(&t, &[p("no_such", ParamValue::Double(1.0))]).unwrap_err();

@@ -140,15 +140,9 @@ where
             .map_err(mw)?;
         let requests = node.create_subscription::<Req>(&rq, Some(qos.clone())).map_err(mw)?;
         let publisher = dp.create_publisher(&dds_qos).map_err(mw)?;
-        let replies = publisher
-            .create_datawriter_no_key::<Resp, CDRSerializerAdapter<Resp>>(&rr, Some(dds_qos))
-            .map_err(mw)?;
-        Ok(Self {
-            name: name.to_string(),
-            requests,
-            replies,
-            matched: Mutex::new(HashSet::new()),
-        })
+        let replies =
+            publisher.create_datawriter_no_key::<Resp, CDRSerializerAdapter<Resp>>(&rr, Some(dds_qos)).map_err(mw)?;
+        Ok(Self { name: name.to_string(), requests, replies, matched: Mutex::new(HashSet::new()) })
     }
 
     /// The resolved service name.

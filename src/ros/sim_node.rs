@@ -18,16 +18,16 @@ use futures::{StreamExt, pin_mut};
 use ros2_client::Publisher;
 use tokio::sync::oneshot;
 
-use super::param_server::ParamServer;
-use super::service::Server;
 use super::common::{
-    NodeError, NodeStart, mw, node_options, node_runtime, publisher, qos, shutdown,
-    start_node, subscription, wait_for_shutdown_signal, wall_ns,
+    NodeError, NodeStart, mw, node_options, node_runtime, publisher, qos, shutdown, start_node, subscription,
+    wait_for_shutdown_signal, wall_ns,
 };
 use super::convert;
 use super::msgs::{
     Clock, Imu, JointState, QuaternionStamped, Time, Trigger as TriggerSrv, TriggerResponse, Vector3Stamped,
 };
+use super::param_server::ParamServer;
+use super::service::Server;
 use crate::params::ParamValue;
 use crate::rt::{self, Ticker};
 use crate::runtime::controller::{Reliability, TopicQos};
@@ -131,6 +131,8 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
 
     let _guard = tokio_rt.enter();
     let mut tasks = param_server.spawn(&tokio_rt, &mut node, &ctx, &st)?;
+    // The tasks hold it now; it must be gone before the context (shutdown).
+    drop(param_server);
     let logging = node.logging_handle();
     if let Some(rx) = log_rx {
         tasks.push(tokio_rt.spawn(super::common::forward_rosout(logging, rx)));

@@ -1,9 +1,6 @@
 //! What `gimbal_controller` does, without ROS: input validation and
 //! bookkeeping, the reference, staleness, enable/reset, and the step.
 
-use std::fmt;
-use std::str::FromStr;
-
 use nalgebra::{UnitQuaternion, Vector3};
 
 use crate::control::attitude::{AttitudeEstimator, AttitudeParams, AttitudeSource};
@@ -13,147 +10,55 @@ use crate::params::{Field, ParamError, Parameters, Rule, Table};
 
 use super::s_to_ns;
 
+crate::spelled_enum! {
 /// When the controller steps.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Trigger {
+pub enum Trigger("trigger") {
     /// On its own fixed-rate timer at `rate_hz`, with the latest samples
     /// (real time; the default).
-    Timer,
+    Timer => "timer",
     /// Once per new IMU sample, when that sample is complete (lockstep:
     /// deterministic, the simulator owns time).
-    Sample,
+    Sample => "sample",
+}
 }
 
-impl Trigger {
-    /// Parameter spelling.
-    #[must_use]
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Trigger::Timer => "timer",
-            Trigger::Sample => "sample",
-        }
-    }
-}
-
-impl fmt::Display for Trigger {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.as_str())
-    }
-}
-
-impl FromStr for Trigger {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s {
-            "timer" => Ok(Trigger::Timer),
-            "sample" => Ok(Trigger::Sample),
-            o => Err(format!("unknown trigger '{o}' (valid: timer, sample)")),
-        }
-    }
-}
-
+crate::spelled_enum! {
 /// How the controller's torque demand on the payload axes becomes joint
 /// torques.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Kinematics {
+pub enum Kinematics("kinematics") {
     /// τ = J(q)ᵀ T_E from the measured joint angles (virtual work), damped
     /// near the roll singularity: correct at any pose. Needs `joint_states`.
-    Jacobian,
+    Jacobian => "jacobian",
     /// The paper's fixed pairing (azimuth ↔ z, roll ↔ x, pitch ↔ y), exact
     /// only at zero joint angles: kept to reproduce the paper's tables.
-    Paper,
+    Paper => "paper",
+}
 }
 
-impl Kinematics {
-    /// Parameter spelling.
-    #[must_use]
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Kinematics::Jacobian => "jacobian",
-            Kinematics::Paper => "paper",
-        }
-    }
-}
-
-impl fmt::Display for Kinematics {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.as_str())
-    }
-}
-
-impl FromStr for Kinematics {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s {
-            "jacobian" => Ok(Kinematics::Jacobian),
-            "paper" => Ok(Kinematics::Paper),
-            o => Err(format!("unknown kinematics '{o}' (valid: jacobian, paper)")),
-        }
-    }
-}
-
+crate::spelled_enum! {
 /// What the yaw of an attitude setpoint means (MAVLink gimbal protocol v2,
 /// GIMBAL_MANAGER_FLAGS_YAW_LOCK).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum YawMode {
+pub enum YawMode("yaw mode") {
     /// Yaw relative to the vehicle: the payload turns with it (smoothly,
     /// `yaw_follow_time_s`); roll and pitch stay earth-stabilized.
-    Follow,
+    Follow => "follow",
     /// Yaw in the earth frame, whatever the vehicle does.
-    Lock,
+    Lock => "lock",
+}
 }
 
-impl YawMode {
-    /// Parameter spelling.
-    #[must_use]
-    pub fn as_str(self) -> &'static str {
-        match self {
-            YawMode::Follow => "follow",
-            YawMode::Lock => "lock",
-        }
-    }
-}
-
-impl FromStr for YawMode {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s {
-            "follow" => Ok(YawMode::Follow),
-            "lock" => Ok(YawMode::Lock),
-            o => Err(format!("unknown yaw mode '{o}' (valid: follow, lock)")),
-        }
-    }
-}
-
+crate::spelled_enum! {
 /// Reliability of a group of topics.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Reliability {
+pub enum Reliability("reliability") {
     /// Best effort (what SensorDataQoS publishers offer).
-    BestEffort,
+    BestEffort => "best_effort",
     /// Reliable.
-    Reliable,
+    Reliable => "reliable",
 }
-
-impl Reliability {
-    /// Parameter spelling.
-    #[must_use]
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Reliability::BestEffort => "best_effort",
-            Reliability::Reliable => "reliable",
-        }
-    }
-}
-
-impl FromStr for Reliability {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s {
-            "best_effort" => Ok(Reliability::BestEffort),
-            "reliable" => Ok(Reliability::Reliable),
-            o => Err(format!("unknown reliability '{o}' (valid: best_effort, reliable)")),
-        }
-    }
 }
 
 /// QoS of one group of topics (KEEP_LAST `depth`, volatile durability).
@@ -293,7 +198,7 @@ impl ControllerNodeParams {
     }
 }
 
-crate::choice_slot!(Trigger, Kinematics, YawMode, Reliability, crate::control::attitude::AttitudeSource);
+crate::choice_slot!(crate::control::attitude::AttitudeSource);
 
 impl Table for ControllerNodeParams {
     fn fields(&mut self) -> Vec<Field<'_>> {

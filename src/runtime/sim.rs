@@ -2,9 +2,6 @@
 //! sensors, the scenario (base motion and, for experiments, the command
 //! profile), advanced one period at a time.
 
-use std::fmt;
-use std::str::FromStr;
-
 use nalgebra::UnitQuaternion;
 
 use crate::experiment::Axis;
@@ -15,42 +12,16 @@ use crate::params::{self, Field, NamedIndex, ParamError, ParamValue, Parameters,
 
 use super::s_to_ns;
 
+crate::spelled_enum! {
 /// How the simulator keeps time.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum SimMode {
+pub enum SimMode("mode") {
     /// Owns `/clock`; advances one period only when the effort computed
     /// from the current sample has arrived.
-    Lockstep,
+    Lockstep => "lockstep",
     /// Wall-clock physics; applies the latest effort received.
-    Realtime,
+    Realtime => "realtime",
 }
-
-impl SimMode {
-    /// Parameter spelling.
-    #[must_use]
-    pub fn as_str(self) -> &'static str {
-        match self {
-            SimMode::Lockstep => "lockstep",
-            SimMode::Realtime => "realtime",
-        }
-    }
-}
-
-impl fmt::Display for SimMode {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.as_str())
-    }
-}
-
-impl FromStr for SimMode {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s {
-            "lockstep" => Ok(SimMode::Lockstep),
-            "realtime" => Ok(SimMode::Realtime),
-            o => Err(format!("unknown mode '{o}' (valid: lockstep, realtime)")),
-        }
-    }
 }
 
 /// The base motion and command profile.
@@ -346,8 +317,6 @@ impl Slot for Option<Axis> {
         Ok(())
     }
 }
-
-crate::choice_slot!(SimMode);
 
 impl Table for SimNodeParams {
     fn fields(&mut self) -> Vec<Field<'_>> {

@@ -29,7 +29,9 @@ use std::sync::atomic::AtomicU64;
 
 use crossbeam_channel::{TrySendError, bounded};
 
-use super::common::{NodeClock, NodeError, NodeStart, mw, node_options, node_runtime, shutdown, start_node, wait_for_shutdown_signal};
+use super::common::{
+    NodeClock, NodeError, NodeStart, mw, node_options, node_runtime, shutdown, start_node, wait_for_shutdown_signal,
+};
 use super::param_server::ParamServer;
 use crate::params;
 use crate::rt;
@@ -110,6 +112,8 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
     // 3. Tasks.
     let _guard = tokio_rt.enter();
     let mut tasks = param_server.spawn(&tokio_rt, &mut node, &ctx, &st)?;
+    // The tasks hold it now; it must be gone before the context (shutdown).
+    drop(param_server);
     let logging = node.logging_handle();
     if let Some(rx) = log_rx {
         tasks.push(tokio_rt.spawn(super::common::forward_rosout(logging, rx)));
