@@ -230,7 +230,7 @@ pub struct Fsmc {
 
 impl Fsmc {
     /// A controller at its initial state. `params` must be validated
-    /// ([`FsmcParams::validate`]); [`super::AnyController::new`] does that.
+    /// ([`Parameters::validate`](crate::params::Parameters::validate)); [`super::AnyController::new`] does that.
     #[must_use]
     pub fn new(params: FsmcParams, effort_limit_nm: [f64; 3]) -> Self {
         let mut c = Self {

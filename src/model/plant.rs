@@ -336,7 +336,7 @@ impl Plant {
     /// Builds the plant.
     ///
     /// # Errors
-    /// [`PlantError::Param`] if a parameter fails [`PlantParams::validate`].
+    /// [`PlantError::Param`] if a parameter fails [`Parameters::validate`].
     pub fn new(params: PlantParams) -> Result<Self, PlantError> {
         params.validate()?;
         let j = [params.inertia_azimuth_kg_m2, params.inertia_roll_kg_m2, params.inertia_pitch_kg_m2];

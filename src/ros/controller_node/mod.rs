@@ -3,16 +3,16 @@
 //!
 //! 1. parameters: compiled-in defaults, `--params-file`, `-p`, validated
 //!    by the table ([`start_node`]);
-//! 2. endpoints: subscriptions ([`endpoints`]), publishers
-//!    ([`publisher::Publishers`]), services ([`services`]);
+//! 2. endpoints: subscriptions (`endpoints.rs`), publishers
+//!    (`publisher.rs`), services (`services.rs`);
 //! 3. tasks on the tokio runtime: one per service (the six parameter
 //!    services of [`ParamServer`] and ours, all replying only once the
 //!    client can receive, [`super::service`]), one per subscription, the
 //!    1 Hz diagnostics (no ros2-client spinner: `/parameter_events` is
 //!    ours too);
-//! 4. threads: the control thread ([`control`]) owns the
+//! 4. threads: the control thread (`control.rs`) owns the
 //!    [`ControllerRuntime`] and steps it (absolute-deadline timer, or once
-//!    per complete sample); the publisher thread ([`publisher`]) turns its
+//!    per complete sample); the publisher thread (`publisher.rs`) turns its
 //!    outputs into messages.
 //!
 //! The control thread shares no lock with the DDS threads: inputs and
