@@ -131,6 +131,8 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
 
     let _guard = tokio_rt.enter();
     let mut tasks = param_server.spawn(&tokio_rt, &mut node, &ctx, &st)?;
+    // The tasks hold it now; it must be gone before the context (shutdown).
+    drop(param_server);
     let logging = node.logging_handle();
     if let Some(rx) = log_rx {
         tasks.push(tokio_rt.spawn(super::common::forward_rosout(logging, rx)));
