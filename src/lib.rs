@@ -67,6 +67,7 @@
 //! [`ros::sim_node`]), which only translate messages; that is why the
 //! in-process experiment and lockstep over ROS 2 give the same numbers.
 
+pub mod bringup;
 pub mod control;
 pub mod experiment;
 pub mod gimbal_device;

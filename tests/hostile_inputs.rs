@@ -109,7 +109,7 @@ proptest! {
                 Msg::Joints(s, n, pos, vel) => { let _ = rt.on_joint_state(s, &n, &pos, &vel, now); }
                 Msg::Rate(s, v) => { let _ = rt.on_rate_setpoint(s, v, now); }
                 Msg::Angle(s, v) => { let _ = rt.on_angle_setpoint(s, v, now); }
-                Msg::Enable(b) => rt.set_enabled(b),
+                Msg::Enable(b) => { let _ = rt.set_enabled(b, now); }
                 Msg::Reset => rt.reset(),
                 Msg::StepTimer(t) => check_effort(rt.step_timer(t).effort_nm, limit)?,
                 Msg::StepSample => {

@@ -388,7 +388,7 @@ pub fn run_pair(
         let extras = ImuExtras {
             accel_m_s2: Some(s.measurement.accel_m_s2),
             orientation_xyzw: sim_params.publish_orientation.then(|| {
-                let q = s.truth.payload_attitude;
+                let q = s.imu_attitude;
                 [q.i, q.j, q.k, q.w]
             }),
         };

@@ -576,7 +576,7 @@ struct Publishers {
     attitude: Publisher<QuaternionStamped>,
 }
 
-fn apply(rt: &mut ControllerRuntime, input: Input, rejected_log: &mut u64) -> bool {
+fn apply(rt: &mut ControllerRuntime, input: Input, rejected_log: &mut u64, now_ns: i64) -> bool {
     let result = match input {
         Input::Imu { stamp_ns, rate, extras, rx_ns } => rt.on_imu_full(stamp_ns, rate, extras, rx_ns),
         Input::Joints { stamp_ns, pos, vel, rx_ns } => rt.on_joint_arrays(stamp_ns, pos, vel, rx_ns),
@@ -588,7 +588,9 @@ fn apply(rt: &mut ControllerRuntime, input: Input, rejected_log: &mut u64) -> bo
         Input::AngleSetpoint { stamp_ns, v, rx_ns } => rt.on_angle_setpoint(stamp_ns, v, rx_ns),
         Input::AttitudeSetpoint { stamp_ns, q, rx_ns } => rt.on_attitude_setpoint(stamp_ns, q, rx_ns),
         Input::Enable(on) => {
-            rt.set_enabled(on);
+            if let Err(e) = rt.set_enabled(on, now_ns) {
+                log::warn!("~/enable refused: {e}");
+            }
             Ok(())
         }
         Input::Reset => {
@@ -690,7 +692,7 @@ fn control_loop(
                 loop {
                     match inputs.try_recv() {
                         Ok(i) => {
-                            if !apply(&mut rt, i, &mut rejected) {
+                            if !apply(&mut rt, i, &mut rejected, clock.now_ns()) {
                                 return;
                             }
                         }
@@ -745,7 +747,7 @@ fn control_loop(
             match inputs.recv_timeout(wait) {
                 Ok(i) => {
                     let duplicate = matches!(i, Input::Imu { stamp_ns, .. } if Some(stamp_ns) == rt.last_sample_ns());
-                    if !apply(&mut rt, i, &mut rejected) {
+                    if !apply(&mut rt, i, &mut rejected, clock.now_ns()) {
                         return;
                     }
                     let start = rt::monotonic_ns();
@@ -916,6 +918,10 @@ fn diagnostics(name: &str, rate_hz: f64, snap: &Snapshot, now_ns: i64) -> Diagno
                 ),
             ),
             Status::Disabled => (DiagnosticStatus::OK, "disabled: zero effort, adaptation frozen".to_owned()),
+            Status::Calibrating => (
+                DiagnosticStatus::OK,
+                "calibrating the gyro bias (calibration.gyro_bias_s): zero effort, keep the payload still".to_owned(),
+            ),
             Status::Running if o.out.jacobian_damped => (
                 DiagnosticStatus::WARN,
                 format!(

@@ -78,7 +78,7 @@ pub fn sensor_messages(params: &SimNodeParams, s: &SimSample, stamp_ns: i64, app
     accel_cov[8] = accel_var;
     let (orientation, orientation_covariance) = if params.publish_orientation {
         // The truth: exact, so a zero covariance.
-        (quaternion(&s.truth.payload_attitude), [0.0; 9])
+        (quaternion(&s.imu_attitude), [0.0; 9])
     } else {
         let mut none = [0.0; 9];
         none[0] = -1.0;

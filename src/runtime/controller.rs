@@ -11,6 +11,7 @@ use crate::control::{AnyController, ControlInput, Controller, ControllerConfig, 
 use crate::model::{attitude, kinematics};
 use crate::params::{self, ParamDescriptor, ParamError, ParamValue, Parameters};
 
+use super::edges::{CalibrationState, EdgeParams, EnableRefused, GyroCalibration, Mounting};
 use super::s_to_ns;
 
 /// When the controller steps.
@@ -245,6 +246,9 @@ pub struct ControllerNodeParams {
     pub yaw_follow_deadband_rad: f64,
     /// Controller choice and gains.
     pub control: ControllerConfig,
+    /// The edges to the hardware: `start_enabled`, `imu.mounting_rpy_deg`,
+    /// `joints.direction`, `joints.zero_offset_rad`, `calibration.*`.
+    pub edges: EdgeParams,
 }
 
 impl Default for ControllerNodeParams {
@@ -278,6 +282,7 @@ impl Default for ControllerNodeParams {
             yaw_follow_time_s: 0.3,
             yaw_follow_deadband_rad: 0.75_f64.to_radians(),
             control: ControllerConfig::default(),
+            edges: EdgeParams::default(),
         }
     }
 }
@@ -582,6 +587,7 @@ impl Parameters for ControllerNodeParams {
                 return Err(ParamError::invalid(name, q.depth, "must be in 1..=10000"));
             }
         }
+        self.edges.validate()?;
         self.control.validate()
     }
 }
@@ -742,6 +748,9 @@ pub enum Status {
     /// Joint states required (`joint_state_timeout_s` > 0) but missing or
     /// older than that: zero effort, adaptation frozen.
     StaleJointStates,
+    /// The start-up gyro calibration (`calibration.gyro_bias_s`) has not
+    /// finished: zero effort, adaptation frozen.
+    Calibrating,
 }
 
 /// One step's result.
@@ -750,7 +759,8 @@ pub struct StepOutput {
     /// Stamp of the IMU sample the effort was computed from, ns (the step
     /// time itself when there is none).
     pub stamp_ns: i64,
-    /// Effort to publish, joint order, N·m (zero unless running).
+    /// Effort to publish, joint order, in the drivers' sense
+    /// (`joints.direction` applied), N·m (zero unless running).
     pub effort_nm: [f64; 3],
     /// What the controller did (default when not running).
     pub report: StepReport,
@@ -845,6 +855,10 @@ pub struct ControllerRuntime {
     imu_spacing_s: Option<f64>,
     ramp_left: u32,
     ramp_total: u32,
+    /// IMU → payload (`imu.mounting_rpy_deg`).
+    mounting: Mounting,
+    /// The start-up gyro calibration.
+    calibration: GyroCalibration,
 }
 
 /// A backwards jump of the input time larger than this means its source
@@ -880,8 +894,10 @@ impl ControllerRuntime {
         let dt_s = params.period_s();
         Ok(Self {
             controller: AnyController::new(&params.control)?,
+            mounting: params.edges.mounting(),
+            calibration: GyroCalibration::new(params.edges.calibration),
+            enabled: params.edges.start_enabled,
             params,
-            enabled: true,
             imu: None,
             joints: None,
             pending: [(0, Command::default()); SETPOINT_QUEUE],
@@ -1002,13 +1018,55 @@ impl ControllerRuntime {
         } else {
             self.controller = AnyController::new(&params.control)?;
         }
+        self.mounting = params.edges.mounting();
+        self.calibration.retune(params.edges.calibration);
         self.params = params;
         Ok(())
     }
 
-    /// `~/enable`: off means zero effort and frozen adaptation.
-    pub fn set_enabled(&mut self, on: bool) {
+    /// `~/enable`: off means zero effort and frozen adaptation (always
+    /// accepted). On is refused, and the controller stays disabled, while
+    /// the IMU or required joint states are stale at `now_ns`, and, with a
+    /// start-up calibration (`calibration.gyro_bias_s` > 0), until it has
+    /// finished and while the payload moves.
+    ///
+    /// # Errors
+    /// [`EnableRefused`] saying why.
+    pub fn set_enabled(&mut self, on: bool, now_ns: i64) -> Result<(), EnableRefused> {
+        if on {
+            self.check_enable(now_ns)?;
+        }
         self.enabled = on;
+        Ok(())
+    }
+
+    fn check_enable(&self, now_ns: i64) -> Result<(), EnableRefused> {
+        let age = |received_ns: Option<i64>| match received_ns {
+            None => "never".to_owned(),
+            Some(r) => format!("{:.3} s ago", age_s(now_ns, r)),
+        };
+        match self.freshness(now_ns) {
+            Status::Stale => {
+                return Err(EnableRefused::ImuStale {
+                    age: age(self.imu.map(|s| s.received_ns)),
+                    timeout_s: self.params.imu_timeout_s,
+                });
+            }
+            Status::StaleJointStates => {
+                return Err(EnableRefused::JointStatesStale {
+                    age: age(self.joints.map(|s| s.received_ns)),
+                    timeout_s: self.joint_state_timeout_s().unwrap_or(0.0),
+                });
+            }
+            _ => {}
+        }
+        self.calibration.check_enable()
+    }
+
+    /// Where the start-up gyro calibration is.
+    #[must_use]
+    pub fn calibration(&self) -> CalibrationState {
+        self.calibration.state()
     }
 
     /// `~/reset`: adaptive gains and integrators back to their initial
@@ -1098,7 +1156,15 @@ impl ControllerRuntime {
                 *mean += (spacing_s - *mean) / SPACING_AVERAGE_SAMPLES;
             }
         }
-        self.imu = Some(Stamped { stamp_ns, received_ns: now_ns, value: axes::payload_to_joint(rate_xyz) });
+        // The edges: IMU axes → payload axes, then the start-up bias out.
+        // Everything after this sees the payload frame only.
+        let rate = self.mounting.to_payload(rate_xyz);
+        self.calibration.on_sample(stamp_ns, rate, self.params.imu_timeout_s);
+        let rate = match self.calibration.state() {
+            CalibrationState::Done { bias_rad_s } => std::array::from_fn(|i| rate[i] - bias_rad_s[i]),
+            _ => rate,
+        };
+        self.imu = Some(Stamped { stamp_ns, received_ns: now_ns, value: axes::payload_to_joint(rate) });
         Ok(())
     }
 
@@ -1129,7 +1195,10 @@ impl ControllerRuntime {
             return r;
         }
         self.on_imu(stamp_ns, rate_xyz, now_ns)?;
-        self.imu_extras = extras;
+        self.imu_extras = ImuExtras {
+            accel_m_s2: extras.accel_m_s2.map(|a| self.mounting.to_payload(a)),
+            orientation_xyzw: extras.orientation_xyzw.map(|o| self.mounting.orientation_to_payload(o)),
+        };
         Ok(())
     }
 
@@ -1215,7 +1284,9 @@ impl ControllerRuntime {
             self.counters.joint_states_rejected += 1;
             return Err(e);
         }
-        self.joints = Some(Stamped { stamp_ns, received_ns: now_ns, value: (position, velocity) });
+        // The edges: the drivers' sense and zero → our joint convention.
+        let value = (self.params.edges.joint_position_in(position), self.params.edges.joint_velocity_in(velocity));
+        self.joints = Some(Stamped { stamp_ns, received_ns: now_ns, value });
         Ok(())
     }
 
@@ -1368,7 +1439,11 @@ impl ControllerRuntime {
 
     fn run(&mut self, stamp_ns: i64, status: Status) -> StepOutput {
         let dt = self.dt_s;
-        let status = if status == Status::Running && !self.enabled { Status::Disabled } else { status };
+        let status = match status {
+            Status::Running if !self.calibration.ready() => Status::Calibrating,
+            Status::Running if !self.enabled => Status::Disabled,
+            s => s,
+        };
         let recovering = status == Status::Running && self.status != Status::Running && self.has_run;
         self.status = status;
         let mut joint_limited = [false; 3];
@@ -1455,7 +1530,7 @@ impl ControllerRuntime {
         let (q, b) = (self.estimator.attitude(), self.estimator.bias());
         let out = StepOutput {
             stamp_ns,
-            effort_nm,
+            effort_nm: self.params.edges.effort_out(effort_nm),
             report,
             status,
             joint_limited,
@@ -1937,7 +2012,7 @@ mod tests {
     fn disabled_gives_zero_effort() {
         let mut r = runtime(Trigger::Timer, false);
         r.on_imu(0, [0.05, 0.0, 0.0], 0).unwrap();
-        r.set_enabled(false);
+        r.set_enabled(false, 0).unwrap();
         let out = r.step_timer(0);
         assert_eq!((out.status, out.effort_nm), (Status::Disabled, [0.0; 3]));
     }
@@ -2267,5 +2342,110 @@ mod tests {
         r.on_imu(MS, [0.0; 3], t + MS).unwrap();
         assert!(r.on_rate_setpoint(2 * MS - 1, [0.0; 3], t + MS).is_err(), "setpoint order still checked");
         assert_eq!(r.counters().time_jumps, 2);
+    }
+
+    fn hardware_params(calibration_s: f64) -> ControllerNodeParams {
+        let mut p = ControllerNodeParams { kinematics: Kinematics::Paper, ..ControllerNodeParams::default() };
+        p.edges.start_enabled = false;
+        p.edges.calibration.gyro_bias_s = calibration_s;
+        p
+    }
+
+    #[test]
+    fn start_disabled_means_zero_effort_until_enabled_and_enabling_needs_fresh_inputs() {
+        let mut r = ControllerRuntime::new(hardware_params(0.0)).unwrap();
+        assert!(!r.enabled());
+        let e = r.set_enabled(true, 0).unwrap_err();
+        assert!(matches!(e, EnableRefused::ImuStale { .. }) && e.to_string().contains("never"), "{e}");
+        r.on_imu(0, [0.05, 0.0, 0.0], 0).unwrap();
+        let out = r.step_timer(0);
+        assert_eq!((out.status, out.effort_nm), (Status::Disabled, [0.0; 3]));
+        // Stale by the time of the request: refused, still disabled.
+        let e = r.set_enabled(true, 200_000_000).unwrap_err();
+        assert!(e.to_string().contains("imu_timeout_s"), "{e}");
+        assert!(!r.enabled());
+        r.set_enabled(true, 1_000_000).unwrap();
+        let out = r.step_timer(1_000_000);
+        assert_eq!(out.status, Status::Running);
+        assert!(out.effort_nm[1] != 0.0);
+    }
+
+    /// Feeds `seconds` of a simulator run with zero effort; returns the runtime.
+    fn feed(r: &mut ControllerRuntime, sim: &mut crate::runtime::SimRuntime, seconds: f64) {
+        let n = (seconds * 1000.0).round() as usize;
+        for _ in 0..n {
+            let s = *sim.sample();
+            let m = &s.measurement;
+            r.on_joint_state(s.stamp_ns, &names(), &m.joint_position_rad, &m.joint_velocity_rad_s, s.stamp_ns).unwrap();
+            r.on_imu(s.stamp_ns, m.gyro_rad_s, s.stamp_ns).unwrap();
+            let out = r.step_timer(s.stamp_ns);
+            sim.advance(out.effort_nm).unwrap();
+        }
+    }
+
+    #[test]
+    fn the_start_up_calibration_removes_a_half_degree_per_second_bias() {
+        use crate::runtime::sim::{Scenario, SimNodeParams, SimRuntime};
+        let bias = [0.5_f64.to_radians(), -0.5_f64.to_radians(), 0.5_f64.to_radians()];
+        let mut sim = SimRuntime::new(SimNodeParams {
+            scenario: Scenario { base_amplitude_rad_s: [0.0; 3], ..Scenario::default() },
+            gyro_noise_rad_s: 0.002,
+            gyro_bias_rad_s: bias,
+            ..SimNodeParams::default()
+        })
+        .unwrap();
+        let mut r = ControllerRuntime::new(hardware_params(2.0)).unwrap();
+        feed(&mut r, &mut sim, 1.0);
+        let e = r.set_enabled(true, sim.sample().stamp_ns).unwrap_err();
+        assert!(matches!(e, EnableRefused::Calibrating { .. }), "{e}");
+        assert_eq!(r.step_timer(sim.sample().stamp_ns).status, Status::Calibrating);
+        feed(&mut r, &mut sim, 1.2);
+        let CalibrationState::Done { bias_rad_s } = r.calibration() else { panic!("{:?}", r.calibration()) };
+        for i in 0..3 {
+            let err_deg_s = (bias_rad_s[i] - bias[i]).to_degrees().abs();
+            assert!(err_deg_s < 0.02, "axis {i}: {err_deg_s} deg/s");
+        }
+        r.set_enabled(true, sim.sample().stamp_ns).unwrap();
+        feed(&mut r, &mut sim, 0.1);
+        assert_eq!(r.status(), Status::Running);
+    }
+
+    #[test]
+    fn enabling_while_the_payload_moves_is_refused_with_the_reason() {
+        use crate::runtime::sim::{SimNodeParams, SimRuntime};
+        // The paper's base motion drags the unpowered payload along.
+        let mut sim = SimRuntime::new(SimNodeParams { gyro_noise_rad_s: 0.002, ..SimNodeParams::default() }).unwrap();
+        let mut r = ControllerRuntime::new(hardware_params(2.0)).unwrap();
+        feed(&mut r, &mut sim, 3.0);
+        let e = r.set_enabled(true, sim.sample().stamp_ns).unwrap_err();
+        assert!(matches!(e, EnableRefused::Moving { .. }), "{e}");
+        assert!(e.to_string().contains("moving") || e.to_string().contains("turning"), "{e}");
+        assert!(!r.enabled());
+        // Disabling is always accepted.
+        r.set_enabled(false, sim.sample().stamp_ns).unwrap();
+    }
+
+    #[test]
+    fn the_edges_undo_a_rotated_imu_and_a_reversed_motor() {
+        // IMU turned 90° about z, pitch motor reversed: the controller sees
+        // the payload frame, and its pitch effort comes out negated.
+        let mut p = ControllerNodeParams { kinematics: Kinematics::Paper, ..ControllerNodeParams::default() };
+        p.edges.imu_mounting_rpy_deg = [0.0, 0.0, 90.0];
+        p.edges.joint_direction = [1.0, 1.0, -1.0];
+        p.edges.joint_zero_offset_rad = [0.0, 0.0, 0.1];
+        let mut r = ControllerRuntime::new(p).unwrap();
+        let mut plain = ControllerRuntime::new(paper()).unwrap();
+        // A payload pitch rate (about y) of 0.05 reads on the IMU's x.
+        r.on_imu(0, [0.05, 0.0, 0.0], 0).unwrap();
+        plain.on_imu(0, [0.0, 0.05, 0.0], 0).unwrap();
+        r.on_joint_state(0, &names(), &[0.0, 0.0, 0.3], &[0.0, 0.0, 1.0], 0).unwrap();
+        let (q, qd) = r.joint_state().unwrap();
+        assert!((q[2] + 0.2).abs() < 1e-12 && qd[2] == -1.0, "{q:?} {qd:?}");
+        let (a, b) = (r.step_timer(0).effort_nm, plain.step_timer(0).effort_nm);
+        assert!(b[2] != 0.0);
+        let expected = [b[0], b[1], -b[2]];
+        for i in 0..3 {
+            assert!((a[i] - expected[i]).abs() < 1e-15, "{a:?} vs {expected:?}");
+        }
     }
 }

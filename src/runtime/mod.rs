@@ -8,6 +8,7 @@
 //! Times are ROS times in integer nanoseconds.
 
 pub mod controller;
+pub mod edges;
 pub mod sim;
 
 pub use controller::{ControllerNodeParams, ControllerRuntime, InputError, Status, StepOutput, Trigger};

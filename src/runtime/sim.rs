@@ -248,6 +248,65 @@ pub struct SimNodeParams {
     pub actuation_delay_s: f64,
     /// Injected faults (`faults.*`).
     pub faults: Faults,
+    /// How the emulated hardware is put together (a rotated IMU, reversed
+    /// motors, encoder offsets): what the controller's edge parameters undo.
+    pub hardware: HardwareEmulation,
+}
+
+/// A gimbal assembled differently from the payload frame and our joint
+/// convention, as its drivers would report it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HardwareEmulation {
+    /// The IMU's attitude relative to the payload frame, REP-103 roll,
+    /// pitch, yaw, degrees: the published rate, acceleration and orientation
+    /// are the IMU's. `sensors.imu_mounting_rpy_deg`, default 0.
+    pub imu_mounting_rpy_deg: [f64; 3],
+    /// Each motor driver's sense (azimuth, roll, pitch), ±1: −1 = mounted
+    /// reversed, so its torque acts and its encoder counts against our
+    /// joint axis. `plant.motor_direction`, default 1.
+    pub motor_direction: [f64; 3],
+    /// Each encoder's reading at our joint zero (in its driver's sense),
+    /// rad. `sensors.encoder_offset_rad`, default 0.
+    pub encoder_offset_rad: [f64; 3],
+}
+
+impl Default for HardwareEmulation {
+    fn default() -> Self {
+        Self { imu_mounting_rpy_deg: [0.0; 3], motor_direction: [1.0; 3], encoder_offset_rad: [0.0; 3] }
+    }
+}
+
+impl HardwareEmulation {
+    /// As the controller's edge parameters that undo it.
+    #[must_use]
+    pub fn as_edges(&self) -> super::edges::EdgeParams {
+        super::edges::EdgeParams {
+            imu_mounting_rpy_deg: self.imu_mounting_rpy_deg,
+            joint_direction: self.motor_direction,
+            joint_zero_offset_rad: self.encoder_offset_rad,
+            ..super::edges::EdgeParams::default()
+        }
+    }
+
+    /// Checks every field.
+    ///
+    /// # Errors
+    /// [`ParamError`] naming the bad field (by its simulator name) and value.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        for i in 0..3 {
+            let name = format!("sensors.imu_mounting_rpy_deg[{i}]");
+            params::require_finite(&name, self.imu_mounting_rpy_deg[i])?;
+            if self.imu_mounting_rpy_deg[i].abs() > 360.0 {
+                return Err(ParamError::invalid(&name, self.imu_mounting_rpy_deg[i], "must be within [-360, 360]"));
+            }
+            let d = self.motor_direction[i];
+            if d != 1.0 && d != -1.0 {
+                return Err(ParamError::invalid(&format!("plant.motor_direction[{i}]"), d, "must be 1 or -1"));
+            }
+            params::require_finite(&format!("sensors.encoder_offset_rad[{i}]"), self.encoder_offset_rad[i])?;
+        }
+        Ok(())
+    }
 }
 
 impl Default for SimNodeParams {
@@ -273,6 +332,7 @@ impl Default for SimNodeParams {
             effort_stale_s: 0.1,
             actuation_delay_s: 0.0,
             faults: Faults::default(),
+            hardware: HardwareEmulation::default(),
         }
     }
 }
@@ -641,6 +701,7 @@ impl Parameters for SimNodeParams {
             return Err(ParamError::invalid("faults.actuation_delay_s", self.actuation_delay_s, "must be <= 0.1"));
         }
         self.plant.validate()?;
+        self.hardware.validate()?;
         self.validate_end_stops()
     }
 }
@@ -656,6 +717,9 @@ pub struct SimSample {
     pub measurement: Measurement,
     /// The truth.
     pub truth: Sample,
+    /// The IMU's attitude (IMU → reference): the payload's, times the
+    /// emulated mounting (`sensors.imu_mounting_rpy_deg`).
+    pub imu_attitude: UnitQuaternion<f64>,
     /// The scenario's command (payload x, y, z), rad/s, if it has one.
     pub command_rad_s: Option<[f64; 3]>,
     /// A sensor dropout is in force: the node publishes no sensor data.
@@ -724,6 +788,7 @@ impl SimRuntime {
                     payload_attitude: UnitQuaternion::identity(),
                     base_attitude: UnitQuaternion::identity(),
                 },
+                imu_attitude: UnitQuaternion::identity(),
                 command_rad_s: None,
                 dropped: false,
             },
@@ -742,7 +807,26 @@ impl SimRuntime {
         let truth = self.sim.sample();
         let t = truth.t_s;
         let f = &self.params.faults;
-        let mut measurement = self.sensors.measure(&truth);
+        // The emulated hardware: the IMU senses in its own axes, the
+        // encoders count in their drivers' sense from their own zero.
+        let hw = &self.params.hardware;
+        let mounting = super::edges::Mounting::from_rpy_deg(hw.imu_mounting_rpy_deg);
+        let imu_attitude = mounting.orientation_to_imu(&truth.payload_attitude);
+        let as_sensed = if *hw == HardwareEmulation::default() {
+            truth
+        } else {
+            let e = hw.as_edges();
+            Sample {
+                payload_rate_rad_s: mounting.to_imu(truth.payload_rate_rad_s),
+                payload_attitude: imu_attitude,
+                joint_position_rad: std::array::from_fn(|i| {
+                    e.joint_direction[i] * truth.joint_position_rad[i] + e.joint_zero_offset_rad[i]
+                }),
+                joint_velocity_rad_s: e.effort_out(truth.joint_velocity_rad_s),
+                ..truth
+            }
+        };
+        let mut measurement = self.sensors.measure(&as_sensed);
         if in_window(t, f.noise_burst_start_s, f.noise_burst_duration_s) {
             let extra = self.burst.measure(&Sample { payload_rate_rad_s: [0.0; 3], ..truth });
             for i in 0..3 {
@@ -761,6 +845,7 @@ impl SimRuntime {
             stamp_ns: s_to_ns(t),
             measurement,
             truth,
+            imu_attitude,
             command_rad_s: self.command.as_ref().map(|c| [c[0].value(t), c[1].value(t), c[2].value(t)]),
             dropped: in_window(t, f.dropout_start_s, f.dropout_duration_s),
         };
@@ -786,7 +871,8 @@ impl SimRuntime {
     /// # Errors
     /// A non-finite effort or a diverging state; nothing changes then.
     pub fn advance(&mut self, effort_nm: [f64; 3]) -> Result<(), crate::model::PlantError> {
-        let mut effort_nm = effort_nm;
+        // A reversed motor: the driver's torque acts against our joint axis.
+        let mut effort_nm = self.params.hardware.as_edges().effort_out(effort_nm);
         if let Some(j) = self.params.faults.dead_motor
             && active_from(self.current.truth.t_s, self.params.faults.dead_motor_start_s)
         {
