@@ -301,6 +301,9 @@ pub enum EnableRefused {
         /// What it blocks.
         what: &'static str,
     },
+    /// The control thread stopped before answering (node shutting down).
+    #[error("the control thread stopped")]
+    Stopped,
 }
 
 /// Where the calibration is.
@@ -369,7 +372,8 @@ impl GyroCalibration {
         }
     }
 
-    /// New parameters: a changed duration or limit starts over.
+    /// New parameters: a changed duration or limit starts over (the node
+    /// keeps `calibration.*` read-only, so this happens only in process).
     pub fn retune(&mut self, params: CalibrationParams) {
         if params != self.params {
             *self = Self::new(params);

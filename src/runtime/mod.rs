@@ -9,6 +9,7 @@
 
 pub mod controller;
 pub mod edges;
+pub mod lifecycle;
 pub mod sim;
 
 pub use controller::{ControllerNodeParams, ControllerRuntime, InputError, Status, StepOutput, Trigger};
