@@ -218,6 +218,10 @@ impl CalibrationParams {
 /// average gyro noise down, short enough to see a swing.
 pub const BLOCK_S: f64 = 0.05;
 
+/// Motion seen this recently (s of still time since) still refuses enabling
+/// as motion, not as calibration in progress.
+const RECENT_MOTION_S: f64 = 1.0;
+
 /// Why the payload is not still.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Motion {
@@ -349,6 +353,9 @@ pub struct GyroCalibration {
     window_s: f64,
     /// The verdict of the last complete block (None: still, or no block yet).
     motion: Option<Motion>,
+    /// The last motion seen before calibration finished (the window starts
+    /// after it).
+    last_motion: Option<Motion>,
     blocks_seen: u64,
 }
 
@@ -368,6 +375,7 @@ impl GyroCalibration {
             window_max: [f64::NEG_INFINITY; 3],
             window_s: 0.0,
             motion: None,
+            last_motion: None,
             blocks_seen: 0,
         }
     }
@@ -471,6 +479,7 @@ impl GyroCalibration {
             (None, None) => None,
         };
         if self.motion.is_some() {
+            self.last_motion = self.motion;
             // Start over from this block on: it may be the first still one.
             self.restart_window();
             if turning.is_some() {
@@ -510,7 +519,10 @@ impl GyroCalibration {
             max_bias_rad_s: p.max_bias_rad_s,
             what,
         };
-        match (self.bias, self.motion) {
+        // A payload that moved within the last second is moving, even if
+        // the latest 50 ms happened to be calm (a swing's turning point).
+        let recent = self.last_motion.filter(|_| self.window_s < RECENT_MOTION_S);
+        match (self.bias, self.motion.or(recent)) {
             (None, Some(m)) => Err(moving(m, "the start-up gyro calibration needs it still")),
             (None, None) => Err(EnableRefused::Calibrating { still_s: self.window_s, needed_s: p.gyro_bias_s }),
             (Some(_), Some(m)) => Err(moving(m, "enable it while still")),
