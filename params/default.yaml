@@ -13,6 +13,12 @@
     rate_hz: 1000.0
     controller: fsmc
     joints: [azimuth_joint, roll_joint, pitch_joint]
+    # The simulator: enabled at start, no start-up gyro calibration. On
+    # hardware use params/hardware.yaml (disabled at start, 2 s calibration,
+    # then ~/enable) and docs/bringup.md.
+    start_enabled: true
+    calibration:
+      gyro_bias_s: 0.0
     # Payload torque -> joint torques by the Jacobian, tau = J(q)^T T (needs
     # joint_states; correct at any pose). `paper` is the paper's fixed
     # pairing, exact only at zero joint angles (it loses the payload near nadir).

@@ -68,6 +68,7 @@
 //! in-process experiment and lockstep over ROS 2 give the same numbers.
 
 pub mod bench;
+pub mod bringup;
 pub mod control;
 pub mod experiment;
 pub mod gimbal_device;

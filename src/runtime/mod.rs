@@ -8,6 +8,7 @@
 //! Times are ROS times in integer nanoseconds.
 
 pub mod controller;
+pub mod edges;
 pub mod lifecycle;
 pub mod sim;
 

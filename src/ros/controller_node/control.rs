@@ -13,19 +13,44 @@ use super::super::common::NodeClock;
 use crate::control::ControllerKind;
 use crate::rt::{self, Ticker};
 use crate::runtime::controller::{Counters, ImuExtras, Status, StepOutput, Trigger};
+use crate::runtime::edges::EnableRefused;
 use crate::runtime::{ControllerNodeParams, ControllerRuntime, ns_to_s, s_to_ns};
 
 /// A message for the control thread. Copy payloads only (no allocation, no
 /// drop work on the control thread), except the rare parameter update.
 #[derive(Debug)]
 pub(crate) enum Input {
-    Imu { stamp_ns: i64, rate: [f64; 3], extras: ImuExtras, rx_ns: i64 },
-    Joints { stamp_ns: i64, pos: [f64; 3], vel: [f64; 3], rx_ns: i64 },
+    Imu {
+        stamp_ns: i64,
+        rate: [f64; 3],
+        extras: ImuExtras,
+        rx_ns: i64,
+    },
+    Joints {
+        stamp_ns: i64,
+        pos: [f64; 3],
+        vel: [f64; 3],
+        rx_ns: i64,
+    },
     JointsRejected,
-    RateSetpoint { stamp_ns: i64, v: [f64; 3], rx_ns: i64 },
-    AngleSetpoint { stamp_ns: i64, v: [f64; 3], rx_ns: i64 },
-    AttitudeSetpoint { stamp_ns: i64, q: [f64; 4], rx_ns: i64 },
-    Enable(bool),
+    RateSetpoint {
+        stamp_ns: i64,
+        v: [f64; 3],
+        rx_ns: i64,
+    },
+    AngleSetpoint {
+        stamp_ns: i64,
+        v: [f64; 3],
+        rx_ns: i64,
+    },
+    AttitudeSetpoint {
+        stamp_ns: i64,
+        q: [f64; 4],
+        rx_ns: i64,
+    },
+    /// `~/enable`: on/off, and where the runtime's answer goes (enabling
+    /// may be refused: stale inputs, calibration, a moving payload).
+    Enable(bool, futures::channel::oneshot::Sender<Result<(), EnableRefused>>),
     Reset,
     Params(Box<ControllerNodeParams>),
     Stop,
@@ -76,7 +101,7 @@ pub(super) fn offer(tx: &Sender<Input>, input: Input, topic: &str, dropped: &Ato
     }
 }
 
-fn apply(rt: &mut ControllerRuntime, input: Input, rejected_log: &mut u64) -> bool {
+fn apply(rt: &mut ControllerRuntime, input: Input, rejected_log: &mut u64, now_ns: i64) -> bool {
     let result = match input {
         Input::Imu { stamp_ns, rate, extras, rx_ns } => rt.on_imu_full(stamp_ns, rate, extras, rx_ns),
         Input::Joints { stamp_ns, pos, vel, rx_ns } => rt.on_joint_arrays(stamp_ns, pos, vel, rx_ns),
@@ -87,8 +112,9 @@ fn apply(rt: &mut ControllerRuntime, input: Input, rejected_log: &mut u64) -> bo
         Input::RateSetpoint { stamp_ns, v, rx_ns } => rt.on_rate_setpoint(stamp_ns, v, rx_ns),
         Input::AngleSetpoint { stamp_ns, v, rx_ns } => rt.on_angle_setpoint(stamp_ns, v, rx_ns),
         Input::AttitudeSetpoint { stamp_ns, q, rx_ns } => rt.on_attitude_setpoint(stamp_ns, q, rx_ns),
-        Input::Enable(on) => {
-            rt.set_enabled(on);
+        Input::Enable(on, reply) => {
+            // The service task may be gone (shut down): nothing to tell then.
+            let _ = reply.send(rt.set_enabled(on, now_ns));
             Ok(())
         }
         Input::Reset => {
@@ -190,7 +216,7 @@ pub(super) fn control_loop(
                 loop {
                     match inputs.try_recv() {
                         Ok(i) => {
-                            if !apply(&mut rt, i, &mut rejected) {
+                            if !apply(&mut rt, i, &mut rejected, clock.now_ns()) {
                                 return;
                             }
                         }
@@ -245,7 +271,7 @@ pub(super) fn control_loop(
             match inputs.recv_timeout(wait) {
                 Ok(i) => {
                     let duplicate = matches!(i, Input::Imu { stamp_ns, .. } if Some(stamp_ns) == rt.last_sample_ns());
-                    if !apply(&mut rt, i, &mut rejected) {
+                    if !apply(&mut rt, i, &mut rejected, clock.now_ns()) {
                         return;
                     }
                     let start = rt::monotonic_ns();
@@ -284,6 +310,7 @@ fn last_output_placeholder() -> StepOutput {
         jacobian_damped: false,
         kinematics: crate::runtime::controller::Kinematics::Paper,
         joint_position_rad: None,
+        calibration: crate::runtime::edges::CalibrationState::Off,
     }
 }
 

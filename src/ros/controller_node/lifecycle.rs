@@ -185,20 +185,37 @@ fn change(
         }
     };
     let command = |input: Input| offer(tx, input, "~/change_state", dropped);
+    // Enabling waits for the control thread's answer (it may refuse: stale
+    // inputs, calibration running, the payload moving); a refusal fails the
+    // transition, which then returns to its start state.
+    let enable = |on: bool| {
+        let (reply, answer) = futures::channel::oneshot::channel();
+        if !command(Input::Enable(on, reply)) {
+            return false;
+        }
+        match futures::executor::block_on(answer) {
+            Ok(Ok(())) => true,
+            Ok(Err(e)) => {
+                log::warn!("lifecycle: enable({on}) refused: {e}");
+                false
+            }
+            Err(_) => false,
+        }
+    };
     let (steps, ok) = m.run(
         edge,
         |transition_state| {
             use lifecycle::state as s;
             let queued = match transition_state {
                 s::CONFIGURING => true,
-                s::ACTIVATING => command(Input::Enable(true)),
-                s::DEACTIVATING | s::SHUTTINGDOWN => command(Input::Enable(false)),
-                s::CLEANINGUP => command(Input::Enable(false)) && command(Input::Reset),
+                s::ACTIVATING => enable(true),
+                s::DEACTIVATING | s::SHUTTINGDOWN => enable(false),
+                s::CLEANINGUP => enable(false) && command(Input::Reset),
                 _ => false,
             };
             if queued { Outcome::Success } else { Outcome::Failure }
         },
-        || if command(Input::Enable(false)) { Outcome::Success } else { Outcome::Error },
+        || if enable(false) { Outcome::Success } else { Outcome::Error },
     );
     active.store(m.is_active(), Ordering::SeqCst);
     let stamp = u64::try_from(wall_ns()).unwrap_or(0);

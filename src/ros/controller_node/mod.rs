@@ -112,7 +112,8 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
     let managed = if params.lifecycle { Some(lifecycle::LifecycleNode::create(&mut node, &ctx, &st)?) } else { None };
     if managed.is_some() {
         // Unconfigured: no effort until activated (queued before any other input).
-        let _ = in_tx.try_send(Input::Enable(false));
+        let (reply, _) = futures::channel::oneshot::channel();
+        let _ = in_tx.try_send(Input::Enable(false, reply));
     }
 
     // 3. Tasks.

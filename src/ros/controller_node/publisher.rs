@@ -19,6 +19,7 @@ use super::super::msgs::{
 use super::super::service::STATS;
 use super::control::Output;
 use crate::runtime::controller::Status;
+use crate::runtime::edges::CalibrationState;
 use crate::runtime::{ControllerNodeParams, s_to_ns};
 
 /// Loop-timing statistics over the whole run: a histogram of the measured
@@ -344,6 +345,10 @@ fn diagnostics(name: &str, rate_hz: f64, snap: &Snapshot, now_ns: i64) -> Diagno
                 ),
             ),
             Status::Disabled => (DiagnosticStatus::OK, "disabled: zero effort, adaptation frozen".to_owned()),
+            Status::Calibrating => (
+                DiagnosticStatus::OK,
+                "calibrating the gyro bias (calibration.gyro_bias_s): zero effort, keep the payload still".to_owned(),
+            ),
             Status::Running if o.out.jacobian_damped => (
                 DiagnosticStatus::WARN,
                 format!(
@@ -382,6 +387,21 @@ fn diagnostics(name: &str, rate_hz: f64, snap: &Snapshot, now_ns: i64) -> Diagno
             KeyValue::new("accel_ignored", c.accel_ignored),
             KeyValue::new("attitude_xyzw", format!("{:?}", o.out.attitude_xyzw)),
             KeyValue::new("gyro_bias_rad_s", format!("{:?}", o.out.gyro_bias_rad_s)),
+            KeyValue::new(
+                "calibration",
+                match o.out.calibration {
+                    CalibrationState::Off => "off".to_owned(),
+                    CalibrationState::Collecting { still_s } => format!("collecting ({still_s:.2} s still)"),
+                    CalibrationState::Done { .. } => "done".to_owned(),
+                },
+            ),
+            KeyValue::new(
+                "calibration.gyro_bias_rad_s",
+                match o.out.calibration {
+                    CalibrationState::Done { bias_rad_s } => format!("{bias_rad_s:?}"),
+                    _ => "[0.0, 0.0, 0.0]".to_owned(),
+                },
+            ),
             KeyValue::new("measured_sample_rate_hz", o.sample_rate_hz),
             KeyValue::new("dt_outliers", c.dt_outliers),
             KeyValue::new("stale_joint_state_steps", c.stale_joint_state_steps),

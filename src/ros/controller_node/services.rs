@@ -12,6 +12,7 @@ use super::super::common::{NodeError, Startup};
 use super::super::msgs::{SetBool, SetBoolResponse, Trigger as TriggerSrv, TriggerResponse};
 use super::super::service::{Server, ServerOf};
 use super::control::{Input, offer};
+use crate::runtime::edges::EnableRefused;
 
 /// `~/enable` and `~/reset`.
 pub(super) struct Services {
@@ -45,20 +46,29 @@ impl Services {
             let (tx, dropped, srv) = (tx.clone(), Arc::clone(dropped), self.enable);
             tasks.push(rt.spawn(async move {
                 srv.serve(|req| {
-                    // A managed node enables only through its lifecycle.
-                    if req.data && lifecycle_active.as_ref().is_some_and(|a| !a.load(Ordering::SeqCst)) {
-                        let message = "refused: the node is not active; activate it with ~/change_state";
-                        log::info!("~/enable(true): {message}");
-                        return std::future::ready(SetBoolResponse { success: false, message: message.into() });
+                    let (tx, dropped, lifecycle_active) = (tx.clone(), Arc::clone(&dropped), lifecycle_active.clone());
+                    async move {
+                        // A managed node enables only through its lifecycle.
+                        if req.data && lifecycle_active.as_ref().is_some_and(|a| !a.load(Ordering::SeqCst)) {
+                            let message = "refused: the node is not active; activate it with ~/change_state";
+                            log::info!("~/enable(true): {message}");
+                            return SetBoolResponse { success: false, message: message.into() };
+                        }
+                        let (reply, answer) = futures::channel::oneshot::channel();
+                        let queued = offer(&tx, Input::Enable(req.data, reply), "~/enable", &dropped);
+                        // The runtime's refusal (stale inputs, calibration, a moving payload) passes through.
+                        let refusal =
+                            if queued { answer.await.unwrap_or(Err(EnableRefused::Stopped)).err() } else { None };
+                        let ok = queued && refusal.is_none();
+                        let message = match (queued, req.data, &refusal) {
+                            (false, _, _) => "refused: control thread input queue full".to_owned(),
+                            (true, _, Some(e)) => format!("refused: {e}"),
+                            (true, true, None) => "enabled".to_owned(),
+                            (true, false, None) => "disabled: zero effort, adaptation frozen".to_owned(),
+                        };
+                        log::info!("~/enable({}): {message}", req.data);
+                        SetBoolResponse { success: ok, message }
                     }
-                    let ok = offer(&tx, Input::Enable(req.data), "~/enable", &dropped);
-                    let message = match (ok, req.data) {
-                        (false, _) => "refused: control thread input queue full",
-                        (true, true) => "enabled",
-                        (true, false) => "disabled: zero effort, adaptation frozen",
-                    };
-                    log::info!("~/enable({}): {message}", req.data);
-                    std::future::ready(SetBoolResponse { success: ok, message: message.into() })
                 })
                 .await;
             }));
