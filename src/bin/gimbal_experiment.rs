@@ -9,10 +9,10 @@ use gimbal_fsmc::control::attitude::AttitudeSource;
 use gimbal_fsmc::control::{AdaptationLaw, ControllerConfig, ControllerKind};
 use gimbal_fsmc::experiment::config::ExperimentConfig;
 use gimbal_fsmc::experiment::protocol::{StepView, run_inprocess_observed};
-use gimbal_fsmc::experiment::{Axis, RunResult, csv, envelope, plots, report};
+use gimbal_fsmc::experiment::{Axis, RunResult, csv, envelope, isolation, plots, report};
 use gimbal_fsmc::params::Parameters;
 use gimbal_fsmc::ros::convert::{self, LoopTiming};
-use gimbal_fsmc::ros::experiment_client::{RosTargets, run_ros};
+use gimbal_fsmc::ros::experiment_client::{RosTargets, run_ros, run_ros_isolation};
 use gimbal_fsmc::ros::msgs::{Clock, Time};
 use gimbal_fsmc::ros::record::{RecordError, Recorder};
 use gimbal_fsmc::runtime::controller::StepOutput;
@@ -88,6 +88,18 @@ struct Cli {
     /// attitude error and yaw trace (drift and yaw-mode studies).
     #[arg(long)]
     hold: bool,
+    /// Isolation over frequency: the base rate a sinusoid on all axes
+    /// (--isolation-amplitude-dps), swept over 0.1-50 Hz (--isolation-points
+    /// log-spaced frequencies), rate hold; prints the isolation degree per
+    /// axis and controller, writes it into --json and isolation.svg into --plots.
+    #[arg(long)]
+    isolation: bool,
+    /// Number of log-spaced frequencies of --isolation over 0.1-50 Hz.
+    #[arg(long, default_value_t = 16)]
+    isolation_points: usize,
+    /// Base-rate amplitude of --isolation, deg/s.
+    #[arg(long, default_value_t = std::f64::consts::TAU)]
+    isolation_amplitude_dps: f64,
     /// Gyro bias added on each axis by the simulator, deg/s.
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     gyro_bias_dps: f64,
@@ -271,6 +283,9 @@ fn run(cli: &Cli) -> Result<(), String> {
     let started = Instant::now();
     let configs: Vec<ControllerConfig> =
         kinds.iter().map(|&kind| ControllerConfig { kind, ..cfg.controller.clone() }).collect();
+    if cli.isolation {
+        return run_isolation_cli(cli, &cfg, &configs, started);
+    }
     if cli.envelope || cli.hold {
         if cli.transport != Transport::Inprocess {
             return Err("--envelope and --hold run in-process (--transport inprocess)".into());
@@ -409,6 +424,114 @@ fn run_envelope_cli(
             )
             .map_err(|e| e.to_string())?;
         }
+    }
+    Ok(())
+}
+
+fn run_isolation_cli(
+    cli: &Cli,
+    cfg: &ExperimentConfig,
+    configs: &[ControllerConfig],
+    started: Instant,
+) -> Result<(), String> {
+    if !(2..=200).contains(&cli.isolation_points) {
+        return Err(format!("--isolation-points {}: must be in 2..=200", cli.isolation_points));
+    }
+    if !(cli.isolation_amplitude_dps.is_finite() && cli.isolation_amplitude_dps > 0.0) {
+        return Err(format!("--isolation-amplitude-dps {}: must be finite and > 0", cli.isolation_amplitude_dps));
+    }
+    let plan = isolation::IsolationPlan {
+        freqs_hz: isolation::log_spaced(0.1, 50.0, cli.isolation_points),
+        amplitude_rad_s: cli.isolation_amplitude_dps.to_radians(),
+    };
+    eprintln!("isolation: {} frequencies, {:.1} s simulated per controller", plan.freqs_hz.len(), plan.simulated_s());
+    let mut progress = |p: &isolation::IsolationPoint| {
+        let d = p.isolation_db;
+        eprintln!(
+            "  {} {:7.3} Hz: {:7.2} {:7.2} {:7.2} dB ({:.1} s)",
+            p.controller,
+            p.freq_hz,
+            d[0],
+            d[1],
+            d[2],
+            started.elapsed().as_secs_f64()
+        );
+    };
+    let points = match cli.transport {
+        Transport::Inprocess => isolation::run_isolation(&cfg.protocol, &cfg.plant, configs, &plan, &mut progress)
+            .map_err(|e| e.to_string())?,
+        Transport::Ros => {
+            if cli.realtime {
+                return Err("--isolation over ROS runs in lockstep (leave out --realtime)".into());
+            }
+            let targets = RosTargets {
+                sim: cli.sim_node.clone(),
+                controller: cli.controller_node.clone(),
+                effort_topic: cli.effort_topic.clone(),
+                realtime: false,
+            };
+            let mut note = |m: String| eprintln!("  {m} ({:.1} s)", started.elapsed().as_secs_f64());
+            run_ros_isolation(&cfg.protocol, &cfg.plant, configs, &plan, &targets, &mut note)
+                .map_err(|e| e.to_string())?
+        }
+    };
+    println!("{}", isolation::format_table(&points));
+    // The acceptance check of the reference set: FSMC at least as deep as PI below 10 Hz.
+    let mut worse = Vec::new();
+    for f in points.iter().filter(|p| p.controller == ControllerKind::Fsmc && p.freq_hz < 10.0) {
+        if let Some(pi) = points.iter().find(|p| p.controller == ControllerKind::Pi && p.freq_hz == f.freq_hz) {
+            for i in 0..3 {
+                if f.isolation_db[i] > pi.isolation_db[i] {
+                    worse.push(format!("{:.3} Hz {}", f.freq_hz, ["x", "y", "z"][i]));
+                }
+            }
+        }
+    }
+    if configs.len() == 2 {
+        if worse.is_empty() {
+            println!("FSMC isolates at least as deeply as PI at every frequency below 10 Hz on every axis.");
+        } else {
+            println!("FSMC isolates less deeply than PI at: {}", worse.join(", "));
+        }
+    }
+    let wall_s = started.elapsed().as_secs_f64();
+    println!("wall time {wall_s:.2} s");
+    if let Some(path) = &cli.json {
+        let doc = serde_json::json!({
+            "isolation": isolation::to_json(&points),
+            "transport": match cli.transport { Transport::Inprocess => "inprocess", Transport::Ros => "ros" },
+            "amplitude_rad_s": plan.amplitude_rad_s,
+            "pose_deg": cli.pose,
+            "kinematics": cfg.protocol.kinematics.as_str(),
+            "gyro_noise_dps": cli.gyro_noise_dps,
+            "vibration_hz": cfg.protocol.scenario.vibration_hz,
+            "vibration_rad_s": cfg.protocol.scenario.vibration_rad_s,
+            "simulated_s_per_controller": plan.simulated_s(),
+            "wall_time_s": wall_s,
+        });
+        let text = serde_json::to_string_pretty(&doc).map_err(|e| e.to_string())?;
+        std::fs::write(path, text).map_err(|e| format!("{}: {e}", path.display()))?;
+    }
+    if let Some(dir) = &cli.plots {
+        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        let curves: Vec<plots::IsolationCurve> = configs
+            .iter()
+            .map(|c| plots::IsolationCurve {
+                label: c.kind.as_str().to_uppercase(),
+                points: points.iter().filter(|p| p.controller == c.kind).map(|p| (p.freq_hz, p.isolation_db)).collect(),
+            })
+            .collect();
+        let p = dir.join("isolation.svg");
+        plots::write_isolation_svg(
+            &p,
+            &format!(
+                "Isolation degree 20 log10(RMS w_E / RMS w_B), base rate {:.2} deg/s on all axes, rate hold",
+                cli.isolation_amplitude_dps
+            ),
+            &curves,
+        )
+        .map_err(|e| e.to_string())?;
+        eprintln!("wrote {}", p.display());
     }
     Ok(())
 }

@@ -14,6 +14,7 @@
 //! (`γ_joint[i][j] = γ_paper[2−i][2−j]`; the paper's γ is symmetric under it).
 
 pub mod attitude;
+pub mod filter;
 pub mod fsmc;
 pub mod fuzzy;
 pub mod mapping;

@@ -4,6 +4,7 @@
 pub mod config;
 pub mod csv;
 pub mod envelope;
+pub mod isolation;
 pub mod metrics;
 pub mod plots;
 pub mod protocol;

@@ -27,6 +27,7 @@ use super::msgs::{
     ControllerState, JointState, RosMessage, RosService, Trigger as TriggerSrv, TriggerRequest, Vector3Stamped,
 };
 use crate::control::ControllerConfig;
+use crate::experiment::isolation::{self, IsolationAccumulator, IsolationPlan, IsolationPoint};
 use crate::experiment::protocol::Protocol;
 use crate::experiment::{Accumulator, Axis, RunResult};
 use crate::model::PlantParams;
@@ -86,6 +87,92 @@ pub fn run_ros(
     targets: &RosTargets,
     progress: &mut dyn FnMut(String),
 ) -> Result<Vec<RunResult>, NodeError> {
+    let runs = |_: &ControllerConfig| -> Vec<(String, SimNodeParams)> {
+        protocol.axes.iter().map(|&axis| (axis.to_string(), protocol.sim_params(plant, axis))).collect()
+    };
+    let plan = Plan { controller_settings: Vec::new(), runs: &runs };
+    let per_config = drive(protocol, configs, targets, progress, &plan, &mut |_, ri, _, g| {
+        metrics(protocol, protocol.axes[ri], g, targets.realtime)
+    })?;
+    Ok(configs
+        .iter()
+        .zip(per_config)
+        .map(|(config, experiments)| RunResult {
+            controller: config.kind,
+            transport: "ros".into(),
+            duration_s: protocol.duration_s,
+            experiments,
+        })
+        .collect())
+}
+
+/// The isolation sweep ([`crate::experiment::isolation`]) over ROS 2 in
+/// lockstep: per controller and frequency the simulator gets exactly
+/// [`isolation::sim_params`], the controller holds a zero rate (no
+/// setpoints: `setpoint_sync` off), and the isolation degree comes from
+/// the truth topic through the same accumulator as in-process.
+///
+/// # Errors
+/// As [`run_ros`].
+pub fn run_ros_isolation(
+    protocol: &Protocol,
+    plant: &PlantParams,
+    configs: &[ControllerConfig],
+    iso: &IsolationPlan,
+    targets: &RosTargets,
+    progress: &mut dyn FnMut(String),
+) -> Result<Vec<IsolationPoint>, NodeError> {
+    iso.validate(protocol.control_rate_hz).map_err(|e| NodeError::Runtime(e.to_string()))?;
+    let runs = |_: &ControllerConfig| -> Vec<(String, SimNodeParams)> {
+        iso.freqs_hz
+            .iter()
+            .map(|&f| (format!("isolation {f:.3} Hz"), isolation::sim_params(protocol, plant, iso, f)))
+            .collect()
+    };
+    let plan = Plan { controller_settings: vec![("setpoint_sync".into(), ParamValue::Bool(false))], runs: &runs };
+    let per_config = drive(protocol, configs, targets, progress, &plan, &mut |ci, ri, sp, g| {
+        let f = iso.freqs_hz[ri];
+        let base = sp.scenario.base_motion();
+        let mut acc = IsolationAccumulator::new(isolation::point_timing_s(f).0);
+        let n = (sp.scenario.duration_s * sp.rate_hz).round() as u64;
+        for k in 0..n {
+            let t = k as f64 * sp.period_s();
+            let Some(w) = g.truth.get(&s_to_ns(t)) else {
+                return Err(NodeError::Runtime(format!(
+                    "isolation {f} Hz: truth sample {k} (t = {t} s) missing: {} of {n} received",
+                    g.truth.len()
+                )));
+            };
+            let (wb, _) = base.rate_and_acceleration(t);
+            acc.push(t, *w, [wb[0], wb[1], wb[2]]);
+        }
+        Ok(acc.finish(configs[ci].kind, f))
+    })?;
+    Ok(per_config.into_iter().flatten().collect())
+}
+
+/// What [`drive`] runs: extra controller settings, and per controller the
+/// simulator runs (a label and the parameters each).
+struct Plan<'a> {
+    controller_settings: Vec<(String, ParamValue)>,
+    runs: &'a dyn Fn(&ControllerConfig) -> Vec<(String, SimNodeParams)>,
+}
+
+/// Turns one run's samples into a result: (controller index, run index,
+/// the simulator's parameters, the samples).
+type OnRun<'a, T> = dyn FnMut(usize, usize, &SimNodeParams, &Collected) -> Result<T, NodeError> + 'a;
+
+/// Drives the two nodes: per controller its gains, per run the simulator's
+/// parameters, `~/reset`, `~/run`; `on_run(controller index, run index,
+/// sim parameters, samples)` turns each run's samples into a result.
+fn drive<T>(
+    protocol: &Protocol,
+    configs: &[ControllerConfig],
+    targets: &RosTargets,
+    progress: &mut dyn FnMut(String),
+    plan: &Plan<'_>,
+    on_run: &mut OnRun<'_, T>,
+) -> Result<Vec<Vec<T>>, NodeError> {
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_all()
@@ -266,16 +353,16 @@ pub fn run_ros(
                 targets.controller, protocol.control_rate_hz, protocol.control_rate_hz
             )));
         }
-        let mut runs = Vec::new();
-        for config in configs {
+        let mut out = Vec::with_capacity(configs.len());
+        for (ci, config) in configs.iter().enumerate() {
             let mut cp = config.describe();
             cp.retain(|d| !d.read_only);
             let mut set: Vec<(String, ParamValue)> = cp.into_iter().map(|d| (d.name, d.value)).collect();
             set.extend(protocol.controller_node_settings());
+            set.extend(plan.controller_settings.iter().cloned());
             set_params(&ctl_set, &targets.controller, &set).await?;
-            let mut experiments = Vec::new();
-            for &axis in &protocol.axes {
-                let sp: SimNodeParams = protocol.sim_params(plant, axis);
+            let mut results = Vec::new();
+            for (ri, (label, sp)) in (plan.runs)(config).into_iter().enumerate() {
                 let set: Vec<(String, ParamValue)> = sp
                     .describe()
                     .into_iter()
@@ -290,22 +377,21 @@ pub fn run_ros(
                 if let Ok(mut g) = collected.lock() {
                     *g = Collected::default();
                 }
-                progress(format!("{} {axis}: running", config.kind));
-                let budget = 60.0 + 30.0 * protocol.duration_s;
+                progress(format!("{} {label}: running", config.kind));
+                let duration_s = sp.scenario.duration_s;
+                let budget = 60.0 + 30.0 * duration_s;
                 let r = call(&sim_run, TriggerRequest::default(), budget).await?;
                 if !r.success {
                     return Err(NodeError::Runtime(format!("{}/run failed: {}", targets.sim, r.message)));
                 }
-                experiments.push(collect(protocol, axis, &collected, targets.realtime).await?);
+                let n = (duration_s * sp.rate_hz).round() as u64;
+                wait_complete(n, sp.period_s(), &collected, targets.realtime).await;
+                let g = collected.lock().map_err(|_| NodeError::Runtime("collector poisoned".into()))?;
+                results.push(on_run(ci, ri, &sp, &g)?);
             }
-            runs.push(RunResult {
-                controller: config.kind,
-                transport: "ros".into(),
-                duration_s: protocol.duration_s,
-                experiments,
-            });
+            out.push(results);
         }
-        Ok(runs)
+        Ok(out)
     });
     for t in &tasks {
         t.abort();
@@ -357,20 +443,10 @@ async fn set_params(c: &SetClient, node: &str, set: &[(String, ParamValue)]) -> 
     Ok(())
 }
 
-/// Metrics from the collected samples. In real time the controller stamps
-/// its outputs with wall time, so effort and state cannot be matched to
-/// simulation samples: saturation is then not counted and the final gains
-/// are those of the newest state received.
-async fn collect(
-    protocol: &Protocol,
-    axis: Axis,
-    c: &Mutex<Collected>,
-    realtime: bool,
-) -> Result<crate::experiment::ExperimentResult, NodeError> {
-    let n = protocol.steps();
-    let period = protocol.period_s();
-    let last_stamp = s_to_ns((n - 1) as f64 * period);
-    // The run's answer may overtake the last truth and state samples.
+/// Waits (up to 5 s) for the last of `n` samples `period_s` apart: the
+/// run's answer may overtake the last truth and state samples.
+async fn wait_complete(n: u64, period_s: f64, c: &Mutex<Collected>, realtime: bool) {
+    let last_stamp = s_to_ns(n.saturating_sub(1) as f64 * period_s);
     for _ in 0..200 {
         let done = c
             .lock()
@@ -381,7 +457,21 @@ async fn collect(
         }
         tokio::time::sleep(Duration::from_millis(25)).await;
     }
-    let g = c.lock().map_err(|_| NodeError::Runtime("collector poisoned".into()))?;
+}
+
+/// Metrics from the collected samples. In real time the controller stamps
+/// its outputs with wall time, so effort and state cannot be matched to
+/// simulation samples: saturation is then not counted and the final gains
+/// are those of the newest state received.
+fn metrics(
+    protocol: &Protocol,
+    axis: Axis,
+    g: &Collected,
+    realtime: bool,
+) -> Result<crate::experiment::ExperimentResult, NodeError> {
+    let n = protocol.steps();
+    let period = protocol.period_s();
+    let last_stamp = s_to_ns((n - 1) as f64 * period);
     let scenario = protocol.sim_params(&PlantParams::default(), axis).scenario;
     let command = scenario.command();
     let mut acc = Accumulator::new(axis, period, protocol.window_s, protocol.record);

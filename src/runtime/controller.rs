@@ -7,6 +7,7 @@ use std::str::FromStr;
 use nalgebra::{UnitQuaternion, Vector3};
 
 use crate::control::attitude::{AttitudeEstimator, AttitudeParams, AttitudeSource};
+use crate::control::filter::{FilterError, GyroFilter, GyroFilterParams};
 use crate::control::{AnyController, ControlInput, Controller, ControllerConfig, Reference, StepReport, axes};
 use crate::model::{attitude, kinematics};
 use crate::params::{self, ParamDescriptor, ParamError, ParamValue, Parameters};
@@ -243,6 +244,9 @@ pub struct ControllerNodeParams {
     /// payload does not copy the vehicle's yaw wobble, rad, ≥ 0.
     /// `yaw_follow_deadband_rad`, default 0.75° (0.0131).
     pub yaw_follow_deadband_rad: f64,
+    /// Gyro filter chain (low-pass, notch) between the IMU and the
+    /// controller (`gyro_filter.*`), designed at `rate_hz`.
+    pub gyro_filter: GyroFilterParams,
     /// Controller choice and gains.
     pub control: ControllerConfig,
 }
@@ -277,6 +281,7 @@ impl Default for ControllerNodeParams {
             yaw_mode: YawMode::Follow,
             yaw_follow_time_s: 0.3,
             yaw_follow_deadband_rad: 0.75_f64.to_radians(),
+            gyro_filter: GyroFilterParams::default(),
             control: ControllerConfig::default(),
         }
     }
@@ -582,8 +587,15 @@ impl Parameters for ControllerNodeParams {
                 return Err(ParamError::invalid(name, q.depth, "must be in 1..=10000"));
             }
         }
+        self.gyro_filter.design(self.rate_hz).map_err(|e| filter_param_error(&e))?;
         self.control.validate()
     }
+}
+
+/// A filter design error as the parameter it came from (`gyro_filter.*`).
+fn filter_param_error(e: &FilterError) -> ParamError {
+    let FilterError::Invalid { field, value, reason } = e;
+    ParamError::invalid(&format!("gyro_filter.{field}"), value, *reason)
 }
 
 /// A rejected input message. The previous good input stays in use.
@@ -845,6 +857,8 @@ pub struct ControllerRuntime {
     imu_spacing_s: Option<f64>,
     ramp_left: u32,
     ramp_total: u32,
+    /// The gyro filter chain (joint order).
+    gyro_filter: GyroFilter,
 }
 
 /// A backwards jump of the input time larger than this means its source
@@ -878,7 +892,9 @@ impl ControllerRuntime {
     pub fn new(params: ControllerNodeParams) -> Result<Self, ParamError> {
         params.validate()?;
         let dt_s = params.period_s();
+        let gyro_filter = GyroFilter::new(&params.gyro_filter, params.rate_hz).map_err(|e| filter_param_error(&e))?;
         Ok(Self {
+            gyro_filter,
             controller: AnyController::new(&params.control)?,
             params,
             enabled: true,
@@ -921,6 +937,12 @@ impl ControllerRuntime {
     #[must_use]
     pub fn controller(&self) -> &AnyController {
         &self.controller
+    }
+
+    /// The gyro filter chain (its response and phase lag at the crossover).
+    #[must_use]
+    pub fn gyro_filter(&self) -> &GyroFilter {
+        &self.gyro_filter
     }
 
     /// Whether `~/enable` is on.
@@ -1002,6 +1024,8 @@ impl ControllerRuntime {
         } else {
             self.controller = AnyController::new(&params.control)?;
         }
+        // validate() designed it already; the chain keeps its output level.
+        self.gyro_filter.retune(&params.gyro_filter, params.rate_hz).map_err(|e| filter_param_error(&e))?;
         self.params = params;
         Ok(())
     }
@@ -1029,6 +1053,7 @@ impl ControllerRuntime {
         self.last_sample_ns = None;
         self.has_run = false;
         self.ramp_left = 0;
+        self.gyro_filter.reset();
     }
 
     /// `topic`'s source restarted its clock: its history (only its own; the
@@ -1395,7 +1420,8 @@ impl ControllerRuntime {
                     self.counters.recoveries += 1;
                 }
                 self.has_run = true;
-                let rate_xyz = self.update_attitude(axes::joint_to_payload(imu.value), dt);
+                let gyro = self.gyro_filter.step(imu.value);
+                let rate_xyz = self.update_attitude(axes::joint_to_payload(gyro), dt);
                 let reference = match self.reference {
                     Command::Rate(r) => {
                         self.yaw_target_rad = None;

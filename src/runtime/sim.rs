@@ -89,6 +89,13 @@ pub struct Scenario {
     pub yaw_turn_start_s: f64,
     /// Length of the turn, s, ≥ 0 (0: off). `scenario.yaw_turn_duration_s`, default 0.
     pub yaw_turn_duration_s: f64,
+    /// Frame vibration (a UAV's rotors, typically 80-200 Hz), added to the
+    /// base rate as a sinusoid per base axis (x, y, z): frequency, Hz, ≥ 0.
+    /// `scenario.vibration_hz`, default 0 (off).
+    pub vibration_hz: [f64; 3],
+    /// Amplitude of the vibration per base axis (x, y, z), rad/s (0: off).
+    /// `scenario.vibration_rad_s`, default 0.
+    pub vibration_rad_s: [f64; 3],
 }
 
 impl Default for Scenario {
@@ -107,6 +114,8 @@ impl Default for Scenario {
             yaw_turn_rate_rad_s: 0.0,
             yaw_turn_start_s: 0.0,
             yaw_turn_duration_s: 0.0,
+            vibration_hz: [0.0; 3],
+            vibration_rad_s: [0.0; 3],
         }
     }
 }
@@ -124,6 +133,9 @@ impl Scenario {
                     offset: self.base_offset_rad_s[i],
                 };
                 let mut parts = vec![wave];
+                if self.vibration_rad_s[i] != 0.0 && self.vibration_hz[i] != 0.0 {
+                    parts.push(Signal::sine(self.vibration_rad_s[i], self.vibration_hz[i]));
+                }
                 if self.base_step_time_s >= 0.0 && self.base_step_rad_s[i] != 0.0 {
                     parts.push(Signal::Steps {
                         times_s: vec![self.base_step_time_s],
@@ -617,6 +629,19 @@ impl Parameters for SimNodeParams {
         params::require_finite("scenario.yaw_turn_rate_rad_s", s.yaw_turn_rate_rad_s)?;
         params::require_non_negative("scenario.yaw_turn_start_s", s.yaw_turn_start_s)?;
         params::require_non_negative("scenario.yaw_turn_duration_s", s.yaw_turn_duration_s)?;
+        params::require_non_negative_all("scenario.vibration_hz", &s.vibration_hz)?;
+        for i in 0..3 {
+            params::require_finite(&format!("scenario.vibration_rad_s[{i}]"), s.vibration_rad_s[i])?;
+            // The physics step must resolve the vibration (ten steps per cycle at least).
+            let h = self.period_s() / f64::from(self.physics_substeps.max(1));
+            if s.vibration_hz[i] * h > 0.1 {
+                return Err(ParamError::invalid(
+                    &format!("scenario.vibration_hz[{i}]"),
+                    s.vibration_hz[i],
+                    format!("too fast for the physics step {h} s: at most {} Hz (or raise physics_substeps)", 0.1 / h),
+                ));
+            }
+        }
         params::require_positive("effort_timeout_s", self.effort_timeout_s)?;
         params::require_positive("resend_period_s", self.resend_period_s)?;
         params::require_positive("effort_stale_s", self.effort_stale_s)?;
