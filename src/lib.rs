@@ -72,3 +72,4 @@ pub mod params;
 pub mod ros;
 pub mod rt;
 pub mod runtime;
+pub mod tune;

@@ -89,14 +89,17 @@ struct Cli {
     #[arg(long)]
     hold: bool,
     /// Isolation over frequency: the base rate a sinusoid on all axes
-    /// (--isolation-amplitude-dps), swept over 0.1-50 Hz (--isolation-points
-    /// log-spaced frequencies), rate hold; prints the isolation degree per
+    /// (--isolation-amplitude-dps), swept in frequency (--isolation-points
+    /// log-spaced frequencies over --isolation-range-hz), rate hold; prints the isolation degree per
     /// axis and controller, writes it into --json and isolation.svg into --plots.
     #[arg(long)]
     isolation: bool,
-    /// Number of log-spaced frequencies of --isolation over 0.1-50 Hz.
+    /// Number of log-spaced frequencies of --isolation.
     #[arg(long, default_value_t = 16)]
     isolation_points: usize,
+    /// Lowest and highest frequency of --isolation, Hz.
+    #[arg(long, value_delimiter = ',', num_args = 1, default_value = "0.1,50")]
+    isolation_range_hz: Vec<f64>,
     /// Base-rate amplitude of --isolation, deg/s.
     #[arg(long, default_value_t = std::f64::consts::TAU)]
     isolation_amplitude_dps: f64,
@@ -440,8 +443,12 @@ fn run_isolation_cli(
     if !(cli.isolation_amplitude_dps.is_finite() && cli.isolation_amplitude_dps > 0.0) {
         return Err(format!("--isolation-amplitude-dps {}: must be finite and > 0", cli.isolation_amplitude_dps));
     }
+    let (lo, hi) = match cli.isolation_range_hz.as_slice() {
+        [lo, hi] if lo.is_finite() && hi.is_finite() && *lo > 0.0 && hi > lo => (*lo, *hi),
+        v => return Err(format!("--isolation-range-hz {v:?}: give LO,HI with 0 < LO < HI")),
+    };
     let plan = isolation::IsolationPlan {
-        freqs_hz: isolation::log_spaced(0.1, 50.0, cli.isolation_points),
+        freqs_hz: isolation::log_spaced(lo, hi, cli.isolation_points),
         amplitude_rad_s: cli.isolation_amplitude_dps.to_radians(),
     };
     eprintln!("isolation: {} frequencies, {:.1} s simulated per controller", plan.freqs_hz.len(), plan.simulated_s());

@@ -92,7 +92,7 @@ pub fn run_ros(
     };
     let plan = Plan { controller_settings: Vec::new(), runs: &runs };
     let per_config = drive(protocol, configs, targets, progress, &plan, &mut |_, ri, _, g| {
-        metrics(protocol, protocol.axes[ri], g, targets.realtime)
+        metrics(protocol, protocol.axes[ri], g, targets.realtime).map(Some)
     })?;
     Ok(configs
         .iter()
@@ -138,15 +138,13 @@ pub fn run_ros_isolation(
         for k in 0..n {
             let t = k as f64 * sp.period_s();
             let Some(w) = g.truth.get(&s_to_ns(t)) else {
-                return Err(NodeError::Runtime(format!(
-                    "isolation {f} Hz: truth sample {k} (t = {t} s) missing: {} of {n} received",
-                    g.truth.len()
-                )));
+                log::warn!("isolation {f} Hz: truth sample {k} (t = {t} s) missing: {} of {n} received", g.truth.len());
+                return Ok(None);
             };
             let (wb, _) = base.rate_and_acceleration(t);
             acc.push(t, *w, [wb[0], wb[1], wb[2]]);
         }
-        Ok(acc.finish(configs[ci].kind, f))
+        Ok(Some(acc.finish(configs[ci].kind, f)))
     })?;
     Ok(per_config.into_iter().flatten().collect())
 }
@@ -160,7 +158,12 @@ struct Plan<'a> {
 
 /// Turns one run's samples into a result: (controller index, run index,
 /// the simulator's parameters, the samples).
-type OnRun<'a, T> = dyn FnMut(usize, usize, &SimNodeParams, &Collected) -> Result<T, NodeError> + 'a;
+/// `Ok(None)`: samples are missing, run it again (a lockstep run is
+/// deterministic, so a rerun gives the same samples).
+type OnRun<'a, T> = dyn FnMut(usize, usize, &SimNodeParams, &Collected) -> Result<Option<T>, NodeError> + 'a;
+
+/// Runs of a plan that lose samples on the way are repeated this many times at most.
+const RUN_ATTEMPTS: usize = 3;
 
 /// Drives the two nodes: per controller its gains, per run the simulator's
 /// parameters, `~/reset`, `~/run`; `on_run(controller index, run index,
@@ -363,31 +366,44 @@ fn drive<T>(
             set_params(&ctl_set, &targets.controller, &set).await?;
             let mut results = Vec::new();
             for (ri, (label, sp)) in (plan.runs)(config).into_iter().enumerate() {
-                let set: Vec<(String, ParamValue)> = sp
-                    .describe()
-                    .into_iter()
-                    .filter(|d| !SimNodeParams::is_read_only(&d.name))
-                    .map(|d| (d.name, d.value))
-                    .collect();
-                set_params(&sim_set, &targets.sim, &set).await?;
-                let r = call(&ctl_reset, TriggerRequest::default(), 10.0).await?;
-                if !r.success {
-                    return Err(NodeError::Runtime(format!("{}/reset refused: {}", targets.controller, r.message)));
+                let mut result = None;
+                for attempt in 1..=RUN_ATTEMPTS {
+                    let set: Vec<(String, ParamValue)> = sp
+                        .describe()
+                        .into_iter()
+                        .filter(|d| !SimNodeParams::is_read_only(&d.name))
+                        .map(|d| (d.name, d.value))
+                        .collect();
+                    set_params(&sim_set, &targets.sim, &set).await?;
+                    let r = call(&ctl_reset, TriggerRequest::default(), 10.0).await?;
+                    if !r.success {
+                        return Err(NodeError::Runtime(format!("{}/reset refused: {}", targets.controller, r.message)));
+                    }
+                    if let Ok(mut g) = collected.lock() {
+                        *g = Collected::default();
+                    }
+                    progress(format!("{} {label}: running", config.kind));
+                    let duration_s = sp.scenario.duration_s;
+                    let budget = 60.0 + 30.0 * duration_s;
+                    let r = call(&sim_run, TriggerRequest::default(), budget).await?;
+                    if !r.success {
+                        return Err(NodeError::Runtime(format!("{}/run failed: {}", targets.sim, r.message)));
+                    }
+                    let n = (duration_s * sp.rate_hz).round() as u64;
+                    wait_complete(n, sp.period_s(), &collected, targets.realtime).await;
+                    let g = collected.lock().map_err(|_| NodeError::Runtime("collector poisoned".into()))?;
+                    result = on_run(ci, ri, &sp, &g)?;
+                    if result.is_some() {
+                        break;
+                    }
+                    progress(format!(
+                        "{} {label}: samples lost (attempt {attempt} of {RUN_ATTEMPTS}), running it again",
+                        config.kind
+                    ));
                 }
-                if let Ok(mut g) = collected.lock() {
-                    *g = Collected::default();
-                }
-                progress(format!("{} {label}: running", config.kind));
-                let duration_s = sp.scenario.duration_s;
-                let budget = 60.0 + 30.0 * duration_s;
-                let r = call(&sim_run, TriggerRequest::default(), budget).await?;
-                if !r.success {
-                    return Err(NodeError::Runtime(format!("{}/run failed: {}", targets.sim, r.message)));
-                }
-                let n = (duration_s * sp.rate_hz).round() as u64;
-                wait_complete(n, sp.period_s(), &collected, targets.realtime).await;
-                let g = collected.lock().map_err(|_| NodeError::Runtime("collector poisoned".into()))?;
-                results.push(on_run(ci, ri, &sp, &g)?);
+                results.push(result.ok_or_else(|| {
+                    NodeError::Runtime(format!("{} {label}: samples lost in {RUN_ATTEMPTS} runs", config.kind))
+                })?);
             }
             out.push(results);
         }

@@ -8,3 +8,4 @@ pub mod experiment_client;
 pub mod msgs;
 pub mod record;
 pub mod sim_node;
+pub mod tune_client;
