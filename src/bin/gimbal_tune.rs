@@ -49,6 +49,9 @@ struct Cli {
     /// Chirp length per joint, s.
     #[arg(long, default_value_t = 6.0)]
     chirp_s: f64,
+    /// Quiet hold at the start (gyro noise and vibration), s.
+    #[arg(long, default_value_t = 2.0)]
+    quiet_s: f64,
     /// Control rate the gains are designed for, Hz (default: the file's rate_hz, else 1000).
     #[arg(long)]
     rate_hz: Option<f64>,
@@ -133,6 +136,7 @@ fn run(cli: &Cli) -> Result<(), String> {
         torque_budget_nm: cli.torque_budget_nm,
         angle_budget_rad: cli.angle_budget_deg.to_radians(),
         chirp_s: cli.chirp_s,
+        quiet_s: cli.quiet_s,
         ..ExcitationPlan::default()
     };
     plan.validate().map_err(|e| e.to_string())?;
@@ -205,8 +209,14 @@ fn run(cli: &Cli) -> Result<(), String> {
             )
         });
         eprintln!(
-            "  {:8} {:.5} {:.4} {:.4}; {:.4} ({} windows){vs}",
-            JOINT_NAMES[i], m.inertia_kg_m2, m.viscous_nm_s_per_rad, m.coulomb_nm, m.residual_rms_nm, m.windows
+            "  {:8} {:.5} {:.4} {:.4}; {:.4} ({} windows, latency {} samples){vs}",
+            JOINT_NAMES[i],
+            m.inertia_kg_m2,
+            m.viscous_nm_s_per_rad,
+            m.coulomb_nm,
+            m.residual_rms_nm,
+            m.windows,
+            m.delay_samples
         );
     }
     let n = outcome.gyro_noise_rad_s.map(f64::to_degrees);

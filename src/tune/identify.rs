@@ -50,6 +50,9 @@ pub struct JointModel {
     pub residual_rms_nm: f64,
     /// Windows used.
     pub windows: usize,
+    /// The loop latency the fit found, samples (torque applied this many
+    /// periods after its sample).
+    pub delay_samples: usize,
 }
 
 /// Fits joint `joint`'s model to its excitation in `records` (consecutive
@@ -60,6 +63,40 @@ pub struct JointModel {
 /// [`TuneError::Identification`] when too few windows, the regressors are
 /// degenerate (no motion, no reversal) or a parameter comes out negative.
 pub fn identify_joint(records: &[Record], joint: usize, dt_s: f64, window: usize) -> Result<JointModel, TuneError> {
+    // The loop's latency (a real-time loop applies each torque a period or
+    // two late) biases the fit; the shift with the smallest residual is
+    // the latency, estimated in whole samples.
+    let mut best: Option<JointModel> = None;
+    let mut first_err = None;
+    for delay in 0..=MAX_DELAY_SAMPLES {
+        match fit_joint(records, joint, dt_s, window, delay) {
+            Ok(m) => {
+                if best.is_none_or(|b| m.residual_rms_nm < b.residual_rms_nm) {
+                    best = Some(m);
+                }
+            }
+            Err(e) => {
+                first_err.get_or_insert(e);
+            }
+        }
+    }
+    match (best, first_err) {
+        (Some(m), _) => Ok(m),
+        (None, Some(e)) => Err(e),
+        (None, None) => Err(TuneError::Identification { joint: JOINT_NAMES[joint], reason: "no fit".into() }),
+    }
+}
+
+/// Latencies tried by [`identify_joint`], samples.
+pub const MAX_DELAY_SAMPLES: usize = 4;
+
+fn fit_joint(
+    records: &[Record],
+    joint: usize,
+    dt_s: f64,
+    window: usize,
+    delay: usize,
+) -> Result<JointModel, TuneError> {
     let name = JOINT_NAMES[joint];
     let fail = |reason: String| TuneError::Identification { joint: name, reason };
     // Runs of consecutive records of this joint's excitation.
@@ -83,7 +120,7 @@ pub fn identify_joint(records: &[Record], joint: usize, dt_s: f64, window: usize
         let (mut tau, mut sgn) = (0.0, 0.0);
         for k in a..b {
             let h = records[k + 1].t_s - records[k].t_s;
-            tau += records[k].tau_nm[joint] * h;
+            tau += records[k - delay].tau_nm[joint] * h;
             let v = 0.5 * (records[k].qd_rad_s[joint] + records[k + 1].qd_rad_s[joint]);
             sgn += v.signum() * h * f64::from(u8::from(v != 0.0));
         }
@@ -131,6 +168,7 @@ pub fn identify_joint(records: &[Record], joint: usize, dt_s: f64, window: usize
         coulomb_nm: c.max(0.0),
         residual_rms_nm: (ss / rows.len() as f64).sqrt(),
         windows: rows.len(),
+        delay_samples: delay,
     })
 }
 

@@ -313,6 +313,7 @@ pub fn true_models(plant: &crate::model::PlantParams) -> [JointModel; 3] {
         coulomb_nm: plant.coulomb_friction_nm[i],
         residual_rms_nm: 0.0,
         windows: 0,
+        delay_samples: 0,
     })
 }
 

@@ -2,11 +2,12 @@
 //! noise and vibration) to the FSMC, PI and gyro-filter settings.
 //! docs/tuning.md derives it; in short, with T the control period:
 //!
-//! - crossover ω_c = 2π/(100 T) (1 % of the control rate: 10 Hz at 1 kHz; a
-//!   period of delay costs ω_c·T = 3.6° of phase there);
+//! - crossover ω_c = 2π·0.02/T (2 % of the control rate: 20 Hz at 1 kHz;
+//!   a period of delay costs ω_c·T = 7.2° of phase there, two periods of a
+//!   real-time loop 14°);
 //! - FSMC: a_i = J_i ω_c (the linear part −a s alone crosses over at ω_c on
 //!   every axis), c_i = ω_c/2π (the surface's corner 2π below crossover,
-//!   9° of phase), η_i = 16 s/rad² · a_i and γ_ij = Γ_ij · a_i with the paper's
+//!   9° of phase; 20/s at 1 kHz), η_i = 16 s/rad² · a_i and γ_ij = Γ_ij · a_i with the paper's
 //!   ratios (Γ = 10 on the diagonal, 1 off it, 1/s·rad⁻¹ per N·m·s/rad), so the
 //!   normalized adaptation σ/J, f/J runs alike on every axis and plant;
 //!   φ = max(0.5 °/s, 4 σ_noise) (the fuzzy partition above the gyro noise);
@@ -26,7 +27,9 @@ use crate::control::{FsmcParams, PiParams};
 
 pub use super::identify::VibrationPeak;
 
-/// Crossover as a fraction of the control rate (FSMC).
+/// Crossover as a fraction of the control rate (FSMC). docs/tuning.md
+/// records why 2 % and not 1 %: at 1 % the doubled-inertia gimbal's
+/// azimuth coupling ISE stayed above PI's.
 pub const CROSSOVER_FRACTION: f64 = 0.02;
 /// PI crossover as a fraction of the control rate.
 pub const PI_CROSSOVER_FRACTION: f64 = 1.0 / 16.0;
@@ -163,11 +166,12 @@ mod tests {
     }
 
     #[test]
-    fn gains_scale_with_inertia_and_match_the_paper_on_its_lightest_axis() {
+    fn gains_scale_with_inertia() {
         let g = derive_gains(&inputs([0.054, 0.032, 0.016]), &FsmcParams::default(), &PiParams::default());
-        // a = J ω_c: the pitch axis (0.016 kg·m²) gets the paper's a = 1 within 1 %.
-        assert!((g.fsmc.a[2] - 1.005).abs() < 0.01, "{:?}", g.fsmc.a);
-        assert!((g.fsmc.c[0] - 10.0).abs() < 1e-9);
+        // a = J ω_c with ω_c = 2π·20 rad/s at 1 kHz: 2.01 N·m·s/rad on the 0.016 kg·m² pitch axis.
+        assert!((g.fsmc.a[2] - 0.016 * 2.0 * PI * 20.0).abs() < 1e-9, "{:?}", g.fsmc.a);
+        assert!((g.fsmc.c[0] - 20.0).abs() < 1e-9);
+        assert!((g.pi.kp[0] - 0.054 * 2.0 * PI * 62.5).abs() < 1e-9, "{:?}", g.pi.kp);
         assert!((g.fsmc.eta[2] / g.fsmc.a[2] - 16.0).abs() < 1e-9);
         let g2 = derive_gains(&inputs([0.108, 0.064, 0.032]), &FsmcParams::default(), &PiParams::default());
         for i in 0..3 {
