@@ -22,6 +22,8 @@
 //! - [`params`]: typed parameter tables and the ROS 2 parameter YAML reader.
 //! - [`ros`]: the only place that uses `ros2_client`: messages, node
 //!   wiring, parameters over ROS.
+//! - [`tune`]: automatic tuning (excitation, least-squares identification
+//!   of inertia and friction, the gain rule), as `gimbal_tune` runs it.
 //! - [`rt`]: real-time helpers of the control thread (absolute-deadline
 //!   timer, `SCHED_FIFO`, `mlockall`).
 //!
@@ -67,6 +69,7 @@
 //! [`ros::sim_node`]), which only translate messages; that is why the
 //! in-process experiment and lockstep over ROS 2 give the same numbers.
 
+pub mod bench;
 pub mod control;
 pub mod experiment;
 pub mod gimbal_device;

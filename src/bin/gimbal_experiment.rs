@@ -9,7 +9,7 @@ use gimbal_fsmc::control::attitude::AttitudeSource;
 use gimbal_fsmc::control::{AdaptationLaw, ControllerConfig, ControllerKind};
 use gimbal_fsmc::experiment::config::ExperimentConfig;
 use gimbal_fsmc::experiment::protocol::{StepView, run_inprocess_observed};
-use gimbal_fsmc::experiment::{Axis, RunResult, csv, envelope, isolation, plots, report};
+use gimbal_fsmc::experiment::{Axis, RunResult, csv, envelope, isolation, plots, report, vibration};
 use gimbal_fsmc::params::Parameters;
 use gimbal_fsmc::ros::convert::{self, LoopTiming};
 use gimbal_fsmc::ros::experiment_client::{RosTargets, run_ros, run_ros_isolation};
@@ -100,6 +100,28 @@ struct Cli {
     /// Lowest and highest frequency of --isolation, Hz.
     #[arg(long, value_delimiter = ',', num_args = 1, default_value = "0.1,50")]
     isolation_range_hz: Vec<f64>,
+    /// Frame vibration added to the base rate on every base axis, Hz (0: none).
+    #[arg(long, default_value_t = 0.0)]
+    vibration_hz: f64,
+    /// Amplitude of the frame vibration, deg/s.
+    #[arg(long, default_value_t = 0.0)]
+    vibration_dps: f64,
+    /// The controller's gyro notch on every axis, Hz (0: off).
+    #[arg(long, default_value_t = 0.0)]
+    gyro_notch_hz: f64,
+    /// Quality factor of the gyro notch.
+    #[arg(long, default_value_t = 2.0)]
+    gyro_notch_q: f64,
+    /// The controller's gyro low-pass on every axis, Hz (0: off).
+    #[arg(long, default_value_t = 0.0)]
+    gyro_lowpass_hz: f64,
+    /// Hold the payload level for --duration on the base disturbance plus
+    /// the vibration (--vibration-hz, --vibration-dps): without vibration,
+    /// with it and no gyro filter, with a notch at its frequency, with a
+    /// low-pass (--gyro-lowpass-hz, default 40); prints payload-rate RMS,
+    /// effort RMS and the FSMC gains over time.
+    #[arg(long)]
+    vibration_study: bool,
     /// Base-rate amplitude of --isolation, deg/s.
     #[arg(long, default_value_t = std::f64::consts::TAU)]
     isolation_amplitude_dps: f64,
@@ -276,6 +298,24 @@ fn run(cli: &Cli) -> Result<(), String> {
     for a in &mut cfg.protocol.scenario.base_amplitude_rad_s {
         *a *= cli.base_scale;
     }
+    for (name, x) in [
+        ("--vibration-hz", cli.vibration_hz),
+        ("--vibration-dps", cli.vibration_dps),
+        ("--gyro-notch-hz", cli.gyro_notch_hz),
+        ("--gyro-lowpass-hz", cli.gyro_lowpass_hz),
+    ] {
+        if !(x.is_finite() && x >= 0.0) {
+            return Err(format!("{name} {x}: must be finite and >= 0"));
+        }
+    }
+    if !cli.vibration_study {
+        cfg.protocol.scenario.vibration_hz = [cli.vibration_hz; 3];
+        cfg.protocol.scenario.vibration_rad_s = [cli.vibration_dps.to_radians(); 3];
+        cfg.protocol.gyro_filter.notch_hz = [cli.gyro_notch_hz; 3];
+        cfg.protocol.gyro_filter.lowpass_hz = [cli.gyro_lowpass_hz; 3];
+    }
+    cfg.protocol.gyro_filter.notch_q = cli.gyro_notch_q;
+    cfg.protocol.gyro_filter.design(cfg.protocol.control_rate_hz).map_err(|e| format!("--gyro-*: {e}"))?;
     cfg.protocol.validate().map_err(|e| e.to_string())?;
     cfg.plant.validate().map_err(|e| e.to_string())?;
     let kinds: Vec<ControllerKind> = match cli.controller {
@@ -288,6 +328,47 @@ fn run(cli: &Cli) -> Result<(), String> {
         kinds.iter().map(|&kind| ControllerConfig { kind, ..cfg.controller.clone() }).collect();
     if cli.isolation {
         return run_isolation_cli(cli, &cfg, &configs, started);
+    }
+    if cli.vibration_study {
+        if cli.transport != Transport::Inprocess {
+            return Err("--vibration-study runs in-process (--transport inprocess)".into());
+        }
+        if !(cli.vibration_hz > 0.0 && cli.vibration_dps > 0.0) {
+            return Err("--vibration-study: give --vibration-hz and --vibration-dps (e.g. 120 and 0.5)".into());
+        }
+        let lowpass = if cli.gyro_lowpass_hz > 0.0 { cli.gyro_lowpass_hz } else { 40.0 };
+        let rows = vibration::run_study(
+            &cfg.protocol,
+            &cfg.plant,
+            &configs,
+            cli.vibration_hz,
+            cli.vibration_dps.to_radians(),
+            lowpass,
+        )
+        .map_err(|e| e.to_string())?;
+        println!(
+            "Level hold, {:.0} s, base disturbance x{} plus {} Hz {} deg/s vibration on every base axis; adaptation {}; notch Q {}, low-pass {lowpass} Hz",
+            cfg.protocol.duration_s,
+            cli.base_scale,
+            cli.vibration_hz,
+            cli.vibration_dps,
+            cfg.controller.fsmc.adaptation.as_str(),
+            cli.gyro_notch_q
+        );
+        println!("{}", vibration::format_table(&rows));
+        println!("wall time {:.2} s", started.elapsed().as_secs_f64());
+        if let Some(path) = &cli.json {
+            let text = serde_json::to_string_pretty(&serde_json::json!({
+                "vibration_study": rows,
+                "vibration_hz": cli.vibration_hz,
+                "vibration_dps": cli.vibration_dps,
+                "adaptation": cfg.controller.fsmc.adaptation.as_str(),
+                "duration_s": cfg.protocol.duration_s,
+            }))
+            .map_err(|e| e.to_string())?;
+            std::fs::write(path, text).map_err(|e| format!("{}: {e}", path.display()))?;
+        }
+        return Ok(());
     }
     if cli.envelope || cli.hold {
         if cli.transport != Transport::Inprocess {

@@ -10,6 +10,7 @@ pub mod plots;
 pub mod protocol;
 pub mod record;
 pub mod report;
+pub mod vibration;
 
 pub use metrics::{Accumulator, ExperimentResult, Metrics, RunResult};
 pub use protocol::{Axis, Protocol, ProtocolError, run_inprocess};

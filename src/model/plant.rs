@@ -10,7 +10,8 @@ use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 
 use super::kinematics::{FrameRates, Rotations, frame_rates};
 use super::signal::BaseMotion;
-use crate::params::{self, ParamDescriptor, ParamError, ParamValue, Parameters};
+use super::trig;
+use crate::params::{Field, ParamError, Parameters, Rule, Table};
 
 /// Physical parameters of the gimbal. Joint-indexed arrays are in joint
 /// order (azimuth, roll, pitch); inertias are the principal moments
@@ -101,138 +102,126 @@ impl PlantParams {
     }
 }
 
-const P_INERTIA_A: &str = "plant.inertia_azimuth_kg_m2";
-const P_INERTIA_R: &str = "plant.inertia_roll_kg_m2";
-const P_INERTIA_E: &str = "plant.inertia_pitch_kg_m2";
-const P_COULOMB: &str = "plant.coulomb_friction_nm";
-const P_VISCOUS: &str = "plant.viscous_friction_nm_s_per_rad";
-const P_TORQUE_LIMIT: &str = "plant.torque_limit_nm";
-const P_SMOOTHING: &str = "plant.friction_smoothing_rad_s";
-const P_INITIAL: &str = "plant.initial_joint_angles_rad";
-const P_MASS: &str = "plant.mass_kg";
-const P_CG: &str = "plant.cg_offset_m";
-const P_LOWER: &str = "plant.joint_lower_rad";
-const P_UPPER: &str = "plant.joint_upper_rad";
-const P_STOP_K: &str = "plant.end_stop_stiffness_nm_per_rad";
-const P_STOP_C: &str = "plant.end_stop_damping_nm_s_per_rad";
-
-impl Parameters for PlantParams {
-    fn describe(&self) -> Vec<ParamDescriptor> {
-        let d = |name: &str, value: ParamValue, description: &str| ParamDescriptor {
-            name: name.to_owned(),
-            value,
-            description: description.to_owned(),
-            read_only: false,
-        };
-        let arr = |a: &[f64; 3]| ParamValue::DoubleArray(a.to_vec());
+impl Table for PlantParams {
+    fn fields(&mut self) -> Vec<Field<'_>> {
         vec![
-            d(P_INERTIA_A, arr(&self.inertia_azimuth_kg_m2), "azimuth frame principal inertia (x, y, z), kg·m², > 0"),
-            d(P_INERTIA_R, arr(&self.inertia_roll_kg_m2), "roll frame principal inertia (x, y, z), kg·m², > 0"),
-            d(
-                P_INERTIA_E,
-                arr(&self.inertia_pitch_kg_m2),
-                "pitch frame + payload principal inertia (x, y, z), kg·m², > 0",
+            Field::new(
+                "plant.inertia_azimuth_kg_m2",
+                &mut self.inertia_azimuth_kg_m2,
+                "kg·m²",
+                Rule::Positive,
+                "azimuth frame principal inertia (x, y, z)",
             ),
-            d(
-                P_COULOMB,
-                arr(&self.coulomb_friction_nm),
-                "Coulomb friction per joint (azimuth, roll, pitch), N·m, >= 0",
+            Field::new(
+                "plant.inertia_roll_kg_m2",
+                &mut self.inertia_roll_kg_m2,
+                "kg·m²",
+                Rule::Positive,
+                "roll frame principal inertia (x, y, z)",
             ),
-            d(
-                P_VISCOUS,
-                arr(&self.viscous_friction_nm_s_per_rad),
-                "viscous friction per joint (azimuth, roll, pitch), N·m·s/rad, >= 0",
+            Field::new(
+                "plant.inertia_pitch_kg_m2",
+                &mut self.inertia_pitch_kg_m2,
+                "kg·m²",
+                Rule::Positive,
+                "pitch frame + payload principal inertia (x, y, z)",
             ),
-            d(
-                P_TORQUE_LIMIT,
-                arr(&self.torque_limit_nm),
-                "motor torque limit per joint (azimuth, roll, pitch), N·m, > 0",
+            Field::new(
+                "plant.coulomb_friction_nm",
+                &mut self.coulomb_friction_nm,
+                "N·m",
+                Rule::NonNegative,
+                "Coulomb friction per joint (azimuth, roll, pitch)",
             ),
-            d(
-                P_SMOOTHING,
-                ParamValue::Double(self.friction_smoothing_rad_s),
-                "rate scale of the smoothed Coulomb sign, rad/s, > 0",
+            Field::new(
+                "plant.viscous_friction_nm_s_per_rad",
+                &mut self.viscous_friction_nm_s_per_rad,
+                "N·m·s/rad",
+                Rule::NonNegative,
+                "viscous friction per joint (azimuth, roll, pitch)",
             ),
-            d(
-                P_INITIAL,
-                arr(&self.initial_joint_angles_rad),
-                "joint angles at t = 0 (azimuth, roll, pitch), rad, |roll| < 90°; payload starts inertially still",
+            Field::new(
+                "plant.torque_limit_nm",
+                &mut self.torque_limit_nm,
+                "N·m",
+                Rule::Positive,
+                "motor torque limit per joint (azimuth, roll, pitch): drive torque clamped to ±limit",
             ),
-            d(
-                P_MASS,
-                arr(&self.mass_kg),
-                "mass per frame (azimuth, roll, pitch + payload), kg, >= 0 (with plant.cg_offset_m: gravity torque)",
+            Field::new(
+                "plant.friction_smoothing_rad_s",
+                &mut self.friction_smoothing_rad_s,
+                "rad/s",
+                Rule::Positive,
+                "rate scale of the smoothed Coulomb sign, tanh(rate/scale)",
             ),
-            d(
-                P_CG,
-                ParamValue::DoubleArray(self.cg_offset_m.to_vec()),
-                "centre of mass from the rotation point, m, 9 values: rows azimuth, roll, pitch, each (x, y, z) in that frame",
+            Field::new(
+                "plant.initial_joint_angles_rad",
+                &mut self.initial_joint_angles_rad,
+                "rad",
+                Rule::Finite,
+                "joint angles at t = 0 (azimuth, roll, pitch), within the end stops, |roll| < 90°; the payload starts inertially still (applies from the next run)",
             ),
-            d(P_LOWER, arr(&self.joint_lower_rad), "lower joint end stop (azimuth, roll, pitch), rad (-1e9: none)"),
-            d(P_UPPER, arr(&self.joint_upper_rad), "upper joint end stop (azimuth, roll, pitch), rad (1e9: none)"),
-            d(
-                P_STOP_K,
-                ParamValue::Double(self.end_stop_stiffness_nm_per_rad),
-                "end stop stiffness beyond a stop, N·m/rad, >= 0",
+            Field::new(
+                "plant.mass_kg",
+                &mut self.mass_kg,
+                "kg",
+                Rule::NonNegative,
+                "mass per frame (azimuth, roll, pitch + payload); with plant.cg_offset_m: gravity torque",
             ),
-            d(
-                P_STOP_C,
-                ParamValue::Double(self.end_stop_damping_nm_s_per_rad),
-                "end stop damping in contact, N·m·s/rad, >= 0",
+            Field::new(
+                "plant.cg_offset_m",
+                &mut self.cg_offset_m,
+                "m",
+                Rule::Finite,
+                "centre of mass from the common rotation point, 9 values: rows azimuth, roll, pitch, each (x, y, z) in that frame's axes",
+            ),
+            Field::new(
+                "plant.joint_lower_rad",
+                &mut self.joint_lower_rad,
+                "rad",
+                Rule::Finite,
+                "lower joint end stop (azimuth, roll, pitch); -1e9: none",
+            ),
+            Field::new(
+                "plant.joint_upper_rad",
+                &mut self.joint_upper_rad,
+                "rad",
+                Rule::Finite,
+                "upper joint end stop (azimuth, roll, pitch), above the lower one; 1e9: none",
+            ),
+            Field::new(
+                "plant.end_stop_stiffness_nm_per_rad",
+                &mut self.end_stop_stiffness_nm_per_rad,
+                "N·m/rad",
+                Rule::NonNegative,
+                "end stop stiffness beyond a stop (must be resolved by the physics step)",
+            ),
+            Field::new(
+                "plant.end_stop_damping_nm_s_per_rad",
+                &mut self.end_stop_damping_nm_s_per_rad,
+                "N·m·s/rad",
+                Rule::NonNegative,
+                "end stop damping in contact (must be resolved by the physics step)",
             ),
         ]
     }
 
-    fn set_one(&mut self, name: &str, value: &ParamValue) -> Result<(), ParamError> {
-        match name {
-            P_INERTIA_A => self.inertia_azimuth_kg_m2 = params::as_f64_array(name, value)?,
-            P_INERTIA_R => self.inertia_roll_kg_m2 = params::as_f64_array(name, value)?,
-            P_INERTIA_E => self.inertia_pitch_kg_m2 = params::as_f64_array(name, value)?,
-            P_COULOMB => self.coulomb_friction_nm = params::as_f64_array(name, value)?,
-            P_VISCOUS => self.viscous_friction_nm_s_per_rad = params::as_f64_array(name, value)?,
-            P_TORQUE_LIMIT => self.torque_limit_nm = params::as_f64_array(name, value)?,
-            P_SMOOTHING => self.friction_smoothing_rad_s = params::as_f64(name, value)?,
-            P_INITIAL => self.initial_joint_angles_rad = params::as_f64_array(name, value)?,
-            P_MASS => self.mass_kg = params::as_f64_array(name, value)?,
-            P_CG => self.cg_offset_m = params::as_f64_array(name, value)?,
-            P_LOWER => self.joint_lower_rad = params::as_f64_array(name, value)?,
-            P_UPPER => self.joint_upper_rad = params::as_f64_array(name, value)?,
-            P_STOP_K => self.end_stop_stiffness_nm_per_rad = params::as_f64(name, value)?,
-            P_STOP_C => self.end_stop_damping_nm_s_per_rad = params::as_f64(name, value)?,
-            _ => return Err(ParamError::Unknown { name: name.to_owned() }),
-        }
-        Ok(())
-    }
-
-    fn validate(&self) -> Result<(), ParamError> {
-        params::require_positive_all(P_INERTIA_A, &self.inertia_azimuth_kg_m2)?;
-        params::require_positive_all(P_INERTIA_R, &self.inertia_roll_kg_m2)?;
-        params::require_positive_all(P_INERTIA_E, &self.inertia_pitch_kg_m2)?;
-        params::require_non_negative_all(P_COULOMB, &self.coulomb_friction_nm)?;
-        params::require_non_negative_all(P_VISCOUS, &self.viscous_friction_nm_s_per_rad)?;
-        params::require_positive_all(P_TORQUE_LIMIT, &self.torque_limit_nm)?;
-        params::require_positive(P_SMOOTHING, self.friction_smoothing_rad_s)?;
-        params::require_non_negative_all(P_MASS, &self.mass_kg)?;
-        for (i, x) in self.cg_offset_m.iter().enumerate() {
-            params::require_finite(&format!("{P_CG}[{i}]"), *x)?;
-        }
-        params::require_non_negative(P_STOP_K, self.end_stop_stiffness_nm_per_rad)?;
-        params::require_non_negative(P_STOP_C, self.end_stop_damping_nm_s_per_rad)?;
+    fn check(&self) -> Result<(), ParamError> {
+        const LOWER: &str = "plant.joint_lower_rad";
+        const UPPER: &str = "plant.joint_upper_rad";
+        const INITIAL: &str = "plant.initial_joint_angles_rad";
         for i in 0..3 {
             let (lo, hi, q0) = (self.joint_lower_rad[i], self.joint_upper_rad[i], self.initial_joint_angles_rad[i]);
-            params::require_finite(&format!("{P_LOWER}[{i}]"), lo)?;
-            params::require_finite(&format!("{P_UPPER}[{i}]"), hi)?;
-            params::require_finite(&format!("{P_INITIAL}[{i}]"), q0)?;
             if hi <= lo {
                 return Err(ParamError::invalid(
-                    &format!("{P_UPPER}[{i}]"),
+                    &format!("{UPPER}[{i}]"),
                     hi,
-                    format!("must be > {P_LOWER}[{i}] = {lo}"),
+                    format!("must be > {LOWER}[{i}] = {lo}"),
                 ));
             }
             if !(lo..=hi).contains(&q0) {
                 return Err(ParamError::invalid(
-                    &format!("{P_INITIAL}[{i}]"),
+                    &format!("{INITIAL}[{i}]"),
                     q0,
                     format!("must lie within the end stops [{lo}, {hi}]"),
                 ));
@@ -241,7 +230,7 @@ impl Parameters for PlantParams {
         let roll = self.initial_joint_angles_rad[1];
         if roll.cos().abs() < 1e-3 {
             return Err(ParamError::invalid(
-                &format!("{P_INITIAL}[1]"),
+                &format!("{INITIAL}[1]"),
                 roll,
                 "roll at ±90° is gimbal lock: the payload cannot start inertially still",
             ));
@@ -342,6 +331,8 @@ pub struct Plant {
     j_r: Vector3<f64>,
     j_e: Vector3<f64>,
     unbalance: Option<Unbalance>,
+    /// Whether any end stop is configured ([`PlantParams::has_end_stops`]).
+    end_stops: bool,
 }
 
 impl Plant {
@@ -366,6 +357,7 @@ impl Plant {
             j_r: Vector3::from(params.inertia_roll_kg_m2),
             j_e: Vector3::from(params.inertia_pitch_kg_m2),
             unbalance,
+            end_stops: params.has_end_stops(),
             params,
         })
     }
@@ -402,13 +394,20 @@ impl Plant {
         omega_b_dot: &Vector3<f64>,
     ) -> Vector3<f64> {
         let w = frame_rates(rot, omega_b, qd);
-        let e1 = Vector3::x();
-        let e2 = Vector3::y();
-        let e3 = Vector3::z();
-        // ω̇_child = R ω̇_parent + ω_child × (axis θ̇) + axis θ̈.
-        let wd_a = rot.ba * omega_b_dot + w.azimuth.cross(&(e3 * qd[0])) + e3 * qdd[0];
-        let wd_r = rot.ar * wd_a + w.roll.cross(&(e1 * qd[1])) + e1 * qdd[1];
-        let wd_e = rot.re * wd_r + w.pitch.cross(&(e2 * qd[2])) + e2 * qdd[2];
+        // ω̇_child = R ω̇_parent + ω_child × (axis θ̇) + axis θ̈, the cross
+        // products with the unit axes written out (z, x, y in turn).
+        let mut wd_a = rot.ba_mul(omega_b_dot);
+        wd_a.x += w.azimuth.y * qd[0];
+        wd_a.y -= w.azimuth.x * qd[0];
+        wd_a.z += qdd[0];
+        let mut wd_r = rot.ar_mul(&wd_a);
+        wd_r.y += w.roll.z * qd[1];
+        wd_r.z -= w.roll.y * qd[1];
+        wd_r.x += qdd[1];
+        let mut wd_e = rot.re_mul(&wd_r);
+        wd_e.x -= w.pitch.z * qd[2];
+        wd_e.z += w.pitch.x * qd[2];
+        wd_e.y += qdd[2];
         let [n_a, n_r, n_e] = match &self.unbalance {
             None => {
                 let euler = |j: &Vector3<f64>, w: &Vector3<f64>, wd: &Vector3<f64>| {
@@ -443,9 +442,11 @@ impl Plant {
     /// M from the sparse Jacobians: Jac_A = [e3, 0, 0], Jac_R = [a, e1, 0],
     /// Jac_E = [R_RE a, R_RE e1, e2] with a = R_AR e3.
     fn mass_matrix_at(&self, rot: &Rotations) -> Matrix3<f64> {
-        let a = rot.ar.column(2).into_owned();
-        let b = rot.re * a;
-        let c = rot.re.column(0).into_owned();
+        let [_, (sr, cr), (se, ce)] = *rot.sin_cos();
+        // Column 2 of R_AR and column 0 of R_RE.
+        let a = Vector3::new(0.0, sr, cr);
+        let b = rot.re_mul(&a);
+        let c = Vector3::new(ce, 0.0, se);
         if let Some(u) = &self.unbalance {
             let zero = Vector3::<f64>::zeros();
             let jac_a = Matrix3::from_columns(&[Vector3::z(), zero, zero]);
@@ -474,7 +475,7 @@ impl Plant {
     pub fn friction(&self, qd: &Vector3<f64>) -> Vector3<f64> {
         let p = &self.params;
         Vector3::from_fn(|i, _| {
-            p.coulomb_friction_nm[i] * (qd[i] / p.friction_smoothing_rad_s).tanh()
+            p.coulomb_friction_nm[i] * trig::tanh(qd[i] / p.friction_smoothing_rad_s)
                 + p.viscous_friction_nm_s_per_rad[i] * qd[i]
         })
     }
@@ -492,9 +493,9 @@ impl Plant {
     /// joints like the Newton–Euler torques; `None` when balanced.
     fn gravity_torque_at(&self, rot: &Rotations, g_base: &Vector3<f64>) -> Option<Vector3<f64>> {
         let u = self.unbalance.as_ref()?;
-        let g_a = rot.ba * g_base;
-        let g_r = rot.ar * g_a;
-        let g_e = rot.re * g_r;
+        let g_a = rot.ba_mul(g_base);
+        let g_r = rot.ar_mul(&g_a);
+        let g_e = rot.re_mul(&g_r);
         let t = [u.moment[0].cross(&g_a), u.moment[1].cross(&g_r), u.moment[2].cross(&g_e)];
         Some(project_on_joints(rot, &t[0], &t[1], &t[2]))
     }
@@ -506,9 +507,9 @@ impl Plant {
     pub fn potential_energy(&self, q: &Vector3<f64>, base_attitude: &UnitQuaternion<f64>) -> f64 {
         let Some(u) = &self.unbalance else { return 0.0 };
         let rot = Rotations::new(q);
-        let g_a = rot.ba * gravity_in_base(base_attitude);
-        let g_r = rot.ar * g_a;
-        let g_e = rot.re * g_r;
+        let g_a = rot.ba_mul(&gravity_in_base(base_attitude));
+        let g_r = rot.ar_mul(&g_a);
+        let g_e = rot.re_mul(&g_r);
         -(u.moment[0].dot(&g_a) + u.moment[1].dot(&g_r) + u.moment[2].dot(&g_e))
     }
 
@@ -579,18 +580,32 @@ impl Plant {
         omega_b_dot: &Vector3<f64>,
         g_base: Option<&Vector3<f64>>,
     ) -> Vector3<f64> {
-        let rot = Rotations::new(&state.q);
-        let h = self.inverse_dynamics_at(&rot, &state.qd, &Vector3::zeros(), omega_b, omega_b_dot);
+        self.acceleration_at(&Rotations::new(&state.q), state, drive_nm, omega_b, omega_b_dot, g_base)
+    }
+
+    /// [`Plant::acceleration_in`] with the rotations of `state.q` given.
+    fn acceleration_at(
+        &self,
+        rot: &Rotations,
+        state: &PlantState,
+        drive_nm: &Vector3<f64>,
+        omega_b: &Vector3<f64>,
+        omega_b_dot: &Vector3<f64>,
+        g_base: Option<&Vector3<f64>>,
+    ) -> Vector3<f64> {
+        let h = self.inverse_dynamics_at(rot, &state.qd, &Vector3::zeros(), omega_b, omega_b_dot);
         let mut rhs = self.clamp_drive(drive_nm) - self.friction(&state.qd) - h;
         // Added only when present, so a balanced gimbal without stops computes
         // exactly what it always did.
-        if let Some(g) = g_base.and_then(|g| self.gravity_torque_at(&rot, g)) {
+        if let Some(g) = g_base.and_then(|g| self.gravity_torque_at(rot, g)) {
             rhs += g;
         }
-        if let Some(t) = self.end_stop_torque(&state.q, &state.qd) {
+        if self.end_stops
+            && let Some(t) = self.end_stop_torque(&state.q, &state.qd)
+        {
             rhs += t;
         }
-        solve_spd(&self.mass_matrix_at(&rot), &rhs)
+        solve_spd(&self.mass_matrix_at(rot), &rhs)
     }
 
     /// The payload's inertial rate ω_E in the pitch frame (x, y, z), rad/s:
@@ -618,8 +633,9 @@ impl Plant {
     #[must_use]
     pub fn still_payload_rates(&self, q: &Vector3<f64>, omega_b: &Vector3<f64>) -> Vector3<f64> {
         let rot = Rotations::new(q);
-        let jac_e = Matrix3::from_columns(&[rot.re * rot.ar * Vector3::z(), rot.re * Vector3::x(), Vector3::y()]);
-        let base = rot.re * rot.ar * rot.ba * omega_b;
+        let jac_e =
+            Matrix3::from_columns(&[rot.re_mul(&rot.ar_mul(&Vector3::z())), rot.re_mul(&Vector3::x()), Vector3::y()]);
+        let base = rot.re_mul(&rot.ar_mul(&rot.ba_mul(omega_b)));
         jac_e.lu().solve(&(-base)).unwrap_or_else(Vector3::zeros)
     }
 
@@ -672,25 +688,30 @@ impl Plant {
         let gravity = self.unbalance.is_some();
         // Quaternion rate ½ q ⊗ (0, ω).
         let qdot = |q: &Quaternion<f64>, w: &Vector3<f64>| q * Quaternion::from_imag(*w) * 0.5;
-        let f = |b: &(Vector3<f64>, Vector3<f64>), s: &PlantState, att: &Quaternion<f64>| {
-            let g = gravity.then(|| gravity_in_base(&UnitQuaternion::new_normalize(*att)));
-            (s.qd, self.acceleration_in(s, drive_nm, &b.0, &b.1, g.as_ref()), qdot(att, &b.0))
+        // sin/cos of the joint angles once, at the start; each later stage
+        // is the start shifted by δ = k·h, by angle addition.
+        let sc0: [(f64, f64); 3] = std::array::from_fn(|i| state.q[i].sin_cos());
+        let rotations = |dq: &Vector3<f64>| {
+            Rotations::from_sin_cos(&std::array::from_fn(|i| trig::rotate(sc0[i], trig::sin_cos_small(dq[i]))))
         };
-        let offset = |s: &PlantState, k: &(Vector3<f64>, Vector3<f64>, Quaternion<f64>), h: f64| PlantState {
-            q: s.q + k.0 * h,
-            qd: s.qd + k.1 * h,
+        let f = |b: &(Vector3<f64>, Vector3<f64>), rot: &Rotations, s: &PlantState, att: &Quaternion<f64>| {
+            let g = gravity.then(|| gravity_in_base(&UnitQuaternion::new_normalize(*att)));
+            (s.qd, self.acceleration_at(rot, s, drive_nm, &b.0, &b.1, g.as_ref()), qdot(att, &b.0))
+        };
+        let stage = |k: &(Vector3<f64>, Vector3<f64>, Quaternion<f64>), h: f64| {
+            let dq = k.0 * h;
+            (rotations(&dq), PlantState { q: state.q + dq, qd: state.qd + k.1 * h })
         };
         let q0 = base_attitude.into_inner();
         let half = 0.5 * dt_s;
-        let (b0, b1, b2) = (
-            base.rate_and_acceleration(t_s),
-            base.rate_and_acceleration(t_s + half),
-            base.rate_and_acceleration(t_s + dt_s),
-        );
-        let k1 = f(&b0, state, &q0);
-        let k2 = f(&b1, &offset(state, &k1, half), &(q0 + k1.2 * half));
-        let k3 = f(&b1, &offset(state, &k2, half), &(q0 + k2.2 * half));
-        let k4 = f(&b2, &offset(state, &k3, dt_s), &(q0 + k3.2 * dt_s));
+        let [b0, b1, b2] = base.rk4_samples(t_s, dt_s);
+        let k1 = f(&b0, &Rotations::from_sin_cos(&sc0), state, &q0);
+        let (r2, s2) = stage(&k1, half);
+        let k2 = f(&b1, &r2, &s2, &(q0 + k1.2 * half));
+        let (r3, s3) = stage(&k2, half);
+        let k3 = f(&b1, &r3, &s3, &(q0 + k2.2 * half));
+        let (r4, s4) = stage(&k3, dt_s);
+        let k4 = f(&b2, &r4, &s4, &(q0 + k3.2 * dt_s));
         let next = PlantState {
             q: state.q + (k1.0 + 2.0 * k2.0 + 2.0 * k3.0 + k4.0) * (dt_s / 6.0),
             qd: state.qd + (k1.1 + 2.0 * k2.1 + 2.0 * k3.1 + k4.1) * (dt_s / 6.0),
@@ -715,8 +736,8 @@ pub fn gravity_in_base(base_attitude: &UnitQuaternion<f64>) -> Vector3<f64> {
 /// down the chain: τ_E = e2·N_E; τ_R = e1·(N_R + R_REᵀ N_E);
 /// τ_A = e3·(N_A + R_ARᵀ(N_R + R_REᵀ N_E)).
 fn project_on_joints(rot: &Rotations, n_a: &Vector3<f64>, n_r: &Vector3<f64>, n_e: &Vector3<f64>) -> Vector3<f64> {
-    let n_r = n_r + rot.re.transpose() * n_e;
-    let n_a = n_a + rot.ar.transpose() * n_r;
+    let n_r = n_r + rot.re_tr_mul(n_e);
+    let n_a = n_a + rot.ar_tr_mul(&n_r);
     Vector3::new(n_a[2], n_r[0], n_e[1])
 }
 
@@ -730,6 +751,7 @@ fn kinetic_diagonal(w: &FrameRates, j_a: &Vector3<f64>, j_r: &Vector3<f64>, j_e:
 mod tests {
     use super::*;
     use crate::model::signal::Signal;
+    use crate::params::{ParamValue, Parameters};
 
     /// Deterministic uniform numbers in [-1, 1) for test states.
     struct Lcg(u64);
@@ -1175,7 +1197,15 @@ mod tests {
         assert!(e.to_string().contains("plant.mass_kg"), "{e}");
         p.set_one("plant.cg_offset_m", &ParamValue::DoubleArray((0..9).map(f64::from).collect())).unwrap();
         assert_eq!(p.cg_offset(1), Vector3::new(3.0, 4.0, 5.0));
-        for name in [P_INITIAL, P_MASS, P_CG, P_LOWER, P_UPPER, P_STOP_K, P_STOP_C] {
+        for name in [
+            "plant.initial_joint_angles_rad",
+            "plant.mass_kg",
+            "plant.cg_offset_m",
+            "plant.joint_lower_rad",
+            "plant.joint_upper_rad",
+            "plant.end_stop_stiffness_nm_per_rad",
+            "plant.end_stop_damping_nm_s_per_rad",
+        ] {
             assert!(PlantParams::default().describe().iter().any(|d| d.name == name), "{name} described");
         }
     }

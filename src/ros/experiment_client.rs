@@ -359,7 +359,7 @@ fn drive<T>(
         let mut out = Vec::with_capacity(configs.len());
         for (ci, config) in configs.iter().enumerate() {
             let mut cp = config.describe();
-            cp.retain(|d| !d.read_only);
+            cp.retain(|d| !d.read_only());
             let mut set: Vec<(String, ParamValue)> = cp.into_iter().map(|d| (d.name, d.value)).collect();
             set.extend(protocol.controller_node_settings());
             set.extend(plan.controller_settings.iter().cloned());
@@ -368,12 +368,8 @@ fn drive<T>(
             for (ri, (label, sp)) in (plan.runs)(config).into_iter().enumerate() {
                 let mut result = None;
                 for attempt in 1..=RUN_ATTEMPTS {
-                    let set: Vec<(String, ParamValue)> = sp
-                        .describe()
-                        .into_iter()
-                        .filter(|d| !SimNodeParams::is_read_only(&d.name))
-                        .map(|d| (d.name, d.value))
-                        .collect();
+                    let set: Vec<(String, ParamValue)> =
+                        sp.describe().into_iter().filter(|d| !d.read_only()).map(|d| (d.name, d.value)).collect();
                     set_params(&sim_set, &targets.sim, &set).await?;
                     let r = call(&ctl_reset, TriggerRequest::default(), 10.0).await?;
                     if !r.success {

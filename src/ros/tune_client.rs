@@ -1,7 +1,7 @@
 //! `gimbal_tune --transport ros`: the tuner as a ROS 2 node in place of
 //! `gimbal_controller`, against `gimbal_sim` in real time or a hardware
 //! driver: it subscribes `joint_states` and `imu`, steps the
-//! [`Tuner`](crate::tune::Tuner) on every IMU sample (with the newest joint
+//! [`Tuner`] on every IMU sample (with the newest joint
 //! state) and publishes the answer on `effort`, stamped with the sample's
 //! stamp. Time is the samples' stamps, so it works on wall or sim time.
 
