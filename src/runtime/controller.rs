@@ -2035,7 +2035,7 @@ mod tests {
         assert_eq!(r.gyro_filter().phase_lag_at_crossover_rad(), [0.0; 3]);
         let ms = 1_000_000;
         let mut last = [0.0; 3];
-        let mut step = |r: &mut ControllerRuntime, k: i64| {
+        let step = |r: &mut ControllerRuntime, k: i64| {
             let w = 0.01 * (k as f64 * 0.01).sin();
             r.on_imu(k * ms, [w, -w, 0.5 * w], k * ms).unwrap();
             r.step_sample().unwrap().effort_nm
