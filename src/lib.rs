@@ -22,6 +22,8 @@
 //! - [`params`]: typed parameter tables and the ROS 2 parameter YAML reader.
 //! - [`ros`]: the only place that uses `ros2_client`: messages, node
 //!   wiring, parameters over ROS.
+//! - [`tune`]: automatic tuning (excitation, least-squares identification
+//!   of inertia and friction, the gain rule), as `gimbal_tune` runs it.
 //! - [`rt`]: real-time helpers of the control thread (absolute-deadline
 //!   timer, `SCHED_FIFO`, `mlockall`).
 //!
@@ -77,3 +79,4 @@ pub mod params;
 pub mod ros;
 pub mod rt;
 pub mod runtime;
+pub mod tune;

@@ -4,11 +4,13 @@
 pub mod config;
 pub mod csv;
 pub mod envelope;
+pub mod isolation;
 pub mod metrics;
 pub mod plots;
 pub mod protocol;
 pub mod record;
 pub mod report;
+pub mod vibration;
 
 pub use metrics::{Accumulator, ExperimentResult, Metrics, RunResult};
 pub use protocol::{Axis, Protocol, ProtocolError, run_inprocess};

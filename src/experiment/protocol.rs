@@ -148,6 +148,8 @@ pub struct Protocol {
     pub attitude_source: AttitudeSource,
     /// The controller's yaw mode (attitude holds). Default `follow`.
     pub yaw_mode: YawMode,
+    /// The controller's gyro filter chain. Default off.
+    pub gyro_filter: crate::control::filter::GyroFilterParams,
 }
 
 impl Default for Protocol {
@@ -165,6 +167,7 @@ impl Default for Protocol {
             kinematics: Kinematics::Paper,
             attitude_source: AttitudeSource::Gyro,
             yaw_mode: YawMode::Follow,
+            gyro_filter: crate::control::filter::GyroFilterParams::default(),
         }
     }
 }
@@ -248,6 +251,7 @@ impl Protocol {
         };
         p.attitude.source = self.attitude_source;
         p.yaw_mode = self.yaw_mode;
+        p.gyro_filter = self.gyro_filter;
         p
     }
 
@@ -261,6 +265,11 @@ impl Protocol {
             ("joint_state_sync".into(), ParamValue::Bool(true)),
             ("kinematics".into(), ParamValue::String(self.kinematics.as_str().into())),
             ("attitude.source".into(), ParamValue::String(self.attitude_source.as_str().into())),
+            ("gyro_filter.lowpass_hz".into(), ParamValue::DoubleArray(self.gyro_filter.lowpass_hz.to_vec())),
+            ("gyro_filter.lowpass_q".into(), ParamValue::Double(self.gyro_filter.lowpass_q)),
+            ("gyro_filter.notch_hz".into(), ParamValue::DoubleArray(self.gyro_filter.notch_hz.to_vec())),
+            ("gyro_filter.notch_q".into(), ParamValue::Double(self.gyro_filter.notch_q)),
+            ("gyro_filter.crossover_hz".into(), ParamValue::Double(self.gyro_filter.crossover_hz)),
         ]
     }
 }

@@ -11,3 +11,4 @@ pub mod param_server;
 pub mod record;
 pub mod service;
 pub mod sim_node;
+pub mod tune_client;

@@ -4,6 +4,7 @@
 use nalgebra::{UnitQuaternion, Vector3};
 
 use crate::control::attitude::{AttitudeEstimator, AttitudeParams, AttitudeSource};
+use crate::control::filter::{FilterError, GyroFilter, GyroFilterParams};
 use crate::control::{AnyController, ControlInput, Controller, ControllerConfig, Reference, StepReport, axes};
 use crate::model::{attitude, kinematics};
 use crate::params::{Field, ParamError, Parameters, Rule, Table};
@@ -159,6 +160,9 @@ pub struct ControllerNodeParams {
     /// payload does not copy the vehicle's yaw wobble, rad, ≥ 0.
     /// `yaw_follow_deadband_rad`, default 0.75° (0.0131).
     pub yaw_follow_deadband_rad: f64,
+    /// Gyro filter chain (low-pass, notch) between the IMU and the
+    /// controller (`gyro_filter.*`), designed at `rate_hz`.
+    pub gyro_filter: GyroFilterParams,
     /// Controller choice and gains; default [`ControllerConfig::product`]
     /// (bounded adaptation).
     pub control: ControllerConfig,
@@ -202,6 +206,7 @@ impl Default for ControllerNodeParams {
             yaw_mode: YawMode::Follow,
             yaw_follow_time_s: 0.3,
             yaw_follow_deadband_rad: 0.75_f64.to_radians(),
+            gyro_filter: GyroFilterParams::default(),
             // The product's law; the paper's (`paper`) stays selectable and
             // is the experiment's default (ControllerConfig::default()).
             control: ControllerConfig::product(),
@@ -533,6 +538,41 @@ impl Table for ControllerNodeParams {
                 "a steady rate beyond this is a turn, not a bias",
             )
             .read_only(),
+            Field::new(
+                "gyro_filter.lowpass_hz",
+                &mut self.gyro_filter.lowpass_hz,
+                "Hz",
+                Rule::NonNegative,
+                "gyro low-pass (2nd order) cutoff per axis (azimuth, roll, pitch = gyro z, x, y); 0: off, else <= 0.45 x rate_hz",
+            ),
+            Field::new(
+                "gyro_filter.lowpass_q",
+                &mut self.gyro_filter.lowpass_q,
+                "",
+                Rule::AboveUpTo(0.05, 100.0),
+                "gyro low-pass quality factor (0.7071: Butterworth)",
+            ),
+            Field::new(
+                "gyro_filter.notch_hz",
+                &mut self.gyro_filter.notch_hz,
+                "Hz",
+                Rule::NonNegative,
+                "gyro notch centre per axis (azimuth, roll, pitch); 0: off, else <= 0.45 x rate_hz",
+            ),
+            Field::new(
+                "gyro_filter.notch_q",
+                &mut self.gyro_filter.notch_q,
+                "",
+                Rule::AboveUpTo(0.05, 100.0),
+                "gyro notch quality factor (centre / -3 dB bandwidth)",
+            ),
+            Field::new(
+                "gyro_filter.crossover_hz",
+                &mut self.gyro_filter.crossover_hz,
+                "Hz",
+                Rule::Positive,
+                "frequency at which the filter chain's phase lag is reported (the loop's crossover)",
+            ),
         ];
         v.extend(self.control.fields());
         v
@@ -549,8 +589,15 @@ impl Table for ControllerNodeParams {
             }
         }
         self.edges.validate()?;
+        self.gyro_filter.design(self.rate_hz).map_err(|e| filter_param_error(&e))?;
         self.control.check()
     }
+}
+
+/// A filter design error as the parameter it came from (`gyro_filter.*`).
+fn filter_param_error(e: &FilterError) -> ParamError {
+    let FilterError::Invalid { field, value, reason } = e;
+    ParamError::invalid(&format!("gyro_filter.{field}"), value, *reason)
 }
 
 /// A rejected input message. The previous good input stays in use.
@@ -824,6 +871,8 @@ pub struct ControllerRuntime {
     mounting: Mounting,
     /// The start-up gyro calibration.
     calibration: GyroCalibration,
+    /// The gyro filter chain (joint order).
+    gyro_filter: GyroFilter,
 }
 
 /// A backwards jump of the input time larger than this means its source
@@ -857,7 +906,9 @@ impl ControllerRuntime {
     pub fn new(params: ControllerNodeParams) -> Result<Self, ParamError> {
         params.validate()?;
         let dt_s = params.period_s();
+        let gyro_filter = GyroFilter::new(&params.gyro_filter, params.rate_hz).map_err(|e| filter_param_error(&e))?;
         Ok(Self {
+            gyro_filter,
             controller: AnyController::new(&params.control)?,
             mounting: params.edges.mounting(),
             calibration: GyroCalibration::new(params.edges.calibration),
@@ -902,6 +953,12 @@ impl ControllerRuntime {
     #[must_use]
     pub fn controller(&self) -> &AnyController {
         &self.controller
+    }
+
+    /// The gyro filter chain (its response and phase lag at the crossover).
+    #[must_use]
+    pub fn gyro_filter(&self) -> &GyroFilter {
+        &self.gyro_filter
     }
 
     /// Whether `~/enable` is on.
@@ -985,6 +1042,8 @@ impl ControllerRuntime {
         }
         self.mounting = params.edges.mounting();
         self.calibration.retune(params.edges.calibration);
+        // validate() designed it already; the chain keeps its output level.
+        self.gyro_filter.retune(&params.gyro_filter, params.rate_hz).map_err(|e| filter_param_error(&e))?;
         self.params = params;
         Ok(())
     }
@@ -1052,6 +1111,7 @@ impl ControllerRuntime {
         self.last_sample_ns = None;
         self.has_run = false;
         self.ramp_left = 0;
+        self.gyro_filter.reset();
     }
 
     /// `topic`'s source restarted its clock: its history (only its own; the
@@ -1435,7 +1495,8 @@ impl ControllerRuntime {
                     self.counters.recoveries += 1;
                 }
                 self.has_run = true;
-                let rate_xyz = self.update_attitude(axes::joint_to_payload(imu.value), dt);
+                let gyro = self.gyro_filter.step(imu.value);
+                let rate_xyz = self.update_attitude(axes::joint_to_payload(gyro), dt);
                 let reference = match self.reference {
                     Command::Rate(r) => {
                         self.yaw_target_rad = None;
@@ -2044,6 +2105,40 @@ mod tests {
         let e = r.on_angle_setpoint(0, [0.0, 0.0, 4.0], 0).unwrap_err().to_string();
         assert!(e.contains("limits.max_setpoint_angle_rad"), "{e}");
         assert_eq!(r.counters().setpoints_rejected, 1);
+    }
+
+    #[test]
+    fn gyro_filter_retunes_live_without_a_torque_jump_and_reports_its_lag() {
+        let p = ControllerNodeParams {
+            trigger: Trigger::Sample,
+            kinematics: Kinematics::Paper,
+            ..ControllerNodeParams::default()
+        };
+        let mut r = ControllerRuntime::new(p.clone()).unwrap();
+        assert_eq!(r.gyro_filter().phase_lag_at_crossover_rad(), [0.0; 3]);
+        let ms = 1_000_000;
+        let mut last = [0.0; 3];
+        let step = |r: &mut ControllerRuntime, k: i64| {
+            let w = 0.01 * (k as f64 * 0.01).sin();
+            r.on_imu(k * ms, [w, -w, 0.5 * w], k * ms).unwrap();
+            r.step_sample().unwrap().effort_nm
+        };
+        for k in 0..300 {
+            last = step(&mut r, k);
+        }
+        let mut q = p;
+        q.gyro_filter.lowpass_hz = [60.0; 3];
+        q.gyro_filter.notch_hz = [120.0; 3];
+        r.retune(q.clone()).unwrap();
+        let next = step(&mut r, 300);
+        for i in 0..3 {
+            assert!((next[i] - last[i]).abs() < 2e-3, "joint {i}: {} -> {} N·m", last[i], next[i]);
+        }
+        let lag = r.gyro_filter().phase_lag_at_crossover_rad();
+        assert!(lag.iter().all(|x| *x > 0.05 && *x < 0.5), "{lag:?} rad at 10 Hz");
+        q.gyro_filter.notch_hz = [480.0; 3];
+        let e = r.retune(q).unwrap_err().to_string();
+        assert!(e.contains("gyro_filter.notch_hz") && e.contains("480"), "{e}");
     }
 
     #[test]

@@ -60,6 +60,13 @@ pub struct Scenario {
     pub yaw_turn_start_s: f64,
     /// Length of the turn, s, ≥ 0 (0: off). `scenario.yaw_turn_duration_s`, default 0.
     pub yaw_turn_duration_s: f64,
+    /// Frame vibration (a UAV's rotors, typically 80-200 Hz), added to the
+    /// base rate as a sinusoid per base axis (x, y, z): frequency, Hz, ≥ 0.
+    /// `scenario.vibration_hz`, default 0 (off).
+    pub vibration_hz: [f64; 3],
+    /// Amplitude of the vibration per base axis (x, y, z), rad/s (0: off).
+    /// `scenario.vibration_rad_s`, default 0.
+    pub vibration_rad_s: [f64; 3],
 }
 
 impl Default for Scenario {
@@ -78,6 +85,8 @@ impl Default for Scenario {
             yaw_turn_rate_rad_s: 0.0,
             yaw_turn_start_s: 0.0,
             yaw_turn_duration_s: 0.0,
+            vibration_hz: [0.0; 3],
+            vibration_rad_s: [0.0; 3],
         }
     }
 }
@@ -95,6 +104,9 @@ impl Scenario {
                     offset: self.base_offset_rad_s[i],
                 };
                 let mut parts = vec![wave];
+                if self.vibration_rad_s[i] != 0.0 && self.vibration_hz[i] != 0.0 {
+                    parts.push(Signal::sine(self.vibration_rad_s[i], self.vibration_hz[i]));
+                }
                 if self.base_step_time_s >= 0.0 && self.base_step_rad_s[i] != 0.0 {
                     parts.push(Signal::Steps {
                         times_s: vec![self.base_step_time_s],
@@ -607,6 +619,20 @@ impl Table for SimNodeParams {
                 "base-yaw turn length (0: off)",
             ),
             Field::new(
+                "scenario.vibration_hz",
+                &mut s.vibration_hz,
+                "Hz",
+                Rule::NonNegative,
+                "frame vibration (rotors) added to the base rate per base axis (x, y, z); 0: off",
+            ),
+            Field::new(
+                "scenario.vibration_rad_s",
+                &mut s.vibration_rad_s,
+                "rad/s",
+                Rule::Finite,
+                "frame vibration amplitude per base axis (x, y, z); 0: off",
+            ),
+            Field::new(
                 "faults.dropout_start_s",
                 &mut f.dropout_start_s,
                 "s",
@@ -677,6 +703,18 @@ impl Table for SimNodeParams {
     fn check(&self) -> Result<(), ParamError> {
         self.plant.check()?;
         self.hardware.validate()?;
+        let s = &self.scenario;
+        // The physics step must resolve the vibration (ten steps per cycle at least).
+        let h = self.period_s() / f64::from(self.physics_substeps.max(1));
+        for i in 0..3 {
+            if s.vibration_hz[i] * h > 0.1 {
+                return Err(ParamError::invalid(
+                    &format!("scenario.vibration_hz[{i}]"),
+                    s.vibration_hz[i],
+                    format!("too fast for the physics step {h} s: at most {} Hz (or raise physics_substeps)", 0.1 / h),
+                ));
+            }
+        }
         self.validate_end_stops()
     }
 }
@@ -1270,6 +1308,7 @@ mod tests {
         base.scenario.base_step_rad_s = [0.05, 0.0, 0.02];
         (base.scenario.yaw_turn_rate_rad_s, base.scenario.yaw_turn_start_s) = (0.5, 0.3);
         base.scenario.yaw_turn_duration_s = 0.1;
+        (base.scenario.vibration_hz, base.scenario.vibration_rad_s) = ([120.0; 3], [0.01; 3]);
         // Gravity acts (a mass off the axes), end stops are reached.
         base.plant.mass_kg = [0.3; 3];
         base.plant.cg_offset_m = [0.0, 0.0, 0.01, 0.0, 0.0, 0.01, 0.01, 0.0, 0.0];

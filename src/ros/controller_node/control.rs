@@ -82,6 +82,11 @@ pub(crate) struct Output {
     /// Publish `~/sliding_surface` and `~/sigma` every this many steps
     /// (`debug_rate_hz` in force, against the step rate).
     pub(crate) debug_every: u64,
+    /// Phase lag of the gyro filter chain per joint axis at
+    /// `gyro_filter.crossover_hz`, rad (0 with the filter off).
+    pub(crate) gyro_filter_lag_rad: [f64; 3],
+    /// The frequency that lag is taken at, Hz.
+    pub(crate) gyro_filter_crossover_hz: f64,
 }
 
 /// Queues `input` for the control thread without blocking (this runs on a
@@ -196,6 +201,8 @@ pub(super) fn control_loop(
                 dropped_inputs: dropped_inputs.load(Ordering::Relaxed),
                 dropped_outputs: dropped_outputs.get(),
                 debug_every: debug_every(rt),
+                gyro_filter_lag_rad: rt.gyro_filter().phase_lag_at_crossover_rad(),
+                gyro_filter_crossover_hz: rt.gyro_filter().crossover_hz(),
             };
             if outputs.try_send(o).is_err() {
                 dropped_outputs.set(dropped_outputs.get() + 1);
@@ -365,7 +372,8 @@ mod tests {
                 Trigger::Sample => rt.step_sample().or_else(|| rt.step_sample_stale(t)),
             };
             if k >= 100 {
-                out.push(format!("{o:?} {:?} {}", rt.counters(), debug_every(&rt)));
+                let lag = rt.gyro_filter().phase_lag_at_crossover_rad();
+                out.push(format!("{o:?} {:?} {} {lag:?}", rt.counters(), debug_every(&rt)));
             }
         }
         out
@@ -398,6 +406,9 @@ mod tests {
                         joint_upper_rad: [0.5; 3],
                         ..ControllerNodeParams::default()
                     };
+                    // Both gyro filter stages on, so their Q factors act.
+                    p.gyro_filter.lowpass_hz = [150.0; 3];
+                    p.gyro_filter.notch_hz = [200.0; 3];
                     p.control.kind = kind;
                     p.control.fsmc.adaptation = adaptation;
                     p.set_one("attitude.source", &ParamValue::String(source.into())).unwrap();

@@ -408,6 +408,11 @@ fn diagnostics(name: &str, rate_hz: f64, snap: &Snapshot, now_ns: i64) -> Diagno
             KeyValue::new("dropped_inputs", o.dropped_inputs),
             KeyValue::new("dropped_outputs", o.dropped_outputs),
             KeyValue::new("imu_gaps", c.imu_gaps),
+            KeyValue::new("gyro_filter_crossover_hz", o.gyro_filter_crossover_hz),
+            KeyValue::new(
+                "gyro_filter_phase_lag_deg",
+                format!("{:?}", o.gyro_filter_lag_rad.map(|x| (x.to_degrees() * 1000.0).round() / 1000.0)),
+            ),
             KeyValue::new("effort_nm", format!("{:?}", o.out.effort_nm)),
             KeyValue::new("saturated", format!("{:?}", r.saturated)),
             KeyValue::new("sigma", format!("{:?}", r.sigma)),
