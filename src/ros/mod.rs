@@ -1,6 +1,7 @@
 //! ROS 2 adapters: the only place `ros2_client` is used.
 
 pub mod args;
+pub mod bringup_node;
 pub mod common;
 pub mod controller_node;
 pub mod convert;

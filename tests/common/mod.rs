@@ -12,6 +12,7 @@ pub fn bin(name: &str) -> PathBuf {
     let p = match name {
         "gimbal_controller" => env!("CARGO_BIN_EXE_gimbal_controller"),
         "gimbal_sim" => env!("CARGO_BIN_EXE_gimbal_sim"),
+        "gimbal_bringup" => env!("CARGO_BIN_EXE_gimbal_bringup"),
         _ => env!("CARGO_BIN_EXE_gimbal_experiment"),
     };
     PathBuf::from(p)

@@ -1,0 +1,17 @@
+//! The `gimbal_bringup` command: see [`gimbal_fsmc::ros::bringup_node::USAGE`].
+
+use std::process::ExitCode;
+
+fn main() -> ExitCode {
+    match gimbal_fsmc::ros::bringup_node::run(std::env::args().skip(1).collect()) {
+        Ok(report) => {
+            eprint!("{}", report.summary());
+            print!("{}", report.params_yaml());
+            if report.resolved { ExitCode::SUCCESS } else { ExitCode::from(3) }
+        }
+        Err(e) => {
+            eprintln!("gimbal_bringup: {e}");
+            ExitCode::from(e.exit_code())
+        }
+    }
+}
