@@ -905,6 +905,22 @@ mod tests {
             "payload-rate RMS: correct {correct:.3e}, miswired with the printed parameters {fixed:.3e} rad/s, ratio {ratio:.3}"
         );
         assert!(ratio <= 1.2, "ratio {ratio}");
+        // The twin (roll reversed, IMU at -90 deg) stabilizes as well: the
+        // ambiguity costs pointing, not stability.
+        let no_hint = run_sim(&still_sim(hw.clone()), &BringUpParams::default()).unwrap();
+        let twin = [Some(&no_hint.chosen), no_hint.alternative.as_ref()]
+            .into_iter()
+            .flatten()
+            .find(|c| c.direction == [1.0, -1.0, 1.0])
+            .unwrap();
+        let twin_edges = crate::runtime::edges::EdgeParams {
+            imu_mounting_rpy_deg: twin.mounting_rpy_deg,
+            joint_direction: twin.direction,
+            ..crate::runtime::edges::EdgeParams::default()
+        };
+        let twin_rms = hold_rms(hw.clone(), twin_edges).unwrap();
+        eprintln!("the twin's parameters: {twin_rms:.3e} rad/s");
+        assert!(twin_rms / correct <= 1.2, "twin ratio {}", twin_rms / correct);
         // Without them the same gimbal is far worse (positive feedback).
         let untreated = hold_rms(hw, crate::runtime::edges::EdgeParams::default());
         eprintln!("miswired without them: {untreated:?}");
