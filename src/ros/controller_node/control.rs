@@ -310,6 +310,7 @@ fn last_output_placeholder() -> StepOutput {
         jacobian_damped: false,
         kinematics: crate::runtime::controller::Kinematics::Paper,
         calibration: crate::runtime::edges::CalibrationState::Off,
+        joint_position_rad: None,
     }
 }
 
