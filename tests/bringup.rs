@@ -69,3 +69,16 @@ fn bad_options_are_named() {
     assert_eq!(code, Some(1));
     assert!(err.contains("torque_nm = -1"), "{err}");
 }
+
+#[test]
+fn a_namespaced_controller_gets_the_safe_start_from_params_hardware_yaml() {
+    let p = params_file("hardware.yaml");
+    let args = ["--list-parameters", "--ros-args", "-r", "__ns:=/gimbal", "--params-file", p.as_str()];
+    let (code, out, err) = run("gimbal_controller", &args, 87, Duration::from_secs(10));
+    assert_eq!(code, Some(0), "{err}");
+    assert!(!err.contains("no section"), "{err}");
+    let row = |name: &str| out.lines().find(|l| l.starts_with(&format!("| `{name}` |"))).unwrap_or("").to_owned();
+    assert!(row("start_enabled").contains("`false`"), "{}", row("start_enabled"));
+    assert!(row("calibration.gyro_bias_s").contains("`2.0`"), "{}", row("calibration.gyro_bias_s"));
+    assert!(row("joints.direction").contains("`[1.0, 1.0, 1.0]`"), "{}", row("joints.direction"));
+}
