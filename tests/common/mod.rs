@@ -13,6 +13,7 @@ pub fn bin(name: &str) -> PathBuf {
         "gimbal_controller" => env!("CARGO_BIN_EXE_gimbal_controller"),
         "gimbal_sim" => env!("CARGO_BIN_EXE_gimbal_sim"),
         "gimbal_tune" => env!("CARGO_BIN_EXE_gimbal_tune"),
+        "gimbal_bringup" => env!("CARGO_BIN_EXE_gimbal_bringup"),
         _ => env!("CARGO_BIN_EXE_gimbal_experiment"),
     };
     PathBuf::from(p)
