@@ -25,6 +25,8 @@ pub(crate) struct Latency {
     pub(crate) sent: usize,
     /// CPU of the peer over the measured window, % of one core.
     pub(crate) peer_cpu_pct: Option<f64>,
+    /// IMU samples per second sent.
+    pub(crate) rate_hz: f64,
     /// Context switches of the peer per sample.
     pub(crate) peer_switches_per_sample: Option<f64>,
     pub(crate) background_pct: Option<f64>,
@@ -173,6 +175,7 @@ pub(crate) fn measure_latency(s: &Setup, domain: u16, peer: &mut Proc) -> Result
             us: sorted(us),
             sent: n,
             peer_cpu_pct: u.pct[0],
+            rate_hz: s.cli.latency_rate_hz,
             peer_switches_per_sample: u.switches_per_s[0].map(|x| x / s.cli.latency_rate_hz),
             background_pct: u.background_pct,
             publish_us: sorted(publish_us),
@@ -221,6 +224,22 @@ pub(crate) fn latency_figures(rep: &mut Report, prefix: &str, l: &Latency) -> Re
     rep.set(&format!("{prefix}_p50_us"), p50, detail, ex.clone());
     rep.set(&format!("{prefix}_p99_us"), p99, format!("max {} µs", fmt_num(max)), ex.clone());
     rep.set(&format!("{prefix}_max_us"), max, String::new(), Map::new());
+    if let Some(c) = l.peer_cpu_pct {
+        rep.set(
+            &format!("{prefix}_cpu_pct"),
+            c,
+            format!("utime+stime of the peer over the measured window, at {} samples/s", fmt_num(l.rate_hz)),
+            extra(&[("background_cpu_pct", json!(l.background_pct))]),
+        );
+    }
+    if let Some(sw) = l.peer_switches_per_sample {
+        rep.set(
+            &format!("{prefix}_switches_per_sample"),
+            sw,
+            "all threads of the peer, voluntary + involuntary".into(),
+            Map::new(),
+        );
+    }
     eprintln!("  {prefix}: p50 {} µs, p99 {} µs, max {} µs, {lost} lost", fmt_num(p50), fmt_num(p99), fmt_num(max));
     Ok(())
 }

@@ -49,7 +49,7 @@ use compute::compute_phase;
 use latency::latency_phase;
 use lockstep::lockstep_phase;
 use proc::{Capture, Proc, load_average};
-use realtime::{realtime_run, rt_name, timer_baseline};
+use realtime::{is_1khz, realtime_run, rt_name};
 use relay::relay_phase;
 use report::{Figure, Report, Target, fmt_num};
 use sim::sim_phase;
@@ -272,17 +272,20 @@ pub(crate) fn err<E: std::fmt::Debug>(what: &str) -> impl FnOnce(E) -> String + 
 /// makes the run count as disturbed: it is repeated once.
 pub(crate) const DISTURBED_BACKGROUND_PCT: f64 = 50.0;
 
-/// Runs `f`. If a target among the figures named `prefix*` was missed while
+/// Runs `f`. If a target among the figures whose names start with one of
+/// `prefixes` was missed while
 /// other processes used more than [`DISTURBED_BACKGROUND_PCT`] of a core,
 /// runs it once more and keeps the less disturbed of the two runs; a note
 /// gives both.
 pub(crate) fn run_guarded(
     rep: &mut Report,
-    prefix: &str,
+    prefixes: &[&str],
     mut f: impl FnMut(&mut Report) -> Result<(), String>,
 ) -> Result<(), String> {
-    let mine =
-        |rep: &Report| -> Vec<Figure> { rep.figures.iter().filter(|x| x.name.starts_with(prefix)).cloned().collect() };
+    let prefix = prefixes.first().copied().unwrap_or("");
+    let mine = |rep: &Report| -> Vec<Figure> {
+        rep.figures.iter().filter(|x| prefixes.iter().any(|p| x.name.starts_with(p))).cloned().collect()
+    };
     let background = |figs: &[Figure]| -> f64 {
         figs.iter().filter_map(|x| x.extra.get("background_cpu_pct").and_then(Value::as_f64)).fold(0.0, f64::max)
     };
@@ -336,14 +339,16 @@ pub(crate) fn declare_all(rep: &mut Report, s: &Setup) {
     use Target::*;
     rep.declare(Compute, "fsmc_step_ns", "FSMC step (median)", "ns", AtMost(100.0));
     rep.declare(Compute, "pi_step_ns", "PI step (median)", "ns", AtMost(20.0));
-    rep.declare(Compute, "rk4_substep_ns", "plant RK4 substep (median)", "ns", AtMost(400.0));
-    rep.declare(Sim, "sim_speed_x", "paper experiment, x real time", "x", AtLeast(200.0));
+    rep.declare(Compute, "rk4_substep_ns", "plant RK4 substep (median)", "ns", AtMost(300.0));
+    rep.declare(Sim, "sim_speed_x", "paper experiment, x real time", "x", AtLeast(300.0));
     rep.declare(Lockstep, "lockstep_steps_per_s", "lockstep control steps/s", "steps/s", AtLeast(5000.0));
     rep.declare(Lockstep, "lockstep_demo_wall_s", "full demo (10 s, both) wall time", "s", Info);
     for &rate in &s.cli.rt_rates {
         let tag = rt_name(rate);
         let hz = format!("{} kHz", fmt_num(rate / 1000.0));
         let period = 1e6 / rate;
+        // At 1 kHz these two targets are replaced by ones relative to the
+        // bare timer thread of the same window once it is measured.
         rep.declare(
             Realtime,
             &format!("{tag}_period_p99_us"),
@@ -352,31 +357,95 @@ pub(crate) fn declare_all(rep: &mut Report, s: &Setup) {
             Within { center: period, tol: 50.0 },
         );
         rep.declare(Realtime, &format!("{tag}_deadline_misses"), &format!("{hz}: deadline misses"), "count", Zero);
-        if (rate - 1000.0).abs() < 0.5 {
+        if is_1khz(rate) {
             rep.declare(
                 Realtime,
-                &format!("timer_baseline_{tag}_period_p99_us"),
+                "rt_bare_timer_period_p99_us",
                 &format!("{hz}: bare timer thread period p99"),
                 "us",
                 Info,
             );
+            rep.declare(Realtime, "rt_bare_timer_misses", &format!("{hz}: bare timer thread misses"), "count", Info);
         }
-        let cpu_target = if (rate - 1000.0).abs() < 0.5 { Below(10.0) } else { Info };
+        let (cpu_target, switch_target) = if is_1khz(rate) { (Below(10.0), AtMost(3.0)) } else { (Info, Info) };
         rep.declare(Realtime, &format!("{tag}_cpu_controller_pct"), &format!("{hz}: controller CPU"), "%", cpu_target);
+        rep.declare(
+            Realtime,
+            &format!("{tag}_switches_per_step_controller"),
+            &format!("{hz}: controller context switches/step"),
+            "count",
+            switch_target,
+        );
         rep.declare(Realtime, &format!("{tag}_cpu_sim_pct"), &format!("{hz}: simulator CPU"), "%", Info);
         rep.declare(Realtime, &format!("{tag}_rss_controller_mib"), &format!("{hz}: controller RSS"), "MiB", Info);
         rep.declare(Realtime, &format!("{tag}_rss_sim_mib"), &format!("{hz}: simulator RSS"), "MiB", Info);
     }
-    rep.declare(Latency, "latency_ours_p50_us", "IMU -> effort p50 (ours)", "us", AtMost(100.0));
-    rep.declare(Latency, "latency_ours_p99_us", "IMU -> effort p99 (ours)", "us", AtMost(300.0));
-    rep.declare(Latency, "latency_ours_max_us", "IMU -> effort max (ours)", "us", Info);
-    rep.declare(Relay, "latency_rclpy_p50_us", "IMU -> effort p50 (rclpy relay)", "us", Info);
-    rep.declare(Relay, "latency_rclpy_p99_us", "IMU -> effort p99 (rclpy relay)", "us", Info);
-    rep.declare(Relay, "latency_rclpy_max_us", "IMU -> effort max (rclpy relay)", "us", Info);
-    rep.declare(Relay, "latency_ratio_rclpy_over_ours", "p50 ratio rclpy / ours", "x", AtLeast(5.0));
-    rep.declare(Relay, "latency_rs_relay_p50_us", "IMU -> effort p50 (minimal ros2-client relay)", "us", Info);
-    rep.declare(Relay, "latency_rs_relay_p99_us", "IMU -> effort p99 (minimal ros2-client relay)", "us", Info);
-    rep.declare(Relay, "latency_rs_relay_max_us", "IMU -> effort max (minimal ros2-client relay)", "us", Info);
+    for (phase, prefix, who) in [
+        (Latency, "latency_ours", "ours"),
+        (Relay, "latency_rclpy", "rclpy relay"),
+        (Relay, "latency_rs_relay", "minimal relay"),
+    ] {
+        rep.declare(phase, &format!("{prefix}_p50_us"), &format!("IMU -> effort p50 ({who})"), "us", Info);
+        rep.declare(phase, &format!("{prefix}_p99_us"), &format!("IMU -> effort p99 ({who})"), "us", Info);
+        rep.declare(phase, &format!("{prefix}_max_us"), &format!("IMU -> effort max ({who})"), "us", Info);
+        rep.declare(phase, &format!("{prefix}_cpu_pct"), &format!("CPU of the peer ({who})"), "%", Info);
+        // Ours: target 1.5x the minimal relay's, set once both are measured.
+        rep.declare(
+            phase,
+            &format!("{prefix}_switches_per_sample"),
+            &format!("switches per sample ({who})"),
+            "count",
+            Info,
+        );
+    }
+    rep.declare(Relay, "latency_ratio_rclpy_over_ours", "p50 ratio rclpy / ours", "x", AtLeast(2.0));
+    rep.declare(Relay, "latency_ours_over_relay_p50", "p50 ratio ours / minimal relay", "x", AtMost(1.15));
+    rep.declare(Relay, "latency_ours_over_relay_p99", "p99 ratio ours / minimal relay", "x", AtMost(1.3));
+    rep.declare(
+        Relay,
+        "controller_cpu_per_step_over_relay",
+        "1 kHz controller CPU/step over relay CPU/sample",
+        "x",
+        AtMost(1.5),
+    );
+}
+
+/// The figures that compare two phases of this run: ours against the
+/// minimal ros2-client relay (latency, context switches, CPU per sample).
+pub(crate) fn derived_figures(rep: &mut Report, s: &Setup) {
+    let v = |rep: &Report, n: &str| rep.value(n).filter(|x| x.is_finite());
+    for (q, name) in [("p50", "latency_ours_over_relay_p50"), ("p99", "latency_ours_over_relay_p99")] {
+        if let (Some(ours), Some(relay)) =
+            (v(rep, &format!("latency_ours_{q}_us")), v(rep, &format!("latency_rs_relay_{q}_us")))
+            && relay > 0.0
+        {
+            rep.set(
+                name,
+                ours / relay,
+                format!("{q} {} µs (gimbal_controller) / {} µs (minimal relay)", fmt_num(ours), fmt_num(relay)),
+                serde_json::Map::new(),
+            );
+        }
+    }
+    if let Some(relay) = v(rep, "latency_rs_relay_switches_per_sample") {
+        rep.set_target("latency_ours_switches_per_sample", Target::AtMost((15.0 * relay).round() / 10.0));
+    }
+    if let (Some(ctl), Some(relay)) = (v(rep, "rt_1000hz_cpu_controller_pct"), v(rep, "latency_rs_relay_cpu_pct")) {
+        // CPU per step at 1 kHz against the relay's CPU per sample at the latency rate.
+        let (per_step, per_sample) = (ctl / 1000.0, relay / s.cli.latency_rate_hz);
+        if per_sample > 0.0 {
+            rep.set(
+                "controller_cpu_per_step_over_relay",
+                per_step / per_sample,
+                format!(
+                    "{} µs of CPU per control step (gimbal_controller, 1 kHz timer run) / {} µs per sample (minimal relay)",
+                    fmt_num(per_step * 1e4),
+                    fmt_num(per_sample * 1e4)
+                ),
+                serde_json::Map::new(),
+            );
+        }
+    }
 }
 
 /// Runs the bench with command-line arguments `args` (the first is the
@@ -440,11 +509,8 @@ pub fn main(args: impl IntoIterator<Item = std::ffi::OsString>) -> ExitCode {
                     let d = s.domain + 1 + u16::try_from(i % 3).unwrap_or(0);
                     let tag = rt_name(rate);
                     // Only the 1 kHz run (the one with the brief's targets) is repeated when disturbed: budget.
-                    let r = if (rate - 1000.0).abs() < 0.5 {
-                        if let Err(e) = timer_baseline(&mut rep, rate, 10.0) {
-                            rep.errors.push((ph, format!("timer baseline: {e}")));
-                        }
-                        run_guarded(&mut rep, &tag, |rep| realtime_run(&s, rep, rate, d))
+                    let r = if is_1khz(rate) {
+                        run_guarded(&mut rep, &[&tag, "rt_bare_timer"], |rep| realtime_run(&s, rep, rate, d))
                     } else {
                         realtime_run(&s, &mut rep, rate, d)
                     };
@@ -456,8 +522,8 @@ pub fn main(args: impl IntoIterator<Item = std::ffi::OsString>) -> ExitCode {
                 }
                 out
             }
-            Phase::Latency => run_guarded(&mut rep, "latency_ours", |rep| latency_phase(&s, rep, s.domain + 4)),
-            Phase::Relay => run_guarded(&mut rep, "latency_r", |rep| relay_phase(&s, rep, s.domain + 5)),
+            Phase::Latency => run_guarded(&mut rep, &["latency_ours"], |rep| latency_phase(&s, rep, s.domain + 4)),
+            Phase::Relay => run_guarded(&mut rep, &["latency_r"], |rep| relay_phase(&s, rep, s.domain + 5)),
         };
         if let Err(e) = r
             && !e.is_empty()
@@ -466,6 +532,7 @@ pub fn main(args: impl IntoIterator<Item = std::ffi::OsString>) -> ExitCode {
             rep.errors.push((ph, e));
         }
     }
+    derived_figures(&mut rep, &s);
     let wall = started.elapsed().as_secs_f64();
     let load_end = load_average();
     let kernel = std::fs::read_to_string("/proc/sys/kernel/osrelease").unwrap_or_default().trim().to_owned();

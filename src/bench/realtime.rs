@@ -1,6 +1,7 @@
 //! Phase 4: the controller on its timer against the real-time simulator,
 //! beside a bare SCHED_FIFO timer thread of the same ticker.
 
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::thread;
 use std::time::{Duration, Instant};
@@ -14,7 +15,7 @@ use crate::rt::{self, Ticker};
 use crate::runtime::controller::{Reliability, TopicQos};
 
 use super::proc::{Capture, CpuWindow, status_kib};
-use super::report::{Report, extra, fmt_num, pct, sorted};
+use super::report::{Report, Target, extra, fmt_num, pct, sorted};
 use super::{Setup, context, err, watch};
 
 /// "loop period over the run (N steps): p50 X µs, p99 Y µs, max Z µs, M deadline misses"
@@ -111,68 +112,118 @@ impl Drop for DiagListener {
     }
 }
 
-/// What this machine's timer can do without DDS: a SCHED_FIFO thread (when
-/// permitted) on the same absolute-deadline ticker as the controller, at
-/// `rate` for `seconds`. Periods (wake to wake) and wake-up lateness, µs.
-pub(crate) fn timer_baseline(rep: &mut Report, rate: f64, seconds: f64) -> Result<(), String> {
-    let period_ns = (1e9 / rate).round() as i64;
-    let n = (seconds * rate) as usize;
-    let h = thread::Builder::new()
-        .name("timer_baseline".into())
-        .spawn(move || {
-            rt::minimize_timer_slack();
-            let fifo = rt::set_fifo_priority(50).is_ok();
-            let mut t = Ticker::new(period_ns);
-            let (mut periods, mut late) = (Vec::with_capacity(n), Vec::with_capacity(n));
-            let mut last: Option<i64> = None;
-            for _ in 0..n {
-                let (now, l) = t.wait();
-                if let Some(p) = last {
-                    periods.push((now - p) as f64 / 1e3);
+/// A bare timer thread beside a real-time run: what this machine's timer and
+/// scheduler do without DDS, in the same window as the controller. It runs
+/// the controller's ticker (absolute deadlines) in a SCHED_FIFO 50 thread
+/// (when permitted) that does nothing else.
+pub(crate) struct BareTimer {
+    stop: Arc<AtomicBool>,
+    handle: thread::JoinHandle<(bool, Vec<f64>, Vec<f64>)>,
+    period_ns: i64,
+}
+
+/// What the bare timer thread saw.
+pub(crate) struct BareStats {
+    /// SCHED_FIFO granted.
+    pub(crate) fifo: bool,
+    /// Wake-to-wake periods, sorted, µs.
+    pub(crate) periods_us: Vec<f64>,
+    /// Wake-up lateness, sorted, µs.
+    pub(crate) late_us: Vec<f64>,
+    /// Wake-ups more than half a period late (the controller's definition).
+    pub(crate) misses: usize,
+}
+
+impl BareTimer {
+    pub(crate) fn start(rate_hz: f64) -> Result<Self, String> {
+        let period_ns = (1e9 / rate_hz).round() as i64;
+        let stop = Arc::new(AtomicBool::new(false));
+        let st = Arc::clone(&stop);
+        let handle = thread::Builder::new()
+            .name("bare_timer".into())
+            .spawn(move || {
+                rt::minimize_timer_slack();
+                let fifo = rt::set_fifo_priority(50).is_ok();
+                let mut t = Ticker::new(period_ns);
+                let (mut periods, mut late) = (Vec::with_capacity(1 << 17), Vec::with_capacity(1 << 17));
+                let mut last: Option<i64> = None;
+                while !st.load(Ordering::Relaxed) {
+                    let (now, l) = t.wait();
+                    if let Some(p) = last {
+                        periods.push((now - p) as f64 / 1e3);
+                    }
+                    last = Some(now);
+                    late.push(l as f64 / 1e3);
                 }
-                last = Some(now);
-                late.push(l as f64 / 1e3);
-            }
-            (fifo, periods, late)
-        })
-        .map_err(|e| format!("timer thread: {e}"))?;
-    let cpu = CpuWindow::start(&[]);
-    let (fifo, periods, late) = h.join().map_err(|_| "timer thread panicked".to_string())?;
-    let bg = cpu.finish().background_pct;
-    let misses = late.iter().filter(|&&l| l > 0.5e-3 * period_ns as f64).count();
-    let (p, l) = (sorted(periods), sorted(late));
-    let tag = rt_name(rate);
+                (fifo, periods, late)
+            })
+            .map_err(|e| format!("bare timer thread: {e}"))?;
+        Ok(Self { stop, handle, period_ns })
+    }
+
+    pub(crate) fn finish(self) -> Result<BareStats, String> {
+        self.stop.store(true, Ordering::Relaxed);
+        let (fifo, periods, late) = self.handle.join().map_err(|_| "bare timer thread panicked".to_string())?;
+        let half_period_us = 0.5e-3 * self.period_ns as f64;
+        let misses = late.iter().filter(|&&l| l > half_period_us).count();
+        Ok(BareStats { fifo, periods_us: sorted(periods), late_us: sorted(late), misses })
+    }
+}
+
+/// The bare timer's figures, and the controller's 1 kHz period and miss
+/// targets relative to them (same window): period p99 excess over the
+/// nominal period at most 1.2× the bare thread's (floored at 1 µs), misses
+/// at most 1.2× the bare thread's per step (0 where it had 0).
+fn bare_timer_figures(rep: &mut Report, tag: &str, b: &BareStats, seconds: f64, ctl_steps: f64, period_us: f64) {
+    let (p, l) = (&b.periods_us, &b.late_us);
+    let p99 = pct(p, 0.99);
     rep.set(
-        &format!("timer_baseline_{tag}_period_p99_us"),
-        pct(&p, 0.99),
+        "rt_bare_timer_period_p99_us",
+        p99,
         format!(
-            "bare timer thread, no DDS, {}: period p50 {} µs, max {} µs; wake-up lateness p50 {} µs, p99 {} µs, max {} µs; {misses} misses in {seconds} s; background CPU {} %",
-            if fifo { "SCHED_FIFO 50" } else { "SCHED_OTHER (FIFO refused)" },
-            fmt_num(pct(&p, 0.5)),
-            fmt_num(pct(&p, 1.0)),
-            fmt_num(pct(&l, 0.5)),
-            fmt_num(pct(&l, 0.99)),
-            fmt_num(pct(&l, 1.0)),
-            bg.map_or("?".into(), fmt_num)
+            "bare timer thread in the same {seconds} s window, no DDS, {}: period p50 {} µs, max {} µs; wake-up lateness p50 {} µs, p99 {} µs, max {} µs",
+            if b.fifo { "SCHED_FIFO 50" } else { "SCHED_OTHER (FIFO refused)" },
+            fmt_num(pct(p, 0.5)),
+            fmt_num(pct(p, 1.0)),
+            fmt_num(pct(l, 0.5)),
+            fmt_num(pct(l, 0.99)),
+            fmt_num(pct(l, 1.0)),
         ),
         extra(&[
-            ("fifo", json!(fifo)),
-            ("period_p50", json!(pct(&p, 0.5))),
-            ("period_max", json!(pct(&p, 1.0))),
-            ("lateness_p50", json!(pct(&l, 0.5))),
-            ("lateness_p99", json!(pct(&l, 0.99))),
-            ("lateness_max", json!(pct(&l, 1.0))),
-            ("misses", json!(misses)),
-            ("background_cpu_pct", json!(bg)),
+            ("fifo", json!(b.fifo)),
+            ("period_p50", json!(pct(p, 0.5))),
+            ("period_max", json!(pct(p, 1.0))),
+            ("lateness_p50", json!(pct(l, 0.5))),
+            ("lateness_p99", json!(pct(l, 0.99))),
+            ("lateness_max", json!(pct(l, 1.0))),
+            ("steps", json!(l.len())),
         ]),
     );
-    eprintln!(
-        "  {tag} timer baseline: period p99 {} µs, lateness p50 {} µs / max {} µs, {misses} misses",
-        fmt_num(pct(&p, 0.99)),
-        fmt_num(pct(&l, 0.5)),
-        fmt_num(pct(&l, 1.0))
+    rep.set(
+        "rt_bare_timer_misses",
+        b.misses as f64,
+        format!("wake-ups more than half a period late, of {} in {seconds} s", l.len()),
+        extra(&[("steps", json!(l.len()))]),
     );
-    Ok(())
+    let allowed_p99 = period_us + 1.2 * (p99 - period_us).max(1.0);
+    rep.set_target(&format!("{tag}_period_p99_us"), Target::AtMost((allowed_p99 * 10.0).round() / 10.0));
+    let allowed_misses = (1.2 * b.misses as f64 * ctl_steps / (l.len().max(1) as f64)).floor();
+    rep.set_target(
+        &format!("{tag}_deadline_misses"),
+        if b.misses == 0 { Target::Zero } else { Target::AtMost(allowed_misses) },
+    );
+    eprintln!(
+        "  bare timer: period p99 {} µs, lateness p50 {} µs / max {} µs, {} misses",
+        fmt_num(p99),
+        fmt_num(pct(l, 0.5)),
+        fmt_num(pct(l, 1.0)),
+        b.misses
+    );
+}
+
+/// The 1 kHz run: the one with the targets and the bare timer beside it.
+pub(crate) fn is_1khz(rate: f64) -> bool {
+    (rate - 1000.0).abs() < 0.5
 }
 
 pub(crate) fn rt_name(rate: f64) -> String {
@@ -201,8 +252,13 @@ pub(crate) fn realtime_run(s: &Setup, rep: &mut Report, rate: f64, domain: u16) 
     let started = Instant::now();
     watch(&mut [&mut sim, &mut ctl], Duration::from_secs(2))?;
     let cpu = CpuWindow::start(&[sim.pid(), ctl.pid()]);
+    let with_baseline = is_1khz(rate);
+    let bare = if with_baseline { Some(BareTimer::start(rate)?) } else { None };
     eprintln!("  {tag}: measuring for {} s", s.cli.rt_seconds);
-    watch(&mut [&mut sim, &mut ctl], Duration::from_secs_f64(s.cli.rt_seconds))?;
+    let watched = watch(&mut [&mut sim, &mut ctl], Duration::from_secs_f64(s.cli.rt_seconds));
+    let bare = bare.map(BareTimer::finish).transpose();
+    watched?;
+    let bare = bare?;
     let u = cpu.finish();
     let rss: Vec<(Option<f64>, Option<f64>)> =
         [sim.pid(), ctl.pid()].iter().map(|&p| (status_kib(p, "VmRSS:"), status_kib(p, "VmHWM:"))).collect();
@@ -254,6 +310,17 @@ pub(crate) fn realtime_run(s: &Setup, rep: &mut Report, rate: f64, domain: u16) 
         format!("a miss = a step starting more than half a period late; {closed}"),
         extra(&[("steps", json!(l.steps)), ("run_s", json!(lifetime))]),
     );
+    if let Some(b) = &bare {
+        bare_timer_figures(rep, &tag, b, s.cli.rt_seconds, l.steps, period_us);
+    }
+    if let Some(sw) = u.switches_per_s[1] {
+        rep.set(
+            &format!("{tag}_switches_per_step_controller"),
+            sw / rate,
+            format!("all threads of gimbal_controller, voluntary + involuntary, over {} s", s.cli.rt_seconds),
+            Map::new(),
+        );
+    }
     let mib = |k: Option<f64>| k.map(|k| k / 1024.0);
     for (i, who) in ["sim", "controller"].iter().enumerate() {
         if let Some(c) = u.pct[i] {

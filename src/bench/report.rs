@@ -113,6 +113,13 @@ impl Report {
         }
     }
 
+    /// Replaces a figure's target (one that depends on a same-run baseline).
+    pub(crate) fn set_target(&mut self, name: &str, target: Target) {
+        if let Some(f) = self.figures.iter_mut().find(|f| f.name == name) {
+            f.target = target;
+        }
+    }
+
     pub(crate) fn value(&self, name: &str) -> Option<f64> {
         self.figures.iter().find(|f| f.name == name).and_then(|f| f.value)
     }
