@@ -1,8 +1,11 @@
 #!/usr/bin/env bash
 # The paper's experiment over ROS 2 in REAL TIME: gimbal_sim at wall-clock
-# pace (mode:=realtime) and gimbal_controller on its own 1 kHz timer
-# (trigger:=timer), driven by gimbal_experiment --transport ros --realtime.
-# Takes about 6 x (duration + 1) s. Extra arguments go to gimbal_experiment.
+# pace (mode:=realtime) and gimbal_controller stepping once per IMU sample
+# the moment it arrives (trigger:=sample, the choice when the IMU comes at the
+# control rate; GIMBAL_TRIGGER=timer runs it on its own 1 kHz timer instead),
+# driven by gimbal_experiment --transport ros --realtime, which prints the
+# loop delay distribution of each run. Takes about 6 x (duration + 1) s.
+# Extra arguments go to gimbal_experiment.
 set -euo pipefail
 . "$(dirname "$0")/lib.sh"
 gimbal_enter_private_network "$0" "$@"
@@ -13,7 +16,7 @@ params="${GIMBAL_PARAMS:-$root/params/realtime.yaml}"
 logs="$(mktemp -d)"
 "$bin/gimbal_sim" --ros-args --params-file "$params" -p mode:=realtime > "$logs/sim.log" 2>&1 &
 sim=$!
-"$bin/gimbal_controller" --ros-args --params-file "$params" > "$logs/controller.log" 2>&1 &
+"$bin/gimbal_controller" --ros-args --params-file "$params" -p "trigger:=${GIMBAL_TRIGGER:-sample}" > "$logs/controller.log" 2>&1 &
 ctl=$!
 cleanup() {
   kill -INT "$sim" "$ctl" 2>/dev/null || true

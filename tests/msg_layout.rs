@@ -383,6 +383,7 @@ fn registry() -> Vec<(&'static str, fn(&Defs))> {
         ("diagnostic_msgs/DiagnosticArray", check_msg::<DiagnosticArray>),
         ("rosgraph_msgs/Clock", check_msg::<Clock>),
         ("gimbal_fsmc/ControllerState", check_msg::<ControllerState>),
+        ("gimbal_fsmc/SimTruth", check_msg::<SimTruth>),
     ]
 }
 

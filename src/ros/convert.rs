@@ -5,8 +5,8 @@
 use nalgebra::UnitQuaternion;
 
 use super::msgs::{
-    ControllerState, Float64MultiArray, Header, Imu, JointState, Quaternion, QuaternionStamped, Time, Vector3,
-    Vector3Stamped,
+    ControllerState, Float64MultiArray, Header, Imu, JointState, Quaternion, QuaternionStamped, SimTruth, Time,
+    Vector3, Vector3Stamped,
 };
 use crate::control::{ControllerKind, axes};
 use crate::experiment::protocol::flatten;
@@ -132,6 +132,28 @@ pub fn truth_messages(params: &SimNodeParams, s: &SimSample, stamp_ns: i64) -> T
             header: header(stamp_ns, REFERENCE_FRAME),
             quaternion: quaternion(&s.truth.base_attitude),
         },
+    }
+}
+
+/// The one truth message of sample `s` (`~/truth`), stamped `stamp_ns`, with
+/// the drive torque `effort_nm` held from it on and the age of the sensor
+/// sample that torque was computed from (`effort_sample_age_s`, −1 for none).
+#[must_use]
+pub fn sim_truth(s: &SimSample, stamp_ns: i64, effort_nm: [f64; 3], effort_sample_age_s: f64) -> SimTruth {
+    let q = |a: &UnitQuaternion<f64>| {
+        let m = quaternion(a);
+        [m.x, m.y, m.z, m.w]
+    };
+    SimTruth {
+        header: header(stamp_ns, REFERENCE_FRAME),
+        payload_rate: s.truth.payload_rate_rad_s,
+        base_rate: s.truth.base_rate_rad_s,
+        joint_position: s.truth.joint_position_rad,
+        joint_velocity: s.truth.joint_velocity_rad_s,
+        payload_attitude: q(&s.truth.payload_attitude),
+        base_attitude: q(&s.truth.base_attitude),
+        effort: effort_nm,
+        effort_sample_age: effort_sample_age_s,
     }
 }
 

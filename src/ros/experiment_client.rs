@@ -24,7 +24,7 @@ use ros2_client::{Client, Node, NodeOptions, ServiceMapping, ServiceTypeName};
 
 use super::common::{Environment, NodeError, mw, qos, service_qos, to_ros};
 use super::msgs::{
-    ControllerState, JointState, RosMessage, RosService, Trigger as TriggerSrv, TriggerRequest, Vector3Stamped,
+    ControllerState, JointState, RosMessage, RosService, SimTruth, Trigger as TriggerSrv, TriggerRequest,
 };
 use crate::control::ControllerConfig;
 use crate::experiment::protocol::Protocol;
@@ -66,6 +66,10 @@ type TriggerClient = Client<TriggerRequest, <TriggerSrv as RosService>::Response
 #[derive(Default)]
 struct Collected {
     truth: HashMap<i64, [f64; 3]>,
+    /// Per truth sample (real time): the age, when applied, of the sensor
+    /// sample the effort over the period before it was computed from, s
+    /// (negative: no effort applied).
+    effort_age_s: HashMap<i64, f64>,
     effort: HashMap<i64, [f64; 3]>,
     state: HashMap<i64, ControllerState>,
 }
@@ -133,13 +137,9 @@ pub fn run_ros(
     let reliable = qos(TopicQos { reliability: Reliability::Reliable, depth: 10 });
     let keep_all = reliable.clone().history(ros2_client::qos::History::KeepAll);
     let truth_sub = node
-        .create_subscription::<Vector3Stamped>(
+        .create_subscription::<SimTruth>(
             &node
-                .create_topic(
-                    &name(&format!("{}/truth/payload_rate", targets.sim))?,
-                    Vector3Stamped::type_name(),
-                    &keep_all,
-                )
+                .create_topic(&name(&format!("{}/truth", targets.sim))?, SimTruth::type_name(), &keep_all)
                 .map_err(mw)?,
             None,
         )
@@ -186,7 +186,9 @@ pub fn run_ros(
             pin_mut!(s);
             while let Some(Ok((m, _))) = s.next().await {
                 if let Ok(mut g) = c.lock() {
-                    g.truth.insert(m.header.stamp.to_nanos(), [m.vector.x, m.vector.y, m.vector.z]);
+                    let stamp = m.header.stamp.to_nanos();
+                    g.truth.insert(stamp, m.payload_rate);
+                    g.effort_age_s.insert(stamp, m.effort_sample_age);
                 }
             }
         }));
@@ -245,8 +247,10 @@ pub fn run_ros(
         let trigger = got.values.first().map(|v| v.string_value.clone()).unwrap_or_default();
         let rate =
             got.values.get(1).map_or(f64::NAN, |v| if v.ptype == 2 { v.int_value as f64 } else { v.double_value });
-        let (want_trigger, want_mode) = if targets.realtime { ("timer", "realtime") } else { ("sample", "lockstep") };
-        if trigger != want_trigger {
+        // Lockstep needs one step per sample; real time runs on either
+        // trigger (`sample` when the IMU comes at the control rate).
+        let (want_trigger, want_mode) = if targets.realtime { ("sample", "realtime") } else { ("sample", "lockstep") };
+        if trigger != want_trigger && !(targets.realtime && trigger == "timer") {
             return Err(NodeError::Runtime(format!(
                 "{} has trigger = {trigger:?}: start it with --ros-args -p trigger:={want_trigger} for {want_mode}",
                 targets.controller
@@ -413,6 +417,10 @@ async fn collect(
     let last_state =
         if realtime { g.state.iter().max_by_key(|(k, _)| **k).map(|(_, v)| v) } else { g.state.get(&last_stamp) };
     let (f, sigma) = last_state.map_or(([f64::NAN; 9], [f64::NAN; 3]), |s| (s.f, s.sigma));
+    if realtime {
+        let line = loop_delay_line(&g.effort_age_s, period);
+        eprintln!("  {axis}: {line}");
+    }
     if missing > 0 {
         log::warn!("{axis}: {missing} of {n} truth samples lost in real time; the metrics leave them out");
         eprintln!("  {axis}: {missing} of {n} truth samples lost in real time (left out of the metrics)");
@@ -421,4 +429,39 @@ async fn collect(
         log::warn!("{axis}: {} of {n} controller states received; saturation counts may be low", g.state.len());
     }
     Ok(acc.finish(f, sigma))
+}
+
+/// The loop delay distribution of a real-time run, one line: per applied
+/// effort, the age of the sensor sample it was computed from (sensor
+/// publication to the simulator's tick that applies it), in ms and in
+/// control periods of `period_s`, with the share of efforts one, two and
+/// more periods old. One period is the least this simulator can give: a
+/// torque computed from sample k is applied from tick k + 1 on.
+fn loop_delay_line(ages_s: &HashMap<i64, f64>, period_s: f64) -> String {
+    let mut a: Vec<f64> = ages_s.values().copied().filter(|x| *x >= 0.0).collect();
+    let none = ages_s.len() - a.len();
+    if a.is_empty() {
+        return format!("loop delay: no applied effort reported ({none} samples without)");
+    }
+    a.sort_by(f64::total_cmp);
+    let q = |p: f64| a[((p * a.len() as f64).ceil() as usize).clamp(1, a.len()) - 1];
+    // Ages sit at whole periods (the simulator's ticks) plus tick jitter.
+    let periods = |x: f64| (x / period_s).round().max(1.0);
+    let share = |k: f64| 100.0 * a.iter().filter(|&&x| periods(x) == k).count() as f64 / a.len() as f64;
+    let beyond = 100.0 * a.iter().filter(|&&x| periods(x) > 2.0).count() as f64 / a.len() as f64;
+    format!(
+        "loop delay (sensor sample to applied torque) over {} efforts: p50 {:.3} ms, p90 {:.3} ms, p99 {:.3} ms, max {:.3} ms ({:.2} / {:.2} / {:.2} / {:.2} periods); 1 period {:.1} %, 2 periods {:.1} %, more {:.1} %; {none} samples without effort",
+        a.len(),
+        1e3 * q(0.5),
+        1e3 * q(0.9),
+        1e3 * q(0.99),
+        1e3 * q(1.0),
+        q(0.5) / period_s,
+        q(0.9) / period_s,
+        q(0.99) / period_s,
+        q(1.0) / period_s,
+        share(1.0),
+        share(2.0),
+        beyond
+    )
 }

@@ -625,6 +625,51 @@ ros_message!(
     ]
 );
 
+// ---------------------------------------------------------------------------
+// gimbal_fsmc (msg/SimTruth.msg)
+
+/// `gimbal_fsmc/msg/SimTruth`, published by `gimbal_sim` on `~/truth`: the
+/// whole ground truth of one sample in one message. See `msg/SimTruth.msg`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct SimTruth {
+    /// Simulation time of the sample; frame `world`.
+    pub header: Header,
+    /// True payload inertial rate ω_E (payload x, y, z), rad/s.
+    pub payload_rate: [f64; 3],
+    /// Base rate ω_B (base x, y, z), rad/s.
+    pub base_rate: [f64; 3],
+    /// Exact joint angles (azimuth, roll, pitch), rad.
+    pub joint_position: [f64; 3],
+    /// Exact joint rates, rad/s.
+    pub joint_velocity: [f64; 3],
+    /// True payload attitude x, y, z, w (active, payload → world).
+    pub payload_attitude: [f64; 4],
+    /// Base attitude x, y, z, w (active, base → world).
+    pub base_attitude: [f64; 4],
+    /// Drive torque held over the period from this sample on, after the limits, N·m.
+    pub effort: [f64; 3],
+    /// In real time: the age, when applied, of the sensor sample `effort`
+    /// was computed from, s; −1 when there is none (zero torque, lockstep).
+    pub effort_sample_age: f64,
+}
+
+ros_message!(
+    SimTruth,
+    "gimbal_fsmc",
+    "SimTruth",
+    [
+        ("header", "std_msgs/Header"),
+        ("payload_rate", "float64[3]"),
+        ("base_rate", "float64[3]"),
+        ("joint_position", "float64[3]"),
+        ("joint_velocity", "float64[3]"),
+        ("payload_attitude", "float64[4]"),
+        ("base_attitude", "float64[4]"),
+        ("effort", "float64[3]"),
+        ("effort_sample_age", "float64"),
+    ]
+);
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -25,7 +25,8 @@ use super::common::{
 };
 use super::convert;
 use super::msgs::{
-    Clock, Imu, JointState, QuaternionStamped, RosMessage, Time, Trigger as TriggerSrv, TriggerResponse, Vector3Stamped,
+    Clock, Imu, JointState, QuaternionStamped, RosMessage, SimTruth, Time, Trigger as TriggerSrv, TriggerResponse,
+    Vector3Stamped,
 };
 use crate::params::{ParamValue, Parameters};
 use crate::rt::{self, Ticker};
@@ -48,6 +49,8 @@ struct SimPublishers {
     setpoint: Publisher<Vector3Stamped>,
     joint_states: Publisher<JointState>,
     imu: Publisher<Imu>,
+    /// `~/truth`: the whole truth of a sample in one message.
+    truth: Publisher<SimTruth>,
     truth_payload: Publisher<Vector3Stamped>,
     truth_base: Publisher<Vector3Stamped>,
     truth_joints: Publisher<JointState>,
@@ -118,6 +121,7 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
         };
     }
     let pubs = SimPublishers {
+        truth: publisher!("~/truth", SimTruth, truth_qos),
         clock: publisher!("/clock", Clock, reliable),
         setpoint: publisher!("setpoint/rate", Vector3Stamped, reliable),
         joint_states: publisher!("joint_states", JointState, sensor_qos),
@@ -219,11 +223,12 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
     }
     tasks.push(spawn_parameter_upkeep(&tokio_rt, Arc::clone(&node), norm_rx, None));
 
+    let sim_node = Arc::clone(&node);
     let sim = thread::Builder::new()
         .name("sim".into())
         .spawn(move || match runtime.params().mode {
-            SimMode::Lockstep => lockstep_loop(runtime, &cmd_rx, &eff_rx, &pubs),
-            SimMode::Realtime => realtime_loop(runtime, &cmd_rx, &eff_rx, &pubs),
+            SimMode::Lockstep => lockstep_loop(runtime, &cmd_rx, &eff_rx, &pubs, &sim_node),
+            SimMode::Realtime => realtime_loop(runtime, &cmd_rx, &eff_rx, &pubs, &sim_node),
         })
         .map_err(|e| NodeError::Runtime(e.to_string()))?;
 
@@ -261,30 +266,70 @@ fn publish_sensors(p: &SimPublishers, params: &SimNodeParams, s: &SimSample, sta
     let _ = p.imu.publish(m.imu);
 }
 
-fn publish_truth(p: &SimPublishers, params: &SimNodeParams, s: &SimSample, stamp_ns: i64) {
-    let m = convert::truth_messages(params, s, stamp_ns);
-    // Reliable writers give up after 100 ms of a full send window. The
-    // experiment's metrics need every truth sample: in lockstep, where time
-    // waits for us, try again (for up to 5 s).
-    let mut msg = m.payload_rate;
-    let mut tries = if params.mode == SimMode::Lockstep { 50 } else { 1 };
-    loop {
-        match p.truth_payload.publish(msg) {
-            Ok(()) => break,
-            Err(e) => {
-                tries -= 1;
-                if tries == 0 {
-                    log::warn!("~/truth/payload_rate: sample {} not sent: {e:?}", s.index);
-                    break;
-                }
-                msg = convert::truth_messages(params, s, stamp_ns).payload_rate;
-            }
+/// Publishes `msg` (rebuilt by `make` after a refusal); in lockstep, where
+/// time waits for us, a full reliable send window is retried for up to 5 s,
+/// since the experiment's metrics need every truth sample.
+fn publish_retrying<M: serde::Serialize + std::fmt::Debug>(
+    publisher: &Publisher<M>,
+    topic: &str,
+    index: u64,
+    lockstep: bool,
+    make: impl Fn() -> M,
+) {
+    let mut tries = if lockstep { 50 } else { 1 };
+    while let Err(e) = publisher.publish(make()) {
+        tries -= 1;
+        if tries == 0 {
+            log::warn!("{topic}: sample {index} not sent: {e:?}");
+            return;
         }
     }
-    let _ = p.truth_base.publish(m.base_rate);
-    let _ = p.truth_joints.publish(m.joint_states);
-    let _ = p.truth_payload_attitude.publish(m.payload_attitude);
-    let _ = p.truth_base_attitude.publish(m.base_attitude);
+}
+
+/// The truth of sample `s`: `~/truth` always, each per-field topic only while
+/// it has a subscriber (a lookup in the node's match table, far cheaper
+/// than a send). `effort_nm` is the torque held over the period that ended
+/// at this sample, `effort_sample_age_s` the age, when it was applied, of
+/// the sensor sample it was computed from (−1: none, or lockstep).
+fn publish_truth(
+    p: &SimPublishers,
+    node: &ros2_client::Node,
+    params: &SimNodeParams,
+    s: &SimSample,
+    stamp_ns: i64,
+    effort_nm: [f64; 3],
+    effort_sample_age_s: f64,
+) {
+    let lockstep = params.mode == SimMode::Lockstep;
+    publish_retrying(&p.truth, "~/truth", s.index, lockstep, || {
+        convert::sim_truth(s, stamp_ns, effort_nm, effort_sample_age_s)
+    });
+    let wanted = [
+        p.truth_payload.get_subscription_count(node) > 0,
+        p.truth_base.get_subscription_count(node) > 0,
+        p.truth_joints.get_subscription_count(node) > 0,
+        p.truth_payload_attitude.get_subscription_count(node) > 0,
+        p.truth_base_attitude.get_subscription_count(node) > 0,
+    ];
+    if !wanted.contains(&true) {
+        return;
+    }
+    let m = convert::truth_messages(params, s, stamp_ns);
+    if wanted[0] {
+        publish_retrying(&p.truth_payload, "~/truth/payload_rate", s.index, lockstep, || m.payload_rate.clone());
+    }
+    if wanted[1] {
+        let _ = p.truth_base.publish(m.base_rate);
+    }
+    if wanted[2] {
+        let _ = p.truth_joints.publish(m.joint_states);
+    }
+    if wanted[3] {
+        let _ = p.truth_payload_attitude.publish(m.payload_attitude);
+    }
+    if wanted[4] {
+        let _ = p.truth_base_attitude.publish(m.base_attitude);
+    }
 }
 
 fn lockstep_loop(
@@ -292,6 +337,7 @@ fn lockstep_loop(
     cmds: &Receiver<Command>,
     efforts: &Receiver<(i64, [f64; 3], Instant)>,
     p: &SimPublishers,
+    node: &ros2_client::Node,
 ) {
     let mut running = rt.params().autostart;
     let mut reply: Option<oneshot::Sender<Result<String, String>>> = None;
@@ -355,7 +401,7 @@ fn lockstep_loop(
         if s.dropped {
             // Sensor dropout: nothing to answer; the motors hold the last torque.
             let _ = p.clock.publish(Clock { clock: Time::from_nanos(s.stamp_ns) });
-            publish_truth(p, rt.params(), &s, s.stamp_ns);
+            publish_truth(p, node, rt.params(), &s, s.stamp_ns, applied, -1.0);
             if let Err(err) = rt.advance(applied) {
                 log::error!("sample {}: {err}", s.index);
                 finish(&mut reply, Err(err.to_string()));
@@ -366,7 +412,7 @@ fn lockstep_loop(
         // Sensors first: the controller computes while the truth goes out.
         publish_sensors(p, rt.params(), &s, s.stamp_ns, applied);
         let _ = p.clock.publish(Clock { clock: Time::from_nanos(s.stamp_ns) });
-        publish_truth(p, rt.params(), &s, s.stamp_ns);
+        publish_truth(p, node, rt.params(), &s, s.stamp_ns, applied, -1.0);
         let params = rt.params();
         let (resend_s, timeout_s) = (params.resend_period_s, params.effort_timeout_s);
         let started = Instant::now();
@@ -426,6 +472,7 @@ fn realtime_loop(
     cmds: &Receiver<Command>,
     efforts: &Receiver<(i64, [f64; 3], Instant)>,
     p: &SimPublishers,
+    node: &ros2_client::Node,
 ) {
     if !rt::minimize_timer_slack() {
         log::warn!("could not reduce the simulation thread's timer slack");
@@ -434,6 +481,10 @@ fn realtime_loop(
     let mut ticker = Ticker::new(ticker_period_ns);
     let mut effort = [0.0; 3];
     let mut effort_at: Option<Instant> = None;
+    // Stamp (wall ns) of the sensor sample the newest effort was computed from.
+    let mut effort_stamp_ns: Option<i64> = None;
+    // The torque over the period now ending and its sample's age when applied, s.
+    let mut held: ([f64; 3], f64) = ([0.0; 3], -1.0);
     let mut stale_logged = false;
     let mut reply: Option<oneshot::Sender<Result<String, String>>> = None;
     loop {
@@ -464,9 +515,10 @@ fn realtime_loop(
             ticker_period_ns = s_to_ns(rt.params().period_s());
             ticker = Ticker::new(ticker_period_ns);
         }
-        while let Ok((_, e, at)) = efforts.try_recv() {
+        while let Ok((stamp, e, at)) = efforts.try_recv() {
             effort = e;
             effort_at = Some(at);
+            effort_stamp_ns = Some(stamp);
         }
         let fresh = effort_at.is_some_and(|t| t.elapsed().as_secs_f64() <= rt.params().effort_stale_s);
         if !fresh {
@@ -481,13 +533,19 @@ fn realtime_loop(
         let s = *rt.sample();
         let params = rt.params().clone();
         let lim = params.plant.torque_limit_nm;
-        let applied = std::array::from_fn(|i| effort[i].clamp(-lim[i], lim[i]));
+        let applied: [f64; 3] = std::array::from_fn(|i| effort[i].clamp(-lim[i], lim[i]));
         // Sensors carry ROS (wall) time; the truth carries simulation time
         // since the run started, so runs can be compared sample by sample.
+        let now_ns = wall_ns();
+        let age_s = match effort_stamp_ns {
+            Some(stamp) if fresh => ns_to_s(now_ns - stamp),
+            _ => -1.0,
+        };
         if !s.dropped {
-            publish_sensors(p, &params, &s, wall_ns(), applied);
+            publish_sensors(p, &params, &s, now_ns, applied);
         }
-        publish_truth(p, &params, &s, s.stamp_ns);
+        publish_truth(p, node, &params, &s, s.stamp_ns, held.0, held.1);
+        held = (applied, age_s);
         if let Err(e) = rt.advance(effort) {
             log::error!("simulation stopped: {e}");
             return;

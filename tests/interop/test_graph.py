@@ -43,6 +43,7 @@ def sim_topics(ns: str = '', node: str = 'gimbal_sim', effort: str | None = None
         rel('joint_states'): JS,
         rel('setpoint/rate'): V3,
         effort or rel('effort'): JS,
+        priv('truth'): 'gimbal_fsmc/msg/SimTruth',
         priv('truth/payload_rate'): V3,
         priv('truth/base_rate'): V3,
         priv('truth/joint_states'): JS,
