@@ -59,12 +59,26 @@ const STD_DEFS: &[(&str, &str)] = &[
     ),
     ("diagnostic_msgs/DiagnosticArray", "std_msgs/Header header\nDiagnosticStatus[] status\n"),
     ("rosgraph_msgs/Clock", "builtin_interfaces/Time clock\n"),
+    ("geometry_msgs/Transform", "Vector3 translation\nQuaternion rotation\n"),
+    ("geometry_msgs/TransformStamped", "std_msgs/Header header\nstring child_frame_id\nTransform transform\n"),
+    ("tf2_msgs/TFMessage", "geometry_msgs/TransformStamped[] transforms\n"),
+    ("lifecycle_msgs/State", "uint8 PRIMARY_STATE_UNKNOWN = 0\nuint8 id\nstring label\n"),
+    ("lifecycle_msgs/Transition", "uint8 TRANSITION_CREATE = 0\nuint8 id\nstring label\n"),
+    ("lifecycle_msgs/TransitionDescription", "Transition transition\nState start_state\nState goal_state\n"),
+    (
+        "lifecycle_msgs/TransitionEvent",
+        "uint64 timestamp\nTransition transition\nState start_state\nState goal_state\n",
+    ),
 ];
 
 /// Standard services (`.srv` text).
 const STD_SRVS: &[(&str, &str)] = &[
     ("std_srvs/SetBool", "bool data\n---\nbool success\nstring message\n"),
     ("std_srvs/Trigger", "---\nbool success\nstring message\n"),
+    ("lifecycle_msgs/ChangeState", "Transition transition\n---\nbool success\n"),
+    ("lifecycle_msgs/GetState", "---\nState current_state\n"),
+    ("lifecycle_msgs/GetAvailableStates", "---\nState[] available_states\n"),
+    ("lifecycle_msgs/GetAvailableTransitions", "---\nTransitionDescription[] available_transitions\n"),
 ];
 
 const PRIMITIVES: &[&str] = &[
@@ -382,6 +396,13 @@ fn registry() -> Vec<(&'static str, fn(&Defs))> {
         ("diagnostic_msgs/DiagnosticStatus", check_msg::<DiagnosticStatus>),
         ("diagnostic_msgs/DiagnosticArray", check_msg::<DiagnosticArray>),
         ("rosgraph_msgs/Clock", check_msg::<Clock>),
+        ("geometry_msgs/Transform", check_msg::<Transform>),
+        ("geometry_msgs/TransformStamped", check_msg::<TransformStamped>),
+        ("tf2_msgs/TFMessage", check_msg::<TFMessage>),
+        ("lifecycle_msgs/State", check_msg::<LifecycleState>),
+        ("lifecycle_msgs/Transition", check_msg::<LifecycleTransition>),
+        ("lifecycle_msgs/TransitionDescription", check_msg::<TransitionDescription>),
+        ("lifecycle_msgs/TransitionEvent", check_msg::<TransitionEvent>),
         ("gimbal_fsmc/ControllerState", check_msg::<ControllerState>),
         ("gimbal_fsmc/SimTruth", check_msg::<SimTruth>),
     ]
@@ -401,6 +422,10 @@ fn services_match_their_definitions() {
     let defs = defs();
     check_srv::<SetBool>(&defs);
     check_srv::<Trigger>(&defs);
+    check_srv::<ChangeState>(&defs);
+    check_srv::<GetState>(&defs);
+    check_srv::<GetAvailableStates>(&defs);
+    check_srv::<GetAvailableTransitions>(&defs);
     assert_eq!(SetBool::type_name().type_name(), "SetBool");
     assert_eq!(Trigger::type_name().package_name(), "std_srvs");
 }
@@ -438,6 +463,11 @@ fn embedded_definitions_match_installed_ones_if_present() {
     }
     for (name, text) in STD_DEFS {
         let (pkg, ty) = name.split_once('/').unwrap();
+        // No PyPI wheel carries tf2_msgs: its layout is checked by decoding
+        // our /tf with rosbags' own definition (tests/interop/test_tf.py).
+        if pkg == "tf2_msgs" {
+            continue;
+        }
         let path = share.join(pkg).join("msg").join(format!("{ty}.msg"));
         let installed = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
         let a: Vec<String> = parse_msg(pkg, text).iter().map(|f| format!("{} {}", f.type_string(), f.name)).collect();
