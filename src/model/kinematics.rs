@@ -138,6 +138,7 @@ pub struct FrameRates {
 
 /// Frame rates from the base rate `omega_b` (in B) and joint rates `qd`.
 #[must_use]
+#[inline(always)]
 pub fn frame_rates(rot: &Rotations, omega_b: &Vector3<f64>, qd: &Vector3<f64>) -> FrameRates {
     let mut azimuth = rot.ba_mul(omega_b);
     azimuth.z += qd[0];

@@ -282,6 +282,7 @@ pub enum PlantError {
 /// Solves M x = r for the symmetric positive definite 3×3 mass matrix by
 /// cofactors (M is well conditioned for positive inertias: its determinant
 /// is bounded below by the product of the smallest principal inertias).
+#[inline(always)]
 fn solve_spd(m: &Matrix3<f64>, r: &Vector3<f64>) -> Vector3<f64> {
     let (a, b, c) = (m[(0, 0)], m[(0, 1)], m[(0, 2)]);
     let (d, e, f) = (m[(1, 1)], m[(1, 2)], m[(2, 2)]);
@@ -397,6 +398,7 @@ impl Plant {
         self.inverse_dynamics_at(&Rotations::new(q), qd, qdd, omega_b, omega_b_dot)
     }
 
+    #[inline(always)]
     fn inverse_dynamics_at(
         &self,
         rot: &Rotations,
@@ -453,6 +455,7 @@ impl Plant {
 
     /// M from the sparse Jacobians: Jac_A = [e3, 0, 0], Jac_R = [a, e1, 0],
     /// Jac_E = [R_RE a, R_RE e1, e2] with a = R_AR e3.
+    #[inline(always)]
     fn mass_matrix_at(&self, rot: &Rotations) -> Matrix3<f64> {
         let [_, (sr, cr), (se, ce)] = *rot.sin_cos();
         // Column 2 of R_AR and column 0 of R_RE.
@@ -484,6 +487,7 @@ impl Plant {
 
     /// Joint friction torque (smoothed Coulomb + viscous) at joint rates `qd`, N·m.
     #[must_use]
+    #[inline(always)]
     pub fn friction(&self, qd: &Vector3<f64>) -> Vector3<f64> {
         let p = &self.params;
         Vector3::from_fn(|i, _| {
@@ -531,6 +535,7 @@ impl Plant {
     /// into the stop (the damper only brakes: the contact torque is one-sided).
     /// `None` while no joint is beyond a stop.
     #[must_use]
+    #[inline(always)]
     pub fn end_stop_torque(&self, q: &Vector3<f64>, qd: &Vector3<f64>) -> Option<Vector3<f64>> {
         let p = &self.params;
         let (k, c) = (p.end_stop_stiffness_nm_per_rad, p.end_stop_damping_nm_s_per_rad);
@@ -550,6 +555,7 @@ impl Plant {
 
     /// The drive torque after the motor limits, N·m.
     #[must_use]
+    #[inline(always)]
     pub fn clamp_drive(&self, drive_nm: &Vector3<f64>) -> Vector3<f64> {
         let lim = &self.params.torque_limit_nm;
         Vector3::from_fn(|i, _| drive_nm[i].clamp(-lim[i], lim[i]))
@@ -596,6 +602,7 @@ impl Plant {
     }
 
     /// [`Plant::acceleration_in`] with the rotations of `state.q` given.
+    #[inline(always)]
     fn acceleration_at(
         &self,
         rot: &Rotations,
@@ -691,6 +698,29 @@ impl Plant {
         drive_nm: &Vector3<f64>,
         base: &BaseMotion,
     ) -> Result<(), PlantError> {
+        let mut sc = JointSinCos::of(state);
+        self.step_rk4_carrying(state, base_attitude, &mut sc, t_s, dt_s, drive_nm, base)
+    }
+
+    /// [`Plant::step_rk4_with_attitude`] with the joint angles' sin/cos
+    /// `sc` given (those of `state.q`) and carried to the new state by angle
+    /// addition: consecutive substeps then need no `sin_cos` of the joints.
+    /// The carried values drift from `sin_cos(q)` by about an ulp per step;
+    /// [`crate::model::Simulator::advance`] starts each control period afresh.
+    ///
+    /// # Errors
+    /// As [`Plant::step_rk4_with_attitude`]; on error `sc` is unchanged too.
+    #[allow(clippy::too_many_arguments)]
+    pub fn step_rk4_carrying(
+        &self,
+        state: &mut PlantState,
+        base_attitude: &mut UnitQuaternion<f64>,
+        sc: &mut JointSinCos,
+        t_s: f64,
+        dt_s: f64,
+        drive_nm: &Vector3<f64>,
+        base: &BaseMotion,
+    ) -> Result<(), PlantError> {
         if !(dt_s.is_finite() && dt_s > 0.0) {
             return Err(PlantError::InvalidStep { dt_s });
         }
@@ -702,7 +732,7 @@ impl Plant {
         let qdot = |q: &Quaternion<f64>, w: &Vector3<f64>| q * Quaternion::from_imag(*w) * 0.5;
         // sin/cos of the joint angles once, at the start; each later stage
         // is the start shifted by δ = k·h, by angle addition.
-        let sc0: [(f64, f64); 3] = std::array::from_fn(|i| state.q[i].sin_cos());
+        let sc0 = sc.0;
         let rotations = |dq: &Vector3<f64>| {
             Rotations::from_sin_cos(&std::array::from_fn(|i| trig::rotate(sc0[i], trig::sin_cos_small(dq[i]))))
         };
@@ -732,9 +762,24 @@ impl Plant {
         if !next.is_finite() || !att.coords.iter().all(|x| x.is_finite()) {
             return Err(PlantError::Diverged { t_s: t_s + dt_s });
         }
+        let dq = next.q - state.q;
+        *sc = JointSinCos(std::array::from_fn(|i| trig::rotate(sc0[i], trig::sin_cos_small(dq[i]))));
         *state = next;
         *base_attitude = UnitQuaternion::new_normalize(att);
         Ok(())
+    }
+}
+
+/// (sin, cos) of the three joint angles, carried from substep to substep by
+/// [`Plant::step_rk4_carrying`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointSinCos(pub [(f64, f64); 3]);
+
+impl JointSinCos {
+    /// The sin/cos of `state.q`, computed.
+    #[must_use]
+    pub fn of(state: &PlantState) -> Self {
+        Self(std::array::from_fn(|i| state.q[i].sin_cos()))
     }
 }
 
@@ -747,6 +792,7 @@ pub fn gravity_in_base(base_attitude: &UnitQuaternion<f64>) -> Vector3<f64> {
 /// Per-frame torques (each in its own frame) projected on the joint axes
 /// down the chain: τ_E = e2·N_E; τ_R = e1·(N_R + R_REᵀ N_E);
 /// τ_A = e3·(N_A + R_ARᵀ(N_R + R_REᵀ N_E)).
+#[inline(always)]
 fn project_on_joints(rot: &Rotations, n_a: &Vector3<f64>, n_r: &Vector3<f64>, n_e: &Vector3<f64>) -> Vector3<f64> {
     let n_r = n_r + rot.re_tr_mul(n_e);
     let n_a = n_a + rot.ar_tr_mul(&n_r);
@@ -916,6 +962,29 @@ mod tests {
         let wb = Vector3::new(0.1, -0.2, 0.3);
         let qd = p.still_payload_rates(&q, &wb);
         assert!(p.payload_rate(&PlantState { q, qd }, &wb).norm() < 1e-15);
+    }
+
+    #[test]
+    fn carried_sin_cos_gives_the_fresh_steps_to_rounding() {
+        let p = plant();
+        let base = lively_base();
+        let drive = Vector3::new(0.3, -0.2, 0.1);
+        let start = PlantState { q: Vector3::new(0.3, -0.5, 1.2), qd: Vector3::new(20.0, -15.0, 30.0) };
+        let (mut a, mut b) = (start, start);
+        let (mut att_a, mut att_b) = (UnitQuaternion::identity(), UnitQuaternion::identity());
+        let mut sc = JointSinCos::of(&b);
+        let h = 1e-4;
+        for k in 0..10 {
+            let t = f64::from(k) * h;
+            p.step_rk4_with_attitude(&mut a, &mut att_a, t, h, &drive, &base).unwrap();
+            p.step_rk4_carrying(&mut b, &mut att_b, &mut sc, t, h, &drive, &base).unwrap();
+        }
+        assert!((a.q - b.q).norm() < 1e-14 && (a.qd - b.qd).norm() < 1e-11, "{:?} vs {:?}", a, b);
+        assert!(att_a.angle_to(&att_b) < 1e-15);
+        for i in 0..3 {
+            let (s, c) = b.q[i].sin_cos();
+            assert!((sc.0[i].0 - s).abs() < 1e-15 && (sc.0[i].1 - c).abs() < 1e-15, "joint {i}");
+        }
     }
 
     #[test]

@@ -4,7 +4,7 @@
 use nalgebra::{UnitQuaternion, Vector3};
 
 use super::kinematics::payload_in_base;
-use super::plant::{Plant, PlantError, PlantState};
+use super::plant::{JointSinCos, Plant, PlantError, PlantState};
 use super::signal::BaseMotion;
 
 /// Why a simulator could not be built.
@@ -177,8 +177,10 @@ impl Simulator {
         let t0 = self.time_s();
         let drive = Vector3::from(drive_nm);
         let (mut s, mut att) = (self.state, self.base_attitude);
+        // One sin_cos of the joints per period; the substeps carry it.
+        let mut sc = JointSinCos::of(&s);
         for i in 0..self.substeps {
-            self.plant.step_rk4_with_attitude(&mut s, &mut att, t0 + f64::from(i) * h, h, &drive, &self.base)?;
+            self.plant.step_rk4_carrying(&mut s, &mut att, &mut sc, t0 + f64::from(i) * h, h, &drive, &self.base)?;
         }
         self.state = s;
         self.base_attitude = att;
