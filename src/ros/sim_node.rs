@@ -55,7 +55,14 @@ struct SimPublishers {
     truth_joints: Publisher<JointState>,
     truth_payload_attitude: Publisher<QuaternionStamped>,
     truth_base_attitude: Publisher<QuaternionStamped>,
+    /// Fully qualified names of the five per-field truth topics.
+    truth_topics: [String; 5],
+    /// Which of them have a subscriber, and when that was last looked up.
+    truth_listened: std::cell::Cell<([bool; 5], Option<Instant>)>,
 }
+
+/// How often the simulator looks up the subscribers of the per-field truth topics.
+const LISTENED_REFRESH: Duration = Duration::from_millis(100);
 
 /// Runs the node until SIGINT/SIGTERM. `args` excludes `argv[0]`.
 ///
@@ -121,6 +128,14 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
         truth_joints: publisher(&mut node, &st, "~/truth/joint_states", &truth_qos)?,
         truth_payload_attitude: publisher(&mut node, &st, "~/truth/payload_attitude", &truth_qos)?,
         truth_base_attitude: publisher(&mut node, &st, "~/truth/base_attitude", &truth_qos)?,
+        truth_topics: [
+            st.name("~/truth/payload_rate")?.to_string(),
+            st.name("~/truth/base_rate")?.to_string(),
+            st.name("~/truth/joint_states")?.to_string(),
+            st.name("~/truth/payload_attitude")?.to_string(),
+            st.name("~/truth/base_attitude")?.to_string(),
+        ],
+        truth_listened: std::cell::Cell::new(([false; 5], None)),
     };
     // In real time the newest effort is the only one worth applying: a
     // reliable reader would hold every later effort back until a lost one is
@@ -272,8 +287,7 @@ fn publish_retrying<M: serde::Serialize + std::fmt::Debug>(
 }
 
 /// The truth of sample `s`: `~/truth` always, each per-field topic only while
-/// it has a subscriber (a lookup in the node's match table, far cheaper
-/// than a send). `effort_nm` is the torque held over the period that ended
+/// it has a subscriber. `effort_nm` is the torque held over the period that ended
 /// at this sample, `effort_sample_age_s` the age, when it was applied, of
 /// the sensor sample it was computed from (−1: none, or lockstep).
 fn publish_truth(
@@ -289,13 +303,13 @@ fn publish_truth(
     publish_retrying(&p.truth, "~/truth", s.index, lockstep, || {
         convert::sim_truth(s, stamp_ns, effort_nm, effort_sample_age_s)
     });
-    let wanted = [
-        p.truth_payload.get_subscription_count(node) > 0,
-        p.truth_base.get_subscription_count(node) > 0,
-        p.truth_joints.get_subscription_count(node) > 0,
-        p.truth_payload_attitude.get_subscription_count(node) > 0,
-        p.truth_base_attitude.get_subscription_count(node) > 0,
-    ];
+    // Readers discovered on each topic, looked up every LISTENED_REFRESH
+    // (the participant's discovered readers are copied out).
+    let (mut wanted, at) = p.truth_listened.get();
+    if at.is_none_or(|t| t.elapsed() >= LISTENED_REFRESH) {
+        wanted = std::array::from_fn(|i| node.subscription_count(&p.truth_topics[i]) > 0);
+        p.truth_listened.set((wanted, Some(Instant::now())));
+    }
     if !wanted.contains(&true) {
         return;
     }

@@ -4,15 +4,20 @@
 //! step's [`Output`] to the publisher thread. It shares no lock with the DDS
 //! threads and allocates nothing per step (`tests/no_alloc.rs`).
 
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Duration;
 
 use crossbeam_channel::{Receiver, RecvTimeoutError, Sender, TryRecvError, TrySendError};
+use ros2_client::{Publisher, Subscription};
+use rustdds::mio1;
 
 use super::super::common::NodeClock;
+use super::super::convert;
+use super::super::msgs::{Header, Imu, JointState, Time};
 use crate::control::ControllerKind;
 use crate::rt::{self, Ticker};
-use crate::runtime::controller::{Counters, ImuExtras, Status, StepOutput, Trigger};
+use crate::runtime::controller::{Counters, ImuExtras, Status, StepOutput, Trigger, match_joint_state};
 use crate::runtime::{ControllerNodeParams, ControllerRuntime, ns_to_s, s_to_ns};
 
 /// A message for the control thread. Copy payloads only (no allocation, no
@@ -59,10 +64,158 @@ pub(crate) struct Output {
     pub(crate) debug_every: u64,
 }
 
+/// The control thread's input queue, with the doorbell that wakes it when it
+/// waits on its DDS readers (`trigger: sample` in the node) rather than on
+/// the queue.
+#[derive(Clone)]
+pub(crate) struct Inbox {
+    tx: Sender<Input>,
+    waker: Option<Arc<mio1::Waker>>,
+}
+
+impl Inbox {
+    /// The queue `tx`, rung through `waker` when given.
+    pub(crate) fn new(tx: Sender<Input>, waker: Option<Arc<mio1::Waker>>) -> Self {
+        Self { tx, waker }
+    }
+
+    /// Queues without blocking, then rings.
+    pub(crate) fn try_send(&self, input: Input) -> Result<(), TrySendError<Input>> {
+        let r = self.tx.try_send(input);
+        if r.is_ok() {
+            self.ring();
+        }
+        r
+    }
+
+    /// Queues, waiting for room, then rings (shutdown only).
+    pub(crate) fn send(&self, input: Input) {
+        if self.tx.send(input).is_ok() {
+            self.ring();
+        }
+    }
+
+    fn ring(&self) {
+        if let Some(w) = &self.waker {
+            let _ = w.wake();
+        }
+    }
+}
+
+/// mio token of the IMU reader.
+pub(crate) const IMU_TOKEN: mio1::Token = mio1::Token(0);
+/// mio token of the joint-state reader (registered only with `joint_state_sync`).
+pub(crate) const JOINTS_TOKEN: mio1::Token = mio1::Token(1);
+/// mio token of the [`Inbox`] doorbell.
+pub(crate) const INBOX_TOKEN: mio1::Token = mio1::Token(2);
+
+/// The DDS endpoints the node's control thread serves itself (none in
+/// `test_support`): it takes the IMU and joint-state samples from their
+/// readers in the wake-up that steps (no tokio task, no queue between) and
+/// publishes `effort` right after the step (no publisher-thread hop). The
+/// readers allocate as they deserialize and the writer as it serializes:
+/// the middleware's allocations, outside the control step proper, which
+/// allocates nothing (`tests/no_alloc.rs`).
+pub(crate) struct DirectIo {
+    pub(crate) imu: Subscription<Imu>,
+    pub(crate) joint_states: Subscription<JointState>,
+    pub(crate) effort: Publisher<JointState>,
+    /// Joint names of the effort message and for matching joint states.
+    pub(crate) joints: [String; 3],
+    /// With `trigger: sample`: waits on the IMU reader (and the joint-state
+    /// reader with `joint_state_sync`) and the inbox doorbell.
+    pub(crate) poll: Option<mio1::Poll>,
+    /// Effort publications refused by the middleware.
+    pub(crate) effort_failures: Arc<AtomicU64>,
+    /// The publisher thread, woken per output only while one of its topics
+    /// has a subscriber (`eager`); otherwise it drains its queue on its own
+    /// every [`super::publisher::LAZY_PERIOD`].
+    pub(crate) publisher: Option<PublisherWake>,
+}
+
+/// The publisher thread and its `eager` flag ([`DirectIo::publisher`]).
+pub(crate) type PublisherWake = (std::thread::Thread, Arc<AtomicBool>);
+
+/// The readers half of [`DirectIo`], owned by the loop.
+struct Readers {
+    imu: Subscription<Imu>,
+    joint_states: Subscription<JointState>,
+    joints: [String; 3],
+    poll: Option<mio1::Poll>,
+    events: mio1::Events,
+}
+
+impl Readers {
+    /// Feeds every joint state, then every IMU sample, waiting in the readers
+    /// to `handle` (false: stop). Joint states first: a sample's joint state
+    /// precedes its IMU message.
+    fn drain(&mut self, clock: &NodeClock, handle: &mut dyn FnMut(Input) -> bool) -> bool {
+        while let Ok(Some((m, _))) = self.joint_states.take() {
+            let input = match match_joint_state(&self.joints, &m.name, &m.position, &m.velocity) {
+                Ok((pos, vel)) => {
+                    Input::Joints { stamp_ns: m.header.stamp.to_nanos(), pos, vel, rx_ns: clock.now_ns() }
+                }
+                Err(_) => Input::JointsRejected,
+            };
+            if !handle(input) {
+                return false;
+            }
+        }
+        while let Ok(Some((m, _))) = self.imu.take() {
+            let v = m.angular_velocity;
+            let input = Input::Imu {
+                stamp_ns: m.header.stamp.to_nanos(),
+                rate: [v.x, v.y, v.z],
+                extras: convert::imu_extras(&m),
+                rx_ns: clock.now_ns(),
+            };
+            if !handle(input) {
+                return false;
+            }
+        }
+        true
+    }
+}
+
+/// The effort half of [`DirectIo`], shared by the loop's output hand-off.
+struct EffortOut {
+    effort: Publisher<JointState>,
+    joints: [String; 3],
+    failures: Arc<AtomicU64>,
+}
+
+impl EffortOut {
+    fn publish(&self, stamp_ns: i64, effort_nm: [f64; 3]) {
+        let m = JointState {
+            header: Header { stamp: Time::from_nanos(stamp_ns), frame_id: String::new() },
+            name: self.joints.to_vec(),
+            position: Vec::new(),
+            velocity: Vec::new(),
+            effort: effort_nm.to_vec(),
+        };
+        if self.effort.publish(m).is_err() {
+            self.failures.fetch_add(1, Ordering::Relaxed);
+        }
+    }
+}
+
+/// Splits `io` into what the loop reads from and what it publishes on.
+fn split(io: Option<DirectIo>) -> (Option<Readers>, Option<EffortOut>, Option<PublisherWake>) {
+    let Some(d) = io else { return (None, None, None) };
+    let readers = Readers {
+        imu: d.imu,
+        joint_states: d.joint_states,
+        joints: d.joints.clone(),
+        poll: d.poll,
+        events: mio1::Events::with_capacity(8),
+    };
+    (Some(readers), Some(EffortOut { effort: d.effort, joints: d.joints, failures: d.effort_failures }), d.publisher)
+}
+
 /// Queues `input` for the control thread without blocking (this runs on a
 /// tokio worker or the spinner); a full queue drops it, counted in
 /// `dropped`. Returns whether it was queued.
-pub(super) fn offer(tx: &Sender<Input>, input: Input, topic: &str, dropped: &AtomicU64) -> bool {
+pub(super) fn offer(tx: &Inbox, input: Input, topic: &str, dropped: &AtomicU64) -> bool {
     match tx.try_send(input) {
         Ok(()) => true,
         Err(TrySendError::Full(_)) => {
@@ -135,6 +288,7 @@ pub(super) fn control_loop(
     outputs: &Sender<Output>,
     clock: &NodeClock,
     dropped_inputs: &AtomicU64,
+    io: Option<DirectIo>,
 ) {
     if !rt::minimize_timer_slack() {
         log::warn!("could not reduce the control thread's timer slack; wake-ups may be up to 50 µs late");
@@ -150,8 +304,24 @@ pub(super) fn control_loop(
     let mut rejected = 0u64;
     let mut last_start: Option<i64> = None;
     let dropped_outputs = std::cell::Cell::new(0u64);
+    // The last effort published here (stamp, N·m), repeated for a resend.
+    let last_effort = std::cell::Cell::new(None::<(i64, [f64; 3])>);
+    let (mut readers, effort_out, wake_publisher) = split(io);
     let emit =
         |rt: &ControllerRuntime, out: StepOutput, start: i64, late_ns: i64, resend: bool, last: &mut Option<i64>| {
+            if let Some(e) = &effort_out {
+                let (stamp, effort) = if resend {
+                    last_effort.get().unwrap_or((out.stamp_ns, out.effort_nm))
+                } else {
+                    (out.stamp_ns, out.effort_nm)
+                };
+                if !resend || last_effort.get().is_some() {
+                    e.publish(stamp, effort);
+                }
+                if !resend {
+                    last_effort.set(Some((stamp, effort)));
+                }
+            }
             let period_s = if resend { 0.0 } else { last.map_or(0.0, |l| ns_to_s(start - l)) };
             if !resend {
                 *last = Some(start);
@@ -173,6 +343,10 @@ pub(super) fn control_loop(
             };
             if outputs.try_send(o).is_err() {
                 dropped_outputs.set(dropped_outputs.get() + 1);
+            } else if let Some((t, eager)) = &wake_publisher
+                && eager.load(Ordering::Relaxed)
+            {
+                t.unpark();
             }
         };
     let stale_check_ns = (s_to_ns(rt.params().imu_timeout_s) / 4).clamp(1_000_000, 100_000_000);
@@ -197,6 +371,13 @@ pub(super) fn control_loop(
                         Err(TryRecvError::Empty) => break,
                         Err(TryRecvError::Disconnected) => return,
                     }
+                }
+                // The node's IMU and joint states wait in their readers until
+                // this tick: no wake-up of any thread per sample.
+                if let Some(r) = readers.as_mut()
+                    && !r.drain(clock, &mut |i| apply(&mut rt, i, &mut rejected))
+                {
+                    return;
                 }
                 if clock.uses_sim_time() != sim_mode {
                     sim_mode = clock.uses_sim_time();
@@ -242,29 +423,64 @@ pub(super) fn control_loop(
                 }
             }
             let wait = Duration::from_nanos((next_stale_check - now_mono).clamp(0, stale_check_ns) as u64);
-            match inputs.recv_timeout(wait) {
-                Ok(i) => {
-                    let duplicate = matches!(i, Input::Imu { stamp_ns, .. } if Some(stamp_ns) == rt.last_sample_ns());
-                    if !apply(&mut rt, i, &mut rejected) {
+            // One input: apply it, then step every sample it completes.
+            let mut handle = |i: Input| -> bool {
+                let duplicate = matches!(i, Input::Imu { stamp_ns, .. } if Some(stamp_ns) == rt.last_sample_ns());
+                if !apply(&mut rt, i, &mut rejected) {
+                    return false;
+                }
+                let start = rt::monotonic_ns();
+                while let Some(out) = rt.step_sample() {
+                    emit(&rt, out, start, 0, false, &mut last_start);
+                }
+                if duplicate {
+                    emit(
+                        &rt,
+                        StepOutput { status: rt.status(), ..last_output_placeholder() },
+                        start,
+                        0,
+                        true,
+                        &mut last_start,
+                    );
+                }
+                true
+            };
+            match readers.as_mut() {
+                // The node: one wait for the IMU (the DDS thread wakes this
+                // one directly), the joint states with joint_state_sync, and
+                // the inbox's doorbell; no spinning.
+                Some(r) if r.poll.is_some() => {
+                    if let Some(poll) = r.poll.as_mut()
+                        && let Err(e) = poll.poll(&mut r.events, Some(wait))
+                        && e.kind() != std::io::ErrorKind::Interrupted
+                    {
+                        log::error!("control thread: poll failed ({e}); stopping");
                         return;
                     }
-                    let start = rt::monotonic_ns();
-                    while let Some(out) = rt.step_sample() {
-                        emit(&rt, out, start, 0, false, &mut last_start);
+                    loop {
+                        match inputs.try_recv() {
+                            Ok(i) => {
+                                if !handle(i) {
+                                    return;
+                                }
+                            }
+                            Err(TryRecvError::Empty) => break,
+                            Err(TryRecvError::Disconnected) => return,
+                        }
                     }
-                    if duplicate {
-                        emit(
-                            &rt,
-                            StepOutput { status: rt.status(), ..last_output_placeholder() },
-                            start,
-                            0,
-                            true,
-                            &mut last_start,
-                        );
+                    if !r.drain(clock, &mut handle) {
+                        return;
                     }
                 }
-                Err(RecvTimeoutError::Timeout) => {}
-                Err(RecvTimeoutError::Disconnected) => return,
+                _ => match inputs.recv_timeout(wait) {
+                    Ok(i) => {
+                        if !handle(i) {
+                            return;
+                        }
+                    }
+                    Err(RecvTimeoutError::Timeout) => {}
+                    Err(RecvTimeoutError::Disconnected) => return,
+                },
             }
         },
     }

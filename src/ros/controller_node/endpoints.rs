@@ -5,7 +5,6 @@
 use std::sync::Arc;
 use std::sync::atomic::AtomicU64;
 
-use crossbeam_channel::Sender;
 use futures::{StreamExt, pin_mut};
 use ros2_client::Subscription;
 use tokio::task::JoinHandle;
@@ -13,14 +12,15 @@ use tokio::task::JoinHandle;
 use super::super::common::{NodeClock, NodeError, Startup, qos, subscription};
 use super::super::convert;
 use super::super::msgs::{Clock, Imu, JointState, QuaternionStamped, Vector3Stamped};
-use super::control::{Input, offer};
+use super::control::{Inbox, Input, offer};
 use crate::runtime::ControllerNodeParams;
 use crate::runtime::controller::{Reliability, TopicQos, match_joint_state};
 
 /// Everything `gimbal_controller` subscribes to.
 pub(super) struct Subscriptions {
-    imu: Subscription<Imu>,
-    joint_states: Subscription<JointState>,
+    /// `None` once the control thread took it ([`Subscriptions::take_sensors`]).
+    imu: Option<Subscription<Imu>>,
+    joint_states: Option<Subscription<JointState>>,
     rate: Subscription<Vector3Stamped>,
     angle: Subscription<Vector3Stamped>,
     attitude: Subscription<QuaternionStamped>,
@@ -38,8 +38,8 @@ impl Subscriptions {
         let (sensor, command) = (qos(p.sensor_qos), qos(p.command_qos));
         let clock_qos = qos(TopicQos { reliability: Reliability::BestEffort, depth: 1 });
         Ok(Self {
-            imu: subscription(node, st, "imu", &sensor)?,
-            joint_states: subscription(node, st, "joint_states", &sensor)?,
+            imu: Some(subscription(node, st, "imu", &sensor)?),
+            joint_states: Some(subscription(node, st, "joint_states", &sensor)?),
             rate: subscription(node, st, "setpoint/rate", &command)?,
             angle: subscription(node, st, "setpoint/angle", &command)?,
             attitude: subscription(node, st, "setpoint/attitude", &command)?,
@@ -47,19 +47,25 @@ impl Subscriptions {
         })
     }
 
+    /// The IMU and joint-state readers, for the control thread to take
+    /// from itself: [`Subscriptions::spawn`] then starts no task for them.
+    pub(super) fn take_sensors(&mut self) -> Option<(Subscription<Imu>, Subscription<JointState>)> {
+        Some((self.imu.take()?, self.joint_states.take()?))
+    }
+
     /// One task per subscription, forwarding to the control thread (`/clock`
     /// goes to `clock`). Stamps of arrival are `clock`'s.
     pub(super) fn spawn(
         self,
         rt: &tokio::runtime::Runtime,
-        tx: &Sender<Input>,
+        tx: &Inbox,
         clock: &NodeClock,
         joints: &[String; 3],
         dropped: &Arc<AtomicU64>,
     ) -> Vec<JoinHandle<()>> {
         let mut tasks = Vec::new();
-        {
-            let (tx, clock, dropped, sub) = (tx.clone(), clock.clone(), Arc::clone(dropped), self.imu);
+        if let Some(sub) = self.imu {
+            let (tx, clock, dropped) = (tx.clone(), clock.clone(), Arc::clone(dropped));
             tasks.push(rt.spawn(async move {
                 let s = sub.async_stream();
                 pin_mut!(s);
@@ -80,8 +86,8 @@ impl Subscriptions {
                 }
             }));
         }
-        {
-            let (tx, clock, joints, sub) = (tx.clone(), clock.clone(), joints.clone(), self.joint_states);
+        if let Some(sub) = self.joint_states {
+            let (tx, clock, joints) = (tx.clone(), clock.clone(), joints.clone());
             let dropped = Arc::clone(dropped);
             tasks.push(rt.spawn(async move {
                 let s = sub.async_stream();

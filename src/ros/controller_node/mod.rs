@@ -23,7 +23,7 @@ mod publisher;
 mod services;
 
 use std::sync::Arc;
-use std::sync::atomic::AtomicU64;
+use std::sync::atomic::{AtomicBool, AtomicU64};
 
 use crossbeam_channel::{TrySendError, bounded};
 
@@ -33,8 +33,10 @@ use super::common::{
 };
 use crate::params::{self, ParamValue};
 use crate::rt;
+use crate::runtime::controller::Trigger;
 use crate::runtime::{ControllerNodeParams, ControllerRuntime};
-use control::{Input, Output};
+use control::{Inbox, Input, Output};
+use rustdds::mio1;
 
 /// Default node name.
 pub const NODE_NAME: &str = "gimbal_controller";
@@ -82,6 +84,21 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
     let tokio_rt = node_runtime()?;
     let ctx = st.env.context()?;
     let (in_tx, in_rx) = bounded::<Input>(QUEUE);
+    // With `trigger: sample` the control thread waits on its IMU reader and
+    // this poll's doorbell (rung by the inbox); on its timer it needs neither.
+    let poll = if params.trigger == Trigger::Sample {
+        Some(mio1::Poll::new().map_err(|e| NodeError::Runtime(format!("mio poll: {e}")))?)
+    } else {
+        None
+    };
+    let waker = match &poll {
+        Some(p) => Some(Arc::new(
+            mio1::Waker::new(p.registry(), control::INBOX_TOKEN)
+                .map_err(|e| NodeError::Runtime(format!("mio waker: {e}")))?,
+        )),
+        None => None,
+    };
+    let in_tx = Inbox::new(in_tx, waker);
     let dropped_inputs = Arc::new(AtomicU64::new(0));
     let (norm_tx, norm_rx) = bounded::<(String, ParamValue)>(64);
     let live = LiveParams::new(params.clone());
@@ -102,8 +119,21 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
     };
     let mut node = ctx.new_node(st.ros_node_name()?, opts).map_err(mw)?;
     live.start();
-    let subscriptions = endpoints::Subscriptions::create(&mut node, &st, &params)?;
-    let publishers = publisher::Publishers::create(&mut node, &st, &params)?;
+    let mut subscriptions = endpoints::Subscriptions::create(&mut node, &st, &params)?;
+    let mut publishers = publisher::Publishers::create(&mut node, &st, &params)?;
+    // The control thread serves the IMU, the joint states and the effort itself.
+    let (mut imu, mut joint_states) =
+        subscriptions.take_sensors().ok_or_else(|| NodeError::Runtime("sensor subscriptions already taken".into()))?;
+    let effort = publishers.take_effort().ok_or_else(|| NodeError::Runtime("effort publisher already taken".into()))?;
+    if let Some(p) = &poll {
+        let reg = |r: std::io::Result<()>| r.map_err(|e| NodeError::Runtime(format!("mio register: {e}")));
+        reg(p.registry().register(&mut imu, control::IMU_TOKEN, mio1::Interest::READABLE))?;
+        // In lockstep a sample's joint state must be in before its step can
+        // be; otherwise it is taken in the IMU's wake-up.
+        if params.joint_state_sync {
+            reg(p.registry().register(&mut joint_states, control::JOINTS_TOKEN, mio1::Interest::READABLE))?;
+        }
+    }
     let diag_pub = super::common::publisher(&mut node, &st, "/diagnostics", &super::common::qos(params.command_qos))?;
     let services = services::Services::create(&mut node, &st)?;
     let spinner = node.spinner().map_err(mw)?;
@@ -127,18 +157,37 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
 
     // 4. Threads.
     let (out_tx, out_rx) = bounded::<Output>(QUEUE);
+    let eager = Arc::new(AtomicBool::new(true));
+    let effort_failures = Arc::new(AtomicU64::new(0));
+    let publisher = publisher::spawn(
+        out_rx,
+        publishers,
+        &params,
+        snap_tx,
+        Arc::clone(&node),
+        Arc::clone(&eager),
+        Arc::clone(&effort_failures),
+    )?;
+    let io = control::DirectIo {
+        imu,
+        joint_states,
+        effort,
+        joints: params.joints.clone(),
+        poll,
+        effort_failures,
+        publisher: Some((publisher.thread().clone(), eager)),
+    };
     let control = {
         let clock = clock.clone();
         std::thread::Builder::new()
             .name("control".into())
-            .spawn(move || control::control_loop(runtime, &in_rx, &out_tx, &clock, &dropped_inputs))
+            .spawn(move || control::control_loop(runtime, &in_rx, &out_tx, &clock, &dropped_inputs, Some(io)))
             .map_err(|e| NodeError::Runtime(e.to_string()))?
     };
-    let publisher = publisher::spawn(out_rx, publishers, &params, snap_tx)?;
 
     wait_for_shutdown_signal(&tokio_rt);
     log::info!("{}: shutting down", st.fqn());
-    let _ = in_tx.send(Input::Stop);
+    in_tx.send(Input::Stop);
     let _ = control.join();
     let _ = publisher.join();
     shutdown(&tokio_rt, tasks, node, spin_task, ctx);
@@ -175,7 +224,14 @@ pub mod test_support {
             let (out_tx, rx) = bounded::<Output>(output_capacity);
             let thread = std::thread::spawn(move || {
                 on_start();
-                super::control::control_loop(rt, &in_rx, &out_tx, &NodeClock::new(false), &Arc::new(AtomicU64::new(0)));
+                super::control::control_loop(
+                    rt,
+                    &in_rx,
+                    &out_tx,
+                    &NodeClock::new(false),
+                    &Arc::new(AtomicU64::new(0)),
+                    None,
+                );
             });
             Ok(Self { tx, rx, thread: Some(thread) })
         }

@@ -4,9 +4,11 @@
 //! loop-timing statistics, and hands a [`Snapshot`] to the 1 Hz
 //! `/diagnostics` task.
 
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Duration;
 
-use crossbeam_channel::{Receiver, RecvTimeoutError, Sender};
+use crossbeam_channel::{Receiver, RecvTimeoutError, Sender, TryRecvError};
 use ros2_client::Publisher;
 
 use super::super::common::{NodeClock, NodeError, Startup, publisher, wall_ns};
@@ -117,12 +119,16 @@ fn offer_snapshot(tx: &Sender<Snapshot>, s: Snapshot) {
 
 /// What the publisher thread publishes on.
 pub(super) struct Publishers {
-    effort: Publisher<JointState>,
+    /// `None` once the control thread took it ([`Publishers::take_effort`]).
+    effort: Option<Publisher<JointState>>,
     effort_commands: Publisher<Float64MultiArray>,
     state: Publisher<ControllerState>,
     sliding_surface: Publisher<Vector3Stamped>,
     sigma: Publisher<Vector3Stamped>,
     attitude: Publisher<QuaternionStamped>,
+    /// Fully qualified names of effort_commands, ~/state, ~/sliding_surface,
+    /// ~/sigma, ~/attitude, for their subscriber counts.
+    topics: [String; 5],
 }
 
 impl Publishers {
@@ -134,15 +140,35 @@ impl Publishers {
     ) -> Result<Self, NodeError> {
         let q = super::super::common::qos(p.command_qos);
         Ok(Self {
-            effort: publisher(node, st, "effort", &q)?,
+            effort: Some(publisher(node, st, "effort", &q)?),
             effort_commands: publisher(node, st, "effort_commands", &q)?,
             state: publisher(node, st, "~/state", &q)?,
             sliding_surface: publisher(node, st, "~/sliding_surface", &q)?,
             sigma: publisher(node, st, "~/sigma", &q)?,
             attitude: publisher(node, st, "~/attitude", &q)?,
+            topics: [
+                st.name("effort_commands")?.to_string(),
+                st.name("~/state")?.to_string(),
+                st.name("~/sliding_surface")?.to_string(),
+                st.name("~/sigma")?.to_string(),
+                st.name("~/attitude")?.to_string(),
+            ],
         })
     }
 }
+
+impl Publishers {
+    /// The `effort` writer, for the control thread to publish on itself.
+    pub(super) fn take_effort(&mut self) -> Option<Publisher<JointState>> {
+        self.effort.take()
+    }
+}
+
+/// How long the publisher thread sleeps between drains of its queue while
+/// none of its topics has a subscriber (it keeps the loop statistics and
+/// the diagnostics snapshot); with a subscriber the control thread wakes it
+/// per output.
+pub(crate) const LAZY_PERIOD: Duration = Duration::from_millis(100);
 
 /// Starts the publisher thread (at `realtime.fifo_priority − 1` when that
 /// is set: the effort must not wait behind ordinary threads either).
@@ -151,6 +177,9 @@ pub(super) fn spawn(
     pubs: Publishers,
     p: &ControllerNodeParams,
     snapshots: Sender<Snapshot>,
+    node: Arc<ros2_client::Node>,
+    eager: Arc<AtomicBool>,
+    effort_failures: Arc<AtomicU64>,
 ) -> Result<std::thread::JoinHandle<()>, NodeError> {
     let joints = p.joints.to_vec();
     let nominal = p.period_s();
@@ -163,7 +192,8 @@ pub(super) fn spawn(
             {
                 log::warn!("publisher thread: SCHED_FIFO refused ({e})");
             }
-            publish_loop(&outputs, &pubs, &joints, nominal, &snapshots)
+            let wake = Wake { node, eager, effort_failures };
+            publish_loop(&outputs, &pubs, &joints, nominal, &snapshots, &wake)
         })
         .map_err(|e| NodeError::Runtime(e.to_string()))
 }
@@ -222,12 +252,65 @@ fn log_final(stats: &LoopStats, last: Option<&Output>) {
     }
 }
 
+/// What the publisher thread needs to publish only what is listened to.
+struct Wake {
+    /// For the subscriber counts of its topics.
+    node: Arc<ros2_client::Node>,
+    /// Set while one of its topics has a subscriber: the control thread then
+    /// wakes it per output.
+    eager: Arc<AtomicBool>,
+    /// Effort publications the control thread saw refused.
+    effort_failures: Arc<AtomicU64>,
+}
+
+/// Which of the publisher thread's topics have a subscriber now.
+#[derive(Clone, Copy, Default)]
+struct Listened {
+    effort_commands: bool,
+    state: bool,
+    sliding_surface: bool,
+    sigma: bool,
+    attitude: bool,
+}
+
+impl Listened {
+    /// From the readers discovered on each topic (SEDP: any reader on the
+    /// domain, matched or about to be).
+    fn of(pubs: &Publishers, node: &ros2_client::Node) -> Self {
+        let n = |i: usize| node.subscription_count(&pubs.topics[i]) > 0;
+        Self { effort_commands: n(0), state: n(1), sliding_surface: n(2), sigma: n(3), attitude: n(4) }
+    }
+
+    fn any(self) -> bool {
+        self.effort_commands || self.state || self.sliding_surface || self.sigma || self.attitude
+    }
+}
+
+/// The next output: from the queue at once, else after sleeping (woken by
+/// the control thread while `eager`, else after [`LAZY_PERIOD`]). No
+/// spinning, no `sched_yield`: a parked thread costs nothing.
+fn next_output(outputs: &Receiver<Output>, eager: bool) -> Result<Output, RecvTimeoutError> {
+    match outputs.try_recv() {
+        Ok(o) => Ok(o),
+        Err(TryRecvError::Disconnected) => Err(RecvTimeoutError::Disconnected),
+        Err(TryRecvError::Empty) => {
+            std::thread::park_timeout(if eager { SNAPSHOT_PERIOD } else { LAZY_PERIOD });
+            match outputs.try_recv() {
+                Ok(o) => Ok(o),
+                Err(TryRecvError::Disconnected) => Err(RecvTimeoutError::Disconnected),
+                Err(TryRecvError::Empty) => Err(RecvTimeoutError::Timeout),
+            }
+        }
+    }
+}
+
 fn publish_loop(
     outputs: &Receiver<Output>,
     pubs: &Publishers,
     joints: &[String],
     nominal_s: f64,
     snapshot: &Sender<Snapshot>,
+    wake: &Wake,
 ) {
     let mut stats = LoopStats::new(nominal_s);
     let mut last: Option<Output> = None;
@@ -237,15 +320,27 @@ fn publish_loop(
     let mut snapshot_n = 0u64;
     let mut since_debug = 0u64;
     let (mut p50, mut p99) = (0.0, 0.0);
+    let mut idle_since_ns = wall_ns();
+    let mut listened = Listened::of(pubs, &wake.node);
+    let mut listened_at_ns = wall_ns();
     loop {
-        let o = match outputs.recv_timeout(SNAPSHOT_PERIOD) {
+        // Subscriber counts, refreshed every LAZY_PERIOD (the discovered
+        // readers are copied out of the participant).
+        if wall_ns() - listened_at_ns >= s_to_ns(LAZY_PERIOD.as_secs_f64()) {
+            listened = Listened::of(pubs, &wake.node);
+            listened_at_ns = wall_ns();
+        }
+        wake.eager.store(listened.any(), Ordering::Relaxed);
+        let o = match next_output(outputs, listened.any()) {
             Ok(o) => o,
             // Idle (a lockstep run ended, the IMU stopped in sample mode):
             // the diagnostics still get the last step's counts.
             Err(RecvTimeoutError::Timeout) => {
                 if let Some(o) = last
                     && snapshot_n != n
+                    && wall_ns() - idle_since_ns > s_to_ns(SNAPSHOT_PERIOD.as_secs_f64())
                 {
+                    idle_since_ns = wall_ns();
                     (p50, p99) = stats.percentiles();
                     snapshot_n = n;
                     offer_snapshot(snapshot, Snapshot::of(o, p50, p99, &stats, n, failures));
@@ -268,8 +363,12 @@ fn publish_loop(
             LoopTiming { period_s: o.period_s, p50_s: p50, p99_s: p99, max_s: stats.max_s, misses: stats.misses };
         let mut m = convert::controller_messages(&o.out, o.kind, o.enabled, joints, timing, o.counters.rejected());
         (m.state.dropped_inputs, m.state.dropped_outputs) = (o.dropped_inputs, o.dropped_outputs);
-        failures += u64::from(pubs.effort.publish(m.effort).is_err());
-        failures += u64::from(pubs.effort_commands.publish(m.effort_commands).is_err());
+        if let Some(e) = &pubs.effort {
+            failures += u64::from(e.publish(m.effort).is_err());
+        }
+        if listened.effort_commands {
+            failures += u64::from(pubs.effort_commands.publish(m.effort_commands).is_err());
+        }
         if o.resend {
             continue;
         }
@@ -279,9 +378,12 @@ fn publish_loop(
             (p50, p99) = stats.percentiles();
             last_snapshot_ns = now;
             snapshot_n = n;
-            offer_snapshot(snapshot, Snapshot::of(o, p50, p99, &stats, n, failures));
+            let all_failures = failures + wake.effort_failures.load(Ordering::Relaxed);
+            offer_snapshot(snapshot, Snapshot::of(o, p50, p99, &stats, n, all_failures));
         }
-        failures += u64::from(pubs.state.publish(m.state).is_err());
+        if listened.state {
+            failures += u64::from(pubs.state.publish(m.state).is_err());
+        }
         if n == 1 || n.is_multiple_of(60_000) {
             let (a, b) = stats.percentiles();
             log::info!(
@@ -297,9 +399,15 @@ fn publish_loop(
         since_debug += 1;
         if since_debug >= o.debug_every {
             since_debug = 0;
-            failures += u64::from(pubs.sliding_surface.publish(m.sliding_surface).is_err());
-            failures += u64::from(pubs.sigma.publish(m.sigma).is_err());
-            failures += u64::from(pubs.attitude.publish(m.attitude).is_err());
+            if listened.sliding_surface {
+                failures += u64::from(pubs.sliding_surface.publish(m.sliding_surface).is_err());
+            }
+            if listened.sigma {
+                failures += u64::from(pubs.sigma.publish(m.sigma).is_err());
+            }
+            if listened.attitude {
+                failures += u64::from(pubs.attitude.publish(m.attitude).is_err());
+            }
         }
     }
     log_final(&stats, last.as_ref());

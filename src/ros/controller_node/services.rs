@@ -5,13 +5,12 @@
 use std::sync::Arc;
 use std::sync::atomic::AtomicU64;
 
-use crossbeam_channel::Sender;
 use futures::{StreamExt, pin_mut};
 use tokio::task::JoinHandle;
 
 use super::super::common::{NodeError, Startup, server};
 use super::super::msgs::{SetBool, SetBoolResponse, Trigger as TriggerSrv, TriggerResponse};
-use super::control::{Input, offer};
+use super::control::{Inbox, Input, offer};
 
 type Server<S> = ros2_client::Server<
     <S as super::super::msgs::RosService>::Request,
@@ -34,7 +33,7 @@ impl Services {
     pub(super) fn spawn(
         self,
         rt: &tokio::runtime::Runtime,
-        tx: &Sender<Input>,
+        tx: &Inbox,
         dropped: &Arc<AtomicU64>,
     ) -> Vec<JoinHandle<()>> {
         let mut tasks = Vec::new();
