@@ -416,13 +416,20 @@ pub(super) fn control_loop(
             // there only sim time (/clock stops with the samples) counts.
             let now_mono = rt::monotonic_ns();
             let lockstep = rt.params().setpoint_sync || rt.params().joint_state_sync;
-            if now_mono >= next_stale_check && (clock.uses_sim_time() || !lockstep) {
+            let checks = clock.uses_sim_time() || !lockstep;
+            if now_mono >= next_stale_check && checks {
                 next_stale_check = now_mono + stale_check_ns;
                 if let Some(out) = rt.step_sample_stale(clock.now_ns()) {
                     emit(&rt, out, now_mono, 0, false, &mut last_start);
                 }
             }
-            let wait = Duration::from_nanos((next_stale_check - now_mono).clamp(0, stale_check_ns) as u64);
+            // Without a staleness check to make (lockstep on the wall clock),
+            // sleep a whole check period: a zero wait would spin.
+            let wait = if checks {
+                Duration::from_nanos((next_stale_check - now_mono).clamp(0, stale_check_ns) as u64)
+            } else {
+                Duration::from_nanos(stale_check_ns as u64)
+            };
             // One input: apply it, then step every sample it completes.
             let mut handle = |i: Input| -> bool {
                 let duplicate = matches!(i, Input::Imu { stamp_ns, .. } if Some(stamp_ns) == rt.last_sample_ns());
