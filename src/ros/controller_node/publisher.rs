@@ -15,8 +15,9 @@ use super::super::common::{NodeClock, NodeError, Startup, publisher, wall_ns};
 use super::super::convert::{self, LoopTiming};
 use super::super::msgs::{
     ControllerState, DiagnosticArray, DiagnosticStatus, Float64MultiArray, Header, JointState, KeyValue,
-    QuaternionStamped, Time, Vector3Stamped,
+    QuaternionStamped, TFMessage, Time, Vector3Stamped,
 };
+use super::super::service::STATS;
 use super::control::Output;
 use crate::runtime::controller::Status;
 use crate::runtime::{ControllerNodeParams, s_to_ns};
@@ -129,6 +130,8 @@ pub(super) struct Publishers {
     /// Fully qualified names of effort_commands, ~/state, ~/sliding_surface,
     /// ~/sigma, ~/attitude, for their subscriber counts.
     topics: [String; 5],
+    /// `/tf` (reliable, depth 100, as tf2's broadcaster), when `tf.publish`.
+    tf: Option<Publisher<TFMessage>>,
 }
 
 impl Publishers {
@@ -153,6 +156,15 @@ impl Publishers {
                 st.name("~/sigma")?.to_string(),
                 st.name("~/attitude")?.to_string(),
             ],
+            tf: if p.tf_publish {
+                let tf_qos = super::super::common::qos(crate::runtime::controller::TopicQos {
+                    reliability: crate::runtime::controller::Reliability::Reliable,
+                    depth: 100,
+                });
+                Some(publisher(node, st, "/tf", &tf_qos)?)
+            } else {
+                None
+            },
         })
     }
 }
@@ -182,6 +194,7 @@ pub(super) fn spawn(
     effort_failures: Arc<AtomicU64>,
 ) -> Result<std::thread::JoinHandle<()>, NodeError> {
     let joints = p.joints.to_vec();
+    let tf = (p.tf_frames.clone(), p.tf_camera_offset_m);
     let nominal = p.period_s();
     let prio = p.fifo_priority;
     std::thread::Builder::new()
@@ -193,7 +206,7 @@ pub(super) fn spawn(
                 log::warn!("publisher thread: SCHED_FIFO refused ({e})");
             }
             let wake = Wake { node, eager, effort_failures };
-            publish_loop(&outputs, &pubs, &joints, nominal, &snapshots, &wake)
+            publish_loop(&outputs, &pubs, &joints, &tf, nominal, &snapshots, &wake)
         })
         .map_err(|e| NodeError::Runtime(e.to_string()))
 }
@@ -308,6 +321,7 @@ fn publish_loop(
     outputs: &Receiver<Output>,
     pubs: &Publishers,
     joints: &[String],
+    tf: &([String; 6], [f64; 3]),
     nominal_s: f64,
     snapshot: &Sender<Snapshot>,
     wake: &Wake,
@@ -408,6 +422,10 @@ fn publish_loop(
             if listened.attitude {
                 failures += u64::from(pubs.attitude.publish(m.attitude).is_err());
             }
+            if let (Some(p), Some(j)) = (&pubs.tf, o.out.joint_position_rad) {
+                let msg = convert::tf_message(&tf.0, tf.1, o.out.stamp_ns, j, o.out.attitude_xyzw);
+                failures += u64::from(p.publish(msg).is_err());
+            }
         }
     }
     log_final(&stats, last.as_ref());
@@ -490,6 +508,10 @@ fn diagnostics(name: &str, rate_hz: f64, snap: &Snapshot, now_ns: i64) -> Diagno
         KeyValue::new("deadline_misses", snap.misses),
         KeyValue::new("steps_published", snap.published),
         KeyValue::new("publish_failures", snap.publish_failures),
+        // Service replies (all services of the node, parameter services included).
+        KeyValue::new("service_replies", STATS.replies.load(Ordering::Relaxed)),
+        KeyValue::new("service_replies_waited_for_match", STATS.waited.load(Ordering::Relaxed)),
+        KeyValue::new("service_replies_unmatched", STATS.unmatched.load(Ordering::Relaxed)),
     ]);
     DiagnosticArray {
         header: header(now_ns),
