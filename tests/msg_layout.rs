@@ -404,6 +404,7 @@ fn registry() -> Vec<(&'static str, fn(&Defs))> {
         ("lifecycle_msgs/TransitionDescription", check_msg::<TransitionDescription>),
         ("lifecycle_msgs/TransitionEvent", check_msg::<TransitionEvent>),
         ("gimbal_fsmc/ControllerState", check_msg::<ControllerState>),
+        ("gimbal_fsmc/SimTruth", check_msg::<SimTruth>),
     ]
 }
 

@@ -18,7 +18,6 @@
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 
-use crossbeam_channel::Sender;
 use ros2_client::Publisher;
 use tokio::task::JoinHandle;
 
@@ -29,7 +28,7 @@ use super::super::msgs::{
     TransitionDescription, TransitionEvent,
 };
 use super::super::service::{Server, ServerOf};
-use super::control::{Input, offer};
+use super::control::{Inbox, Input, offer};
 use crate::runtime::controller::{Reliability, TopicQos};
 use crate::runtime::lifecycle::{self, Edge, Lifecycle, Outcome, state_label, transition_label};
 
@@ -84,7 +83,7 @@ impl LifecycleNode {
     pub(super) fn spawn(
         self,
         rt: &tokio::runtime::Runtime,
-        tx: &Sender<Input>,
+        tx: &Inbox,
         dropped: &Arc<AtomicU64>,
     ) -> Vec<JoinHandle<()>> {
         let machine = Arc::new(Mutex::new(Lifecycle::new()));
@@ -169,7 +168,7 @@ impl LifecycleNode {
 /// each step on `~/transition_event`; true when the goal state was reached.
 fn change(
     machine: &Mutex<Lifecycle>,
-    tx: &Sender<Input>,
+    tx: &Inbox,
     dropped: &Arc<AtomicU64>,
     active: &AtomicBool,
     events: &Publisher<TransitionEvent>,

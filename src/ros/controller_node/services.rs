@@ -5,13 +5,12 @@
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 
-use crossbeam_channel::Sender;
 use tokio::task::JoinHandle;
 
 use super::super::common::{NodeError, Startup};
 use super::super::msgs::{SetBool, SetBoolResponse, Trigger as TriggerSrv, TriggerResponse};
 use super::super::service::{Server, ServerOf};
-use super::control::{Input, offer};
+use super::control::{Inbox, Input, offer};
 use crate::runtime::edges::EnableRefused;
 
 /// `~/enable` and `~/reset`.
@@ -37,7 +36,7 @@ impl Services {
     pub(super) fn spawn(
         self,
         rt: &tokio::runtime::Runtime,
-        tx: &Sender<Input>,
+        tx: &Inbox,
         dropped: &Arc<AtomicU64>,
         lifecycle_active: Option<Arc<AtomicBool>>,
     ) -> Vec<JoinHandle<()>> {
