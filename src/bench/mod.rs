@@ -1,6 +1,6 @@
 //! The phases of `gimbal_bench`: gimbal_fsmc's performance figures in one
 //! run, each against its target (docs/performance.md explains every figure).
-//! One file per phase; [`report`] holds the figures and their table, [`proc`]
+//! One file per phase; `report` holds the figures and their table, `proc`
 //! the child processes and `/proc` accounting; `src/bin/gimbal_bench.rs`
 //! only calls [`main`].
 //!
