@@ -83,10 +83,15 @@ class _TimeLimit(Exception):
 @pytest.hookimpl(hookwrapper=True)
 def pytest_runtest_call(item):
     """A hard per-test time limit, so a hang fails one test instead of the run."""
+    # `@pytest.mark.time_limit(S)` raises the limit for a test whose length
+    # is its subject (100 fresh-client calls, each allowed 5 s).
+    marker = item.get_closest_marker('time_limit')
+    limit = max(TEST_TIME_LIMIT_S, float(marker.args[0])) if marker else TEST_TIME_LIMIT_S
+
     def on_alarm(signum, frame):
-        raise _TimeLimit(f'test exceeded {TEST_TIME_LIMIT_S:.0f} s')
+        raise _TimeLimit(f'test exceeded {limit:.0f} s')
     old = signal.signal(signal.SIGALRM, on_alarm)
-    signal.setitimer(signal.ITIMER_REAL, TEST_TIME_LIMIT_S)
+    signal.setitimer(signal.ITIMER_REAL, limit)
     try:
         yield
     finally:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pytest
+
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -138,6 +140,7 @@ def reference_server(domain_id):
     return ref
 
 
+@pytest.mark.time_limit(600)
 def test_fresh_clients_always_get_a_reply_from_gimbal_controller(launch, peer, domain_id):
     from rcl_interfaces.srv import GetParameters, SetParameters
     from rcl_interfaces.msg import Parameter as RosParameter, ParameterValue
@@ -169,6 +172,7 @@ def test_fresh_clients_always_get_a_reply_from_gimbal_controller(launch, peer, d
     peer.check_errors()
 
 
+@pytest.mark.time_limit(600)
 def test_fresh_clients_always_get_a_reply_from_gimbal_sim(launch, peer, domain_id):
     # Real time, runs of 20 ms: ~/run answers when the run has ended.
     launch('gimbal_sim', '-p', 'mode:=realtime', '-p', 'scenario.duration_s:=0.02', '-p', 'autostart:=false')
