@@ -37,7 +37,6 @@ MSG_FILE = ROOT / 'msg' / 'ControllerState.msg'
 PKG = 'gimbal_fsmc'
 TYPE = 'ControllerState'
 LIB_NAME = 'libgimbal_fsmc_interop_msgs.so'
-SYMBOL = f'rosidl_typesupport_c__get_message_type_support_handle__{PKG}__msg__{TYPE}'
 
 DISPATCH_C = r'''
 #include <string.h>
@@ -120,9 +119,11 @@ def _run(cmd, cwd, env=None):
     return r
 
 
-def build() -> pathlib.Path:
-    """Builds the library if it is not cached; returns its path."""
-    lib = library_path()
+def build_library(lib: pathlib.Path, pkg_name: str, type_name: str, snake: str, msg_text: str,
+                  dep_pkgs: tuple[str, ...]) -> pathlib.Path:
+    """Builds `lib` (rosidl C, Fast DDS C and introspection C type support of
+    `pkg_name/msg/type_name` from `msg_text`, linked against `dep_pkgs`' type
+    support) if it is not there yet; returns its path."""
     if lib.exists():
         return lib
     work = lib.parent
@@ -130,20 +131,23 @@ def build() -> pathlib.Path:
     prefix = _prefix()
     pkg = work / 'pkg'
     (pkg / 'msg').mkdir(parents=True, exist_ok=True)
-    (pkg / 'msg' / 'ControllerState.msg').write_bytes(MSG_FILE.read_bytes())
+    (pkg / 'msg' / f'{type_name}.msg').write_text(msg_text)
     out = work / 'gen'
     env = dict(os.environ, AMENT_PREFIX_PATH=str(prefix))
-    _run([sys.executable, '-c', GENERATE_PY, str(pkg), str(out), str(prefix / 'share')], work, env)
+    generate = GENERATE_PY.replace("'gimbal_fsmc'", repr(pkg_name)).replace('ControllerState', type_name)
+    _run([sys.executable, '-c', generate, str(pkg), str(out), str(prefix / 'share')], work, env)
     inc = [f'-I{prefix / "include"}'] + [f'-I{d}' for d in sorted((prefix / 'include').iterdir()) if d.is_dir()]
     inc += [f'-I{out / g}' for g in ('GenerateC', 'GenerateFastRTPSCTypesupport', 'GenerateIntrospectionCTypesupport')]
-    (work / 'dispatch.c').write_text(DISPATCH_C)
-    detail = 'gimbal_fsmc/msg/detail'
+    dispatch = DISPATCH_C.replace('gimbal_fsmc', pkg_name).replace('controller_state', snake).replace(
+        'ControllerState', type_name)
+    (work / 'dispatch.c').write_text(dispatch)
+    detail = f'{pkg_name}/msg/detail'
     sources = [
-        ('gcc', out / 'GenerateC' / detail / 'controller_state__description.c'),
-        ('gcc', out / 'GenerateC' / detail / 'controller_state__functions.c'),
-        ('gcc', out / 'GenerateC' / detail / 'controller_state__type_support.c'),
-        ('gcc', out / 'GenerateIntrospectionCTypesupport' / detail / 'controller_state__type_support.c'),
-        ('g++', out / 'GenerateFastRTPSCTypesupport' / detail / 'controller_state__type_support_c.cpp'),
+        ('gcc', out / 'GenerateC' / detail / f'{snake}__description.c'),
+        ('gcc', out / 'GenerateC' / detail / f'{snake}__functions.c'),
+        ('gcc', out / 'GenerateC' / detail / f'{snake}__type_support.c'),
+        ('gcc', out / 'GenerateIntrospectionCTypesupport' / detail / f'{snake}__type_support.c'),
+        ('g++', out / 'GenerateFastRTPSCTypesupport' / detail / f'{snake}__type_support_c.cpp'),
         ('gcc', work / 'dispatch.c'),
     ]
     objs = []
@@ -153,14 +157,44 @@ def build() -> pathlib.Path:
         _run([cc, '-c', '-fPIC', '-O1', *std, *inc, str(src), '-o', str(obj)], work)
         objs.append(str(obj))
     libdir = prefix / 'lib'
-    tmp = work / (LIB_NAME + '.tmp')
+    tmp = work / (lib.name + '.tmp')
+    libs = []
+    for p in dep_pkgs:
+        libs += [f'-l{p}__rosidl_generator_c', f'-l{p}__rosidl_typesupport_fastrtps_c',
+                 f'-l{p}__rosidl_typesupport_introspection_c']
     _run(['g++', '-shared', '-o', str(tmp), *objs, f'-L{libdir}', f'-Wl,-rpath,{libdir}',
           '-lrosidl_runtime_c', '-lrosidl_typesupport_fastrtps_c', '-lrosidl_typesupport_introspection_c',
-          '-lfastcdr', '-lstd_msgs__rosidl_generator_c', '-lstd_msgs__rosidl_typesupport_fastrtps_c',
-          '-lstd_msgs__rosidl_typesupport_introspection_c', '-lbuiltin_interfaces__rosidl_generator_c',
-          '-lrcutils'], work)
+          '-lfastcdr', *libs, '-lrcutils'], work)
     tmp.rename(lib)
     return lib
+
+
+def build() -> pathlib.Path:
+    """Builds the ControllerState library if it is not cached; returns its path."""
+    return build_library(library_path(), PKG, TYPE, 'controller_state', MSG_FILE.read_text(),
+                         ('std_msgs', 'builtin_interfaces'))
+
+
+def raw_type(lib_path: pathlib.Path, pkg_name: str, type_name: str):
+    """A class rclpy takes for `create_subscription(cls, topic, cb, qos, raw=True)`,
+    backed by the type support handle of `pkg_name/msg/type_name` in `lib_path`."""
+    lib = ctypes.CDLL(str(lib_path))
+    get = getattr(lib, f'rosidl_typesupport_c__get_message_type_support_handle__{pkg_name}__msg__{type_name}')
+    get.restype = ctypes.c_void_p
+    new_capsule = ctypes.pythonapi.PyCapsule_New
+    new_capsule.restype = ctypes.py_object
+    new_capsule.argtypes = [ctypes.c_void_p, ctypes.c_char_p, ctypes.c_void_p]
+    capsule = new_capsule(get(), None, None)
+
+    # rclpy reads _TYPE_SUPPORT from the metaclass and checks the other
+    # four are set; with raw=True it never converts, so they are placeholders.
+    meta = type(f'Metaclass_{type_name}', (type,), {
+        '_TYPE_SUPPORT': capsule, '_CREATE_ROS_MESSAGE': capsule, '_CONVERT_FROM_PY': capsule,
+        '_CONVERT_TO_PY': capsule, '_DESTROY_ROS_MESSAGE': capsule,
+        '_lib': lib,  # keep the library loaded
+        '__import_type_support__': classmethod(lambda cls: None),
+    })
+    return meta(type_name, (), {'__doc__': f'{pkg_name}/msg/{type_name}, raw subscriptions only.'})
 
 
 _TYPE = None
@@ -169,34 +203,8 @@ _TYPE = None
 def controller_state_type():
     """A class rclpy takes for `create_subscription(cls, topic, cb, qos, raw=True)`."""
     global _TYPE
-    if _TYPE is not None:
-        return _TYPE
-    lib = ctypes.CDLL(str(build()))
-    get = getattr(lib, SYMBOL)
-    get.restype = ctypes.c_void_p
-    new_capsule = ctypes.pythonapi.PyCapsule_New
-    new_capsule.restype = ctypes.py_object
-    new_capsule.argtypes = [ctypes.c_void_p, ctypes.c_char_p, ctypes.c_void_p]
-    capsule = new_capsule(get(), None, None)
-
-    class Metaclass_ControllerState(type):
-        # rclpy reads _TYPE_SUPPORT from the metaclass and checks the other
-        # four are set; with raw=True it never converts, so they are placeholders.
-        _TYPE_SUPPORT = capsule
-        _CREATE_ROS_MESSAGE = capsule
-        _CONVERT_FROM_PY = capsule
-        _CONVERT_TO_PY = capsule
-        _DESTROY_ROS_MESSAGE = capsule
-        _lib = lib  # keep the library loaded
-
-        @classmethod
-        def __import_type_support__(cls):
-            pass
-
-    class ControllerState(metaclass=Metaclass_ControllerState):
-        """gimbal_fsmc/msg/ControllerState, raw subscriptions only."""
-
-    _TYPE = ControllerState
+    if _TYPE is None:
+        _TYPE = raw_type(build(), PKG, TYPE)
     return _TYPE
 
 
