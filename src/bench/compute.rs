@@ -1,4 +1,5 @@
-//! Phase 1: one FSMC step, one PI step, one plant RK4 substep, ns.
+//! Phase 1: one FSMC step, one PI step, one plant RK4 substep (as the
+//! simulator runs them: ten per control period, the joints' sin/cos carried), ns.
 
 use std::hint::black_box;
 use std::time::Instant;
@@ -6,7 +7,7 @@ use std::time::Instant;
 use serde_json::json;
 
 use crate::control::{ControlInput, Controller, Fsmc, FsmcParams, Pi, PiParams, Reference};
-use crate::model::{BaseMotion, Plant, PlantParams, PlantState};
+use crate::model::{BaseMotion, JointSinCos, Plant, PlantParams, PlantState};
 use crate::rt as sys;
 
 use super::Setup;
@@ -116,14 +117,27 @@ pub(crate) fn compute_phase(s: &Setup, rep: &mut Report) -> Result<(), String> {
     let base = BaseMotion::paper();
     let x0 = PlantState { q: nalgebra::Vector3::new(0.1, -0.2, 0.3), qd: nalgebra::Vector3::new(0.01, 0.02, -0.01) };
     let torque = nalgebra::Vector3::new(0.1, -0.05, 0.02);
+    // One control period as the simulator integrates it
+    // (`Simulator::advance`): one sin_cos of the joints, then SUBSTEPS
+    // substeps carrying it by angle addition; per substep.
+    const SUBSTEPS: usize = 10;
     let ns = time_blocks(block, budget, |k| {
         let mut x = x0;
-        let t = (k & 1023) as f64 * 1e-4;
-        if plant.step_rk4(&mut x, black_box(t), black_box(1e-4), black_box(&torque), &base).is_err() {
-            bad += 1;
+        let mut att = nalgebra::UnitQuaternion::identity();
+        let mut sc = JointSinCos::of(&x);
+        let t0 = (k & 1023) as f64 * 1e-3;
+        for i in 0..SUBSTEPS {
+            let t = t0 + i as f64 * 1e-4;
+            if plant
+                .step_rk4_carrying(&mut x, &mut att, &mut sc, black_box(t), black_box(1e-4), black_box(&torque), &base)
+                .is_err()
+            {
+                bad += 1;
+            }
         }
         black_box(&x);
     });
+    let ns = (ns.0.into_iter().map(|v| v / SUBSTEPS as f64).collect(), ns.1);
     if bad > 0 {
         return Err(format!("RK4 substep failed ({bad} errors)"));
     }

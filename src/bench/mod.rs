@@ -339,7 +339,7 @@ pub(crate) fn declare_all(rep: &mut Report, s: &Setup) {
     use Target::*;
     rep.declare(Compute, "fsmc_step_ns", "FSMC step (median)", "ns", AtMost(100.0));
     rep.declare(Compute, "pi_step_ns", "PI step (median)", "ns", AtMost(20.0));
-    rep.declare(Compute, "rk4_substep_ns", "plant RK4 substep (median)", "ns", AtMost(300.0));
+    rep.declare(Compute, "rk4_substep_ns", "plant RK4 substep in a period (median)", "ns", AtMost(300.0));
     rep.declare(Sim, "sim_speed_x", "paper experiment, x real time", "x", AtLeast(300.0));
     rep.declare(Lockstep, "lockstep_steps_per_s", "lockstep control steps/s", "steps/s", AtLeast(5000.0));
     rep.declare(Lockstep, "lockstep_demo_wall_s", "full demo (10 s, both) wall time", "s", Info);
@@ -347,8 +347,8 @@ pub(crate) fn declare_all(rep: &mut Report, s: &Setup) {
         let tag = rt_name(rate);
         let hz = format!("{} kHz", fmt_num(rate / 1000.0));
         let period = 1e6 / rate;
-        // At 1 kHz these two targets are replaced by ones relative to the
-        // bare timer thread of the same window once it is measured.
+        // These two targets are replaced by ones relative to the bare timer
+        // thread of the same window once it is measured.
         rep.declare(
             Realtime,
             &format!("{tag}_period_p99_us"),
@@ -357,16 +357,20 @@ pub(crate) fn declare_all(rep: &mut Report, s: &Setup) {
             Within { center: period, tol: 50.0 },
         );
         rep.declare(Realtime, &format!("{tag}_deadline_misses"), &format!("{hz}: deadline misses"), "count", Zero);
-        if is_1khz(rate) {
-            rep.declare(
-                Realtime,
-                "rt_bare_timer_period_p99_us",
-                &format!("{hz}: bare timer thread period p99"),
-                "us",
-                Info,
-            );
-            rep.declare(Realtime, "rt_bare_timer_misses", &format!("{hz}: bare timer thread misses"), "count", Info);
-        }
+        rep.declare(
+            Realtime,
+            &realtime::bare_name(&tag, "period_p99_us"),
+            &format!("{hz}: bare timer thread period p99"),
+            "us",
+            Info,
+        );
+        rep.declare(
+            Realtime,
+            &realtime::bare_name(&tag, "misses"),
+            &format!("{hz}: bare timer thread misses"),
+            "count",
+            Info,
+        );
         let (cpu_target, switch_target) = if is_1khz(rate) { (Below(10.0), AtMost(3.0)) } else { (Info, Info) };
         rep.declare(Realtime, &format!("{tag}_cpu_controller_pct"), &format!("{hz}: controller CPU"), "%", cpu_target);
         rep.declare(

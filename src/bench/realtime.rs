@@ -170,7 +170,7 @@ impl BareTimer {
     }
 }
 
-/// The bare timer's figures, and the controller's 1 kHz period and miss
+/// The bare timer's figures, and the controller's period and miss
 /// targets relative to them (same window): period p99 excess over the
 /// nominal period at most 1.2× the bare thread's (floored at 1 µs), misses
 /// at most 1.2× the bare thread's per step (0 where it had 0).
@@ -178,7 +178,7 @@ fn bare_timer_figures(rep: &mut Report, tag: &str, b: &BareStats, seconds: f64, 
     let (p, l) = (&b.periods_us, &b.late_us);
     let p99 = pct(p, 0.99);
     rep.set(
-        "rt_bare_timer_period_p99_us",
+        &bare_name(tag, "period_p99_us"),
         p99,
         format!(
             "bare timer thread in the same {seconds} s window, no DDS, {}: period p50 {} µs, max {} µs; wake-up lateness p50 {} µs, p99 {} µs, max {} µs",
@@ -200,7 +200,7 @@ fn bare_timer_figures(rep: &mut Report, tag: &str, b: &BareStats, seconds: f64, 
         ]),
     );
     rep.set(
-        "rt_bare_timer_misses",
+        &bare_name(tag, "misses"),
         b.misses as f64,
         format!("wake-ups more than half a period late, of {} in {seconds} s", l.len()),
         extra(&[("steps", json!(l.len()))]),
@@ -221,7 +221,14 @@ fn bare_timer_figures(rep: &mut Report, tag: &str, b: &BareStats, seconds: f64, 
     );
 }
 
-/// The 1 kHz run: the one with the targets and the bare timer beside it.
+/// The bare timer's figure `what` beside the run `tag`: `rt_bare_timer_*`
+/// at 1 kHz (the run with the CPU and switch targets), `rt_NNNNhz_bare_timer_*`
+/// at the other rates.
+pub(crate) fn bare_name(tag: &str, what: &str) -> String {
+    if tag == rt_name(1000.0) { format!("rt_bare_timer_{what}") } else { format!("{tag}_bare_timer_{what}") }
+}
+
+/// The 1 kHz run: the one with the CPU and context-switch targets.
 pub(crate) fn is_1khz(rate: f64) -> bool {
     (rate - 1000.0).abs() < 0.5
 }
@@ -252,8 +259,9 @@ pub(crate) fn realtime_run(s: &Setup, rep: &mut Report, rate: f64, domain: u16) 
     let started = Instant::now();
     watch(&mut [&mut sim, &mut ctl], Duration::from_secs(2))?;
     let cpu = CpuWindow::start(&[sim.pid(), ctl.pid()]);
-    let with_baseline = is_1khz(rate);
-    let bare = if with_baseline { Some(BareTimer::start(rate)?) } else { None };
+    // Every rate has the bare timer beside it: its period and misses set the
+    // controller's targets (what this machine's timer gives, not ours).
+    let bare = Some(BareTimer::start(rate)?);
     eprintln!("  {tag}: measuring for {} s", s.cli.rt_seconds);
     let watched = watch(&mut [&mut sim, &mut ctl], Duration::from_secs_f64(s.cli.rt_seconds));
     let bare = bare.map(BareTimer::finish).transpose();

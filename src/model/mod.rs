@@ -14,7 +14,7 @@ pub mod sim;
 pub mod trig;
 
 pub use kinematics::{r_ar, r_ba, r_re};
-pub use plant::{Plant, PlantError, PlantParams, PlantState};
+pub use plant::{JointSinCos, Plant, PlantError, PlantParams, PlantState};
 pub use sensors::{SensorParams, Sensors};
 pub use signal::{BaseMotion, Signal, SignalError};
 pub use sim::{Sample, Simulator, SimulatorError};

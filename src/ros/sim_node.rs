@@ -14,9 +14,9 @@ use std::sync::Arc;
 use std::thread;
 use std::time::{Duration, Instant};
 
-use crossbeam_channel::{Receiver, RecvTimeoutError, TryRecvError, TrySendError, bounded};
-use futures::{StreamExt, pin_mut};
-use ros2_client::Publisher;
+use crossbeam_channel::{Receiver, TryRecvError, TrySendError, bounded};
+use ros2_client::{Publisher, Subscription};
+use rustdds::mio1;
 use tokio::sync::oneshot;
 
 use super::common::{
@@ -156,31 +156,9 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
     if let Some(rx) = log_rx {
         tasks.push(tokio_rt.spawn(super::common::forward_rosout(logging, rx)));
     }
-    let (eff_tx, eff_rx) = bounded::<(i64, [f64; 3], Instant)>(4096);
-    {
-        let joints = params.joints.clone();
-        tasks.push(tokio_rt.spawn(async move {
-            let s = effort_sub.async_stream();
-            pin_mut!(s);
-            let mut rejected = 0u64;
-            while let Some(r) = s.next().await {
-                match r {
-                    Ok((m, _)) => match match_effort(&joints, &m.name, &m.effort) {
-                        Ok(e) => {
-                            let _ = eff_tx.try_send((m.header.stamp.to_nanos(), e, Instant::now()));
-                        }
-                        Err(e) => {
-                            rejected += 1;
-                            if rejected.is_power_of_two() {
-                                log::warn!("rejected effort ({rejected} so far): {e}");
-                            }
-                        }
-                    },
-                    Err(e) => log::warn!("effort: receive error {e:?}"),
-                }
-            }
-        }));
-    }
+    // The simulation thread takes the efforts from the reader itself (no
+    // task, no queue between): in lockstep it waits on it.
+    let mut effort_in = EffortIn::new(effort_sub, params.joints.clone())?;
     {
         let tx = cmd_tx.clone();
         tasks.push(tokio_rt.spawn(async move {
@@ -222,8 +200,8 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
     let sim = thread::Builder::new()
         .name("sim".into())
         .spawn(move || match runtime.params().mode {
-            SimMode::Lockstep => lockstep_loop(runtime, &cmd_rx, &eff_rx, &pubs, &sim_node),
-            SimMode::Realtime => realtime_loop(runtime, &cmd_rx, &eff_rx, &pubs, &sim_node),
+            SimMode::Lockstep => lockstep_loop(runtime, &cmd_rx, &mut effort_in, &pubs, &sim_node),
+            SimMode::Realtime => realtime_loop(runtime, &cmd_rx, &mut effort_in, &pubs, &sim_node),
         })
         .map_err(|e| NodeError::Runtime(e.to_string()))?;
 
@@ -236,6 +214,53 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
         Err(_) => log::warn!("node still shared at shutdown; leaving its endpoints to the process exit"),
     }
     Ok(())
+}
+
+/// The `effort` reader, served by the simulation thread itself.
+struct EffortIn {
+    sub: Subscription<JointState>,
+    joints: [String; 3],
+    poll: mio1::Poll,
+    events: mio1::Events,
+    rejected: u64,
+}
+
+impl EffortIn {
+    fn new(mut sub: Subscription<JointState>, joints: [String; 3]) -> Result<Self, NodeError> {
+        let poll = mio1::Poll::new().map_err(|e| NodeError::Runtime(format!("mio poll: {e}")))?;
+        poll.registry()
+            .register(&mut sub, mio1::Token(0), mio1::Interest::READABLE)
+            .map_err(|e| NodeError::Runtime(format!("mio register: {e}")))?;
+        Ok(Self { sub, joints, poll, events: mio1::Events::with_capacity(4), rejected: 0 })
+    }
+
+    /// The next valid effort waiting in the reader (stamp ns, N·m in
+    /// `joints` order); invalid ones are counted and logged, then skipped.
+    fn next(&mut self) -> Option<(i64, [f64; 3])> {
+        loop {
+            match self.sub.take() {
+                Ok(Some((m, _))) => match match_effort(&self.joints, &m.name, &m.effort) {
+                    Ok(e) => return Some((m.header.stamp.to_nanos(), e)),
+                    Err(e) => {
+                        self.rejected += 1;
+                        if self.rejected.is_power_of_two() {
+                            log::warn!("rejected effort ({} so far): {e}", self.rejected);
+                        }
+                    }
+                },
+                Ok(None) => return None,
+                Err(e) => log::warn!("effort: receive error {e:?}"),
+            }
+        }
+    }
+
+    /// Waits up to `timeout` for the reader to have data.
+    fn wait(&mut self, timeout: Duration) -> std::io::Result<()> {
+        match self.poll.poll(&mut self.events, Some(timeout)) {
+            Err(e) if e.kind() != std::io::ErrorKind::Interrupted => Err(e),
+            _ => Ok(()),
+        }
+    }
 }
 
 /// Efforts of an `effort` JointState in `joints` order.
@@ -332,7 +357,7 @@ fn publish_truth(
 fn lockstep_loop(
     mut rt: SimRuntime,
     cmds: &Receiver<Command>,
-    efforts: &Receiver<(i64, [f64; 3], Instant)>,
+    efforts: &mut EffortIn,
     p: &SimPublishers,
     node: &ros2_client::Node,
 ) {
@@ -367,7 +392,7 @@ fn lockstep_loop(
                 finish(&mut reply, Err("interrupted by a new ~/run".into()));
                 rt.restart();
                 applied = [0.0; 3];
-                while efforts.try_recv().is_ok() {}
+                while efforts.next().is_some() {}
                 reply = r;
                 running = true;
                 log::info!("run started: {}", describe_run(rt.params()));
@@ -375,7 +400,7 @@ fn lockstep_loop(
             Some(Command::Reset) => {
                 rt.restart();
                 applied = [0.0; 3];
-                while efforts.try_recv().is_ok() {}
+                while efforts.next().is_some() {}
             }
             Some(Command::Params(np)) => {
                 if let Err(e) = rt.reconfigure(*np, !running) {
@@ -417,17 +442,30 @@ fn lockstep_loop(
         let resend = Duration::from_secs_f64(resend_s);
         let timeout = Duration::from_secs_f64(timeout_s);
         let effort = loop {
-            match efforts.recv_timeout(resend.saturating_sub(last_send.elapsed())) {
-                Ok((stamp, e, _)) if stamp == s.stamp_ns => break Some(e),
-                Ok(_) => {} // an answer to an earlier sample (a resend's duplicate)
-                Err(RecvTimeoutError::Timeout) => {
-                    if started.elapsed() >= timeout {
-                        break None;
-                    }
-                    publish_sensors(p, rt.params(), &s, s.stamp_ns, applied);
-                    last_send = Instant::now();
+            let mut answer = None;
+            // Earlier samples' answers (a resend's duplicates) are skipped.
+            while let Some((stamp, e)) = efforts.next() {
+                if stamp == s.stamp_ns {
+                    answer = Some(e);
+                    break;
                 }
-                Err(RecvTimeoutError::Disconnected) => return,
+            }
+            if answer.is_some() {
+                break answer;
+            }
+            let wait = resend.saturating_sub(last_send.elapsed());
+            if wait.is_zero() {
+                if started.elapsed() >= timeout {
+                    break None;
+                }
+                publish_sensors(p, rt.params(), &s, s.stamp_ns, applied);
+                last_send = Instant::now();
+                continue;
+            }
+            if let Err(e) = efforts.wait(wait) {
+                log::error!("simulation thread: waiting for effort failed ({e}); stopping");
+                finish(&mut reply, Err(format!("waiting for effort failed: {e}")));
+                return;
             }
         };
         let Some(e) = effort else {
@@ -467,7 +505,7 @@ fn describe_run(p: &SimNodeParams) -> String {
 fn realtime_loop(
     mut rt: SimRuntime,
     cmds: &Receiver<Command>,
-    efforts: &Receiver<(i64, [f64; 3], Instant)>,
+    efforts: &mut EffortIn,
     p: &SimPublishers,
     node: &ros2_client::Node,
 ) {
@@ -512,9 +550,9 @@ fn realtime_loop(
             ticker_period_ns = s_to_ns(rt.params().period_s());
             ticker = Ticker::new(ticker_period_ns);
         }
-        while let Ok((stamp, e, at)) = efforts.try_recv() {
+        while let Some((stamp, e)) = efforts.next() {
             effort = e;
-            effort_at = Some(at);
+            effort_at = Some(Instant::now());
             effort_stamp_ns = Some(stamp);
         }
         let fresh = effort_at.is_some_and(|t| t.elapsed().as_secs_f64() <= rt.params().effort_stale_s);

@@ -14,7 +14,7 @@ use rustdds::mio1;
 
 use super::super::common::NodeClock;
 use super::super::convert;
-use super::super::msgs::{Header, Imu, JointState, Time};
+use super::super::msgs::{Clock, Header, Imu, JointState, QuaternionStamped, Time, Vector3Stamped};
 use crate::control::ControllerKind;
 use crate::rt::{self, Ticker};
 use crate::runtime::controller::{Counters, ImuExtras, Status, StepOutput, Trigger, match_joint_state};
@@ -134,26 +134,31 @@ impl Inbox {
 
 /// mio token of the IMU reader.
 pub(crate) const IMU_TOKEN: mio1::Token = mio1::Token(0);
-/// mio token of the joint-state reader (registered only with `joint_state_sync`).
+/// mio token of the joint-state reader (registered while `joint_state_sync`).
 pub(crate) const JOINTS_TOKEN: mio1::Token = mio1::Token(1);
 /// mio token of the [`Inbox`] doorbell.
 pub(crate) const INBOX_TOKEN: mio1::Token = mio1::Token(2);
+/// mio tokens of the setpoint readers (registered while `setpoint_sync`).
+const RATE_TOKEN: mio1::Token = mio1::Token(3);
+const ANGLE_TOKEN: mio1::Token = mio1::Token(4);
+const ATTITUDE_TOKEN: mio1::Token = mio1::Token(5);
 
 /// The DDS endpoints the node's control thread serves itself (none in
-/// `test_support`): it takes the IMU and joint-state samples from their
-/// readers in the wake-up that steps (no tokio task, no queue between) and
+/// `test_support`): it takes every subscription's samples from its reader
+/// in the wake-up that steps (no tokio task, no queue between) and
 /// publishes `effort` right after the step (no publisher-thread hop). The
 /// readers allocate as they deserialize and the writer as it serializes:
 /// the middleware's allocations, outside the control step proper, which
 /// allocates nothing (`tests/no_alloc.rs`).
 pub(crate) struct DirectIo {
-    pub(crate) imu: Subscription<Imu>,
-    pub(crate) joint_states: Subscription<JointState>,
+    pub(crate) readers: SensorReaders,
     pub(crate) effort: Publisher<JointState>,
     /// Joint names of the effort message and for matching joint states.
     pub(crate) joints: [String; 3],
-    /// With `trigger: sample`: waits on the IMU reader (and the joint-state
-    /// reader with `joint_state_sync`) and the inbox doorbell.
+    /// With `trigger: sample`: waits on the IMU reader (the joint-state and
+    /// setpoint readers while their sync option is on) and the inbox
+    /// doorbell. `/clock` never wakes the thread: it is taken first in
+    /// every wake-up.
     pub(crate) poll: Option<mio1::Poll>,
     /// Effort publications refused by the middleware.
     pub(crate) effort_failures: Arc<AtomicU64>,
@@ -163,24 +168,135 @@ pub(crate) struct DirectIo {
     pub(crate) publisher: Option<PublisherWake>,
 }
 
+/// Every subscription of the node ([`super::endpoints::Subscriptions`]).
+pub(crate) struct SensorReaders {
+    pub(crate) imu: Subscription<Imu>,
+    pub(crate) joint_states: Subscription<JointState>,
+    pub(crate) rate: Subscription<Vector3Stamped>,
+    pub(crate) angle: Subscription<Vector3Stamped>,
+    pub(crate) attitude: Subscription<QuaternionStamped>,
+    pub(crate) clock: Subscription<Clock>,
+}
+
 /// The publisher thread and its `eager` flag ([`DirectIo::publisher`]).
 pub(crate) type PublisherWake = (std::thread::Thread, Arc<AtomicBool>);
 
 /// The readers half of [`DirectIo`], owned by the loop.
 struct Readers {
-    imu: Subscription<Imu>,
-    joint_states: Subscription<JointState>,
+    r: SensorReaders,
     joints: [String; 3],
     poll: Option<mio1::Poll>,
     events: mio1::Events,
+    /// Whether the setpoint readers / the joint-state reader are registered
+    /// with `poll` (they are while `setpoint_sync` / `joint_state_sync`).
+    registered: (bool, bool),
+    /// Messages the readers refused to hand over (deserialization).
+    receive_errors: u64,
 }
 
 impl Readers {
-    /// Feeds every joint state, then every IMU sample, waiting in the readers
-    /// to `handle` (false: stop). Joint states first: a sample's joint state
-    /// precedes its IMU message.
+    /// Registers the IMU reader with the poll.
+    fn register_imu(&mut self) -> std::io::Result<()> {
+        match &self.poll {
+            Some(p) => p.registry().register(&mut self.r.imu, IMU_TOKEN, mio1::Interest::READABLE),
+            None => Ok(()),
+        }
+    }
+
+    /// Keeps the setpoint and joint-state readers registered exactly while
+    /// their sync option asks for a wake-up per message; otherwise they are
+    /// taken in the IMU's wake-up (no wake-up of their own).
+    fn register_for(&mut self, setpoint_sync: bool, joint_state_sync: bool) {
+        let Some(p) = &self.poll else { return };
+        let reg = p.registry();
+        let change = |on: bool, src: &mut dyn mio1::event::Source, token: mio1::Token| {
+            let r = if on { reg.register(src, token, mio1::Interest::READABLE) } else { reg.deregister(src) };
+            if let Err(e) = r {
+                log::error!("control thread: mio (de)registration of token {token:?} failed: {e}");
+            }
+        };
+        if self.registered.0 != setpoint_sync {
+            change(setpoint_sync, &mut self.r.rate, RATE_TOKEN);
+            change(setpoint_sync, &mut self.r.angle, ANGLE_TOKEN);
+            change(setpoint_sync, &mut self.r.attitude, ATTITUDE_TOKEN);
+            self.registered.0 = setpoint_sync;
+        }
+        if self.registered.1 != joint_state_sync {
+            change(joint_state_sync, &mut self.r.joint_states, JOINTS_TOKEN);
+            self.registered.1 = joint_state_sync;
+        }
+    }
+
+    fn receive_error(&mut self, topic: &str, e: &dyn std::fmt::Debug) {
+        self.receive_errors += 1;
+        if self.receive_errors.is_power_of_two() {
+            log::warn!("{topic}: receive error {e:?} ({} so far)", self.receive_errors);
+        }
+    }
+
+    /// Takes `/clock` (into `clock`), then feeds every setpoint, every joint
+    /// state and every IMU sample waiting in the readers to `handle` (false:
+    /// stop). In that order: a sample's setpoint and joint state precede its
+    /// IMU message.
     fn drain(&mut self, clock: &NodeClock, handle: &mut dyn FnMut(Input) -> bool) -> bool {
-        while let Ok(Some((m, _))) = self.joint_states.take() {
+        loop {
+            match self.r.clock.take() {
+                Ok(Some((m, _))) => clock.set_sim_ns(m.clock.to_nanos()),
+                Ok(None) => break,
+                Err(e) => self.receive_error("/clock", &e),
+            }
+        }
+        for angle in [false, true] {
+            loop {
+                let sub = if angle { &self.r.angle } else { &self.r.rate };
+                let m = match sub.take() {
+                    Ok(Some((m, _))) => m,
+                    Ok(None) => break,
+                    Err(e) => {
+                        self.receive_error("setpoint", &e);
+                        continue;
+                    }
+                };
+                let (stamp_ns, v, rx_ns) =
+                    (m.header.stamp.to_nanos(), [m.vector.x, m.vector.y, m.vector.z], clock.now_ns());
+                let input = if angle {
+                    Input::AngleSetpoint { stamp_ns, v, rx_ns }
+                } else {
+                    Input::RateSetpoint { stamp_ns, v, rx_ns }
+                };
+                if !handle(input) {
+                    return false;
+                }
+            }
+        }
+        loop {
+            let m = match self.r.attitude.take() {
+                Ok(Some((m, _))) => m,
+                Ok(None) => break,
+                Err(e) => {
+                    self.receive_error("setpoint/attitude", &e);
+                    continue;
+                }
+            };
+            let o = m.quaternion;
+            let input = Input::AttitudeSetpoint {
+                stamp_ns: m.header.stamp.to_nanos(),
+                q: [o.x, o.y, o.z, o.w],
+                rx_ns: clock.now_ns(),
+            };
+            if !handle(input) {
+                return false;
+            }
+        }
+        loop {
+            let m = match self.r.joint_states.take() {
+                Ok(Some((m, _))) => m,
+                Ok(None) => break,
+                Err(e) => {
+                    self.receive_error("joint_states", &e);
+                    continue;
+                }
+            };
             let input = match match_joint_state(&self.joints, &m.name, &m.position, &m.velocity) {
                 Ok((pos, vel)) => {
                     Input::Joints { stamp_ns: m.header.stamp.to_nanos(), pos, vel, rx_ns: clock.now_ns() }
@@ -191,7 +307,15 @@ impl Readers {
                 return false;
             }
         }
-        while let Ok(Some((m, _))) = self.imu.take() {
+        loop {
+            let m = match self.r.imu.take() {
+                Ok(Some((m, _))) => m,
+                Ok(None) => break,
+                Err(e) => {
+                    self.receive_error("imu", &e);
+                    continue;
+                }
+            };
             let v = m.angular_velocity;
             let input = Input::Imu {
                 stamp_ns: m.header.stamp.to_nanos(),
@@ -232,13 +356,17 @@ impl EffortOut {
 /// Splits `io` into what the loop reads from and what it publishes on.
 fn split(io: Option<DirectIo>) -> (Option<Readers>, Option<EffortOut>, Option<PublisherWake>) {
     let Some(d) = io else { return (None, None, None) };
-    let readers = Readers {
-        imu: d.imu,
-        joint_states: d.joint_states,
+    let mut readers = Readers {
+        r: d.readers,
         joints: d.joints.clone(),
         poll: d.poll,
         events: mio1::Events::with_capacity(8),
+        registered: (false, false),
+        receive_errors: 0,
     };
+    if let Err(e) = readers.register_imu() {
+        log::error!("control thread: mio registration of the IMU reader failed: {e}");
+    }
     (Some(readers), Some(EffortOut { effort: d.effort, joints: d.joints, failures: d.effort_failures }), d.publisher)
 }
 
@@ -447,6 +575,9 @@ pub(super) fn control_loop(
             // the timer trigger. In lockstep (a sync option on) the
             // simulator owns time and may run slower than the wall clock, so
             // there only sim time (/clock stops with the samples) counts.
+            if let Some(r) = readers.as_mut() {
+                r.register_for(rt.params().setpoint_sync, rt.params().joint_state_sync);
+            }
             let now_mono = rt::monotonic_ns();
             let lockstep = rt.params().setpoint_sync || rt.params().joint_state_sync;
             let checks = clock.uses_sim_time() || !lockstep;
@@ -487,8 +618,8 @@ pub(super) fn control_loop(
             };
             match readers.as_mut() {
                 // The node: one wait for the IMU (the DDS thread wakes this
-                // one directly), the joint states with joint_state_sync, and
-                // the inbox's doorbell; no spinning.
+                // one directly), the joint states and setpoints with their
+                // sync options, and the inbox's doorbell; no spinning.
                 Some(r) if r.poll.is_some() => {
                     if let Some(poll) = r.poll.as_mut()
                         && let Err(e) = poll.poll(&mut r.events, Some(wait))

@@ -122,21 +122,10 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
             }),
         )?
     };
-    let mut subscriptions = endpoints::Subscriptions::create(&mut node, &st, &params)?;
+    let readers = endpoints::Subscriptions::create(&mut node, &st, &params)?.into_readers();
     let mut publishers = publisher::Publishers::create(&mut node, &st, &params)?;
-    // The control thread serves the IMU, the joint states and the effort itself.
-    let (mut imu, mut joint_states) =
-        subscriptions.take_sensors().ok_or_else(|| NodeError::Runtime("sensor subscriptions already taken".into()))?;
+    // The control thread serves every subscription and the effort itself.
     let effort = publishers.take_effort().ok_or_else(|| NodeError::Runtime("effort publisher already taken".into()))?;
-    if let Some(p) = &poll {
-        let reg = |r: std::io::Result<()>| r.map_err(|e| NodeError::Runtime(format!("mio register: {e}")));
-        reg(p.registry().register(&mut imu, control::IMU_TOKEN, mio1::Interest::READABLE))?;
-        // In lockstep a sample's joint state must be in before its step can
-        // be; otherwise it is taken in the IMU's wake-up.
-        if params.joint_state_sync {
-            reg(p.registry().register(&mut joint_states, control::JOINTS_TOKEN, mio1::Interest::READABLE))?;
-        }
-    }
     let diag_pub = super::common::publisher(&mut node, &st, "/diagnostics", &super::common::qos(params.command_qos))?;
     let services = services::Services::create(&mut node, &ctx, &st)?;
     let managed = if params.lifecycle { Some(lifecycle::LifecycleNode::create(&mut node, &ctx, &st)?) } else { None };
@@ -155,7 +144,6 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
     if let Some(rx) = log_rx {
         tasks.push(tokio_rt.spawn(super::common::forward_rosout(logging, rx)));
     }
-    tasks.extend(subscriptions.spawn(&tokio_rt, &in_tx, &clock, &params.joints, &dropped_inputs));
     let active = managed.as_ref().map(|m| Arc::clone(&m.active));
     tasks.extend(services.spawn(&tokio_rt, &in_tx, &dropped_inputs, active));
     if let Some(m) = managed {
@@ -182,8 +170,7 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
         Arc::clone(&effort_failures),
     )?;
     let io = control::DirectIo {
-        imu,
-        joint_states,
+        readers,
         effort,
         joints: params.joints.clone(),
         poll,
