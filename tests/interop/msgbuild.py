@@ -1,25 +1,30 @@
-"""Builds rclpy-usable type support for gimbal_fsmc/msg/ControllerState.
+"""Builds the interface package interfaces/gimbal_fsmc with the ROS 2 PyPI
+wheels, and rclpy-usable type support for messages that no wheel carries.
 
-rclpy has no generic (type-name only) subscription: even `raw=True` needs a
-message class whose metaclass carries a `rosidl_message_type_support_t`, and
-Fast DDS matches a reader to a writer only when the DDS type names agree
-(`gimbal_fsmc::msg::dds_::ControllerState_`). We have no colcon/ament here, so
-this module does what `rosidl_generate_interfaces` would do, by hand, from the
-pip-installed ROS 2 wheels:
+1. `build_package()`: the real route. `cmake` (PyPI) configures
+   interfaces/gimbal_fsmc (package.xml + CMakeLists.txt, i.e.
+   `rosidl_generate_interfaces`) against the venv's ament_cmake and
+   rosidl_default_generators wheels, builds it with `ninja` (PyPI) and
+   installs it into `tests/interop/.build/pkg-<hash>/install`: the C, C++ and
+   Python type support a colcon build gives. `controller_state_class()` puts
+   its site-packages on sys.path and returns
+   `gimbal_fsmc.msg.ControllerState`, a normal rclpy message class (fields,
+   non-raw subscriptions; raw ones too). Two things differ from a colcon
+   build on a ROS installation, both because of the wheels:
+   `AMENT_PREFIX_PATH` must name the venv already at configure time (ament
+   finds the type support packages through the ament index), and
+   wheel_fix.cmake rewrites include directories that the wheels' exported
+   CMake targets carry over from the machine that built them.
+2. `build_library()` / `raw_type()`: rosidl generators driven by hand (C
+   structs, Fast DDS C and introspection C type support, a typesupport_c
+   dispatcher) into one shared library, for raw subscriptions only. Used by
+   tfbuild.py for tf2_msgs/msg/TFMessage, which has no wheel and no package
+   here.
 
-1. msg/ControllerState.msg -> .idl (rosidl_adapter),
-2. C structs + type description, Fast DDS C type support and C introspection
-   type support (rosidl_generator_c, rosidl_typesupport_fastrtps_c,
-   rosidl_typesupport_introspection_c),
-3. one shared library (gcc/g++) plus a tiny dispatcher playing the part of
-   rosidl_typesupport_c (hands out the fastrtps_c or introspection_c handle).
-
-`controller_state_type()` then returns a class that rclpy accepts for
-`create_subscription(..., raw=True)`. Only raw use is supported: the class has
-no Python fields, and decoding is done independently with rosbags from the
-same .msg text (that is the point of check 8).
-
-Run as a script to build (or check) the cache: `python msgbuild.py`.
+Everything is cached by content hash; run as a script to build (or check)
+the cache before the suite enters its network namespace:
+`python msgbuild.py`. Decoding with rosbags from the .msg text
+(`decode_state`) stays independent of both.
 """
 
 from __future__ import annotations
@@ -28,15 +33,21 @@ import ctypes
 import hashlib
 import os
 import pathlib
+import shutil
 import subprocess
 import sys
+import sysconfig
+import time
 
 HERE = pathlib.Path(__file__).resolve().parent
 ROOT = HERE.parent.parent
 MSG_FILE = ROOT / 'msg' / 'ControllerState.msg'
 PKG = 'gimbal_fsmc'
 TYPE = 'ControllerState'
-LIB_NAME = 'libgimbal_fsmc_interop_msgs.so'
+IFACE_DIR = ROOT / 'interfaces' / 'gimbal_fsmc'
+WHEEL_FIX = HERE / 'wheel_fix.cmake'
+# What a change of rebuilds the package (besides the installed wheels, see _package_key).
+PACKAGE_INPUTS = (MSG_FILE, IFACE_DIR / 'package.xml', IFACE_DIR / 'CMakeLists.txt', WHEEL_FIX)
 
 DISPATCH_C = r'''
 #include <string.h>
@@ -98,23 +109,11 @@ def _prefix() -> pathlib.Path:
     return pathlib.Path(sys.prefix)
 
 
-def _key() -> str:
-    h = hashlib.sha256()
-    h.update(MSG_FILE.read_bytes())
-    h.update(pathlib.Path(__file__).read_bytes())
-    h.update(str(_prefix()).encode())
-    return h.hexdigest()[:16]
-
-
-def library_path() -> pathlib.Path:
-    return HERE / '.build' / _key() / LIB_NAME
-
-
 def _run(cmd, cwd, env=None):
     r = subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, text=True)
     if r.returncode != 0:
         raise RuntimeError(
-            f'building ControllerState type support failed: {" ".join(map(str, cmd[:3]))} ...\n'
+            f'building type support failed: {" ".join(map(str, cmd[:3]))} ...\n'
             f'{r.stdout[-3000:]}\n{r.stderr[-3000:]}')
     return r
 
@@ -169,12 +168,6 @@ def build_library(lib: pathlib.Path, pkg_name: str, type_name: str, snake: str, 
     return lib
 
 
-def build() -> pathlib.Path:
-    """Builds the ControllerState library if it is not cached; returns its path."""
-    return build_library(library_path(), PKG, TYPE, 'controller_state', MSG_FILE.read_text(),
-                         ('std_msgs', 'builtin_interfaces'))
-
-
 def raw_type(lib_path: pathlib.Path, pkg_name: str, type_name: str):
     """A class rclpy takes for `create_subscription(cls, topic, cb, qos, raw=True)`,
     backed by the type support handle of `pkg_name/msg/type_name` in `lib_path`."""
@@ -197,15 +190,124 @@ def raw_type(lib_path: pathlib.Path, pkg_name: str, type_name: str):
     return meta(type_name, (), {'__doc__': f'{pkg_name}/msg/{type_name}, raw subscriptions only.'})
 
 
-_TYPE = None
+def _site_packages(prefix: pathlib.Path) -> pathlib.Path:
+    return prefix / 'lib' / f'python{sys.version_info.major}.{sys.version_info.minor}' / 'site-packages'
+
+
+def _package_key() -> str:
+    """Content hash of the package's inputs, this file, the interpreter and
+    the names (with versions) of every distribution installed in the venv."""
+    h = hashlib.sha256()
+    for f in (*PACKAGE_INPUTS, pathlib.Path(__file__)):
+        h.update(f.name.encode() + b'\0' + f.read_bytes() + b'\0')
+    h.update(f'{sys.prefix}\0{sys.version}\0'.encode())
+    site = pathlib.Path(sysconfig.get_paths()['purelib'])
+    h.update('\n'.join(sorted(d.name for d in site.glob('*.dist-info'))).encode())
+    return h.hexdigest()[:16]
+
+
+def package_prefix() -> pathlib.Path:
+    """Install prefix of interfaces/gimbal_fsmc built against this venv's wheels."""
+    return HERE / '.build' / f'pkg-{_package_key()}' / 'install'
+
+
+def _tool(name: str) -> str:
+    exe = _prefix() / 'bin' / name
+    if not exe.exists():
+        raise RuntimeError(
+            f'building interfaces/gimbal_fsmc: {exe} is missing; install tests/interop/requirements.txt '
+            f'into this venv ({sys.prefix}): it pins {name} and the ament_cmake/rosidl wheels')
+    return str(exe)
+
+
+def build_package(verbose: bool = False) -> pathlib.Path:
+    """Builds and installs interfaces/gimbal_fsmc with cmake if not cached;
+    returns the install prefix (lib/, share/, include/, lib/python3.X/site-packages)."""
+    prefix = package_prefix()
+    work = prefix.parent
+    done = work / 'done'
+    if done.exists():
+        return prefix
+    if work.exists():
+        shutil.rmtree(work)  # an interrupted build
+    build_dir = work / 'build'
+    build_dir.mkdir(parents=True)
+    venv = _prefix()
+    cmake, ninja = _tool('cmake'), _tool('ninja')
+    # ament finds the generators and type support packages through the ament
+    # index on AMENT_PREFIX_PATH (a ROS setup.bash sets it; here it is the venv).
+    env = dict(os.environ)
+    env['AMENT_PREFIX_PATH'] = os.pathsep.join(p for p in (str(venv), env.get('AMENT_PREFIX_PATH', '')) if p)
+    env['PATH'] = os.pathsep.join((str(venv / 'bin'), env.get('PATH', '')))
+    steps = [
+        [cmake, '-S', str(IFACE_DIR), '-B', str(build_dir), '-G', 'Ninja', f'-DCMAKE_MAKE_PROGRAM={ninja}',
+         '-DCMAKE_BUILD_TYPE=Release', '-DBUILD_TESTING=OFF',
+         f'-DCMAKE_INSTALL_PREFIX={prefix}', f'-DCMAKE_PREFIX_PATH={venv}',
+         f'-DPython3_EXECUTABLE={sys.executable}', f'-DCMAKE_PROJECT_INCLUDE={WHEEL_FIX}',
+         # The libraries and Python extensions find each other and the wheels'
+         # libraries without LD_LIBRARY_PATH.
+         f'-DCMAKE_INSTALL_RPATH={prefix / "lib"};{venv / "lib"}'],
+        [cmake, '--build', str(build_dir), '-j', '2'],
+        [cmake, '--install', str(build_dir)],
+    ]
+    log = work / 'build.log'
+    t0 = time.monotonic()
+    with log.open('w') as out:
+        for cmd in steps:
+            out.write(f'$ {" ".join(cmd)}\n')
+            out.flush()
+            r = subprocess.run(cmd, env=env, stdout=out, stderr=subprocess.STDOUT, text=True)
+            if r.returncode != 0:
+                out.close()
+                raise RuntimeError(f'building interfaces/gimbal_fsmc failed (exit {r.returncode}): '
+                                   f'{" ".join(cmd[:3])} ...; log {log}:\n{log.read_text()[-4000:]}')
+    module = _site_packages(prefix) / PKG / 'msg' / '_controller_state.py'
+    if not module.exists():
+        raise RuntimeError(f'building interfaces/gimbal_fsmc: the install has no {module}; log {log}')
+    shutil.rmtree(build_dir)
+    done.write_text(f'{time.monotonic() - t0:.1f} s\n')
+    if verbose:
+        print(f'msgbuild: built interfaces/gimbal_fsmc in {time.monotonic() - t0:.1f} s into {prefix}',
+              file=sys.stderr)
+    return prefix
+
+
+_CLASS = None
+_CLASS_LIBS: list = []  # keeps the package's libraries loaded
+
+
+def controller_state_class():
+    """`gimbal_fsmc.msg.ControllerState` from the package build: a normal rclpy
+    message class (fields; non-raw and raw subscriptions)."""
+    global _CLASS
+    if _CLASS is None:
+        prefix = build_package()
+        site = _site_packages(prefix)
+        if str(site) not in sys.path:
+            sys.path.insert(0, str(site))
+        # The type support dispatchers (rosidl_typesupport_c/cpp) dlopen
+        # libgimbal_fsmc__rosidl_typesupport_fastrtps_c.so and the like by
+        # bare name when a message type is first used. A workspace's
+        # setup.bash puts <prefix>/lib on LD_LIBRARY_PATH for that; the
+        # dynamic loader reads that variable only at process start, so here
+        # the libraries are loaded by path first (dlopen then finds them by
+        # soname), and the variable is set for child processes.
+        lib = prefix / 'lib'
+        _CLASS_LIBS.extend(ctypes.CDLL(str(so)) for so in sorted(lib.glob(f'lib{PKG}__*.so')))
+        paths = [p for p in os.environ.get('LD_LIBRARY_PATH', '').split(os.pathsep) if p]
+        if str(lib) not in paths:
+            os.environ['LD_LIBRARY_PATH'] = os.pathsep.join([str(lib), *paths])
+        from gimbal_fsmc.msg import ControllerState
+        origin = pathlib.Path(sys.modules['gimbal_fsmc'].__file__).resolve()
+        if site.resolve() not in origin.parents:
+            raise RuntimeError(f'gimbal_fsmc imported from {origin}, not from the package build {site}')
+        _CLASS = ControllerState
+    return _CLASS
 
 
 def controller_state_type():
-    """A class rclpy takes for `create_subscription(cls, topic, cb, qos, raw=True)`."""
-    global _TYPE
-    if _TYPE is None:
-        _TYPE = raw_type(build(), PKG, TYPE)
-    return _TYPE
+    """The class to subscribe to ~/state with (`raw=True` or not)."""
+    return controller_state_class()
 
 
 _STORE = None
@@ -241,4 +343,4 @@ def state_stamp_ns(raw: bytes) -> int:
 
 
 if __name__ == '__main__':
-    print(build())
+    print(build_package(verbose=True))

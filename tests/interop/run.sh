@@ -6,7 +6,8 @@
 #
 # Outside the namespace (network allowed): create .venv if missing and install
 # tests/interop/requirements.txt, build the release binaries if missing, build
-# the ControllerState type support for rclpy (cached in tests/interop/.build).
+# the interface package interfaces/gimbal_fsmc with cmake and the PyPI ament/
+# rosidl wheels (msgbuild.py; cached in tests/interop/.build by content hash).
 # Inside launch_scripts/netns-run (no network; multicast loopback only, so DDS
 # never leaves the machine): pytest.
 #
@@ -43,7 +44,8 @@ for b in "${bins[@]}"; do
   fi
 done
 
-# The rclpy type support for gimbal_fsmc/msg/ControllerState (gcc/g++ needed).
+# The interface package (gimbal_fsmc.msg.ControllerState for rclpy; gcc/g++
+# needed). About 30 s the first time, nothing when cached.
 "$venv/bin/python" "$here/msgbuild.py" >/dev/null
 
 exec "$root/launch_scripts/netns-run" "$venv/bin/python" -m pytest -q "$here" "$@"
