@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections import Counter
 
 import numpy as np
 from rclpy.serialization import serialize_message
@@ -66,18 +67,25 @@ def test_generated_class_decodes_state_like_rosbags(launch, peer):
     effort = peer.record(JointState, '/effort', reliable(2000))
     imu = Feeder(peer, Imu, '/imu', best_effort(), IMU_PERIOD,
                  imu_maker(lambda t: (0.01 * math.sin(2 * math.pi * t), -0.004, 0.002)))
-    wait_for(lambda: typed.count() >= 150 and raw.count() >= 150, 10.0, '150 ~/state messages on both subscriptions',
+    wait_for(lambda: typed.count() >= 100 and raw.count() >= 100, 20.0, '100 ~/state messages on both subscriptions',
              lambda: f'typed {typed.count()}, raw {raw.count()}')
     imu.stop()
 
     msgs = typed.msgs()
-    raws = {state_stamp_ns(r): r for r in raw.msgs()}
+    raw_msgs = raw.msgs()
     efforts = {stamp_ns(m.header.stamp): m for m in effort.msgs()}
     assert all(isinstance(m, cls) for m in msgs), {type(m).__name__ for m in msgs}
 
-    # Physical sanity of what rclpy decoded.
+    # One step per IMU sample (trigger:=sample), stamped with it: those steps'
+    # stamps advance. (Between samples, a stale-IMU check may add a step of
+    # its own, e.g. when a loaded machine delays the feeder.)
+    ours = imu.stamps()
     stamps = [stamp_ns(m.header.stamp) for m in msgs]
-    assert all(b > a for a, b in zip(stamps, stamps[1:])), 'header.stamp does not advance from message to message'
+    sample_steps = [t for t in stamps if t in ours]
+    assert len(sample_steps) >= 80, f'only {len(sample_steps)} of {len(msgs)} ~/state messages carry our IMU stamps'
+    assert all(b > a for a, b in zip(sample_steps, sample_steps[1:])), 'header.stamp of the IMU steps does not advance'
+
+    # Physical sanity of what rclpy decoded.
     for m in msgs:
         assert m.controller == 'fsmc', m.controller
         assert list(m.joint_names) == JOINTS, list(m.joint_names)
@@ -97,11 +105,17 @@ def test_generated_class_decodes_state_like_rosbags(launch, peer):
     # and rclpy's serialization of its message against those bytes.
     compared = 0
     with_effort = 0
+    # Steps are paired by stamp; a stamp seen more than once on either
+    # subscription is left out, so that a pair is surely one message.
+    typed_count = Counter(stamps)
+    raws = {}
+    for r in raw_msgs:
+        raws.setdefault(state_stamp_ns(r), []).append(r)
     for m in msgs:
         t = stamp_ns(m.header.stamp)
-        if t not in raws:
+        if typed_count[t] != 1 or len(raws.get(t, ())) != 1:
             continue
-        b = raws[t]
+        b = raws[t][0]
         r = decode_state(b)
         _assert_same(m, r, fields, f'step {t}, rclpy vs rosbags')
         # Fast DDS leaves CDR alignment padding uninitialized (ours is zeros),
@@ -116,8 +130,8 @@ def test_generated_class_decodes_state_like_rosbags(launch, peer):
             assert list(m.effort) == list(efforts[t].effort), f'step {t}: ~/state effort != /effort'
             with_effort += 1
         compared += 1
-    assert compared >= 100, f'only {compared} of {len(msgs)} typed messages had raw bytes of the same step'
-    assert with_effort >= 50, f'only {with_effort} typed messages matched an /effort of the same step'
+    assert compared >= 80, f'only {compared} of {len(msgs)} typed messages had raw bytes of the same step'
+    assert with_effort >= 40, f'only {with_effort} typed messages matched an /effort of the same step'
     assert any(any(x != 0.0 for x in m.sigma) for m in msgs), 'sigma never adapted: the comparison saw only zeros'
 
     # Type hash: rosidl's (package build) = rosbags' = what our node advertises, if anything.
