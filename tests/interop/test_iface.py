@@ -67,8 +67,14 @@ def test_generated_class_decodes_state_like_rosbags(launch, peer):
     effort = peer.record(JointState, '/effort', reliable(2000))
     imu = Feeder(peer, Imu, '/imu', best_effort(), IMU_PERIOD,
                  imu_maker(lambda t: (0.01 * math.sin(2 * math.pi * t), -0.004, 0.002)))
-    wait_for(lambda: typed.count() >= 100 and raw.count() >= 100, 20.0, '100 ~/state messages on both subscriptions',
-             lambda: f'typed {typed.count()}, raw {raw.count()}')
+
+    # Until our IMU samples arrive, the controller publishes stale-IMU steps.
+    def sample_steps():
+        ours = imu.stamps()
+        return (sum(stamp_ns(m.header.stamp) in ours for m in typed.msgs()),
+                sum(state_stamp_ns(r) in ours for r in raw.msgs()))
+    wait_for(lambda: min(sample_steps()) >= 100, 20.0, '100 steps of our IMU samples on both ~/state subscriptions',
+             lambda: f'(typed, raw) {sample_steps()} of {typed.count()}, {raw.count()} messages')
     imu.stop()
 
     msgs = typed.msgs()
@@ -81,9 +87,9 @@ def test_generated_class_decodes_state_like_rosbags(launch, peer):
     # its own, e.g. when a loaded machine delays the feeder.)
     ours = imu.stamps()
     stamps = [stamp_ns(m.header.stamp) for m in msgs]
-    sample_steps = [t for t in stamps if t in ours]
-    assert len(sample_steps) >= 80, f'only {len(sample_steps)} of {len(msgs)} ~/state messages carry our IMU stamps'
-    assert all(b > a for a, b in zip(sample_steps, sample_steps[1:])), 'header.stamp of the IMU steps does not advance'
+    steps = [t for t in stamps if t in ours]
+    assert len(steps) >= 100, f'only {len(steps)} of {len(msgs)} ~/state messages carry our IMU stamps'
+    assert all(b > a for a, b in zip(steps, steps[1:])), 'header.stamp of the IMU steps does not advance'
 
     # Physical sanity of what rclpy decoded.
     for m in msgs:
