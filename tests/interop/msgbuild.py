@@ -48,6 +48,8 @@ IFACE_DIR = ROOT / 'interfaces' / 'gimbal_fsmc'
 WHEEL_FIX = HERE / 'wheel_fix.cmake'
 # What a change of rebuilds the package (besides the installed wheels, see _package_key).
 PACKAGE_INPUTS = (MSG_FILE, IFACE_DIR / 'package.xml', IFACE_DIR / 'CMakeLists.txt', WHEEL_FIX)
+# Distributions (dist-info name prefixes) whose versions are part of the cache key.
+BUILD_DISTS = ('ros_', 'cmake-', 'ninja-', 'numpy-', 'catkin_pkg-', 'empy-', 'lark')
 
 DISPATCH_C = r'''
 #include <string.h>
@@ -196,13 +198,15 @@ def _site_packages(prefix: pathlib.Path) -> pathlib.Path:
 
 def _package_key() -> str:
     """Content hash of the package's inputs, this file, the interpreter and
-    the names (with versions) of every distribution installed in the venv."""
+    the names (with versions) of the venv's distributions that take part in
+    the build (the ROS wheels, cmake, ninja, numpy, ...)."""
     h = hashlib.sha256()
     for f in (*PACKAGE_INPUTS, pathlib.Path(__file__)):
         h.update(f.name.encode() + b'\0' + f.read_bytes() + b'\0')
     h.update(f'{sys.prefix}\0{sys.version}\0'.encode())
     site = pathlib.Path(sysconfig.get_paths()['purelib'])
-    h.update('\n'.join(sorted(d.name for d in site.glob('*.dist-info'))).encode())
+    dists = sorted(d.name for d in site.glob('*.dist-info') if d.name.lower().startswith(BUILD_DISTS))
+    h.update('\n'.join(dists).encode())
     return h.hexdigest()[:16]
 
 
