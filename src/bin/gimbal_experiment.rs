@@ -201,9 +201,6 @@ struct Cli {
     /// ros transport: the controller node.
     #[arg(long, default_value = "/gimbal_controller")]
     controller_node: String,
-    /// ros transport: the controller's effort topic.
-    #[arg(long, default_value = "/effort")]
-    effort_topic: String,
 }
 
 fn main() -> ExitCode {
@@ -442,7 +439,6 @@ fn run(cli: &Cli) -> Result<(), String> {
             let targets = RosTargets {
                 sim: cli.sim_node.clone(),
                 controller: cli.controller_node.clone(),
-                effort_topic: cli.effort_topic.clone(),
                 realtime: cli.realtime,
             };
             let mut progress = |m: String| eprintln!("  {m} ({:.1} s)", started.elapsed().as_secs_f64());
@@ -552,12 +548,8 @@ fn run_isolation_cli(
             if cli.realtime {
                 return Err("--isolation over ROS runs in lockstep (leave out --realtime)".into());
             }
-            let targets = RosTargets {
-                sim: cli.sim_node.clone(),
-                controller: cli.controller_node.clone(),
-                effort_topic: cli.effort_topic.clone(),
-                realtime: false,
-            };
+            let targets =
+                RosTargets { sim: cli.sim_node.clone(), controller: cli.controller_node.clone(), realtime: false };
             let mut note = |m: String| eprintln!("  {m} ({:.1} s)", started.elapsed().as_secs_f64());
             run_ros_isolation(&cfg.protocol, &cfg.plant, configs, &plan, &targets, &mut note)
                 .map_err(|e| e.to_string())?

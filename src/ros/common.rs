@@ -5,8 +5,6 @@ use std::net::{IpAddr, Ipv4Addr};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicI64, Ordering};
 
-use crossbeam_channel::{Receiver, Sender};
-
 use ros2_client::{Context, Name, NodeName, NodeOptions, ParameterValue as RosValue, QosProfile};
 use rustdds::DomainParticipantBuilder;
 
@@ -210,7 +208,7 @@ impl Startup {
     /// Sets up `log` → stderr at `--log-level` (default info; `RUST_LOG`
     /// refines it) and, unless `--disable-rosout-logs`, a copy of this
     /// crate's records at info and above for `/rosout` (see [`forward_rosout`]).
-    pub fn init_logging(&self) -> Option<Receiver<(log::Level, String)>> {
+    pub fn init_logging(&self) -> Option<LogReceiver> {
         let level = self.ros.log_level.unwrap_or(log::LevelFilter::Info);
         let mut b = env_logger::Builder::new();
         b.filter_level(level);
@@ -232,7 +230,7 @@ impl Startup {
         let inner = b.build();
         let max = inner.filter();
         let (tx, rx) = if self.ros.rosout_logs {
-            let (tx, rx) = crossbeam_channel::bounded(256);
+            let (tx, rx) = tokio::sync::mpsc::channel(256);
             (Some(tx), Some(rx))
         } else {
             (None, None)
@@ -286,7 +284,7 @@ pub struct NodeStart<T> {
     /// `use_sim_time` as given (file or `-p`), if it was.
     pub use_sim_time: Option<ParamValue>,
     /// Our log records for `/rosout`, unless `--disable-rosout-logs`.
-    pub log_rx: Option<Receiver<(log::Level, String)>>,
+    pub log_rx: Option<LogReceiver>,
 }
 
 /// The flag that prints the parameter table (with the values the rest of
@@ -326,7 +324,7 @@ pub fn start_node<T: Parameters>(
 /// `log` → stderr (env_logger), plus a copy of our records for `/rosout`.
 struct Forwarder {
     inner: env_logger::Logger,
-    tx: Option<Sender<(log::Level, String)>>,
+    tx: Option<tokio::sync::mpsc::Sender<(log::Level, String)>>,
     stdout: bool,
 }
 
@@ -357,21 +355,22 @@ impl log::Log for Forwarder {
 }
 
 /// Publishes forwarded log records on `/rosout` through ros2-client.
-pub async fn forward_rosout(handle: ros2_client::NodeLoggingHandle, rx: Receiver<(log::Level, String)>) {
+/// Waits on the channel (no polling: an idle node's logger wakes nothing).
+pub async fn forward_rosout(handle: ros2_client::NodeLoggingHandle, mut rx: LogReceiver) {
     use ros2_client::log::LogLevel;
-    loop {
-        while let Ok((level, msg)) = rx.try_recv() {
-            let lvl = match level {
-                log::Level::Error => LogLevel::Error,
-                log::Level::Warn => LogLevel::Warn,
-                log::Level::Info => LogLevel::Info,
-                log::Level::Debug | log::Level::Trace => LogLevel::Debug,
-            };
-            ros2_client::rosout!(handle, lvl, "{}", msg);
-        }
-        tokio::time::sleep(std::time::Duration::from_millis(20)).await;
+    while let Some((level, msg)) = rx.recv().await {
+        let lvl = match level {
+            log::Level::Error => LogLevel::Error,
+            log::Level::Warn => LogLevel::Warn,
+            log::Level::Info => LogLevel::Info,
+            log::Level::Debug | log::Level::Trace => LogLevel::Debug,
+        };
+        ros2_client::rosout!(handle, lvl, "{}", msg);
     }
 }
+
+/// Our log records on their way to `/rosout` ([`forward_rosout`]).
+pub type LogReceiver = tokio::sync::mpsc::Receiver<(log::Level, String)>;
 
 /// The ros2-client QoS profile for a [`TopicQos`] (volatile, keep last).
 #[must_use]

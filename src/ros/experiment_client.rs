@@ -8,8 +8,8 @@
 //! `effort_limit_nm`, `setpoint_sync`). Per experiment: set the simulator's
 //! scenario and sensors exactly as [`Protocol::sim_params`] gives them,
 //! `~/reset` the controller, then `~/run` the simulator, which answers when
-//! the run is over; every sample's truth, effort and state are collected
-//! on the way.
+//! the run is over; every sample's truth and state (with the effort as
+//! published) are collected on the way.
 
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
@@ -23,9 +23,7 @@ use ros2_client::rcl_interfaces::{
 use ros2_client::{Client, Node, NodeOptions, ServiceMapping, ServiceTypeName};
 
 use super::common::{Environment, NodeError, mw, qos, service_qos, to_ros};
-use super::msgs::{
-    ControllerState, JointState, RosMessage, RosService, SimTruth, Trigger as TriggerSrv, TriggerRequest,
-};
+use super::msgs::{ControllerState, RosMessage, RosService, SimTruth, Trigger as TriggerSrv, TriggerRequest};
 use crate::control::ControllerConfig;
 use crate::experiment::isolation::{self, IsolationAccumulator, IsolationPlan, IsolationPoint};
 use crate::experiment::protocol::Protocol;
@@ -42,8 +40,6 @@ pub struct RosTargets {
     pub sim: String,
     /// Fully qualified name of the controller node.
     pub controller: String,
-    /// The controller's effort topic.
-    pub effort_topic: String,
     /// Real time (simulator `mode: realtime`, controller `trigger: timer`)
     /// instead of lockstep.
     pub realtime: bool,
@@ -51,12 +47,7 @@ pub struct RosTargets {
 
 impl Default for RosTargets {
     fn default() -> Self {
-        Self {
-            sim: "/gimbal_sim".into(),
-            controller: "/gimbal_controller".into(),
-            effort_topic: "/effort".into(),
-            realtime: false,
-        }
+        Self { sim: "/gimbal_sim".into(), controller: "/gimbal_controller".into(), realtime: false }
     }
 }
 
@@ -71,7 +62,6 @@ struct Collected {
     /// sample the effort over the period before it was computed from, s
     /// (negative: no effort applied).
     effort_age_s: HashMap<i64, f64>,
-    effort: HashMap<i64, [f64; 3]>,
     state: HashMap<i64, ControllerState>,
 }
 
@@ -234,12 +224,6 @@ fn drive<T>(
             None,
         )
         .map_err(mw)?;
-    let effort_sub = node
-        .create_subscription::<JointState>(
-            &node.create_topic(&name(&targets.effort_topic)?, JointState::type_name(), &keep_all).map_err(mw)?,
-            None,
-        )
-        .map_err(mw)?;
     let state_sub = node
         .create_subscription::<ControllerState>(
             &node
@@ -256,14 +240,13 @@ fn drive<T>(
     let matched = rt.block_on(async {
         tokio::time::timeout(Duration::from_secs(20), async {
             truth_sub.wait_for_publisher(&node).await;
-            effort_sub.wait_for_publisher(&node).await;
             state_sub.wait_for_publisher(&node).await;
         })
         .await
     });
     if matched.is_err() {
         return Err(NodeError::Runtime(format!(
-            "the truth, effort and state topics of {} and {} did not appear within 20 s (are both nodes running on ROS_DOMAIN_ID={}?)",
+            "the truth and state topics of {} and {} did not appear within 20 s (are both nodes running on ROS_DOMAIN_ID={}?)",
             targets.sim, targets.controller, env.domain_id
         )));
     }
@@ -279,20 +262,6 @@ fn drive<T>(
                     let stamp = m.header.stamp.to_nanos();
                     g.truth.insert(stamp, m.payload_rate);
                     g.effort_age_s.insert(stamp, m.effort_sample_age);
-                }
-            }
-        }));
-    }
-    {
-        let c = Arc::clone(&collected);
-        tasks.push(rt.spawn(async move {
-            let s = effort_sub.async_stream();
-            pin_mut!(s);
-            while let Some(Ok((m, _))) = s.next().await {
-                if m.effort.len() == 3
-                    && let Ok(mut g) = c.lock()
-                {
-                    g.effort.insert(m.header.stamp.to_nanos(), [m.effort[0], m.effort[1], m.effort[2]]);
                 }
             }
         }));
@@ -331,6 +300,9 @@ fn drive<T>(
                 ))
             })?;
         }
+        // The graph waits are over: the spinner's only other work would be
+        // its /clock reader, a sample per step this client has no use for.
+        spin.abort();
         // The controller must step once per sample for lockstep.
         let got =
             call(&ctl_get, GetParametersRequest { names: vec!["trigger".into(), "rate_hz".into()] }, 10.0).await?;
@@ -512,8 +484,10 @@ fn metrics(
             }
         };
         let cmd = command.as_ref().map_or([0.0; 3], |c| [c[0].value(t), c[1].value(t), c[2].value(t)]);
-        let effort = g.effort.get(&stamp).copied().unwrap_or([f64::NAN; 3]);
-        let saturated = g.state.get(&stamp).is_some_and(|s| s.saturated.iter().any(|&x| x));
+        // The effort as published is in the state of the same step.
+        let state = g.state.get(&stamp);
+        let effort = state.map_or([f64::NAN; 3], |s| s.effort);
+        let saturated = state.is_some_and(|s| s.saturated.iter().any(|&x| x));
         acc.push(t, cmd, rate, effort, saturated);
     }
     let last_state =

@@ -134,11 +134,12 @@ impl Inbox {
 
 /// mio token of the IMU reader.
 pub(crate) const IMU_TOKEN: mio1::Token = mio1::Token(0);
-/// mio token of the joint-state reader (registered while `joint_state_sync`).
+/// mio token of the joint-state reader (in the wake-up poll while `joint_state_sync`).
 pub(crate) const JOINTS_TOKEN: mio1::Token = mio1::Token(1);
 /// mio token of the [`Inbox`] doorbell.
 pub(crate) const INBOX_TOKEN: mio1::Token = mio1::Token(2);
-/// mio tokens of the setpoint readers (registered while `setpoint_sync`).
+/// mio tokens of the setpoint readers (in the wake-up poll while
+/// `setpoint_sync`, else in the check poll).
 const RATE_TOKEN: mio1::Token = mio1::Token(3);
 const ANGLE_TOKEN: mio1::Token = mio1::Token(4);
 const ATTITUDE_TOKEN: mio1::Token = mio1::Token(5);
@@ -182,49 +183,102 @@ pub(crate) struct SensorReaders {
 pub(crate) type PublisherWake = (std::thread::Thread, Arc<AtomicBool>);
 
 /// The readers half of [`DirectIo`], owned by the loop.
+///
+/// Every `take` of a ros2-client reader costs a system call (it drains the
+/// reader's notification socket) and an allocation, even when the reader is
+/// empty; so only the IMU and joint-state readers (a sample per step) are
+/// taken from in every wake-up. The others (setpoints, `/clock`) sit in
+/// `check`, polled without waiting once per wake-up (one system call for
+/// all of them), and are taken from only when it reports them ready — or,
+/// while `setpoint_sync` asks for a wake-up per setpoint, in `poll`.
 struct Readers {
     r: SensorReaders,
     joints: [String; 3],
+    /// The wake-up poll (`trigger: sample`): IMU, inbox, and the readers
+    /// whose sync option is on.
     poll: Option<mio1::Poll>,
     events: mio1::Events,
-    /// Whether the setpoint readers / the joint-state reader are registered
-    /// with `poll` (they are while `setpoint_sync` / `joint_state_sync`).
+    /// The quiet readers not in `poll`, polled with a zero timeout.
+    check: Option<mio1::Poll>,
+    check_events: mio1::Events,
+    /// Whether the setpoint readers / the joint-state reader are in `poll`
+    /// (they are while `setpoint_sync` / `joint_state_sync`).
     registered: (bool, bool),
     /// Messages the readers refused to hand over (deserialization).
     receive_errors: u64,
 }
 
+/// mio token of `/clock` in the check poll.
+const CLOCK_TOKEN: mio1::Token = mio1::Token(6);
+
 impl Readers {
-    /// Registers the IMU reader with the poll.
-    fn register_imu(&mut self) -> std::io::Result<()> {
-        match &self.poll {
-            Some(p) => p.registry().register(&mut self.r.imu, IMU_TOKEN, mio1::Interest::READABLE),
-            None => Ok(()),
+    /// Registers the IMU reader with the wake-up poll and the quiet readers
+    /// with the check poll.
+    fn register_initial(&mut self) -> std::io::Result<()> {
+        if let Some(p) = &self.poll {
+            p.registry().register(&mut self.r.imu, IMU_TOKEN, mio1::Interest::READABLE)?;
         }
+        if let Some(c) = &self.check {
+            let reg = c.registry();
+            reg.register(&mut self.r.clock, CLOCK_TOKEN, mio1::Interest::READABLE)?;
+            reg.register(&mut self.r.rate, RATE_TOKEN, mio1::Interest::READABLE)?;
+            reg.register(&mut self.r.angle, ANGLE_TOKEN, mio1::Interest::READABLE)?;
+            reg.register(&mut self.r.attitude, ATTITUDE_TOKEN, mio1::Interest::READABLE)?;
+        }
+        Ok(())
     }
 
-    /// Keeps the setpoint and joint-state readers registered exactly while
-    /// their sync option asks for a wake-up per message; otherwise they are
-    /// taken in the IMU's wake-up (no wake-up of their own).
+    /// Keeps the setpoint and joint-state readers in the wake-up poll
+    /// exactly while their sync option asks for a wake-up per message;
+    /// otherwise the setpoints are in the check poll and the joint states
+    /// are taken in the IMU's wake-up (no wake-up of their own).
     fn register_for(&mut self, setpoint_sync: bool, joint_state_sync: bool) {
-        let Some(p) = &self.poll else { return };
-        let reg = p.registry();
-        let change = |on: bool, src: &mut dyn mio1::event::Source, token: mio1::Token| {
-            let r = if on { reg.register(src, token, mio1::Interest::READABLE) } else { reg.deregister(src) };
-            if let Err(e) = r {
-                log::error!("control thread: mio (de)registration of token {token:?} failed: {e}");
+        let (Some(p), Some(c)) = (&self.poll, &self.check) else { return };
+        let (wake, check) = (p.registry(), c.registry());
+        let moved = |to_wake: bool, src: &mut dyn mio1::event::Source, token: mio1::Token| {
+            let (from, to) = if to_wake { (check, wake) } else { (wake, check) };
+            if let Err(e) = from.deregister(src).and_then(|()| to.register(src, token, mio1::Interest::READABLE)) {
+                log::error!("control thread: moving the reader of token {token:?} between polls failed: {e}");
             }
         };
         if self.registered.0 != setpoint_sync {
-            change(setpoint_sync, &mut self.r.rate, RATE_TOKEN);
-            change(setpoint_sync, &mut self.r.angle, ANGLE_TOKEN);
-            change(setpoint_sync, &mut self.r.attitude, ATTITUDE_TOKEN);
+            moved(setpoint_sync, &mut self.r.rate, RATE_TOKEN);
+            moved(setpoint_sync, &mut self.r.angle, ANGLE_TOKEN);
+            moved(setpoint_sync, &mut self.r.attitude, ATTITUDE_TOKEN);
             self.registered.0 = setpoint_sync;
         }
         if self.registered.1 != joint_state_sync {
-            change(joint_state_sync, &mut self.r.joint_states, JOINTS_TOKEN);
+            let r = if joint_state_sync {
+                wake.register(&mut self.r.joint_states, JOINTS_TOKEN, mio1::Interest::READABLE)
+            } else {
+                wake.deregister(&mut self.r.joint_states)
+            };
+            if let Err(e) = r {
+                log::error!("control thread: mio (de)registration of the joint-state reader failed: {e}");
+            }
             self.registered.1 = joint_state_sync;
         }
+    }
+
+    /// Which quiet readers to take from in this wake-up: (clock, setpoints).
+    /// Everything after a failed check poll (it costs system calls, not samples).
+    fn ready_quiet(&mut self) -> (bool, bool) {
+        let Some(c) = self.check.as_mut() else { return (true, true) };
+        if let Err(e) = c.poll(&mut self.check_events, Some(Duration::ZERO)) {
+            if e.kind() != std::io::ErrorKind::Interrupted {
+                log::warn!("control thread: check poll failed ({e})");
+            }
+            return (true, true);
+        }
+        let (mut clock, mut setpoints) = (false, self.registered.0);
+        for ev in &self.check_events {
+            match ev.token() {
+                CLOCK_TOKEN => clock = true,
+                RATE_TOKEN | ANGLE_TOKEN | ATTITUDE_TOKEN => setpoints = true,
+                _ => {}
+            }
+        }
+        (clock, setpoints)
     }
 
     fn receive_error(&mut self, topic: &str, e: &dyn std::fmt::Debug) {
@@ -239,7 +293,8 @@ impl Readers {
     /// stop). In that order: a sample's setpoint and joint state precede its
     /// IMU message.
     fn drain(&mut self, clock: &NodeClock, handle: &mut dyn FnMut(Input) -> bool) -> bool {
-        loop {
+        let (clock_ready, setpoints_ready) = self.ready_quiet();
+        while clock_ready {
             match self.r.clock.take() {
                 Ok(Some((m, _))) => clock.set_sim_ns(m.clock.to_nanos()),
                 Ok(None) => break,
@@ -247,7 +302,7 @@ impl Readers {
             }
         }
         for angle in [false, true] {
-            loop {
+            while setpoints_ready {
                 let sub = if angle { &self.r.angle } else { &self.r.rate };
                 let m = match sub.take() {
                     Ok(Some((m, _))) => m,
@@ -269,7 +324,7 @@ impl Readers {
                 }
             }
         }
-        loop {
+        while setpoints_ready {
             let m = match self.r.attitude.take() {
                 Ok(Some((m, _))) => m,
                 Ok(None) => break,
@@ -356,16 +411,28 @@ impl EffortOut {
 /// Splits `io` into what the loop reads from and what it publishes on.
 fn split(io: Option<DirectIo>) -> (Option<Readers>, Option<EffortOut>, Option<PublisherWake>) {
     let Some(d) = io else { return (None, None, None) };
+    let check = match mio1::Poll::new() {
+        Ok(p) => Some(p),
+        Err(e) => {
+            log::warn!("control thread: no check poll ({e}); every reader is taken from in every wake-up");
+            None
+        }
+    };
     let mut readers = Readers {
         r: d.readers,
         joints: d.joints.clone(),
         poll: d.poll,
         events: mio1::Events::with_capacity(8),
+        check,
+        check_events: mio1::Events::with_capacity(8),
         registered: (false, false),
         receive_errors: 0,
     };
-    if let Err(e) = readers.register_imu() {
-        log::error!("control thread: mio registration of the IMU reader failed: {e}");
+    if let Err(e) = readers.register_initial() {
+        log::error!(
+            "control thread: mio registration of the readers failed: {e}; every reader is taken from in every wake-up"
+        );
+        readers.check = None;
     }
     (Some(readers), Some(EffortOut { effort: d.effort, joints: d.joints, failures: d.effort_failures }), d.publisher)
 }
