@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import pytest
-
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -95,9 +93,11 @@ def test_enable_and_reset(launch, peer):
 
 CALLS = 100
 # A request that reaches our reader before RustDDS has matched the new
-# client's request writer is dropped and comes again with Fast DDS's next
-# periodic heartbeat, 3 s later (README "Known limits"): calls are given 5 s.
-CALL_TIMEOUT_S = 5.0
+# client's request writer is dropped; the vendored RustDDS gets it again at
+# once (vendor/rustdds/VENDORED.md) instead of at Fast DDS's next periodic
+# heartbeat 3 s later, so 1 s per call is a wide margin (measured max ~60 ms
+# on 2 loaded cores).
+CALL_TIMEOUT_S = 1.0
 
 
 def fresh_calls(peer, calls, timeout_s=CALL_TIMEOUT_S):
@@ -140,7 +140,6 @@ def reference_server(domain_id):
     return ref
 
 
-@pytest.mark.time_limit(600)
 def test_fresh_clients_always_get_a_reply_from_gimbal_controller(launch, peer, domain_id):
     from rcl_interfaces.srv import GetParameters, SetParameters
     from rcl_interfaces.msg import Parameter as RosParameter, ParameterValue
@@ -172,7 +171,6 @@ def test_fresh_clients_always_get_a_reply_from_gimbal_controller(launch, peer, d
     peer.check_errors()
 
 
-@pytest.mark.time_limit(600)
 def test_fresh_clients_always_get_a_reply_from_gimbal_sim(launch, peer, domain_id):
     # Real time, runs of 20 ms: ~/run answers when the run has ended.
     launch('gimbal_sim', '-p', 'mode:=realtime', '-p', 'scenario.duration_s:=0.02', '-p', 'autostart:=false')
