@@ -78,9 +78,7 @@ impl Controller for Pi {
         let p = &self.params;
         let w = &input.rate_rad_s;
         let r = &input.reference;
-        // Built in place in `last` (about 360 bytes): one copy out, not two.
-        let report = &mut self.last;
-        *report = StepReport { adaptation_frozen: input.freeze_adaptation, ..StepReport::default() };
+        let mut report = StepReport { adaptation_frozen: input.freeze_adaptation, ..StepReport::default() };
         let mut t = [0.0; 3];
         for i in 0..3 {
             let mut rate_cmd = r.rate_rad_s[i];
@@ -101,7 +99,8 @@ impl Controller for Pi {
         report.saturated = saturated;
         report.axis_saturated = axis_saturated;
         report.pi_integral = self.integral;
-        Ok(*report)
+        self.last = report;
+        Ok(report)
     }
 
     fn reset_integrators(&mut self) {
