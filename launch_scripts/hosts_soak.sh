@@ -12,6 +12,11 @@
 # late IMU samples and stale steps in the minute, tracking IAE of the
 # minute), soak.svg (RSS and IAE over time), the nodes' smaps at minutes 1,
 # 10, 20, 30 and the logs; the summary is printed.
+#
+# SOAK_HEAPTRACK=ctl|sim|both runs that node under heaptrack (the trace in
+# OUT_DIR/heaptrack.NODE.*; `heaptrack_print -M OUT.massif TRACE` gives the
+# heap over time by allocation site). RSS is then the node's own process
+# (heaptrack's wrapper script is not counted), heaptrack's bookkeeping included.
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 root="$(dirname "$here")"
@@ -27,17 +32,50 @@ py="$root/.venv/bin/python"
 (cd "$root" && cargo build --release --quiet --bins)
 h="$here/hosts.sh"
 "$h" up
-pids=()
+pids=() # our children, waited for
+sig=()  # what gets SIGINT: the nodes themselves (not heaptrack's script) and the rest
 cleanup() {
+  local p i
+  for p in "${sig[@]}"; do kill -INT "$p" 2>/dev/null || true; done
+  for p in "${sig[@]}"; do
+    for i in $(seq 100); do kill -0 "$p" 2>/dev/null || break; sleep 0.1; done
+  done
   for p in "${pids[@]}"; do kill -INT "$p" 2>/dev/null || true; done
   for p in "${pids[@]}"; do wait "$p" 2>/dev/null || true; done
   "$h" down
 }
 trap cleanup EXIT
-"$h" exec platform "$bin/gimbal_sim" --ros-args --params-file "$params" -p mode:=realtime > "$out/sim.log" 2>&1 &
+case "${SOAK_HEAPTRACK:-}" in
+  "" | ctl | sim | both) ;;
+  *) echo "hosts_soak.sh: SOAK_HEAPTRACK must be ctl, sim or both, got '$SOAK_HEAPTRACK'" >&2; exit 1 ;;
+esac
+traced() { # NODE: the command prefix that runs NODE (under heaptrack if asked)
+  case "${SOAK_HEAPTRACK:-}" in
+    "$1" | both) command -v heaptrack >/dev/null || { echo "hosts_soak.sh: heaptrack not found" >&2; exit 1; }
+      echo "heaptrack -o $out/heaptrack.$1" ;;
+  esac
+}
+node_pid() { # PID COMM: PID, or its descendant named COMM (under heaptrack the node is a child of its script)
+  local i p q todo
+  for i in $(seq 50); do
+    todo=("$1")
+    while [ ${#todo[@]} -gt 0 ]; do
+      p="${todo[0]}"
+      todo=("${todo[@]:1}")
+      [ "$(cat "/proc/$p/comm" 2>/dev/null)" = "$2" ] && { echo "$p"; return; }
+      for q in $(pgrep -P "$p"); do todo+=("$q"); done
+    done
+    sleep 0.1
+  done
+  echo "hosts_soak.sh: no process $2 under $1" >&2
+  echo "$1"
+}
+# shellcheck disable=SC2046 # traced's output is words on purpose
+"$h" exec platform $(traced sim) "$bin/gimbal_sim" --ros-args --params-file "$params" -p mode:=realtime > "$out/sim.log" 2>&1 &
 sim=$!
 pids+=("$sim")
-"$h" exec vehicle "$bin/gimbal_controller" --ros-args --params-file "$params" > "$out/controller.log" 2>&1 &
+# shellcheck disable=SC2046
+"$h" exec vehicle $(traced ctl) "$bin/gimbal_controller" --ros-args --params-file "$params" > "$out/controller.log" 2>&1 &
 ctl=$!
 pids+=("$ctl")
 if [ -x "$py" ]; then
@@ -46,17 +84,21 @@ if [ -x "$py" ]; then
 else
   echo "hosts_soak.sh: no $py (python3 -m venv .venv && .venv/bin/pip install -r tests/interop/requirements.txt): no per-minute diagnostics" >&2
 fi
-sample() { # minute: wall s, VmRSS and RssAnon (kB) of both nodes
+# The nodes themselves (comm is cut at 15 characters).
+ctl="$(node_pid "$ctl" gimbal_controll)"
+sim="$(node_pid "$sim" gimbal_sim)"
+sig=("$ctl" "$sim")
+sample() { # minute: wall s, VmRSS and RssAnon (kB) of both nodes, the 1-minute load average
   local p
   printf '%s,%s' "$1" "$(date +%s.%N)"
   for p in "$ctl" "$sim"; do
     printf ',%s,%s' "$(awk '/^VmRSS/ {print $2}' "/proc/$p/status" 2>/dev/null || echo nan)" \
       "$(awk '/^RssAnon/ {print $2}' "/proc/$p/status" 2>/dev/null || echo nan)"
   done
-  echo
+  printf ',%s\n' "$(cut -d' ' -f1 /proc/loadavg)"
 }
 sleep 5
-echo "minute,wall_s,ctl_rss_kb,ctl_anon_kb,sim_rss_kb,sim_anon_kb" > "$out/rss.csv"
+echo "minute,wall_s,ctl_rss_kb,ctl_anon_kb,sim_rss_kb,sim_anon_kb,load1" > "$out/rss.csv"
 "$h" exec ground "$bin/gimbal_experiment" --transport ros --realtime --params "$params" --controller fsmc \
   --adaptation bounded --axes azimuth --duration "$soak" --json "$out/soak.json" > "$out/experiment.txt" 2>&1 &
 exp=$!

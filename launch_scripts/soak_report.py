@@ -100,6 +100,7 @@ def main() -> int:
             'late_samples': num(kv, 'late_samples') - (num(prev, 'late_samples') if prev else 0),
             'stale_steps': num(kv, 'stale_steps') - (num(prev, 'stale_steps') if prev else 0),
             'iae_minute': iae,
+            'load1': float(r.get('load1') or 'nan'),
         }
         rows.append(row)
         prev = kv
@@ -110,11 +111,11 @@ def main() -> int:
         for r in rows:
             wr.writerow([r[k] if k == 'minute' else f'{r[k]:.6g}' for k in keys])
     svg(out / 'soak.svg', rows)
-    print('minute  ctl RSS MiB  sim RSS MiB  p99 us  misses  late  stale  IAE/min')
+    print('minute  ctl RSS MiB  sim RSS MiB  p99 us  misses  late  stale  IAE/min  load1')
     for r in rows:
         if r['minute'] in (0, 1, 5, 10, 15, 20, 25, 30) or r is rows[-1]:
             print(f'{r["minute"]:6d}  {r["ctl_rss_mib"]:10.2f}  {r["sim_rss_mib"]:10.2f}  {r["loop_p99_us"]:6.0f}  '
-                  f'{r["deadline_misses"]:6.0f}  {r["late_samples"]:4.0f}  {r["stale_steps"]:5.0f}  {r["iae_minute"]:.3f}')
+                  f'{r["deadline_misses"]:6.0f}  {r["late_samples"]:4.0f}  {r["stale_steps"]:5.0f}  {r["iae_minute"]:.3f}  {r["load1"]:.2f}')
     by = {r['minute']: r for r in rows}
     last = rows[-1]['minute']
     if last >= 20 and (last - 20) in by:

@@ -12,6 +12,8 @@ use std::time::{Duration, Instant};
 
 use common::hosts::{Ground, Hosts, Probe, RateStats, applied_age_ms, diag_value, epoch_s, percentiles, rate_stats};
 use common::{Proc, params_file, scratch};
+use gimbal_fsmc::runtime::controller::ImuExtras;
+use gimbal_fsmc::runtime::{ControllerNodeParams, ControllerRuntime, SimNodeParams, SimRuntime};
 
 /// The controller's `imu_timeout_s` (its default) and period at 1 kHz.
 const IMU_TIMEOUT: Duration = Duration::from_millis(50);
@@ -432,7 +434,7 @@ fn a_second_pair_on_another_domain_on_the_same_links_never_exchanges_a_sample() 
 #[ignore = "investigation probe; run by hand"]
 fn probe_loss() {
     let Some(h) = Hosts::up("probe_loss") else { return };
-    let domain = 90;
+    let domain = 89;
     let dir = scratch("probe_loss");
     let p = params_file("realtime.yaml");
     let loss: u32 = std::env::var("PROBE_LOSS").ok().and_then(|s| s.parse().ok()).unwrap_or(5);
@@ -551,5 +553,110 @@ fn probe_loss() {
         let t0 = Instant::now();
         std::thread::sleep(Duration::from_secs(2));
         report("after outage", t0, Instant::now());
+    }
+}
+
+/// Payload-rate RMS (°/s, norm of the three components) of `w` (rad/s).
+fn rms_dps(w: &[[f64; 3]]) -> f64 {
+    let sum: f64 = w.iter().map(|v| v.iter().map(|x| x.to_degrees().powi(2)).sum::<f64>()).sum();
+    (sum / w.len().max(1) as f64).sqrt()
+}
+
+/// The figures of one in-process 2 s outage (no DDS): RMS of the 4 s
+/// before, of 0-2 s, 0.2-2 s and 2-4 s after, and the payload rate at link up.
+#[derive(Debug, Clone, Copy)]
+struct InProcessOutage {
+    clean: f64,
+    after: f64,
+    after_200ms: f64,
+    settled: f64,
+    at_up_dps: f64,
+    /// |payload rate| at 0, 2, 5, 10, 20, 50, 100 and 200 ms after link up, °/s.
+    profile: [f64; 8],
+}
+
+/// The real-time pair of params/realtime.yaml in one process, stepped by
+/// sample (the controller answers each sample, the simulator applies the
+/// answer `delay` samples later, as over the link), with the same 2 s
+/// outage as the harness: from `down_s` on the controller gets no sensor
+/// data (it goes STALE after `imu_timeout_s`) and the simulator no effort
+/// (it holds the last one for `effort_stale_s`, then applies zero), for 2 s.
+fn in_process_outage(down_s: f64, delay: usize, tweak: &dyn Fn(&mut ControllerNodeParams)) -> InProcessOutage {
+    use gimbal_fsmc::params::{Parameters, load_ros_params_file};
+    let file = std::path::PathBuf::from(params_file("realtime.yaml"));
+    let mut sim_set = load_ros_params_file(&file, "/gimbal_sim").unwrap();
+    sim_set.insert("mode", gimbal_fsmc::params::ParamValue::String("realtime".into()));
+    let sp = SimNodeParams::default().with(&sim_set).unwrap();
+    let mut cp = ControllerNodeParams::default().with(&load_ros_params_file(&file, "/gimbal_controller").unwrap()).unwrap();
+    tweak(&mut cp);
+    let stale_steps = (sp.effort_stale_s * sp.rate_hz).round() as usize;
+    let names: Vec<String> = sp.joints.to_vec();
+    let mut sim = SimRuntime::new(sp).unwrap();
+    let mut ctl = ControllerRuntime::new(cp).unwrap();
+    let (n_down, n_out, n_end) = ((down_s * 1000.0) as usize, 2000, (down_s * 1000.0) as usize + 6000);
+    let mut in_flight = std::collections::VecDeque::from(vec![[0.0; 3]; delay]);
+    let mut applied = [0.0; 3];
+    let mut truth = Vec::with_capacity(n_end);
+    for k in 0..n_end {
+        let s = *sim.sample();
+        truth.push(s.truth.payload_rate_rad_s);
+        let link = k < n_down || k >= n_down + n_out;
+        if link {
+            let m = &s.measurement;
+            ctl.on_joint_state(s.stamp_ns, &names, &m.joint_position_rad, &m.joint_velocity_rad_s, s.stamp_ns).unwrap();
+            let extras = ImuExtras { accel_m_s2: Some(m.accel_m_s2), orientation_xyzw: None };
+            ctl.on_imu_full(s.stamp_ns, m.gyro_rad_s, extras, s.stamp_ns).unwrap();
+        }
+        let out = ctl.step_timer(s.stamp_ns);
+        if link {
+            in_flight.push_back(out.effort_nm);
+            applied = in_flight.pop_front().unwrap();
+        } else if k >= n_down + stale_steps {
+            in_flight.iter_mut().for_each(|e| *e = [0.0; 3]);
+            applied = [0.0; 3];
+        }
+        sim.advance(applied).unwrap();
+    }
+    let up = n_down + n_out;
+    let norm = |k: usize| truth[k].iter().map(|x| x.to_degrees().powi(2)).sum::<f64>().sqrt();
+    let at_up = norm(up);
+    let profile = [0, 2, 5, 10, 20, 50, 100, 200].map(|ms| norm(up + ms));
+    InProcessOutage {
+        clean: rms_dps(&truth[n_down - 4000..n_down]),
+        after: rms_dps(&truth[up..up + 2000]),
+        after_200ms: rms_dps(&truth[up + 200..up + 2000]),
+        settled: rms_dps(&truth[up + 2000..up + 4000]),
+        at_up_dps: at_up,
+        profile,
+    }
+}
+
+/// Not in CI by itself: the physics of the outage without DDS (printed).
+/// `PROBE_SET="fsmc.a=[5.0,5.0,5.0] recovery_ramp_s=0.001"` overrides
+/// controller parameters (ROS literals).
+#[test]
+#[ignore = "investigation probe; run by hand"]
+fn probe_in_process_outage() {
+    use gimbal_fsmc::params::{ParamSet, Parameters, parse_param_literal};
+    let mut set = ParamSet::default();
+    for kv in std::env::var("PROBE_SET").unwrap_or_default().split_whitespace() {
+        let (k, v) = kv.split_once('=').expect("PROBE_SET: name=value");
+        set.insert(k, parse_param_literal(v).unwrap());
+    }
+    for delay in [1, 2] {
+        for i in 0..10 {
+            let down = 8.0 + 0.05 * f64::from(i);
+            let r = in_process_outage(down, delay, &|p| *p = p.with(&set).unwrap());
+            eprintln!(
+                "delay {delay} down at {down:.2} s: clean {:.3}, at up {:.2} °/s, 0-2 s {:.3} ({:.2}x), 0.2-2 s {:.2}x, 2-4 s {:.2}x; |rate| at 0/2/5/10/20/50/100/200 ms {:.2?}",
+                r.clean,
+                r.at_up_dps,
+                r.after,
+                r.after / r.clean,
+                r.after_200ms / r.clean,
+                r.settled / r.clean,
+                r.profile
+            );
+        }
     }
 }
