@@ -2,6 +2,8 @@
 //! `launch_scripts/hosts.sh` (vehicle: gimbal_controller, platform:
 //! gimbal_sim, ground: a monitor), with faults on the wire. Needs root;
 //! skipped with a message otherwise. One harness at a time (real time).
+//! One test needs neither: the same outage in one process (the physics
+//! floor the outage test compares against).
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -199,6 +201,7 @@ fn a_2_s_link_outage_gives_stale_and_zero_effort_then_a_bumpless_recovery() {
     let ground = Ground::start(&h, domain, &dir);
     let mut last_pair = None;
     let mut clean = None;
+    let mut runs: Vec<OutageRun> = Vec::new();
     // Five runs, each a fresh pair: consecutive outages in one run add up
     // (the payload drifts while the effort is zero, and the joints with it).
     for run in 0..5 {
@@ -284,7 +287,31 @@ fn a_2_s_link_outage_gives_stale_and_zero_effort_then_a_bumpless_recovery() {
             })
             .collect();
         eprintln!("  recovery profile (RMS/max °/s): {}", profile.join(", "));
+        // The same outage without DDS: the in-process pair at the same
+        // simulation times (the base motion's phase sets how fast the
+        // payload turns when the link returns).
+        let sim_t = |at: Instant| ps.truth.iter().find(|t| t.0 >= at).map(|t| t.1 as f64 * 1e-9);
+        let (t_down, t_up) = (sim_t(down).expect("truth at link down"), sim_t(up).expect("truth at link up"));
+        let at_up =
+            ps.truth.iter().find(|t| t.0 >= up).map(|t| t.2.iter().map(|x| x.to_degrees().powi(2)).sum::<f64>().sqrt());
         drop(ps);
+        let reference = in_process_outage(t_down, t_up - t_down, 1, &|_| {});
+        let vs = veh.seen();
+        let ps = plat.seen();
+        let (_, age_p99, age_max) =
+            percentiles(&applied_age_ms(&ps.applied, &vs.effort, up, up + Duration::from_millis(200)));
+        drop((ps, vs));
+        eprintln!(
+            "  without DDS (in process, link down at t = {t_down:.3} s for {:.3} s): payload rate at link up {:.2} °/s (here {:.2}), 0-2 s after {:.3} °/s ({:.2}x its clean {:.3}), 0.2-2 s {:.2}x, 2-4 s {:.2}x; here the torque applied in the 200 ms after link up was p99 {age_p99:.1} ms, max {age_max:.1} ms old",
+            t_up - t_down,
+            reference.at_up_dps,
+            at_up.unwrap_or(f64::NAN),
+            reference.after,
+            reference.after / reference.clean,
+            reference.clean,
+            reference.after_200ms / reference.clean,
+            reference.settled / reference.clean
+        );
         eprintln!(
             "outage {run}: zero effort {:?} after the last IMU, effort back {:?} after link up (first 5 ms <= {ramp_start:.3} N·m, first 60 ms <= {in_ramp:.3} N·m); payload rate during {:.2} °/s RMS; 0-2 s after {:.3} °/s ({:.1}x clean, max {:.2}), 0.2-2 s after {:.3} °/s ({:.2}x clean), 2-4 s after {:.3} °/s ({:.2}x clean)",
             first_zero.unwrap_or_default(),
@@ -298,15 +325,65 @@ fn a_2_s_link_outage_gives_stale_and_zero_effort_then_a_bumpless_recovery() {
             settled.rms_dps,
             settled.rms_dps / clean.rms_dps
         );
+        // Machine starvation (the shared VM) shows up as deadline misses and
+        // late samples: the controller's counts over the 4 s after link up.
+        let starved = {
+            let vs = veh.seen();
+            let at = |k: &str, t: Instant| diag_value(&vs.diagnostics, k, t).unwrap_or(f64::NAN);
+            let t1 = Instant::now();
+            (at("deadline_misses", t1) - at("deadline_misses", up), at("late_samples", t1) - at("late_samples", up))
+        };
+        eprintln!(
+            "  controller after link up (diagnostics, ~4 s): {} deadline misses, {} late samples",
+            starved.0, starved.1
+        );
+        runs.push(OutageRun {
+            clean: clean.rms_dps,
+            after: after.rms_dps,
+            recovered: recovered.rms_dps,
+            settled: settled.rms_dps,
+            at_up_dps: at_up.unwrap_or(f64::NAN),
+            reference,
+        });
         assert!(recovery <= Duration::from_millis(100), "run {run}: effort came back {recovery:?} after the link");
         assert!(ramp_start <= 0.25, "run {run}: the effort jumped to {ramp_start} N·m at the recovery (not bumpless)");
         assert!(after.max_dps.is_finite() && settled.max_dps < DIVERGED_DPS, "run {run}: {after:?} {settled:?}");
-        for (what, r) in [("0.2-2 s", recovered), ("2-4 s", settled)] {
+    }
+    // Every run's figures, then the checks: the acceptance's 0-2 s ratio is
+    // printed for each run; what physics allows is the same outage without
+    // DDS (in process, same simulation times): the pair across hosts must
+    // be within 1.5x of clean or of that, whichever is larger, and back to
+    // within 1.5x of clean after 200 ms.
+    eprintln!("outage summary (payload-rate RMS, °/s; ratio to the clean 4 s before):");
+    eprintln!("  run  rate at up  0-2 s (ratio)    without DDS 0-2 s (ratio)  0.2-2 s  2-4 s");
+    for (k, r) in runs.iter().enumerate() {
+        eprintln!(
+            "  {k}    {:6.2}      {:.3} ({:.2}x)   {:.3} ({:.2}x)              {:.2}x    {:.2}x",
+            r.at_up_dps,
+            r.after,
+            r.after / r.clean,
+            r.reference.after,
+            r.reference.after / r.reference.clean,
+            r.recovered / r.clean,
+            r.settled / r.clean
+        );
+    }
+    let within_clean = runs.iter().filter(|r| r.after <= 1.5 * r.clean).count();
+    eprintln!("  0-2 s within 1.5x clean in {within_clean} of {} runs", runs.len());
+    for (k, r) in runs.iter().enumerate() {
+        let floor = r.clean.max(r.reference.after);
+        assert!(
+            r.after <= 1.5 * floor,
+            "run {k}: 0-2 s after the link {:.3} °/s, more than 1.5x both clean {:.3} and the same outage without DDS {:.3}",
+            r.after,
+            r.clean,
+            r.reference.after
+        );
+        for (what, x) in [("0.2-2 s", r.recovered), ("2-4 s", r.settled)] {
             assert!(
-                r.rms_dps <= 1.5 * clean.rms_dps,
-                "run {run}: {what} after the link came back the RMS is {:.3} °/s, {:.2}x clean",
-                r.rms_dps,
-                r.rms_dps / clean.rms_dps
+                x <= 1.5 * r.clean,
+                "run {k}: {what} after the link came back the RMS is {x:.3} °/s, {:.2}x clean",
+                x / r.clean
             );
         }
     }
@@ -556,6 +633,16 @@ fn probe_loss() {
     }
 }
 
+/// One outage of the link test: payload-rate RMS, °/s.
+struct OutageRun {
+    clean: f64,
+    after: f64,
+    recovered: f64,
+    settled: f64,
+    at_up_dps: f64,
+    reference: InProcessOutage,
+}
+
 /// Payload-rate RMS (°/s, norm of the three components) of `w` (rad/s).
 fn rms_dps(w: &[[f64; 3]]) -> f64 {
     let sum: f64 = w.iter().map(|v| v.iter().map(|x| x.to_degrees().powi(2)).sum::<f64>()).sum();
@@ -578,22 +665,31 @@ struct InProcessOutage {
 /// The real-time pair of params/realtime.yaml in one process, stepped by
 /// sample (the controller answers each sample, the simulator applies the
 /// answer `delay` samples later, as over the link), with the same 2 s
-/// outage as the harness: from `down_s` on the controller gets no sensor
-/// data (it goes STALE after `imu_timeout_s`) and the simulator no effort
-/// (it holds the last one for `effort_stale_s`, then applies zero), for 2 s.
-fn in_process_outage(down_s: f64, delay: usize, tweak: &dyn Fn(&mut ControllerNodeParams)) -> InProcessOutage {
+/// outage as the harness: from `down_s` (simulation time) on the controller
+/// gets no sensor data (it goes STALE after `imu_timeout_s`) and the
+/// simulator no effort (it holds the last one for `effort_stale_s`, then
+/// applies zero), for `out_s`.
+fn in_process_outage(
+    down_s: f64,
+    out_s: f64,
+    delay: usize,
+    tweak: &dyn Fn(&mut ControllerNodeParams),
+) -> InProcessOutage {
     use gimbal_fsmc::params::{Parameters, load_ros_params_file};
     let file = std::path::PathBuf::from(params_file("realtime.yaml"));
     let mut sim_set = load_ros_params_file(&file, "/gimbal_sim").unwrap();
     sim_set.insert("mode", gimbal_fsmc::params::ParamValue::String("realtime".into()));
     let sp = SimNodeParams::default().with(&sim_set).unwrap();
-    let mut cp = ControllerNodeParams::default().with(&load_ros_params_file(&file, "/gimbal_controller").unwrap()).unwrap();
+    let mut cp =
+        ControllerNodeParams::default().with(&load_ros_params_file(&file, "/gimbal_controller").unwrap()).unwrap();
     tweak(&mut cp);
     let stale_steps = (sp.effort_stale_s * sp.rate_hz).round() as usize;
     let names: Vec<String> = sp.joints.to_vec();
     let mut sim = SimRuntime::new(sp).unwrap();
     let mut ctl = ControllerRuntime::new(cp).unwrap();
-    let (n_down, n_out, n_end) = ((down_s * 1000.0) as usize, 2000, (down_s * 1000.0) as usize + 6000);
+    assert!(down_s >= 4.0 && out_s > 0.0, "in_process_outage({down_s}, {out_s}): 4 s of clean run first");
+    let (n_down, n_out) = ((down_s * 1000.0).round() as usize, (out_s * 1000.0).round() as usize);
+    let n_end = n_down + n_out + 4000;
     let mut in_flight = std::collections::VecDeque::from(vec![[0.0; 3]; delay]);
     let mut applied = [0.0; 3];
     let mut truth = Vec::with_capacity(n_end);
@@ -631,6 +727,42 @@ fn in_process_outage(down_s: f64, delay: usize, tweak: &dyn Fn(&mut ControllerNo
     }
 }
 
+/// The physics floor of the outage test, no DDS and no root: the pair in one
+/// process, the same 2 s of zero torque at ten phases of the base motion.
+/// After 200 ms every run is back within 1.5x of clean; over 0-2 s the
+/// excess is set by how fast the base has dragged the payload by link up.
+#[test]
+fn without_dds_the_same_2_s_outage_recovers_and_its_excess_follows_the_base_motion() {
+    let runs: Vec<InProcessOutage> =
+        (0..10).map(|i| in_process_outage(8.0 + 0.05 * f64::from(i), 2.0, 1, &|_| {})).collect();
+    for (i, r) in runs.iter().enumerate() {
+        eprintln!(
+            "link down at {:.2} s: payload rate at link up {:5.2} °/s; 0-2 s after {:.3} °/s ({:.2}x clean {:.3}), 0.2-2 s {:.2}x, 2-4 s {:.2}x; |rate| at 0/5/10/20/50/100 ms {:.2?}",
+            8.0 + 0.05 * i as f64,
+            r.at_up_dps,
+            r.after,
+            r.after / r.clean,
+            r.clean,
+            r.after_200ms / r.clean,
+            r.settled / r.clean,
+            [r.profile[0], r.profile[2], r.profile[3], r.profile[4], r.profile[5], r.profile[6]]
+        );
+        assert!(r.clean < 0.5, "clean run {r:?}");
+        assert!(r.after_200ms <= 1.5 * r.clean && r.settled <= 1.5 * r.clean, "not recovered after 200 ms: {r:?}");
+        if r.at_up_dps < 1.0 {
+            assert!(
+                r.after <= 1.5 * r.clean,
+                "little motion at link up, yet {:.2}x clean over 0-2 s: {r:?}",
+                r.after / r.clean
+            );
+        }
+    }
+    // The base motion decides: the faster the payload turns at link up, the larger the 0-2 s RMS.
+    let mut by_rate: Vec<&InProcessOutage> = runs.iter().collect();
+    by_rate.sort_by(|a, b| a.at_up_dps.total_cmp(&b.at_up_dps));
+    assert!(by_rate[0].after < by_rate[9].after && by_rate[9].at_up_dps > 5.0, "{by_rate:?}");
+}
+
 /// Not in CI by itself: the physics of the outage without DDS (printed).
 /// `PROBE_SET="fsmc.a=[5.0,5.0,5.0] recovery_ramp_s=0.001"` overrides
 /// controller parameters (ROS literals).
@@ -646,7 +778,7 @@ fn probe_in_process_outage() {
     for delay in [1, 2] {
         for i in 0..10 {
             let down = 8.0 + 0.05 * f64::from(i);
-            let r = in_process_outage(down, delay, &|p| *p = p.with(&set).unwrap());
+            let r = in_process_outage(down, 2.0, delay, &|p| *p = p.with(&set).unwrap());
             eprintln!(
                 "delay {delay} down at {down:.2} s: clean {:.3}, at up {:.2} °/s, 0-2 s {:.3} ({:.2}x), 0.2-2 s {:.2}x, 2-4 s {:.2}x; |rate| at 0/2/5/10/20/50/100/200 ms {:.2?}",
                 r.clean,
