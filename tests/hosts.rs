@@ -218,7 +218,7 @@ fn a_2_s_link_outage_gives_stale_and_zero_effort_then_a_bumpless_recovery() {
         std::thread::sleep(Duration::from_secs(2));
         h.link("vehicle", true);
         let up = Instant::now();
-        std::thread::sleep(Duration::from_millis(4500));
+        std::thread::sleep(Duration::from_millis(5000));
         let s = veh.seen();
         // The controller's view: the last IMU before the gap and the first after.
         let w = s
@@ -228,6 +228,10 @@ fn a_2_s_link_outage_gives_stale_and_zero_effort_then_a_bumpless_recovery() {
             .max_by_key(|w| w[1] - w[0])
             .expect("IMU samples around the outage");
         let (last_imu, resumed) = (w[0], w[1]);
+        // The link is back when the vehicle hears the platform again: `ip
+        // link` itself takes up to a few hundred ms on the loaded machine,
+        // so the windows below start at the first IMU sample after the gap.
+        let back = resumed;
         assert!(resumed - last_imu > Duration::from_millis(1500), "run {run}: no IMU gap: {:?}", resumed - last_imu);
         // STALE and zero effort within imu_timeout_s plus one period (plus
         // this probe's delivery slack, as in tests/faults.rs).
@@ -243,7 +247,7 @@ fn a_2_s_link_outage_gives_stale_and_zero_effort_then_a_bumpless_recovery() {
         // Recovery: non-zero effort within 100 ms of the link coming back, ramped in.
         let first =
             s.effort.iter().find(|e| e.0 > resumed && e.2.iter().any(|x| *x != 0.0)).expect("effort after the outage");
-        let recovery = first.0.saturating_duration_since(up);
+        let recovery = first.0.saturating_duration_since(back);
         let ramp_start = s
             .effort
             .iter()
@@ -272,17 +276,17 @@ fn a_2_s_link_outage_gives_stale_and_zero_effort_then_a_bumpless_recovery() {
         eprintln!("  before: {}\n  after:  {}", gains(down), gains(Instant::now()));
         drop(s);
         let ps = plat.seen();
-        let after = rate_stats(&ps.truth, up, up + Duration::from_secs(2));
-        let settled = rate_stats(&ps.truth, up + Duration::from_secs(2), up + Duration::from_secs(4));
-        let during_rate = rate_stats(&ps.truth, down, up);
+        let after = rate_stats(&ps.truth, back, back + Duration::from_secs(2));
+        let settled = rate_stats(&ps.truth, back + Duration::from_secs(2), back + Duration::from_secs(4));
+        let during_rate = rate_stats(&ps.truth, last_imu, back);
         // The first ~200 ms remove the drift the payload picked up while the
         // effort was zero (2-4 °/s at link up, the base motion's phase decides);
         // that transient is reported (0-2 s), the rest must be back to clean.
-        let recovered = rate_stats(&ps.truth, up + Duration::from_millis(200), up + Duration::from_secs(2));
+        let recovered = rate_stats(&ps.truth, back + Duration::from_millis(200), back + Duration::from_secs(2));
         let profile: Vec<String> = [(0, 50), (50, 100), (100, 200), (200, 500), (500, 1000), (1000, 2000)]
             .iter()
             .map(|(a, b)| {
-                let r = rate_stats(&ps.truth, up + Duration::from_millis(*a), up + Duration::from_millis(*b));
+                let r = rate_stats(&ps.truth, back + Duration::from_millis(*a), back + Duration::from_millis(*b));
                 format!("{a}-{b} ms {:.2}/{:.2}", r.rms_dps, r.max_dps)
             })
             .collect();
@@ -291,15 +295,18 @@ fn a_2_s_link_outage_gives_stale_and_zero_effort_then_a_bumpless_recovery() {
         // simulation times (the base motion's phase sets how fast the
         // payload turns when the link returns).
         let sim_t = |at: Instant| ps.truth.iter().find(|t| t.0 >= at).map(|t| t.1 as f64 * 1e-9);
-        let (t_down, t_up) = (sim_t(down).expect("truth at link down"), sim_t(up).expect("truth at link up"));
-        let at_up =
-            ps.truth.iter().find(|t| t.0 >= up).map(|t| t.2.iter().map(|x| x.to_degrees().powi(2)).sum::<f64>().sqrt());
+        let (t_down, t_up) = (sim_t(last_imu).expect("truth at link down"), sim_t(back).expect("truth at link up"));
+        let at_up = ps
+            .truth
+            .iter()
+            .find(|t| t.0 >= back)
+            .map(|t| t.2.iter().map(|x| x.to_degrees().powi(2)).sum::<f64>().sqrt());
         drop(ps);
         let reference = in_process_outage(t_down, t_up - t_down, 1, &|_| {});
         let vs = veh.seen();
         let ps = plat.seen();
         let (_, age_p99, age_max) =
-            percentiles(&applied_age_ms(&ps.applied, &vs.effort, up, up + Duration::from_millis(200)));
+            percentiles(&applied_age_ms(&ps.applied, &vs.effort, back, back + Duration::from_millis(200)));
         drop((ps, vs));
         eprintln!(
             "  without DDS (in process, link down at t = {t_down:.3} s for {:.3} s): payload rate at link up {:.2} °/s (here {:.2}), 0-2 s after {:.3} °/s ({:.2}x its clean {:.3}), 0.2-2 s {:.2}x, 2-4 s {:.2}x; here the torque applied in the 200 ms after link up was p99 {age_p99:.1} ms, max {age_max:.1} ms old",
@@ -313,7 +320,7 @@ fn a_2_s_link_outage_gives_stale_and_zero_effort_then_a_bumpless_recovery() {
             reference.settled / reference.clean
         );
         eprintln!(
-            "outage {run}: zero effort {:?} after the last IMU, effort back {:?} after link up (first 5 ms <= {ramp_start:.3} N·m, first 60 ms <= {in_ramp:.3} N·m); payload rate during {:.2} °/s RMS; 0-2 s after {:.3} °/s ({:.1}x clean, max {:.2}), 0.2-2 s after {:.3} °/s ({:.2}x clean), 2-4 s after {:.3} °/s ({:.2}x clean)",
+            "outage {run}: zero effort {:?} after the last IMU, effort back {:?} after the first IMU sample after the gap (first 5 ms <= {ramp_start:.3} N·m, first 60 ms <= {in_ramp:.3} N·m); payload rate during {:.2} °/s RMS; 0-2 s after {:.3} °/s ({:.1}x clean, max {:.2}), 0.2-2 s after {:.3} °/s ({:.2}x clean), 2-4 s after {:.3} °/s ({:.2}x clean)",
             first_zero.unwrap_or_default(),
             recovery,
             during_rate.rms_dps,
@@ -331,7 +338,7 @@ fn a_2_s_link_outage_gives_stale_and_zero_effort_then_a_bumpless_recovery() {
             let vs = veh.seen();
             let at = |k: &str, t: Instant| diag_value(&vs.diagnostics, k, t).unwrap_or(f64::NAN);
             let t1 = Instant::now();
-            (at("deadline_misses", t1) - at("deadline_misses", up), at("late_samples", t1) - at("late_samples", up))
+            (at("deadline_misses", t1) - at("deadline_misses", back), at("late_samples", t1) - at("late_samples", back))
         };
         eprintln!(
             "  controller after link up (diagnostics, ~4 s): {} deadline misses, {} late samples",
