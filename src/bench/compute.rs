@@ -138,9 +138,24 @@ pub(crate) fn compute_phase(s: &Setup, rep: &mut Report) -> Result<(), String> {
         black_box(&x);
     });
     let ns = (ns.0.into_iter().map(|v| v / SUBSTEPS as f64).collect(), ns.1);
+    // The same substeps, each computing the joints' sin/cos afresh
+    // (`Plant::step_rk4`): beside it, for comparison.
+    let fresh = time_blocks(block, budget, |k| {
+        let mut x = x0;
+        let t0 = (k & 1023) as f64 * 1e-3;
+        for i in 0..SUBSTEPS {
+            let t = t0 + i as f64 * 1e-4;
+            if plant.step_rk4(&mut x, black_box(t), black_box(1e-4), black_box(&torque), &base).is_err() {
+                bad += 1;
+            }
+        }
+        black_box(&x);
+    });
+    let fresh = (fresh.0.into_iter().map(|v| v / SUBSTEPS as f64).collect(), fresh.1);
     if bad > 0 {
         return Err(format!("RK4 substep failed ({bad} errors)"));
     }
+    put(rep, "rk4_substep_fresh_ns", fresh);
     put(rep, "rk4_substep_ns", ns);
     Ok(())
 }

@@ -300,9 +300,6 @@ fn drive<T>(
                 ))
             })?;
         }
-        // The graph waits are over: the spinner's only other work would be
-        // its /clock reader, a sample per step this client has no use for.
-        spin.abort();
         // The controller must step once per sample for lockstep.
         let got =
             call(&ctl_get, GetParametersRequest { names: vec!["trigger".into(), "rate_hz".into()] }, 10.0).await?;
