@@ -294,53 +294,59 @@ impl Readers {
     /// IMU message.
     fn drain(&mut self, clock: &NodeClock, handle: &mut dyn FnMut(Input) -> bool) -> bool {
         let (clock_ready, setpoints_ready) = self.ready_quiet();
-        while clock_ready {
-            match self.r.clock.take() {
-                Ok(Some((m, _))) => clock.set_sim_ns(m.clock.to_nanos()),
-                Ok(None) => break,
-                Err(e) => self.receive_error("/clock", &e),
+        if clock_ready {
+            loop {
+                match self.r.clock.take() {
+                    Ok(Some((m, _))) => clock.set_sim_ns(m.clock.to_nanos()),
+                    Ok(None) => break,
+                    Err(e) => self.receive_error("/clock", &e),
+                }
             }
         }
-        for angle in [false, true] {
-            while setpoints_ready {
-                let sub = if angle { &self.r.angle } else { &self.r.rate };
-                let m = match sub.take() {
+        if setpoints_ready {
+            for angle in [false, true] {
+                loop {
+                    let sub = if angle { &self.r.angle } else { &self.r.rate };
+                    let m = match sub.take() {
+                        Ok(Some((m, _))) => m,
+                        Ok(None) => break,
+                        Err(e) => {
+                            self.receive_error("setpoint", &e);
+                            continue;
+                        }
+                    };
+                    let (stamp_ns, v, rx_ns) =
+                        (m.header.stamp.to_nanos(), [m.vector.x, m.vector.y, m.vector.z], clock.now_ns());
+                    let input = if angle {
+                        Input::AngleSetpoint { stamp_ns, v, rx_ns }
+                    } else {
+                        Input::RateSetpoint { stamp_ns, v, rx_ns }
+                    };
+                    if !handle(input) {
+                        return false;
+                    }
+                }
+            }
+        }
+        if setpoints_ready {
+            loop {
+                let m = match self.r.attitude.take() {
                     Ok(Some((m, _))) => m,
                     Ok(None) => break,
                     Err(e) => {
-                        self.receive_error("setpoint", &e);
+                        self.receive_error("setpoint/attitude", &e);
                         continue;
                     }
                 };
-                let (stamp_ns, v, rx_ns) =
-                    (m.header.stamp.to_nanos(), [m.vector.x, m.vector.y, m.vector.z], clock.now_ns());
-                let input = if angle {
-                    Input::AngleSetpoint { stamp_ns, v, rx_ns }
-                } else {
-                    Input::RateSetpoint { stamp_ns, v, rx_ns }
+                let o = m.quaternion;
+                let input = Input::AttitudeSetpoint {
+                    stamp_ns: m.header.stamp.to_nanos(),
+                    q: [o.x, o.y, o.z, o.w],
+                    rx_ns: clock.now_ns(),
                 };
                 if !handle(input) {
                     return false;
                 }
-            }
-        }
-        while setpoints_ready {
-            let m = match self.r.attitude.take() {
-                Ok(Some((m, _))) => m,
-                Ok(None) => break,
-                Err(e) => {
-                    self.receive_error("setpoint/attitude", &e);
-                    continue;
-                }
-            };
-            let o = m.quaternion;
-            let input = Input::AttitudeSetpoint {
-                stamp_ns: m.header.stamp.to_nanos(),
-                q: [o.x, o.y, o.z, o.w],
-                rx_ns: clock.now_ns(),
-            };
-            if !handle(input) {
-                return false;
             }
         }
         loop {
