@@ -261,10 +261,10 @@ pub(crate) fn realtime_run(s: &Setup, rep: &mut Report, rate: f64, domain: u16) 
     let cpu = CpuWindow::start(&[sim.pid(), ctl.pid()]);
     // Every rate has the bare timer beside it: its period and misses set the
     // controller's targets (what this machine's timer gives, not ours).
-    let bare = Some(BareTimer::start(rate)?);
+    let bare = BareTimer::start(rate)?;
     eprintln!("  {tag}: measuring for {} s", s.cli.rt_seconds);
     let watched = watch(&mut [&mut sim, &mut ctl], Duration::from_secs_f64(s.cli.rt_seconds));
-    let bare = bare.map(BareTimer::finish).transpose();
+    let bare = bare.finish();
     watched?;
     let bare = bare?;
     let u = cpu.finish();
@@ -318,9 +318,7 @@ pub(crate) fn realtime_run(s: &Setup, rep: &mut Report, rate: f64, domain: u16) 
         format!("a miss = a step starting more than half a period late; {closed}"),
         extra(&[("steps", json!(l.steps)), ("run_s", json!(lifetime))]),
     );
-    if let Some(b) = &bare {
-        bare_timer_figures(rep, &tag, b, s.cli.rt_seconds, l.steps, period_us);
-    }
+    bare_timer_figures(rep, &tag, &bare, s.cli.rt_seconds, l.steps, period_us);
     if let Some(sw) = u.switches_per_s[1] {
         rep.set(
             &format!("{tag}_switches_per_step_controller"),

@@ -14,7 +14,8 @@ use rustdds::mio1;
 
 use super::super::common::NodeClock;
 use super::super::convert;
-use super::super::msgs::{Clock, Header, Imu, JointState, QuaternionStamped, Time, Vector3Stamped};
+use super::super::msgs::{Header, JointState, Time, Vector3Stamped};
+use super::endpoints::Subscriptions;
 use crate::control::ControllerKind;
 use crate::rt::{self, Ticker};
 use crate::runtime::controller::{Counters, ImuExtras, Status, StepOutput, Trigger, match_joint_state};
@@ -152,14 +153,13 @@ const ATTITUDE_TOKEN: mio1::Token = mio1::Token(5);
 /// the middleware's allocations, outside the control step proper, which
 /// allocates nothing (`tests/no_alloc.rs`).
 pub(crate) struct DirectIo {
-    pub(crate) readers: SensorReaders,
+    pub(crate) readers: Subscriptions,
     pub(crate) effort: Publisher<JointState>,
     /// Joint names of the effort message and for matching joint states.
     pub(crate) joints: [String; 3],
     /// With `trigger: sample`: waits on the IMU reader (the joint-state and
     /// setpoint readers while their sync option is on) and the inbox
-    /// doorbell. `/clock` never wakes the thread: it is taken first in
-    /// every wake-up.
+    /// doorbell. `/clock` never wakes the thread ([`Readers`]).
     pub(crate) poll: Option<mio1::Poll>,
     /// Effort publications refused by the middleware.
     pub(crate) effort_failures: Arc<AtomicU64>,
@@ -167,16 +167,6 @@ pub(crate) struct DirectIo {
     /// has a subscriber (`eager`); otherwise it drains its queue on its own
     /// every [`super::publisher::LAZY_PERIOD`].
     pub(crate) publisher: Option<PublisherWake>,
-}
-
-/// Every subscription of the node ([`super::endpoints::Subscriptions`]).
-pub(crate) struct SensorReaders {
-    pub(crate) imu: Subscription<Imu>,
-    pub(crate) joint_states: Subscription<JointState>,
-    pub(crate) rate: Subscription<Vector3Stamped>,
-    pub(crate) angle: Subscription<Vector3Stamped>,
-    pub(crate) attitude: Subscription<QuaternionStamped>,
-    pub(crate) clock: Subscription<Clock>,
 }
 
 /// The publisher thread and its `eager` flag ([`DirectIo::publisher`]).
@@ -192,7 +182,7 @@ pub(crate) type PublisherWake = (std::thread::Thread, Arc<AtomicBool>);
 /// all of them), and are taken from only when it reports them ready — or,
 /// while `setpoint_sync` asks for a wake-up per setpoint, in `poll`.
 struct Readers {
-    r: SensorReaders,
+    r: Subscriptions,
     joints: [String; 3],
     /// The wake-up poll (`trigger: sample`): IMU, inbox, and the readers
     /// whose sync option is on.
@@ -281,114 +271,82 @@ impl Readers {
         (clock, setpoints)
     }
 
-    fn receive_error(&mut self, topic: &str, e: &dyn std::fmt::Debug) {
-        self.receive_errors += 1;
-        if self.receive_errors.is_power_of_two() {
-            log::warn!("{topic}: receive error {e:?} ({} so far)", self.receive_errors);
-        }
-    }
-
     /// Takes `/clock` (into `clock`), then feeds every setpoint, every joint
     /// state and every IMU sample waiting in the readers to `handle` (false:
     /// stop). In that order: a sample's setpoint and joint state precede its
-    /// IMU message.
+    /// IMU message. The quiet readers only when [`Readers::ready_quiet`] says.
     fn drain(&mut self, clock: &NodeClock, handle: &mut dyn FnMut(Input) -> bool) -> bool {
         let (clock_ready, setpoints_ready) = self.ready_quiet();
+        let (r, joints, errors) = (&self.r, &self.joints, &mut self.receive_errors);
         if clock_ready {
-            loop {
-                match self.r.clock.take() {
-                    Ok(Some((m, _))) => clock.set_sim_ns(m.clock.to_nanos()),
-                    Ok(None) => break,
-                    Err(e) => self.receive_error("/clock", &e),
-                }
-            }
+            take_each(&r.clock, "/clock", errors, |m| {
+                clock.set_sim_ns(m.clock.to_nanos());
+                true
+            });
         }
         if setpoints_ready {
-            for angle in [false, true] {
-                loop {
-                    let sub = if angle { &self.r.angle } else { &self.r.rate };
-                    let m = match sub.take() {
-                        Ok(Some((m, _))) => m,
-                        Ok(None) => break,
-                        Err(e) => {
-                            self.receive_error("setpoint", &e);
-                            continue;
-                        }
-                    };
-                    let (stamp_ns, v, rx_ns) =
-                        (m.header.stamp.to_nanos(), [m.vector.x, m.vector.y, m.vector.z], clock.now_ns());
-                    let input = if angle {
-                        Input::AngleSetpoint { stamp_ns, v, rx_ns }
-                    } else {
-                        Input::RateSetpoint { stamp_ns, v, rx_ns }
-                    };
-                    if !handle(input) {
-                        return false;
-                    }
-                }
-            }
-        }
-        if setpoints_ready {
-            loop {
-                let m = match self.r.attitude.take() {
-                    Ok(Some((m, _))) => m,
-                    Ok(None) => break,
-                    Err(e) => {
-                        self.receive_error("setpoint/attitude", &e);
-                        continue;
-                    }
-                };
+            let vector = |m: &Vector3Stamped| (m.header.stamp.to_nanos(), [m.vector.x, m.vector.y, m.vector.z]);
+            let ok = take_each(&r.rate, "setpoint/rate", errors, |m| {
+                let (stamp_ns, v) = vector(&m);
+                handle(Input::RateSetpoint { stamp_ns, v, rx_ns: clock.now_ns() })
+            }) && take_each(&r.angle, "setpoint/angle", errors, |m| {
+                let (stamp_ns, v) = vector(&m);
+                handle(Input::AngleSetpoint { stamp_ns, v, rx_ns: clock.now_ns() })
+            }) && take_each(&r.attitude, "setpoint/attitude", errors, |m| {
                 let o = m.quaternion;
-                let input = Input::AttitudeSetpoint {
+                handle(Input::AttitudeSetpoint {
                     stamp_ns: m.header.stamp.to_nanos(),
                     q: [o.x, o.y, o.z, o.w],
                     rx_ns: clock.now_ns(),
-                };
-                if !handle(input) {
-                    return false;
-                }
+                })
+            });
+            if !ok {
+                return false;
             }
         }
-        loop {
-            let m = match self.r.joint_states.take() {
-                Ok(Some((m, _))) => m,
-                Ok(None) => break,
-                Err(e) => {
-                    self.receive_error("joint_states", &e);
-                    continue;
-                }
-            };
-            let input = match match_joint_state(&self.joints, &m.name, &m.position, &m.velocity) {
+        take_each(&r.joint_states, "joint_states", errors, |m| {
+            handle(match match_joint_state(joints, &m.name, &m.position, &m.velocity) {
                 Ok((pos, vel)) => {
                     Input::Joints { stamp_ns: m.header.stamp.to_nanos(), pos, vel, rx_ns: clock.now_ns() }
                 }
                 Err(_) => Input::JointsRejected,
-            };
-            if !handle(input) {
-                return false;
-            }
-        }
-        loop {
-            let m = match self.r.imu.take() {
-                Ok(Some((m, _))) => m,
-                Ok(None) => break,
-                Err(e) => {
-                    self.receive_error("imu", &e);
-                    continue;
-                }
-            };
+            })
+        }) && take_each(&r.imu, "imu", errors, |m| {
             let v = m.angular_velocity;
-            let input = Input::Imu {
+            handle(Input::Imu {
                 stamp_ns: m.header.stamp.to_nanos(),
                 rate: [v.x, v.y, v.z],
                 extras: convert::imu_extras(&m),
                 rx_ns: clock.now_ns(),
-            };
-            if !handle(input) {
-                return false;
+            })
+        })
+    }
+}
+
+/// Feeds every sample waiting in `sub` to `f` until it is empty or `f`
+/// says stop (false, returned). Samples the reader cannot hand over are
+/// counted in `errors` and logged at powers of two.
+fn take_each<M: 'static + serde::de::DeserializeOwned>(
+    sub: &Subscription<M>,
+    topic: &str,
+    errors: &mut u64,
+    mut f: impl FnMut(M) -> bool,
+) -> bool {
+    loop {
+        match sub.take() {
+            Ok(Some((m, _))) => {
+                if !f(m) {
+                    return false;
+                }
+            }
+            Ok(None) => return true,
+            Err(e) => {
+                *errors += 1;
+                if errors.is_power_of_two() {
+                    log::warn!("{topic}: receive error {e:?} ({errors} so far)");
+                }
             }
         }
-        true
     }
 }
 

@@ -5,18 +5,17 @@ use ros2_client::Subscription;
 
 use super::super::common::{NodeError, Startup, qos, subscription};
 use super::super::msgs::{Clock, Imu, JointState, QuaternionStamped, Vector3Stamped};
-use super::control::SensorReaders;
 use crate::runtime::ControllerNodeParams;
 use crate::runtime::controller::{Reliability, TopicQos};
 
 /// Everything `gimbal_controller` subscribes to.
-pub(super) struct Subscriptions {
-    imu: Subscription<Imu>,
-    joint_states: Subscription<JointState>,
-    rate: Subscription<Vector3Stamped>,
-    angle: Subscription<Vector3Stamped>,
-    attitude: Subscription<QuaternionStamped>,
-    clock: Subscription<Clock>,
+pub(crate) struct Subscriptions {
+    pub(crate) imu: Subscription<Imu>,
+    pub(crate) joint_states: Subscription<JointState>,
+    pub(crate) rate: Subscription<Vector3Stamped>,
+    pub(crate) angle: Subscription<Vector3Stamped>,
+    pub(crate) attitude: Subscription<QuaternionStamped>,
+    pub(crate) clock: Subscription<Clock>,
 }
 
 impl Subscriptions {
@@ -37,17 +36,5 @@ impl Subscriptions {
             attitude: subscription(node, st, "setpoint/attitude", &command)?,
             clock: subscription(node, st, "/clock", &clock_qos)?,
         })
-    }
-
-    /// Every reader, for the control thread to take from itself.
-    pub(super) fn into_readers(self) -> SensorReaders {
-        SensorReaders {
-            imu: self.imu,
-            joint_states: self.joint_states,
-            rate: self.rate,
-            angle: self.angle,
-            attitude: self.attitude,
-            clock: self.clock,
-        }
     }
 }

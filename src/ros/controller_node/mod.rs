@@ -122,7 +122,7 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
             }),
         )?
     };
-    let readers = endpoints::Subscriptions::create(&mut node, &st, &params)?.into_readers();
+    let readers = endpoints::Subscriptions::create(&mut node, &st, &params)?;
     let mut publishers = publisher::Publishers::create(&mut node, &st, &params)?;
     // The control thread serves every subscription and the effort itself.
     let effort = publishers.take_effort().ok_or_else(|| NodeError::Runtime("effort publisher already taken".into()))?;
