@@ -164,3 +164,29 @@ mod tests {
         }
     }
 }
+
+/// glibc malloc arenas for a long-running node: at most this many.
+pub const MALLOC_ARENAS: i32 = 2;
+
+/// Caps glibc's malloc arenas at [`MALLOC_ARENAS`] unless the user set
+/// `MALLOC_ARENA_MAX` (which then wins). By default glibc gives threads up
+/// to 8 arenas per core and keeps what each has grown to: in a 30-minute
+/// two-host soak the controller's live heap was flat (heaptrack: the same
+/// per-minute peak from minute 1 to 31) while its RSS stepped by 2.3 MiB
+/// in per-thread arenas (smaps); with two arenas the growth over the last
+/// 20 minutes was 0.5 MiB. The control thread does not allocate per step,
+/// so sharing arenas costs it nothing. Returns whether the cap was set.
+pub fn cap_malloc_arenas() -> bool {
+    if std::env::var_os("MALLOC_ARENA_MAX").is_some() {
+        return false;
+    }
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    {
+        // SAFETY: mallopt only reads its two integer arguments.
+        unsafe { libc::mallopt(libc::M_ARENA_MAX, MALLOC_ARENAS) == 1 }
+    }
+    #[cfg(not(all(target_os = "linux", target_env = "gnu")))]
+    {
+        false
+    }
+}

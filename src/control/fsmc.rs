@@ -24,9 +24,10 @@ pub enum AdaptationLaw("adaptation law") {
     Paper => "paper",
     /// The paper's laws with the safeguards a product needs: a dead zone on
     /// |s| (noise does not pump the gains), leakage (σ-modification, gains
-    /// decay towards their initial values), projection (|f_ij| ≤ f_max,
-    /// 0 ≤ σ_i ≤ σ_max), and a per-axis freeze while that axis's effort
-    /// saturates (anti-windup).
+    /// decay towards their initial values), projection (Σ_j |f_ij| ≤ f_max
+    /// for each row i, so the fuzzy torque |u_c,i| ≤ f_max; 0 ≤ σ_i ≤
+    /// σ_max), and a per-axis freeze while that axis's effort saturates
+    /// (anti-windup).
     Bounded => "bounded",
 }
 }
@@ -55,8 +56,18 @@ pub struct FsmcParams {
     pub sigma_initial: [f64; 3],
     /// Adaptation law. `fsmc.adaptation`, default `paper`.
     pub adaptation: AdaptationLaw,
-    /// Bounded law: |f_ij| ≤ f_max, N·m, > 0. `fsmc.f_max_nm`, default 0.15
-    /// (the chatter threshold 2·J·φ/T_s is ≈ 0.28 N·m for the pitch axis at 1 kHz).
+    /// Bounded law: each row of f within the ℓ1 ball Σ_j |f_ij| ≤ f_max, N·m,
+    /// > 0, so the fuzzy torque on each axis |u_c,i| = |Σ_j f_ij u_f,j| ≤
+    /// f_max (|u_f| ≤ 1). `fsmc.f_max_nm`, default 0.15 (the chatter
+    /// threshold 2·J·φ/T_s is ≈ 0.28 N·m for the pitch axis at 1 kHz).
+    ///
+    /// A bound on each |f_ij| alone is not enough: when the axes' surfaces
+    /// move together (a common base disturbance, a stall of the loop on a
+    /// loaded machine), every f_ij grows positive, F tends to f_max·11ᵀ and
+    /// the common mode sees a relay of 3·f_max, past the chatter threshold.
+    /// Simulated with 0.5 stalls per second of up to 250 ms, the loop
+    /// diverged after 90 s that way (f → 0.15 everywhere, then σ → σ_max);
+    /// with the row bound it holds (tests/stalls.rs).
     pub f_max_nm: f64,
     /// Bounded law: σ_i ≤ σ_max, N·m·s/rad, ≥ 0. `fsmc.sigma_max`, default 1 (a + σ
     /// at most doubles the output gain: with loop latency a larger gain
@@ -157,7 +168,7 @@ impl Table for FsmcParams {
                 &mut self.f_max_nm,
                 "N·m",
                 Rule::Positive,
-                "bounded law: projection bound on |f_ij|",
+                "bounded law: bound on each row's sum of |f_ij| (the fuzzy torque per axis, |u_c,i| <= f_max)",
             ),
             Field::new(
                 "fsmc.sigma_max",
@@ -192,12 +203,16 @@ impl Table for FsmcParams {
 
     fn check(&self) -> Result<(), ParamError> {
         if self.adaptation == AdaptationLaw::Bounded {
-            for (i, x) in self.f_initial.iter().flatten().enumerate() {
-                if x.abs() > self.f_max_nm {
+            for (i, row) in self.f_initial.iter().enumerate() {
+                let l1: f64 = row.iter().map(|x| x.abs()).sum();
+                if l1 > self.f_max_nm {
                     return Err(ParamError::invalid(
-                        &format!("fsmc.f_initial[{i}]"),
-                        x,
-                        format!("must lie within ±fsmc.f_max_nm = {} under the bounded law", self.f_max_nm),
+                        &format!("fsmc.f_initial[{}..{}]", 3 * i, 3 * i + 3),
+                        format!("{row:?} (sum of |f| {l1})"),
+                        format!(
+                            "row {i}'s sum of |f_ij| must be <= fsmc.f_max_nm = {} under the bounded law",
+                            self.f_max_nm
+                        ),
                     ));
                 }
             }
@@ -212,6 +227,30 @@ impl Table for FsmcParams {
             }
         }
         Ok(())
+    }
+}
+
+/// Euclidean projection of `v` onto the ℓ1 ball of radius `r` > 0 (Duchi et
+/// al. 2008): unchanged inside; outside, every |v_j| shrinks by the same θ
+/// (entries below θ become 0) so that Σ|v_j| = r. The largest entries (the
+/// diagonal gain, normally) keep most of their size.
+fn project_l1(v: &mut [f64; 3], r: f64) {
+    let l1: f64 = v.iter().map(|x| x.abs()).sum();
+    if l1 <= r {
+        return;
+    }
+    let mut u = v.map(f64::abs);
+    u.sort_unstable_by(|a, b| b.total_cmp(a));
+    let (mut sum, mut theta) = (0.0, 0.0);
+    for (k, &uk) in u.iter().enumerate() {
+        sum += uk;
+        let t = (sum - r) / (k + 1) as f64;
+        if uk > t {
+            theta = t;
+        }
+    }
+    for x in v.iter_mut() {
+        *x = x.signum() * (x.abs() - theta).max(0.0);
     }
 }
 
@@ -289,8 +328,9 @@ impl Fsmc {
                     let drive = if active { 1.0 } else { 0.0 };
                     for j in 0..3 {
                         let df = drive * p.gamma[i][j] * s[i] * u_f[j] - lam * (self.f[i][j] - p.f_initial[i][j]);
-                        self.f[i][j] = (self.f[i][j] + dt * df).clamp(-p.f_max_nm, p.f_max_nm);
+                        self.f[i][j] += dt * df;
                     }
+                    project_l1(&mut self.f[i], p.f_max_nm);
                     let ds = drive * p.eta[i] * s[i] * s[i] - lam * (self.sigma[i] - p.sigma_initial[i]);
                     self.sigma[i] = (self.sigma[i] + dt * ds).clamp(0.0, p.sigma_max);
                 }
@@ -481,9 +521,54 @@ mod tests {
         for _ in 0..2000 {
             c.step(&input([0.5, -0.5, 0.5]), DT).unwrap();
         }
-        assert!(c.f().iter().flatten().all(|x| x.abs() <= 0.01 + 1e-15));
+        assert!(c.f().iter().all(|row| row.iter().map(|x| x.abs()).sum::<f64>() <= 0.01 + 1e-15), "{:?}", c.f());
         assert!(c.sigma().iter().all(|&x| (0.0..=0.02).contains(&x)));
-        assert!((c.f()[0][0] - 0.01).abs() < 1e-12, "the bound is reached");
+        assert!((c.f()[0][0] - 0.01).abs() < 1e-12, "the bound is reached by the diagonal: {:?}", c.f());
+    }
+
+    #[test]
+    fn l1_projection_shrinks_every_entry_alike_onto_the_ball() {
+        let mut v = [0.3, 0.2, -0.1];
+        project_l1(&mut v, 0.3);
+        assert!(v.iter().zip([0.2, 0.1, 0.0]).all(|(a, b)| (a - b).abs() < 1e-15), "{v:?}");
+        let mut v = [-0.4, 0.1, 0.1];
+        project_l1(&mut v, 0.3);
+        assert!(v.iter().zip([-0.3, 0.0, 0.0]).all(|(a, b)| (a - b).abs() < 1e-15), "{v:?}");
+        let mut inside = [0.1, -0.1, 0.05];
+        project_l1(&mut inside, 0.3);
+        assert_eq!(inside, [0.1, -0.1, 0.05]);
+    }
+
+    #[test]
+    fn surfaces_moving_together_do_not_add_up_the_fuzzy_torque() {
+        // All three surfaces of one sign (a common disturbance): every f_ij
+        // grows; per entry they would all reach f_max and each axis would
+        // see 3 f_max of fuzzy torque. The row bound keeps |u_c,i| <= f_max.
+        let p = FsmcParams { adaptation: AdaptationLaw::Bounded, freeze_on_saturation: false, ..FsmcParams::default() };
+        let mut c = Fsmc::new(p, [10.0; 3]);
+        let mut last = StepReport::default();
+        for _ in 0..20_000 {
+            last = c.step(&input([0.05, 0.05, 0.05]), DT).unwrap();
+        }
+        for (i, row) in c.f().iter().enumerate() {
+            let l1: f64 = row.iter().map(|x| x.abs()).sum();
+            assert!(l1 <= 0.15 + 1e-12 && l1 > 0.149, "row {i}: {row:?}");
+            assert!(row[i] > 0.1, "the diagonal keeps most of the bound: {row:?}");
+            assert!(last.u_c[i].abs() <= 0.15 + 1e-12, "u_c {:?}", last.u_c);
+        }
+    }
+
+    #[test]
+    fn an_initial_f_row_over_the_bound_is_refused_by_row() {
+        let p = FsmcParams {
+            adaptation: AdaptationLaw::Bounded,
+            f_initial: [[0.0; 3], [0.1, 0.1, 0.0], [0.0; 3]],
+            ..FsmcParams::default()
+        };
+        let msg = p.validate().unwrap_err().to_string();
+        assert!(msg.contains("fsmc.f_initial[3..6]") && msg.contains("0.2") && msg.contains("0.15"), "{msg}");
+        let p = FsmcParams { f_initial: [[0.0; 3], [0.1, 0.1, 0.0], [0.0; 3]], ..FsmcParams::default() };
+        assert!(p.validate().is_ok(), "the paper's law has no bound");
     }
 
     #[test]

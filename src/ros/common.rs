@@ -311,6 +311,7 @@ pub fn start_node<T: Parameters>(
     }
     let st = Startup::parse(args, default_name)?;
     let log_rx = st.init_logging();
+    crate::rt::cap_malloc_arenas();
     let mut overrides = st.overrides()?;
     let use_sim_time = overrides.remove("use_sim_time");
     let params = defaults.with(&overrides)?;
