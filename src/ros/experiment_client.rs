@@ -86,6 +86,14 @@ pub fn run_ros(
     };
     let plan = Plan { controller_settings: Vec::new(), runs: &runs };
     let per_config = drive(protocol, configs, targets, progress, &plan, &mut |_, ri, _, g| {
+        let n = protocol.steps();
+        if !targets.realtime && (g.truth.len() as u64) < n {
+            // Lockstep is deterministic: a run whose truth lost a sample for
+            // good (seen on a loaded machine: the reliable stream skipped
+            // 13 of 10 000) is run again rather than failing the experiment.
+            log::warn!("{}: {} of {n} truth samples received", protocol.axes[ri], g.truth.len());
+            return Ok(None);
+        }
         metrics(protocol, protocol.axes[ri], g, targets.realtime).map(Some)
     })?;
     Ok(configs
@@ -257,7 +265,8 @@ fn drive<T>(
         tasks.push(rt.spawn(async move {
             let s = truth_sub.async_stream();
             pin_mut!(s);
-            while let Some(Ok((m, _))) = s.next().await {
+            while let Some(r) = s.next().await {
+                let Ok((m, _)) = r.inspect_err(|e| log::warn!("truth: {e:?}")) else { continue };
                 if let Ok(mut g) = c.lock() {
                     let stamp = m.header.stamp.to_nanos();
                     g.truth.insert(stamp, m.payload_rate);
@@ -271,7 +280,8 @@ fn drive<T>(
         tasks.push(rt.spawn(async move {
             let s = state_sub.async_stream();
             pin_mut!(s);
-            while let Some(Ok((m, _))) = s.next().await {
+            while let Some(r) = s.next().await {
+                let Ok((m, _)) = r.inspect_err(|e| log::warn!("state: {e:?}")) else { continue };
                 if let Ok(mut g) = c.lock() {
                     g.state.insert(m.header.stamp.to_nanos(), m);
                 }
@@ -429,7 +439,9 @@ async fn set_params(c: &SetClient, node: &str, set: &[(String, ParamValue)]) -> 
 }
 
 /// Waits (up to 5 s) for the last of `n` samples `period_s` apart: the
-/// run's answer may overtake the last truth and state samples.
+/// run's answer may overtake the last truth and state samples. A reliable
+/// reader hands samples over in order, so once the last is in, an earlier
+/// one still missing was given up by the middleware (counted by the caller).
 async fn wait_complete(n: u64, period_s: f64, c: &Mutex<Collected>, realtime: bool) {
     let last_stamp = s_to_ns(n.saturating_sub(1) as f64 * period_s);
     for _ in 0..200 {
