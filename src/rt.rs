@@ -144,27 +144,6 @@ pub fn die_with_parent(cmd: &mut std::process::Command) {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn monotonic_clock_advances() {
-        let a = monotonic_ns();
-        sleep_until_ns(a + 1_000_000);
-        assert!(monotonic_ns() - a >= 1_000_000);
-    }
-
-    #[test]
-    fn ticker_never_wakes_before_its_deadline() {
-        let mut t = Ticker::new(500_000);
-        for _ in 0..20 {
-            let (_, late) = t.wait();
-            assert!(late >= 0);
-        }
-    }
-}
-
 /// glibc malloc arenas for a long-running node: at most this many.
 pub const MALLOC_ARENAS: i32 = 2;
 
@@ -188,5 +167,26 @@ pub fn cap_malloc_arenas() -> bool {
     #[cfg(not(all(target_os = "linux", target_env = "gnu")))]
     {
         false
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn monotonic_clock_advances() {
+        let a = monotonic_ns();
+        sleep_until_ns(a + 1_000_000);
+        assert!(monotonic_ns() - a >= 1_000_000);
+    }
+
+    #[test]
+    fn ticker_never_wakes_before_its_deadline() {
+        let mut t = Ticker::new(500_000);
+        for _ in 0..20 {
+            let (_, late) = t.wait();
+            assert!(late >= 0);
+        }
     }
 }

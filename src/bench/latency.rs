@@ -254,8 +254,128 @@ pub(crate) fn latency_phase(s: &Setup, rep: &mut Report, domain: u16) -> Result<
     )?;
     watch(&mut [&mut ctl], Duration::from_millis(200))?;
     let l = measure_latency(s, domain, &mut ctl);
+    let pp = l.as_ref().ok().map(|_| measure_pingpong(domain, &mut ctl, 5000));
     let st = ctl.stop(Duration::from_secs(5));
     let l = l?;
     st?;
-    latency_figures(rep, "latency_ours", &l)
+    latency_figures(rep, "latency_ours", &l)?;
+    if let Some(pp) = pp {
+        let pp = pp?;
+        rep.set(
+            "pingpong_ours_steps_per_s",
+            pp,
+            "5000 back-to-back IMU -> effort round trips through gimbal_controller (trigger: sample), as lockstep_floor_steps_per_s through the minimal relay".into(),
+            Map::new(),
+        );
+        eprintln!("  ping-pong through gimbal_controller: {} round trips/s", fmt_num(pp));
+    }
+    Ok(())
+}
+
+/// Back-to-back round trips through `peer` (it answers each IMU sample with
+/// an effort of the same stamp): publish joint state + IMU, wait for that
+/// effort, publish the next at once, `n` times after a warm-up. Round trips
+/// per second: the most steps per second a lockstep pair can make over this
+/// middleware with this peer, with no simulation and no truth topics. The
+/// effort is taken in this thread from a mio poll on the reader, as the
+/// simulator's lockstep loop takes it.
+pub(crate) fn measure_pingpong(domain: u16, peer: &mut Proc, n: usize) -> Result<f64, String> {
+    use rustdds::mio1;
+    let ctx = context(domain)?;
+    let mut node = ctx
+        .new_node(
+            NodeName::new("/", "gimbal_bench_pingpong").map_err(err("node name"))?,
+            NodeOptions::new().enable_rosout(false),
+        )
+        .map_err(err("node"))?;
+    let sensor = qos(TopicQos { reliability: Reliability::BestEffort, depth: 5 });
+    let command = qos(TopicQos { reliability: Reliability::Reliable, depth: 10 });
+    let topic =
+        |node: &mut ros2_client::Node, n: &str, ty: ros2_client::MessageTypeName, q: &ros2_client::QosProfile| {
+            node.create_topic(&Name::new("/", n).map_err(err("name"))?, ty, q).map_err(err(n))
+        };
+    let imu_t = topic(&mut node, "imu", Imu::type_name(), &sensor)?;
+    let js_t = topic(&mut node, "joint_states", JointState::type_name(), &sensor)?;
+    let eff_t = topic(&mut node, "effort", JointState::type_name(), &command)?;
+    let imu_pub = node.create_publisher::<Imu>(&imu_t, None).map_err(err("publisher /imu"))?;
+    let js_pub = node.create_publisher::<JointState>(&js_t, None).map_err(err("publisher /joint_states"))?;
+    let mut eff_sub = node.create_subscription::<JointState>(&eff_t, None).map_err(err("subscription /effort"))?;
+    let mut poll = mio1::Poll::new().map_err(|e| format!("mio poll: {e}"))?;
+    poll.registry()
+        .register(&mut eff_sub, mio1::Token(0), mio1::Interest::READABLE)
+        .map_err(|e| format!("mio register: {e}"))?;
+    let mut events = mio1::Events::with_capacity(4);
+    let names: Vec<String> = JOINTS.iter().map(|s| (*s).to_owned()).collect();
+    let mut no_estimate = [0.0; 9];
+    no_estimate[0] = -1.0;
+    let publish = |k: u64| -> Result<i64, String> {
+        // Stamps of this run only: k ns after a fixed origin.
+        let stamp = 1_000_000_000 + k as i64;
+        let x = 0.01 * ((k % 100) as f64 / 100.0 - 0.5);
+        let header = |frame: &str| Header { stamp: Time::from_nanos(stamp), frame_id: frame.into() };
+        let _ = js_pub.publish(JointState {
+            header: header(""),
+            name: names.clone(),
+            position: vec![0.0; 3],
+            velocity: vec![0.0; 3],
+            effort: Vec::new(),
+        });
+        imu_pub
+            .publish(Imu {
+                header: header("payload"),
+                orientation: Quaternion::default(),
+                orientation_covariance: no_estimate,
+                angular_velocity: Vector3 { x, y: -x, z: 0.5 * x },
+                angular_velocity_covariance: [0.0; 9],
+                linear_acceleration: Vector3 { x: 0.0, y: 0.0, z: 0.0 },
+                linear_acceleration_covariance: no_estimate,
+            })
+            .map_err(|e| format!("publish /imu: {e:?}"))?;
+        Ok(stamp)
+    };
+    // One round trip: resent every 20 ms until its effort is back (a lost
+    // best-effort sample, discovery), at most `give_up`.
+    let mut round_trip = |k: u64, give_up: Duration| -> Result<bool, String> {
+        let stamp = publish(k)?;
+        let (start, mut sent) = (Instant::now(), Instant::now());
+        loop {
+            while let Ok(Some((m, _))) = eff_sub.take() {
+                if m.header.stamp.to_nanos() == stamp {
+                    return Ok(true);
+                }
+            }
+            if start.elapsed() >= give_up {
+                return Ok(false);
+            }
+            if sent.elapsed() >= Duration::from_millis(20) {
+                publish(k)?;
+                sent = Instant::now();
+            }
+            match poll.poll(&mut events, Some(Duration::from_millis(5))) {
+                Err(e) if e.kind() != std::io::ErrorKind::Interrupted => return Err(format!("mio poll: {e}")),
+                _ => {}
+            }
+        }
+    };
+    let mut k = 0u64;
+    if !round_trip(k, Duration::from_secs(20))? {
+        return Err(peer.failure("answered no IMU sample within 20 s (ping-pong)"));
+    }
+    for _ in 0..500 {
+        k += 1;
+        round_trip(k, Duration::from_secs(1))?;
+    }
+    peer.check_running()?;
+    let t0 = Instant::now();
+    for _ in 0..n {
+        k += 1;
+        if !round_trip(k, Duration::from_secs(1))? {
+            return Err(peer.failure(&format!("ping-pong: sample {k} not answered within 1 s")));
+        }
+    }
+    let per_s = n as f64 / t0.elapsed().as_secs_f64();
+    drop((imu_pub, js_pub, eff_sub));
+    drop(node);
+    drop(ctx);
+    Ok(per_s)
 }

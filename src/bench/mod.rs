@@ -403,6 +403,15 @@ pub(crate) fn declare_all(rep: &mut Report, s: &Setup) {
             Info,
         );
     }
+    rep.declare(
+        Relay,
+        "lockstep_floor_steps_per_s",
+        "lockstep floor: minimal relay round trips/s, back to back",
+        "steps/s",
+        Info,
+    );
+    rep.declare(Relay, "lockstep_over_floor", "lockstep steps/s over the floor", "x", Info);
+    rep.declare(Latency, "pingpong_ours_steps_per_s", "gimbal_controller round trips/s, back to back", "steps/s", Info);
     rep.declare(Relay, "latency_ratio_rclpy_over_ours", "p50 ratio rclpy / ours", "x", AtLeast(2.0));
     rep.declare(Relay, "latency_ours_over_relay_p50", "p50 ratio ours / minimal relay", "x", AtMost(1.15));
     rep.declare(Relay, "latency_ours_over_relay_p99", "p99 ratio ours / minimal relay", "x", AtMost(1.3));
@@ -431,6 +440,20 @@ pub(crate) fn derived_figures(rep: &mut Report, s: &Setup) {
                 serde_json::Map::new(),
             );
         }
+    }
+    if let (Some(ls), Some(floor)) = (v(rep, "lockstep_steps_per_s"), v(rep, "lockstep_floor_steps_per_s"))
+        && floor > 0.0
+    {
+        rep.set(
+            "lockstep_over_floor",
+            ls / floor,
+            format!(
+                "{} steps/s (simulator + controller + experiment, lockstep) / {} round trips/s (minimal relay, back to back)",
+                fmt_num(ls),
+                fmt_num(floor)
+            ),
+            serde_json::Map::new(),
+        );
     }
     if let Some(relay) = v(rep, "latency_rs_relay_switches_per_sample") {
         rep.set_target("latency_ours_switches_per_sample", Target::AtMost((15.0 * relay).round() / 10.0));

@@ -56,10 +56,11 @@ pub struct FsmcParams {
     pub sigma_initial: [f64; 3],
     /// Adaptation law. `fsmc.adaptation`, default `paper`.
     pub adaptation: AdaptationLaw,
-    /// Bounded law: each row of f within the ℓ1 ball Σ_j |f_ij| ≤ f_max, N·m,
-    /// > 0, so the fuzzy torque on each axis |u_c,i| = |Σ_j f_ij u_f,j| ≤
-    /// f_max (|u_f| ≤ 1). `fsmc.f_max_nm`, default 0.15 (the chatter
-    /// threshold 2·J·φ/T_s is ≈ 0.28 N·m for the pitch axis at 1 kHz).
+    /// Bounded law: each row of f within the ℓ1 ball Σ_j |f_ij| ≤ f_max
+    /// (N·m, positive), so the fuzzy torque on each axis, |u_c,i| =
+    /// |Σ_j f_ij u_f,j|, is at most f_max (|u_f| ≤ 1). `fsmc.f_max_nm`,
+    /// default 0.15 (the chatter threshold 2·J·φ/T_s is ≈ 0.28 N·m for the
+    /// pitch axis at 1 kHz).
     ///
     /// A bound on each |f_ij| alone is not enough: when the axes' surfaces
     /// move together (a common base disturbance, a stall of the loop on a

@@ -586,22 +586,24 @@ impl Plant {
         omega_b_dot: &Vector3<f64>,
         g_base: Option<&Vector3<f64>>,
     ) -> Vector3<f64> {
-        self.acceleration_at(&Rotations::new(&state.q), state, drive_nm, omega_b, omega_b_dot, g_base)
+        let drive = self.clamp_drive(drive_nm);
+        self.acceleration_at(&Rotations::new(&state.q), state, &drive, omega_b, omega_b_dot, g_base)
     }
 
-    /// [`Plant::acceleration_in`] with the rotations of `state.q` given.
+    /// [`Plant::acceleration_in`] with the rotations of `state.q` given and
+    /// the drive torque already clamped ([`Plant::clamp_drive`]).
     #[inline(always)]
     fn acceleration_at(
         &self,
         rot: &Rotations,
         state: &PlantState,
-        drive_nm: &Vector3<f64>,
+        clamped_drive_nm: &Vector3<f64>,
         omega_b: &Vector3<f64>,
         omega_b_dot: &Vector3<f64>,
         g_base: Option<&Vector3<f64>>,
     ) -> Vector3<f64> {
         let h = self.inverse_dynamics_at(rot, &state.qd, &Vector3::zeros(), omega_b, omega_b_dot);
-        let mut rhs = self.clamp_drive(drive_nm) - self.friction(&state.qd) - h;
+        let mut rhs = clamped_drive_nm - self.friction(&state.qd) - h;
         // Added only when present, so a balanced gimbal without stops computes
         // exactly what it always did.
         if let Some(g) = g_base.and_then(|g| self.gravity_torque_at(rot, g)) {
@@ -715,9 +717,8 @@ impl Plant {
         if let Some(index) = drive_nm.iter().position(|x| !x.is_finite()) {
             return Err(PlantError::NonFiniteTorque { index, value: drive_nm[index] });
         }
-        let gravity = self.unbalance.is_some();
-        // Quaternion rate ½ q ⊗ (0, ω).
-        let qdot = |q: &Quaternion<f64>, w: &Vector3<f64>| q * Quaternion::from_imag(*w) * 0.5;
+        // The drive is held over the step: clamped once.
+        let drive = self.clamp_drive(drive_nm);
         // sin/cos of the joint angles once, at the start; each later stage
         // is the start shifted by δ = k·h, by angle addition.
         let sc0 = sc.0;
@@ -725,8 +726,7 @@ impl Plant {
             Rotations::from_sin_cos(&std::array::from_fn(|i| trig::rotate(sc0[i], trig::sin_cos_small(dq[i]))))
         };
         let f = |b: &(Vector3<f64>, Vector3<f64>), rot: &Rotations, s: &PlantState, att: &Quaternion<f64>| {
-            let g = gravity.then(|| gravity_in_base(&UnitQuaternion::new_normalize(*att)));
-            (s.qd, self.acceleration_at(rot, s, drive_nm, &b.0, &b.1, g.as_ref()), qdot(att, &b.0))
+            self.stage_derivative(b, rot, s, att, &drive)
         };
         let stage = |k: &(Vector3<f64>, Vector3<f64>, Quaternion<f64>), h: f64| {
             let dq = k.0 * h;
@@ -753,8 +753,31 @@ impl Plant {
         let dq = next.q - state.q;
         *sc = JointSinCos(std::array::from_fn(|i| trig::rotate(sc0[i], trig::sin_cos_small(dq[i]))));
         *state = next;
-        *base_attitude = UnitQuaternion::new_normalize(att);
+        // One Newton step towards |q| = 1, q (3 − |q|²)/2: the RK4 step
+        // leaves |q|² within ~1e-15 of 1, so this is exact to rounding
+        // without a square root and a division per substep.
+        *base_attitude = UnitQuaternion::new_unchecked(att * (0.5 * (3.0 - att.norm_squared())));
         Ok(())
+    }
+
+    /// One RK4 stage's derivative: (q̇, q̈, q̇_B) at joint state `s` with
+    /// rotations `rot`, base attitude `att` and base rate and acceleration
+    /// `b`, under the clamped drive `drive`. Called, not inlined: four
+    /// inlined copies measured 30 % slower (405 against 312 ns per substep),
+    /// one shared body 5 % faster than the closure it replaced.
+    #[inline(never)]
+    fn stage_derivative(
+        &self,
+        b: &(Vector3<f64>, Vector3<f64>),
+        rot: &Rotations,
+        s: &PlantState,
+        att: &Quaternion<f64>,
+        drive: &Vector3<f64>,
+    ) -> (Vector3<f64>, Vector3<f64>, Quaternion<f64>) {
+        let g = self.unbalance.is_some().then(|| gravity_in_base(&UnitQuaternion::new_normalize(*att)));
+        // Quaternion rate ½ q ⊗ (0, ω).
+        let qdot = att * Quaternion::from_imag(b.0) * 0.5;
+        (s.qd, self.acceleration_at(rot, s, drive, &b.0, &b.1, g.as_ref()), qdot)
     }
 }
 

@@ -362,6 +362,7 @@ fn lockstep_loop(
     node: &ros2_client::Node,
 ) {
     let mut running = rt.params().autostart;
+    let mut run_started = Instant::now();
     let mut reply: Option<oneshot::Sender<Result<String, String>>> = None;
     let mut applied = [0.0; 3];
     let finish = |reply: &mut Option<oneshot::Sender<Result<String, String>>>, r: Result<String, String>| {
@@ -395,6 +396,7 @@ fn lockstep_loop(
                 while efforts.next().is_some() {}
                 reply = r;
                 running = true;
+                run_started = Instant::now();
                 log::info!("run started: {}", describe_run(rt.params()));
             }
             Some(Command::Reset) => {
@@ -415,7 +417,8 @@ fn lockstep_loop(
         if rt.done() {
             running = false;
             let n = rt.sample().index;
-            log::info!("run finished: {n} samples");
+            let wall_s = run_started.elapsed().as_secs_f64();
+            log::info!("run finished: {n} samples in {wall_s:.3} s ({:.0} steps/s)", n as f64 / wall_s.max(1e-9));
             finish(&mut reply, Ok(format!("ran {n} samples ({} s)", ns_to_s(rt.sample().stamp_ns))));
             continue;
         }
