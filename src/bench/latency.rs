@@ -34,28 +34,78 @@ pub(crate) struct Latency {
     pub(crate) publish_us: Vec<f64>,
 }
 
+/// The bench's sensor side of a latency peer: a node on `domain` with the
+/// `/imu` and `/joint_states` publishers (best effort, as the simulator's)
+/// and the `/effort` topic (reliable, keep last 10) for the caller's reader.
+struct SensorSide {
+    // Dropped in this order: endpoints, node, context.
+    imu_pub: ros2_client::Publisher<Imu>,
+    js_pub: ros2_client::Publisher<JointState>,
+    eff_t: rustdds::Topic,
+    node: ros2_client::Node,
+    _ctx: ros2_client::Context,
+    names: Vec<String>,
+}
+
+impl SensorSide {
+    fn new(domain: u16, node_name: &str) -> Result<Self, String> {
+        let ctx = context(domain)?;
+        let mut node = ctx
+            .new_node(NodeName::new("/", node_name).map_err(err("node name"))?, NodeOptions::new().enable_rosout(false))
+            .map_err(err("node"))?;
+        let sensor = qos(TopicQos { reliability: Reliability::BestEffort, depth: 5 });
+        let command = qos(TopicQos { reliability: Reliability::Reliable, depth: 10 });
+        let topic =
+            |node: &mut ros2_client::Node, n: &str, ty: ros2_client::MessageTypeName, q: &ros2_client::QosProfile| {
+                node.create_topic(&Name::new("/", n).map_err(err("name"))?, ty, q).map_err(err(n))
+            };
+        let imu_t = topic(&mut node, "imu", Imu::type_name(), &sensor)?;
+        let js_t = topic(&mut node, "joint_states", JointState::type_name(), &sensor)?;
+        let eff_t = topic(&mut node, "effort", JointState::type_name(), &command)?;
+        let imu_pub = node.create_publisher::<Imu>(&imu_t, None).map_err(err("publisher /imu"))?;
+        let js_pub = node.create_publisher::<JointState>(&js_t, None).map_err(err("publisher /joint_states"))?;
+        let names = JOINTS.iter().map(|s| (*s).to_owned()).collect();
+        Ok(Self { imu_pub, js_pub, eff_t, node, _ctx: ctx, names })
+    }
+
+    fn effort_subscription(&mut self) -> Result<ros2_client::Subscription<JointState>, String> {
+        self.node.create_subscription::<JointState>(&self.eff_t, None).map_err(err("subscription /effort"))
+    }
+
+    /// Sample `k`: the joint state, then the IMU, stamped `stamp(k)` (called
+    /// right before each publish()). Returns the IMU stamp.
+    fn publish(&self, k: u64, stamp: impl Fn() -> i64) -> Result<i64, String> {
+        let x = 0.01 * ((k % 100) as f64 / 100.0 - 0.5);
+        let mut no_estimate = [0.0; 9];
+        no_estimate[0] = -1.0;
+        let _ = self.js_pub.publish(JointState {
+            header: Header { stamp: Time::from_nanos(stamp()), frame_id: String::new() },
+            name: self.names.clone(),
+            position: vec![0.0; 3],
+            velocity: vec![0.0; 3],
+            effort: Vec::new(),
+        });
+        let mut imu = Imu {
+            header: Header { stamp: Time::ZERO, frame_id: "payload".into() },
+            orientation: Quaternion::default(),
+            orientation_covariance: no_estimate,
+            angular_velocity: Vector3 { x, y: -x, z: 0.5 * x },
+            angular_velocity_covariance: [0.0; 9],
+            linear_acceleration: Vector3 { x: 0.0, y: 0.0, z: 0.0 },
+            linear_acceleration_covariance: no_estimate,
+        };
+        let t = stamp();
+        imu.header.stamp = Time::from_nanos(t);
+        self.imu_pub.publish(imu).map_err(|e| format!("publish /imu: {e:?}"))?;
+        Ok(t)
+    }
+}
+
 /// Publishes IMU (+ joint states) at `rate_hz` stamped with the monotonic
 /// send time, and takes the latency of each effort whose stamp is one of ours.
 pub(crate) fn measure_latency(s: &Setup, domain: u16, peer: &mut Proc) -> Result<Latency, String> {
-    let ctx = context(domain)?;
-    let mut node = ctx
-        .new_node(
-            NodeName::new("/", "gimbal_bench").map_err(err("node name"))?,
-            NodeOptions::new().enable_rosout(false),
-        )
-        .map_err(err("node"))?;
-    let sensor = qos(TopicQos { reliability: Reliability::BestEffort, depth: 5 });
-    let command = qos(TopicQos { reliability: Reliability::Reliable, depth: 10 });
-    let topic =
-        |node: &mut ros2_client::Node, n: &str, ty: ros2_client::MessageTypeName, q: &ros2_client::QosProfile| {
-            node.create_topic(&Name::new("/", n).map_err(err("name"))?, ty, q).map_err(err(n))
-        };
-    let imu_t = topic(&mut node, "imu", Imu::type_name(), &sensor)?;
-    let js_t = topic(&mut node, "joint_states", JointState::type_name(), &sensor)?;
-    let eff_t = topic(&mut node, "effort", JointState::type_name(), &command)?;
-    let imu_pub = node.create_publisher::<Imu>(&imu_t, None).map_err(err("publisher /imu"))?;
-    let js_pub = node.create_publisher::<JointState>(&js_t, None).map_err(err("publisher /joint_states"))?;
-    let eff_sub = node.create_subscription::<JointState>(&eff_t, None).map_err(err("subscription /effort"))?;
+    let mut side = SensorSide::new(domain, "gimbal_bench")?;
+    let eff_sub = side.effort_subscription()?;
 
     // Receiver: the same async path as the controller's own subscriptions.
     let (tx, rx) = crossbeam_channel::unbounded::<(i64, i64)>();
@@ -85,33 +135,10 @@ pub(crate) fn measure_latency(s: &Setup, domain: u16, peer: &mut Proc) -> Result
         })
         .map_err(|e| format!("receiver thread: {e}"))?;
 
-    let names: Vec<String> = JOINTS.iter().map(|s| (*s).to_owned()).collect();
-    let mut no_estimate = [0.0; 9];
-    no_estimate[0] = -1.0;
-    // One sample: the joint state, then the IMU stamped right before its
-    // publish(). Returns (IMU stamp, duration of its publish(), µs).
+    // One sample, the IMU stamped with its send time. Returns (IMU stamp,
+    // duration of its publish(), µs).
     let publish = |k: u64| -> Result<(i64, f64), String> {
-        let x = 0.01 * ((k % 100) as f64 / 100.0 - 0.5);
-        let js = JointState {
-            header: Header { stamp: Time::from_nanos(rt::monotonic_ns()), frame_id: String::new() },
-            name: names.clone(),
-            position: vec![0.0; 3],
-            velocity: vec![0.0; 3],
-            effort: Vec::new(),
-        };
-        let _ = js_pub.publish(js);
-        let mut imu = Imu {
-            header: Header { stamp: Time::ZERO, frame_id: "payload".into() },
-            orientation: Quaternion::default(),
-            orientation_covariance: no_estimate,
-            angular_velocity: Vector3 { x, y: -x, z: 0.5 * x },
-            angular_velocity_covariance: [0.0; 9],
-            linear_acceleration: Vector3 { x: 0.0, y: 0.0, z: 0.0 },
-            linear_acceleration_covariance: no_estimate,
-        };
-        let t = rt::monotonic_ns();
-        imu.header.stamp = Time::from_nanos(t);
-        imu_pub.publish(imu).map_err(|e| format!("publish /imu: {e:?}"))?;
+        let t = side.publish(k, rt::monotonic_ns)?;
         Ok((t, (rt::monotonic_ns() - t) as f64 / 1e3))
     };
 
@@ -183,10 +210,7 @@ pub(crate) fn measure_latency(s: &Setup, domain: u16, peer: &mut Proc) -> Result
     })();
     let _ = stop_tx.send(());
     let _ = receiver.join();
-    drop(imu_pub);
-    drop(js_pub);
-    drop(node);
-    drop(ctx);
+    drop(side);
     result
 }
 
@@ -253,22 +277,35 @@ pub(crate) fn latency_phase(s: &Setup, rep: &mut Report, domain: u16) -> Result<
         Capture::None,
     )?;
     watch(&mut [&mut ctl], Duration::from_millis(200))?;
-    let l = measure_latency(s, domain, &mut ctl);
-    let pp = l.as_ref().ok().map(|_| measure_pingpong(domain, &mut ctl, 5000));
+    let r = latency_and_pingpong(
+        s,
+        rep,
+        domain,
+        &mut ctl,
+        ("latency_ours", "pingpong_ours_steps_per_s"),
+        "5000 back-to-back IMU -> effort round trips through gimbal_controller (trigger: sample), as lockstep_floor_steps_per_s through the minimal relay",
+    );
     let st = ctl.stop(Duration::from_secs(5));
-    let l = l?;
-    st?;
-    latency_figures(rep, "latency_ours", &l)?;
-    if let Some(pp) = pp {
-        let pp = pp?;
-        rep.set(
-            "pingpong_ours_steps_per_s",
-            pp,
-            "5000 back-to-back IMU -> effort round trips through gimbal_controller (trigger: sample), as lockstep_floor_steps_per_s through the minimal relay".into(),
-            Map::new(),
-        );
-        eprintln!("  ping-pong through gimbal_controller: {} round trips/s", fmt_num(pp));
-    }
+    r?;
+    st.map(|_| ())
+}
+
+/// The paced latency through `peer` (figures `names.0`_*), then 5000
+/// back-to-back round trips through it (figure `names.1`, `detail`).
+/// The caller stops the peer.
+pub(crate) fn latency_and_pingpong(
+    s: &Setup,
+    rep: &mut Report,
+    domain: u16,
+    peer: &mut Proc,
+    names: (&str, &str),
+    detail: &str,
+) -> Result<(), String> {
+    let l = measure_latency(s, domain, peer)?;
+    let pp = measure_pingpong(domain, peer, 5000)?;
+    latency_figures(rep, names.0, &l)?;
+    rep.set(names.1, pp, detail.into(), Map::new());
+    eprintln!("  {}: {} round trips/s, back to back", names.1, fmt_num(pp));
     Ok(())
 }
 
@@ -281,58 +318,15 @@ pub(crate) fn latency_phase(s: &Setup, rep: &mut Report, domain: u16) -> Result<
 /// simulator's lockstep loop takes it.
 pub(crate) fn measure_pingpong(domain: u16, peer: &mut Proc, n: usize) -> Result<f64, String> {
     use rustdds::mio1;
-    let ctx = context(domain)?;
-    let mut node = ctx
-        .new_node(
-            NodeName::new("/", "gimbal_bench_pingpong").map_err(err("node name"))?,
-            NodeOptions::new().enable_rosout(false),
-        )
-        .map_err(err("node"))?;
-    let sensor = qos(TopicQos { reliability: Reliability::BestEffort, depth: 5 });
-    let command = qos(TopicQos { reliability: Reliability::Reliable, depth: 10 });
-    let topic =
-        |node: &mut ros2_client::Node, n: &str, ty: ros2_client::MessageTypeName, q: &ros2_client::QosProfile| {
-            node.create_topic(&Name::new("/", n).map_err(err("name"))?, ty, q).map_err(err(n))
-        };
-    let imu_t = topic(&mut node, "imu", Imu::type_name(), &sensor)?;
-    let js_t = topic(&mut node, "joint_states", JointState::type_name(), &sensor)?;
-    let eff_t = topic(&mut node, "effort", JointState::type_name(), &command)?;
-    let imu_pub = node.create_publisher::<Imu>(&imu_t, None).map_err(err("publisher /imu"))?;
-    let js_pub = node.create_publisher::<JointState>(&js_t, None).map_err(err("publisher /joint_states"))?;
-    let mut eff_sub = node.create_subscription::<JointState>(&eff_t, None).map_err(err("subscription /effort"))?;
+    let mut side = SensorSide::new(domain, "gimbal_bench_pingpong")?;
+    let mut eff_sub = side.effort_subscription()?;
     let mut poll = mio1::Poll::new().map_err(|e| format!("mio poll: {e}"))?;
     poll.registry()
         .register(&mut eff_sub, mio1::Token(0), mio1::Interest::READABLE)
         .map_err(|e| format!("mio register: {e}"))?;
     let mut events = mio1::Events::with_capacity(4);
-    let names: Vec<String> = JOINTS.iter().map(|s| (*s).to_owned()).collect();
-    let mut no_estimate = [0.0; 9];
-    no_estimate[0] = -1.0;
-    let publish = |k: u64| -> Result<i64, String> {
-        // Stamps of this run only: k ns after a fixed origin.
-        let stamp = 1_000_000_000 + k as i64;
-        let x = 0.01 * ((k % 100) as f64 / 100.0 - 0.5);
-        let header = |frame: &str| Header { stamp: Time::from_nanos(stamp), frame_id: frame.into() };
-        let _ = js_pub.publish(JointState {
-            header: header(""),
-            name: names.clone(),
-            position: vec![0.0; 3],
-            velocity: vec![0.0; 3],
-            effort: Vec::new(),
-        });
-        imu_pub
-            .publish(Imu {
-                header: header("payload"),
-                orientation: Quaternion::default(),
-                orientation_covariance: no_estimate,
-                angular_velocity: Vector3 { x, y: -x, z: 0.5 * x },
-                angular_velocity_covariance: [0.0; 9],
-                linear_acceleration: Vector3 { x: 0.0, y: 0.0, z: 0.0 },
-                linear_acceleration_covariance: no_estimate,
-            })
-            .map_err(|e| format!("publish /imu: {e:?}"))?;
-        Ok(stamp)
-    };
+    // Stamps of this run only: k ns after a fixed origin.
+    let publish = |k: u64| side.publish(k, || 1_000_000_000 + k as i64);
     // One round trip: resent every 20 ms until its effort is back (a lost
     // best-effort sample, discovery), at most `give_up`.
     let mut round_trip = |k: u64, give_up: Duration| -> Result<bool, String> {
@@ -374,8 +368,7 @@ pub(crate) fn measure_pingpong(domain: u16, peer: &mut Proc, n: usize) -> Result
         }
     }
     let per_s = n as f64 / t0.elapsed().as_secs_f64();
-    drop((imu_pub, js_pub, eff_sub));
-    drop(node);
-    drop(ctx);
+    drop(eff_sub);
+    drop(side);
     Ok(per_s)
 }

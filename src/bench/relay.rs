@@ -12,7 +12,7 @@ use crate::ros::common::qos;
 use crate::ros::msgs::{Imu, JointState, RosMessage};
 use crate::runtime::controller::{Reliability, TopicQos};
 
-use super::latency::{latency_figures, measure_latency, measure_pingpong};
+use super::latency::{latency_and_pingpong, latency_figures, measure_latency};
 use super::proc::Capture;
 use super::report::{Report, fmt_num};
 use super::{JOINTS, Setup, context, err};
@@ -30,23 +30,17 @@ pub(crate) fn relay_phase(s: &Setup, rep: &mut Report, domain: u16) -> Result<()
     let me = std::env::current_exe().map_err(|e| format!("current_exe: {e}"))?;
     let mut rs = s.spawn("latency_rs_relay", &me, &["--serve-relay"], domain + 1, Capture::Stdout)?;
     rs.wait_for_line("ready", Duration::from_secs(10))?;
-    let l = measure_latency(s, domain + 1, &mut rs);
-    // The same relay back to back: the floor of a lockstep step.
-    let pp = l.as_ref().ok().map(|_| measure_pingpong(domain + 1, &mut rs, 5000));
+    let r = latency_and_pingpong(
+        s,
+        rep,
+        domain + 1,
+        &mut rs,
+        ("latency_rs_relay", "lockstep_floor_steps_per_s"),
+        "5000 back-to-back IMU -> effort round trips through the minimal relay (no simulation, no truth topics): the most steps per second a lockstep pair can make over this middleware on this machine",
+    );
     let st = rs.stop(Duration::from_secs(5));
-    let l = l?;
+    r?;
     st?;
-    latency_figures(rep, "latency_rs_relay", &l)?;
-    if let Some(pp) = pp {
-        let pp = pp?;
-        rep.set(
-            "lockstep_floor_steps_per_s",
-            pp,
-            "5000 back-to-back IMU -> effort round trips through the minimal relay (no simulation, no truth topics): the most steps per second a lockstep pair can make over this middleware on this machine".into(),
-            Map::new(),
-        );
-        eprintln!("  lockstep floor (minimal relay, back to back): {} round trips/s", fmt_num(pp));
-    }
     match (rep.value("latency_rclpy_p50_us"), rep.value("latency_ours_p50_us")) {
         (Some(py), Some(ours)) if ours > 0.0 => rep.set(
             "latency_ratio_rclpy_over_ours",
