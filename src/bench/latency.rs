@@ -325,8 +325,10 @@ pub(crate) fn measure_pingpong(domain: u16, peer: &mut Proc, n: usize) -> Result
         .register(&mut eff_sub, mio1::Token(0), mio1::Interest::READABLE)
         .map_err(|e| format!("mio register: {e}"))?;
     let mut events = mio1::Events::with_capacity(4);
-    // Stamps of this run only: k ns after a fixed origin.
-    let publish = |k: u64| side.publish(k, || 1_000_000_000 + k as i64);
+    // Sample k is stamped k ns after this run's start: later than every
+    // stamp the peer has seen (the paced run's), the same when resent.
+    let origin = rt::monotonic_ns();
+    let publish = |k: u64| side.publish(k, || origin + k as i64);
     // One round trip: resent every 20 ms until its effort is back (a lost
     // best-effort sample, discovery), at most `give_up`.
     let mut round_trip = |k: u64, give_up: Duration| -> Result<bool, String> {
@@ -367,8 +369,5 @@ pub(crate) fn measure_pingpong(domain: u16, peer: &mut Proc, n: usize) -> Result
             return Err(peer.failure(&format!("ping-pong: sample {k} not answered within 1 s")));
         }
     }
-    let per_s = n as f64 / t0.elapsed().as_secs_f64();
-    drop(eff_sub);
-    drop(side);
-    Ok(per_s)
+    Ok(n as f64 / t0.elapsed().as_secs_f64())
 }
