@@ -29,14 +29,16 @@ fn steps(c: &mut Criterion) {
     c.bench_function("fsmc_step", |b| {
         b.iter(|| {
             k = k.wrapping_add(1);
-            black_box(fsmc.step(black_box(&input(k)), 1e-3))
+            // The report is borrowed: black_box its address, so it is built.
+            black_box(&fsmc.step(black_box(&input(k)), 1e-3));
         })
     });
     let mut pi = Pi::new(PiParams::default(), [1.0; 3]);
     c.bench_function("pi_step", |b| {
         b.iter(|| {
             k = k.wrapping_add(1);
-            black_box(pi.step(black_box(&input(k)), 1e-3))
+            // The report is borrowed: black_box its address, so it is built.
+            black_box(&pi.step(black_box(&input(k)), 1e-3));
         })
     });
     let plant = Plant::new(PlantParams::default()).unwrap();

@@ -341,10 +341,10 @@ impl Fsmc {
 }
 
 impl Controller for Fsmc {
-    fn step(&mut self, input: &ControlInput, dt_s: f64) -> Result<StepReport, ControlError> {
+    fn step(&mut self, input: &ControlInput, dt_s: f64) -> Result<&StepReport, ControlError> {
         check_step_input(input, dt_s)?;
         if dt_s == 0.0 {
-            return Ok(self.last);
+            return Ok(&self.last);
         }
         let p = &self.params;
         let w = &input.rate_rad_s;
@@ -392,7 +392,7 @@ impl Controller for Fsmc {
             self.adapt(&s, &u_f, &axis_saturated, dt_s);
         }
         self.last = report;
-        Ok(report)
+        Ok(&self.last)
     }
 
     fn reset_integrators(&mut self) {
@@ -423,7 +423,7 @@ mod tests {
     fn first_step_matches_the_paper_equations_by_hand() {
         let mut c = Fsmc::new(FsmcParams::default(), [1.0; 3]);
         let w = [0.02, -0.01, 0.005];
-        let r = c.step(&input(w), DT).unwrap();
+        let r = *c.step(&input(w), DT).unwrap();
         for i in 0..3 {
             let e = DT * w[i];
             let s = w[i] + 10.0 * e;
@@ -436,14 +436,14 @@ mod tests {
     #[test]
     fn positive_rate_error_gives_negative_torque() {
         let mut c = Fsmc::new(FsmcParams::default(), [1.0; 3]);
-        let r = c.step(&input([0.1, 0.1, 0.1]), DT).unwrap();
+        let r = *c.step(&input([0.1, 0.1, 0.1]), DT).unwrap();
         assert!(r.effort_nm.iter().all(|&t| t < 0.0));
     }
 
     #[test]
     fn sigma_grows_by_eta_s_squared() {
         let mut c = Fsmc::new(FsmcParams::default(), [1.0; 3]);
-        let r = c.step(&input([0.1, 0.0, 0.0]), DT).unwrap();
+        let r = *c.step(&input([0.1, 0.0, 0.0]), DT).unwrap();
         assert!((c.sigma()[0] - DT * 16.0 * r.s[0] * r.s[0]).abs() < 1e-15);
         assert_eq!(c.sigma()[1], 0.0);
     }
@@ -451,7 +451,7 @@ mod tests {
     #[test]
     fn f_adapts_with_gamma_s_i_uf_j() {
         let mut c = Fsmc::new(FsmcParams::default(), [1.0; 3]);
-        let r = c.step(&input([0.1, -0.1, 0.0]), DT).unwrap();
+        let r = *c.step(&input([0.1, -0.1, 0.0]), DT).unwrap();
         let f = c.f();
         // s_0 > 0, u_f0 > 0: f_00 grows; s_0 > 0, u_f1 < 0: f_01 shrinks.
         assert!((f[0][0] - DT * 10.0 * r.s[0] * r.u_f[0]).abs() < 1e-15 && f[0][0] > 0.0);
@@ -463,7 +463,7 @@ mod tests {
     fn coupling_term_is_f_times_fuzzy_output() {
         let mut c = Fsmc::new(FsmcParams::default(), [1.0; 3]);
         c.step(&input([0.1, -0.2, 0.3]), DT).unwrap();
-        let r = c.step(&input([0.1, -0.2, 0.3]), DT).unwrap();
+        let r = *c.step(&input([0.1, -0.2, 0.3]), DT).unwrap();
         for i in 0..3 {
             let uc: f64 = (0..3).map(|j| r.f[i][j] * r.u_f[j]).sum();
             assert!((r.u_c[i] - uc).abs() < 1e-15);
@@ -474,7 +474,7 @@ mod tests {
     #[test]
     fn effort_is_clamped_and_flagged() {
         let mut c = Fsmc::new(FsmcParams::default(), [0.5, 1.0, 1.0]);
-        let r = c.step(&input([2.0, 0.0, 0.0]), DT).unwrap();
+        let r = *c.step(&input([2.0, 0.0, 0.0]), DT).unwrap();
         assert_eq!(r.effort_nm[0], -0.5);
         assert_eq!(r.saturated, [true, false, false]);
     }
@@ -482,9 +482,9 @@ mod tests {
     #[test]
     fn zero_dt_repeats_the_last_output_without_advancing() {
         let mut c = Fsmc::new(FsmcParams::default(), [1.0; 3]);
-        let a = c.step(&input([0.1, 0.0, 0.0]), DT).unwrap();
+        let a = *c.step(&input([0.1, 0.0, 0.0]), DT).unwrap();
         let f = c.f();
-        let b = c.step(&input([0.5, 0.5, 0.5]), 0.0).unwrap();
+        let b = *c.step(&input([0.5, 0.5, 0.5]), 0.0).unwrap();
         assert_eq!(a, b);
         assert_eq!(f, c.f());
     }
@@ -549,7 +549,7 @@ mod tests {
         let mut c = Fsmc::new(p, [10.0; 3]);
         let mut last = StepReport::default();
         for _ in 0..20_000 {
-            last = c.step(&input([0.05, 0.05, 0.05]), DT).unwrap();
+            last = *c.step(&input([0.05, 0.05, 0.05]), DT).unwrap();
         }
         for (i, row) in c.f().iter().enumerate() {
             let l1: f64 = row.iter().map(|x| x.abs()).sum();
@@ -593,7 +593,7 @@ mod tests {
     fn bounded_law_freezes_a_saturated_axis_only() {
         let p = FsmcParams { adaptation: AdaptationLaw::Bounded, ..FsmcParams::default() };
         let mut c = Fsmc::new(p, [0.1, 1.0, 1.0]);
-        let r = c.step(&input([0.5, 0.05, 0.0]), DT).unwrap();
+        let r = *c.step(&input([0.5, 0.05, 0.0]), DT).unwrap();
         assert_eq!(r.saturated, [true, false, false]);
         assert_eq!(c.f()[0], [0.0; 3]);
         assert_eq!(c.sigma()[0], 0.0);
@@ -621,7 +621,7 @@ mod tests {
             reference: Reference { rate_rad_s: [0.0; 3], angle_error_rad: Some([-0.1, 0.0, 0.0]) },
             ..ControlInput::default()
         };
-        let r = c.step(&inp, DT).unwrap();
+        let r = *c.step(&inp, DT).unwrap();
         assert!((r.e[0] + 0.1).abs() < 1e-15);
         assert!(r.effort_nm[0] > 0.0, "drives towards the commanded angle");
     }
@@ -635,7 +635,7 @@ mod tests {
         c.reset();
         assert_eq!(c.f(), [[0.0; 3]; 3]);
         assert_eq!(c.sigma(), [0.0; 3]);
-        let r = c.step(&input([0.02, 0.0, 0.0]), DT).unwrap();
+        let r = *c.step(&input([0.02, 0.0, 0.0]), DT).unwrap();
         assert!((r.e[0] - DT * 0.02).abs() < 1e-15);
     }
 

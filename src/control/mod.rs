@@ -153,12 +153,13 @@ pub enum ControlError {
 pub trait Controller {
     /// Advances one control period of `dt_s` seconds and returns the effort
     /// and the internal signals. `dt_s == 0` returns the previous report
-    /// unchanged.
+    /// unchanged. The report is the controller's own (borrowed, not copied:
+    /// at about 350 bytes, a copy per step was a third of the PI's step).
     ///
     /// # Errors
     /// [`ControlError`] for a negative or non-finite `dt_s` or a non-finite
     /// input; the state is then unchanged.
-    fn step(&mut self, input: &ControlInput, dt_s: f64) -> Result<StepReport, ControlError>;
+    fn step(&mut self, input: &ControlInput, dt_s: f64) -> Result<&StepReport, ControlError>;
 
     /// Integrators and adaptive gains back to their initial values.
     fn reset(&mut self);
@@ -346,7 +347,7 @@ impl AnyController {
 }
 
 impl Controller for AnyController {
-    fn step(&mut self, input: &ControlInput, dt_s: f64) -> Result<StepReport, ControlError> {
+    fn step(&mut self, input: &ControlInput, dt_s: f64) -> Result<&StepReport, ControlError> {
         match self {
             AnyController::Fsmc(c) => c.step(input, dt_s),
             AnyController::Pi(c) => c.step(input, dt_s),

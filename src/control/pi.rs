@@ -70,10 +70,10 @@ impl Pi {
 }
 
 impl Controller for Pi {
-    fn step(&mut self, input: &ControlInput, dt_s: f64) -> Result<StepReport, ControlError> {
+    fn step(&mut self, input: &ControlInput, dt_s: f64) -> Result<&StepReport, ControlError> {
         check_step_input(input, dt_s)?;
         if dt_s == 0.0 {
-            return Ok(self.last);
+            return Ok(&self.last);
         }
         let p = &self.params;
         let w = &input.rate_rad_s;
@@ -100,7 +100,7 @@ impl Controller for Pi {
         report.axis_saturated = axis_saturated;
         report.pi_integral = self.integral;
         self.last = report;
-        Ok(report)
+        Ok(&self.last)
     }
 
     fn reset_integrators(&mut self) {
@@ -129,7 +129,7 @@ mod tests {
     fn step_is_kp_e_plus_ki_integral() {
         let mut c = Pi::new(PiParams::default(), [10.0; 3]);
         c.step(&input([0.0; 3], [0.1, 0.0, 0.0]), 1e-3).unwrap();
-        let r = c.step(&input([0.0; 3], [0.1, 0.0, 0.0]), 1e-3).unwrap();
+        let r = *c.step(&input([0.0; 3], [0.1, 0.0, 0.0]), 1e-3).unwrap();
         assert!((r.effort_nm[0] - (8.0 * 0.1 + 20.0 * 2e-4)).abs() < 1e-15);
         assert!((r.pi_integral[0] - 2e-4).abs() < 1e-18);
     }
@@ -137,17 +137,17 @@ mod tests {
     #[test]
     fn rate_below_command_gives_positive_torque() {
         let mut c = Pi::new(PiParams::default(), [1.0; 3]);
-        let r = c.step(&input([0.0; 3], [0.0, 0.05, 0.05]), 1e-3).unwrap();
+        let r = *c.step(&input([0.0; 3], [0.0, 0.05, 0.05]), 1e-3).unwrap();
         assert!(r.effort_nm[1] > 0.0 && r.effort_nm[2] > 0.0);
     }
 
     #[test]
     fn output_is_clamped_and_reset_clears_the_integrator() {
         let mut c = Pi::new(PiParams::default(), [0.1; 3]);
-        let r = c.step(&input([0.0; 3], [1.0, 0.0, 0.0]), 1e-3).unwrap();
+        let r = *c.step(&input([0.0; 3], [1.0, 0.0, 0.0]), 1e-3).unwrap();
         assert_eq!((r.effort_nm[0], r.saturated[0]), (0.1, true));
         c.reset();
-        let r = c.step(&input([0.0; 3], [0.0; 3]), 1e-3).unwrap();
+        let r = *c.step(&input([0.0; 3], [0.0; 3]), 1e-3).unwrap();
         assert_eq!(r.effort_nm, [0.0; 3]);
     }
 

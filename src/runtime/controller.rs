@@ -1536,6 +1536,7 @@ impl ControllerRuntime {
                             effort = effort.map(|e| e * k);
                             self.ramp_left -= 1;
                         }
+                        let report = *report;
                         joint_limited = self.apply_soft_limits(&mut effort);
                         (effort, report)
                     }
