@@ -334,6 +334,9 @@ pub struct Plant {
     unbalance: Option<Unbalance>,
     /// Whether any end stop is configured ([`PlantParams::has_end_stops`]).
     end_stops: bool,
+    /// 1 / `friction_smoothing_rad_s`: a multiply in the friction, not a
+    /// division on its latency chain (rate → tanh → q̈).
+    inv_friction_smoothing: f64,
 }
 
 impl Plant {
@@ -359,6 +362,7 @@ impl Plant {
             j_e: Vector3::from(params.inertia_pitch_kg_m2),
             unbalance,
             end_stops: params.has_end_stops(),
+            inv_friction_smoothing: 1.0 / params.friction_smoothing_rad_s,
             params,
         })
     }
@@ -479,7 +483,7 @@ impl Plant {
     pub fn friction(&self, qd: &Vector3<f64>) -> Vector3<f64> {
         let p = &self.params;
         Vector3::from_fn(|i, _| {
-            p.coulomb_friction_nm[i] * trig::tanh(qd[i] / p.friction_smoothing_rad_s)
+            p.coulomb_friction_nm[i] * trig::tanh(qd[i] * self.inv_friction_smoothing)
                 + p.viscous_friction_nm_s_per_rad[i] * qd[i]
         })
     }
