@@ -37,7 +37,7 @@ pub(crate) struct Latency {
 /// The bench's sensor side of a latency peer: a node on `domain` with the
 /// `/imu` and `/joint_states` publishers (best effort, as the simulator's)
 /// and the `/effort` topic (reliable, keep last 10) for the caller's reader.
-struct SensorSide {
+pub(crate) struct SensorSide {
     // Dropped in this order: endpoints, node, context.
     imu_pub: ros2_client::Publisher<Imu>,
     js_pub: ros2_client::Publisher<JointState>,
@@ -48,7 +48,7 @@ struct SensorSide {
 }
 
 impl SensorSide {
-    fn new(domain: u16, node_name: &str) -> Result<Self, String> {
+    pub(crate) fn new(domain: u16, node_name: &str) -> Result<Self, String> {
         let ctx = context(domain)?;
         let mut node = ctx
             .new_node(NodeName::new("/", node_name).map_err(err("node name"))?, NodeOptions::new().enable_rosout(false))
@@ -68,13 +68,18 @@ impl SensorSide {
         Ok(Self { imu_pub, js_pub, eff_t, node, _ctx: ctx, names })
     }
 
-    fn effort_subscription(&mut self) -> Result<ros2_client::Subscription<JointState>, String> {
+    /// The node, for the traffic floor's extra topics.
+    pub(crate) fn node_mut(&mut self) -> &mut ros2_client::Node {
+        &mut self.node
+    }
+
+    pub(crate) fn effort_subscription(&mut self) -> Result<ros2_client::Subscription<JointState>, String> {
         self.node.create_subscription::<JointState>(&self.eff_t, None).map_err(err("subscription /effort"))
     }
 
     /// Sample `k`: the joint state, then the IMU, stamped `stamp(k)` (called
     /// right before each publish()). Returns the IMU stamp.
-    fn publish(&self, k: u64, stamp: impl Fn() -> i64) -> Result<i64, String> {
+    pub(crate) fn publish(&self, k: u64, stamp: impl Fn() -> i64) -> Result<i64, String> {
         let x = 0.01 * ((k % 100) as f64 / 100.0 - 0.5);
         let mut no_estimate = [0.0; 9];
         no_estimate[0] = -1.0;

@@ -35,6 +35,7 @@ mod realtime;
 mod relay;
 mod report;
 mod sim;
+mod traffic;
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -118,7 +119,7 @@ pub struct Cli {
     /// estimated wall time is below this, s; otherwise extrapolate.
     #[arg(long, default_value_t = 60.0)]
     pub(crate) demo_budget_s: f64,
-    /// First ROS_DOMAIN_ID; each DDS run takes its own (base .. base+6).
+    /// First ROS_DOMAIN_ID; each DDS run takes its own (base .. base+7).
     /// Default: $ROS_DOMAIN_ID if set, else 80.
     #[arg(long)]
     pub(crate) domain_id: Option<u16>,
@@ -147,6 +148,9 @@ pub struct Cli {
     /// Internal: be the minimal ros2-client relay of the relay phase (imu -> effort, same stamp).
     #[arg(long, hide = true)]
     pub(crate) serve_relay: bool,
+    /// Internal: be a stand-in of the traffic floor (controller | sink).
+    #[arg(long, hide = true)]
+    pub(crate) serve_traffic: Option<String>,
 }
 
 // ---------------------------------------------------------------------------
@@ -183,8 +187,8 @@ impl Setup {
                 _ => 80,
             },
         };
-        if domain > 226 {
-            return Err(format!("domain id {domain}: the runs use {domain}..{}, above 232", domain + 6));
+        if domain > 225 {
+            return Err(format!("domain id {domain}: the runs use {domain}..{}, above 232", domain + 7));
         }
         let logs = match &cli.logs {
             Some(l) => l.clone(),
@@ -410,7 +414,15 @@ pub(crate) fn declare_all(rep: &mut Report, s: &Setup) {
         "steps/s",
         Info,
     );
+    rep.declare(
+        Relay,
+        "lockstep_traffic_floor_steps_per_s",
+        "lockstep traffic floor: its messages, minimal stand-ins",
+        "steps/s",
+        Info,
+    );
     rep.declare(Relay, "lockstep_over_floor", "lockstep steps/s over the floor", "x", Info);
+    rep.declare(Relay, "lockstep_over_traffic_floor", "lockstep steps/s over the traffic floor", "x", Info);
     rep.declare(Latency, "pingpong_ours_steps_per_s", "gimbal_controller round trips/s, back to back", "steps/s", Info);
     rep.declare(Relay, "latency_ratio_rclpy_over_ours", "p50 ratio rclpy / ours", "x", AtLeast(2.0));
     rep.declare(Relay, "latency_ours_over_relay_p50", "p50 ratio ours / minimal relay", "x", AtMost(1.15));
@@ -455,6 +467,20 @@ pub(crate) fn derived_figures(rep: &mut Report, s: &Setup) {
             serde_json::Map::new(),
         );
     }
+    if let (Some(ls), Some(floor)) = (v(rep, "lockstep_steps_per_s"), v(rep, "lockstep_traffic_floor_steps_per_s"))
+        && floor > 0.0
+    {
+        rep.set(
+            "lockstep_over_traffic_floor",
+            ls / floor,
+            format!(
+                "{} steps/s (simulator + controller + experiment, lockstep) / {} steps/s (the same messages through minimal stand-ins)",
+                fmt_num(ls),
+                fmt_num(floor)
+            ),
+            serde_json::Map::new(),
+        );
+    }
     if let Some(relay) = v(rep, "latency_rs_relay_switches_per_sample") {
         rep.set_target("latency_ours_switches_per_sample", Target::AtMost((15.0 * relay).round() / 10.0));
     }
@@ -483,6 +509,9 @@ pub fn main(args: impl IntoIterator<Item = std::ffi::OsString>) -> ExitCode {
     let cli = Cli::parse_from(args);
     if cli.serve_relay {
         return relay::serve_relay();
+    }
+    if let Some(role) = &cli.serve_traffic {
+        return traffic::serve_traffic(role);
     }
     proc::install_interrupt_handler();
     let s = match Setup::new(cli) {
@@ -513,7 +542,7 @@ pub fn main(args: impl IntoIterator<Item = std::ffi::OsString>) -> ExitCode {
         thread::available_parallelism().map_or(0, std::num::NonZero::get),
         s.logs.display(),
         s.domain,
-        s.domain + 6
+        s.domain + 7
     );
     for &ph in &phases {
         eprintln!("== {} ({:.0} s)", ph.title(), started.elapsed().as_secs_f64());
@@ -588,7 +617,7 @@ pub fn main(args: impl IntoIterator<Item = std::ffi::OsString>) -> ExitCode {
             "load_average_start": load_start,
             "load_average_end": load_end,
             "netns": s.in_netns,
-            "domain_ids": [s.domain, s.domain + 6],
+            "domain_ids": [s.domain, s.domain + 7],
             "logs": s.logs.display().to_string(),
             "phases": phases.iter().map(|p| format!("{p:?}").to_lowercase()).collect::<Vec<_>>(),
         });

@@ -15,6 +15,7 @@ use crate::runtime::controller::{Reliability, TopicQos};
 use super::latency::{latency_and_pingpong, latency_figures, measure_latency};
 use super::proc::Capture;
 use super::report::{Report, fmt_num};
+use super::traffic::traffic_floor;
 use super::{JOINTS, Setup, context, err};
 
 pub(crate) fn relay_phase(s: &Setup, rep: &mut Report, domain: u16) -> Result<(), String> {
@@ -41,6 +42,15 @@ pub(crate) fn relay_phase(s: &Setup, rep: &mut Report, domain: u16) -> Result<()
     let st = rs.stop(Duration::from_secs(5));
     r?;
     st?;
+    // The same steps with the lockstep's whole traffic (nine samples a step, three processes).
+    let tf = traffic_floor(s, domain + 2, 5000)?;
+    rep.set(
+        "lockstep_traffic_floor_steps_per_s",
+        tf,
+        "5000 back-to-back steps with the lockstep's messages (setpoint, joint state, IMU, /clock, truth; effort, controller state), types, QoS and three processes, through minimal stand-ins (no simulation, no control): the most steps per second lockstep can make over this middleware on this machine".into(),
+        Map::new(),
+    );
+    eprintln!("  lockstep_traffic_floor_steps_per_s: {} steps/s, back to back", fmt_num(tf));
     match (rep.value("latency_rclpy_p50_us"), rep.value("latency_ours_p50_us")) {
         (Some(py), Some(ours)) if ours > 0.0 => rep.set(
             "latency_ratio_rclpy_over_ours",

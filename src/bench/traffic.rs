@@ -1,0 +1,263 @@
+//! The lockstep traffic floor: back-to-back lockstep steps with the
+//! messages of a real one (types, QoS, order, three processes) and none of
+//! the work. This process stands in for `gimbal_sim` (setpoint, joint
+//! state, IMU, `/clock`, truth; then it waits for the effort), a
+//! `--serve-traffic controller` child for `gimbal_controller` (for each IMU
+//! sample an effort, then a controller state) and a `--serve-traffic sink`
+//! child for `gimbal_experiment` (it takes the truth, the states and
+//! `/clock`). What `lockstep_steps_per_s` can reach over this middleware on
+//! this machine, measured beside it: `lockstep_floor_steps_per_s` carries
+//! one IMU and one effort per step, a real step nine samples.
+
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+use futures::{StreamExt, pin_mut};
+use ros2_client::{Name, NodeName, NodeOptions};
+
+use crate::ros::common::qos;
+use crate::ros::msgs::{Clock, ControllerState, Header, Imu, JointState, RosMessage, SimTruth, Time, Vector3Stamped};
+use crate::rt;
+use crate::runtime::controller::{Reliability, TopicQos};
+
+use super::latency::SensorSide;
+use super::proc::{Capture, Proc};
+use super::{JOINTS, Setup, context, err, watch};
+
+/// The QoS of the lockstep topics, as `gimbal_sim` and `gimbal_experiment` create them.
+fn reliable() -> ros2_client::QosProfile {
+    qos(TopicQos { reliability: Reliability::Reliable, depth: 10 })
+}
+
+fn keep_all() -> ros2_client::QosProfile {
+    reliable().history(ros2_client::qos::History::KeepAll)
+}
+
+fn topic(
+    node: &mut ros2_client::Node,
+    name: &str,
+    ty: ros2_client::MessageTypeName,
+    q: &ros2_client::QosProfile,
+) -> Result<rustdds::Topic, String> {
+    let (ns, base) = match name.rsplit_once('/') {
+        Some((ns, base)) => (format!("/{ns}"), base),
+        None => ("/".to_owned(), name),
+    };
+    node.create_topic(&Name::new(&ns, base).map_err(err("name"))?, ty, q).map_err(err(name))
+}
+
+/// Runs `n` lockstep-shaped steps through fresh `controller` and `sink`
+/// stand-ins on `domain`; steps per second.
+pub(crate) fn traffic_floor(s: &Setup, domain: u16, n: usize) -> Result<f64, String> {
+    let me = std::env::current_exe().map_err(|e| format!("current_exe: {e}"))?;
+    let mut ctl = s.spawn("traffic_controller", &me, &["--serve-traffic", "controller"], domain, Capture::Stdout)?;
+    let mut sink = s.spawn("traffic_sink", &me, &["--serve-traffic", "sink"], domain, Capture::Stdout)?;
+    let r = (|| {
+        ctl.wait_for_line("ready", Duration::from_secs(10))?;
+        sink.wait_for_line("ready", Duration::from_secs(10))?;
+        watch(&mut [&mut ctl, &mut sink], Duration::from_millis(300))?;
+        measure(domain, &mut ctl, &mut sink, n)
+    })();
+    let a = ctl.stop(Duration::from_secs(5));
+    let b = sink.stop(Duration::from_secs(5));
+    let r = r?;
+    a?;
+    b?;
+    Ok(r)
+}
+
+fn measure(domain: u16, ctl: &mut Proc, sink: &mut Proc, n: usize) -> Result<f64, String> {
+    use rustdds::mio1;
+    let mut side = SensorSide::new(domain, "gimbal_bench_traffic")?;
+    let mut eff_sub = side.effort_subscription()?;
+    let node = side.node_mut();
+    let setpoint_t = topic(node, "setpoint/rate", Vector3Stamped::type_name(), &reliable())?;
+    let clock_t = topic(node, "clock", Clock::type_name(), &reliable())?;
+    let truth_t = topic(node, "truth", SimTruth::type_name(), &keep_all())?;
+    let setpoint = node.create_publisher::<Vector3Stamped>(&setpoint_t, None).map_err(err("setpoint"))?;
+    let clock = node.create_publisher::<Clock>(&clock_t, None).map_err(err("clock"))?;
+    let truth = node.create_publisher::<SimTruth>(&truth_t, None).map_err(err("truth"))?;
+    let mut poll = mio1::Poll::new().map_err(|e| format!("mio poll: {e}"))?;
+    poll.registry()
+        .register(&mut eff_sub, mio1::Token(0), mio1::Interest::READABLE)
+        .map_err(|e| format!("mio register: {e}"))?;
+    let mut events = mio1::Events::with_capacity(4);
+    let origin = rt::monotonic_ns();
+    // One step in the simulator's order: setpoint, joint state, IMU,
+    // /clock, truth (the reliable ones retried while their window is full).
+    let publish = |k: u64| -> Result<i64, String> {
+        let stamp = origin + k as i64;
+        let header = || Header { stamp: Time::from_nanos(stamp), frame_id: String::new() };
+        let _ = setpoint.publish(Vector3Stamped { header: header(), ..Vector3Stamped::default() });
+        side.publish(k, || stamp)?;
+        let _ = clock.publish(Clock { clock: Time::from_nanos(stamp) });
+        let mut tries = 50;
+        while truth.publish(SimTruth { header: header(), ..SimTruth::default() }).is_err() {
+            tries -= 1;
+            if tries == 0 {
+                return Err(format!("truth sample {k} not sent (send window full)"));
+            }
+        }
+        Ok(stamp)
+    };
+    let mut step = |k: u64, give_up: Duration| -> Result<bool, String> {
+        let stamp = publish(k)?;
+        let start = Instant::now();
+        loop {
+            while let Ok(Some((m, _))) = eff_sub.take() {
+                if m.header.stamp.to_nanos() == stamp {
+                    return Ok(true);
+                }
+            }
+            if start.elapsed() >= give_up {
+                return Ok(false);
+            }
+            match poll.poll(&mut events, Some(Duration::from_millis(5))) {
+                Err(e) if e.kind() != std::io::ErrorKind::Interrupted => return Err(format!("mio poll: {e}")),
+                _ => {}
+            }
+        }
+    };
+    // Warm-up: until the stand-in answers (discovery), then 500 steps.
+    let mut k = 0u64;
+    let t_discovery = Instant::now();
+    while !step(k, Duration::from_millis(100))? {
+        if t_discovery.elapsed() > Duration::from_secs(20) {
+            return Err(ctl.failure("answered no step within 20 s (traffic floor)"));
+        }
+        k += 1;
+    }
+    for _ in 0..500 {
+        k += 1;
+        step(k, Duration::from_secs(1))?;
+    }
+    ctl.check_running()?;
+    sink.check_running()?;
+    let t0 = Instant::now();
+    for _ in 0..n {
+        k += 1;
+        if !step(k, Duration::from_secs(1))? {
+            return Err(ctl.failure(&format!("traffic floor: step {k} not answered within 1 s")));
+        }
+    }
+    Ok(n as f64 / t0.elapsed().as_secs_f64())
+}
+
+/// `--serve-traffic controller|sink`: the stand-ins of [`traffic_floor`],
+/// each one task of a single-threaded tokio runtime (as the minimal relay).
+pub(crate) fn serve_traffic(role: &str) -> ExitCode {
+    let domain = std::env::var("ROS_DOMAIN_ID").ok().and_then(|d| d.trim().parse().ok()).unwrap_or(0);
+    let r = match role {
+        "controller" => serve_controller(domain),
+        "sink" => serve_sink(domain),
+        other => Err(format!("--serve-traffic {other:?}: expected controller or sink")),
+    };
+    match r {
+        Ok(n) => {
+            println!("handled {n}");
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("gimbal_bench --serve-traffic {role}: error: {e}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn stand_in_node(ctx: &ros2_client::Context, name: &str) -> Result<ros2_client::Node, String> {
+    ctx.new_node(NodeName::new("/", name).map_err(err("node name"))?, NodeOptions::new().enable_rosout(false))
+        .map_err(err("node"))
+}
+
+/// Runs `work` on a single-threaded tokio runtime until it ends or SIGINT / SIGTERM comes.
+fn until_stopped(work: impl std::future::Future<Output = ()>) -> Result<(), String> {
+    let rt = tokio::runtime::Builder::new_current_thread().enable_all().build().map_err(|e| e.to_string())?;
+    rt.block_on(async {
+        let mut term = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()).ok();
+        tokio::select! {
+            () = work => {}
+            _ = tokio::signal::ctrl_c() => {}
+            _ = async { if let Some(t) = term.as_mut() { t.recv().await; } else { std::future::pending::<()>().await } } => {}
+        }
+    });
+    Ok(())
+}
+
+fn serve_controller(domain: u16) -> Result<u64, String> {
+    let ctx = context(domain)?;
+    let mut node = stand_in_node(&ctx, "bench_traffic_controller")?;
+    let sensor = qos(TopicQos { reliability: Reliability::BestEffort, depth: 5 });
+    let imu_t = topic(&mut node, "imu", Imu::type_name(), &sensor)?;
+    let js_t = topic(&mut node, "joint_states", JointState::type_name(), &sensor)?;
+    let sp_t = topic(&mut node, "setpoint/rate", Vector3Stamped::type_name(), &reliable())?;
+    let clock_t = topic(&mut node, "clock", Clock::type_name(), &reliable())?;
+    let eff_t = topic(&mut node, "effort", JointState::type_name(), &reliable())?;
+    let state_t = topic(&mut node, "state", ControllerState::type_name(), &keep_all())?;
+    let imu = node.create_subscription::<Imu>(&imu_t, None).map_err(err("imu"))?;
+    let js = node.create_subscription::<JointState>(&js_t, None).map_err(err("joint_states"))?;
+    let sp = node.create_subscription::<Vector3Stamped>(&sp_t, None).map_err(err("setpoint"))?;
+    let clock = node.create_subscription::<Clock>(&clock_t, None).map_err(err("clock"))?;
+    let effort = node.create_publisher::<JointState>(&eff_t, None).map_err(err("effort"))?;
+    let state = node.create_publisher::<ControllerState>(&state_t, None).map_err(err("state"))?;
+    let names: Vec<String> = JOINTS.iter().map(|s| (*s).to_owned()).collect();
+    println!("ready");
+    let mut n = 0u64;
+    until_stopped(async {
+        let (imu_s, js_s, sp_s, clock_s) =
+            (imu.async_stream(), js.async_stream(), sp.async_stream(), clock.async_stream());
+        pin_mut!(imu_s, js_s, sp_s, clock_s);
+        loop {
+            tokio::select! {
+                r = imu_s.next() => match r {
+                    Some(Ok((m, _))) => {
+                        let out = JointState {
+                            header: m.header.clone(),
+                            name: names.clone(),
+                            position: Vec::new(),
+                            velocity: Vec::new(),
+                            effort: vec![0.0; 3],
+                        };
+                        n += u64::from(effort.publish(out).is_ok());
+                        let _ = state.publish(ControllerState {
+                            header: m.header,
+                            controller: "fsmc".into(),
+                            joint_names: names.clone(),
+                            ..ControllerState::default()
+                        });
+                    }
+                    Some(Err(_)) => {}
+                    None => break,
+                },
+                _ = js_s.next() => {}
+                _ = sp_s.next() => {}
+                _ = clock_s.next() => {}
+            }
+        }
+    })?;
+    Ok(n)
+}
+
+fn serve_sink(domain: u16) -> Result<u64, String> {
+    let ctx = context(domain)?;
+    let mut node = stand_in_node(&ctx, "bench_traffic_sink")?;
+    let truth_t = topic(&mut node, "truth", SimTruth::type_name(), &keep_all())?;
+    let state_t = topic(&mut node, "state", ControllerState::type_name(), &keep_all())?;
+    let clock_t = topic(&mut node, "clock", Clock::type_name(), &reliable())?;
+    let truth = node.create_subscription::<SimTruth>(&truth_t, None).map_err(err("truth"))?;
+    let state = node.create_subscription::<ControllerState>(&state_t, None).map_err(err("state"))?;
+    let clock = node.create_subscription::<Clock>(&clock_t, None).map_err(err("clock"))?;
+    println!("ready");
+    let mut n = 0u64;
+    until_stopped(async {
+        let (truth_s, state_s, clock_s) = (truth.async_stream(), state.async_stream(), clock.async_stream());
+        pin_mut!(truth_s, state_s, clock_s);
+        loop {
+            tokio::select! {
+                r = truth_s.next() => n += u64::from(matches!(r, Some(Ok(_)))),
+                _ = state_s.next() => {}
+                _ = clock_s.next() => {}
+            }
+        }
+    })?;
+    Ok(n)
+}
