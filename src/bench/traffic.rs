@@ -10,9 +10,10 @@
 //! one IMU and one effort per step, a real step nine samples.
 
 use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use futures::{StreamExt, pin_mut};
 use ros2_client::{Name, NodeName, NodeOptions};
 
 use crate::ros::common::qos;
@@ -144,7 +145,10 @@ fn measure(domain: u16, ctl: &mut Proc, sink: &mut Proc, n: usize) -> Result<f64
 }
 
 /// `--serve-traffic controller|sink`: the stand-ins of [`traffic_floor`],
-/// each one task of a single-threaded tokio runtime (as the minimal relay).
+/// each one thread waiting on one mio poll (no tokio hop, the cheapest
+/// wake-up ros2-client offers), woken once per step: by the IMU sample
+/// (controller) or the truth (sink), the other readers taken in that
+/// wake-up without waiting.
 pub(crate) fn serve_traffic(role: &str) -> ExitCode {
     let domain = std::env::var("ROS_DOMAIN_ID").ok().and_then(|d| d.trim().parse().ok()).unwrap_or(0);
     let r = match role {
@@ -169,17 +173,41 @@ fn stand_in_node(ctx: &ros2_client::Context, name: &str) -> Result<ros2_client::
         .map_err(err("node"))
 }
 
-/// Runs `work` on a single-threaded tokio runtime until it ends or SIGINT / SIGTERM comes.
-fn until_stopped(work: impl std::future::Future<Output = ()>) -> Result<(), String> {
-    let rt = tokio::runtime::Builder::new_current_thread().enable_all().build().map_err(|e| e.to_string())?;
-    rt.block_on(async {
-        let mut term = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()).ok();
-        tokio::select! {
-            () = work => {}
-            _ = tokio::signal::ctrl_c() => {}
-            _ = async { if let Some(t) = term.as_mut() { t.recv().await; } else { std::future::pending::<()>().await } } => {}
-        }
+/// Set by SIGINT / SIGTERM (a watcher thread); the stand-ins' loops check it.
+fn stop_flag() -> Arc<AtomicBool> {
+    let flag = Arc::new(AtomicBool::new(false));
+    let f = Arc::clone(&flag);
+    let _ = std::thread::Builder::new().name("signals".into()).spawn(move || {
+        let Ok(rt) = tokio::runtime::Builder::new_current_thread().enable_all().build() else { return };
+        rt.block_on(async {
+            let mut term = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()).ok();
+            tokio::select! {
+                _ = tokio::signal::ctrl_c() => {}
+                _ = async { if let Some(t) = term.as_mut() { t.recv().await; } else { std::future::pending::<()>().await } } => {}
+            }
+        });
+        f.store(true, Ordering::Relaxed);
     });
+    flag
+}
+
+/// Until stopped: waits on `source` (one mio poll, as gimbal_sim and
+/// gimbal_controller wait on their readers) and calls `on_ready` with it
+/// after each wake-up.
+fn serve_loop<S: rustdds::mio1::event::Source>(source: &mut S, mut on_ready: impl FnMut(&S)) -> Result<(), String> {
+    use rustdds::mio1;
+    let stop = stop_flag();
+    let mut poll = mio1::Poll::new().map_err(|e| format!("mio poll: {e}"))?;
+    poll.registry()
+        .register(source, mio1::Token(0), mio1::Interest::READABLE)
+        .map_err(|e| format!("mio register: {e}"))?;
+    let mut events = mio1::Events::with_capacity(4);
+    while !stop.load(Ordering::Relaxed) {
+        match poll.poll(&mut events, Some(Duration::from_millis(50))) {
+            Err(e) if e.kind() != std::io::ErrorKind::Interrupted => return Err(format!("mio poll: {e}")),
+            _ => on_ready(source),
+        }
+    }
     Ok(())
 }
 
@@ -202,36 +230,29 @@ fn serve_controller(domain: u16) -> Result<u64, String> {
     let names: Vec<String> = JOINTS.iter().map(|s| (*s).to_owned()).collect();
     println!("ready");
     let mut n = 0u64;
-    until_stopped(async {
-        let (imu_s, js_s, sp_s, clock_s) =
-            (imu.async_stream(), js.async_stream(), sp.async_stream(), clock.async_stream());
-        pin_mut!(imu_s, js_s, sp_s, clock_s);
-        loop {
-            tokio::select! {
-                r = imu_s.next() => match r {
-                    Some(Ok((m, _))) => {
-                        let out = JointState {
-                            header: m.header.clone(),
-                            name: names.clone(),
-                            position: Vec::new(),
-                            velocity: Vec::new(),
-                            effort: vec![0.0; 3],
-                        };
-                        n += u64::from(effort.publish(out).is_ok());
-                        let _ = state.publish(ControllerState {
-                            header: m.header,
-                            controller: "fsmc".into(),
-                            joint_names: names.clone(),
-                            ..ControllerState::default()
-                        });
-                    }
-                    Some(Err(_)) => {}
-                    None => break,
-                },
-                _ = js_s.next() => {}
-                _ = sp_s.next() => {}
-                _ = clock_s.next() => {}
-            }
+    // One wake-up per step, on the IMU; the joint state, setpoint and
+    // /clock (sent before it) are taken in it without waiting, as
+    // gimbal_controller takes its quiet readers.
+    let mut imu = imu;
+    serve_loop(&mut imu, |imu| {
+        while let Ok(Some((m, _))) = imu.take() {
+            while let Ok(Some(_)) = js.take() {}
+            while let Ok(Some(_)) = sp.take() {}
+            while let Ok(Some(_)) = clock.take() {}
+            let out = JointState {
+                header: m.header.clone(),
+                name: names.clone(),
+                position: Vec::new(),
+                velocity: Vec::new(),
+                effort: vec![0.0; 3],
+            };
+            n += u64::from(effort.publish(out).is_ok());
+            let _ = state.publish(ControllerState {
+                header: m.header,
+                controller: "fsmc".into(),
+                joint_names: names.clone(),
+                ..ControllerState::default()
+            });
         }
     })?;
     Ok(n)
@@ -248,16 +269,14 @@ fn serve_sink(domain: u16) -> Result<u64, String> {
     let clock = node.create_subscription::<Clock>(&clock_t, None).map_err(err("clock"))?;
     println!("ready");
     let mut n = 0u64;
-    until_stopped(async {
-        let (truth_s, state_s, clock_s) = (truth.async_stream(), state.async_stream(), clock.async_stream());
-        pin_mut!(truth_s, state_s, clock_s);
-        loop {
-            tokio::select! {
-                r = truth_s.next() => n += u64::from(matches!(r, Some(Ok(_)))),
-                _ = state_s.next() => {}
-                _ = clock_s.next() => {}
-            }
+    // One wake-up per truth sample; the state and /clock taken in it.
+    let mut truth = truth;
+    serve_loop(&mut truth, |truth| {
+        while let Ok(Some(_)) = truth.take() {
+            n += 1;
         }
+        while let Ok(Some(_)) = state.take() {}
+        while let Ok(Some(_)) = clock.take() {}
     })?;
     Ok(n)
 }
