@@ -13,33 +13,58 @@ use crate::rt as sys;
 use super::Setup;
 use super::report::{Report, extra, fmt_num, pct, sorted};
 
-/// Per-call ns of `f`, timed in blocks of `block` calls for about
-/// `budget_s`, and the share of the wall time this thread was on a CPU
-/// (below 1: preempted by other load; the median over blocks resists that).
-pub(crate) fn time_blocks(block: usize, budget_s: f64, mut f: impl FnMut(usize)) -> (Vec<f64>, f64) {
+/// Rounds the compute figures are timed in: each round times every figure
+/// for `budget / ROUNDS` in turn, so a slow minute of this shared VM falls
+/// on all of them alike instead of on whichever ran then.
+const ROUNDS: usize = 6;
+
+/// Per-call ns of each of `fs`, timed in blocks of `block` calls, the
+/// figures taking turns in [`ROUNDS`] rounds of about `budget_s / ROUNDS`
+/// each (after a warm-up of a tenth of that: caches, branch predictors,
+/// CPU frequency), and for each the share of its wall time this thread
+/// was on a CPU (below 1: preempted by other load; the median over blocks
+/// resists that).
+pub(crate) fn time_interleaved(block: usize, budget_s: f64, fs: &mut [&mut dyn FnMut(usize)]) -> Vec<(Vec<f64>, f64)> {
     let block = block.max(1);
-    // Warm-up: caches, branch predictors, CPU frequency.
-    let warm = Instant::now();
+    let slice = budget_s / ROUNDS as f64;
+    let mut out: Vec<(Vec<f64>, i64, f64)> = fs.iter().map(|_| (Vec::new(), 0, 0.0)).collect();
     let mut k = 0usize;
-    while warm.elapsed().as_secs_f64() < 0.1 * budget_s {
-        for _ in 0..block {
-            f(k);
-            k = k.wrapping_add(1);
+    for _ in 0..ROUNDS {
+        for (f, o) in fs.iter_mut().zip(out.iter_mut()) {
+            let warm = Instant::now();
+            while warm.elapsed().as_secs_f64() < 0.1 * slice {
+                for _ in 0..block {
+                    f(k);
+                    k = k.wrapping_add(1);
+                }
+            }
+            let start = Instant::now();
+            let cpu0 = sys::thread_cpu_ns();
+            while start.elapsed().as_secs_f64() < slice && o.0.len() < 200_000 {
+                let t0 = Instant::now();
+                for _ in 0..block {
+                    f(k);
+                    k = k.wrapping_add(1);
+                }
+                o.0.push(t0.elapsed().as_nanos() as f64 / block as f64);
+            }
+            o.1 += sys::thread_cpu_ns() - cpu0;
+            o.2 += start.elapsed().as_nanos() as f64;
         }
     }
-    let mut out = Vec::new();
-    let start = Instant::now();
-    let cpu0 = sys::thread_cpu_ns();
-    while start.elapsed().as_secs_f64() < budget_s && out.len() < 200_000 {
-        let t0 = Instant::now();
-        for _ in 0..block {
-            f(k);
-            k = k.wrapping_add(1);
-        }
-        out.push(t0.elapsed().as_nanos() as f64 / block as f64);
+    out.into_iter().map(|(v, cpu, wall)| (v, cpu as f64 / wall.max(1.0))).collect()
+}
+
+/// The machine's speed in this run: a fixed chain of 1000 dependent
+/// multiply-adds (no memory, no branch, no call), timed in the same rounds
+/// as the figures. It takes the same time on the same CPU in every build; when
+/// it is slow the host gave this VM less (docs/performance.md).
+fn reference_chain(seed: f64) -> f64 {
+    let mut x = seed;
+    for _ in 0..1000 {
+        x = x * 0.999_999_9 + 1e-9;
     }
-    let share = (sys::thread_cpu_ns() - cpu0) as f64 / (start.elapsed().as_nanos() as f64).max(1.0);
-    (out, share)
+    x
 }
 
 pub(crate) fn compute_inputs() -> Vec<ControlInput> {
@@ -88,31 +113,11 @@ pub(crate) fn compute_phase(s: &Setup, rep: &mut Report) -> Result<(), String> {
         eprintln!("  {name}: median {} ns, p99 {} ns (on CPU {:.0} %)", fmt_num(p50), fmt_num(p99), 100.0 * share);
     };
 
-    // The report (about 360 bytes) is consumed through a reference: passing
-    // it to black_box by value would time a copy made by this harness.
+    // The report is the controller's own, borrowed: black_box its address,
+    // so it is built (and nothing of this harness is copied).
     let mut fsmc = Fsmc::new(FsmcParams::default(), [1.0; 3]);
-    let mut bad = 0u64;
-    let ns = time_blocks(block, budget, |k| {
-        let r = fsmc.step(black_box(&inputs[k & 1023]), black_box(dt));
-        bad += u64::from(r.is_err());
-        black_box(&r);
-    });
-    if bad > 0 || !fsmc.sigma().iter().all(|x| x.is_finite()) {
-        return Err(format!("FSMC step failed ({bad} errors, σ = {:?})", fsmc.sigma()));
-    }
-    put(rep, "fsmc_step_ns", ns);
-
     let mut pi = Pi::new(PiParams::default(), [1.0; 3]);
-    let ns = time_blocks(block, budget, |k| {
-        let r = pi.step(black_box(&inputs[k & 1023]), black_box(dt));
-        bad += u64::from(r.is_err());
-        black_box(&r);
-    });
-    if bad > 0 {
-        return Err(format!("PI step failed ({bad} errors)"));
-    }
-    put(rep, "pi_step_ns", ns);
-
+    let (mut bad_fsmc, mut bad_pi, mut bad_rk4) = (0u64, 0u64, 0u64);
     let plant = Plant::new(PlantParams::default()).map_err(|e| e.to_string())?;
     let base = BaseMotion::paper();
     let x0 = PlantState { q: nalgebra::Vector3::new(0.1, -0.2, 0.3), qd: nalgebra::Vector3::new(0.01, 0.02, -0.01) };
@@ -121,7 +126,18 @@ pub(crate) fn compute_phase(s: &Setup, rep: &mut Report) -> Result<(), String> {
     // (`Simulator::advance`): one sin_cos of the joints, then SUBSTEPS
     // substeps carrying it by angle addition; per substep.
     const SUBSTEPS: usize = 10;
-    let ns = time_blocks(block, budget, |k| {
+    let mut fsmc_step = |k: usize| {
+        let r = fsmc.step(black_box(&inputs[k & 1023]), black_box(dt));
+        bad_fsmc += u64::from(r.is_err());
+        black_box(&r);
+    };
+    let mut pi_step = |k: usize| {
+        let r = pi.step(black_box(&inputs[k & 1023]), black_box(dt));
+        bad_pi += u64::from(r.is_err());
+        black_box(&r);
+    };
+    let mut bad_carried = 0u64;
+    let mut rk4_period = |k: usize| {
         let mut x = x0;
         let mut att = nalgebra::UnitQuaternion::identity();
         let mut sc = JointSinCos::of(&x);
@@ -132,30 +148,49 @@ pub(crate) fn compute_phase(s: &Setup, rep: &mut Report) -> Result<(), String> {
                 .step_rk4_carrying(&mut x, &mut att, &mut sc, black_box(t), black_box(1e-4), black_box(&torque), &base)
                 .is_err()
             {
-                bad += 1;
+                bad_carried += 1;
             }
         }
         black_box(&x);
-    });
-    let ns = (ns.0.into_iter().map(|v| v / SUBSTEPS as f64).collect(), ns.1);
+    };
     // The same substeps, each computing the joints' sin/cos afresh
     // (`Plant::step_rk4`): beside it, for comparison.
-    let fresh = time_blocks(block, budget, |k| {
+    let mut rk4_fresh = |k: usize| {
         let mut x = x0;
         let t0 = (k & 1023) as f64 * 1e-3;
         for i in 0..SUBSTEPS {
             let t = t0 + i as f64 * 1e-4;
             if plant.step_rk4(&mut x, black_box(t), black_box(1e-4), black_box(&torque), &base).is_err() {
-                bad += 1;
+                bad_rk4 += 1;
             }
         }
         black_box(&x);
-    });
-    let fresh = (fresh.0.into_iter().map(|v| v / SUBSTEPS as f64).collect(), fresh.1);
-    if bad > 0 {
-        return Err(format!("RK4 substep failed ({bad} errors)"));
+    };
+    let mut reference = |k: usize| {
+        black_box(reference_chain(black_box(1.0 + (k & 7) as f64)));
+    };
+    let mut timed = time_interleaved(
+        block,
+        budget,
+        &mut [&mut fsmc_step, &mut pi_step, &mut rk4_period, &mut rk4_fresh, &mut reference],
+    )
+    .into_iter();
+    let mut next = || timed.next().unwrap_or_default();
+    let (fsmc_ns, pi_ns, period_ns, fresh_ns, reference_ns) = (next(), next(), next(), next(), next());
+    if bad_fsmc > 0 || !fsmc.sigma().iter().all(|x| x.is_finite()) {
+        return Err(format!("FSMC step failed ({bad_fsmc} errors, σ = {:?})", fsmc.sigma()));
     }
-    put(rep, "rk4_substep_fresh_ns", fresh);
-    put(rep, "rk4_substep_ns", ns);
+    if bad_pi > 0 {
+        return Err(format!("PI step failed ({bad_pi} errors)"));
+    }
+    if bad_rk4 + bad_carried > 0 {
+        return Err(format!("RK4 substep failed ({} errors)", bad_rk4 + bad_carried));
+    }
+    let per_substep = |(v, share): (Vec<f64>, f64)| (v.into_iter().map(|x| x / SUBSTEPS as f64).collect(), share);
+    put(rep, "fsmc_step_ns", fsmc_ns);
+    put(rep, "pi_step_ns", pi_ns);
+    put(rep, "rk4_substep_fresh_ns", per_substep(fresh_ns));
+    put(rep, "rk4_substep_ns", per_substep(period_ns));
+    put(rep, "compute_reference_ns", reference_ns);
     Ok(())
 }

@@ -345,6 +345,7 @@ pub(crate) fn declare_all(rep: &mut Report, s: &Setup) {
     rep.declare(Compute, "pi_step_ns", "PI step (median)", "ns", AtMost(20.0));
     rep.declare(Compute, "rk4_substep_ns", "plant RK4 substep in a period (median)", "ns", AtMost(300.0));
     rep.declare(Compute, "rk4_substep_fresh_ns", "plant RK4 substep, sin/cos afresh (median)", "ns", Info);
+    rep.declare(Compute, "compute_reference_ns", "machine speed: 1000 dependent mul-adds (median)", "ns", Info);
     rep.declare(Sim, "sim_speed_x", "paper experiment, x real time", "x", AtLeast(300.0));
     rep.declare(Lockstep, "lockstep_steps_per_s", "lockstep control steps/s", "steps/s", AtLeast(5000.0));
     rep.declare(Lockstep, "lockstep_demo_wall_s", "full demo (10 s, both) wall time", "s", Info);
