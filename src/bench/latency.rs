@@ -34,6 +34,26 @@ pub(crate) struct Latency {
     pub(crate) publish_us: Vec<f64>,
 }
 
+impl Latency {
+    /// Two windows of the same peer as one: the samples pooled, the CPU
+    /// and switch figures averaged (the windows are of equal length).
+    fn merge(self, o: Latency) -> Latency {
+        let mean = |a: Option<f64>, b: Option<f64>| match (a, b) {
+            (Some(a), Some(b)) => Some(0.5 * (a + b)),
+            (a, b) => a.or(b),
+        };
+        Latency {
+            us: sorted(self.us.into_iter().chain(o.us).collect()),
+            sent: self.sent + o.sent,
+            peer_cpu_pct: mean(self.peer_cpu_pct, o.peer_cpu_pct),
+            rate_hz: self.rate_hz,
+            peer_switches_per_sample: mean(self.peer_switches_per_sample, o.peer_switches_per_sample),
+            background_pct: mean(self.background_pct, o.background_pct),
+            publish_us: sorted(self.publish_us.into_iter().chain(o.publish_us).collect()),
+        }
+    }
+}
+
 /// The bench's sensor side of a latency peer: a node on `domain` with the
 /// `/imu` and `/joint_states` publishers (best effort, as the simulator's)
 /// and the `/effort` topic (reliable, keep last 10) for the caller's reader.
@@ -108,7 +128,7 @@ impl SensorSide {
 
 /// Publishes IMU (+ joint states) at `rate_hz` stamped with the monotonic
 /// send time, and takes the latency of each effort whose stamp is one of ours.
-pub(crate) fn measure_latency(s: &Setup, domain: u16, peer: &mut Proc) -> Result<Latency, String> {
+pub(crate) fn measure_latency(s: &Setup, domain: u16, peer: &mut Proc, n: usize) -> Result<Latency, String> {
     let mut side = SensorSide::new(domain, "gimbal_bench")?;
     let eff_sub = side.effort_subscription()?;
 
@@ -174,7 +194,6 @@ pub(crate) fn measure_latency(s: &Setup, domain: u16, peer: &mut Proc) -> Result
             }
         }
         let cpu = CpuWindow::start(&[peer.pid()]);
-        let n = s.cli.latency_samples;
         let mut sent = HashSet::with_capacity(n);
         let mut publish_us = Vec::with_capacity(n);
         let mut got = Vec::with_capacity(n + 1000);
@@ -273,6 +292,11 @@ pub(crate) fn latency_figures(rep: &mut Report, prefix: &str, l: &Latency) -> Re
     Ok(())
 }
 
+/// gimbal_controller (`domain`) and the minimal ros2-client relay
+/// (`domain + 2`, this binary's `--serve-relay`, the middleware's floor)
+/// side by side: the paced latency in four windows taking turns (ours,
+/// relay, ours, relay), so that the ratios compare the same minutes of this
+/// shared VM; then each one's back-to-back round trips.
 pub(crate) fn latency_phase(s: &Setup, rep: &mut Report, domain: u16) -> Result<(), String> {
     let mut ctl = s.spawn(
         "latency_gimbal_controller",
@@ -281,37 +305,44 @@ pub(crate) fn latency_phase(s: &Setup, rep: &mut Report, domain: u16) -> Result<
         domain,
         Capture::None,
     )?;
-    watch(&mut [&mut ctl], Duration::from_millis(200))?;
-    let r = latency_and_pingpong(
-        s,
-        rep,
-        domain,
-        &mut ctl,
-        ("latency_ours", "pingpong_ours_steps_per_s"),
-        "5000 back-to-back IMU -> effort round trips through gimbal_controller (trigger: sample), as lockstep_floor_steps_per_s through the minimal relay",
-    );
-    let st = ctl.stop(Duration::from_secs(5));
+    let me = std::env::current_exe().map_err(|e| format!("current_exe: {e}"))?;
+    let mut rs = s.spawn("latency_rs_relay", &me, &["--serve-relay"], domain + 2, Capture::Stdout)?;
+    let r = (|| -> Result<(), String> {
+        rs.wait_for_line("ready", Duration::from_secs(10))?;
+        watch(&mut [&mut ctl, &mut rs], Duration::from_millis(200))?;
+        let half = (s.cli.latency_samples / 2).max(1);
+        let mut ours = measure_latency(s, domain, &mut ctl, half)?;
+        let mut relay = measure_latency(s, domain + 2, &mut rs, half)?;
+        ours = ours.merge(measure_latency(s, domain, &mut ctl, half)?);
+        relay = relay.merge(measure_latency(s, domain + 2, &mut rs, half)?);
+        let pp_ours = measure_pingpong(domain, &mut ctl, 5000)?;
+        let pp_relay = measure_pingpong(domain + 2, &mut rs, 5000)?;
+        latency_figures(rep, "latency_ours", &ours)?;
+        latency_figures(rep, "latency_rs_relay", &relay)?;
+        rep.set(
+            "pingpong_ours_steps_per_s",
+            pp_ours,
+            "5000 back-to-back IMU -> effort round trips through gimbal_controller (trigger: sample), as lockstep_floor_steps_per_s through the minimal relay".into(),
+            Map::new(),
+        );
+        rep.set(
+            "lockstep_floor_steps_per_s",
+            pp_relay,
+            "5000 back-to-back IMU -> effort round trips through the minimal relay (no simulation, no truth topics): the most steps per second a lockstep pair can make over this middleware on this machine with one IMU sample and one effort a step".into(),
+            Map::new(),
+        );
+        eprintln!(
+            "  round trips back to back: {} /s (gimbal_controller), {} /s (minimal relay)",
+            fmt_num(pp_ours),
+            fmt_num(pp_relay)
+        );
+        Ok(())
+    })();
+    let a = ctl.stop(Duration::from_secs(5));
+    let b = rs.stop(Duration::from_secs(5));
     r?;
-    st.map(|_| ())
-}
-
-/// The paced latency through `peer` (figures `names.0`_*), then 5000
-/// back-to-back round trips through it (figure `names.1`, `detail`).
-/// The caller stops the peer.
-pub(crate) fn latency_and_pingpong(
-    s: &Setup,
-    rep: &mut Report,
-    domain: u16,
-    peer: &mut Proc,
-    names: (&str, &str),
-    detail: &str,
-) -> Result<(), String> {
-    let l = measure_latency(s, domain, peer)?;
-    let pp = measure_pingpong(domain, peer, 5000)?;
-    latency_figures(rep, names.0, &l)?;
-    rep.set(names.1, pp, detail.into(), Map::new());
-    eprintln!("  {}: {} round trips/s, back to back", names.1, fmt_num(pp));
-    Ok(())
+    a?;
+    b.map(|_| ())
 }
 
 /// Back-to-back round trips through `peer` (it answers each IMU sample with

@@ -6,7 +6,9 @@
 //!
 //! Phases, in order (`--only` picks some):
 //! 1. `compute`: one FSMC step, one PI step, one plant RK4 substep (ns, batch
-//!    timing: blocks of calls timed with `Instant`, median and p99 over blocks).
+//!    timing: blocks of calls timed with `Instant`, median and p99 over
+//!    blocks; the figures take turns in six rounds, beside a fixed reference
+//!    chain that shows the VM's speed in the run).
 //! 2. `sim`: the whole in-process paper experiment (3 experiments × 2
 //!    controllers × 10 s) as a multiple of real time.
 //! 3. `lockstep`: control steps per second over ROS 2 with `gimbal_sim`
@@ -16,10 +18,13 @@
 //!    real time at each `--rt-rates`: loop period p50/p99/max and deadline
 //!    misses (from the controller's shutdown log line), CPU and RSS of both.
 //! 5. `latency`: IMU publication → effort arrival through DDS on loopback,
-//!    with this process as sensor and effort subscriber and the controller
-//!    on the sample trigger (one step per IMU sample, no timer wait).
-//! 6. `relay`: the same with `launch_scripts/bench_relay.py` (rclpy) in place
-//!    of the controller, and the rclpy / ours ratio.
+//!    with this process as sensor and effort subscriber, through the
+//!    controller on the sample trigger (one step per IMU sample, no timer
+//!    wait) and through the minimal ros2-client relay (the middleware's
+//!    floor), in windows taking turns; then back-to-back round trips of each.
+//! 6. `relay`: the same latency with `launch_scripts/bench_relay.py` (rclpy)
+//!    in place of the controller, and the rclpy / ours ratio; the lockstep
+//!    traffic floor (`traffic`).
 //!
 //! DDS stays on this machine: every participant (ours and the children) is
 //! confined to loopback (`ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`); run it
@@ -68,9 +73,9 @@ pub(crate) enum Phase {
     Lockstep,
     /// Timer-driven controller against the real-time simulator.
     Realtime,
-    /// IMU → effort latency through our controller.
+    /// IMU → effort latency through our controller and the minimal relay.
     Latency,
-    /// IMU → effort latency through the rclpy relay.
+    /// IMU → effort latency through the rclpy relay; the lockstep traffic floor.
     Relay,
 }
 
@@ -81,8 +86,10 @@ impl Phase {
             Phase::Sim => "2. simulation speed (in-process paper experiment)",
             Phase::Lockstep => "3. lockstep over ROS 2 (gimbal_sim + gimbal_controller + gimbal_experiment)",
             Phase::Realtime => "4. real time (controller timer, simulator wall clock)",
-            Phase::Latency => "5. end-to-end latency IMU -> effort through gimbal_controller (sample trigger)",
-            Phase::Relay => "6. the same latency through an rclpy relay",
+            Phase::Latency => {
+                "5. latency IMU -> effort: gimbal_controller (sample trigger) and the minimal ros2-client relay, windows taking turns"
+            }
+            Phase::Relay => "6. the same latency through an rclpy relay; the lockstep traffic floor",
         }
     }
 }
@@ -393,7 +400,7 @@ pub(crate) fn declare_all(rep: &mut Report, s: &Setup) {
     for (phase, prefix, who) in [
         (Latency, "latency_ours", "ours"),
         (Relay, "latency_rclpy", "rclpy relay"),
-        (Relay, "latency_rs_relay", "minimal relay"),
+        (Latency, "latency_rs_relay", "minimal relay"),
     ] {
         rep.declare(phase, &format!("{prefix}_p50_us"), &format!("IMU -> effort p50 ({who})"), "us", Info);
         rep.declare(phase, &format!("{prefix}_p99_us"), &format!("IMU -> effort p99 ({who})"), "us", Info);
@@ -409,7 +416,7 @@ pub(crate) fn declare_all(rep: &mut Report, s: &Setup) {
         );
     }
     rep.declare(
-        Relay,
+        Latency,
         "lockstep_floor_steps_per_s",
         "lockstep floor: minimal relay round trips/s, back to back",
         "steps/s",
@@ -426,10 +433,10 @@ pub(crate) fn declare_all(rep: &mut Report, s: &Setup) {
     rep.declare(Relay, "lockstep_over_traffic_floor", "lockstep steps/s over the traffic floor", "x", Info);
     rep.declare(Latency, "pingpong_ours_steps_per_s", "gimbal_controller round trips/s, back to back", "steps/s", Info);
     rep.declare(Relay, "latency_ratio_rclpy_over_ours", "p50 ratio rclpy / ours", "x", AtLeast(2.0));
-    rep.declare(Relay, "latency_ours_over_relay_p50", "p50 ratio ours / minimal relay", "x", AtMost(1.15));
-    rep.declare(Relay, "latency_ours_over_relay_p99", "p99 ratio ours / minimal relay", "x", AtMost(1.3));
+    rep.declare(Latency, "latency_ours_over_relay_p50", "p50 ratio ours / minimal relay", "x", AtMost(1.15));
+    rep.declare(Latency, "latency_ours_over_relay_p99", "p99 ratio ours / minimal relay", "x", AtMost(1.3));
     rep.declare(
-        Relay,
+        Latency,
         "controller_cpu_per_step_over_relay",
         "1 kHz controller CPU/step over relay CPU/sample",
         "x",
@@ -580,8 +587,14 @@ pub fn main(args: impl IntoIterator<Item = std::ffi::OsString>) -> ExitCode {
                 }
                 out
             }
-            Phase::Latency => run_guarded(&mut rep, &["latency_ours"], |rep| latency_phase(&s, rep, s.domain + 4)),
-            Phase::Relay => run_guarded(&mut rep, &["latency_r"], |rep| relay_phase(&s, rep, s.domain + 5)),
+            Phase::Latency => {
+                run_guarded(&mut rep, &["latency_ours", "latency_rs_relay", "pingpong_ours", "lockstep_floor"], |rep| {
+                    latency_phase(&s, rep, s.domain + 4)
+                })
+            }
+            Phase::Relay => {
+                run_guarded(&mut rep, &["latency_rclpy", "lockstep_traffic"], |rep| relay_phase(&s, rep, s.domain + 5))
+            }
         };
         if let Err(e) = r
             && !e.is_empty()

@@ -1,5 +1,6 @@
-//! Phase 6: the same latency through an rclpy relay and through a minimal
-//! ros2-client relay (this binary's `--serve-relay`), the middleware's floor.
+//! Phase 6: the same latency through an rclpy relay; the lockstep traffic
+//! floor. `--serve-relay`, the minimal ros2-client relay that the latency
+//! phase measures beside gimbal_controller, is here too.
 
 use std::process::ExitCode;
 use std::time::Duration;
@@ -12,7 +13,7 @@ use crate::ros::common::qos;
 use crate::ros::msgs::{Imu, JointState, RosMessage};
 use crate::runtime::controller::{Reliability, TopicQos};
 
-use super::latency::{latency_and_pingpong, latency_figures, measure_latency};
+use super::latency::{latency_figures, measure_latency};
 use super::proc::Capture;
 use super::report::{Report, fmt_num};
 use super::traffic::traffic_floor;
@@ -22,26 +23,11 @@ pub(crate) fn relay_phase(s: &Setup, rep: &mut Report, domain: u16) -> Result<()
     let relay = Setup::path_arg(&s.relay)?;
     let mut py = s.spawn("latency_rclpy_relay", &s.python, &[relay], domain, Capture::Stdout)?;
     py.wait_for_line("ready", Duration::from_secs(30))?;
-    let l = measure_latency(s, domain, &mut py);
+    let l = measure_latency(s, domain, &mut py, s.cli.latency_samples);
     let st = py.stop(Duration::from_secs(5));
     let l = l?;
     st?;
     latency_figures(rep, "latency_rclpy", &l)?;
-    // The floor of our middleware: a minimal ros2-client relay (this binary, --serve-relay).
-    let me = std::env::current_exe().map_err(|e| format!("current_exe: {e}"))?;
-    let mut rs = s.spawn("latency_rs_relay", &me, &["--serve-relay"], domain + 1, Capture::Stdout)?;
-    rs.wait_for_line("ready", Duration::from_secs(10))?;
-    let r = latency_and_pingpong(
-        s,
-        rep,
-        domain + 1,
-        &mut rs,
-        ("latency_rs_relay", "lockstep_floor_steps_per_s"),
-        "5000 back-to-back IMU -> effort round trips through the minimal relay (no simulation, no truth topics): the most steps per second a lockstep pair can make over this middleware on this machine",
-    );
-    let st = rs.stop(Duration::from_secs(5));
-    r?;
-    st?;
     // The same steps with the lockstep's whole traffic (nine samples a step, three processes).
     let tf = traffic_floor(s, domain + 2, 5000)?;
     rep.set(
