@@ -292,11 +292,13 @@ pub(crate) fn latency_figures(rep: &mut Report, prefix: &str, l: &Latency) -> Re
     Ok(())
 }
 
-/// gimbal_controller (`domain`) and the minimal ros2-client relay
-/// (`domain + 2`, this binary's `--serve-relay`, the middleware's floor)
-/// side by side: the paced latency in four windows taking turns (ours,
-/// relay, ours, relay), so that the ratios compare the same minutes of this
-/// shared VM; then each one's back-to-back round trips.
+/// gimbal_controller (`domain`), the minimal ros2-client relay (`domain +
+/// 2`, this binary's `--serve-relay`, the middleware's floor) and, when the
+/// relay phase is on, the rclpy relay (`domain + 1`,
+/// launch_scripts/bench_relay.py) side by side: the paced latency in
+/// windows taking turns (ours, minimal, rclpy, twice), so that the ratios
+/// compare the same minutes of this shared VM; then the back-to-back round
+/// trips of ours and the minimal relay.
 pub(crate) fn latency_phase(s: &Setup, rep: &mut Report, domain: u16) -> Result<(), String> {
     let mut ctl = s.spawn(
         "latency_gimbal_controller",
@@ -307,18 +309,41 @@ pub(crate) fn latency_phase(s: &Setup, rep: &mut Report, domain: u16) -> Result<
     )?;
     let me = std::env::current_exe().map_err(|e| format!("current_exe: {e}"))?;
     let mut rs = s.spawn("latency_rs_relay", &me, &["--serve-relay"], domain + 2, Capture::Stdout)?;
+    let mut py = match s.cli.only.contains(&super::Phase::Relay) {
+        true => {
+            let script = Setup::path_arg(&s.relay)?;
+            Some(s.spawn("latency_rclpy_relay", &s.python, &[script], domain + 1, Capture::Stdout)?)
+        }
+        false => None,
+    };
     let r = (|| -> Result<(), String> {
         rs.wait_for_line("ready", Duration::from_secs(10))?;
+        if let Some(p) = py.as_mut() {
+            p.wait_for_line("ready", Duration::from_secs(30))?;
+        }
         watch(&mut [&mut ctl, &mut rs], Duration::from_millis(200))?;
         let half = (s.cli.latency_samples / 2).max(1);
-        let mut ours = measure_latency(s, domain, &mut ctl, half)?;
-        let mut relay = measure_latency(s, domain + 2, &mut rs, half)?;
-        ours = ours.merge(measure_latency(s, domain, &mut ctl, half)?);
-        relay = relay.merge(measure_latency(s, domain + 2, &mut rs, half)?);
+        let (mut ours, mut relay, mut rclpy): (Option<Latency>, Option<Latency>, Option<Latency>) = (None, None, None);
+        let pool = |acc: Option<Latency>, l: Latency| {
+            Some(match acc {
+                Some(a) => a.merge(l),
+                None => l,
+            })
+        };
+        for _ in 0..2 {
+            ours = pool(ours, measure_latency(s, domain, &mut ctl, half)?);
+            relay = pool(relay, measure_latency(s, domain + 2, &mut rs, half)?);
+            if let Some(p) = py.as_mut() {
+                rclpy = pool(rclpy, measure_latency(s, domain + 1, p, half)?);
+            }
+        }
         let pp_ours = measure_pingpong(domain, &mut ctl, 5000)?;
         let pp_relay = measure_pingpong(domain + 2, &mut rs, 5000)?;
-        latency_figures(rep, "latency_ours", &ours)?;
-        latency_figures(rep, "latency_rs_relay", &relay)?;
+        for (prefix, l) in [("latency_ours", &ours), ("latency_rs_relay", &relay), ("latency_rclpy", &rclpy)] {
+            if let Some(l) = l {
+                latency_figures(rep, prefix, l)?;
+            }
+        }
         rep.set(
             "pingpong_ours_steps_per_s",
             pp_ours,
@@ -340,9 +365,11 @@ pub(crate) fn latency_phase(s: &Setup, rep: &mut Report, domain: u16) -> Result<
     })();
     let a = ctl.stop(Duration::from_secs(5));
     let b = rs.stop(Duration::from_secs(5));
+    let c = py.as_mut().map(|p| p.stop(Duration::from_secs(5)));
     r?;
     a?;
-    b.map(|_| ())
+    b?;
+    c.transpose().map(|_| ())
 }
 
 /// Back-to-back round trips through `peer` (it answers each IMU sample with

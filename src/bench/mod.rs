@@ -87,9 +87,9 @@ impl Phase {
             Phase::Lockstep => "3. lockstep over ROS 2 (gimbal_sim + gimbal_controller + gimbal_experiment)",
             Phase::Realtime => "4. real time (controller timer, simulator wall clock)",
             Phase::Latency => {
-                "5. latency IMU -> effort: gimbal_controller (sample trigger) and the minimal ros2-client relay, windows taking turns"
+                "5. latency IMU -> effort: gimbal_controller (sample trigger), the minimal ros2-client relay and the rclpy relay, windows taking turns"
             }
-            Phase::Relay => "6. the same latency through an rclpy relay; the lockstep traffic floor",
+            Phase::Relay => "6. the rclpy relay (measured beside ours in phase 5); the lockstep traffic floor",
         }
     }
 }
@@ -433,6 +433,7 @@ pub(crate) fn declare_all(rep: &mut Report, s: &Setup) {
     rep.declare(Relay, "lockstep_over_traffic_floor", "lockstep steps/s over the traffic floor", "x", Info);
     rep.declare(Latency, "pingpong_ours_steps_per_s", "gimbal_controller round trips/s, back to back", "steps/s", Info);
     rep.declare(Relay, "latency_ratio_rclpy_over_ours", "p50 ratio rclpy / ours", "x", AtLeast(2.0));
+    rep.declare(Relay, "latency_ratio_rclpy_over_relay", "p50 ratio rclpy / minimal relay (floor)", "x", Info);
     rep.declare(Latency, "latency_ours_over_relay_p50", "p50 ratio ours / minimal relay", "x", AtMost(1.15));
     rep.declare(Latency, "latency_ours_over_relay_p99", "p99 ratio ours / minimal relay", "x", AtMost(1.3));
     rep.declare(
@@ -587,14 +588,12 @@ pub fn main(args: impl IntoIterator<Item = std::ffi::OsString>) -> ExitCode {
                 }
                 out
             }
-            Phase::Latency => {
-                run_guarded(&mut rep, &["latency_ours", "latency_rs_relay", "pingpong_ours", "lockstep_floor"], |rep| {
-                    latency_phase(&s, rep, s.domain + 4)
-                })
-            }
-            Phase::Relay => {
-                run_guarded(&mut rep, &["latency_rclpy", "lockstep_traffic"], |rep| relay_phase(&s, rep, s.domain + 5))
-            }
+            Phase::Latency => run_guarded(
+                &mut rep,
+                &["latency_ours", "latency_rs_relay", "latency_rclpy", "pingpong_ours", "lockstep_floor"],
+                |rep| latency_phase(&s, rep, s.domain + 4),
+            ),
+            Phase::Relay => run_guarded(&mut rep, &["lockstep_traffic"], |rep| relay_phase(&s, rep, s.domain + 7)),
         };
         if let Err(e) = r
             && !e.is_empty()

@@ -1,9 +1,8 @@
-//! Phase 6: the same latency through an rclpy relay; the lockstep traffic
-//! floor. `--serve-relay`, the minimal ros2-client relay that the latency
-//! phase measures beside gimbal_controller, is here too.
+//! Phase 6: the lockstep traffic floor and the rclpy / ours ratio (the
+//! rclpy relay's latency is measured by the latency phase, beside ours);
+//! `--serve-relay`, the minimal ros2-client relay of the latency phase.
 
 use std::process::ExitCode;
-use std::time::Duration;
 
 use futures::{StreamExt, pin_mut};
 use ros2_client::{Name, NodeName, NodeOptions};
@@ -13,23 +12,15 @@ use crate::ros::common::qos;
 use crate::ros::msgs::{Imu, JointState, RosMessage};
 use crate::runtime::controller::{Reliability, TopicQos};
 
-use super::latency::{latency_figures, measure_latency};
-use super::proc::Capture;
 use super::report::{Report, fmt_num};
 use super::traffic::traffic_floor;
 use super::{JOINTS, Setup, context, err};
 
+/// The lockstep traffic floor, and the rclpy / ours ratio (both latencies
+/// measured by the latency phase, in windows taking turns).
 pub(crate) fn relay_phase(s: &Setup, rep: &mut Report, domain: u16) -> Result<(), String> {
-    let relay = Setup::path_arg(&s.relay)?;
-    let mut py = s.spawn("latency_rclpy_relay", &s.python, &[relay], domain, Capture::Stdout)?;
-    py.wait_for_line("ready", Duration::from_secs(30))?;
-    let l = measure_latency(s, domain, &mut py, s.cli.latency_samples);
-    let st = py.stop(Duration::from_secs(5));
-    let l = l?;
-    st?;
-    latency_figures(rep, "latency_rclpy", &l)?;
     // The same steps with the lockstep's whole traffic (nine samples a step, three processes).
-    let tf = traffic_floor(s, domain + 2, 5000)?;
+    let tf = traffic_floor(s, domain, 5000)?;
     rep.set(
         "lockstep_traffic_floor_steps_per_s",
         tf,
@@ -45,6 +36,18 @@ pub(crate) fn relay_phase(s: &Setup, rep: &mut Report, domain: u16) -> Result<()
             Map::new(),
         ),
         _ => rep.notes.push("latency ratio: needs the latency phase too".into()),
+    }
+    // The same ratio for the middleware's floor: how far ahead of rclpy a
+    // ros2-client node can be at all, in the same windows.
+    if let (Some(py), Some(floor)) = (rep.value("latency_rclpy_p50_us"), rep.value("latency_rs_relay_p50_us"))
+        && floor > 0.0
+    {
+        rep.set(
+            "latency_ratio_rclpy_over_relay",
+            py / floor,
+            format!("p50 {} µs (rclpy relay) / {} µs (minimal ros2-client relay)", fmt_num(py), fmt_num(floor)),
+            Map::new(),
+        );
     }
     Ok(())
 }
