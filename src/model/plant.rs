@@ -738,7 +738,8 @@ impl Plant {
         };
         let q0 = base_attitude.into_inner();
         let half = 0.5 * dt_s;
-        let [b0, b1, b2] = base.rk4_samples(t_s, dt_s);
+        let mut base_carry = sc.1;
+        let [b0, b1, b2] = base.rk4_samples_carrying(t_s, dt_s, &mut base_carry);
         let k1 = f(&b0, &Rotations::from_sin_cos(&sc0), state, &q0);
         let (r2, s2) = stage(&k1, half);
         let k2 = f(&b1, &r2, &s2, &(q0 + k1.2 * half));
@@ -755,7 +756,7 @@ impl Plant {
             return Err(PlantError::Diverged { t_s: t_s + dt_s });
         }
         let dq = next.q - state.q;
-        *sc = JointSinCos(std::array::from_fn(|i| trig::rotate(sc0[i], trig::sin_cos_small(dq[i]))));
+        *sc = JointSinCos(std::array::from_fn(|i| trig::rotate(sc0[i], trig::sin_cos_small(dq[i]))), base_carry);
         *state = next;
         // One Newton step towards |q| = 1, q (3 − |q|²)/2: the RK4 step
         // leaves |q|² within ~1e-15 of 1, so this is exact to rounding
@@ -786,15 +787,16 @@ impl Plant {
 }
 
 /// (sin, cos) of the three joint angles, carried from substep to substep by
-/// [`Plant::step_rk4_carrying`].
+/// [`Plant::step_rk4_carrying`], with the base motion's phasor at the end
+/// of the last substep ([`BaseMotion::rk4_samples_carrying`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct JointSinCos(pub [(f64, f64); 3]);
+pub struct JointSinCos(pub [(f64, f64); 3], Option<(f64, (f64, f64))>);
 
 impl JointSinCos {
-    /// The sin/cos of `state.q`, computed.
+    /// The sin/cos of `state.q`, computed (the base phasor afresh at the next substep).
     #[must_use]
     pub fn of(state: &PlantState) -> Self {
-        Self(std::array::from_fn(|i| state.q[i].sin_cos()))
+        Self(std::array::from_fn(|i| state.q[i].sin_cos()), None)
     }
 }
 

@@ -203,6 +203,24 @@ impl BaseMotion {
     /// full step follow by angle addition.
     #[must_use]
     pub fn rk4_samples(&self, t_s: f64, dt_s: f64) -> [(Vector3<f64>, Vector3<f64>); 3] {
+        self.rk4_samples_carrying(t_s, dt_s, &mut None)
+    }
+
+    /// [`BaseMotion::rk4_samples`] for consecutive substeps: `carry` holds
+    /// the shared phasor at the end of the previous call's step (its time
+    /// and (sin, cos)); when this call starts there (to 4 ulp of `t_s`)
+    /// that value is taken instead of a `sin_cos` — the same angle addition
+    /// chain the half and full step use — and `carry` is left at this
+    /// step's end. `None` (or another time) computes it afresh. Only the
+    /// paper's case, one phasor for all three axes, is carried; the others
+    /// compute afresh and leave `carry` empty.
+    #[must_use]
+    pub fn rk4_samples_carrying(
+        &self,
+        t_s: f64,
+        dt_s: f64,
+        carry: &mut Option<(f64, (f64, f64))>,
+    ) -> [(Vector3<f64>, Vector3<f64>); 3] {
         if let [
             Signal::Sinusoid { amplitude: a0, frequency_hz: f, phase_rad: p, offset: o0 },
             Signal::Sinusoid { amplitude: a1, frequency_hz: f1, phase_rad: p1, offset: o1 },
@@ -216,8 +234,15 @@ impl BaseMotion {
             // The paper's case: one phasor for the three axes.
             let w = TAU * f;
             let (amp, off) = (Vector3::new(*a0, *a1, *a2), Vector3::new(*o0, *o1, *o2));
-            return phasor_rk4(w, *p, t_s, dt_s).map(|(sn, cs)| (off + amp * sn, amp * (w * cs)));
+            let at_t = match *carry {
+                Some((tc, v)) if (tc - t_s).abs() <= 4.0 * f64::EPSILON * t_s.abs().max(dt_s) => v,
+                _ => (w * t_s + p).sin_cos(),
+            };
+            let ph = phasor_rk4_from(at_t, w, dt_s);
+            *carry = Some((t_s + dt_s, ph[2]));
+            return ph.map(|(sn, cs)| (off + amp * sn, amp * (w * cs)));
         }
+        *carry = None;
         let mut phasors = Phasors::default();
         let mut out = [(Vector3::zeros(), Vector3::zeros()); 3];
         for i in 0..3 {
@@ -270,7 +295,11 @@ impl Phasors {
 
 /// sin/cos of ω t + φ at t, t + h/2, t + h: one `sin_cos`, then angle addition.
 fn phasor_rk4(w: f64, phase: f64, t_s: f64, dt_s: f64) -> [(f64, f64); 3] {
-    let at_t = (w * t_s + phase).sin_cos();
+    phasor_rk4_from((w * t_s + phase).sin_cos(), w, dt_s)
+}
+
+/// [`phasor_rk4`] from the phasor at t, `at_t`.
+fn phasor_rk4_from(at_t: (f64, f64), w: f64, dt_s: f64) -> [(f64, f64); 3] {
     let half = trig::sin_cos_small(w * (0.5 * dt_s));
     let at_half = trig::rotate(at_t, half);
     [at_t, at_half, trig::rotate(at_half, half)]
@@ -358,6 +387,25 @@ mod tests {
                     assert!(err < 1e-12 * (1.0 + wd.norm()), "t = {t}, h = {h}, stage {k}: {err:e}");
                 }
             }
+        }
+    }
+
+    #[test]
+    fn carried_rk4_samples_match_the_fresh_ones_over_a_period_and_restart_elsewhere() {
+        for base in [BaseMotion::paper(), BaseMotion::still()] {
+            let (t0, h) = (12.345, 1e-4);
+            let mut carry = None;
+            for i in 0..10 {
+                let t = t0 + f64::from(i) * h;
+                let (got, want) = (base.rk4_samples_carrying(t, h, &mut carry), base.rk4_samples(t, h));
+                for k in 0..3 {
+                    let err = (got[k].0 - want[k].0).norm() + (got[k].1 - want[k].1).norm();
+                    assert!(err < 1e-13, "substep {i}, stage {k}: {err:e}");
+                }
+            }
+            // A jump in time starts afresh: bit for bit the stateless value.
+            let jumped = base.rk4_samples_carrying(3.0, h, &mut carry);
+            assert_eq!(jumped, base.rk4_samples(3.0, h));
         }
     }
 
