@@ -380,25 +380,53 @@ pub(crate) fn latency_phase(s: &Setup, rep: &mut Report, domain: u16) -> Result<
 /// effort is taken in this thread from a mio poll on the reader, as the
 /// simulator's lockstep loop takes it.
 pub(crate) fn measure_pingpong(domain: u16, peer: &mut Proc, n: usize) -> Result<f64, String> {
-    use rustdds::mio1;
     let mut side = SensorSide::new(domain, "gimbal_bench_pingpong")?;
-    let mut eff_sub = side.effort_subscription()?;
-    let mut poll = mio1::Poll::new().map_err(|e| format!("mio poll: {e}"))?;
-    poll.registry()
-        .register(&mut eff_sub, mio1::Token(0), mio1::Interest::READABLE)
-        .map_err(|e| format!("mio register: {e}"))?;
-    let mut events = mio1::Events::with_capacity(4);
+    let mut efforts = EffortWait::new(&mut side)?;
     // Sample k is stamped k ns after this run's start: later than every
     // stamp the peer has seen (the paced run's), the same when resent.
     let origin = rt::monotonic_ns();
     let publish = |k: u64| side.publish(k, || origin + k as i64);
-    // One round trip: resent every 20 ms until its effort is back (a lost
-    // best-effort sample, discovery), at most `give_up`.
     let mut round_trip = |k: u64, give_up: Duration| -> Result<bool, String> {
         let stamp = publish(k)?;
+        efforts.wait(stamp, give_up, || publish(k).map(|_| ()))
+    };
+    let k = 0u64;
+    if !round_trip(k, Duration::from_secs(20))? {
+        return Err(peer.failure("answered no IMU sample within 20 s (ping-pong)"));
+    }
+    back_to_back(k, n, peer, "ping-pong: sample", round_trip)
+}
+
+/// The `/effort` reader of a back-to-back run, waited on in this thread
+/// through a mio poll, as the simulator's lockstep loop waits.
+pub(crate) struct EffortWait {
+    sub: ros2_client::Subscription<JointState>,
+    poll: rustdds::mio1::Poll,
+    events: rustdds::mio1::Events,
+}
+
+impl EffortWait {
+    pub(crate) fn new(side: &mut SensorSide) -> Result<Self, String> {
+        use rustdds::mio1;
+        let mut sub = side.effort_subscription()?;
+        let poll = mio1::Poll::new().map_err(|e| format!("mio poll: {e}"))?;
+        poll.registry()
+            .register(&mut sub, mio1::Token(0), mio1::Interest::READABLE)
+            .map_err(|e| format!("mio register: {e}"))?;
+        Ok(Self { sub, poll, events: mio1::Events::with_capacity(4) })
+    }
+
+    /// Whether the effort stamped `stamp` came within `give_up`; `resend`
+    /// is called every 20 ms meanwhile (a lost best-effort sample, discovery).
+    pub(crate) fn wait(
+        &mut self,
+        stamp: i64,
+        give_up: Duration,
+        mut resend: impl FnMut() -> Result<(), String>,
+    ) -> Result<bool, String> {
         let (start, mut sent) = (Instant::now(), Instant::now());
         loop {
-            while let Ok(Some((m, _))) = eff_sub.take() {
+            while let Ok(Some((m, _))) = self.sub.take() {
                 if m.header.stamp.to_nanos() == stamp {
                     return Ok(true);
                 }
@@ -407,29 +435,37 @@ pub(crate) fn measure_pingpong(domain: u16, peer: &mut Proc, n: usize) -> Result
                 return Ok(false);
             }
             if sent.elapsed() >= Duration::from_millis(20) {
-                publish(k)?;
+                resend()?;
                 sent = Instant::now();
             }
-            match poll.poll(&mut events, Some(Duration::from_millis(5))) {
+            match self.poll.poll(&mut self.events, Some(Duration::from_millis(5))) {
                 Err(e) if e.kind() != std::io::ErrorKind::Interrupted => return Err(format!("mio poll: {e}")),
                 _ => {}
             }
         }
-    };
-    let mut k = 0u64;
-    if !round_trip(k, Duration::from_secs(20))? {
-        return Err(peer.failure("answered no IMU sample within 20 s (ping-pong)"));
     }
+}
+
+/// After discovery (sample `k` answered): 500 warm-up steps, then `n`
+/// timed back to back, each given up after 1 s (an error naming `what` and
+/// the sample). Steps per second.
+pub(crate) fn back_to_back(
+    mut k: u64,
+    n: usize,
+    peer: &mut Proc,
+    what: &str,
+    mut step: impl FnMut(u64, Duration) -> Result<bool, String>,
+) -> Result<f64, String> {
     for _ in 0..500 {
         k += 1;
-        round_trip(k, Duration::from_secs(1))?;
+        step(k, Duration::from_secs(1))?;
     }
     peer.check_running()?;
     let t0 = Instant::now();
     for _ in 0..n {
         k += 1;
-        if !round_trip(k, Duration::from_secs(1))? {
-            return Err(peer.failure(&format!("ping-pong: sample {k} not answered within 1 s")));
+        if !step(k, Duration::from_secs(1))? {
+            return Err(peer.failure(&format!("{what} {k} not answered within 1 s")));
         }
     }
     Ok(n as f64 / t0.elapsed().as_secs_f64())

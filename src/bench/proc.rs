@@ -21,17 +21,23 @@ pub(crate) fn registry() -> std::sync::MutexGuard<'static, Vec<u32>> {
     }
 }
 
+/// Blocks the calling thread until this process gets SIGINT or SIGTERM
+/// (returns at once if no signal runtime can be built).
+pub(crate) fn wait_for_stop_signal() {
+    let Ok(rt) = tokio::runtime::Builder::new_current_thread().enable_all().build() else { return };
+    rt.block_on(async {
+        let mut term = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()).ok();
+        tokio::select! {
+            _ = tokio::signal::ctrl_c() => {}
+            _ = async { if let Some(t) = term.as_mut() { t.recv().await; } else { std::future::pending::<()>().await } } => {}
+        }
+    });
+}
+
 /// SIGINT/SIGTERM to us: stop the children (SIGINT, then SIGKILL after 2 s) and exit 130.
 pub(crate) fn install_interrupt_handler() {
     let spawned = thread::Builder::new().name("signals".into()).spawn(|| {
-        let Ok(rt) = tokio::runtime::Builder::new_current_thread().enable_all().build() else { return };
-        rt.block_on(async {
-            let mut term = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()).ok();
-            tokio::select! {
-                _ = tokio::signal::ctrl_c() => {}
-                _ = async { if let Some(t) = term.as_mut() { t.recv().await; } else { std::future::pending::<()>().await } } => {}
-            }
-        });
+        wait_for_stop_signal();
         let pids = registry().clone();
         eprintln!("gimbal_bench: interrupted; stopping {} child process(es)", pids.len());
         for &p in &pids {

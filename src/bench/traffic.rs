@@ -21,8 +21,8 @@ use crate::ros::msgs::{Clock, ControllerState, Header, Imu, JointState, RosMessa
 use crate::rt;
 use crate::runtime::controller::{Reliability, TopicQos};
 
-use super::latency::SensorSide;
-use super::proc::{Capture, Proc};
+use super::latency::{EffortWait, SensorSide, back_to_back};
+use super::proc::{Capture, Proc, wait_for_stop_signal};
 use super::{JOINTS, Setup, context, err, watch};
 
 /// The QoS of the lockstep topics, as `gimbal_sim` and `gimbal_experiment` create them.
@@ -68,9 +68,8 @@ pub(crate) fn traffic_floor(s: &Setup, domain: u16, n: usize) -> Result<f64, Str
 }
 
 fn measure(domain: u16, ctl: &mut Proc, sink: &mut Proc, n: usize) -> Result<f64, String> {
-    use rustdds::mio1;
     let mut side = SensorSide::new(domain, "gimbal_bench_traffic")?;
-    let mut eff_sub = side.effort_subscription()?;
+    let mut efforts = EffortWait::new(&mut side)?;
     let node = side.node_mut();
     let setpoint_t = topic(node, "setpoint/rate", Vector3Stamped::type_name(), &reliable())?;
     let clock_t = topic(node, "clock", Clock::type_name(), &reliable())?;
@@ -78,22 +77,22 @@ fn measure(domain: u16, ctl: &mut Proc, sink: &mut Proc, n: usize) -> Result<f64
     let setpoint = node.create_publisher::<Vector3Stamped>(&setpoint_t, None).map_err(err("setpoint"))?;
     let clock = node.create_publisher::<Clock>(&clock_t, None).map_err(err("clock"))?;
     let truth = node.create_publisher::<SimTruth>(&truth_t, None).map_err(err("truth"))?;
-    let mut poll = mio1::Poll::new().map_err(|e| format!("mio poll: {e}"))?;
-    poll.registry()
-        .register(&mut eff_sub, mio1::Token(0), mio1::Interest::READABLE)
-        .map_err(|e| format!("mio register: {e}"))?;
-    let mut events = mio1::Events::with_capacity(4);
     let origin = rt::monotonic_ns();
-    // One step in the simulator's order: setpoint, joint state, IMU,
-    // /clock, truth (the reliable ones retried while their window is full).
-    let publish = |k: u64| -> Result<i64, String> {
+    let header = |stamp: i64| Header { stamp: Time::from_nanos(stamp), frame_id: String::new() };
+    // The sensors of step k (setpoint, joint state, IMU), also what is
+    // resent when the effort is late, as the simulator resends them.
+    let sensors = |k: u64| -> Result<i64, String> {
         let stamp = origin + k as i64;
-        let header = || Header { stamp: Time::from_nanos(stamp), frame_id: String::new() };
-        let _ = setpoint.publish(Vector3Stamped { header: header(), ..Vector3Stamped::default() });
-        side.publish(k, || stamp)?;
+        let _ = setpoint.publish(Vector3Stamped { header: header(stamp), ..Vector3Stamped::default() });
+        side.publish(k, || stamp)
+    };
+    // One step in the simulator's order: the sensors, /clock, truth (the
+    // truth retried while its reliable window is full).
+    let publish = |k: u64| -> Result<i64, String> {
+        let stamp = sensors(k)?;
         let _ = clock.publish(Clock { clock: Time::from_nanos(stamp) });
         let mut tries = 50;
-        while truth.publish(SimTruth { header: header(), ..SimTruth::default() }).is_err() {
+        while truth.publish(SimTruth { header: header(stamp), ..SimTruth::default() }).is_err() {
             tries -= 1;
             if tries == 0 {
                 return Err(format!("truth sample {k} not sent (send window full)"));
@@ -103,21 +102,7 @@ fn measure(domain: u16, ctl: &mut Proc, sink: &mut Proc, n: usize) -> Result<f64
     };
     let mut step = |k: u64, give_up: Duration| -> Result<bool, String> {
         let stamp = publish(k)?;
-        let start = Instant::now();
-        loop {
-            while let Ok(Some((m, _))) = eff_sub.take() {
-                if m.header.stamp.to_nanos() == stamp {
-                    return Ok(true);
-                }
-            }
-            if start.elapsed() >= give_up {
-                return Ok(false);
-            }
-            match poll.poll(&mut events, Some(Duration::from_millis(5))) {
-                Err(e) if e.kind() != std::io::ErrorKind::Interrupted => return Err(format!("mio poll: {e}")),
-                _ => {}
-            }
-        }
+        efforts.wait(stamp, give_up, || sensors(k).map(|_| ()))
     };
     // Warm-up: until the stand-in answers (discovery), then 500 steps.
     let mut k = 0u64;
@@ -128,20 +113,8 @@ fn measure(domain: u16, ctl: &mut Proc, sink: &mut Proc, n: usize) -> Result<f64
         }
         k += 1;
     }
-    for _ in 0..500 {
-        k += 1;
-        step(k, Duration::from_secs(1))?;
-    }
-    ctl.check_running()?;
     sink.check_running()?;
-    let t0 = Instant::now();
-    for _ in 0..n {
-        k += 1;
-        if !step(k, Duration::from_secs(1))? {
-            return Err(ctl.failure(&format!("traffic floor: step {k} not answered within 1 s")));
-        }
-    }
-    Ok(n as f64 / t0.elapsed().as_secs_f64())
+    back_to_back(k, n, ctl, "traffic floor: step", step)
 }
 
 /// `--serve-traffic controller|sink`: the stand-ins of [`traffic_floor`],
@@ -178,14 +151,7 @@ fn stop_flag() -> Arc<AtomicBool> {
     let flag = Arc::new(AtomicBool::new(false));
     let f = Arc::clone(&flag);
     let _ = std::thread::Builder::new().name("signals".into()).spawn(move || {
-        let Ok(rt) = tokio::runtime::Builder::new_current_thread().enable_all().build() else { return };
-        rt.block_on(async {
-            let mut term = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()).ok();
-            tokio::select! {
-                _ = tokio::signal::ctrl_c() => {}
-                _ = async { if let Some(t) = term.as_mut() { t.recv().await; } else { std::future::pending::<()>().await } } => {}
-            }
-        });
+        wait_for_stop_signal();
         f.store(true, Ordering::Relaxed);
     });
     flag
