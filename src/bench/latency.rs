@@ -300,6 +300,20 @@ pub(crate) fn latency_figures(rep: &mut Report, prefix: &str, l: &Latency) -> Re
 /// compare the same minutes of this shared VM; then the back-to-back round
 /// trips of ours and the minimal relay.
 pub(crate) fn latency_phase(s: &Setup, rep: &mut Report, domain: u16) -> Result<(), String> {
+    // The rclpy relay first (the only child that may be missing): without
+    // the venv the phase still measures ours and the minimal relay.
+    let mut py = None;
+    if s.cli.only.contains(&super::Phase::Relay) {
+        if s.python.is_file() {
+            let script = Setup::path_arg(&s.relay)?;
+            py = Some(s.spawn("latency_rclpy_relay", &s.python, &[script], domain + 1, Capture::Stdout)?);
+        } else {
+            rep.notes.push(format!(
+                "rclpy relay: no {} (create the venv as docs/ros2-notes.md says); its latency and the rclpy ratio not measured",
+                s.python.display()
+            ));
+        }
+    }
     let mut ctl = s.spawn(
         "latency_gimbal_controller",
         &s.exe("gimbal_controller"),
@@ -309,13 +323,6 @@ pub(crate) fn latency_phase(s: &Setup, rep: &mut Report, domain: u16) -> Result<
     )?;
     let me = std::env::current_exe().map_err(|e| format!("current_exe: {e}"))?;
     let mut rs = s.spawn("latency_rs_relay", &me, &["--serve-relay"], domain + 2, Capture::Stdout)?;
-    let mut py = match s.cli.only.contains(&super::Phase::Relay) {
-        true => {
-            let script = Setup::path_arg(&s.relay)?;
-            Some(s.spawn("latency_rclpy_relay", &s.python, &[script], domain + 1, Capture::Stdout)?)
-        }
-        false => None,
-    };
     let r = (|| -> Result<(), String> {
         rs.wait_for_line("ready", Duration::from_secs(10))?;
         if let Some(p) = py.as_mut() {
