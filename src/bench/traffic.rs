@@ -71,12 +71,9 @@ fn measure(domain: u16, ctl: &mut Proc, sink: &mut Proc, n: usize) -> Result<f64
     let mut side = SensorSide::new(domain, "gimbal_bench_traffic")?;
     let mut efforts = EffortWait::new(&mut side)?;
     let node = side.node_mut();
-    let setpoint_t = topic(node, "setpoint/rate", Vector3Stamped::type_name(), &reliable())?;
-    let clock_t = topic(node, "clock", Clock::type_name(), &reliable())?;
-    let truth_t = topic(node, "truth", SimTruth::type_name(), &keep_all())?;
-    let setpoint = node.create_publisher::<Vector3Stamped>(&setpoint_t, None).map_err(err("setpoint"))?;
-    let clock = node.create_publisher::<Clock>(&clock_t, None).map_err(err("clock"))?;
-    let truth = node.create_publisher::<SimTruth>(&truth_t, None).map_err(err("truth"))?;
+    let setpoint = writer::<Vector3Stamped>(node, "setpoint/rate", Vector3Stamped::type_name(), &reliable())?;
+    let clock = writer::<Clock>(node, "clock", Clock::type_name(), &reliable())?;
+    let truth = writer::<SimTruth>(node, "truth", SimTruth::type_name(), &keep_all())?;
     let origin = rt::monotonic_ns();
     let header = |stamp: i64| Header { stamp: Time::from_nanos(stamp), frame_id: String::new() };
     // The sensors of step k (setpoint, joint state, IMU), also what is
@@ -177,29 +174,44 @@ fn serve_loop<S: rustdds::mio1::event::Source>(source: &mut S, mut on_ready: imp
     Ok(())
 }
 
+/// A reader of `M` on `/name` with QoS `q`.
+fn reader<M: 'static + serde::de::DeserializeOwned>(
+    node: &mut ros2_client::Node,
+    name: &str,
+    ty: ros2_client::MessageTypeName,
+    q: &ros2_client::QosProfile,
+) -> Result<ros2_client::Subscription<M>, String> {
+    let t = topic(node, name, ty, q)?;
+    node.create_subscription::<M>(&t, None).map_err(err(name))
+}
+
+/// A writer of `M` on `/name` with QoS `q`.
+fn writer<M: serde::Serialize>(
+    node: &mut ros2_client::Node,
+    name: &str,
+    ty: ros2_client::MessageTypeName,
+    q: &ros2_client::QosProfile,
+) -> Result<ros2_client::Publisher<M>, String> {
+    let t = topic(node, name, ty, q)?;
+    node.create_publisher::<M>(&t, None).map_err(err(name))
+}
+
 fn serve_controller(domain: u16) -> Result<u64, String> {
     let ctx = context(domain)?;
     let mut node = stand_in_node(&ctx, "bench_traffic_controller")?;
     let sensor = qos(TopicQos { reliability: Reliability::BestEffort, depth: 5 });
-    let imu_t = topic(&mut node, "imu", Imu::type_name(), &sensor)?;
-    let js_t = topic(&mut node, "joint_states", JointState::type_name(), &sensor)?;
-    let sp_t = topic(&mut node, "setpoint/rate", Vector3Stamped::type_name(), &reliable())?;
-    let clock_t = topic(&mut node, "clock", Clock::type_name(), &reliable())?;
-    let eff_t = topic(&mut node, "effort", JointState::type_name(), &reliable())?;
-    let state_t = topic(&mut node, "state", ControllerState::type_name(), &keep_all())?;
-    let imu = node.create_subscription::<Imu>(&imu_t, None).map_err(err("imu"))?;
-    let js = node.create_subscription::<JointState>(&js_t, None).map_err(err("joint_states"))?;
-    let sp = node.create_subscription::<Vector3Stamped>(&sp_t, None).map_err(err("setpoint"))?;
-    let clock = node.create_subscription::<Clock>(&clock_t, None).map_err(err("clock"))?;
-    let effort = node.create_publisher::<JointState>(&eff_t, None).map_err(err("effort"))?;
-    let state = node.create_publisher::<ControllerState>(&state_t, None).map_err(err("state"))?;
+    let mut imu = reader::<Imu>(&mut node, "imu", Imu::type_name(), &sensor)?;
+    let js = reader::<JointState>(&mut node, "joint_states", JointState::type_name(), &sensor)?;
+    let sp = reader::<Vector3Stamped>(&mut node, "setpoint/rate", Vector3Stamped::type_name(), &reliable())?;
+    let clock = reader::<Clock>(&mut node, "clock", Clock::type_name(), &reliable())?;
+    let effort = writer::<JointState>(&mut node, "effort", JointState::type_name(), &reliable())?;
+    let state = writer::<ControllerState>(&mut node, "state", ControllerState::type_name(), &keep_all())?;
     let names: Vec<String> = JOINTS.iter().map(|s| (*s).to_owned()).collect();
     println!("ready");
     let mut n = 0u64;
     // One wake-up per step, on the IMU; the joint state, setpoint and
     // /clock (sent before it) are taken in it without waiting, as
     // gimbal_controller takes its quiet readers.
-    let mut imu = imu;
     serve_loop(&mut imu, |imu| {
         while let Ok(Some((m, _))) = imu.take() {
             while let Ok(Some(_)) = js.take() {}
@@ -227,16 +239,12 @@ fn serve_controller(domain: u16) -> Result<u64, String> {
 fn serve_sink(domain: u16) -> Result<u64, String> {
     let ctx = context(domain)?;
     let mut node = stand_in_node(&ctx, "bench_traffic_sink")?;
-    let truth_t = topic(&mut node, "truth", SimTruth::type_name(), &keep_all())?;
-    let state_t = topic(&mut node, "state", ControllerState::type_name(), &keep_all())?;
-    let clock_t = topic(&mut node, "clock", Clock::type_name(), &reliable())?;
-    let truth = node.create_subscription::<SimTruth>(&truth_t, None).map_err(err("truth"))?;
-    let state = node.create_subscription::<ControllerState>(&state_t, None).map_err(err("state"))?;
-    let clock = node.create_subscription::<Clock>(&clock_t, None).map_err(err("clock"))?;
+    let mut truth = reader::<SimTruth>(&mut node, "truth", SimTruth::type_name(), &keep_all())?;
+    let state = reader::<ControllerState>(&mut node, "state", ControllerState::type_name(), &keep_all())?;
+    let clock = reader::<Clock>(&mut node, "clock", Clock::type_name(), &reliable())?;
     println!("ready");
     let mut n = 0u64;
     // One wake-up per truth sample; the state and /clock taken in it.
-    let mut truth = truth;
     serve_loop(&mut truth, |truth| {
         while let Ok(Some(_)) = truth.take() {
             n += 1;
