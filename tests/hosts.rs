@@ -456,11 +456,34 @@ fn discovery_re_forms_after_a_controller_restart_and_after_a_platform_restart() 
     wait_engaged(&plat, t, "the restarted simulator applying the controller's effort");
     let back_sim = t.elapsed();
     std::thread::sleep(Duration::from_secs(2));
-    let (after_sim, ..) = measure(&plat, Duration::from_secs(3));
+    let (after_sim, sim_t0, sim_t1) = measure(&plat, Duration::from_secs(3));
     eprintln!(
         "restarts: clean {:.3} °/s; controller restart: effort applied again after {back_ctl:?}, then {:.3} °/s; platform restart: after {back_sim:?}, then {:.3} °/s",
         clean.rms_dps, after_ctl.rms_dps, after_sim.rms_dps
     );
+    // The restarted platform's payload starts level while the controller's
+    // estimate held the old payload's attitude: the controller levels it
+    // afresh from the accelerometer (`attitude_relevels`) instead of
+    // learning the jump as a gyro bias, which the loop would hold as a
+    // steady drift (CI once saw ~1 °/s, 2.2x the clean RMS).
+    let drift_dps = {
+        let s = plat.seen();
+        let w: Vec<_> = s.truth.iter().filter(|x| x.0 >= sim_t0 && x.0 < sim_t1).collect();
+        let n = w.len().max(1) as f64;
+        let mean: [f64; 3] = std::array::from_fn(|i| w.iter().map(|x| x.2[i].to_degrees()).sum::<f64>() / n);
+        let relevels = diag_value(&s.diagnostics, "attitude_relevels", Instant::now());
+        let bias = s
+            .diagnostics
+            .iter()
+            .rev()
+            .find_map(|x| x.3.iter().find(|(k, _)| k == "gyro_bias_rad_s").map(|(_, v)| v.clone()));
+        eprintln!(
+            "  after the platform restart: payload mean rate {mean:.3?} °/s, controller's attitude_relevels {relevels:?}, gyro bias {bias:?} rad/s"
+        );
+        assert!(relevels.is_some_and(|r| r >= 1.0), "the controller did not level its attitude afresh: {relevels:?}");
+        mean.iter().fold(0.0_f64, |m, x| m.max(x.abs()))
+    };
+    assert!(drift_dps < 0.02, "the payload drifts at {drift_dps:.3} °/s after the platform restart");
     for (what, r) in [("controller", after_ctl), ("platform", after_sim)] {
         assert!(r.n > 2500 && r.max_dps < DIVERGED_DPS, "after the {what} restart: {r:?}");
         assert!(r.rms_dps <= 1.5 * clean.rms_dps, "after the {what} restart: {r:?} vs clean {clean:?}");

@@ -721,6 +721,12 @@ pub struct Counters {
     /// Accelerometer readings ignored by the complementary filter
     /// (|‖a‖ − g| beyond `attitude.accel_tolerance_m_s2`, or no accelerometer).
     pub accel_ignored: u64,
+    /// Attitude estimates levelled afresh from the accelerometer after the
+    /// estimator went without IMU samples for longer than `imu_timeout_s`
+    /// (an outage, a restarted IMU or simulator, a stalled loop, a disabled
+    /// spell): roll and pitch from the reading, yaw and the bias estimate
+    /// kept.
+    pub attitude_relevels: u64,
     /// Steps with the Jacobian mapping damped (near the roll singularity).
     pub damped_steps: u64,
     /// Sample-trigger steps whose spacing to the previous sample was outside
@@ -845,6 +851,9 @@ pub struct ControllerRuntime {
     reference: Command,
     imu_extras: ImuExtras,
     estimator: AttitudeEstimator,
+    /// Stamp of the IMU sample the estimator last took in, ns (None: none
+    /// since start, reset or the IMU's clock restarting).
+    attitude_stamp_ns: Option<i64>,
     /// Filtered yaw target of an attitude command, rad (None: not yet / rate command).
     yaw_target_rad: Option<f64>,
     /// Follow mode: the yaw goal behind the deadband, rad (None: not in follow).
@@ -922,6 +931,7 @@ impl ControllerRuntime {
             reference: Command::default(),
             imu_extras: ImuExtras::default(),
             estimator: AttitudeEstimator::default(),
+            attitude_stamp_ns: None,
             yaw_target_rad: None,
             yaw_goal_rad: None,
             vehicle_yaw_lpf_rad: None,
@@ -1105,6 +1115,7 @@ impl ControllerRuntime {
         self.reference = Command::default();
         self.imu_extras = ImuExtras::default();
         self.estimator.reset();
+        self.attitude_stamp_ns = None;
         self.yaw_target_rad = None;
         self.yaw_goal_rad = None;
         self.vehicle_yaw_lpf_rad = None;
@@ -1120,6 +1131,7 @@ impl ControllerRuntime {
         match topic {
             "imu" => {
                 self.imu = None;
+                self.attitude_stamp_ns = None;
                 self.imu_spacing_s = None;
                 self.last_sample_ns = None;
             }
@@ -1496,7 +1508,7 @@ impl ControllerRuntime {
                 }
                 self.has_run = true;
                 let gyro = self.gyro_filter.step(imu.value);
-                let rate_xyz = self.update_attitude(axes::joint_to_payload(gyro), dt);
+                let rate_xyz = self.update_attitude(axes::joint_to_payload(gyro), imu.stamp_ns, dt);
                 let reference = match self.reference {
                     Command::Rate(r) => {
                         self.yaw_target_rad = None;
@@ -1634,9 +1646,20 @@ impl ControllerRuntime {
         (self.estimator.attitude(), self.estimator.bias())
     }
 
-    /// Brings the attitude estimate forward by this step's sample and
-    /// returns the rate (x, y, z) to control with (bias-corrected).
-    fn update_attitude(&mut self, gyro_xyz: [f64; 3], dt: f64) -> [f64; 3] {
+    /// Brings the attitude estimate forward by this step's sample (stamped
+    /// `stamp_ns`) and returns the rate (x, y, z) to control with
+    /// (bias-corrected).
+    ///
+    /// After a gap of more than `imu_timeout_s` in the estimator's input
+    /// (the controller went stale, was disabled, or its loop stalled; the
+    /// IMU or the platform restarted) the payload may have turned unseen,
+    /// unpowered: roll and pitch start again from the accelerometer, yaw
+    /// and the bias estimate are kept. Carried on, the stale estimate would
+    /// meet the new attitude as an error the bias integrator learns, k_I /
+    /// k_P × the jump (0.05 °/s per degree with the defaults), and the
+    /// control law would hold that bias as a payload drift for tens of
+    /// seconds (seen after a platform restart: 1 °/s).
+    fn update_attitude(&mut self, gyro_xyz: [f64; 3], stamp_ns: i64, dt: f64) -> [f64; 3] {
         let joints_q = self.joints.map(|j| kinematics::payload_in_base(&Vector3::from(j.value.0)));
         let accel = self.imu_extras.accel_m_s2.map(Vector3::from);
         let orientation = self
@@ -1644,22 +1667,31 @@ impl ControllerRuntime {
             .orientation_xyzw
             .map(|o| UnitQuaternion::new_normalize(nalgebra::Quaternion::new(o[3], o[0], o[1], o[2])));
         let p = self.params.attitude;
+        // A reading whose magnitude is gravity's within the tolerance.
+        let level_by = accel.filter(|a| {
+            p.source == AttitudeSource::Complementary
+                && (a.norm() - crate::control::attitude::GRAVITY_M_S2).abs() <= p.accel_tolerance_m_s2
+        });
         if !self.estimator.initialized() {
             // The first attitude: the driver's, or the joint chain's with the
             // vehicle taken as level and its heading as yaw zero, levelled by
             // the accelerometer when there is a plausible one.
             let from_joints = joints_q.unwrap_or_else(UnitQuaternion::identity);
-            let q0 = match (p.source, orientation, accel) {
+            let q0 = match (p.source, orientation, level_by) {
                 (AttitudeSource::ImuOrientation, Some(o), _) => o,
-                (AttitudeSource::Complementary, _, Some(a))
-                    if (a.norm() - crate::control::attitude::GRAVITY_M_S2).abs() <= p.accel_tolerance_m_s2 =>
-                {
-                    AttitudeEstimator::levelled(&a, &from_joints)
-                }
+                (_, _, Some(a)) => AttitudeEstimator::levelled(&a, &from_joints),
                 _ => from_joints,
             };
             self.estimator.set(q0);
+        } else if let Some(a) = level_by
+            && self
+                .attitude_stamp_ns
+                .is_none_or(|t| !(0..=super::s_to_ns(self.params.imu_timeout_s)).contains(&(stamp_ns - t)))
+        {
+            self.estimator.set(AttitudeEstimator::levelled(&a, &self.estimator.attitude()));
+            self.counters.attitude_relevels += 1;
         }
+        self.attitude_stamp_ns = Some(stamp_ns);
         let gyro = Vector3::from(gyro_xyz);
         let (rate, used) = self.estimator.update(&p, &gyro, accel.as_ref(), dt);
         if let (AttitudeSource::ImuOrientation, Some(o)) = (p.source, orientation) {
@@ -1960,6 +1992,56 @@ mod tests {
         }
         let e = r.on_angle_setpoint(2 * MS, [0.0, 2.0, 0.0], 2 * MS).unwrap_err().to_string();
         assert!(e.contains("vector.y") && e.contains("pitch"), "{e}");
+    }
+
+    #[test]
+    fn after_an_imu_gap_beyond_the_timeout_roll_and_pitch_are_levelled_afresh_and_the_bias_learns_nothing() {
+        // The payload still and level, then the IMU silent while the payload
+        // tips 10° in roll (a restarted platform, an outage); the samples
+        // come back with the accelerometer showing the new attitude.
+        let g = crate::control::attitude::GRAVITY_M_S2;
+        let up =
+            |roll: f64| ImuExtras { accel_m_s2: Some([0.0, g * roll.sin(), g * roll.cos()]), orientation_xyzw: None };
+        let tipped = 10_f64.to_radians();
+        // imu_timeout_s is 50 ms; late samples within it keep the estimate.
+        for (gap_ms, relevel) in [(1000, true), (60, true), (40, false)] {
+            let mut r = ControllerRuntime::new(paper()).unwrap();
+            let mut t = 0;
+            for _ in 0..1000 {
+                r.on_imu_full(t, [0.0; 3], up(0.0), t).unwrap();
+                r.step_timer(t);
+                t += MS;
+            }
+            let yaw_before = attitude::to_euler(&r.attitude().0)[2];
+            let mut status = Status::Running;
+            for _ in 0..gap_ms {
+                status = r.step_timer(t).status;
+                t += MS;
+            }
+            assert_eq!(status == Status::Stale, relevel, "gap {gap_ms} ms: {status:?}");
+            r.on_imu_full(t, [0.0; 3], up(tipped), t).unwrap();
+            r.step_timer(t);
+            let rpy = attitude::to_euler(&r.attitude().0);
+            assert_eq!(r.counters().attitude_relevels, u64::from(relevel), "gap {gap_ms} ms");
+            if relevel {
+                assert!((rpy[0] - tipped).abs() < 1e-3, "roll {rpy:?} after a {gap_ms} ms gap");
+                assert!((rpy[2] - yaw_before).abs() < 1e-9, "yaw kept: {rpy:?}");
+            } else {
+                assert!(rpy[0].abs() < 1e-3, "a {gap_ms} ms gap keeps the estimate: {rpy:?}");
+            }
+            for _ in 0..3000 {
+                t += MS;
+                r.on_imu_full(t, [0.0; 3], up(tipped), t).unwrap();
+                r.step_timer(t);
+            }
+            let bias_dps = r.attitude().1.norm().to_degrees();
+            if relevel {
+                assert!(bias_dps < 0.005, "bias {bias_dps} °/s learnt from a levelled restart");
+            } else {
+                // What the re-levelling avoids: k_I / k_P × 10° ≈ 0.5 °/s.
+                assert!(bias_dps > 0.2, "bias {bias_dps} °/s");
+            }
+        }
     }
 
     #[test]

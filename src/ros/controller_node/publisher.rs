@@ -492,6 +492,7 @@ fn diagnostics(name: &str, rate_hz: f64, snap: &Snapshot, now_ns: i64) -> Diagno
             KeyValue::new("jacobian_condition", o.out.jacobian_condition),
             KeyValue::new("jacobian_damped_steps", c.damped_steps),
             KeyValue::new("accel_ignored", c.accel_ignored),
+            KeyValue::new("attitude_relevels", c.attitude_relevels),
             KeyValue::new("attitude_xyzw", format!("{:?}", o.out.attitude_xyzw)),
             KeyValue::new("gyro_bias_rad_s", format!("{:?}", o.out.gyro_bias_rad_s)),
             KeyValue::new(
