@@ -59,12 +59,28 @@ pub(crate) fn time_interleaved(block: usize, budget_s: f64, fs: &mut [&mut dyn F
 /// multiply-adds (no memory, no branch, no call), timed in the same rounds
 /// as the figures. It takes the same time on the same CPU in every build; when
 /// it is slow the host gave this VM less (docs/performance.md).
-fn reference_chain(seed: f64) -> f64 {
+pub(crate) fn reference_chain(seed: f64) -> f64 {
     let mut x = seed;
     for _ in 0..1000 {
         x = x * 0.999_999_9 + 1e-9;
     }
     x
+}
+
+/// The median time of one [`reference_chain`], ns, over `blocks` blocks of
+/// 100 chains timed now: the machine's speed in these milliseconds.
+pub(crate) fn reference_now_ns(blocks: usize) -> f64 {
+    let mut per_chain: Vec<f64> = (0..blocks)
+        .map(|b| {
+            let t0 = std::time::Instant::now();
+            for k in 0..100 {
+                black_box(reference_chain(black_box(1.0 + ((b + k) & 7) as f64)));
+            }
+            t0.elapsed().as_nanos() as f64 / 100.0
+        })
+        .collect();
+    per_chain.sort_by(f64::total_cmp);
+    per_chain.get(per_chain.len() / 2).copied().unwrap_or(f64::NAN)
 }
 
 pub(crate) fn compute_inputs() -> Vec<ControlInput> {
