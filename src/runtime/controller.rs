@@ -723,9 +723,8 @@ pub struct Counters {
     pub accel_ignored: u64,
     /// Attitude estimates levelled afresh from the accelerometer after the
     /// estimator went without IMU samples for longer than `imu_timeout_s`
-    /// (an outage, a restarted IMU or simulator, a stalled loop, a disabled
-    /// spell): roll and pitch from the reading, yaw and the bias estimate
-    /// kept.
+    /// (an outage, a restarted IMU or simulator, a stalled loop): roll and
+    /// pitch from the reading, yaw and the bias estimate kept.
     pub attitude_relevels: u64,
     /// Steps with the Jacobian mapping damped (near the roll singularity).
     pub damped_steps: u64,
@@ -1557,7 +1556,18 @@ impl ControllerRuntime {
                     Err(_) => ([0.0; 3], StepReport::default()),
                 }
             }
-            _ => {
+            (s, imu) => {
+                // Disabled, or waiting for joint states, with a fresh IMU:
+                // the payload may be turned (by hand, by the vehicle) while
+                // no effort is applied, so the attitude estimate keeps
+                // following it; enabled again, an angle setpoint's yaw
+                // still refers to the same heading. Not while calibrating
+                // (the bias is not removed yet; the estimator starts at the
+                // first step after) nor stale (no samples to follow).
+                if let (Status::Disabled | Status::StaleJointStates, Some(imu)) = (s, imu) {
+                    let gyro = self.gyro_filter.step(imu.value);
+                    self.update_attitude(axes::joint_to_payload(gyro), imu.stamp_ns, dt);
+                }
                 self.counters.stale_steps += u64::from(matches!(status, Status::Stale | Status::StaleJointStates));
                 self.counters.stale_joint_state_steps += u64::from(status == Status::StaleJointStates);
                 let (f, sigma) = crate::experiment::protocol::final_gains(&self.controller);
@@ -1651,8 +1661,8 @@ impl ControllerRuntime {
     /// (bias-corrected).
     ///
     /// After a gap of more than `imu_timeout_s` in the estimator's input
-    /// (the controller went stale, was disabled, or its loop stalled; the
-    /// IMU or the platform restarted) the payload may have turned unseen,
+    /// (the controller went stale, was calibrating, or its loop stalled;
+    /// the IMU or the platform restarted) the payload may have turned unseen,
     /// unpowered: roll and pitch start again from the accelerometer, yaw
     /// and the bias estimate are kept. Carried on, the stale estimate would
     /// meet the new attitude as an error the bias integrator learns, k_I /
@@ -2042,6 +2052,42 @@ mod tests {
                 assert!(bias_dps > 0.2, "bias {bias_dps} °/s");
             }
         }
+    }
+
+    #[test]
+    fn while_disabled_the_attitude_estimate_follows_the_payload() {
+        // Level and still, disabled, then turned 30° in yaw (by hand) over
+        // 1 s and tipped 5° in roll; enabled again, the estimate has both.
+        let g = crate::control::attitude::GRAVITY_M_S2;
+        let up =
+            |roll: f64| ImuExtras { accel_m_s2: Some([0.0, g * roll.sin(), g * roll.cos()]), orientation_xyzw: None };
+        let mut r = ControllerRuntime::new(paper()).unwrap();
+        let mut t = 0;
+        let step = |r: &mut ControllerRuntime, t: &mut i64, rate: [f64; 3], roll: f64| {
+            r.on_imu_full(*t, rate, up(roll), *t).unwrap();
+            let out = r.step_timer(*t);
+            *t += MS;
+            out.status
+        };
+        for _ in 0..500 {
+            assert_eq!(step(&mut r, &mut t, [0.0; 3], 0.0), Status::Running);
+        }
+        r.set_enabled(false, t).unwrap();
+        let yaw_rate = 30_f64.to_radians();
+        for _ in 0..1000 {
+            assert_eq!(step(&mut r, &mut t, [0.0, 0.0, yaw_rate], 0.0), Status::Disabled);
+        }
+        let roll_rate = 5_f64.to_radians() / 0.1;
+        for k in 0..100 {
+            let roll = 5_f64.to_radians() * f64::from(k + 1) / 100.0;
+            assert_eq!(step(&mut r, &mut t, [roll_rate, 0.0, 0.0], roll), Status::Disabled);
+        }
+        r.set_enabled(true, t - MS).unwrap();
+        assert_eq!(step(&mut r, &mut t, [0.0; 3], 5_f64.to_radians()), Status::Running);
+        let rpy = attitude::to_euler(&r.attitude().0);
+        assert!((rpy[2].to_degrees() - 30.0).abs() < 0.1, "yaw {rpy:?}");
+        assert!((rpy[0].to_degrees() - 5.0).abs() < 0.2, "roll {rpy:?}");
+        assert_eq!(r.counters().attitude_relevels, 0, "followed, not levelled afresh");
     }
 
     #[test]
