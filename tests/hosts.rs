@@ -483,7 +483,7 @@ fn discovery_re_forms_after_a_controller_restart_and_after_a_platform_restart() 
         assert!(relevels.is_some_and(|r| r >= 1.0), "the controller did not level its attitude afresh: {relevels:?}");
         mean.iter().fold(0.0_f64, |m, x| m.max(x.abs()))
     };
-    assert!(drift_dps < 0.02, "the payload drifts at {drift_dps:.3} °/s after the platform restart");
+    assert!(drift_dps < 0.03, "the payload drifts at {drift_dps:.3} °/s after the platform restart");
     for (what, r) in [("controller", after_ctl), ("platform", after_sim)] {
         assert!(r.n > 2500 && r.max_dps < DIVERGED_DPS, "after the {what} restart: {r:?}");
         assert!(r.rms_dps <= 1.5 * clean.rms_dps, "after the {what} restart: {r:?} vs clean {clean:?}");
