@@ -384,18 +384,36 @@ pub(crate) fn declare_all(rep: &mut Report, s: &Setup) {
             "count",
             Info,
         );
-        let (cpu_target, switch_target) = if is_1khz(rate) { (Below(10.0), AtMost(3.0)) } else { (Info, Info) };
-        rep.declare(Realtime, &format!("{tag}_cpu_controller_pct"), &format!("{hz}: controller CPU"), "%", cpu_target);
+        rep.declare(Realtime, &format!("{tag}_cpu_controller_pct"), &format!("{hz}: controller CPU"), "%", Info);
         rep.declare(
             Realtime,
             &format!("{tag}_switches_per_step_controller"),
             &format!("{hz}: controller context switches/step"),
             "count",
-            switch_target,
+            Info,
         );
         rep.declare(Realtime, &format!("{tag}_cpu_sim_pct"), &format!("{hz}: simulator CPU"), "%", Info);
         rep.declare(Realtime, &format!("{tag}_rss_controller_mib"), &format!("{hz}: controller RSS"), "MiB", Info);
         rep.declare(Realtime, &format!("{tag}_rss_sim_mib"), &format!("{hz}: simulator RSS"), "MiB", Info);
+    }
+    // The CPU and switch targets at 1 kHz: on the configuration real time
+    // runs (`trigger: sample`, launch_scripts/realtime.sh), measured after
+    // the timer runs.
+    if s.cli.rt_rates.iter().any(|&r| is_1khz(r)) {
+        rep.declare(
+            Realtime,
+            "rt_1000hz_sample_cpu_controller_pct",
+            "1 kHz, trigger sample: controller CPU",
+            "%",
+            Below(10.0),
+        );
+        rep.declare(
+            Realtime,
+            "rt_1000hz_sample_switches_per_step_controller",
+            "1 kHz, trigger sample: switches/step",
+            "count",
+            AtMost(3.0),
+        );
     }
     for (phase, prefix, who) in [
         (Latency, "latency_ours", "ours"),
@@ -493,15 +511,18 @@ pub(crate) fn derived_figures(rep: &mut Report, s: &Setup) {
     if let Some(relay) = v(rep, "latency_rs_relay_switches_per_sample") {
         rep.set_target("latency_ours_switches_per_sample", Target::AtMost((15.0 * relay).round() / 10.0));
     }
-    if let (Some(ctl), Some(relay)) = (v(rep, "rt_1000hz_cpu_controller_pct"), v(rep, "latency_rs_relay_cpu_pct")) {
+    if let (Some(ctl), Some(relay)) =
+        (v(rep, "rt_1000hz_sample_cpu_controller_pct"), v(rep, "latency_rs_relay_cpu_pct"))
+    {
         // CPU per step at 1 kHz against the relay's CPU per sample at the latency rate.
         let (per_step, per_sample) = (ctl / 1000.0, relay / s.cli.latency_rate_hz);
+        let timer = v(rep, "rt_1000hz_cpu_controller_pct").map_or("?".into(), |t| fmt_num(t / 1000.0 / per_sample));
         if per_sample > 0.0 {
             rep.set(
                 "controller_cpu_per_step_over_relay",
                 per_step / per_sample,
                 format!(
-                    "{} µs of CPU per control step (gimbal_controller, 1 kHz timer run) / {} µs per sample (minimal relay)",
+                    "{} µs of CPU per control step (gimbal_controller, 1 kHz, trigger: sample) / {} µs per sample (minimal relay); the timer run: {timer} x",
                     fmt_num(per_step * 1e4),
                     fmt_num(per_sample * 1e4)
                 ),
@@ -583,6 +604,16 @@ pub fn main(args: impl IntoIterator<Item = std::ffi::OsString>) -> ExitCode {
                     if let Err(e) = r {
                         eprintln!("  {tag} failed: {e}");
                         rep.errors.push((ph, format!("{tag}: {e}")));
+                        out = Err(String::new());
+                    }
+                }
+                if s.cli.rt_rates.iter().any(|&r| is_1khz(r)) {
+                    let d = s.domain + 1;
+                    let r =
+                        run_guarded(&mut rep, &["rt_1000hz_sample"], |rep| realtime::realtime_sample_run(&s, rep, d));
+                    if let Err(e) = r {
+                        eprintln!("  rt_1000hz_sample failed: {e}");
+                        rep.errors.push((ph, format!("rt_1000hz_sample: {e}")));
                         out = Err(String::new());
                     }
                 }

@@ -14,7 +14,7 @@ use crate::ros::msgs::{DiagnosticArray, RosMessage};
 use crate::rt::{self, Ticker};
 use crate::runtime::controller::{Reliability, TopicQos};
 
-use super::proc::{Capture, CpuWindow, status_kib};
+use super::proc::{Capture, CpuUse, CpuWindow, status_kib};
 use super::report::{Report, Target, extra, fmt_num, pct, sorted};
 use super::{Setup, context, err, watch};
 
@@ -237,24 +237,86 @@ pub(crate) fn rt_name(rate: f64) -> String {
     format!("rt_{}hz", rate.round())
 }
 
-pub(crate) fn realtime_run(s: &Setup, rep: &mut Report, rate: f64, domain: u16) -> Result<(), String> {
+/// The real-time simulator and the controller with `trigger` at `rate`,
+/// both on the real-time parameter file.
+fn spawn_pair(
+    s: &Setup,
+    tag: &str,
+    rate: f64,
+    trigger: &str,
+    domain: u16,
+) -> Result<(super::proc::Proc, super::proc::Proc), String> {
     let rtp = Setup::path_arg(&s.rt_params)?;
     let r = format!("rate_hz:={rate:.1}");
-    let tag = rt_name(rate);
-    let mut sim = s.spawn(
+    let sim = s.spawn(
         &format!("{tag}_gimbal_sim"),
         &s.exe("gimbal_sim"),
         &["--ros-args", "--params-file", rtp, "-p", "mode:=realtime", "-p", &r],
         domain,
         Capture::None,
     )?;
-    let mut ctl = s.spawn(
+    let t = format!("trigger:={trigger}");
+    let ctl = s.spawn(
         &format!("{tag}_gimbal_controller"),
         &s.exe("gimbal_controller"),
-        &["--ros-args", "--params-file", rtp, "-p", "trigger:=timer", "-p", &r],
+        &["--ros-args", "--params-file", rtp, "-p", &t, "-p", &r],
         domain,
         Capture::None,
     )?;
+    Ok((sim, ctl))
+}
+
+/// The controller's CPU and context switches at 1 kHz as real time runs it
+/// (`trigger: sample`, launch_scripts/realtime.sh's choice when the IMU
+/// comes at the control rate; README "Real time"), against the real-time
+/// simulator, over half the timer run's window: the figures with the CPU
+/// and switch targets. The timer run's are printed beside them.
+pub(crate) fn realtime_sample_run(s: &Setup, rep: &mut Report, domain: u16) -> Result<(), String> {
+    let tag = "rt_1000hz_sample";
+    let (mut sim, mut ctl) = spawn_pair(s, tag, 1000.0, "sample", domain)?;
+    let seconds = (s.cli.rt_seconds / 2.0).max(1.0);
+    let r = (|| -> Result<CpuUse, String> {
+        watch(&mut [&mut sim, &mut ctl], Duration::from_secs(2))?;
+        let cpu = CpuWindow::start(&[sim.pid(), ctl.pid()]);
+        eprintln!("  {tag}: measuring for {seconds} s");
+        watch(&mut [&mut sim, &mut ctl], Duration::from_secs_f64(seconds))?;
+        Ok(cpu.finish())
+    })();
+    let st_ctl = ctl.stop(Duration::from_secs(5));
+    let st_sim = sim.stop(Duration::from_secs(5));
+    let u = r?;
+    st_ctl?;
+    st_sim?;
+    let timer = |n: &str| rep.value(&format!("rt_1000hz_{n}")).map_or("?".into(), fmt_num);
+    let (timer_cpu, timer_switches) = (timer("cpu_controller_pct"), timer("switches_per_step_controller"));
+    if let Some(c) = u.pct[1] {
+        rep.set(
+            &format!("{tag}_cpu_controller_pct"),
+            c,
+            format!(
+                "utime+stime over {seconds} s, trigger: sample (launch_scripts/realtime.sh's); simulator {} %; the timer run: {} %",
+                u.pct[0].map_or("?".into(), fmt_num),
+                timer_cpu
+            ),
+            extra(&[("sim_cpu_pct", json!(u.pct[0])), ("seconds", json!(seconds))]),
+        );
+    }
+    if let Some(sw) = u.switches_per_s[1] {
+        rep.set(
+            &format!("{tag}_switches_per_step_controller"),
+            sw / 1000.0,
+            format!(
+                "all threads of gimbal_controller, voluntary + involuntary, over {seconds} s, trigger: sample; the timer run: {timer_switches}"
+            ),
+            Map::new(),
+        );
+    }
+    Ok(())
+}
+
+pub(crate) fn realtime_run(s: &Setup, rep: &mut Report, rate: f64, domain: u16) -> Result<(), String> {
+    let tag = rt_name(rate);
+    let (mut sim, mut ctl) = spawn_pair(s, &tag, rate, "timer", domain)?;
     let diag = DiagListener::start(domain);
     let started = Instant::now();
     watch(&mut [&mut sim, &mut ctl], Duration::from_secs(2))?;
