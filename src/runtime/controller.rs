@@ -1557,14 +1557,18 @@ impl ControllerRuntime {
                 }
             }
             (s, imu) => {
-                // Disabled, or waiting for joint states, with a fresh IMU:
-                // the payload may be turned (by hand, by the vehicle) while
-                // no effort is applied, so the attitude estimate keeps
-                // following it; enabled again, an angle setpoint's yaw
-                // still refers to the same heading. Not while calibrating
-                // (the bias is not removed yet; the estimator starts at the
-                // first step after) nor stale (no samples to follow).
-                if let (Status::Disabled | Status::StaleJointStates, Some(imu)) = (s, imu) {
+                // Disabled, or waiting for joint states, with a fresh IMU,
+                // after the estimate has started: the payload may be turned
+                // (by hand, by the vehicle) while no effort is applied, so
+                // the attitude estimate keeps following it; enabled again,
+                // an angle setpoint's yaw still refers to the same heading.
+                // The estimate still starts at the first running step (with
+                // the joint angles it may need), and nothing follows while
+                // calibrating (the bias is not removed yet) or stale (no
+                // samples to follow).
+                if let (Status::Disabled | Status::StaleJointStates, Some(imu)) = (s, imu)
+                    && self.estimator.initialized()
+                {
                     let gyro = self.gyro_filter.step(imu.value);
                     self.update_attitude(axes::joint_to_payload(gyro), imu.stamp_ns, dt);
                 }
@@ -2088,6 +2092,28 @@ mod tests {
         assert!((rpy[2].to_degrees() - 30.0).abs() < 0.1, "yaw {rpy:?}");
         assert!((rpy[0].to_degrees() - 5.0).abs() < 0.2, "roll {rpy:?}");
         assert_eq!(r.counters().attitude_relevels, 0, "followed, not levelled afresh");
+    }
+
+    #[test]
+    fn imu_before_the_joint_states_the_estimate_still_starts_from_the_joint_angles() {
+        // The Jacobian mapping waits for joint states; the IMU comes first.
+        // The estimate must not start then (vehicle level, joints unknown)
+        // but at the first running step, from the joint angles.
+        let mut p = ControllerNodeParams::default();
+        p.attitude.source = AttitudeSource::Gyro;
+        let mut r = ControllerRuntime::new(p).unwrap();
+        let mut t = 0;
+        for _ in 0..100 {
+            r.on_imu(t, [0.0; 3], t).unwrap();
+            assert_eq!(r.step_timer(t).status, Status::StaleJointStates);
+            t += MS;
+        }
+        let pitch = -60_f64.to_radians();
+        r.on_joint_state(t, &names(), &[0.0, 0.0, pitch], &[], t).unwrap();
+        r.on_imu(t, [0.0; 3], t).unwrap();
+        assert_eq!(r.step_timer(t).status, Status::Running);
+        let rpy = attitude::to_euler(&r.attitude().0);
+        assert!((rpy[1] - pitch).abs() < 1e-9, "{rpy:?}");
     }
 
     #[test]
