@@ -100,7 +100,26 @@ fn across_hosts_the_pair_stabilizes_clean_and_through_5_and_20_percent_loss() {
         let _p = pair(&h, domain, &dir, &format!("run{run}"), "platform", "vehicle", &[]);
         wait_engaged(&plat, t, "the pair across hosts engaged");
         std::thread::sleep(Duration::from_secs(3));
-        let (clean, c0, c1) = measure(&plat, Duration::from_secs(if run == 0 { 8 } else { 5 }));
+        let (mut clean, mut c0, mut c1) = measure(&plat, Duration::from_secs(if run == 0 { 8 } else { 5 }));
+        if run == 0 && clean.rms_dps > 1.2 * single.rms_dps {
+            // A starved VM (CI runs these tests side by side) shows in the
+            // controller's own counters: then the window says nothing about
+            // the link, and it is measured once more.
+            let vs = veh.seen();
+            let at = |k: &str, t: Instant| diag_value(&vs.diagnostics, k, t).unwrap_or(f64::NAN);
+            let (misses, late) = (
+                at("deadline_misses", c1) - at("deadline_misses", c0),
+                at("late_samples", c1) - at("late_samples", c0),
+            );
+            drop(vs);
+            eprintln!(
+                "across hosts: {:.3} °/s (max {:.2}) in a window with {misses} deadline misses and {late} late samples",
+                clean.rms_dps, clean.max_dps
+            );
+            if misses > 0.0 || late > 0.0 {
+                (clean, c0, c1) = measure(&plat, Duration::from_secs(8));
+            }
+        }
         // Per 10 s, as the loss window.
         let gaps_clean = (gaps(&veh, c1) - gaps(&veh, c0)) * 10.0 / c1.duration_since(c0).as_secs_f64();
         if run == 0 {
