@@ -516,8 +516,8 @@ pub(crate) fn derived_figures(rep: &mut Report, s: &Setup) {
     {
         // CPU per step at 1 kHz against the relay's CPU per sample at the latency rate.
         let (per_step, per_sample) = (ctl / 1000.0, relay / s.cli.latency_rate_hz);
-        let timer = v(rep, "rt_1000hz_cpu_controller_pct").map_or("?".into(), |t| fmt_num(t / 1000.0 / per_sample));
         if per_sample > 0.0 {
+            let timer = v(rep, "rt_1000hz_cpu_controller_pct").map_or("?".into(), |t| fmt_num(t / 1000.0 / per_sample));
             rep.set(
                 "controller_cpu_per_step_over_relay",
                 per_step / per_sample,

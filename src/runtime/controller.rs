@@ -2008,14 +2008,18 @@ mod tests {
         assert!(e.contains("vector.y") && e.contains("pitch"), "{e}");
     }
 
+    /// An IMU's extras at rest with the payload rolled by `roll` (rad):
+    /// gravity's specific force, no driver orientation.
+    fn up(roll: f64) -> ImuExtras {
+        let g = crate::control::attitude::GRAVITY_M_S2;
+        ImuExtras { accel_m_s2: Some([0.0, g * roll.sin(), g * roll.cos()]), orientation_xyzw: None }
+    }
+
     #[test]
     fn after_an_imu_gap_beyond_the_timeout_roll_and_pitch_are_levelled_afresh_and_the_bias_learns_nothing() {
         // The payload still and level, then the IMU silent while the payload
         // tips 10° in roll (a restarted platform, an outage); the samples
         // come back with the accelerometer showing the new attitude.
-        let g = crate::control::attitude::GRAVITY_M_S2;
-        let up =
-            |roll: f64| ImuExtras { accel_m_s2: Some([0.0, g * roll.sin(), g * roll.cos()]), orientation_xyzw: None };
         let tipped = 10_f64.to_radians();
         // imu_timeout_s is 50 ms; late samples within it keep the estimate.
         for (gap_ms, relevel) in [(1000, true), (60, true), (40, false)] {
@@ -2062,9 +2066,6 @@ mod tests {
     fn while_disabled_the_attitude_estimate_follows_the_payload() {
         // Level and still, disabled, then turned 30° in yaw (by hand) over
         // 1 s and tipped 5° in roll; enabled again, the estimate has both.
-        let g = crate::control::attitude::GRAVITY_M_S2;
-        let up =
-            |roll: f64| ImuExtras { accel_m_s2: Some([0.0, g * roll.sin(), g * roll.cos()]), orientation_xyzw: None };
         let mut r = ControllerRuntime::new(paper()).unwrap();
         let mut t = 0;
         let step = |r: &mut ControllerRuntime, t: &mut i64, rate: [f64; 3], roll: f64| {
