@@ -9,7 +9,8 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use gimbal_fsmc::control::{
     ControlInput, Controller, ControllerConfig, ControllerKind, Fsmc, FsmcParams, Pi, PiParams, Reference,
 };
-use gimbal_fsmc::experiment::{Axis, Protocol, run_inprocess};
+use gimbal_core::Axis;
+use gimbal_fsmc::experiment::{Protocol, run_inprocess};
 use gimbal_fsmc::model::{BaseMotion, Plant, PlantParams, PlantState};
 use nalgebra::Vector3;
 

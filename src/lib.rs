@@ -1,31 +1,27 @@
 //! # gimbal_fsmc
 //!
 //! MIMO fuzzy sliding-mode stabilization of a three-axis gimbal (Zhou,
-//! Zhang, Mao 2019), with the paper's PI baseline, as two ROS 2 nodes
-//! (`gimbal_controller`, `gimbal_sim`) on ros2-client/RustDDS, and an
-//! experiment runner (`gimbal_experiment`) that reproduces the paper's
-//! tables in process or over ROS 2.
+//! Zhang, Mao 2019), with the paper's PI baseline, as ROS 2 nodes
+//! (`gimbal_controller`, `gimbal_sim`, `gimbal_mavlink`) on
+//! ros2-client/RustDDS, and the tools around them (`gimbal_experiment`
+//! reproduces the paper's tables in process or over ROS 2; `gimbal_tune`,
+//! `gimbal_bringup`, `gimbal_bench`).
 //!
-//! ## Layout
+//! This root package is the ROS 2 node package: its `src/bin` holds the
+//! binaries' thin mains. The code lives in the workspace's crates, each one
+//! layer, every dependency pointing down (docs/architecture.md):
 //!
-//! - [`model`]: the plant (three-axis gimbal dynamics, RK4), its
-//!   kinematics and attitude helpers, the sensors, the base motion.
-//! - [`control`]: the fuzzy inference, the FSMC and PI controllers behind
-//!   one [`control::Controller`] trait; each step takes dt in seconds and
-//!   returns what it did ([`control::StepReport`]).
-//! - [`runtime`]: what each node does with its inputs, without ROS:
-//!   validation, staleness, stamps, the step
-//!   ([`runtime::ControllerRuntime`], [`runtime::SimRuntime`]).
-//! - [`experiment`]: the paper's protocol, metrics (IAE, ISE), tables and plots.
-//! - [`gimbal_device`]: the MAVLink gimbal protocol v2 device logic (frames,
-//!   flags, status) behind `gimbal_mavlink`.
-//! - [`params`]: typed parameter tables and the ROS 2 parameter YAML reader.
-//! - [`ros`]: the only place that uses `ros2_client`: messages, node
-//!   wiring, parameters over ROS.
-//! - [`tune`]: automatic tuning (excitation, least-squares identification
-//!   of inertia and friction, the gain rule), as `gimbal_tune` runs it.
-//! - [`rt`]: real-time helpers of the control thread (absolute-deadline
-//!   timer, `SCHED_FIFO`, `mlockall`).
+//! - [`gimbal_core`]: parameter tables, geometry, the controllers,
+//!   filters and the attitude estimator; no I/O, `no_std` capable.
+//! - [`gimbal_plant`]: the plant dynamics, sensors, base motion,
+//!   the simulator and the simulator node's runtime.
+//! - [`gimbal_runtime`]: the controller runtime without ROS,
+//!   the hardware edges, lifecycle, bring-up, MAVLink device logic,
+//!   real-time helpers.
+//! - [`gimbal_ros`]: the only user of `ros2_client`: messages,
+//!   `--ros-args`, QoS, parameter services, the nodes.
+//! - [`gimbal_tools`]: experiment, tuning, bench, plots, MCAP
+//!   recorder, clients over ROS 2.
 //!
 //! Units are SI and in the names (`_rad`, `_rad_s`, `_nm`, `_s`, `_hz`);
 //! frames follow REP-103. Arrays of three in joint terms are in the order
@@ -38,12 +34,13 @@
 //! motors off:
 //!
 //! ```
-//! use gimbal_fsmc::runtime::{ControllerNodeParams, ControllerRuntime, SimNodeParams, SimRuntime, Trigger};
+//! use gimbal_fsmc::gimbal_plant::{SimNodeParams, SimRuntime};
+//! use gimbal_fsmc::gimbal_runtime::{ControllerParams, ControllerRuntime, Trigger};
 //!
 //! /// Peak |payload rate| over 0.2–0.5 s, rad/s, with or without the controller.
 //! fn peak_rad_s(closed_loop: bool) -> Result<f64, Box<dyn std::error::Error>> {
 //!     let mut sim = SimRuntime::new(SimNodeParams::default())?;
-//!     let p = ControllerNodeParams { trigger: Trigger::Sample, ..ControllerNodeParams::default() };
+//!     let p = ControllerParams { trigger: Trigger::Sample, ..ControllerParams::default() };
 //!     let mut ctl = ControllerRuntime::new(p)?;
 //!     let mut peak = 0.0_f64;
 //!     for _ in 0..500 {
@@ -65,18 +62,12 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 //!
-//! The same runtimes run inside the nodes ([`ros::controller_node`],
-//! [`ros::sim_node`]), which only translate messages; that is why the
+//! The same runtimes run inside the nodes (`gimbal_ros::controller_node`,
+//! `gimbal_ros::sim_node`), which only translate messages; that is why the
 //! in-process experiment and lockstep over ROS 2 give the same numbers.
 
-pub mod bench;
-pub mod bringup;
-pub mod control;
-pub mod experiment;
-pub mod gimbal_device;
-pub mod model;
-pub mod params;
-pub mod ros;
-pub mod rt;
-pub mod runtime;
-pub mod tune;
+pub use gimbal_core;
+pub use gimbal_plant;
+pub use gimbal_ros;
+pub use gimbal_runtime;
+pub use gimbal_tools;

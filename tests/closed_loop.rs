@@ -8,7 +8,8 @@ use std::path::Path;
 use gimbal_fsmc::control::{AdaptationLaw, ControllerConfig, ControllerKind};
 use gimbal_fsmc::experiment::config::ExperimentConfig;
 use gimbal_fsmc::experiment::report::entries;
-use gimbal_fsmc::experiment::{Axis, Protocol, run_inprocess};
+use gimbal_core::Axis;
+use gimbal_fsmc::experiment::{Protocol, run_inprocess};
 use gimbal_fsmc::runtime::Scenario;
 
 fn default_config() -> ExperimentConfig {

@@ -7,7 +7,8 @@
 use std::path::Path;
 
 use gimbal_fsmc::experiment::config::ExperimentConfig;
-use gimbal_fsmc::experiment::{Axis, Protocol};
+use gimbal_core::Axis;
+use gimbal_fsmc::experiment::Protocol;
 use gimbal_fsmc::tune::{self, ExcitationPlan, RuleInputs, rule};
 
 fn fixture(name: &str) -> ExperimentConfig {

@@ -1,9 +1,9 @@
-//! The `gimbal_bringup` command: see [`gimbal_fsmc::ros::bringup_node::USAGE`].
+//! The `gimbal_bringup` command: see [`gimbal_tools::bringup_client::USAGE`].
 
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
-    match gimbal_fsmc::ros::bringup_node::run(std::env::args().skip(1).collect()) {
+    match gimbal_tools::bringup_client::run(std::env::args().skip(1).collect()) {
         Ok(report) => {
             eprint!("{}", report.summary());
             print!("{}", report.params_yaml());

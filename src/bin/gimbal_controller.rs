@@ -3,7 +3,7 @@
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
-    match gimbal_fsmc::ros::controller_node::run(std::env::args().skip(1).collect()) {
+    match gimbal_ros::controller_node::run(std::env::args().skip(1).collect()) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("gimbal_controller: error: {e}");

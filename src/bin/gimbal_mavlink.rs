@@ -4,7 +4,7 @@
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
-    match gimbal_fsmc::ros::mavlink_bridge::run(std::env::args().skip(1).collect()) {
+    match gimbal_ros::mavlink_bridge::run(std::env::args().skip(1).collect()) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("gimbal_mavlink: error: {e}");

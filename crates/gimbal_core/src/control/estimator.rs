@@ -1,0 +1,245 @@
+//! The payload attitude estimate: gyro integration by the exact exponential,
+//! optionally corrected by the accelerometer (Mahony's explicit
+//! complementary filter, with gyro-bias estimation), or taken from the IMU
+//! driver's own `orientation`.
+//!
+//! Pure code: no clock, no I/O, no allocation in an update.
+//!
+//! Frames: the reference frame is earth-fixed, z up (REP-103), yaw zero at
+//! start/reset (see the runtime for how the first attitude is chosen); the
+//! attitude is active, payload → reference, as ROS quaternions are.
+
+
+use nalgebra::{UnitQuaternion, Vector3};
+
+use crate::geometry::attitude;
+
+/// Standard gravity, m/s²: the accelerometer's magnitude at rest.
+pub const GRAVITY_M_S2: f64 = 9.806_65;
+
+crate::spelled_enum! {
+/// Where the attitude comes from. Parameter `attitude.source`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum AttitudeSource("attitude source") {
+    /// Gyro integration only: drifts with the gyro bias.
+    Gyro => "gyro",
+    /// Gyro integration corrected in roll and pitch by the accelerometer,
+    /// with the gyro bias estimated (Mahony). Yaw stays gyro-integrated.
+    Complementary => "complementary",
+    /// The IMU driver's `orientation` (an IMU message without one is refused).
+    ImuOrientation => "imu_orientation",
+}
+}
+
+/// Gains and thresholds of the estimator (parameters `attitude.*`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AttitudeParams {
+    /// The source. `attitude.source`, default `complementary`.
+    pub source: AttitudeSource,
+    /// Mahony proportional gain k_P, rad/s per unit of the gravity-direction
+    /// error (≈ 1/s: the roll/pitch correction time constant is 1/k_P),
+    /// ≥ 0. `attitude.kp_per_s`, default 1.
+    pub kp_per_s: f64,
+    /// Mahony integral gain k_I (bias estimation), 1/s², ≥ 0.
+    /// `attitude.ki_per_s2`, default 0.05 (bias settles in about 40 s).
+    pub ki_per_s2: f64,
+    /// The accelerometer is ignored while |‖a‖ − g| exceeds this (the payload
+    /// is being accelerated, or the reading is bad), m/s², > 0.
+    /// `attitude.accel_tolerance_m_s2`, default 1.
+    pub accel_tolerance_m_s2: f64,
+    /// The bias estimate is clamped to ± this per axis, rad/s, ≥ 0.
+    /// `attitude.max_bias_rad_s`, default 0.1 (5.7 °/s, beyond any MEMS gyro's bias).
+    pub max_bias_rad_s: f64,
+}
+
+impl Default for AttitudeParams {
+    fn default() -> Self {
+        Self {
+            source: AttitudeSource::Complementary,
+            kp_per_s: 1.0,
+            ki_per_s2: 0.05,
+            accel_tolerance_m_s2: 1.0,
+            max_bias_rad_s: 0.1,
+        }
+    }
+}
+
+/// What one update used.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct AttitudeUpdate {
+    /// The accelerometer corrected the estimate.
+    pub accel_used: bool,
+    /// An accelerometer reading was given but ignored (beyond the tolerance).
+    pub accel_ignored: bool,
+}
+
+/// The attitude estimator's state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AttitudeEstimator {
+    q: UnitQuaternion<f64>,
+    bias: Vector3<f64>,
+    initialized: bool,
+}
+
+impl Default for AttitudeEstimator {
+    fn default() -> Self {
+        Self { q: UnitQuaternion::identity(), bias: Vector3::zeros(), initialized: false }
+    }
+}
+
+impl AttitudeEstimator {
+    /// Whether an initial attitude has been set since start or reset.
+    #[must_use]
+    pub fn initialized(&self) -> bool {
+        self.initialized
+    }
+
+    /// Forgets the attitude and the bias estimate.
+    pub fn reset(&mut self) {
+        *self = Self::default();
+    }
+
+    /// Sets the attitude (the bias estimate is kept).
+    pub fn set(&mut self, q: UnitQuaternion<f64>) {
+        self.q = q;
+        self.initialized = true;
+    }
+
+    /// The attitude estimate (payload → reference).
+    #[must_use]
+    pub fn attitude(&self) -> UnitQuaternion<f64> {
+        self.q
+    }
+
+    /// The gyro-bias estimate (payload x, y, z), rad/s.
+    #[must_use]
+    pub fn bias(&self) -> Vector3<f64> {
+        self.bias
+    }
+
+    /// The attitude with roll and pitch from a specific-force reading (which
+    /// points up at rest) and the yaw of `yaw_from`: the levelled start.
+    #[must_use]
+    pub fn levelled(accel: &Vector3<f64>, yaw_from: &UnitQuaternion<f64>) -> UnitQuaternion<f64> {
+        let roll = accel[1].atan2(accel[2]);
+        let pitch = (-accel[0]).atan2(accel[1].hypot(accel[2]));
+        attitude::from_euler(roll, pitch, attitude::to_euler(yaw_from)[2])
+    }
+
+    /// Advances by one sample of `dt_s` with the gyro reading `gyro` (payload
+    /// axes, rad/s) and, for the complementary source, the specific force
+    /// `accel` (payload axes, m/s²). Returns the bias-corrected rate to feed
+    /// the controller (the gyro unchanged when no bias is estimated) and
+    /// what was used. `params` are validated.
+    pub fn update(
+        &mut self,
+        params: &AttitudeParams,
+        gyro: &Vector3<f64>,
+        accel: Option<&Vector3<f64>>,
+        dt_s: f64,
+    ) -> (Vector3<f64>, AttitudeUpdate) {
+        let mut used = AttitudeUpdate::default();
+        if params.source != AttitudeSource::Complementary {
+            // Gyro integration (also between driver orientations, which
+            // replace the estimate on arrival).
+            self.q = attitude::integrate(&self.q, gyro, dt_s);
+            return (*gyro, used);
+        }
+        let rate = gyro - self.bias;
+        let mut correction = Vector3::zeros();
+        if let Some(a) = accel {
+            let norm = a.norm();
+            if (norm - GRAVITY_M_S2).abs() <= params.accel_tolerance_m_s2 && norm > 0.0 {
+                // Measured (â) and predicted (v̂) "up" in payload axes; the
+                // error â × v̂ is the small rotation that lines them up.
+                let a_hat = a / norm;
+                let v_hat = self.q.inverse_transform_vector(&Vector3::z());
+                let err = a_hat.cross(&v_hat);
+                correction = params.kp_per_s * err;
+                let m = params.max_bias_rad_s;
+                self.bias = (self.bias - dt_s * params.ki_per_s2 * err).map(|b| b.clamp(-m, m));
+                used.accel_used = true;
+            } else {
+                used.accel_ignored = true;
+            }
+        }
+        self.q = attitude::integrate(&self.q, &(rate + correction), dt_s);
+        (rate, used)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn up_in(q: &UnitQuaternion<f64>) -> Vector3<f64> {
+        q.inverse_transform_vector(&Vector3::new(0.0, 0.0, GRAVITY_M_S2))
+    }
+
+    #[test]
+    fn gyro_source_integrates_exactly() {
+        let p = AttitudeParams { source: AttitudeSource::Gyro, ..AttitudeParams::default() };
+        let mut est = AttitudeEstimator::default();
+        let w = Vector3::new(0.1, -0.2, 0.3);
+        for _ in 0..1000 {
+            est.update(&p, &w, None, 1e-3);
+        }
+        assert!(est.attitude().angle_to(&attitude::exp(&w)) < 1e-12);
+    }
+
+    #[test]
+    fn complementary_converges_from_a_wrong_roll() {
+        let p = AttitudeParams::default();
+        let truth = attitude::from_euler(0.0, -0.5, 0.0);
+        let mut est = AttitudeEstimator::default();
+        est.set(attitude::from_euler(20_f64.to_radians(), -0.5, 0.0));
+        let a = up_in(&truth);
+        // 120 s: the tilt settles in about 1/k_P = 1 s, but the transient
+        // charges the bias estimate, which drains with about k_P/k_I = 20 s.
+        for _ in 0..120_000 {
+            est.update(&p, &Vector3::zeros(), Some(&a), 1e-3);
+        }
+        // The accelerometer fixes the tilt (the direction of "up" in
+        // payload axes), not the heading about the vertical.
+        let tilt = up_in(&est.attitude()).angle(&a);
+        assert!(tilt < 0.05_f64.to_radians(), "tilt error {} deg", tilt.to_degrees());
+    }
+
+    #[test]
+    fn complementary_estimates_a_constant_bias_within_five_percent() {
+        let p = AttitudeParams::default();
+        let truth = attitude::from_euler(0.0, 0.0, 0.0);
+        let bias = Vector3::new(0.5_f64.to_radians(), -0.5_f64.to_radians(), 0.0);
+        let mut est = AttitudeEstimator::default();
+        est.set(truth);
+        let a = up_in(&truth);
+        for _ in 0..300_000 {
+            est.update(&p, &bias, Some(&a), 1e-3);
+        }
+        let b = est.bias();
+        for i in 0..2 {
+            assert!((b[i] - bias[i]).abs() < 0.05 * bias[i].abs(), "axis {i}: {} vs {}", b[i], bias[i]);
+        }
+        let e = attitude::to_euler(&est.attitude());
+        assert!(e[0].abs() < 0.01 && e[1].abs() < 0.01, "{e:?}");
+    }
+
+    #[test]
+    fn accelerometer_beyond_the_tolerance_is_ignored() {
+        let p = AttitudeParams::default();
+        let mut est = AttitudeEstimator::default();
+        est.set(attitude::from_euler(0.3, 0.0, 0.0));
+        let (_, used) = est.update(&p, &Vector3::zeros(), Some(&Vector3::new(0.0, 0.0, 15.0)), 1e-3);
+        assert!(used.accel_ignored && !used.accel_used);
+        assert!((attitude::to_euler(&est.attitude())[0] - 0.3).abs() < 1e-12);
+        let (_, used) = est.update(&p, &Vector3::zeros(), Some(&Vector3::zeros()), 1e-3);
+        assert!(used.accel_ignored, "an all-zero reading (no accelerometer) is ignored");
+    }
+
+    #[test]
+    fn levelled_start_takes_roll_and_pitch_from_gravity() {
+        let truth = attitude::from_euler(0.2, -1.2, 0.7);
+        let q = AttitudeEstimator::levelled(&up_in(&truth), &truth);
+        assert!(q.angle_to(&truth) < 1e-12);
+    }
+}

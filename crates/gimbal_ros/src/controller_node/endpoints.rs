@@ -1,0 +1,40 @@
+//! The node's subscriptions. The control thread takes their samples from
+//! the readers itself ([`crate::controller_node::control`]): no task, no queue between.
+
+use ros2_client::Subscription;
+
+use crate::common::{NodeError, Startup, qos, subscription};
+use crate::msgs::{Clock, Imu, JointState, QuaternionStamped, Vector3Stamped};
+use super::params::ControllerNodeParams;
+use crate::qos::{Reliability, TopicQos};
+
+/// Everything `gimbal_controller` subscribes to.
+pub(crate) struct Subscriptions {
+    pub(crate) imu: Subscription<Imu>,
+    pub(crate) joint_states: Subscription<JointState>,
+    pub(crate) rate: Subscription<Vector3Stamped>,
+    pub(crate) angle: Subscription<Vector3Stamped>,
+    pub(crate) attitude: Subscription<QuaternionStamped>,
+    pub(crate) clock: Subscription<Clock>,
+}
+
+impl Subscriptions {
+    /// Sensors with `qos.sensor.*`, setpoints with `qos.command.*`,
+    /// `/clock` best effort, keep last 1.
+    pub(super) fn create(
+        node: &mut ros2_client::Node,
+        st: &Startup,
+        p: &ControllerNodeParams,
+    ) -> Result<Self, NodeError> {
+        let (sensor, command) = (qos(p.sensor_qos()), qos(p.command_qos()));
+        let clock_qos = qos(TopicQos { reliability: Reliability::BestEffort, depth: 1 });
+        Ok(Self {
+            imu: subscription(node, st, "imu", &sensor)?,
+            joint_states: subscription(node, st, "joint_states", &sensor)?,
+            rate: subscription(node, st, "setpoint/rate", &command)?,
+            angle: subscription(node, st, "setpoint/angle", &command)?,
+            attitude: subscription(node, st, "setpoint/attitude", &command)?,
+            clock: subscription(node, st, "/clock", &clock_qos)?,
+        })
+    }
+}

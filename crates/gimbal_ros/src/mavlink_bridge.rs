@@ -1,0 +1,452 @@
+//! `gimbal_mavlink`: the controller as a MAVLink gimbal protocol v2 gimbal
+//! device, for PX4's and ArduPilot's gimbal managers (and through them
+//! QGroundControl, missions and ROI).
+//!
+//! A node of its own rather than a mode of `gimbal_controller`: the
+//! controller's real-time loop stays free of a serial or UDP link, the
+//! bridge can crash or be restarted in flight without touching
+//! stabilization, and it talks to the controller only through the topics
+//! and services any other client uses (so what it does can be watched with
+//! `ros2 topic echo`). The MAVLink logic itself is [`gimbal_runtime::mavlink_device`].
+//!
+//! In: GIMBAL_DEVICE_SET_ATTITUDE (to `setpoint/attitude` or
+//! `setpoint/rate`, the controller's `yaw_mode`, and `~/enable` for
+//! retract), MAV_CMD_REQUEST_MESSAGE, AUTOPILOT_STATE_FOR_GIMBAL_DEVICE
+//! (North), HEARTBEAT. Out: HEARTBEAT (MAV_TYPE_GIMBAL), GIMBAL_DEVICE_INFORMATION
+//! on request, GIMBAL_DEVICE_ATTITUDE_STATUS at `status_rate_hz` from the
+//! controller's `~/attitude`, `joint_states` and `/diagnostics`.
+//!
+//! Parameters are start-up only (`-p` or `--params-file`):
+//! `mavlink_url` (`udpin:0.0.0.0:14570`; `udpout:HOST:PORT`,
+//! `serial:/dev/ttyS1:921600` as the `mavlink` crate spells them),
+//! `controller` (`/gimbal_controller`), `joints`, `system_id` (1),
+//! `component_id` (154), `status_rate_hz` (10), `heartbeat_rate_hz` (1),
+//! `roll_limits_deg` ([−45, 45]), `pitch_limits_deg` ([−90, 30], MAVLink
+//! sign: up positive), `yaw_limits_deg` ([−180, 180]: infinite),
+//! `manager_timeout_s` (3), `input_timeout_s` (0.5).
+
+use std::sync::{Arc, Mutex};
+use std::thread;
+use std::time::Duration;
+
+use futures::{StreamExt, pin_mut};
+use mavlink::dialects::common::MavMessage;
+use mavlink::{MavConnection, MavHeader, MavlinkVersion};
+use ros2_client::parameters::raw;
+use ros2_client::rcl_interfaces::{SetParametersRequest, SetParametersResponse};
+use ros2_client::{Client, NodeOptions, ServiceMapping, ServiceTypeName};
+use tokio::sync::mpsc;
+
+use crate::common::{
+    NodeError, Startup, mw, node_runtime, qos, service_qos, to_ros, wait_for_shutdown_signal, wall_ns,
+};
+use crate::convert;
+use crate::msgs::{
+    DiagnosticArray, JointState, QuaternionStamped, RosMessage, RosService, SetBool, SetBoolRequest, Vector3Stamped,
+};
+use gimbal_runtime::mavlink_device::{Action, Device, DeviceConfig, Diagnosis, YawFrame};
+use gimbal_core::params::{ParamError, ParamSet, ParamValue, as_f64, as_f64_array, as_i64, as_string, as_string_array};
+use crate::qos::{Reliability, TopicQos};
+
+/// Default node name.
+pub const NODE_NAME: &str = "gimbal_mavlink";
+
+/// The bridge's settings.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BridgeParams {
+    /// Where MAVLink is spoken (`udpin:`, `udpout:`, `serial:`).
+    pub mavlink_url: String,
+    /// The controller node's full name.
+    pub controller: String,
+    /// Joint names in `joint_states` (azimuth, roll, pitch).
+    pub joints: [String; 3],
+    /// The device.
+    pub device: DeviceConfig,
+}
+
+impl Default for BridgeParams {
+    fn default() -> Self {
+        Self {
+            mavlink_url: "udpin:0.0.0.0:14570".into(),
+            controller: "/gimbal_controller".into(),
+            joints: ["azimuth_joint".into(), "roll_joint".into(), "pitch_joint".into()],
+            device: DeviceConfig::default(),
+        }
+    }
+}
+
+impl BridgeParams {
+    /// The defaults with `set` applied; every name must be known.
+    ///
+    /// # Errors
+    /// The parameter and its value: unknown names, wrong types, out of range.
+    pub fn from_overrides(set: &ParamSet) -> Result<Self, ParamError> {
+        let mut p = Self::default();
+        let id = |name: &str, v: &ParamValue| -> Result<u8, ParamError> {
+            let x = as_i64(name, v)?;
+            u8::try_from(x)
+                .ok()
+                .filter(|&x| x > 0)
+                .ok_or_else(|| ParamError::invalid(name, x, "must be 1..255 (0 is broadcast)"))
+        };
+        let deg2 = |name: &str, v: &ParamValue| -> Result<[f64; 2], ParamError> {
+            Ok(as_f64_array::<2>(name, v)?.map(f64::to_radians))
+        };
+        for (name, v) in set.iter() {
+            match name {
+                "mavlink_url" => {
+                    let s = as_string(name, v)?;
+                    let known = ["udpin:", "udpout:", "udpbcast:", "tcpin:", "tcpout:", "serial:"];
+                    if !known.iter().any(|k| s.starts_with(k)) {
+                        return Err(ParamError::invalid(name, &s, format!("must start with one of {known:?}")));
+                    }
+                    p.mavlink_url = s;
+                }
+                "controller" => {
+                    let s = as_string(name, v)?;
+                    if !s.starts_with('/') || s.len() < 2 || s.ends_with('/') {
+                        return Err(ParamError::invalid(
+                            name,
+                            &s,
+                            "must be a node's full name, e.g. /gimbal_controller",
+                        ));
+                    }
+                    p.controller = s;
+                }
+                "joints" => {
+                    let j = as_string_array(name, v)?;
+                    p.joints = <[String; 3]>::try_from(j.clone()).map_err(|_| {
+                        ParamError::invalid(name, format!("{j:?}"), "expected three joint names (azimuth, roll, pitch)")
+                    })?;
+                }
+                "system_id" => p.device.system_id = id(name, v)?,
+                "component_id" => p.device.component_id = id(name, v)?,
+                "status_rate_hz" => p.device.status_rate_hz = as_f64(name, v)?,
+                "heartbeat_rate_hz" => p.device.heartbeat_rate_hz = as_f64(name, v)?,
+                "roll_limits_deg" => p.device.roll_limits_rad = deg2(name, v)?,
+                "pitch_limits_deg" => p.device.pitch_limits_rad = deg2(name, v)?,
+                "yaw_limits_deg" => p.device.yaw_limits_rad = deg2(name, v)?,
+                "manager_timeout_s" => p.device.manager_timeout_s = as_f64(name, v)?,
+                "input_timeout_s" => p.device.input_timeout_s = as_f64(name, v)?,
+                "use_sim_time" => {}
+                _ => {
+                    return Err(ParamError::invalid(
+                        name,
+                        v.describe_for_error(),
+                        "unknown parameter of gimbal_mavlink (see `ros2 run gimbal_fsmc gimbal_mavlink --help` in the README)",
+                    ));
+                }
+            }
+        }
+        p.device.validate().map_err(|e| {
+            let field = match e.field {
+                f @ ("roll_limits_rad" | "pitch_limits_rad" | "yaw_limits_rad") => f.replace("_rad", "_deg"),
+                f => f.to_owned(),
+            };
+            ParamError::invalid(&field, e.value, e.reason)
+        })?;
+        Ok(p)
+    }
+}
+
+type Mav = mavlink::Connection<MavMessage>;
+
+/// The device, whatever a panicked holder left (its state is plain data).
+fn lock(d: &Mutex<Device>) -> std::sync::MutexGuard<'_, Device> {
+    d.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
+fn header(p: &DeviceConfig, sequence: &Mutex<u8>) -> MavHeader {
+    let mut s = sequence.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+    *s = s.wrapping_add(1);
+    MavHeader { system_id: u32::from(p.system_id), component_id: p.component_id, sequence: *s }
+}
+
+/// Runs the bridge until SIGINT/SIGTERM. `args` excludes `argv[0]`.
+///
+/// # Errors
+/// A message naming the bad argument, parameter or the link that cannot be opened.
+pub fn run(args: Vec<String>) -> Result<(), NodeError> {
+    let st = Startup::parse(args, NODE_NAME)?;
+    let _log_rx = st.init_logging();
+    let params = BridgeParams::from_overrides(&st.overrides()?)?;
+    let mut conn: Mav = mavlink::connect::<MavMessage>(&params.mavlink_url)
+        .map_err(|e| NodeError::Runtime(format!("mavlink_url = {:?}: cannot open: {e}", params.mavlink_url)))?;
+    conn.set_protocol_version(MavlinkVersion::V2);
+    conn.set_allow_recv_any_version(true);
+    let conn = Arc::new(conn);
+    log::info!(
+        "{}: MAVLink gimbal device {}/{} on {}, for {}, domain {}",
+        st.fqn(),
+        params.device.system_id,
+        params.device.component_id,
+        params.mavlink_url,
+        params.controller,
+        st.env.domain_id
+    );
+
+    let rt = node_runtime()?;
+    let ctx = st.env.context()?;
+    let mut node = ctx.new_node(st.ros_node_name()?, NodeOptions::new().enable_rosout(true)).map_err(mw)?;
+    let command_qos = qos(TopicQos { reliability: Reliability::Reliable, depth: 10 });
+    let sensor_qos = qos(TopicQos { reliability: Reliability::BestEffort, depth: 5 });
+    let ctl = |rel: &str| format!("{}/{rel}", params.controller);
+    let topic = |node: &mut ros2_client::Node, name: &str, ty, q: &ros2_client::QosProfile| {
+        node.create_topic(&st.name(name)?, ty, q).map_err(mw)
+    };
+    let t = topic(&mut node, &ctl("attitude"), QuaternionStamped::type_name(), &command_qos)?;
+    let attitude_sub = node.create_subscription::<QuaternionStamped>(&t, None).map_err(mw)?;
+    let t = topic(&mut node, "joint_states", JointState::type_name(), &sensor_qos)?;
+    let joints_sub = node.create_subscription::<JointState>(&t, None).map_err(mw)?;
+    let t = topic(&mut node, "/diagnostics", DiagnosticArray::type_name(), &command_qos)?;
+    let diag_sub = node.create_subscription::<DiagnosticArray>(&t, None).map_err(mw)?;
+    let t = topic(&mut node, "setpoint/attitude", QuaternionStamped::type_name(), &command_qos)?;
+    let attitude_pub = node.create_publisher::<QuaternionStamped>(&t, None).map_err(mw)?;
+    let t = topic(&mut node, "setpoint/rate", Vector3Stamped::type_name(), &command_qos)?;
+    let rate_pub = node.create_publisher::<Vector3Stamped>(&t, None).map_err(mw)?;
+    let set_client: Client<SetParametersRequest, SetParametersResponse> = node
+        .create_client(
+            ServiceMapping::Enhanced,
+            &st.service_name(&ctl("set_parameters"))?,
+            &ServiceTypeName::new("rcl_interfaces", "SetParameters"),
+            service_qos(),
+            service_qos(),
+        )
+        .map_err(mw)?;
+    let enable_client: Client<SetBoolRequest, <SetBool as RosService>::Response> = node
+        .create_client(
+            ServiceMapping::Enhanced,
+            &st.service_name(&ctl("enable"))?,
+            &SetBool::type_name(),
+            service_qos(),
+            service_qos(),
+        )
+        .map_err(mw)?;
+
+    let device = Arc::new(Mutex::new(
+        Device::new(params.device.clone(), wall_ns()).map_err(|e| NodeError::Runtime(e.to_string()))?,
+    ));
+    let sequence = Arc::new(Mutex::new(0u8));
+    let (action_tx, mut action_rx) = mpsc::channel::<Action>(64);
+
+    // MAVLink in: a blocking reader thread (the crate's API is blocking).
+    {
+        let (conn, device, sequence, cfg) = (conn.clone(), device.clone(), sequence.clone(), params.device.clone());
+        thread::Builder::new()
+            .name("mavlink-rx".into())
+            .spawn(move || {
+                loop {
+                    match conn.recv() {
+                        Ok((h, msg)) => {
+                            if h.system_id == u32::from(cfg.system_id) && h.component_id == cfg.component_id {
+                                continue; // our own echo on a broadcast link
+                            }
+                            let (replies, actions) = lock(&device).on_message(&msg, wall_ns());
+                            for r in replies {
+                                if let Err(e) = conn.send(&header(&cfg, &sequence), &r) {
+                                    log::warn!("MAVLink send failed: {e}");
+                                }
+                            }
+                            for a in actions {
+                                if action_tx.blocking_send(a).is_err() {
+                                    return;
+                                }
+                            }
+                        }
+                        Err(mavlink::error::MessageReadError::Io(e))
+                            if e.kind() == std::io::ErrorKind::UnexpectedEof =>
+                        {
+                            log::error!("MAVLink link closed");
+                            return;
+                        }
+                        Err(e) => {
+                            log::debug!("MAVLink receive: {e}");
+                            thread::sleep(Duration::from_millis(1));
+                        }
+                    }
+                }
+            })
+            .map_err(|e| NodeError::Runtime(e.to_string()))?;
+    }
+
+    // MAVLink out: status and heartbeat.
+    {
+        let (conn, device, sequence, cfg) = (conn.clone(), device.clone(), sequence.clone(), params.device.clone());
+        rt.spawn(async move {
+            let mut status = tokio::time::interval(Duration::from_secs_f64(1.0 / cfg.status_rate_hz));
+            let mut beat = tokio::time::interval(Duration::from_secs_f64(1.0 / cfg.heartbeat_rate_hz));
+            loop {
+                let msg = tokio::select! {
+                    _ = status.tick() => lock(&device).attitude_status(wall_ns()),
+                    _ = beat.tick() => lock(&device).heartbeat(wall_ns()),
+                };
+                if let Err(e) = conn.send(&header(&cfg, &sequence), &msg) {
+                    log::debug!("MAVLink send: {e}");
+                }
+            }
+        });
+    }
+
+    // The controller's side: actions out, observations in.
+    {
+        let controller = params.controller.clone();
+        rt.spawn(async move {
+            while let Some(a) = action_rx.recv().await {
+                let now = wall_ns();
+                match a {
+                    Action::Attitude(xyzw) => {
+                        let q = nalgebra::UnitQuaternion::new_normalize(nalgebra::Quaternion::new(
+                            xyzw[3], xyzw[0], xyzw[1], xyzw[2],
+                        ));
+                        let m = QuaternionStamped {
+                            header: convert::header(now, "gimbal_reference"),
+                            quaternion: convert::quaternion(&q),
+                        };
+                        if let Err(e) = attitude_pub.async_publish(m).await {
+                            log::warn!("setpoint/attitude: publish failed: {e:?}");
+                        }
+                    }
+                    Action::Rate(w) => {
+                        let m =
+                            Vector3Stamped { header: convert::header(now, "gimbal_payload"), vector: convert::vec3(w) };
+                        if let Err(e) = rate_pub.async_publish(m).await {
+                            log::warn!("setpoint/rate: publish failed: {e:?}");
+                        }
+                    }
+                    Action::YawMode(frame) => set_yaw_mode(&set_client, &controller, frame).await,
+                    Action::Enable(on) => match call(&enable_client, SetBoolRequest { data: on }).await {
+                        Ok(r) if r.success => log::info!("{controller}: enable({on}): {}", r.message),
+                        Ok(r) => log::warn!("{controller}: enable({on}) refused: {}", r.message),
+                        Err(e) => log::warn!("{controller}: enable({on}): {e}"),
+                    },
+                }
+            }
+        });
+    }
+    {
+        let device = device.clone();
+        rt.spawn(async move {
+            let s = attitude_sub.async_stream();
+            pin_mut!(s);
+            while let Some(r) = s.next().await {
+                if let Ok((m, _)) = r {
+                    let q = m.quaternion;
+                    lock(&device).on_attitude([q.x, q.y, q.z, q.w], wall_ns());
+                }
+            }
+        });
+    }
+    {
+        let (device, names) = (device.clone(), params.joints.clone());
+        rt.spawn(async move {
+            let s = joints_sub.async_stream();
+            pin_mut!(s);
+            while let Some(r) = s.next().await {
+                if let Ok((m, _)) = r {
+                    let pos = names.clone().map(|n| {
+                        m.name.iter().position(|x| *x == n).and_then(|i| m.position.get(i).copied()).unwrap_or(f64::NAN)
+                    });
+                    lock(&device).on_joints(pos);
+                }
+            }
+        });
+    }
+    {
+        let (device, controller) = (device.clone(), params.controller.clone());
+        rt.spawn(async move {
+            let s = diag_sub.async_stream();
+            pin_mut!(s);
+            while let Some(r) = s.next().await {
+                let Ok((m, _)) = r else { continue };
+                for d in m.status.into_iter().filter(|d| is_controller_status(&d.name, &controller)) {
+                    let enabled = d.values.iter().find(|kv| kv.key == "enabled").map(|kv| kv.value == "true");
+                    lock(&device).on_diagnosis(Diagnosis {
+                        level: d.level,
+                        message: d.message,
+                        enabled,
+                        received_ns: wall_ns(),
+                    });
+                }
+            }
+        });
+    }
+    wait_for_shutdown_signal(&rt);
+    log::info!("{}: stopping", st.fqn());
+    drop(node);
+    rt.shutdown_timeout(Duration::from_secs(1));
+    Ok(())
+}
+
+/// Whether a DiagnosticStatus name is the controller's: its full name, or
+/// `<node name>: <part>` as the controller names its status (`gimbal_controller: control`).
+fn is_controller_status(status_name: &str, controller_fqn: &str) -> bool {
+    let node = controller_fqn.rsplit('/').next().unwrap_or(controller_fqn);
+    status_name == controller_fqn || status_name.strip_prefix(node).is_some_and(|rest| rest.starts_with(':'))
+}
+
+async fn call<Req, Resp>(c: &Client<Req, Resp>, req: Req) -> Result<Resp, String>
+where
+    Req: ros2_client::Message + 'static,
+    Resp: ros2_client::Message + 'static,
+{
+    // The controller may be restarting: a bounded wait, then the next command retries.
+    match tokio::time::timeout(Duration::from_secs(3), c.async_call_service(req)).await {
+        Ok(Ok(r)) => Ok(r),
+        Ok(Err(e)) => Err(format!("service call failed: {e:?}")),
+        Err(_) => Err("no answer in 3 s".into()),
+    }
+}
+
+async fn set_yaw_mode(c: &Client<SetParametersRequest, SetParametersResponse>, controller: &str, frame: YawFrame) {
+    let parameter = vec![raw::Parameter::from(ros2_client::Parameter {
+        name: "yaw_mode".into(),
+        value: to_ros(&ParamValue::String(frame.yaw_mode().into())),
+    })];
+    match call(c, SetParametersRequest { parameter }).await {
+        Ok(r) if r.results.first().is_some_and(|x| x.successful) => {
+            log::info!("{controller}: yaw_mode = {}", frame.yaw_mode());
+        }
+        Ok(r) => log::warn!(
+            "{controller}: yaw_mode = {} refused: {}",
+            frame.yaw_mode(),
+            r.results.first().map_or("no result", |x| x.reason.as_str())
+        ),
+        Err(e) => log::warn!("{controller}: yaw_mode = {}: {e}", frame.yaw_mode()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_controllers_status_is_found_by_its_node_name() {
+        assert!(is_controller_status("gimbal_controller: control", "/gimbal_controller"));
+        assert!(is_controller_status("gimbal_controller: control", "/gimbal/gimbal_controller"));
+        assert!(is_controller_status("/gimbal_controller", "/gimbal_controller"));
+        assert!(!is_controller_status("gimbal_controller_2: control", "/gimbal_controller"));
+        assert!(!is_controller_status("gimbal_sim: run", "/gimbal_controller"));
+    }
+
+    #[test]
+    fn parameters_are_validated_with_the_name() {
+        let mut s = ParamSet::new();
+        s.insert("pitch_limits_deg", ParamValue::DoubleArray(vec![-120.0, 30.0]));
+        let e = BridgeParams::from_overrides(&s).unwrap_err().to_string();
+        assert!(e.contains("pitch_limits_deg"), "{e}");
+        let mut s = ParamSet::new();
+        s.insert("mavlink_url", ParamValue::String("com1".into()));
+        assert!(BridgeParams::from_overrides(&s).unwrap_err().to_string().contains("mavlink_url"));
+        let mut s = ParamSet::new();
+        s.insert("component_id", ParamValue::Integer(300));
+        assert!(BridgeParams::from_overrides(&s).unwrap_err().to_string().contains("component_id"));
+        let mut s = ParamSet::new();
+        s.insert("pitch_limit", ParamValue::Double(1.0));
+        assert!(BridgeParams::from_overrides(&s).unwrap_err().to_string().contains("unknown parameter"));
+        let mut s = ParamSet::new();
+        s.insert("status_rate_hz", ParamValue::Integer(20));
+        s.insert("controller", ParamValue::String("/gimbal/gimbal_controller".into()));
+        let p = BridgeParams::from_overrides(&s).unwrap();
+        assert_eq!((p.device.status_rate_hz, p.controller.as_str()), (20.0, "/gimbal/gimbal_controller"));
+    }
+}
