@@ -5,12 +5,12 @@
 
 use std::path::Path;
 
-use gimbal_fsmc::control::{AdaptationLaw, ControllerConfig, ControllerKind};
-use gimbal_fsmc::experiment::config::ExperimentConfig;
-use gimbal_fsmc::experiment::report::entries;
+use gimbal_core::control::{AdaptationLaw, ControllerConfig, ControllerKind};
+use gimbal_tools::experiment::config::ExperimentConfig;
+use gimbal_tools::experiment::report::entries;
 use gimbal_core::Axis;
-use gimbal_fsmc::experiment::{Protocol, run_inprocess};
-use gimbal_fsmc::runtime::Scenario;
+use gimbal_tools::experiment::{Protocol, run_inprocess};
+use gimbal_plant::Scenario;
 
 fn default_config() -> ExperimentConfig {
     ExperimentConfig::default()

@@ -4,10 +4,10 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use gimbal_fsmc::control::ControllerKind;
-use gimbal_fsmc::params::{ParamValue, Parameters};
-use gimbal_fsmc::runtime::controller::Trigger;
-use gimbal_fsmc::runtime::{ControllerNodeParams, ControllerRuntime};
+use gimbal_core::control::ControllerKind;
+use gimbal_core::params::{ParamValue, Parameters};
+use gimbal_runtime::controller::Trigger;
+use gimbal_runtime::{ControllerParams, ControllerRuntime};
 use proptest::prelude::*;
 
 fn hostile_f64() -> impl Strategy<Value = f64> {
@@ -90,12 +90,12 @@ proptest! {
         pi in any::<bool>(),
         limits in prop::collection::vec(0.01..2.0f64, 3),
     ) {
-        let mut p = ControllerNodeParams {
+        let mut p = ControllerParams {
             trigger: if sample { Trigger::Sample } else { Trigger::Timer },
             setpoint_sync: sample,
             joint_lower_rad: [-0.5; 3],
             joint_upper_rad: [0.5; 3],
-            ..ControllerNodeParams::default()
+            ..ControllerParams::default()
         };
         p.control.kind = if pi { ControllerKind::Pi } else { ControllerKind::Fsmc };
         p.control.effort_limit_nm = [limits[0], limits[1], limits[2]];
@@ -127,9 +127,9 @@ proptest! {
     fn a_rejected_parameter_set_changes_nothing(
         picks in prop::collection::vec((0usize..200, 0usize..8, hostile_f64(), any::<i64>(), "\\PC{0,10}"), 1..6),
     ) {
-        let base = ControllerNodeParams::default();
+        let base = ControllerParams::default();
         let names: Vec<String> = base.describe().into_iter().map(|d| d.name).collect();
-        let mut set = gimbal_fsmc::params::ParamSet::new();
+        let mut set = gimbal_core::params::ParamSet::new();
         for (n, kind, x, i, s) in picks {
             let value = match kind {
                 0 => ParamValue::Double(x),

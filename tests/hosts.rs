@@ -14,8 +14,10 @@ use std::time::{Duration, Instant};
 
 use common::hosts::{Ground, Hosts, Probe, RateStats, applied_age_ms, diag_value, epoch_s, percentiles, rate_stats};
 use common::{Proc, params_file, scratch};
-use gimbal_fsmc::runtime::controller::ImuExtras;
-use gimbal_fsmc::runtime::{ControllerNodeParams, ControllerRuntime, SimNodeParams, SimRuntime};
+use gimbal_runtime::controller::ImuExtras;
+use gimbal_plant::{SimNodeParams, SimRuntime};
+use gimbal_ros::controller_node::ControllerNodeParams;
+use gimbal_runtime::{ControllerParams, ControllerRuntime};
 
 /// The controller's `imu_timeout_s` (its default) and period at 1 kHz.
 const IMU_TIMEOUT: Duration = Duration::from_millis(50);
@@ -722,15 +724,15 @@ fn in_process_outage(
     down_s: f64,
     out_s: f64,
     delay: usize,
-    tweak: &dyn Fn(&mut ControllerNodeParams),
+    tweak: &dyn Fn(&mut ControllerParams),
 ) -> InProcessOutage {
-    use gimbal_fsmc::params::{Parameters, load_ros_params_file};
+    use gimbal_core::params::{Parameters, load_ros_params_file};
     let file = std::path::PathBuf::from(params_file("realtime.yaml"));
     let mut sim_set = load_ros_params_file(&file, "/gimbal_sim").unwrap();
-    sim_set.insert("mode", gimbal_fsmc::params::ParamValue::String("realtime".into()));
+    sim_set.insert("mode", gimbal_core::params::ParamValue::String("realtime".into()));
     let sp = SimNodeParams::default().with(&sim_set).unwrap();
     let mut cp =
-        ControllerNodeParams::default().with(&load_ros_params_file(&file, "/gimbal_controller").unwrap()).unwrap();
+        ControllerNodeParams::default().with(&load_ros_params_file(&file, "/gimbal_controller").unwrap()).unwrap().runtime;
     tweak(&mut cp);
     let stale_steps = (sp.effort_stale_s * sp.rate_hz).round() as usize;
     let names: Vec<String> = sp.joints.to_vec();
@@ -818,7 +820,7 @@ fn without_dds_the_same_2_s_outage_recovers_and_its_excess_follows_the_base_moti
 #[test]
 #[ignore = "investigation probe; run by hand"]
 fn probe_in_process_outage() {
-    use gimbal_fsmc::params::{ParamSet, Parameters, parse_param_literal};
+    use gimbal_core::params::{ParamSet, Parameters, parse_param_literal};
     let mut set = ParamSet::default();
     for kv in std::env::var("PROBE_SET").unwrap_or_default().split_whitespace() {
         let (k, v) = kv.split_once('=').expect("PROBE_SET: name=value");

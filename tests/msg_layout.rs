@@ -1,4 +1,4 @@
-//! Checks that the Rust message structs in `gimbal_fsmc::ros::msgs` have the
+//! Checks that the Rust message structs in `gimbal_ros::msgs` have the
 //! layout of their ROS 2 definitions: `msg/*.msg` (our own) and the standard
 //! definitions embedded below (copied from the Kilted wheels' `share/`, e.g.
 //! `.venv/share/sensor_msgs/msg/Imu.msg`; when that venv exists the copies are
@@ -21,7 +21,7 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use gimbal_fsmc::ros::msgs::*;
+use gimbal_ros::msgs::*;
 use serde::{Serialize, de::DeserializeOwned};
 use serde_json::{Value, json};
 
@@ -448,7 +448,7 @@ fn every_own_msg_file_has_a_rust_type() {
 fn type_names_for_ros2_client() {
     assert_eq!(Imu::type_name().dds_msg_type(), "sensor_msgs::msg::dds_::Imu_");
     assert_eq!(Clock::type_name().dds_msg_type(), "rosgraph_msgs::msg::dds_::Clock_");
-    assert_eq!(ControllerState::type_name().dds_msg_type(), "gimbal_fsmc::msg::dds_::ControllerState_");
+    assert_eq!(ControllerState::type_name().dds_msg_type(), "crate::msg::dds_::ControllerState_");
     assert_eq!(DiagnosticStatus::STALE, 3u8);
 }
 

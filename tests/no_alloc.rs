@@ -14,10 +14,11 @@ use std::cell::Cell;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
-use gimbal_fsmc::control::ControllerKind;
-use gimbal_fsmc::ros::controller_node::test_support::ControlThread;
-use gimbal_fsmc::runtime::controller::Trigger;
-use gimbal_fsmc::runtime::{ControllerNodeParams, ControllerRuntime};
+use gimbal_core::control::ControllerKind;
+use gimbal_ros::controller_node::test_support::ControlThread;
+use gimbal_runtime::controller::Trigger;
+use gimbal_ros::controller_node::ControllerNodeParams;
+use gimbal_runtime::{ControllerParams, ControllerRuntime};
 
 struct Counting;
 
@@ -73,10 +74,10 @@ fn control_steps_do_not_allocate() {
     assert!(allocations_during(|| drop(std::hint::black_box(vec![1u8; 64]))) >= 1);
     for kind in [ControllerKind::Fsmc, ControllerKind::Pi] {
         for trigger in [Trigger::Timer, Trigger::Sample] {
-            let mut p = ControllerNodeParams {
+            let mut p = ControllerParams {
                 trigger,
                 setpoint_sync: trigger == Trigger::Sample,
-                ..ControllerNodeParams::default()
+                ..ControllerParams::default()
             };
             p.control.kind = kind;
             let mut rt = ControllerRuntime::new(p).unwrap();
@@ -115,19 +116,19 @@ fn wall_ns() -> i64 {
 fn the_control_thread_body_does_not_allocate() {
     for kind in [ControllerKind::Fsmc, ControllerKind::Pi] {
         for trigger in [Trigger::Timer, Trigger::Sample] {
-            let mut p = ControllerNodeParams {
+            let mut p = ControllerParams {
                 trigger,
                 rate_hz: 2000.0,
                 // Not lockstep: the wall-clock staleness check between samples runs.
                 setpoint_sync: false,
-                ..ControllerNodeParams::default()
+                ..ControllerParams::default()
             };
             p.control.kind = kind;
             // Armed from the start: the counter must see the thread's
             // start-up allocations (the channel's first blocking receive).
             CONTROL_THREAD_ALLOCATIONS.store(0, Ordering::SeqCst);
             ARMED.store(true, Ordering::SeqCst);
-            let ct = ControlThread::spawn(p, 1 << 16, || IS_CONTROL_THREAD.with(|c| c.set(true))).unwrap();
+            let ct = ControlThread::spawn(ControllerNodeParams::around(p), 1 << 16, || IS_CONTROL_THREAD.with(|c| c.set(true))).unwrap();
             let feed = |k: i64| {
                 let t = wall_ns();
                 let w = 0.01 * ((k % 100) as f64 - 50.0) / 50.0;

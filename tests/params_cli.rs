@@ -1,9 +1,9 @@
 //! The parameter tables as a user meets them, without DDS: the shipped
 //! params files reach a node in a namespace, a file without the node's
 //! section is reported, the compiled-in defaults are the product's, and
-//! README's parameter tables are the tables (`--list-parameters`).
+//! docs/parameters.md's tables are the tables (`--list-parameters`).
 //!
-//! README out of date after a table change: `UPDATE_README=1 cargo test
+//! docs/parameters.md out of date after a table change: `UPDATE_README=1 cargo test
 //! --release --test params_cli` rewrites its tables.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
@@ -11,9 +11,10 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use gimbal_fsmc::control::{AdaptationLaw, ControllerConfig};
-use gimbal_fsmc::params::{self, Parameters};
-use gimbal_fsmc::runtime::{ControllerNodeParams, SimNodeParams};
+use gimbal_core::control::{AdaptationLaw, ControllerConfig};
+use gimbal_core::params::{self, Parameters};
+use gimbal_plant::SimNodeParams;
+use gimbal_ros::controller_node::ControllerNodeParams;
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -105,7 +106,7 @@ fn a_file_without_the_nodes_section_warns_naming_node_and_keys() {
 
 #[test]
 fn compiled_in_adaptation_is_bounded_and_the_experiment_keeps_the_papers() {
-    assert_eq!(ControllerNodeParams::default().control.fsmc.adaptation, AdaptationLaw::Bounded);
+    assert_eq!(ControllerNodeParams::default().runtime.control.fsmc.adaptation, AdaptationLaw::Bounded);
     assert_eq!(ControllerConfig::default().fsmc.adaptation, AdaptationLaw::Paper);
     let (ok, table, err) = list(CONTROLLER, &[]);
     assert!(ok, "{err}");
@@ -125,22 +126,22 @@ fn list_parameters_refuses_a_bad_value_by_name() {
 
 #[test]
 fn readme_parameter_tables_are_the_tables() {
-    let path = root().join("README.md");
-    let readme = std::fs::read_to_string(&path).expect("README.md");
+    let path = root().join("docs/parameters.md");
+    let readme = std::fs::read_to_string(&path).expect("docs/parameters.md");
     let mut want = readme.clone();
     for (marker, table) in [
         ("gimbal_controller parameters", params::markdown(&ControllerNodeParams::default())),
         ("gimbal_sim parameters", params::markdown(&SimNodeParams::default())),
     ] {
-        want = params::splice(&want, marker, &table).unwrap_or_else(|| panic!("README has the markers of {marker}"));
+        want = params::splice(&want, marker, &table).unwrap_or_else(|| panic!("docs/parameters.md has the markers of {marker}"));
     }
     if want != readme && std::env::var_os("UPDATE_README").is_some() {
-        std::fs::write(&path, &want).expect("README.md written");
+        std::fs::write(&path, &want).expect("docs/parameters.md written");
         return;
     }
     assert!(
         want == readme,
-        "README's parameter tables differ from the tables; regenerate: UPDATE_README=1 cargo test --release --test params_cli"
+        "docs/parameters.md's parameter tables differ from the tables; regenerate: UPDATE_README=1 cargo test --release --test params_cli"
     );
     // And the binaries list the same tables.
     let (ok, table, _) = list(CONTROLLER, &[]);

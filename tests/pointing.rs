@@ -5,13 +5,13 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use gimbal_fsmc::control::attitude::AttitudeSource;
-use gimbal_fsmc::control::{AdaptationLaw, ControllerConfig, ControllerKind};
-use gimbal_fsmc::experiment::envelope::{self, HoldCommand, HoldResult};
-use gimbal_fsmc::experiment::report::entries;
-use gimbal_fsmc::experiment::{Protocol, run_inprocess};
-use gimbal_fsmc::model::PlantParams;
-use gimbal_fsmc::runtime::controller::{Kinematics, YawMode};
+use gimbal_core::control::estimator::AttitudeSource;
+use gimbal_core::control::{AdaptationLaw, ControllerConfig, ControllerKind};
+use gimbal_tools::experiment::envelope::{self, HoldCommand, HoldResult};
+use gimbal_tools::experiment::report::entries;
+use gimbal_tools::experiment::{Protocol, run_inprocess};
+use gimbal_plant::PlantParams;
+use gimbal_runtime::controller::{Kinematics, YawMode};
 
 fn configs() -> Vec<ControllerConfig> {
     ControllerKind::ALL.iter().map(|&kind| ControllerConfig { kind, ..ControllerConfig::default() }).collect()

@@ -14,9 +14,9 @@ use std::time::{Duration, Instant};
 
 use common::{Proc, params_file, scratch};
 use futures::{StreamExt, pin_mut};
-use gimbal_fsmc::ros::common::{DiscoveryRange, Environment, qos};
-use gimbal_fsmc::ros::msgs::{DiagnosticArray, RosMessage, Vector3Stamped};
-use gimbal_fsmc::runtime::controller::{Reliability, TopicQos};
+use gimbal_ros::common::{DiscoveryRange, Environment, qos};
+use gimbal_ros::msgs::{DiagnosticArray, RosMessage, Vector3Stamped};
+use gimbal_ros::qos::{Reliability, TopicQos};
 
 /// One diagnostic status: (level, message, key values).
 type Diag = (u8, String, Vec<(String, String)>);

@@ -6,10 +6,10 @@
 
 use std::path::Path;
 
-use gimbal_fsmc::experiment::config::ExperimentConfig;
+use gimbal_tools::experiment::config::ExperimentConfig;
 use gimbal_core::Axis;
-use gimbal_fsmc::experiment::Protocol;
-use gimbal_fsmc::tune::{self, ExcitationPlan, RuleInputs, rule};
+use gimbal_tools::experiment::Protocol;
+use gimbal_tools::tune::{self, ExcitationPlan, RuleInputs, rule};
 
 fn fixture(name: &str) -> ExperimentConfig {
     let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("params").join(name);
@@ -18,7 +18,7 @@ fn fixture(name: &str) -> ExperimentConfig {
 
 /// Tunes on the start file's plant with inertias × `scale`; returns the
 /// start config, the tuned config, the plant and the simulated seconds.
-fn tune_on(scale: f64, start: &ExperimentConfig) -> (ExperimentConfig, gimbal_fsmc::model::PlantParams, f64) {
+fn tune_on(scale: f64, start: &ExperimentConfig) -> (ExperimentConfig, gimbal_plant::PlantParams, f64) {
     let plant = tune::scaled_inertia(&start.plant, scale);
     let sp = start.protocol.sim_params(&plant, Axis::Azimuth);
     let (out, _) = tune::tune_inprocess(&sp, ExcitationPlan::default(), &mut |_, _| {}).unwrap();
@@ -65,7 +65,7 @@ fn tuned_tracking_on_the_reference_plant_is_within_15_percent_of_the_reference_g
 
 #[test]
 fn identification_with_gyro_noise_stays_close() {
-    let mut sp = Protocol::default().sim_params(&gimbal_fsmc::model::PlantParams::default(), Axis::Azimuth);
+    let mut sp = Protocol::default().sim_params(&gimbal_plant::PlantParams::default(), Axis::Azimuth);
     sp.gyro_noise_rad_s = 0.1_f64.to_radians();
     let (out, _) = tune::tune_inprocess(&sp, ExcitationPlan::default(), &mut |_, _| {}).unwrap();
     let truth = tune::true_models(&sp.plant);

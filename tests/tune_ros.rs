@@ -9,7 +9,7 @@ mod common;
 use std::time::Duration;
 
 use common::{Proc, params_file, run, scratch};
-use gimbal_fsmc::experiment::config::ExperimentConfig;
+use gimbal_tools::experiment::config::ExperimentConfig;
 
 #[test]
 fn dry_run_prints_the_plan_and_moves_nothing() {

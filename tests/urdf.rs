@@ -3,8 +3,9 @@
 //! the kinematics' axes, and the simulator's default inertias.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use gimbal_fsmc::model::{PlantParams, frames, kinematics};
-use gimbal_fsmc::runtime::ControllerNodeParams;
+use gimbal_core::geometry::{frames, kinematics};
+use gimbal_plant::PlantParams;
+use gimbal_runtime::ControllerParams;
 use nalgebra::{UnitQuaternion, Vector3};
 
 const URDF: &str = include_str!("../urdf/gimbal.urdf");
@@ -46,7 +47,7 @@ fn the_urdf_has_the_controllers_joints_in_chain_order_with_the_kinematics_axes()
     let joints = elements(URDF, "joint");
     let movable: Vec<&str> = joints.iter().copied().filter(|j| attr(j, "type") != Some("fixed")).collect();
     let names: Vec<&str> = movable.iter().map(|j| attr(j, "name").expect("a name")).collect();
-    let want = ControllerNodeParams::default().joints;
+    let want = ControllerParams::default().joints;
     assert_eq!(names, want.iter().map(String::as_str).collect::<Vec<_>>());
     // Chain: each joint's child is the next joint's parent; the camera hangs off the last.
     let link = |j: &str, which: &str| {

@@ -16,9 +16,9 @@ use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
 use futures::{StreamExt, pin_mut};
-use gimbal_fsmc::ros::common::{DiscoveryRange, Environment, qos};
-use gimbal_fsmc::ros::msgs::{DiagnosticArray, Imu, JointState, RosMessage, Vector3Stamped};
-use gimbal_fsmc::runtime::controller::{Reliability, TopicQos};
+use gimbal_ros::common::{DiscoveryRange, Environment, qos};
+use gimbal_ros::msgs::{DiagnosticArray, Imu, JointState, RosMessage, Vector3Stamped};
+use gimbal_ros::qos::{Reliability, TopicQos};
 
 use super::{Proc, bin};
 

@@ -125,9 +125,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 
 use futures::{StreamExt, pin_mut};
-use gimbal_fsmc::ros::common::{DiscoveryRange, Environment, qos};
-use gimbal_fsmc::ros::msgs::{DiagnosticArray, Imu, JointState, RosMessage, Vector3Stamped};
-use gimbal_fsmc::runtime::controller::{Reliability, TopicQos};
+use gimbal_ros::common::{DiscoveryRange, Environment, qos};
+use gimbal_ros::msgs::{DiagnosticArray, Imu, JointState, RosMessage, Vector3Stamped};
+use gimbal_ros::qos::{Reliability, TopicQos};
 
 /// One diagnostic status seen: (arrival, level, message, key values).
 pub type DiagnosticSeen = (Instant, u8, String, Vec<(String, String)>);

@@ -949,6 +949,7 @@ impl SimRuntime {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use gimbal_core::params::ParamValue;
 
     #[test]
     fn default_scenario_is_the_paper_disturbance() {

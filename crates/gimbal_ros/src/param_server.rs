@@ -521,7 +521,7 @@ mod tests {
         let t = ControllerNodeParams::default();
         // An integer for a double is stored (and reported) as a double.
         let plan1 = plan(&t, &[p("imu_timeout_s", ParamValue::Integer(1))]).unwrap();
-        assert_eq!(plan1.table.unwrap().imu_timeout_s, 1.0);
+        assert_eq!(plan1.table.unwrap().runtime.imu_timeout_s, 1.0);
         assert_eq!(plan1.stored, vec![("imu_timeout_s".to_owned(), ParamValue::Double(1.0))]);
         // Read-only: refused, unless unchanged.
         let e = plan(&t, &[p("rate_hz", ParamValue::Double(500.0))]).unwrap_err();

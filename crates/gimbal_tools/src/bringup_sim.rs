@@ -32,7 +32,7 @@ pub fn run_sim(sim: &gimbal_plant::SimNodeParams, params: &BringUpParams) -> Res
 #[cfg(test)]
 mod tests {
     use super::*;
-    use gimbal_runtime::bringup::BringUpParams;
+    use gimbal_runtime::bringup::*;
     use gimbal_plant::SimNodeParams;
     use gimbal_plant::runtime::{HardwareEmulation, Scenario};
 
@@ -134,9 +134,9 @@ mod tests {
     /// Payload-rate RMS (truth) over the last 3 s of a 4 s attitude hold
     /// under the paper's base motion, or None if the plant diverged.
     fn hold_rms(hw: HardwareEmulation, edges: gimbal_core::edges::EdgeParams) -> Option<f64> {
-        use gimbal_tools::experiment::protocol::{Protocol, Setpoint, run_pair};
+        use crate::experiment::protocol::{Protocol, Setpoint, run_pair};
         let protocol = Protocol {
-            kinematics: crate::controller::Kinematics::Jacobian,
+            kinematics: gimbal_runtime::controller::Kinematics::Jacobian,
             attitude_source: gimbal_core::control::estimator::AttitudeSource::Complementary,
             ..Protocol::default()
         };

@@ -958,7 +958,7 @@ fn sha256_hex(data: &[u8]) -> String {
 
 #[cfg(test)]
 mod tests {
-    use super::super::msgs::*;
+    use gimbal_ros::msgs::*;
     use super::*;
 
     use std::sync::atomic::{AtomicU32, Ordering};

@@ -726,14 +726,16 @@ mod tests {
     /// debug-topic decimation. The inputs reach near the soft limits, exceed
     /// some input limits, have gaps, and carry accelerometer and orientation.
     fn fingerprint(p: &ControllerNodeParams, change: Option<&ControllerNodeParams>) -> Vec<String> {
-        let mut rt = ControllerRuntime::new(p.clone()).unwrap();
+        let mut rt = ControllerRuntime::new(p.runtime.clone()).unwrap();
+        let mut debug_rate_hz = p.debug_rate_hz;
         let mut out = Vec::new();
         for k in 0..500_i64 {
             let t = k * MS;
             if k == 100
                 && let Some(c) = change
             {
-                rt.retune(c.clone()).unwrap();
+                rt.retune(c.runtime.clone()).unwrap();
+                debug_rate_hz = c.debug_rate_hz;
             }
             let w = 0.3 * (k as f64 * 0.02).sin();
             let q = 0.48 * (k as f64 / 500.0);
@@ -758,13 +760,13 @@ mod tests {
                 260 => drop(rt.on_imu_full(t + 700 * MS, [w, 0.0, 0.0], extras, t)),
                 _ => drop(rt.on_imu_full(t, [w, -0.5 * w, 0.3 * w], extras, t)),
             }
-            let o = match p.trigger {
+            let o = match p.runtime.trigger {
                 Trigger::Timer => Some(rt.step_timer(t)),
                 Trigger::Sample => rt.step_sample().or_else(|| rt.step_sample_stale(t)),
             };
             if k >= 100 {
                 let lag = rt.gyro_filter().phase_lag_at_crossover_rad();
-                out.push(format!("{o:?} {:?} {} {lag:?}", rt.counters(), debug_every(&rt)));
+                out.push(format!("{o:?} {:?} {} {lag:?}", rt.counters(), debug_every(&rt, debug_rate_hz)));
             }
         }
         out
@@ -791,17 +793,14 @@ mod tests {
             for kind in [ControllerKind::Fsmc, ControllerKind::Pi] {
                 for (adaptation, source) in [(AdaptationLaw::Bounded, "gyro"), (AdaptationLaw::Paper, "complementary")]
                 {
-                    let mut p = ControllerNodeParams {
-                        trigger,
-                        joint_lower_rad: [-0.5; 3],
-                        joint_upper_rad: [0.5; 3],
-                        ..ControllerNodeParams::default()
-                    };
+                    let mut p = ControllerNodeParams::default();
+                    let r = &mut p.runtime;
+                    (r.trigger, r.joint_lower_rad, r.joint_upper_rad) = (trigger, [-0.5; 3], [0.5; 3]);
                     // Both gyro filter stages on, so their Q factors act.
-                    p.gyro_filter.lowpass_hz = [150.0; 3];
-                    p.gyro_filter.notch_hz = [200.0; 3];
-                    p.control.kind = kind;
-                    p.control.fsmc.adaptation = adaptation;
+                    r.gyro_filter.lowpass_hz = [150.0; 3];
+                    r.gyro_filter.notch_hz = [200.0; 3];
+                    r.control.kind = kind;
+                    r.control.fsmc.adaptation = adaptation;
                     p.set_one("attitude.source", &ParamValue::String(source.into())).unwrap();
                     p.validate().unwrap();
                     let reference = fingerprint(&p, None);
