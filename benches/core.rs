@@ -6,12 +6,12 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
+use gimbal_core::Axis;
 use gimbal_core::control::{
     ControlInput, Controller, ControllerConfig, ControllerKind, Fsmc, FsmcParams, Pi, PiParams, Reference,
 };
-use gimbal_core::Axis;
-use gimbal_tools::experiment::{Protocol, run_inprocess};
 use gimbal_plant::{BaseMotion, Plant, PlantParams, PlantState};
+use gimbal_tools::experiment::{Protocol, run_inprocess};
 use nalgebra::Vector3;
 
 fn input(k: u32) -> ControlInput {

@@ -5,12 +5,12 @@
 
 use std::path::Path;
 
+use gimbal_core::Axis;
 use gimbal_core::control::{AdaptationLaw, ControllerConfig, ControllerKind};
+use gimbal_plant::Scenario;
 use gimbal_tools::experiment::config::ExperimentConfig;
 use gimbal_tools::experiment::report::entries;
-use gimbal_core::Axis;
 use gimbal_tools::experiment::{Protocol, run_inprocess};
-use gimbal_plant::Scenario;
 
 fn default_config() -> ExperimentConfig {
     ExperimentConfig::default()

@@ -14,9 +14,9 @@ use std::time::{Duration, Instant};
 
 use common::hosts::{Ground, Hosts, Probe, RateStats, applied_age_ms, diag_value, epoch_s, percentiles, rate_stats};
 use common::{Proc, params_file, scratch};
-use gimbal_runtime::controller::ImuExtras;
 use gimbal_plant::{SimNodeParams, SimRuntime};
 use gimbal_ros::controller_node::ControllerNodeParams;
+use gimbal_runtime::controller::ImuExtras;
 use gimbal_runtime::{ControllerParams, ControllerRuntime};
 
 /// The controller's `imu_timeout_s` (its default) and period at 1 kHz.
@@ -720,19 +720,16 @@ struct InProcessOutage {
 /// gets no sensor data (it goes STALE after `imu_timeout_s`) and the
 /// simulator no effort (it holds the last one for `effort_stale_s`, then
 /// applies zero), for `out_s`.
-fn in_process_outage(
-    down_s: f64,
-    out_s: f64,
-    delay: usize,
-    tweak: &dyn Fn(&mut ControllerParams),
-) -> InProcessOutage {
+fn in_process_outage(down_s: f64, out_s: f64, delay: usize, tweak: &dyn Fn(&mut ControllerParams)) -> InProcessOutage {
     use gimbal_core::params::{Parameters, load_ros_params_file};
     let file = std::path::PathBuf::from(params_file("realtime.yaml"));
     let mut sim_set = load_ros_params_file(&file, "/gimbal_sim").unwrap();
     sim_set.insert("mode", gimbal_core::params::ParamValue::String("realtime".into()));
     let sp = SimNodeParams::default().with(&sim_set).unwrap();
-    let mut cp =
-        ControllerNodeParams::default().with(&load_ros_params_file(&file, "/gimbal_controller").unwrap()).unwrap().runtime;
+    let mut cp = ControllerNodeParams::default()
+        .with(&load_ros_params_file(&file, "/gimbal_controller").unwrap())
+        .unwrap()
+        .runtime;
     tweak(&mut cp);
     let stale_steps = (sp.effort_stale_s * sp.rate_hz).round() as usize;
     let names: Vec<String> = sp.joints.to_vec();

@@ -448,7 +448,7 @@ fn every_own_msg_file_has_a_rust_type() {
 fn type_names_for_ros2_client() {
     assert_eq!(Imu::type_name().dds_msg_type(), "sensor_msgs::msg::dds_::Imu_");
     assert_eq!(Clock::type_name().dds_msg_type(), "rosgraph_msgs::msg::dds_::Clock_");
-    assert_eq!(ControllerState::type_name().dds_msg_type(), "crate::msg::dds_::ControllerState_");
+    assert_eq!(ControllerState::type_name().dds_msg_type(), "gimbal_fsmc::msg::dds_::ControllerState_");
     assert_eq!(DiagnosticStatus::STALE, 3u8);
 }
 

@@ -15,9 +15,9 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use gimbal_core::control::ControllerKind;
+use gimbal_ros::controller_node::ControllerNodeParams;
 use gimbal_ros::controller_node::test_support::ControlThread;
 use gimbal_runtime::controller::Trigger;
-use gimbal_ros::controller_node::ControllerNodeParams;
 use gimbal_runtime::{ControllerParams, ControllerRuntime};
 
 struct Counting;
@@ -74,11 +74,8 @@ fn control_steps_do_not_allocate() {
     assert!(allocations_during(|| drop(std::hint::black_box(vec![1u8; 64]))) >= 1);
     for kind in [ControllerKind::Fsmc, ControllerKind::Pi] {
         for trigger in [Trigger::Timer, Trigger::Sample] {
-            let mut p = ControllerParams {
-                trigger,
-                setpoint_sync: trigger == Trigger::Sample,
-                ..ControllerParams::default()
-            };
+            let mut p =
+                ControllerParams { trigger, setpoint_sync: trigger == Trigger::Sample, ..ControllerParams::default() };
             p.control.kind = kind;
             let mut rt = ControllerRuntime::new(p).unwrap();
             let (tx, rx) = crossbeam_channel::bounded::<[f64; 3]>(16);
@@ -128,7 +125,10 @@ fn the_control_thread_body_does_not_allocate() {
             // start-up allocations (the channel's first blocking receive).
             CONTROL_THREAD_ALLOCATIONS.store(0, Ordering::SeqCst);
             ARMED.store(true, Ordering::SeqCst);
-            let ct = ControlThread::spawn(ControllerNodeParams::around(p), 1 << 16, || IS_CONTROL_THREAD.with(|c| c.set(true))).unwrap();
+            let ct = ControlThread::spawn(ControllerNodeParams::around(p), 1 << 16, || {
+                IS_CONTROL_THREAD.with(|c| c.set(true))
+            })
+            .unwrap();
             let feed = |k: i64| {
                 let t = wall_ns();
                 let w = 0.01 * ((k % 100) as f64 - 50.0) / 50.0;

@@ -133,7 +133,8 @@ fn readme_parameter_tables_are_the_tables() {
         ("gimbal_controller parameters", params::markdown(&ControllerNodeParams::default())),
         ("gimbal_sim parameters", params::markdown(&SimNodeParams::default())),
     ] {
-        want = params::splice(&want, marker, &table).unwrap_or_else(|| panic!("docs/parameters.md has the markers of {marker}"));
+        want = params::splice(&want, marker, &table)
+            .unwrap_or_else(|| panic!("docs/parameters.md has the markers of {marker}"));
     }
     if want != readme && std::env::var_os("UPDATE_README").is_some() {
         std::fs::write(&path, &want).expect("docs/parameters.md written");

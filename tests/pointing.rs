@@ -7,11 +7,11 @@
 
 use gimbal_core::control::estimator::AttitudeSource;
 use gimbal_core::control::{AdaptationLaw, ControllerConfig, ControllerKind};
+use gimbal_plant::PlantParams;
+use gimbal_runtime::controller::{Kinematics, YawMode};
 use gimbal_tools::experiment::envelope::{self, HoldCommand, HoldResult};
 use gimbal_tools::experiment::report::entries;
 use gimbal_tools::experiment::{Protocol, run_inprocess};
-use gimbal_plant::PlantParams;
-use gimbal_runtime::controller::{Kinematics, YawMode};
 
 fn configs() -> Vec<ControllerConfig> {
     ControllerKind::ALL.iter().map(|&kind| ControllerConfig { kind, ..ControllerConfig::default() }).collect()

@@ -16,10 +16,10 @@
 use std::collections::VecDeque;
 
 use gimbal_core::params::{Parameters, load_ros_params_file};
-use gimbal_runtime::controller::ImuExtras;
 use gimbal_plant::{SimNodeParams, SimRuntime};
 use gimbal_ros::controller_node::ControllerNodeParams;
 use gimbal_runtime::ControllerRuntime;
+use gimbal_runtime::controller::ImuExtras;
 
 /// A small deterministic generator (the run must be repeatable).
 struct Lcg(u64);
@@ -38,7 +38,10 @@ fn stalled_run(seed: u64, stalls_per_s: f64, seconds: usize) -> (Vec<(f64, f64)>
     let mut sim_set = load_ros_params_file(&file, "/gimbal_sim").unwrap();
     sim_set.insert("mode", gimbal_core::params::ParamValue::String("realtime".into()));
     let sp = SimNodeParams::default().with(&sim_set).unwrap();
-    let cp = ControllerNodeParams::default().with(&load_ros_params_file(&file, "/gimbal_controller").unwrap()).unwrap().runtime;
+    let cp = ControllerNodeParams::default()
+        .with(&load_ros_params_file(&file, "/gimbal_controller").unwrap())
+        .unwrap()
+        .runtime;
     let rate_hz = sp.rate_hz;
     let stale_steps = (sp.effort_stale_s * rate_hz).round() as usize;
     let names: Vec<String> = sp.joints.to_vec();

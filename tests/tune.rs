@@ -6,9 +6,9 @@
 
 use std::path::Path;
 
-use gimbal_tools::experiment::config::ExperimentConfig;
 use gimbal_core::Axis;
 use gimbal_tools::experiment::Protocol;
+use gimbal_tools::experiment::config::ExperimentConfig;
 use gimbal_tools::tune::{self, ExcitationPlan, RuleInputs, rule};
 
 fn fixture(name: &str) -> ExperimentConfig {

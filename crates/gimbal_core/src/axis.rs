@@ -1,6 +1,9 @@
 //! The three frames of the gimbal, named as the paper's experiment names
 //! them.
 
+#[allow(unused_imports)]
+use crate::prelude::*;
+
 use crate::params::{self, ParamError, ParamValue, Slot};
 
 crate::spelled_enum! {
@@ -48,11 +51,14 @@ impl Slot for Option<Axis> {
     }
     fn set(&mut self, name: &str, v: &ParamValue) -> Result<(), ParamError> {
         let t = params::as_string(name, v)?;
-        *self = if t == "none" {
-            None
-        } else {
-            Some(t.parse().map_err(|r: String| ParamError::invalid(name, &t, format!("{r} or none")))?)
-        };
+        *self =
+            if t == "none" {
+                None
+            } else {
+                Some(t.parse().map_err(|r: crate::params::UnknownVariant| {
+                    ParamError::invalid(name, &t, format!("{r} or none"))
+                })?)
+            };
         Ok(())
     }
 }

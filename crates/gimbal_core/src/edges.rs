@@ -8,6 +8,9 @@
 //! our joint convention (positive joint angle = positive rotation about the
 //! joint's axis of `docs/design.md`, zero at the mechanical zero).
 
+#[allow(unused_imports)]
+use crate::prelude::*;
+
 use nalgebra::{Rotation3, UnitQuaternion, Vector3};
 
 use crate::params::{self, ParamError};
@@ -70,7 +73,7 @@ impl EdgeParams {
         for (i, &o) in self.joint_zero_offset_rad.iter().enumerate() {
             let name = format!("joints.zero_offset_rad[{i}]");
             params::require_finite(&name, o)?;
-            if o.abs() > std::f64::consts::TAU {
+            if o.abs() > core::f64::consts::TAU {
                 return Err(ParamError::invalid(&name, o, "must be within [-2 pi, 2 pi] rad"));
             }
         }
@@ -90,7 +93,7 @@ impl EdgeParams {
             // Bit for bit the driver's values in the default set-up.
             return driver_rad;
         }
-        std::array::from_fn(|i| self.joint_direction[i] * (driver_rad[i] - self.joint_zero_offset_rad[i]))
+        core::array::from_fn(|i| self.joint_direction[i] * (driver_rad[i] - self.joint_zero_offset_rad[i]))
     }
 
     /// Driver joint rates → ours, rad/s.
@@ -107,7 +110,7 @@ impl EdgeParams {
 }
 
 fn flip(direction: &[f64; 3], v: [f64; 3]) -> [f64; 3] {
-    if *direction == [1.0; 3] { v } else { std::array::from_fn(|i| direction[i] * v[i]) }
+    if *direction == [1.0; 3] { v } else { core::array::from_fn(|i| direction[i] * v[i]) }
 }
 
 /// How the IMU sits on the payload: the rotation R, IMU → payload.
@@ -242,8 +245,8 @@ pub enum Motion {
     },
 }
 
-impl std::fmt::Display for Motion {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+impl core::fmt::Display for Motion {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         let name = |a: usize| ["x", "y", "z"][a.min(2)];
         match *self {
             Motion::Spread { axis, spread_rad_s } => write!(
@@ -569,7 +572,7 @@ mod tests {
         let mut c = cal(0.5);
         for k in 0..3000 {
             let t = k as f64 * 1e-3;
-            c.on_sample(k * MS, [0.0, 0.1 * (std::f64::consts::TAU * t).sin(), 0.0], 0.05);
+            c.on_sample(k * MS, [0.0, 0.1 * (core::f64::consts::TAU * t).sin(), 0.0], 0.05);
         }
         assert!(!c.ready());
         let e = c.check_enable().unwrap_err();

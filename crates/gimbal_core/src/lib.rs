@@ -56,7 +56,7 @@ pub mod control;
 pub mod edges;
 pub mod geometry;
 pub mod params;
+mod prelude;
 pub mod time;
 
 pub use axis::Axis;
-

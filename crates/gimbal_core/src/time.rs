@@ -1,5 +1,8 @@
 //! ROS times as integer nanoseconds, and seconds.
 
+#[allow(unused_imports)]
+use crate::prelude::*;
+
 /// Nanoseconds per second.
 pub const NS_PER_S: f64 = 1e9;
 

@@ -8,8 +8,8 @@
 
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 
-use gimbal_core::geometry::kinematics::{FrameRates, Rotations, frame_rates};
 use crate::signal::BaseMotion;
+use gimbal_core::geometry::kinematics::{FrameRates, Rotations, frame_rates};
 use gimbal_core::geometry::trig;
 use gimbal_core::params::{Field, ParamError, Parameters, Rule, Table};
 
@@ -1093,12 +1093,10 @@ mod tests {
         // from the kinematics module's Jacobian (virtual work).
         let q = Vector3::new(0.7, -0.4, 0.9);
         let base = gimbal_core::geometry::attitude::from_euler(0.2, -0.3, 1.1);
-        let g_e = (base * gimbal_core::geometry::kinematics::payload_in_base(&q)).inverse_transform_vector(&Vector3::new(
-            0.0,
-            0.0,
-            -GRAVITY_M_S2,
-        ));
-        let hold = gimbal_core::geometry::kinematics::jacobian(&q).transpose() * (g_e * m).cross(&Vector3::new(d, 0.0, 0.0));
+        let g_e = (base * gimbal_core::geometry::kinematics::payload_in_base(&q))
+            .inverse_transform_vector(&Vector3::new(0.0, 0.0, -GRAVITY_M_S2));
+        let hold =
+            gimbal_core::geometry::kinematics::jacobian(&q).transpose() * (g_e * m).cross(&Vector3::new(d, 0.0, 0.0));
         let s = PlantState { q, qd: zero };
         let at_rest = p.acceleration_with_attitude(&s, &hold, &zero, &zero, &base);
         assert!(at_rest.norm() < 1e-12, "q̈ = {at_rest}");

@@ -4,10 +4,10 @@
 
 use nalgebra::UnitQuaternion;
 
-use gimbal_core::Axis;
 use crate::{
     BaseMotion, Plant, PlantParams, SensorParams, Sensors, Signal, Simulator, sensors::Measurement, simulator::Sample,
 };
+use gimbal_core::Axis;
 use gimbal_core::params::{self, Field, NamedIndex, ParamError, Parameters, Rule, Table};
 
 use gimbal_core::time::s_to_ns;

@@ -201,7 +201,9 @@ mod tests {
             assert!((a[i] - g * r[(2, i)]).abs() < 1e-12, "{a:?}");
         }
         // Camera straight down (pitch +90°): gravity along the payload's +x... up is −x.
-        let a = s.measure(&at(gimbal_core::geometry::attitude::from_euler(0.0, std::f64::consts::FRAC_PI_2, 0.0))).accel_m_s2;
+        let a = s
+            .measure(&at(gimbal_core::geometry::attitude::from_euler(0.0, std::f64::consts::FRAC_PI_2, 0.0)))
+            .accel_m_s2;
         assert!((a[0] + g).abs() < 1e-12 && a[1].abs() < 1e-12 && a[2].abs() < 1e-12, "{a:?}");
     }
 

@@ -3,9 +3,9 @@
 
 use nalgebra::{UnitQuaternion, Vector3};
 
-use gimbal_core::geometry::kinematics::payload_in_base;
 use crate::plant::{JointSinCos, Plant, PlantError, PlantState};
 use crate::signal::BaseMotion;
+use gimbal_core::geometry::kinematics::payload_in_base;
 
 /// Why a simulator could not be built.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

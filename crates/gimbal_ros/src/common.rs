@@ -9,8 +9,8 @@ use ros2_client::{Context, Name, NodeName, NodeOptions, ParameterValue as RosVal
 use rustdds::DomainParticipantBuilder;
 
 use crate::args::{ArgsError, CommandLine, RosArgs, parse_command_line};
-use gimbal_core::params::{ParamError, ParamFileError, ParamSet, ParamValue, Parameters};
 use crate::qos::{Reliability, TopicQos};
+use gimbal_core::params::{ParamError, ParamFileError, ParamSet, ParamValue, Parameters};
 
 /// Why a node could not start. Each names the offending input.
 #[derive(Debug, thiserror::Error)]

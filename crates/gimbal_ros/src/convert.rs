@@ -8,11 +8,11 @@ use crate::msgs::{
     ControllerState, Float64MultiArray, Header, Imu, JointState, Quaternion, QuaternionStamped, SimTruth, Time,
     Vector3, Vector3Stamped,
 };
-use gimbal_core::control::{ControllerKind, axes};
 use gimbal_core::control::row_major;
+use gimbal_core::control::{ControllerKind, axes};
 use gimbal_plant::SimNodeParams;
-use gimbal_runtime::controller::StepOutput;
 use gimbal_plant::runtime::SimSample;
+use gimbal_runtime::controller::StepOutput;
 
 /// A header stamped `stamp_ns` in `frame`.
 #[must_use]
@@ -259,9 +259,9 @@ pub fn controller_messages(
             attitude: out.attitude_xyzw,
             attitude_rpy: {
                 let [x, y, z, w] = out.attitude_xyzw;
-                gimbal_core::geometry::attitude::to_euler(&nalgebra::UnitQuaternion::new_normalize(nalgebra::Quaternion::new(
-                    w, x, y, z,
-                )))
+                gimbal_core::geometry::attitude::to_euler(&nalgebra::UnitQuaternion::new_normalize(
+                    nalgebra::Quaternion::new(w, x, y, z),
+                ))
             },
             gyro_bias: out.gyro_bias_rad_s,
             jacobian_condition: out.jacobian_condition,

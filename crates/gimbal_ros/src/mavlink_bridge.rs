@@ -44,9 +44,9 @@ use crate::convert;
 use crate::msgs::{
     DiagnosticArray, JointState, QuaternionStamped, RosMessage, RosService, SetBool, SetBoolRequest, Vector3Stamped,
 };
-use gimbal_runtime::mavlink_device::{Action, Device, DeviceConfig, Diagnosis, YawFrame};
-use gimbal_core::params::{ParamError, ParamSet, ParamValue, as_f64, as_f64_array, as_i64, as_string, as_string_array};
 use crate::qos::{Reliability, TopicQos};
+use gimbal_core::params::{ParamError, ParamSet, ParamValue, as_f64, as_f64_array, as_i64, as_string, as_string_array};
+use gimbal_runtime::mavlink_device::{Action, Device, DeviceConfig, Diagnosis, YawFrame};
 
 /// Default node name.
 pub const NODE_NAME: &str = "gimbal_mavlink";

@@ -28,13 +28,13 @@ use crate::msgs::{
     Clock, Imu, JointState, QuaternionStamped, SimTruth, Time, Trigger as TriggerSrv, TriggerResponse, Vector3Stamped,
 };
 use crate::param_server::ParamServer;
+use crate::qos::{Reliability, TopicQos};
 use crate::service::Server;
 use gimbal_core::params::ParamValue;
-use gimbal_runtime::realtime::{self, Ticker};
-use crate::qos::{Reliability, TopicQos};
-use gimbal_plant::runtime::{SimMode, SimSample};
 use gimbal_core::time::{ns_to_s, s_to_ns};
+use gimbal_plant::runtime::{SimMode, SimSample};
 use gimbal_plant::{SimNodeParams, SimRuntime};
+use gimbal_runtime::realtime::{self, Ticker};
 
 /// Default node name.
 pub const NODE_NAME: &str = "gimbal_sim";

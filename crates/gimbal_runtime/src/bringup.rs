@@ -24,8 +24,8 @@ use std::str::FromStr;
 
 use nalgebra::{Matrix3, Rotation3, Vector3};
 
-use gimbal_core::geometry::kinematics;
 use gimbal_core::edges::{CalibrationParams, GyroCalibration, rpy_deg_of};
+use gimbal_core::geometry::kinematics;
 
 /// An IMU axis with a sign (`+x` … `-z`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -11,17 +11,17 @@ use std::time::{Duration, Instant};
 use crossbeam_channel::bounded;
 use futures::{StreamExt, pin_mut};
 
+use crate::bringup_sim::run_sim;
+use gimbal_core::params::Parameters;
+use gimbal_plant::SimNodeParams;
+use gimbal_plant::runtime::Scenario;
 use gimbal_ros::args::parse_command_line;
 use gimbal_ros::common::{Environment, NodeError, Startup, mw, node_runtime, publisher, qos, subscription};
 use gimbal_ros::convert;
 use gimbal_ros::msgs::{Imu, JointState};
-use crate::bringup_sim::run_sim;
-use gimbal_runtime::bringup::{BringUpError, BringUpParams, Input, Report, Sequencer};
-use gimbal_core::params::Parameters;
-use gimbal_plant::SimNodeParams;
 use gimbal_ros::qos::{Reliability, TopicQos};
+use gimbal_runtime::bringup::{BringUpError, BringUpParams, Input, Report, Sequencer};
 use gimbal_runtime::controller::match_joint_state;
-use gimbal_plant::runtime::Scenario;
 
 /// The options.
 pub const USAGE: &str = "\

@@ -32,9 +32,9 @@ pub fn run_sim(sim: &gimbal_plant::SimNodeParams, params: &BringUpParams) -> Res
 #[cfg(test)]
 mod tests {
     use super::*;
-    use gimbal_runtime::bringup::*;
     use gimbal_plant::SimNodeParams;
     use gimbal_plant::runtime::{HardwareEmulation, Scenario};
+    use gimbal_runtime::bringup::*;
 
     fn still_sim(hw: HardwareEmulation) -> SimNodeParams {
         SimNodeParams {
@@ -151,14 +151,13 @@ mod tests {
             ..SimNodeParams::default()
         };
         let (mut sum, mut n) = (0.0, 0u32);
-        let r =
-            run_pair(&sim, cparams, gimbal_core::Axis::Pitch, &|_| Setpoint::Angle([0.0; 3]), &mut |s, _, _| {
-                if s.truth.t_s >= 1.0 {
-                    sum += s.truth.payload_rate_rad_s.iter().map(|x| x * x).sum::<f64>();
-                    n += 1;
-                }
-                s.truth.payload_rate_rad_s.iter().all(|x| x.abs() < 20.0)
-            });
+        let r = run_pair(&sim, cparams, gimbal_core::Axis::Pitch, &|_| Setpoint::Angle([0.0; 3]), &mut |s, _, _| {
+            if s.truth.t_s >= 1.0 {
+                sum += s.truth.payload_rate_rad_s.iter().map(|x| x * x).sum::<f64>();
+                n += 1;
+            }
+            s.truth.payload_rate_rad_s.iter().all(|x| x.abs() < 20.0)
+        });
         (r.is_ok() && n > 2900).then(|| (sum / f64::from(n)).sqrt())
     }
 

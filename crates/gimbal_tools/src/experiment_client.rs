@@ -22,18 +22,18 @@ use ros2_client::rcl_interfaces::{
 };
 use ros2_client::{Client, Node, NodeOptions, ServiceMapping, ServiceTypeName};
 
-use gimbal_ros::common::{Environment, NodeError, mw, qos, service_qos, to_ros};
-use gimbal_ros::msgs::{ControllerState, RosMessage, RosService, SimTruth, Trigger as TriggerSrv, TriggerRequest};
-use gimbal_core::control::ControllerConfig;
 use crate::experiment::isolation::{self, IsolationAccumulator, IsolationPlan, IsolationPoint};
 use crate::experiment::protocol::Protocol;
-use gimbal_core::Axis;
 use crate::experiment::{Accumulator, RunResult};
-use gimbal_plant::PlantParams;
+use gimbal_core::Axis;
+use gimbal_core::control::ControllerConfig;
 use gimbal_core::params::{ParamValue, Parameters};
-use gimbal_ros::qos::{Reliability, TopicQos};
 use gimbal_core::time::s_to_ns;
+use gimbal_plant::PlantParams;
 use gimbal_plant::SimNodeParams;
+use gimbal_ros::common::{Environment, NodeError, mw, qos, service_qos, to_ros};
+use gimbal_ros::msgs::{ControllerState, RosMessage, RosService, SimTruth, Trigger as TriggerSrv, TriggerRequest};
+use gimbal_ros::qos::{Reliability, TopicQos};
 
 /// Where the two nodes are.
 #[derive(Debug, Clone)]

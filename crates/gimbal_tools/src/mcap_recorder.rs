@@ -958,8 +958,8 @@ fn sha256_hex(data: &[u8]) -> String {
 
 #[cfg(test)]
 mod tests {
-    use gimbal_ros::msgs::*;
     use super::*;
+    use gimbal_ros::msgs::*;
 
     use std::sync::atomic::{AtomicU32, Ordering};
 
@@ -1063,7 +1063,7 @@ mod tests {
     /// `share/<pkg>/msg/*.msg`.
     #[test]
     fn definitions_match_venv_share() {
-        let share = Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv/share");
+        let share = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../.venv/share");
         if !share.is_dir() {
             eprintln!("skipped: no {}", share.display());
             return;

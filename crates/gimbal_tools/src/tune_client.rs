@@ -11,11 +11,11 @@ use std::time::Duration;
 use futures::{StreamExt, pin_mut};
 use ros2_client::NodeOptions;
 
+use crate::tune::{ExcitationPlan, Phase, TuneOutcome, Tuner, TunerSample};
 use gimbal_ros::common::{Environment, NodeError, mw, qos};
 use gimbal_ros::msgs::{Header, Imu, JointState, RosMessage, Time};
 use gimbal_ros::qos::{Reliability, TopicQos};
 use gimbal_runtime::controller::match_joint_state;
-use crate::tune::{ExcitationPlan, Phase, TuneOutcome, Tuner, TunerSample};
 
 /// Topics and joint names.
 #[derive(Debug, Clone)]

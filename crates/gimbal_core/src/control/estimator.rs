@@ -9,6 +9,8 @@
 //! start/reset (see the runtime for how the first attitude is chosen); the
 //! attitude is active, payload → reference, as ROS quaternions are.
 
+#[allow(unused_imports)]
+use crate::prelude::*;
 
 use nalgebra::{UnitQuaternion, Vector3};
 

@@ -7,7 +7,10 @@
 //! design argument (the controller's fixed rate), the filter runs once per
 //! control step.
 
-use std::f64::consts::PI;
+#[allow(unused_imports)]
+use crate::prelude::*;
+
+use core::f64::consts::PI;
 
 /// Why a filter could not be designed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -97,7 +100,9 @@ impl Biquad {
         let phase = num.1.atan2(num.0) - den.1.atan2(den.0);
         // Wrap to (−π, π]: a biquad's phase stays within ±2π, and the lag
         // we report is the principal value.
-        let phase = (phase + PI).rem_euclid(2.0 * PI) - PI;
+        // f64::rem_euclid (std only), as std computes it.
+        let r = (phase + PI) % (2.0 * PI);
+        let phase = if r < 0.0 { r + 2.0 * PI } else { r } - PI;
         (gain, phase)
     }
 
@@ -199,7 +204,7 @@ impl Default for GyroFilterParams {
     fn default() -> Self {
         Self {
             lowpass_hz: [0.0; 3],
-            lowpass_q: std::f64::consts::FRAC_1_SQRT_2,
+            lowpass_q: core::f64::consts::FRAC_1_SQRT_2,
             notch_hz: [0.0; 3],
             notch_q: 2.0,
             crossover_hz: 10.0,
@@ -285,7 +290,7 @@ impl GyroFilter {
         if !self.active {
             return x;
         }
-        std::array::from_fn(|i| {
+        core::array::from_fn(|i| {
             let y = self.stages[i][0].step(x[i]);
             self.stages[i][1].step(y)
         })
@@ -302,7 +307,7 @@ impl GyroFilter {
     /// chain at `freq_hz`.
     #[must_use]
     pub fn response(&self, freq_hz: f64) -> [(f64, f64); 3] {
-        std::array::from_fn(|i| {
+        core::array::from_fn(|i| {
             self.stages[i].iter().fold((1.0, 0.0), |(g, lag), s| {
                 let (gs, ps) = s.coefficients().response(freq_hz, self.sample_rate_hz);
                 (g * gs, lag - ps)
@@ -340,12 +345,12 @@ mod tests {
                 acc += y * y;
             }
         }
-        (acc / (n / 2) as f64).sqrt() * std::f64::consts::SQRT_2
+        (acc / (n / 2) as f64).sqrt() * core::f64::consts::SQRT_2
     }
 
     #[test]
     fn lowpass_has_unit_dc_gain_and_minus_3_db_at_cutoff() {
-        let c = Biquad::lowpass(50.0, std::f64::consts::FRAC_1_SQRT_2, FS).unwrap();
+        let c = Biquad::lowpass(50.0, core::f64::consts::FRAC_1_SQRT_2, FS).unwrap();
         assert!((c.dc_gain() - 1.0).abs() < 1e-12);
         let (g, _) = c.response(50.0, FS);
         assert!((20.0 * g.log10() + 3.01).abs() < 0.05, "gain at cutoff {g}");
@@ -363,7 +368,7 @@ mod tests {
         let q: f64 = 2.0;
         let hi = 120.0 * ((1.0 + 1.0 / (4.0 * q * q)).sqrt() + 1.0 / (2.0 * q));
         let (g, _) = c.response(hi, FS);
-        assert!((g - std::f64::consts::FRAC_1_SQRT_2).abs() < 0.1, "gain at the upper edge {g}");
+        assert!((g - core::f64::consts::FRAC_1_SQRT_2).abs() < 0.1, "gain at the upper edge {g}");
     }
 
     #[test]
@@ -374,7 +379,7 @@ mod tests {
         let lag50 = f.response(50.0)[0].1;
         assert!(lag10 > 0.0 && lag50 > lag10, "{lag10} {lag50}");
         // Second order, ζ = 1/√2: lag ≈ 2ζ f/fc rad well below fc.
-        assert!((lag10 - 2.0 * std::f64::consts::FRAC_1_SQRT_2 * 0.1).abs() < 0.03, "{lag10}");
+        assert!((lag10 - 2.0 * core::f64::consts::FRAC_1_SQRT_2 * 0.1).abs() < 0.03, "{lag10}");
     }
 
     #[test]

@@ -10,6 +10,9 @@
 //! All quantities are in rad and rad/s: σ's law is not unit invariant
 //! (docs/design.md pitfall 3), so the paper's gains are read as SI.
 
+#[allow(unused_imports)]
+use crate::prelude::*;
+
 use crate::control::fuzzy::FiveTermFis;
 use crate::control::{ControlError, ControlInput, Controller, StepReport, check_step_input, map_and_saturate};
 use crate::params::{Field, ParamError, Rule, Table};

@@ -1,6 +1,9 @@
 //! A small single-input fuzzy inference system: triangular input sets,
 //! singleton outputs, weighted-average defuzzification (paper Eq. 26).
 
+#[allow(unused_imports)]
+use crate::prelude::*;
+
 /// An input membership function.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum MembershipFn {

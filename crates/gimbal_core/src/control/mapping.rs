@@ -15,6 +15,9 @@
 //! σ²/(σ² + λ²)), with λ² = (1 − (σ_min/ε)²)·λ_max² below σ_min = ε and
 //! zero above it (so away from the singularity the map is exactly Jᵀ).
 
+#[allow(unused_imports)]
+use crate::prelude::*;
+
 use nalgebra::{Matrix3, Vector3};
 
 use crate::control::TorqueMap;
@@ -81,7 +84,7 @@ mod tests {
     #[test]
     fn at_nadir_the_azimuth_joint_carries_the_x_demand() {
         // θ_E = −90°: the azimuth axis is the payload's x axis, the roll axis its −z.
-        let m = jacobian_map(&[0.0, 0.0, -std::f64::consts::FRAC_PI_2], 0.2, 0.2);
+        let m = jacobian_map(&[0.0, 0.0, -core::f64::consts::FRAC_PI_2], 0.2, 0.2);
         // Demand order (z, x, y): x demand (index 1) → azimuth joint (row 0).
         assert!((m.map[0][1] - 1.0).abs() < 1e-15 && m.map[0][0].abs() < 1e-15);
         assert!((m.map[1][0] + 1.0).abs() < 1e-15, "z demand → −roll torque");
@@ -104,7 +107,7 @@ mod tests {
 
     #[test]
     fn near_the_roll_singularity_the_map_is_damped_and_bounded() {
-        for roll in [1.45, 1.55, std::f64::consts::FRAC_PI_2] {
+        for roll in [1.45, 1.55, core::f64::consts::FRAC_PI_2] {
             let m = jacobian_map(&[0.2, roll, 0.3], 0.2, 0.2);
             assert!(m.damped, "roll {roll}");
             assert!(m.condition > 5.0);

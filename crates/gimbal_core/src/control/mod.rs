@@ -13,6 +13,9 @@
 //! unchanged under this relabelling, with γ permuted accordingly
 //! (`γ_joint[i][j] = γ_paper[2−i][2−j]`; the paper's γ is symmetric under it).
 
+#[allow(unused_imports)]
+use crate::prelude::*;
+
 pub mod estimator;
 pub mod filter;
 pub mod fsmc;

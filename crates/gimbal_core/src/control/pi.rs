@@ -2,6 +2,9 @@
 //! I_k = I_{k−1} + dt·e_k, T = Kp e + Ki I (note the signs differ from the
 //! FSMC's, docs/design.md pitfall 2).
 
+#[allow(unused_imports)]
+use crate::prelude::*;
+
 use crate::control::{ControlError, ControlInput, Controller, StepReport, check_step_input, map_and_saturate};
 use crate::params::{Field, Rule, Table};
 

@@ -6,6 +6,9 @@
 //! q ← q ⊗ exp(ω dt) (the rotation by the vector ω dt; `exp(½ ω dt)` in the
 //! quaternion-exponential notation).
 
+#[allow(unused_imports)]
+use crate::prelude::*;
+
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
 /// The rotation by the rotation vector `v` (axis · angle, rad): exact for
@@ -101,7 +104,7 @@ mod tests {
             let back = to_euler(&from_euler(r, p, y));
             assert!((back[0] - r).abs() < 1e-12 && (back[1] - p).abs() < 1e-12 && (back[2] - y).abs() < 1e-12);
         }
-        for p in [-std::f64::consts::FRAC_PI_2, std::f64::consts::FRAC_PI_2] {
+        for p in [-core::f64::consts::FRAC_PI_2, core::f64::consts::FRAC_PI_2] {
             let q = from_euler(0.4, p, 0.9);
             let e = to_euler(&q);
             assert!(e.iter().all(|x| x.is_finite()));

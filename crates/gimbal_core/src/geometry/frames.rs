@@ -3,6 +3,9 @@
 //! axes through one point; the camera may sit off the pitch axis), and the
 //! base in the controller's reference frame from the attitude estimate.
 
+#[allow(unused_imports)]
+use crate::prelude::*;
+
 use nalgebra::{UnitQuaternion, Vector3};
 
 use crate::geometry::kinematics;

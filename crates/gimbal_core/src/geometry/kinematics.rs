@@ -10,6 +10,9 @@
 //! them: `q * v_child` gives the parent components, so the passive matrix
 //! of a frame is the transpose of its attitude's rotation matrix.
 
+#[allow(unused_imports)]
+use crate::prelude::*;
+
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 
 /// R_BA: base → azimuth frame, rotation by `theta_a_rad` about z (Eq. 1).
@@ -282,7 +285,7 @@ mod tests {
             let back = joint_angles_for(&payload_in_base(&q));
             assert!((back - q).norm() < 1e-12, "{q:?} -> {back:?}");
         }
-        let lock = payload_in_base(&Vector3::new(0.5, std::f64::consts::FRAC_PI_2, 0.3));
+        let lock = payload_in_base(&Vector3::new(0.5, core::f64::consts::FRAC_PI_2, 0.3));
         let back = joint_angles_for(&lock);
         assert!(payload_in_base(&back).angle_to(&lock) < 1e-9, "{back:?}");
     }
@@ -298,7 +301,7 @@ mod tests {
     #[test]
     fn passive_rotation_maps_parent_axis_into_child_components() {
         // Rotating the child by +90° about z: the parent's x axis is the child's −y.
-        let v = r_ba(std::f64::consts::FRAC_PI_2) * Vector3::x();
+        let v = r_ba(core::f64::consts::FRAC_PI_2) * Vector3::x();
         assert!((v - Vector3::new(0.0, -1.0, 0.0)).norm() < 1e-15);
     }
 

@@ -4,6 +4,9 @@
 //!
 //! Joint order is (azimuth, roll, pitch).
 
+#[allow(unused_imports)]
+use crate::prelude::*;
+
 pub mod attitude;
 pub mod frames;
 pub mod kinematics;

@@ -7,6 +7,9 @@
 //!   angle addition, for the RK4 stages (δ = k·h is tiny) and the base
 //!   motion's half and full substep (δ = ω·h/2).
 
+#[allow(unused_imports)]
+use crate::prelude::*;
+
 /// Below this |x| [`tanh`] uses its Taylor series (error term ~ x⁹/46,
 /// i.e. below 1e-18 relative here).
 const TANH_SERIES_BELOW: f64 = 1e-2;

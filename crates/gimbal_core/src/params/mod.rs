@@ -21,19 +21,24 @@
 //! assert_eq!(c, [10.0; 3]);
 //! ```
 
+#[allow(unused_imports)]
+use crate::prelude::*;
+
 pub mod table;
+#[cfg(feature = "std")]
 pub mod yaml;
 
-pub use table::{Field, Meta, NamedIndex, Rule, Slot, Table, markdown, splice};
+pub use table::{Field, Meta, NamedIndex, Rule, Slot, Table, UnknownVariant, markdown, splice};
 
+#[cfg(feature = "std")]
 pub use yaml::{
     ParamFileError, ParamsDocument, list_nodes_in_params_yaml, load_ros_params_file, load_ros_params_files,
     node_pattern_matches, parse_param_literal, parse_ros_params_yaml,
 };
 
-use std::collections::BTreeMap;
-use std::collections::btree_map;
-use std::fmt::{self, Display};
+use alloc::collections::BTreeMap;
+use alloc::collections::btree_map;
+use core::fmt::{self, Display};
 
 /// One parameter value, with the eight ROS 2 parameter types this package uses
 /// (`rcl_interfaces/msg/ParameterType` minus byte arrays and "not set").

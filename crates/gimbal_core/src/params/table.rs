@@ -32,7 +32,10 @@
 //! assert_eq!(e, "parameter 'limit_nm' = -1.0: must be finite and > 0");
 //! ```
 
-use std::fmt::Write as _;
+#[allow(unused_imports)]
+use crate::prelude::*;
+
+use core::fmt::Write as _;
 
 use crate::params::{ParamError, ParamValue, Parameters};
 
@@ -283,7 +286,7 @@ impl<const N: usize> Slot for [String; N] {
 }
 
 /// Implements [`Slot`] for an enum spelled by `as_str()` and parsed by
-/// `FromStr<Err = String>` (the error lists the valid spellings).
+/// `FromStr<Err = UnknownVariant>` (the error lists the valid spellings).
 #[macro_export]
 macro_rules! choice_slot {
     ($($t:ty),+ $(,)?) => {$(
@@ -293,7 +296,9 @@ macro_rules! choice_slot {
             }
             fn set(&mut self, name: &str, v: &$crate::params::ParamValue) -> Result<(), $crate::params::ParamError> {
                 let s = $crate::params::as_string(name, v)?;
-                *self = s.parse().map_err(|reason: String| $crate::params::ParamError::invalid(name, &s, reason))?;
+                *self = s.parse().map_err(|e: $crate::params::UnknownVariant| {
+                    $crate::params::ParamError::invalid(name, &s, $crate::alloc::string::ToString::to_string(&e))
+                })?;
                 Ok(())
             }
         }
@@ -317,7 +322,7 @@ macro_rules! choice_slot {
 /// }
 /// assert_eq!("slow".parse::<Mode>(), Ok(Mode::Slow));
 /// assert_eq!(Mode::Fast.to_string(), "fast");
-/// assert_eq!("x".parse::<Mode>(), Err("unknown mode 'x' (valid: fast, slow)".to_owned()));
+/// assert_eq!("x".parse::<Mode>().unwrap_err().to_string(), "unknown mode 'x' (valid: fast, slow)");
 /// ```
 #[macro_export]
 macro_rules! spelled_enum {
@@ -342,24 +347,50 @@ macro_rules! spelled_enum {
             }
         }
 
-        impl ::std::fmt::Display for $name {
-            fn fmt(&self, f: &mut ::std::fmt::Formatter<'_>) -> ::std::fmt::Result {
+        impl $name {
+            /// Every spelling, in declaration order.
+            pub const SPELLINGS: &'static [&'static str] = &[$($s),+];
+        }
+
+        impl ::core::fmt::Display for $name {
+            fn fmt(&self, f: &mut ::core::fmt::Formatter<'_>) -> ::core::fmt::Result {
                 f.write_str(self.as_str())
             }
         }
 
-        impl ::std::str::FromStr for $name {
-            type Err = String;
-            fn from_str(s: &str) -> Result<Self, Self::Err> {
+        impl ::core::str::FromStr for $name {
+            type Err = $crate::params::UnknownVariant;
+            fn from_str(s: &str) -> ::core::result::Result<Self, Self::Err> {
                 match s {
                     $($s => Ok(Self::$v),)+
-                    other => Err(format!("unknown {} '{}' (valid: {})", $what, other, [$($s),+].join(", "))),
+                    other => Err($crate::params::UnknownVariant::new($what, other, Self::SPELLINGS)),
                 }
             }
         }
 
         $crate::choice_slot!($name);
     };
+}
+
+/// A string that names none of an enum's values: what was given and what
+/// would have been valid (the `FromStr` error of every [`spelled_enum!`]).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown {kind} '{given}' (valid: {})", valid.join(", "))]
+pub struct UnknownVariant {
+    /// What was being parsed (`"controller"`, `"yaw mode"`).
+    pub kind: &'static str,
+    /// The string given.
+    pub given: String,
+    /// The valid spellings.
+    pub valid: &'static [&'static str],
+}
+
+impl UnknownVariant {
+    /// `given` is not one of `valid` for a `kind`.
+    #[must_use]
+    pub fn new(kind: &'static str, given: &str, valid: &'static [&'static str]) -> Self {
+        Self { kind, given: given.to_owned(), valid }
+    }
 }
 
 /// An optional index spelled by name: `none` or one of `names` (e.g. a

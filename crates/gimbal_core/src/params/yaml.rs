@@ -942,7 +942,7 @@ mod tests {
 
     #[test]
     fn shipped_default_params_file_parses_for_both_nodes() {
-        let path = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/params/default.yaml"));
+        let path = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../params/default.yaml"));
         let doc = match ParamsDocument::load(path) {
             Ok(doc) => doc,
             Err(e) => panic!("{e}"),

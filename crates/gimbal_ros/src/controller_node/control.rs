@@ -12,17 +12,17 @@ use crossbeam_channel::{Receiver, RecvTimeoutError, Sender, TryRecvError, TrySen
 use ros2_client::{Publisher, Subscription};
 use rustdds::mio1;
 
+use super::params::ControllerNodeParams;
 use crate::common::NodeClock;
+use crate::controller_node::endpoints::Subscriptions;
 use crate::convert;
 use crate::msgs::{Header, JointState, Time, Vector3Stamped};
-use crate::controller_node::endpoints::Subscriptions;
 use gimbal_core::control::ControllerKind;
-use gimbal_runtime::realtime::{self, Ticker};
-use gimbal_runtime::controller::{Counters, ImuExtras, Status, StepOutput, Trigger, match_joint_state};
 use gimbal_core::edges::EnableRefused;
-use super::params::ControllerNodeParams;
 use gimbal_core::time::{ns_to_s, s_to_ns};
 use gimbal_runtime::ControllerRuntime;
+use gimbal_runtime::controller::{Counters, ImuExtras, Status, StepOutput, Trigger, match_joint_state};
+use gimbal_runtime::realtime::{self, Ticker};
 
 /// A message for the control thread. Copy payloads only (no allocation, no
 /// drop work on the control thread), except the rare parameter update.
@@ -420,7 +420,13 @@ pub(super) fn offer(tx: &Inbox, input: Input, topic: &str, dropped: &AtomicU64) 
     }
 }
 
-fn apply(rt: &mut ControllerRuntime, debug_rate_hz: &std::cell::Cell<f64>, input: Input, rejected_log: &mut u64, now_ns: i64) -> bool {
+fn apply(
+    rt: &mut ControllerRuntime,
+    debug_rate_hz: &std::cell::Cell<f64>,
+    input: Input,
+    rejected_log: &mut u64,
+    now_ns: i64,
+) -> bool {
     let result = match input {
         Input::Imu { stamp_ns, rate, extras, rx_ns } => rt.on_imu_full(stamp_ns, rate, extras, rx_ns),
         Input::Joints { stamp_ns, pos, vel, rx_ns } => rt.on_joint_arrays(stamp_ns, pos, vel, rx_ns),

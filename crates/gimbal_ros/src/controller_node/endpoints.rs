@@ -3,9 +3,9 @@
 
 use ros2_client::Subscription;
 
+use super::params::ControllerNodeParams;
 use crate::common::{NodeError, Startup, qos, subscription};
 use crate::msgs::{Clock, Imu, JointState, QuaternionStamped, Vector3Stamped};
-use super::params::ControllerNodeParams;
 use crate::qos::{Reliability, TopicQos};
 
 /// Everything `gimbal_controller` subscribes to.

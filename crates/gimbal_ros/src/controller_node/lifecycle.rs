@@ -22,14 +22,14 @@ use ros2_client::Publisher;
 use tokio::task::JoinHandle;
 
 use crate::common::{NodeError, Startup, publisher, qos, wall_ns};
+use crate::controller_node::control::{Inbox, Input, offer};
 use crate::msgs::{
     ChangeState, ChangeStateResponse, GetAvailableStates, GetAvailableStatesResponse, GetAvailableTransitions,
     GetAvailableTransitionsResponse, GetState, GetStateResponse, LifecycleState, LifecycleTransition,
     TransitionDescription, TransitionEvent,
 };
-use crate::service::{Server, ServerOf};
-use crate::controller_node::control::{Inbox, Input, offer};
 use crate::qos::{Reliability, TopicQos};
+use crate::service::{Server, ServerOf};
 use gimbal_runtime::lifecycle::{self, Edge, Lifecycle, Outcome, state_label, transition_label};
 
 /// The lifecycle servers and the transition event publisher.

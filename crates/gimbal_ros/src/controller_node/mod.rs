@@ -36,12 +36,12 @@ use crate::common::{
 };
 use crate::param_server::ParamServer;
 
-use gimbal_runtime::realtime;
-use gimbal_runtime::controller::Trigger;
-pub use params::ControllerNodeParams;
+use control::{Inbox, Input, Output};
 use gimbal_core::params::as_bool;
 use gimbal_runtime::ControllerRuntime;
-use control::{Inbox, Input, Output};
+use gimbal_runtime::controller::Trigger;
+use gimbal_runtime::realtime;
+pub use params::ControllerNodeParams;
 use rustdds::mio1;
 
 /// Default node name.
@@ -185,7 +185,9 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
         let node_params = params.clone();
         std::thread::Builder::new()
             .name("control".into())
-            .spawn(move || control::control_loop(runtime, &node_params, &in_rx, &out_tx, &clock, &dropped_inputs, Some(io)))
+            .spawn(move || {
+                control::control_loop(runtime, &node_params, &in_rx, &out_tx, &clock, &dropped_inputs, Some(io))
+            })
             .map_err(|e| NodeError::Runtime(e.to_string()))?
     };
 

@@ -11,18 +11,18 @@ use std::time::Duration;
 use crossbeam_channel::{Receiver, RecvTimeoutError, Sender, TryRecvError};
 use ros2_client::Publisher;
 
+use super::params::ControllerNodeParams;
 use crate::common::{NodeClock, NodeError, Startup, publisher, wall_ns};
+use crate::controller_node::control::Output;
 use crate::convert::{self, LoopTiming};
 use crate::msgs::{
     ControllerState, DiagnosticArray, DiagnosticStatus, Float64MultiArray, Header, JointState, KeyValue,
     QuaternionStamped, TFMessage, Time, Vector3Stamped,
 };
 use crate::service::STATS;
-use crate::controller_node::control::Output;
-use gimbal_runtime::controller::Status;
 use gimbal_core::edges::CalibrationState;
-use super::params::ControllerNodeParams;
 use gimbal_core::time::s_to_ns;
+use gimbal_runtime::controller::Status;
 
 /// Loop-timing statistics over the whole run: a histogram of the measured
 /// periods at 1 µs resolution up to 20 ms (longer ones count as 20 ms in

@@ -8,9 +8,9 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use tokio::task::JoinHandle;
 
 use crate::common::{NodeError, Startup};
+use crate::controller_node::control::{Inbox, Input, offer};
 use crate::msgs::{SetBool, SetBoolResponse, Trigger as TriggerSrv, TriggerResponse};
 use crate::service::{Server, ServerOf};
-use crate::controller_node::control::{Inbox, Input, offer};
 use gimbal_core::edges::EnableRefused;
 
 /// `~/enable` and `~/reset`.

@@ -5,7 +5,9 @@ use nalgebra::{UnitQuaternion, Vector3};
 
 use gimbal_core::control::estimator::{AttitudeEstimator, AttitudeParams, AttitudeSource};
 use gimbal_core::control::filter::{FilterError, GyroFilter, GyroFilterParams};
-use gimbal_core::control::{AnyController, ControlInput, Controller, ControllerConfig, Gains, Reference, StepReport, axes};
+use gimbal_core::control::{
+    AnyController, ControlInput, Controller, ControllerConfig, Gains, Reference, StepReport, axes,
+};
 use gimbal_core::geometry::{attitude, kinematics};
 use gimbal_core::params::{Field, ParamError, Parameters, Rule, Table};
 
@@ -2136,11 +2138,8 @@ mod tests {
 
     #[test]
     fn gyro_filter_retunes_live_without_a_torque_jump_and_reports_its_lag() {
-        let p = ControllerParams {
-            trigger: Trigger::Sample,
-            kinematics: Kinematics::Paper,
-            ..ControllerParams::default()
-        };
+        let p =
+            ControllerParams { trigger: Trigger::Sample, kinematics: Kinematics::Paper, ..ControllerParams::default() };
         let mut r = ControllerRuntime::new(p.clone()).unwrap();
         assert_eq!(r.gyro_filter().phase_lag_at_crossover_rad(), [0.0; 3]);
         let ms = 1_000_000;
@@ -2223,8 +2222,7 @@ mod tests {
 
     #[test]
     fn effort_towards_a_soft_limit_fades_and_away_from_it_is_kept() {
-        let p =
-            ControllerParams { joint_upper_rad: [1e9, 0.5, 1e9], joint_lower_rad: [-1e9, -0.5, -1e9], ..paper() };
+        let p = ControllerParams { joint_upper_rad: [1e9, 0.5, 1e9], joint_lower_rad: [-1e9, -0.5, -1e9], ..paper() };
         let mut r = ControllerRuntime::new(p).unwrap();
         let names: Vec<String> = ["azimuth_joint", "roll_joint", "pitch_joint"].map(String::from).to_vec();
         // Roll joint 0.48 rad: 0.02 from the upper limit, inside the 0.05 margin.

@@ -12,8 +12,8 @@ use serde_json::{Map, json};
 
 use gimbal_ros::common::qos;
 use gimbal_ros::msgs::{Header, Imu, JointState, Quaternion, RosMessage, Time, Vector3};
-use gimbal_runtime::realtime::{self, Ticker};
 use gimbal_ros::qos::{Reliability, TopicQos};
+use gimbal_runtime::realtime::{self, Ticker};
 
 use crate::bench::proc::{Capture, CpuWindow, Proc};
 use crate::bench::report::{Report, extra, fmt_num, pct, sorted};

@@ -50,8 +50,8 @@ use std::time::{Duration, Instant};
 use clap::{Parser, ValueEnum};
 use serde_json::{Value, json};
 
-use gimbal_ros::common::{DiscoveryRange, Environment};
 use compute::compute_phase;
+use gimbal_ros::common::{DiscoveryRange, Environment};
 use latency::latency_phase;
 use lockstep::lockstep_phase;
 use proc::{Capture, Proc, load_average};
@@ -60,7 +60,8 @@ use relay::relay_phase;
 use report::{Figure, Report, Target, fmt_num};
 use sim_phase::sim_phase;
 
-pub(crate) const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+/// The repository root (the bench runs the scripts and binaries there).
+pub(crate) const ROOT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
 pub(crate) const JOINTS: [&str; 3] = ["azimuth_joint", "roll_joint", "pitch_joint"];
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, ValueEnum)]

@@ -11,8 +11,8 @@ use serde_json::{Map, json};
 
 use gimbal_ros::common::qos;
 use gimbal_ros::msgs::{DiagnosticArray, RosMessage};
-use gimbal_runtime::realtime::{self, Ticker};
 use gimbal_ros::qos::{Reliability, TopicQos};
+use gimbal_runtime::realtime::{self, Ticker};
 
 use crate::bench::proc::{Capture, CpuUse, CpuWindow, status_kib};
 use crate::bench::report::{Report, Target, extra, fmt_num, pct, sorted};

@@ -5,9 +5,9 @@ use std::time::Instant;
 
 use serde_json::json;
 
-use gimbal_core::control::{ControllerConfig, ControllerKind};
 use crate::experiment::config::ExperimentConfig;
 use crate::experiment::run_inprocess;
+use gimbal_core::control::{ControllerConfig, ControllerKind};
 use gimbal_runtime::realtime as sys;
 
 use crate::bench::report::{Report, extra, fmt_num, pct, sorted};

@@ -18,8 +18,8 @@ use ros2_client::{Name, NodeName, NodeOptions};
 
 use gimbal_ros::common::qos;
 use gimbal_ros::msgs::{Clock, ControllerState, Header, Imu, JointState, RosMessage, SimTruth, Time, Vector3Stamped};
-use gimbal_runtime::realtime;
 use gimbal_ros::qos::{Reliability, TopicQos};
+use gimbal_runtime::realtime;
 
 use crate::bench::latency::{EffortWait, SensorSide, back_to_back};
 use crate::bench::proc::{Capture, Proc, wait_for_stop_signal};

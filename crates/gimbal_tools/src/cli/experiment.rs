@@ -4,21 +4,21 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
-use clap::{Parser, ValueEnum};
-use gimbal_core::control::estimator::AttitudeSource;
-use gimbal_core::control::{AdaptationLaw, ControllerConfig, ControllerKind};
 use crate::experiment::config::ExperimentConfig;
 use crate::experiment::protocol::{StepView, run_inprocess_observed};
-use gimbal_core::Axis;
 use crate::experiment::{RunResult, csv, envelope, isolation, plots, report, vibration};
-use gimbal_core::params::Parameters;
-use gimbal_ros::convert::{self, LoopTiming};
 use crate::experiment_client::{RosTargets, run_ros, run_ros_isolation};
-use gimbal_ros::msgs::{Clock, Time};
 use crate::mcap_recorder::{RecordError, Recorder};
+use clap::{Parser, ValueEnum};
+use gimbal_core::Axis;
+use gimbal_core::control::estimator::AttitudeSource;
+use gimbal_core::control::{AdaptationLaw, ControllerConfig, ControllerKind};
+use gimbal_core::params::Parameters;
+use gimbal_core::time::s_to_ns;
+use gimbal_ros::convert::{self, LoopTiming};
+use gimbal_ros::msgs::{Clock, Time};
 use gimbal_runtime::controller::StepOutput;
 use gimbal_runtime::controller::{Kinematics, YawMode};
-use gimbal_core::time::s_to_ns;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 enum Transport {

@@ -6,12 +6,12 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
-use clap::{Parser, ValueEnum};
 use crate::experiment::config::ExperimentConfig;
-use gimbal_core::Axis;
 use crate::experiment::report;
-use gimbal_core::params::Parameters;
 use crate::tune::{self, ExcitationPlan, JOINT_NAMES, Phase, RuleInputs, TuneOutcome, rule};
+use clap::{Parser, ValueEnum};
+use gimbal_core::Axis;
+use gimbal_core::params::Parameters;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 enum Transport {

@@ -6,8 +6,8 @@ use std::path::Path;
 
 use crate::experiment::protocol::Protocol;
 use gimbal_core::control::ControllerConfig;
-use gimbal_plant::PlantParams;
 use gimbal_core::params::{self, ParamError, ParamFileError, ParamSet, Parameters};
+use gimbal_plant::PlantParams;
 
 /// Why a parameter file could not be used.
 #[derive(Debug, thiserror::Error)]

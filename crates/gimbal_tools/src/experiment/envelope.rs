@@ -14,9 +14,9 @@ use crate::experiment::protocol::{Protocol, ProtocolError, Setpoint, run_pair};
 use gimbal_core::Axis;
 use gimbal_core::control::{ControllerConfig, ControllerKind};
 use gimbal_core::geometry::{attitude, kinematics};
+use gimbal_plant::runtime::SimSample;
 use gimbal_plant::{PlantError, PlantParams};
 use gimbal_runtime::controller::Kinematics;
-use gimbal_plant::runtime::SimSample;
 
 /// Samples before this time are not in the RMS (start-up transient), s.
 pub const SETTLE_S: f64 = 1.0;

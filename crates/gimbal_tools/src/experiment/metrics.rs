@@ -1,7 +1,7 @@
 //! IAE and ISE of the tracking error and of the coupling outputs.
 
-use gimbal_core::Axis;
 use crate::experiment::time_series::TimeSeries;
+use gimbal_core::Axis;
 use gimbal_core::control::ControllerKind;
 
 /// Integral absolute and squared error, in the paper's units: IAE in °/s·s

@@ -8,8 +8,8 @@ pub mod isolation;
 pub mod metrics;
 pub mod plots;
 pub mod protocol;
-pub mod time_series;
 pub mod report;
+pub mod time_series;
 pub mod vibration;
 
 pub use metrics::{Accumulator, ExperimentResult, Metrics, RunResult};

@@ -1,19 +1,16 @@
 //! The protocol of the paper's section 4, run in one process.
 
-
 use crate::experiment::metrics::{Accumulator, ExperimentResult, RunResult};
-use gimbal_core::control::estimator::AttitudeSource;
 use gimbal_core::Axis;
+use gimbal_core::control::estimator::AttitudeSource;
 use gimbal_core::control::{ControllerConfig, StepReport, row_major};
-use gimbal_plant::{PlantError, PlantParams, SensorParams};
 use gimbal_core::params::{ParamError, Parameters};
-use gimbal_runtime::controller::{
-    ControllerParams, ImuExtras, InputError, Kinematics, StepOutput, Trigger, YawMode,
-};
+use gimbal_plant::SimRuntime;
 use gimbal_plant::runtime::SimSample;
 use gimbal_plant::runtime::{Scenario, SimMode, SimNodeParams};
-use gimbal_plant::SimRuntime;
+use gimbal_plant::{PlantError, PlantParams, SensorParams};
 use gimbal_runtime::ControllerRuntime;
+use gimbal_runtime::controller::{ControllerParams, ImuExtras, InputError, Kinematics, StepOutput, Trigger, YawMode};
 
 /// Why a protocol could not run.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
