@@ -4,7 +4,8 @@ Starts gimbal_controller (or gimbal_sim), then makes N calls, each from a new
 client in one long-lived rclpy node (alternating get_parameters,
 set_parameters, ~/enable, ~/reset; for gimbal_sim ~/run of a 20 ms real-time
 run and ~/reset), and prints a latency histogram and the calls over 1 s. Not a test
-(pytest does not collect it): a measurement for issue 10, run inside
+(pytest does not collect it): the measurement behind the service servers'
+wait for a new client's reply reader (docs/ros2-notes.md), run inside
 launch_scripts/netns-run:
 
     launch_scripts/netns-run .venv/bin/python tests/interop/fresh_clients.py \

@@ -1,4 +1,4 @@
-"""Safe start (issue 14 item 2), node to node: gimbal_sim in real time and
+"""Safe start, node to node: gimbal_sim in real time and
 gimbal_controller with params/hardware.yaml (start_enabled false, a 2 s
 start-up gyro calibration), ~/enable called from rclpy."""
 
