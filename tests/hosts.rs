@@ -4,24 +4,32 @@
 //! skipped with a message otherwise. One harness at a time (real time).
 //! One test needs neither: the same outage in one process (the physics
 //! floor the outage test compares against).
+//!
+//! Here: the harness helpers, packet loss, discovery after restarts and
+//! domain isolation; `outage`: a link outage and the recovery;
+//! `in_process`: the same outage without DDS.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 mod common;
+#[path = "hosts/in_process.rs"]
+mod in_process;
+#[path = "hosts/outage.rs"]
+mod outage;
 
 use std::path::Path;
+
 use std::time::{Duration, Instant};
 
 use common::hosts::{Ground, Hosts, Probe, RateStats, applied_age_ms, diag_value, epoch_s, percentiles, rate_stats};
+
 use common::{Proc, params_file, scratch};
-use gimbal_plant::{SimNodeParams, SimRuntime};
-use gimbal_ros::controller_node::ControllerNodeParams;
-use gimbal_runtime::controller::ImuExtras;
-use gimbal_runtime::{ControllerParams, ControllerRuntime};
 
 /// The controller's `imu_timeout_s` (its default) and period at 1 kHz.
 const IMU_TIMEOUT: Duration = Duration::from_millis(50);
+
 const PERIOD: Duration = Duration::from_millis(1);
+
 /// Largest |payload rate| component that still counts as stabilized, °/s
 /// (clean runs stay under 1 °/s; the base disturbance alone reaches tens).
 const DIVERGED_DPS: f64 = 10.0;
@@ -210,240 +218,6 @@ fn across_hosts_the_pair_stabilizes_clean_and_through_5_and_20_percent_loss() {
         lossy.max_dps
     );
     assert!(lossy.rms_dps.is_finite() && lossy.max_dps < DIVERGED_DPS, "diverged under 20 % loss: {lossy:?}");
-}
-
-#[test]
-fn a_2_s_link_outage_gives_stale_and_zero_effort_then_a_bumpless_recovery() {
-    let Some(h) = Hosts::up("link_outage") else { return };
-    let domain = 82;
-    let dir = scratch("hosts_outage");
-    let plat = Probe::start(Some(&h), "platform", domain);
-    let veh = Probe::start(Some(&h), "vehicle", domain);
-    let ground = Ground::start(&h, domain, &dir);
-    let mut last_pair = None;
-    let mut clean = None;
-    let mut runs: Vec<OutageRun> = Vec::new();
-    // Five runs, each a fresh pair: consecutive outages in one run add up
-    // (the payload drifts while the effort is zero, and the joints with it).
-    for run in 0..5 {
-        drop(last_pair.take());
-        let t = Instant::now();
-        last_pair = Some(pair(&h, domain, &dir, &format!("outage{run}"), "platform", "vehicle", &[]));
-        wait_engaged(&plat, t, "the pair across hosts engaged");
-        std::thread::sleep(Duration::from_secs(3));
-        let (c, ..) = measure(&plat, Duration::from_secs(4));
-        eprintln!("run {run} clean: payload-rate RMS {:.3} °/s, max {:.2} °/s", c.rms_dps, c.max_dps);
-        let clean = *clean.insert(c);
-        let down = Instant::now();
-        h.link("vehicle", false);
-        std::thread::sleep(Duration::from_secs(2));
-        h.link("vehicle", true);
-        let up = Instant::now();
-        std::thread::sleep(Duration::from_millis(5000));
-        let s = veh.seen();
-        // The controller's view: the last IMU before the gap and the first after.
-        let w = s
-            .imu
-            .windows(2)
-            .filter(|w| w[0] >= down - Duration::from_millis(200) && w[1] <= up + Duration::from_secs(2))
-            .max_by_key(|w| w[1] - w[0])
-            .expect("IMU samples around the outage");
-        let (last_imu, resumed) = (w[0], w[1]);
-        // The link is back when the vehicle hears the platform again: `ip
-        // link` itself takes up to a few hundred ms on the loaded machine,
-        // so the windows below start at the first IMU sample after the gap.
-        let back = resumed;
-        assert!(resumed - last_imu > Duration::from_millis(1500), "run {run}: no IMU gap: {:?}", resumed - last_imu);
-        // STALE and zero effort within imu_timeout_s plus one period (plus
-        // this probe's delivery slack, as in tests/faults.rs).
-        let deadline = last_imu + IMU_TIMEOUT + PERIOD + Duration::from_millis(30);
-        let during: Vec<_> = s.effort.iter().filter(|e| e.0 > deadline && e.0 < resumed).collect();
-        assert!(during.len() > 1000, "run {run}: the controller kept publishing during the outage ({})", during.len());
-        let nonzero = during.iter().filter(|e| e.2.iter().any(|x| *x != 0.0)).count();
-        assert_eq!(nonzero, 0, "run {run}: non-zero efforts later than {:?} after the last IMU", deadline - last_imu);
-        let first_zero =
-            s.effort.iter().find(|e| e.0 > last_imu && e.2.iter().all(|x| *x == 0.0)).map(|e| e.0 - last_imu);
-        let stale = s.diagnostics.iter().any(|d| d.0 > last_imu && d.0 < resumed && d.1 == 3);
-        assert!(stale, "run {run}: a STALE diagnostic during the outage");
-        // Recovery: non-zero effort within 100 ms of the link coming back, ramped in.
-        let first =
-            s.effort.iter().find(|e| e.0 > resumed && e.2.iter().any(|x| *x != 0.0)).expect("effort after the outage");
-        let recovery = first.0.saturating_duration_since(back);
-        let ramp_start = s
-            .effort
-            .iter()
-            .filter(|e| e.0 >= first.0 && e.0 < first.0 + Duration::from_millis(5))
-            .map(|e| e.2.iter().fold(0.0_f64, |m, x| m.max(x.abs())))
-            .fold(0.0, f64::max);
-        let in_ramp = s
-            .effort
-            .iter()
-            .filter(|e| e.0 >= first.0 && e.0 < first.0 + Duration::from_millis(60))
-            .map(|e| e.2.iter().fold(0.0_f64, |m, x| m.max(x.abs())))
-            .fold(0.0, f64::max);
-        let gains = |t: Instant| {
-            s.diagnostics
-                .iter()
-                .rfind(|d| d.0 <= t && d.3.iter().any(|(k, _)| k == "sigma"))
-                .map(|d| {
-                    d.3.iter()
-                        .filter(|(k, _)| k == "sigma" || k == "f_diagonal")
-                        .map(|(k, v)| format!("{k} {v}"))
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                })
-                .unwrap_or_default()
-        };
-        eprintln!("  before: {}\n  after:  {}", gains(down), gains(Instant::now()));
-        drop(s);
-        let ps = plat.seen();
-        let after = rate_stats(&ps.truth, back, back + Duration::from_secs(2));
-        let settled = rate_stats(&ps.truth, back + Duration::from_secs(2), back + Duration::from_secs(4));
-        let during_rate = rate_stats(&ps.truth, last_imu, back);
-        // The first ~200 ms remove the drift the payload picked up while the
-        // effort was zero (2-4 °/s at link up, the base motion's phase decides);
-        // that transient is reported (0-2 s), the rest must be back to clean.
-        let recovered = rate_stats(&ps.truth, back + Duration::from_millis(200), back + Duration::from_secs(2));
-        let profile: Vec<String> = [(0, 50), (50, 100), (100, 200), (200, 500), (500, 1000), (1000, 2000)]
-            .iter()
-            .map(|(a, b)| {
-                let r = rate_stats(&ps.truth, back + Duration::from_millis(*a), back + Duration::from_millis(*b));
-                format!("{a}-{b} ms {:.2}/{:.2}", r.rms_dps, r.max_dps)
-            })
-            .collect();
-        eprintln!("  recovery profile (RMS/max °/s): {}", profile.join(", "));
-        // The same outage without DDS: the in-process pair at the same
-        // simulation times (the base motion's phase sets how fast the
-        // payload turns when the link returns).
-        let sim_t = |at: Instant| ps.truth.iter().find(|t| t.0 >= at).map(|t| t.1 as f64 * 1e-9);
-        let (t_down, t_up) = (sim_t(last_imu).expect("truth at link down"), sim_t(back).expect("truth at link up"));
-        let at_up = ps
-            .truth
-            .iter()
-            .find(|t| t.0 >= back)
-            .map(|t| t.2.iter().map(|x| x.to_degrees().powi(2)).sum::<f64>().sqrt());
-        drop(ps);
-        let reference = in_process_outage(t_down, t_up - t_down, 1, &|_| {});
-        let vs = veh.seen();
-        let ps = plat.seen();
-        let (_, age_p99, age_max) =
-            percentiles(&applied_age_ms(&ps.applied, &vs.effort, back, back + Duration::from_millis(200)));
-        drop((ps, vs));
-        eprintln!(
-            "  without DDS (in process, link down at t = {t_down:.3} s for {:.3} s): payload rate at link up {:.2} °/s (here {:.2}), 0-2 s after {:.3} °/s ({:.2}x its clean {:.3}), 0.2-2 s {:.2}x, 2-4 s {:.2}x; here the torque applied in the 200 ms after link up was p99 {age_p99:.1} ms, max {age_max:.1} ms old",
-            t_up - t_down,
-            reference.at_up_dps,
-            at_up.unwrap_or(f64::NAN),
-            reference.after,
-            reference.after / reference.clean,
-            reference.clean,
-            reference.after_200ms / reference.clean,
-            reference.settled / reference.clean
-        );
-        eprintln!(
-            "outage {run}: zero effort {:?} after the last IMU, effort back {:?} after the first IMU sample after the gap (first 5 ms <= {ramp_start:.3} N·m, first 60 ms <= {in_ramp:.3} N·m); payload rate during {:.2} °/s RMS; 0-2 s after {:.3} °/s ({:.1}x clean, max {:.2}), 0.2-2 s after {:.3} °/s ({:.2}x clean), 2-4 s after {:.3} °/s ({:.2}x clean)",
-            first_zero.unwrap_or_default(),
-            recovery,
-            during_rate.rms_dps,
-            after.rms_dps,
-            after.rms_dps / clean.rms_dps,
-            after.max_dps,
-            recovered.rms_dps,
-            recovered.rms_dps / clean.rms_dps,
-            settled.rms_dps,
-            settled.rms_dps / clean.rms_dps
-        );
-        // Machine starvation (the shared VM) shows up as deadline misses and
-        // late samples: the controller's counts over the 4 s after link up.
-        let starved = {
-            let vs = veh.seen();
-            let at = |k: &str, t: Instant| diag_value(&vs.diagnostics, k, t).unwrap_or(f64::NAN);
-            let t1 = Instant::now();
-            (at("deadline_misses", t1) - at("deadline_misses", back), at("late_samples", t1) - at("late_samples", back))
-        };
-        eprintln!(
-            "  controller after link up (diagnostics, ~4 s): {} deadline misses, {} late samples",
-            starved.0, starved.1
-        );
-        runs.push(OutageRun {
-            clean: clean.rms_dps,
-            after: after.rms_dps,
-            recovered: recovered.rms_dps,
-            settled: settled.rms_dps,
-            at_up_dps: at_up.unwrap_or(f64::NAN),
-            reference,
-        });
-        assert!(recovery <= Duration::from_millis(100), "run {run}: effort came back {recovery:?} after the link");
-        assert!(ramp_start <= 0.25, "run {run}: the effort jumped to {ramp_start} N·m at the recovery (not bumpless)");
-        assert!(after.max_dps.is_finite() && settled.max_dps < DIVERGED_DPS, "run {run}: {after:?} {settled:?}");
-    }
-    // Every run's figures, then the checks: the acceptance's 0-2 s ratio is
-    // printed for each run; what physics allows is the same outage without
-    // DDS (in process, same simulation times): the pair across hosts must
-    // be within 1.5x of clean or of that, whichever is larger, and back to
-    // within 1.5x of clean after 200 ms.
-    eprintln!("outage summary (payload-rate RMS, °/s; ratio to the clean 4 s before):");
-    eprintln!("  run  rate at up  0-2 s (ratio)    without DDS 0-2 s (ratio)  0.2-2 s  2-4 s");
-    for (k, r) in runs.iter().enumerate() {
-        eprintln!(
-            "  {k}    {:6.2}      {:.3} ({:.2}x)   {:.3} ({:.2}x)              {:.2}x    {:.2}x",
-            r.at_up_dps,
-            r.after,
-            r.after / r.clean,
-            r.reference.after,
-            r.reference.after / r.reference.clean,
-            r.recovered / r.clean,
-            r.settled / r.clean
-        );
-    }
-    let within_clean = runs.iter().filter(|r| r.after <= 1.5 * r.clean).count();
-    eprintln!("  0-2 s within 1.5x clean in {within_clean} of {} runs", runs.len());
-    for (k, r) in runs.iter().enumerate() {
-        let floor = r.clean.max(r.reference.after);
-        assert!(
-            r.after <= 1.5 * floor,
-            "run {k}: 0-2 s after the link {:.3} °/s, more than 1.5x both clean {:.3} and the same outage without DDS {:.3}",
-            r.after,
-            r.clean,
-            r.reference.after
-        );
-        for (what, x) in [("0.2-2 s", r.recovered), ("2-4 s", r.settled)] {
-            assert!(
-                x <= 1.5 * r.clean,
-                "run {k}: {what} after the link came back the RMS is {x:.3} °/s, {:.2}x clean",
-                x / r.clean
-            );
-        }
-    }
-    let clean = clean.unwrap();
-    // The ground link goes down: the monitor misses diagnostics only then,
-    // and the pair does not notice.
-    if let Some(g) = &ground {
-        g.wait_for_diagnostics(Duration::from_secs(5));
-        let e0 = epoch_s();
-        std::thread::sleep(Duration::from_secs(3));
-        let before_gap = g.longest_gap_s(e0, epoch_s());
-        let down = epoch_s();
-        h.link("ground", false);
-        let (r, ..) = measure(&plat, Duration::from_secs(2));
-        h.link("ground", true);
-        let up = epoch_s();
-        std::thread::sleep(Duration::from_secs(4));
-        let d = g.diagnostics();
-        let in_outage = d.iter().filter(|x| x.0 > down + 0.1 && x.0 < up).count();
-        let after = d.iter().filter(|x| x.0 > up).count();
-        let surface = g.surface_samples(up + 1.0, up + 3.0);
-        eprintln!(
-            "ground link outage: diagnostics {in_outage} during, {after} in 4 s after (longest gap before {before_gap:.2} s), sliding surface {surface} samples in 2 s after; pair RMS {:.3} °/s meanwhile",
-            r.rms_dps
-        );
-        assert!(before_gap < 2.5, "the monitor had a {before_gap:.1} s gap before its outage");
-        assert_eq!(in_outage, 0, "diagnostics reached the ground while its link was down");
-        assert!(after >= 2, "diagnostics came back to the ground after its link did ({after})");
-        assert!(surface > 50, "~/sliding_surface came back to the ground ({surface} in 2 s)");
-        assert!(r.rms_dps <= 1.5 * clean.rms_dps, "the pair suffered from the ground's outage: {r:?}");
-    }
-    drop(last_pair);
 }
 
 #[test]
@@ -681,162 +455,5 @@ fn probe_loss() {
         let t0 = Instant::now();
         std::thread::sleep(Duration::from_secs(2));
         report("after outage", t0, Instant::now());
-    }
-}
-
-/// One outage of the link test: payload-rate RMS, °/s.
-struct OutageRun {
-    clean: f64,
-    after: f64,
-    recovered: f64,
-    settled: f64,
-    at_up_dps: f64,
-    reference: InProcessOutage,
-}
-
-/// Payload-rate RMS (°/s, norm of the three components) of `w` (rad/s).
-fn rms_dps(w: &[[f64; 3]]) -> f64 {
-    let sum: f64 = w.iter().map(|v| v.iter().map(|x| x.to_degrees().powi(2)).sum::<f64>()).sum();
-    (sum / w.len().max(1) as f64).sqrt()
-}
-
-/// The figures of one in-process 2 s outage (no DDS): RMS of the 4 s
-/// before, of 0-2 s, 0.2-2 s and 2-4 s after, and the payload rate at link up.
-#[derive(Debug, Clone, Copy)]
-struct InProcessOutage {
-    clean: f64,
-    after: f64,
-    after_200ms: f64,
-    settled: f64,
-    at_up_dps: f64,
-    /// |payload rate| at 0, 2, 5, 10, 20, 50, 100 and 200 ms after link up, °/s.
-    profile: [f64; 8],
-}
-
-/// The real-time pair of params/realtime.yaml in one process, stepped by
-/// sample (the controller answers each sample, the simulator applies the
-/// answer `delay` samples later, as over the link), with the same 2 s
-/// outage as the harness: from `down_s` (simulation time) on the controller
-/// gets no sensor data (it goes STALE after `imu_timeout_s`) and the
-/// simulator no effort (it holds the last one for `effort_stale_s`, then
-/// applies zero), for `out_s`.
-fn in_process_outage(down_s: f64, out_s: f64, delay: usize, tweak: &dyn Fn(&mut ControllerParams)) -> InProcessOutage {
-    use gimbal_core::params::{Parameters, load_ros_params_file};
-    let file = std::path::PathBuf::from(params_file("realtime.yaml"));
-    let mut sim_set = load_ros_params_file(&file, "/gimbal_sim").unwrap();
-    sim_set.insert("mode", gimbal_core::params::ParamValue::String("realtime".into()));
-    let sp = SimNodeParams::default().with(&sim_set).unwrap();
-    let mut cp = ControllerNodeParams::default()
-        .with(&load_ros_params_file(&file, "/gimbal_controller").unwrap())
-        .unwrap()
-        .runtime;
-    tweak(&mut cp);
-    let stale_steps = (sp.effort_stale_s * sp.rate_hz).round() as usize;
-    let names: Vec<String> = sp.joints.to_vec();
-    let mut sim = SimRuntime::new(sp).unwrap();
-    let mut ctl = ControllerRuntime::new(cp).unwrap();
-    assert!(down_s >= 4.0 && out_s > 0.0, "in_process_outage({down_s}, {out_s}): 4 s of clean run first");
-    let (n_down, n_out) = ((down_s * 1000.0).round() as usize, (out_s * 1000.0).round() as usize);
-    let n_end = n_down + n_out + 4000;
-    let mut in_flight = std::collections::VecDeque::from(vec![[0.0; 3]; delay]);
-    let mut applied = [0.0; 3];
-    let mut truth = Vec::with_capacity(n_end);
-    for k in 0..n_end {
-        let s = *sim.sample();
-        truth.push(s.truth.payload_rate_rad_s);
-        let link = k < n_down || k >= n_down + n_out;
-        if link {
-            let m = &s.measurement;
-            ctl.on_joint_state(s.stamp_ns, &names, &m.joint_position_rad, &m.joint_velocity_rad_s, s.stamp_ns).unwrap();
-            let extras = ImuExtras { accel_m_s2: Some(m.accel_m_s2), orientation_xyzw: None };
-            ctl.on_imu_full(s.stamp_ns, m.gyro_rad_s, extras, s.stamp_ns).unwrap();
-        }
-        let out = ctl.step_timer(s.stamp_ns);
-        if link {
-            in_flight.push_back(out.effort_nm);
-            applied = in_flight.pop_front().unwrap();
-        } else if k >= n_down + stale_steps {
-            in_flight.iter_mut().for_each(|e| *e = [0.0; 3]);
-            applied = [0.0; 3];
-        }
-        sim.advance(applied).unwrap();
-    }
-    let up = n_down + n_out;
-    let norm = |k: usize| truth[k].iter().map(|x| x.to_degrees().powi(2)).sum::<f64>().sqrt();
-    let at_up = norm(up);
-    let profile = [0, 2, 5, 10, 20, 50, 100, 200].map(|ms| norm(up + ms));
-    InProcessOutage {
-        clean: rms_dps(&truth[n_down - 4000..n_down]),
-        after: rms_dps(&truth[up..up + 2000]),
-        after_200ms: rms_dps(&truth[up + 200..up + 2000]),
-        settled: rms_dps(&truth[up + 2000..up + 4000]),
-        at_up_dps: at_up,
-        profile,
-    }
-}
-
-/// The physics floor of the outage test, no DDS and no root: the pair in one
-/// process, the same 2 s of zero torque at ten phases of the base motion.
-/// After 200 ms every run is back within 1.5x of clean; over 0-2 s the
-/// excess is set by how fast the base has dragged the payload by link up.
-#[test]
-fn without_dds_the_same_2_s_outage_recovers_and_its_excess_follows_the_base_motion() {
-    let runs: Vec<InProcessOutage> =
-        (0..10).map(|i| in_process_outage(8.0 + 0.05 * f64::from(i), 2.0, 1, &|_| {})).collect();
-    for (i, r) in runs.iter().enumerate() {
-        eprintln!(
-            "link down at {:.2} s: payload rate at link up {:5.2} °/s; 0-2 s after {:.3} °/s ({:.2}x clean {:.3}), 0.2-2 s {:.2}x, 2-4 s {:.2}x; |rate| at 0/5/10/20/50/100 ms {:.2?}",
-            8.0 + 0.05 * i as f64,
-            r.at_up_dps,
-            r.after,
-            r.after / r.clean,
-            r.clean,
-            r.after_200ms / r.clean,
-            r.settled / r.clean,
-            [r.profile[0], r.profile[2], r.profile[3], r.profile[4], r.profile[5], r.profile[6]]
-        );
-        assert!(r.clean < 0.5, "clean run {r:?}");
-        assert!(r.after_200ms <= 1.5 * r.clean && r.settled <= 1.5 * r.clean, "not recovered after 200 ms: {r:?}");
-        if r.at_up_dps < 1.0 {
-            assert!(
-                r.after <= 1.5 * r.clean,
-                "little motion at link up, yet {:.2}x clean over 0-2 s: {r:?}",
-                r.after / r.clean
-            );
-        }
-    }
-    // The base motion decides: the faster the payload turns at link up, the larger the 0-2 s RMS.
-    let mut by_rate: Vec<&InProcessOutage> = runs.iter().collect();
-    by_rate.sort_by(|a, b| a.at_up_dps.total_cmp(&b.at_up_dps));
-    assert!(by_rate[0].after < by_rate[9].after && by_rate[9].at_up_dps > 5.0, "{by_rate:?}");
-}
-
-/// Not in CI by itself: the physics of the outage without DDS (printed).
-/// `PROBE_SET="fsmc.a=[5.0,5.0,5.0] recovery_ramp_s=0.001"` overrides
-/// controller parameters (ROS literals).
-#[test]
-#[ignore = "investigation probe; run by hand"]
-fn probe_in_process_outage() {
-    use gimbal_core::params::{ParamSet, Parameters, parse_param_literal};
-    let mut set = ParamSet::default();
-    for kv in std::env::var("PROBE_SET").unwrap_or_default().split_whitespace() {
-        let (k, v) = kv.split_once('=').expect("PROBE_SET: name=value");
-        set.insert(k, parse_param_literal(v).unwrap());
-    }
-    for delay in [1, 2] {
-        for i in 0..10 {
-            let down = 8.0 + 0.05 * f64::from(i);
-            let r = in_process_outage(down, 2.0, delay, &|p| *p = p.with(&set).unwrap());
-            eprintln!(
-                "delay {delay} down at {down:.2} s: clean {:.3}, at up {:.2} °/s, 0-2 s {:.3} ({:.2}x), 0.2-2 s {:.2}x, 2-4 s {:.2}x; |rate| at 0/2/5/10/20/50/100/200 ms {:.2?}",
-                r.clean,
-                r.at_up_dps,
-                r.after,
-                r.after / r.clean,
-                r.after_200ms / r.clean,
-                r.settled / r.clean,
-                r.profile
-            );
-        }
     }
 }

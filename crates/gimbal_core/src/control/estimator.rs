@@ -15,6 +15,7 @@ use crate::prelude::*;
 use nalgebra::{UnitQuaternion, Vector3};
 
 use crate::geometry::attitude;
+use crate::params::Rule;
 
 /// Standard gravity, m/s²: the accelerometer's magnitude at rest.
 pub const GRAVITY_M_S2: f64 = 9.806_65;
@@ -36,33 +37,38 @@ pub enum AttitudeSource("attitude source") {
 /// Gains and thresholds of the estimator (parameters `attitude.*`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AttitudeParams {
-    /// The source. `attitude.source`, default `complementary`.
+    /// Where the attitude comes from.
     pub source: AttitudeSource,
-    /// Mahony proportional gain k_P, rad/s per unit of the gravity-direction
-    /// error (≈ 1/s: the roll/pitch correction time constant is 1/k_P),
-    /// ≥ 0. `attitude.kp_per_s`, default 1.
+    /// Mahony proportional gain k_P (roll/pitch correction time constant 1/k_P), 1/s.
     pub kp_per_s: f64,
-    /// Mahony integral gain k_I (bias estimation), 1/s², ≥ 0.
-    /// `attitude.ki_per_s2`, default 0.05 (bias settles in about 40 s).
+    /// Mahony integral gain k_I (gyro-bias estimation), 1/s².
     pub ki_per_s2: f64,
-    /// The accelerometer is ignored while |‖a‖ − g| exceeds this (the payload
-    /// is being accelerated, or the reading is bad), m/s², > 0.
-    /// `attitude.accel_tolerance_m_s2`, default 1.
+    /// The accelerometer is ignored while |‖a‖ − g| exceeds this, m/s².
     pub accel_tolerance_m_s2: f64,
-    /// The bias estimate is clamped to ± this per axis, rad/s, ≥ 0.
-    /// `attitude.max_bias_rad_s`, default 0.1 (5.7 °/s, beyond any MEMS gyro's bias).
+    /// Clamp of the gyro-bias estimate per axis, rad/s.
     pub max_bias_rad_s: f64,
 }
 
-impl Default for AttitudeParams {
-    fn default() -> Self {
-        Self {
-            source: AttitudeSource::Complementary,
-            kp_per_s: 1.0,
-            ki_per_s2: 0.05,
-            accel_tolerance_m_s2: 1.0,
-            max_bias_rad_s: 0.1,
-        }
+crate::param_table! {
+    AttitudeParams {
+        source = AttitudeSource::Complementary => (
+            "attitude.source", "", Rule::None,
+            "attitude estimate: gyro | complementary (accelerometer-corrected, gyro bias estimated) | imu_orientation"
+        ),
+        kp_per_s = 1.0 => ("attitude.kp_per_s", "1/s", Rule::NonNegative, "complementary filter proportional gain"),
+        // The bias settles in about 40 s.
+        ki_per_s2 = 0.05 => (
+            "attitude.ki_per_s2", "1/s²", Rule::NonNegative, "complementary filter bias (integral) gain"
+        ),
+        // Beyond: the payload is being accelerated, or the reading is bad.
+        accel_tolerance_m_s2 = 1.0 => (
+            "attitude.accel_tolerance_m_s2", "m/s²", Rule::Positive,
+            "ignore the accelerometer while | |a| - g | exceeds this"
+        ),
+        // 5.7 °/s, beyond any MEMS gyro's bias.
+        max_bias_rad_s = 0.1 => (
+            "attitude.max_bias_rad_s", "rad/s", Rule::NonNegative, "clamp of the gyro-bias estimate per axis"
+        ),
     }
 }
 

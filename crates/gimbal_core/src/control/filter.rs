@@ -12,6 +12,8 @@ use crate::prelude::*;
 
 use core::f64::consts::PI;
 
+use crate::params::Rule;
+
 /// Why a filter could not be designed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum FilterError {
@@ -183,32 +185,45 @@ impl BiquadFilter {
 }
 
 /// Gyro filter settings, joint order (azimuth, roll, pitch: the gyro axes
-/// z, x, y). A frequency of 0 switches that stage off.
+/// z, x, y). A frequency of 0 switches that stage off; a stage's frequency
+/// is at most 0.45 × the sample rate ([`GyroFilterParams::design`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GyroFilterParams {
-    /// Low-pass cutoff per axis, Hz, 0 (off) or in (0, 0.45 × rate]. `gyro_filter.lowpass_hz`, default 0.
+    /// Low-pass (2nd order) cutoff per axis, 0 = off, Hz.
     pub lowpass_hz: [f64; 3],
-    /// Low-pass quality factor, in (0.05, 100]; 0.7071 is Butterworth. `gyro_filter.lowpass_q`, default 0.7071.
+    /// Low-pass quality factor (0.7071: Butterworth), 1.
     pub lowpass_q: f64,
-    /// Notch centre per axis, Hz, 0 (off) or in (0, 0.45 × rate]. `gyro_filter.notch_hz`, default 0.
+    /// Notch centre per axis, 0 = off, Hz.
     pub notch_hz: [f64; 3],
-    /// Notch quality factor (centre / −3 dB bandwidth), in (0.05, 100]. `gyro_filter.notch_q`, default 2.
+    /// Notch quality factor (centre / −3 dB bandwidth), 1.
     pub notch_q: f64,
-    /// Frequency at which the chain's phase lag is reported (the loop's
-    /// crossover; `gimbal_tune` writes the one it designed for), Hz, > 0.
-    /// `gyro_filter.crossover_hz`, default 10.
+    /// Frequency at which the chain's phase lag is reported (the loop's crossover), Hz.
     pub crossover_hz: f64,
 }
 
-impl Default for GyroFilterParams {
-    fn default() -> Self {
-        Self {
-            lowpass_hz: [0.0; 3],
-            lowpass_q: core::f64::consts::FRAC_1_SQRT_2,
-            notch_hz: [0.0; 3],
-            notch_q: 2.0,
-            crossover_hz: 10.0,
-        }
+crate::param_table! {
+    GyroFilterParams {
+        lowpass_hz = [0.0; 3] => (
+            "gyro_filter.lowpass_hz", "Hz", Rule::NonNegative,
+            "gyro low-pass (2nd order) cutoff per axis (azimuth, roll, pitch = gyro z, x, y); 0: off, else <= 0.45 x rate_hz"
+        ),
+        lowpass_q = core::f64::consts::FRAC_1_SQRT_2 => (
+            "gyro_filter.lowpass_q", "", Rule::AboveUpTo(0.05, 100.0),
+            "gyro low-pass quality factor (0.7071: Butterworth)"
+        ),
+        notch_hz = [0.0; 3] => (
+            "gyro_filter.notch_hz", "Hz", Rule::NonNegative,
+            "gyro notch centre per axis (azimuth, roll, pitch); 0: off, else <= 0.45 x rate_hz"
+        ),
+        notch_q = 2.0 => (
+            "gyro_filter.notch_q", "", Rule::AboveUpTo(0.05, 100.0),
+            "gyro notch quality factor (centre / -3 dB bandwidth)"
+        ),
+        // `gimbal_tune` writes the crossover it designed for.
+        crossover_hz = 10.0 => (
+            "gyro_filter.crossover_hz", "Hz", Rule::Positive,
+            "frequency at which the filter chain's phase lag is reported (the loop's crossover)"
+        ),
     }
 }
 

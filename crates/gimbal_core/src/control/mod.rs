@@ -26,7 +26,7 @@ pub mod pi;
 pub use fsmc::{AdaptationLaw, Fsmc, FsmcParams};
 pub use pi::{Pi, PiParams};
 
-use crate::params::{Field, ParamError, Parameters, Rule, Table};
+use crate::params::{ParamError, Parameters, Rule, Table};
 
 /// Conversions between payload (x, y, z) and joint (azimuth, roll, pitch) order.
 pub mod axes {
@@ -240,11 +240,13 @@ pub(crate) fn saturate(u: [f64; 3], limit: &[f64; 3]) -> ([f64; 3], [bool; 3]) {
 }
 
 /// Controller choice, effort limit and the gains of both controllers.
+/// The default is the paper's law ([`AdaptationLaw::Paper`]);
+/// [`ControllerConfig::product`] is the product's.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ControllerConfig {
-    /// Which controller runs. Parameter `controller`, default `fsmc`.
+    /// Which controller runs.
     pub kind: ControllerKind,
-    /// Effort limit per joint (azimuth, roll, pitch), N·m, > 0. Parameter `effort_limit_nm`, default 1.
+    /// Effort limit per joint (azimuth, roll, pitch), N·m.
     pub effort_limit_nm: [f64; 3],
     /// FSMC gains (`fsmc.*`).
     pub fsmc: FsmcParams,
@@ -252,44 +254,20 @@ pub struct ControllerConfig {
     pub pi: PiParams,
 }
 
-impl Default for ControllerConfig {
-    fn default() -> Self {
-        Self {
-            kind: ControllerKind::Fsmc,
-            effort_limit_nm: [1.0; 3],
-            fsmc: FsmcParams::default(),
-            pi: PiParams::default(),
-        }
+crate::param_table! {
+    ControllerConfig {
+        kind = ControllerKind::Fsmc => (
+            "controller", "", Rule::None,
+            "controller: fsmc | pi (a change starts the new controller from its initial state)"
+        ),
+        effort_limit_nm = [1.0; 3] => (
+            "effort_limit_nm", "N·m", Rule::Positive,
+            "effort clamp per joint (azimuth, roll, pitch), saturation reported"
+        ),
+        fsmc => table,
+        pi => table,
     }
-}
-
-impl Table for ControllerConfig {
-    fn fields(&mut self) -> Vec<Field<'_>> {
-        let mut v = vec![
-            Field::new(
-                "controller",
-                &mut self.kind,
-                "",
-                Rule::None,
-                "controller: fsmc | pi (a change starts the new controller from its initial state)",
-            ),
-            Field::new(
-                "effort_limit_nm",
-                &mut self.effort_limit_nm,
-                "N·m",
-                Rule::Positive,
-                "effort clamp per joint (azimuth, roll, pitch), saturation reported",
-            ),
-        ];
-        v.extend(self.fsmc.fields());
-        v.extend(self.pi.fields());
-        v
-    }
-
-    fn check(&self) -> Result<(), ParamError> {
-        self.fsmc.check()?;
-        self.pi.check()
-    }
+    check = ControllerConfig::check_rules;
 }
 
 impl ControllerConfig {
@@ -302,6 +280,11 @@ impl ControllerConfig {
         let mut c = Self::default();
         c.fsmc.adaptation = AdaptationLaw::Bounded;
         c
+    }
+
+    fn check_rules(&self) -> Result<(), ParamError> {
+        Table::check(&self.fsmc)?;
+        Table::check(&self.pi)
     }
 }
 

@@ -6,46 +6,31 @@
 use crate::prelude::*;
 
 use crate::control::{ControlError, ControlInput, Controller, StepReport, check_step_input, map_and_saturate};
-use crate::params::{Field, Rule, Table};
+use crate::params::Rule;
 
 /// PI gains per joint axis (azimuth, roll, pitch).
 #[derive(Debug, Clone, PartialEq)]
 pub struct PiParams {
-    /// Proportional gain, N·m·s/rad, ≥ 0. `pi.kp`, default (8, 6, 6).
+    /// Proportional gain, N·m·s/rad.
     pub kp: [f64; 3],
-    /// Integral gain, N·m/rad, ≥ 0. `pi.ki`, default (20, 20, 6).
+    /// Integral gain, N·m/rad.
     pub ki: [f64; 3],
-    /// Outer-loop gain used only with an angle reference: the rate command
-    /// becomes ω_d + k (ψ_d − ψ), 1/s, ≥ 0. `pi.angle_kp_per_s`, default 10
-    /// (the FSMC's c, so both controllers pull angles back alike).
+    /// Outer-loop gain k with an angle reference (rate command ω_d + k (ψ_d − ψ)), 1/s.
     pub angle_kp_per_s: [f64; 3],
 }
 
-impl Default for PiParams {
-    fn default() -> Self {
-        Self { kp: [8.0, 6.0, 6.0], ki: [20.0, 20.0, 6.0], angle_kp_per_s: [10.0; 3] }
-    }
-}
-
-impl Table for PiParams {
-    fn fields(&mut self) -> Vec<Field<'_>> {
-        vec![
-            Field::new(
-                "pi.kp",
-                &mut self.kp,
-                "N·m·s/rad",
-                Rule::NonNegative,
-                "PI proportional gain per joint axis (azimuth, roll, pitch)",
-            ),
-            Field::new("pi.ki", &mut self.ki, "N·m/rad", Rule::NonNegative, "PI integral gain per joint axis"),
-            Field::new(
-                "pi.angle_kp_per_s",
-                &mut self.angle_kp_per_s,
-                "1/s",
-                Rule::NonNegative,
-                "PI outer angle-loop gain, used with angle and attitude setpoints",
-            ),
-        ]
+crate::param_table! {
+    PiParams {
+        kp = [8.0, 6.0, 6.0] => (
+            "pi.kp", "N·m·s/rad", Rule::NonNegative,
+            "PI proportional gain per joint axis (azimuth, roll, pitch)"
+        ),
+        ki = [20.0, 20.0, 6.0] => ("pi.ki", "N·m/rad", Rule::NonNegative, "PI integral gain per joint axis"),
+        // The FSMC's c, so both controllers pull angles back alike.
+        angle_kp_per_s = [10.0; 3] => (
+            "pi.angle_kp_per_s", "1/s", Rule::NonNegative,
+            "PI outer angle-loop gain, used with angle and attitude setpoints"
+        ),
     }
 }
 

@@ -2,11 +2,13 @@
 //! the type conversion, the validation (file, `-p` and live set share it),
 //! the ROS 2 descriptors, the README tables and `--list-parameters`.
 //!
-//! A component lists its parameters once, in [`Table::fields`]: the dotted
-//! name, the place in the struct, the unit, the [`Rule`] its value obeys, a
-//! description and whether it is start-up only. The default is the value
-//! the component's `Default` gives. Rules that relate several parameters go
-//! in [`Table::check`]. Every [`Table`] is a [`Parameters`].
+//! A component lists its parameters once, with
+//! [`param_table!`](crate::param_table): for each, the place in the struct,
+//! the default, the dotted name, the unit, the [`Rule`] its value obeys, a
+//! description and whether it is start-up only; the macro writes the
+//! component's `Default` and its [`Table::fields`]. Rules that relate
+//! several parameters go in [`Table::check`]. Every [`Table`] is a
+//! [`Parameters`]. A hand-written [`Table`] looks like this:
 //!
 //! ```
 //! use gimbal_core::params::{Field, ParamSet, ParamValue, Parameters, Rule, Table};
@@ -37,7 +39,7 @@ use crate::prelude::*;
 
 use core::fmt::Write as _;
 
-use crate::params::{ParamError, ParamValue, Parameters};
+use crate::params::{ParamError, ParamValue, Parameters, Slot};
 
 /// The rule a parameter's value obeys; for arrays, every element obeys it
 /// (errors name the element, `fsmc.c[1]`).
@@ -175,253 +177,6 @@ pub struct Meta {
     pub description: &'static str,
 }
 
-/// A value a parameter can live in: converts to and from [`ParamValue`].
-pub trait Slot {
-    /// The current value.
-    fn get(&self) -> ParamValue;
-    /// Stores `v` (type conversion only; ranges are the [`Rule`]'s).
-    ///
-    /// # Errors
-    /// [`ParamError::WrongType`], [`ParamError::WrongLength`], or
-    /// [`ParamError::Invalid`] for a choice that does not exist.
-    fn set(&mut self, name: &str, v: &ParamValue) -> Result<(), ParamError>;
-}
-
-impl<T: Slot + ?Sized> Slot for &mut T {
-    fn get(&self) -> ParamValue {
-        (**self).get()
-    }
-    fn set(&mut self, name: &str, v: &ParamValue) -> Result<(), ParamError> {
-        (**self).set(name, v)
-    }
-}
-
-impl Slot for f64 {
-    fn get(&self) -> ParamValue {
-        ParamValue::Double(*self)
-    }
-    fn set(&mut self, name: &str, v: &ParamValue) -> Result<(), ParamError> {
-        *self = crate::params::as_f64(name, v)?;
-        Ok(())
-    }
-}
-
-impl<const N: usize> Slot for [f64; N] {
-    fn get(&self) -> ParamValue {
-        ParamValue::DoubleArray(self.to_vec())
-    }
-    fn set(&mut self, name: &str, v: &ParamValue) -> Result<(), ParamError> {
-        *self = crate::params::as_f64_array(name, v)?;
-        Ok(())
-    }
-}
-
-/// A 3×3 matrix is 9 values, row-major.
-impl Slot for [[f64; 3]; 3] {
-    fn get(&self) -> ParamValue {
-        ParamValue::DoubleArray(self.iter().flatten().copied().collect())
-    }
-    fn set(&mut self, name: &str, v: &ParamValue) -> Result<(), ParamError> {
-        let a: [f64; 9] = crate::params::as_f64_array(name, v)?;
-        *self = [[a[0], a[1], a[2]], [a[3], a[4], a[5]], [a[6], a[7], a[8]]];
-        Ok(())
-    }
-}
-
-impl Slot for i64 {
-    fn get(&self) -> ParamValue {
-        ParamValue::Integer(*self)
-    }
-    fn set(&mut self, name: &str, v: &ParamValue) -> Result<(), ParamError> {
-        *self = crate::params::as_i64(name, v)?;
-        Ok(())
-    }
-}
-
-impl Slot for u32 {
-    fn get(&self) -> ParamValue {
-        ParamValue::Integer(i64::from(*self))
-    }
-    fn set(&mut self, name: &str, v: &ParamValue) -> Result<(), ParamError> {
-        let i = crate::params::as_i64(name, v)?;
-        *self = u32::try_from(i).map_err(|_| ParamError::invalid(name, i, "must be in 0..=4294967295"))?;
-        Ok(())
-    }
-}
-
-impl Slot for bool {
-    fn get(&self) -> ParamValue {
-        ParamValue::Bool(*self)
-    }
-    fn set(&mut self, name: &str, v: &ParamValue) -> Result<(), ParamError> {
-        *self = crate::params::as_bool(name, v)?;
-        Ok(())
-    }
-}
-
-impl Slot for String {
-    fn get(&self) -> ParamValue {
-        ParamValue::String(self.clone())
-    }
-    fn set(&mut self, name: &str, v: &ParamValue) -> Result<(), ParamError> {
-        *self = crate::params::as_string(name, v)?;
-        Ok(())
-    }
-}
-
-impl<const N: usize> Slot for [String; N] {
-    fn get(&self) -> ParamValue {
-        ParamValue::StringArray(self.to_vec())
-    }
-    fn set(&mut self, name: &str, v: &ParamValue) -> Result<(), ParamError> {
-        let got = crate::params::as_string_array(name, v)?;
-        let len = got.len();
-        *self = <[String; N]>::try_from(got).map_err(|_| ParamError::WrongLength {
-            name: name.to_owned(),
-            expected: N,
-            got: len,
-        })?;
-        Ok(())
-    }
-}
-
-/// Implements [`Slot`] for an enum spelled by `as_str()` and parsed by
-/// `FromStr<Err = UnknownVariant>` (the error lists the valid spellings).
-#[macro_export]
-macro_rules! choice_slot {
-    ($($t:ty),+ $(,)?) => {$(
-        impl $crate::params::Slot for $t {
-            fn get(&self) -> $crate::params::ParamValue {
-                $crate::params::ParamValue::String(self.as_str().into())
-            }
-            fn set(&mut self, name: &str, v: &$crate::params::ParamValue) -> Result<(), $crate::params::ParamError> {
-                let s = $crate::params::as_string(name, v)?;
-                *self = s.parse().map_err(|e: $crate::params::UnknownVariant| {
-                    $crate::params::ParamError::invalid(name, &s, $crate::alloc::string::ToString::to_string(&e))
-                })?;
-                Ok(())
-            }
-        }
-    )+};
-}
-
-/// Declares an enum whose values are spelled as parameter strings: the
-/// enum, `as_str()`, `Display`, `FromStr` (the error names the kind and
-/// lists the valid spellings) and its [`Slot`], from one list.
-///
-/// ```
-/// gimbal_core::spelled_enum! {
-///     /// A mode.
-///     #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-///     pub enum Mode("mode") {
-///         /// Fast.
-///         Fast => "fast",
-///         /// Slow.
-///         Slow => "slow",
-///     }
-/// }
-/// assert_eq!("slow".parse::<Mode>(), Ok(Mode::Slow));
-/// assert_eq!(Mode::Fast.to_string(), "fast");
-/// assert_eq!("x".parse::<Mode>().unwrap_err().to_string(), "unknown mode 'x' (valid: fast, slow)");
-/// ```
-#[macro_export]
-macro_rules! spelled_enum {
-    (
-        $(#[$m:meta])*
-        $vis:vis enum $name:ident ($what:literal) {
-            $($(#[$vm:meta])* $v:ident => $s:literal),+ $(,)?
-        }
-    ) => {
-        $(#[$m])*
-        $vis enum $name {
-            $($(#[$vm])* $v),+
-        }
-
-        impl $name {
-            /// The parameter spelling.
-            #[must_use]
-            pub fn as_str(self) -> &'static str {
-                match self {
-                    $(Self::$v => $s),+
-                }
-            }
-        }
-
-        impl $name {
-            /// Every spelling, in declaration order.
-            pub const SPELLINGS: &'static [&'static str] = &[$($s),+];
-        }
-
-        impl ::core::fmt::Display for $name {
-            fn fmt(&self, f: &mut ::core::fmt::Formatter<'_>) -> ::core::fmt::Result {
-                f.write_str(self.as_str())
-            }
-        }
-
-        impl ::core::str::FromStr for $name {
-            type Err = $crate::params::UnknownVariant;
-            fn from_str(s: &str) -> ::core::result::Result<Self, Self::Err> {
-                match s {
-                    $($s => Ok(Self::$v),)+
-                    other => Err($crate::params::UnknownVariant::new($what, other, Self::SPELLINGS)),
-                }
-            }
-        }
-
-        $crate::choice_slot!($name);
-    };
-}
-
-/// A string that names none of an enum's values: what was given and what
-/// would have been valid (the `FromStr` error of every [`spelled_enum!`]).
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("unknown {kind} '{given}' (valid: {})", valid.join(", "))]
-pub struct UnknownVariant {
-    /// What was being parsed (`"controller"`, `"yaw mode"`).
-    pub kind: &'static str,
-    /// The string given.
-    pub given: String,
-    /// The valid spellings.
-    pub valid: &'static [&'static str],
-}
-
-impl UnknownVariant {
-    /// `given` is not one of `valid` for a `kind`.
-    #[must_use]
-    pub fn new(kind: &'static str, given: &str, valid: &'static [&'static str]) -> Self {
-        Self { kind, given: given.to_owned(), valid }
-    }
-}
-
-/// An optional index spelled by name: `none` or one of `names` (e.g. a
-/// joint: `none | azimuth | roll | pitch`).
-#[derive(Debug)]
-pub struct NamedIndex<'a> {
-    /// The index, `None` for `none`.
-    pub index: &'a mut Option<usize>,
-    /// The spelling of each index.
-    pub names: &'static [&'static str],
-}
-
-impl Slot for NamedIndex<'_> {
-    fn get(&self) -> ParamValue {
-        ParamValue::String(self.index.and_then(|i| self.names.get(i)).copied().unwrap_or("none").into())
-    }
-    fn set(&mut self, name: &str, v: &ParamValue) -> Result<(), ParamError> {
-        let s = crate::params::as_string(name, v)?;
-        *self.index = match s.as_str() {
-            "none" => None,
-            other => Some(
-                self.names
-                    .iter()
-                    .position(|n| *n == other)
-                    .ok_or_else(|| ParamError::invalid(name, &s, format!("valid: none, {}", self.names.join(", "))))?,
-            ),
-        };
-        Ok(())
-    }
-}
-
 /// One parameter of a table: what it is ([`Meta`]) and where it lives.
 pub struct Field<'a> {
     /// Name, unit, rule, read-only flag, description.
@@ -546,11 +301,16 @@ pub fn splice(doc: &str, marker: &str, body: &str) -> Option<String> {
 /// its [`Meta`] (name, unit, [`Rule`], description, `read_only`), or
 /// `table` for a field that is itself a [`Table`] (its default is the
 /// given expression, else its `Default`). From that one list come the
-/// component's `Default` and its [`Table`] impl; `check = path` names the
-/// cross-parameter rules ([`Table::check`]).
+/// component's `Default` and its [`Table`] impl, whose parameters are in
+/// the order listed; `check = path` names the cross-parameter rules
+/// ([`Table::check`]), which call the sub-tables' own.
+///
+/// A field stored in another shape than its parameter's value (an
+/// `Option<usize>` spelled by name, say) ends its entry with
+/// `slot = f`, `f` turning `&mut` the field into its [`Slot`].
 ///
 /// ```
-/// use gimbal_core::params::{ParamSet, ParamValue, Parameters, Rule};
+/// use gimbal_core::params::{NamedIndex, ParamSet, ParamValue, Parameters, Rule, Table};
 ///
 /// #[derive(Debug, Clone, PartialEq)]
 /// struct Motor {
@@ -573,6 +333,42 @@ pub fn splice(doc: &str, marker: &str, body: &str) -> Option<String> {
 /// let e = Motor::default().with(&set).unwrap_err().to_string();
 /// assert_eq!(e, "parameter 'limit_nm' = -1.0: must be finite and > 0");
 /// assert!(Motor::default().is_read_only("poles"));
+///
+/// /// Two motors and which of them is off.
+/// #[derive(Debug, Clone, PartialEq)]
+/// struct Drive {
+///     /// The motors' settings.
+///     motor: Motor,
+///     /// The motor switched off (0 left, 1 right), if any.
+///     off: Option<usize>,
+/// }
+///
+/// fn off_slot(i: &mut Option<usize>) -> NamedIndex<'_> {
+///     NamedIndex { index: i, names: &["left", "right"] }
+/// }
+///
+/// gimbal_core::param_table! {
+///     Drive {
+///         motor = Motor { poles: 12, ..Motor::default() } => table,
+///         off = None => ("off", "", Rule::None, "motor off: none | left | right", slot = off_slot),
+///     }
+///     check = Drive::check_rules;
+/// }
+///
+/// impl Drive {
+///     fn check_rules(&self) -> Result<(), gimbal_core::params::ParamError> {
+///         Table::check(&self.motor)
+///     }
+/// }
+///
+/// let d = Drive::default();
+/// assert_eq!(d.motor.poles, 12);
+/// let names: Vec<_> = d.describe().into_iter().map(|p| p.name).collect();
+/// assert_eq!(names, ["limit_nm", "poles", "off"]);
+/// assert_eq!(d.get("off"), Some(ParamValue::String("none".into())));
+/// let mut set = ParamSet::new();
+/// set.insert("off", ParamValue::String("right".into()));
+/// assert_eq!(d.with(&set).unwrap().off, Some(1));
 /// ```
 #[macro_export]
 macro_rules! param_table {
@@ -589,6 +385,7 @@ macro_rules! param_table {
         }
 
         impl $crate::params::Table for $ty {
+            #[allow(clippy::vec_init_then_push)]
             fn fields(&mut self) -> $crate::alloc::vec::Vec<$crate::params::Field<'_>> {
                 let mut v = $crate::alloc::vec::Vec::new();
                 $( $crate::__param_field!(v, self.$field, $what); )*
@@ -625,5 +422,11 @@ macro_rules! __param_field {
     };
     ($v:ident, $slot:expr, ($name:literal, $unit:literal, $rule:expr, $desc:literal, read_only)) => {
         $v.push($crate::params::Field::new($name, &mut $slot, $unit, $rule, $desc).read_only())
+    };
+    ($v:ident, $slot:expr, ($name:literal, $unit:literal, $rule:expr, $desc:literal, slot = $mk:expr)) => {
+        $v.push($crate::params::Field::new($name, $mk(&mut $slot), $unit, $rule, $desc))
+    };
+    ($v:ident, $slot:expr, ($name:literal, $unit:literal, $rule:expr, $desc:literal, slot = $mk:expr, read_only)) => {
+        $v.push($crate::params::Field::new($name, $mk(&mut $slot), $unit, $rule, $desc).read_only())
     };
 }

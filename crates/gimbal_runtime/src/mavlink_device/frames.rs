@@ -1,0 +1,36 @@
+//! FRD/NED (MAVLink) against FLU (REP-103), and the yaw frame of a command.
+
+use nalgebra::{Quaternion, UnitQuaternion};
+
+/// The same rotation expressed between FRD and FLU frames (either way): a
+/// half turn about x on both sides, (w, x, y, z) → (w, x, −y, −z).
+#[must_use]
+pub fn flip_frd_flu(q: &UnitQuaternion<f64>) -> UnitQuaternion<f64> {
+    UnitQuaternion::new_unchecked(Quaternion::new(q.w, q.i, -q.j, -q.k))
+}
+
+/// A vector between FRD and FLU axes (either way): (x, y, z) → (x, −y, −z).
+#[must_use]
+pub fn flip_vector(v: [f64; 3]) -> [f64; 3] {
+    [v[0], -v[1], -v[2]]
+}
+
+/// Which way the yaw of a command or report is meant.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum YawFrame {
+    /// Relative to the vehicle's heading (the controller's `yaw_mode: follow`).
+    Vehicle,
+    /// Relative to North (the controller's `yaw_mode: lock`).
+    Earth,
+}
+
+impl YawFrame {
+    /// The controller's `yaw_mode` value for this frame.
+    #[must_use]
+    pub fn yaw_mode(self) -> &'static str {
+        match self {
+            Self::Vehicle => "follow",
+            Self::Earth => "lock",
+        }
+    }
+}
