@@ -11,19 +11,19 @@ use crate::simulator::Sample;
 /// Sensor imperfections.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SensorParams {
-    /// White-noise RMS added to each gyro axis, rad/s, ≥ 0. Default 0.
+    /// White-noise RMS added to each gyro axis, rad/s, ≥ 0 (0: none).
     pub gyro_noise_rad_s: f64,
     /// Joint encoder resolution, rad, ≥ 0 (0 = exact). Default the paper's
     /// angle sensor, 360/2^19 degrees.
     pub encoder_resolution_rad: f64,
     /// Seed of the noise generator.
     pub seed: u64,
-    /// Constant gyro bias added to each axis (x, y, z), rad/s. Default 0.
+    /// Constant gyro bias added to each axis (x, y, z), rad/s.
     pub gyro_bias_rad_s: [f64; 3],
     /// White-noise standard deviation per sample added to each
-    /// accelerometer axis, m/s², ≥ 0. Default 0.
+    /// accelerometer axis, m/s², ≥ 0 (0: none).
     pub accel_noise_m_s2: f64,
-    /// Constant accelerometer bias (x, y, z), m/s². Default 0.
+    /// Constant accelerometer bias (x, y, z), m/s².
     pub accel_bias_m_s2: [f64; 3],
 }
 

@@ -313,6 +313,39 @@ pub fn tf_message(
     }
 }
 
+/// Why an `effort` JointState was ignored.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub(crate) enum EffortError {
+    /// `effort` and `name` differ in length.
+    #[error("effort has {efforts} entries for {names} names")]
+    Length { efforts: usize, names: usize },
+    /// A simulated joint is not named.
+    #[error("joint '{joint}' missing (names = {names:?})")]
+    MissingJoint { joint: String, names: Vec<String> },
+    /// An effort is NaN or infinite.
+    #[error("effort[{index}] ({joint}) = {value} is not finite")]
+    NotFinite { index: usize, joint: String, value: f64 },
+}
+
+/// Efforts of an `effort` JointState in `joints` order.
+pub(crate) fn match_effort(joints: &[String; 3], names: &[String], effort: &[f64]) -> Result<[f64; 3], EffortError> {
+    if effort.len() != names.len() {
+        return Err(EffortError::Length { efforts: effort.len(), names: names.len() });
+    }
+    let mut out = [0.0; 3];
+    for (k, j) in joints.iter().enumerate() {
+        let i = names
+            .iter()
+            .position(|n| n == j)
+            .ok_or_else(|| EffortError::MissingJoint { joint: j.clone(), names: names.to_vec() })?;
+        if !effort[i].is_finite() {
+            return Err(EffortError::NotFinite { index: i, joint: j.clone(), value: effort[i] });
+        }
+        out[k] = effort[i];
+    }
+    Ok(out)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

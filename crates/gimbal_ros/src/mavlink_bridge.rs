@@ -384,7 +384,18 @@ fn is_controller_status(status_name: &str, controller_fqn: &str) -> bool {
     status_name == controller_fqn || status_name.strip_prefix(node).is_some_and(|rest| rest.starts_with(':'))
 }
 
-async fn call<Req, Resp>(c: &Client<Req, Resp>, req: Req) -> Result<Resp, String>
+/// Why a service call to the controller got no response.
+#[derive(Debug, thiserror::Error)]
+enum CallError {
+    /// ros2-client could not send the request or read the response.
+    #[error("service call failed: {0:?}")]
+    Failed(ros2_client::service::CallServiceError<()>),
+    /// No response within the bounded wait.
+    #[error("no answer in 3 s")]
+    Timeout,
+}
+
+async fn call<Req, Resp>(c: &Client<Req, Resp>, req: Req) -> Result<Resp, CallError>
 where
     Req: ros2_client::Message + 'static,
     Resp: ros2_client::Message + 'static,
@@ -392,8 +403,8 @@ where
     // The controller may be restarting: a bounded wait, then the next command retries.
     match tokio::time::timeout(Duration::from_secs(3), c.async_call_service(req)).await {
         Ok(Ok(r)) => Ok(r),
-        Ok(Err(e)) => Err(format!("service call failed: {e:?}")),
-        Err(_) => Err("no answer in 3 s".into()),
+        Ok(Err(e)) => Err(CallError::Failed(e)),
+        Err(_) => Err(CallError::Timeout),
     }
 }
 

@@ -23,7 +23,7 @@ use crate::common::{
     NodeError, NodeStart, mw, node_options, node_runtime, publisher, qos, shutdown, start_node, subscription,
     wait_for_shutdown_signal, wall_ns,
 };
-use crate::convert;
+use crate::convert::{self, match_effort};
 use crate::msgs::{
     Clock, Imu, JointState, QuaternionStamped, SimTruth, Time, Trigger as TriggerSrv, TriggerResponse, Vector3Stamped,
 };
@@ -262,22 +262,6 @@ impl EffortIn {
             _ => Ok(()),
         }
     }
-}
-
-/// Efforts of an `effort` JointState in `joints` order.
-fn match_effort(joints: &[String; 3], names: &[String], effort: &[f64]) -> Result<[f64; 3], String> {
-    if effort.len() != names.len() {
-        return Err(format!("effort has {} entries for {} names", effort.len(), names.len()));
-    }
-    let mut out = [0.0; 3];
-    for (k, j) in joints.iter().enumerate() {
-        let i = names.iter().position(|n| n == j).ok_or_else(|| format!("joint '{j}' missing (names = {names:?})"))?;
-        if !effort[i].is_finite() {
-            return Err(format!("effort[{i}] ({j}) = {} is not finite", effort[i]));
-        }
-        out[k] = effort[i];
-    }
-    Ok(out)
 }
 
 /// Publishes the sensor topics (and the setpoint) of `s` stamped `stamp_ns`.

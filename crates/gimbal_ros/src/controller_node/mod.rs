@@ -20,6 +20,7 @@
 //! are built and published off it.
 
 mod control;
+mod direct_io;
 mod endpoints;
 mod lifecycle;
 pub mod params;
@@ -99,7 +100,7 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
     };
     let waker = match &poll {
         Some(p) => Some(Arc::new(
-            mio1::Waker::new(p.registry(), control::INBOX_TOKEN)
+            mio1::Waker::new(p.registry(), direct_io::INBOX_TOKEN)
                 .map_err(|e| NodeError::Runtime(format!("mio waker: {e}")))?,
         )),
         None => None,
@@ -172,7 +173,7 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
         Arc::clone(&eager),
         Arc::clone(&effort_failures),
     )?;
-    let io = control::DirectIo {
+    let io = direct_io::DirectIo {
         readers,
         effort,
         joints: params.runtime.joints.clone(),
@@ -226,9 +227,13 @@ pub mod test_support {
         /// runs first on that thread. Output queue of `output_capacity`.
         ///
         /// # Errors
-        /// The parameters' validation error, as text.
-        pub fn spawn(params: ControllerNodeParams, output_capacity: usize, on_start: fn()) -> Result<Self, String> {
-            let rt = ControllerRuntime::new(params.runtime.clone()).map_err(|e| e.to_string())?;
+        /// The parameters' validation error.
+        pub fn spawn(
+            params: ControllerNodeParams,
+            output_capacity: usize,
+            on_start: fn(),
+        ) -> Result<Self, gimbal_core::params::ParamError> {
+            let rt = ControllerRuntime::new(params.runtime.clone())?;
             let (tx, in_rx) = bounded::<Input>(4096);
             let (out_tx, rx) = bounded::<Output>(output_capacity);
             let thread = std::thread::spawn(move || {
