@@ -2,7 +2,7 @@
 //!
 //! The tools around the nodes: the paper's experiment ([`experiment`]:
 //! protocol, metrics, tables, plots, CSV), automatic tuning ([`tune`]), the
-//! performance bench ([`bench`]), the MCAP recorder ([`mcap_recorder`]),
+//! performance bench ([`bench`](mod@bench)), the MCAP recorder ([`mcap_recorder`]),
 //! and the clients that run them over ROS 2 against the nodes
 //! ([`experiment_client`], [`tune_client`], [`bringup_client`]). The
 //! binaries `gimbal_experiment`, `gimbal_tune`, `gimbal_bench` and

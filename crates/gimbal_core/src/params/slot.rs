@@ -10,7 +10,7 @@ use crate::params::{ParamError, ParamValue};
 pub trait Slot {
     /// The current value.
     fn get(&self) -> ParamValue;
-    /// Stores `v` (type conversion only; ranges are the [`Rule`]'s).
+    /// Stores `v` (type conversion only; ranges are the [`Rule`](crate::params::Rule)'s).
     ///
     /// # Errors
     /// [`ParamError::WrongType`], [`ParamError::WrongLength`], or

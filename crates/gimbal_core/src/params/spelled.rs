@@ -5,7 +5,7 @@
 #[allow(unused_imports)]
 use crate::prelude::*;
 
-/// Implements [`Slot`] for an enum spelled by `as_str()` and parsed by
+/// Implements [`Slot`](crate::params::Slot) for an enum spelled by `as_str()` and parsed by
 /// `FromStr<Err = UnknownVariant>` (the error lists the valid spellings).
 #[macro_export]
 macro_rules! choice_slot {
@@ -27,7 +27,7 @@ macro_rules! choice_slot {
 
 /// Declares an enum whose values are spelled as parameter strings: the
 /// enum, `as_str()`, `Display`, `FromStr` (the error names the kind and
-/// lists the valid spellings) and its [`Slot`], from one list.
+/// lists the valid spellings) and its [`Slot`](crate::params::Slot), from one list.
 ///
 /// ```
 /// gimbal_core::spelled_enum! {

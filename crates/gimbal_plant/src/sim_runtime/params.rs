@@ -44,7 +44,7 @@ pub struct SimNodeParams {
     pub accel_noise_m_s2: f64,
     /// Accelerometer bias (x, y, z), m/s².
     pub accel_bias_m_s2: [f64; 3],
-    /// Fill `imu.orientation` with the true attitude (else REP-145's "none", covariance[0] = −1).
+    /// Fill `imu.orientation` with the true attitude (else REP-145's "none", `covariance[0]` = −1).
     pub publish_orientation: bool,
     /// The scenario (`scenario.*`).
     pub scenario: Scenario,

@@ -29,7 +29,7 @@
 //!   to a node created under that name, `__ns` and name remaps only to a node
 //!   whose (possibly remapped) name it is.
 //! - `-p`/`--param [node:]name:=value`: the value is YAML, typed as in
-//!   parameter files ([`parse_param_literal`]). A `node:` prefix applies it
+//!   parameter files ([`parse_param_literal`](gimbal_core::params::parse_param_literal)). A `node:` prefix applies it
 //!   only to that node name. (rclcpp compares the prefix with the fully
 //!   qualified name `/node`, so in rclcpp a prefixed `-p` never reaches a node
 //!   inside a namespace; we compare with the node's name, which is what the
