@@ -33,7 +33,7 @@ colcon list
 listed="$(colcon list --names-only | sort | tr '\n' ' ')"
 [ "$listed" = "gimbal_fsmc gimbal_fsmc_nodes " ] || { echo "colcon list: expected gimbal_fsmc and gimbal_fsmc_nodes, got: $listed" >&2; exit 1; }
 
-colcon build --event-handlers console_cohesion+ --cargo-args --release \
+colcon build --cargo-args --release \
   --cmake-args -G Ninja -DBUILD_TESTING=OFF -DPython3_EXECUTABLE="$venv/bin/python" \
   -DCMAKE_PROJECT_INCLUDE="$root/tests/interop/wheel_fix.cmake"
 
