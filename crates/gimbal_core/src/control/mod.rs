@@ -299,15 +299,7 @@ pub struct Gains {
     pub sigma: [f64; 3],
 }
 
-impl Gains {
-    /// F row-major, as `~/state` and the result files carry it.
-    #[must_use]
-    pub fn f_row_major(&self) -> [f64; 9] {
-        row_major(&self.f)
-    }
-}
-
-/// A 3×3 matrix row-major.
+/// A 3×3 matrix row-major, as `~/state` and the result files carry F.
 #[must_use]
 pub fn row_major(m: &[[f64; 3]; 3]) -> [f64; 9] {
     [m[0][0], m[0][1], m[0][2], m[1][0], m[1][1], m[1][2], m[2][0], m[2][1], m[2][2]]
