@@ -68,6 +68,13 @@ pub struct Hosts {
     _serial: MutexGuard<'static, ()>,
 }
 
+/// Holds the harness's turn without a harness: for a test of this binary
+/// that loads the CPU (an in-process simulation), so that it never runs
+/// beside a harness test's real-time pair and starves it.
+pub fn serial() -> MutexGuard<'static, ()> {
+    SERIAL.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
 impl Hosts {
     /// Creates the hosts, or prints why not and returns `None` (the test is skipped).
     pub fn up(test: &str) -> Option<Hosts> {
@@ -75,7 +82,7 @@ impl Hosts {
             eprintln!("SKIPPED {test}: {why}");
             return None;
         }
-        let serial = SERIAL.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        let serial = serial();
         let prefix = format!("gt{}", std::process::id() % 100_000);
         let h = Hosts { prefix, _serial: serial };
         h.sh(&["up"]);

@@ -100,6 +100,8 @@ pub(super) fn in_process_outage(
 /// excess is set by how fast the base has dragged the payload by link up.
 #[test]
 fn without_dds_the_same_2_s_outage_recovers_and_its_excess_follows_the_base_motion() {
+    // Ten simulations keep a core busy: not beside a harness test's pair.
+    let _turn = super::common::hosts::serial();
     let runs: Vec<InProcessOutage> =
         (0..10).map(|i| in_process_outage(8.0 + 0.05 * f64::from(i), 2.0, 1, &|_| {})).collect();
     for (i, r) in runs.iter().enumerate() {

@@ -533,6 +533,38 @@ pub fn shutdown(
     drop(ctx);
 }
 
+/// How often [`until_matched`] starts a fresh wait.
+pub const MATCH_RECHECK: std::time::Duration = std::time::Duration::from_millis(100);
+
+/// Waits up to `timeout` for a match (`wait` makes one of ros2-client's
+/// `wait_for_publisher` / `wait_for_subscription` / `wait_for_service`
+/// futures); `true` once matched.
+///
+/// Each of those futures reads the node's match table once when it is made,
+/// and after that only on the graph events the spinner sends it, through a
+/// channel of eight that drops events while it is full. In a burst of
+/// discovery (a node with services declares a dozen endpoints at once) the
+/// one event that matters can be dropped, and the future then waits
+/// forever although the match is in the table. So a fresh future is made
+/// every [`MATCH_RECHECK`]: a match is seen within that time whatever
+/// happened to the events.
+pub async fn until_matched<F, Fut>(timeout: std::time::Duration, mut wait: F) -> bool
+where
+    F: FnMut() -> Fut,
+    Fut: std::future::Future<Output = ()>,
+{
+    let deadline = tokio::time::Instant::now() + timeout;
+    loop {
+        let left = deadline.saturating_duration_since(tokio::time::Instant::now());
+        if tokio::time::timeout(left.min(MATCH_RECHECK), wait()).await.is_ok() {
+            return true;
+        }
+        if left <= MATCH_RECHECK {
+            return false;
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -31,7 +31,7 @@ use gimbal_core::params::{ParamValue, Parameters};
 use gimbal_core::time::s_to_ns;
 use gimbal_plant::PlantParams;
 use gimbal_plant::SimNodeParams;
-use gimbal_ros::common::{Environment, NodeError, mw, qos, service_qos, to_ros};
+use gimbal_ros::common::{Environment, NodeError, mw, qos, service_qos, to_ros, until_matched};
 use gimbal_ros::msgs::{ControllerState, RosMessage, RosService, SimTruth, Trigger as TriggerSrv, TriggerRequest};
 use gimbal_ros::qos::{Reliability, TopicQos};
 
@@ -247,17 +247,24 @@ fn drive<T>(
     let spin = rt.spawn(spinner.spin());
     // The run must not start before our readers are matched to the nodes'
     // writers, or its first samples are lost.
-    let matched = rt.block_on(async {
-        tokio::time::timeout(Duration::from_secs(20), async {
-            truth_sub.wait_for_publisher(&node).await;
-            state_sub.wait_for_publisher(&node).await;
-        })
-        .await
+    let wait = Duration::from_secs(20);
+    let (truth_matched, state_matched) = rt.block_on(async {
+        let truth = until_matched(wait, || truth_sub.wait_for_publisher(&node)).await;
+        let state = until_matched(wait, || state_sub.wait_for_publisher(&node)).await;
+        (truth, state)
     });
-    if matched.is_err() {
+    if !(truth_matched && state_matched) {
+        let seen = |topic: &str, matched: usize| {
+            format!("{topic}: {} writer(s) discovered, {matched} matched", node.publisher_count(topic))
+        };
         return Err(NodeError::Runtime(format!(
-            "the truth and state topics of {} and {} did not appear within 20 s (are both nodes running on ROS_DOMAIN_ID={}?)",
-            targets.sim, targets.controller, env.domain_id
+            "the truth and state topics of {} and {} were not matched within {} s (are both nodes running on ROS_DOMAIN_ID={}?); seen: {}; {}",
+            targets.sim,
+            targets.controller,
+            wait.as_secs(),
+            env.domain_id,
+            seen(&format!("{}/truth", targets.sim), truth_sub.get_publisher_count(&node)),
+            seen(&format!("{}/state", targets.controller), state_sub.get_publisher_count(&node)),
         )));
     }
     let collected = Arc::new(Mutex::new(Collected::default()));
@@ -293,25 +300,13 @@ fn drive<T>(
 
     let result = rt.block_on(async {
         progress("waiting for gimbal_sim and gimbal_controller services".into());
-        for (what, fut) in [
-            (
-                "gimbal_sim ~/run",
-                Box::pin(sim_run.wait_for_service(&node))
-                    as std::pin::Pin<Box<dyn std::future::Future<Output = ()> + Send + '_>>,
-            ),
-            ("gimbal_sim set_parameters", Box::pin(sim_set.wait_for_service(&node))),
-            ("gimbal_controller set_parameters", Box::pin(ctl_set.wait_for_service(&node))),
-            ("gimbal_controller get_parameters", Box::pin(ctl_get.wait_for_service(&node))),
-            ("gimbal_controller ~/reset", Box::pin(ctl_reset.wait_for_service(&node))),
-            ("gimbal_sim get_parameters", Box::pin(sim_get.wait_for_service(&node))),
-        ] {
-            tokio::time::timeout(Duration::from_secs(20), fut).await.map_err(|_| {
-                NodeError::Runtime(format!(
-                    "{what}: service not found within 20 s (are both nodes running on ROS_DOMAIN_ID={}?)",
-                    env.domain_id
-                ))
-            })?;
-        }
+        let domain = env.domain_id;
+        service_found(&sim_run, &node, "gimbal_sim ~/run", domain).await?;
+        service_found(&sim_set, &node, "gimbal_sim set_parameters", domain).await?;
+        service_found(&ctl_set, &node, "gimbal_controller set_parameters", domain).await?;
+        service_found(&ctl_get, &node, "gimbal_controller get_parameters", domain).await?;
+        service_found(&ctl_reset, &node, "gimbal_controller ~/reset", domain).await?;
+        service_found(&sim_get, &node, "gimbal_sim get_parameters", domain).await?;
         // The controller must step once per sample for lockstep.
         let got =
             call(&ctl_get, GetParametersRequest { names: vec!["trigger".into(), "rate_hz".into()] }, 10.0).await?;
@@ -551,4 +546,20 @@ fn loop_delay_line(ages_s: &HashMap<i64, f64>, period_s: f64) -> String {
         share(2.0),
         beyond
     )
+}
+
+/// Waits up to 20 s for the server of `client` (`what` names it in the error).
+async fn service_found<Req: ros2_client::Message + 'static, Resp: ros2_client::Message + 'static>(
+    client: &Client<Req, Resp>,
+    node: &Node,
+    what: &str,
+    domain: u16,
+) -> Result<(), NodeError> {
+    if until_matched(Duration::from_secs(20), || client.wait_for_service(node)).await {
+        Ok(())
+    } else {
+        Err(NodeError::Runtime(format!(
+            "{what}: service not found within 20 s (are both nodes running on ROS_DOMAIN_ID={domain}?)"
+        )))
+    }
 }
