@@ -21,6 +21,7 @@ fn input(k: u32) -> ControlInput {
         reference: Reference { rate_rad_s: [0.01, 0.0, 0.0], angle_error_rad: None },
         freeze_adaptation: false,
         torque_map: None,
+        joint_feedforward_nm: [0.0; 3],
     }
 }
 

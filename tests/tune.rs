@@ -7,6 +7,7 @@
 use std::path::Path;
 
 use gimbal_core::Axis;
+use gimbal_core::control::{ControllerConfig, ControllerKind};
 use gimbal_tools::experiment::Protocol;
 use gimbal_tools::experiment::config::ExperimentConfig;
 use gimbal_tools::tune::{self, ExcitationPlan, RuleInputs, rule};
@@ -75,5 +76,74 @@ fn identification_with_gyro_noise_stays_close() {
     }
     for n in out.gyro_noise_rad_s {
         assert!((n / 0.1_f64.to_radians() - 1.0).abs() < 0.1, "noise estimate {n}");
+    }
+}
+
+/// Isolation in dB per (controller, frequency): x, y, z.
+fn isolation_db(cfg: &ExperimentConfig, friction: Option<f64>) -> Vec<(ControllerKind, f64, [f64; 3])> {
+    use gimbal_tools::experiment::isolation::{IsolationPlan, log_spaced, run_isolation};
+    let mut protocol = cfg.protocol.clone();
+    protocol.feedforward.friction.enabled = friction.is_some();
+    let k = friction.unwrap_or(1.0);
+    let f = &mut protocol.feedforward.friction;
+    f.viscous_nm_s_per_rad = f.viscous_nm_s_per_rad.map(|x| x * k);
+    f.coulomb_nm = f.coulomb_nm.map(|x| x * k);
+    let configs: Vec<ControllerConfig> =
+        ControllerKind::ALL.iter().map(|&kind| ControllerConfig { kind, ..cfg.controller.clone() }).collect();
+    let plan = IsolationPlan { freqs_hz: log_spaced(0.2, 5.0, 3), ..IsolationPlan::default() };
+    run_isolation(&protocol, &cfg.plant, &configs, &plan, &mut |_| {})
+        .unwrap()
+        .into_iter()
+        .map(|p| (p.controller, p.freq_hz, p.isolation_db))
+        .collect()
+}
+
+#[test]
+fn friction_feedforward_identified_by_the_tuner_deepens_isolation_and_tolerates_30_percent_error() {
+    // Identify on the simulator, write the file as gimbal_tune does, and
+    // load only its feed-forward section on top of the experiment's gains.
+    let start = ExperimentConfig::default();
+    let sp = start.protocol.sim_params(&start.plant, Axis::Azimuth);
+    let (out, _) = tune::tune_inprocess(&sp, ExcitationPlan::default(), &mut |_, _| {}).unwrap();
+    let inputs = RuleInputs {
+        models: out.models,
+        rate_hz: start.protocol.control_rate_hz,
+        gyro_noise_rad_s: out.gyro_noise_rad_s,
+        vibration: out.vibration,
+    };
+    let g = rule::derive_gains(&inputs, &start.controller.fsmc, &start.controller.pi);
+    let yaml = rule::to_params_yaml(&g, "/**/gimbal_controller", &[]);
+    assert!(yaml.contains("/**/gimbal_controller:\n  ros__parameters:\n"), "{yaml}");
+    let ff = &yaml[yaml.find("    feedforward:").unwrap()..];
+    let dir = std::env::temp_dir().join(format!("gimbal_ff_test_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let y = dir.join("friction.yaml");
+    std::fs::write(&y, format!("/**/gimbal_controller:\n  ros__parameters:\n{ff}")).unwrap();
+    let cfg = start.apply_file(&y).unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+    let fr = &cfg.protocol.feedforward.friction;
+    for i in 0..3 {
+        assert!((fr.viscous_nm_s_per_rad[i] / cfg.plant.viscous_friction_nm_s_per_rad[i] - 1.0).abs() < 0.05, "{fr:?}");
+        assert!((fr.coulomb_nm[i] / cfg.plant.coulomb_friction_nm[i] - 1.0).abs() < 0.05, "{fr:?}");
+    }
+    let without = isolation_db(&cfg, None);
+    let with = isolation_db(&cfg, Some(1.0));
+    for ((kind, f, off), (_, _, on)) in without.iter().zip(&with) {
+        let gain: Vec<f64> = (0..3).map(|a| off[a] - on[a]).collect();
+        eprintln!("{kind:?} {f:.1} Hz: without {off:.2?} dB, with {on:.2?} dB: {gain:.1?} dB deeper");
+        // PI: at least 15 dB deeper everywhere. FSMC: at least 6 dB at 1
+        // and 5 Hz; at 0.2 Hz its own floor (not friction) limits it.
+        let need = match (kind, *f < 0.5) {
+            (ControllerKind::Pi, _) => 15.0,
+            (ControllerKind::Fsmc, false) => 6.0,
+            (ControllerKind::Fsmc, true) => -0.5,
+        };
+        assert!(gain.iter().all(|&d| d >= need), "{kind:?} at {f} Hz: {gain:?} dB deeper, need {need}");
+    }
+    for k in [0.7, 1.3] {
+        for ((kind, f, off), (_, _, on)) in without.iter().zip(&isolation_db(&cfg, Some(k))) {
+            eprintln!("friction x{k}: {kind:?} {f:.1} Hz: {on:.2?} dB (without {off:.2?})");
+            assert!((0..3).all(|a| on[a] <= off[a]), "friction x{k}: {kind:?} at {f} Hz shallower: {on:?} vs {off:?}");
+        }
     }
 }

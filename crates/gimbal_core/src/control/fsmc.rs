@@ -301,7 +301,7 @@ impl Controller for Fsmc {
             t[i] = -(u_o[i] + u_c[i]);
         }
         let (effort, unsaturated, saturated, axis_saturated) =
-            map_and_saturate(t, input.torque_map.as_ref(), &self.effort_limit_nm);
+            map_and_saturate(t, input.torque_map.as_ref(), &input.joint_feedforward_nm, &self.effort_limit_nm);
         let report = StepReport {
             effort_nm: effort,
             demand_nm: t,

@@ -17,6 +17,7 @@
 use crate::prelude::*;
 
 pub mod estimator;
+pub mod feedforward;
 pub mod filter;
 pub mod fsmc;
 pub mod fuzzy;
@@ -95,6 +96,10 @@ pub struct ControlInput {
     /// Payload torque demand → joint torques; `None` is the paper's pairing
     /// (joint i drives payload axis i), exact only at q = 0.
     pub torque_map: Option<TorqueMap>,
+    /// Joint torques added to the mapped demand before the effort limit
+    /// (the feed-forward, [`feedforward`]), N·m, joint order; the limit and
+    /// its anti-windup see the sum.
+    pub joint_feedforward_nm: [f64; 3],
 }
 
 /// Everything one step did, for the effort topic and the tuner. Joint order.
@@ -188,6 +193,7 @@ pub(crate) fn check_step_input(input: &ControlInput, dt_s: f64) -> Result<(), Co
     };
     check("rate_rad_s", &input.rate_rad_s)?;
     check("reference.rate_rad_s", &input.reference.rate_rad_s)?;
+    check("joint_feedforward_nm", &input.joint_feedforward_nm)?;
     if let Some(a) = &input.reference.angle_error_rad {
         check("reference.angle_error_rad", a)?;
     }
@@ -205,9 +211,21 @@ pub(crate) fn check_step_input(input: &ControlInput, dt_s: f64) -> Result<(), Co
 pub(crate) fn map_and_saturate(
     t: [f64; 3],
     map: Option<&TorqueMap>,
+    feedforward: &[f64; 3],
     limit: &[f64; 3],
 ) -> ([f64; 3], [f64; 3], [bool; 3], [bool; 3]) {
+    // Only a non-zero feed-forward is added: `x + 0.0` would turn a -0.0
+    // effort into +0.0, and the paper's runs are compared bit for bit.
+    let add = |mut tau: [f64; 3]| {
+        for j in 0..3 {
+            if feedforward[j] != 0.0 {
+                tau[j] += feedforward[j];
+            }
+        }
+        tau
+    };
     let Some(m) = map else {
+        let t = add(t);
         let (effort, sat) = saturate(t, limit);
         return (effort, t, sat, sat);
     };
@@ -215,6 +233,7 @@ pub(crate) fn map_and_saturate(
     for j in 0..3 {
         tau[j] = m[j][0] * t[0] + m[j][1] * t[1] + m[j][2] * t[2];
     }
+    let tau = add(tau);
     let (effort, sat) = saturate(tau, limit);
     let mut axis = [false; 3];
     for i in 0..3 {

@@ -80,7 +80,7 @@ impl Controller for Pi {
             report.e_dot[i] = -err;
         }
         let (effort, unsaturated, saturated, axis_saturated) =
-            map_and_saturate(t, input.torque_map.as_ref(), &self.effort_limit_nm);
+            map_and_saturate(t, input.torque_map.as_ref(), &input.joint_feedforward_nm, &self.effort_limit_nm);
         report.effort_nm = effort;
         report.demand_nm = t;
         report.effort_unsaturated_nm = unsaturated;

@@ -92,6 +92,10 @@ pub(crate) struct Output {
     pub(crate) gyro_filter_lag_rad: [f64; 3],
     /// The frequency that lag is taken at, Hz.
     pub(crate) gyro_filter_crossover_hz: f64,
+    /// Joint states received without velocities so far.
+    pub(crate) joint_states_without_velocity: u64,
+    /// `feedforward.friction.enabled`.
+    pub(crate) friction_feedforward: bool,
 }
 
 /// The control thread's input queue, with the doorbell that wakes it when it
@@ -273,6 +277,8 @@ pub(super) fn control_loop(
                 debug_every: debug_every(rt, debug_rate_hz.get()),
                 gyro_filter_lag_rad: rt.gyro_filter().phase_lag_at_crossover_rad(),
                 gyro_filter_crossover_hz: rt.gyro_filter().crossover_hz(),
+                joint_states_without_velocity: super::direct_io::JOINT_STATES_WITHOUT_VELOCITY.load(Ordering::Relaxed),
+                friction_feedforward: rt.params().feedforward.friction.enabled,
             };
             if outputs.try_send(o).is_err() {
                 dropped_outputs.set(dropped_outputs.get() + 1);
@@ -444,6 +450,8 @@ fn last_output_placeholder() -> StepOutput {
         kinematics: gimbal_runtime::controller::Kinematics::Paper,
         joint_position_rad: None,
         calibration: gimbal_core::edges::CalibrationState::Off,
+        feedforward_nm: [0.0; 3],
+        feedforward_limited: false,
     }
 }
 

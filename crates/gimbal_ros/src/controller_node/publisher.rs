@@ -465,6 +465,20 @@ fn diagnostics(name: &str, rate_hz: f64, snap: &Snapshot, now_ns: i64) -> Diagno
                     o.out.jacobian_condition
                 ),
             ),
+            Status::Running if o.friction_feedforward && o.joint_states_without_velocity > 0 => (
+                DiagnosticStatus::WARN,
+                format!(
+                    "running; {} joint states came without velocities: the friction feed-forward takes their rates as zero",
+                    o.joint_states_without_velocity
+                ),
+            ),
+            Status::Running if o.out.feedforward_limited => (
+                DiagnosticStatus::WARN,
+                format!(
+                    "running; the feed-forward {:?} N·m hit feedforward.max_nm: check feedforward.friction.*",
+                    o.out.feedforward_nm
+                ),
+            ),
             Status::Running if o.out.report.saturated.iter().any(|&s| s) => {
                 (DiagnosticStatus::WARN, "running; effort saturated".to_owned())
             }
@@ -523,6 +537,10 @@ fn diagnostics(name: &str, rate_hz: f64, snap: &Snapshot, now_ns: i64) -> Diagno
                 format!("{:?}", o.gyro_filter_lag_rad.map(|x| (x.to_degrees() * 1000.0).round() / 1000.0)),
             ),
             KeyValue::new("effort_nm", format!("{:?}", o.out.effort_nm)),
+            KeyValue::new("feedforward_nm", format!("{:?}", o.out.feedforward_nm)),
+            KeyValue::new("feedforward_steps", c.feedforward_steps),
+            KeyValue::new("feedforward_limited_steps", c.feedforward_limited_steps),
+            KeyValue::new("joint_states_without_velocity", o.joint_states_without_velocity),
             KeyValue::new("saturated", format!("{:?}", r.saturated)),
             KeyValue::new("sigma", format!("{:?}", r.sigma)),
             KeyValue::new("f_diagonal", format!("{:?}", [r.f[0][0], r.f[1][1], r.f[2][2]])),

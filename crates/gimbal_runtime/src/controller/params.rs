@@ -2,6 +2,7 @@
 
 use gimbal_core::control::ControllerConfig;
 use gimbal_core::control::estimator::AttitudeParams;
+use gimbal_core::control::feedforward::FeedforwardParams;
 use gimbal_core::control::filter::{FilterError, GyroFilterParams};
 use gimbal_core::edges::EdgeParams;
 use gimbal_core::params::{ParamError, Rule, Table};
@@ -99,6 +100,8 @@ pub struct ControllerParams {
     pub gyro_filter: GyroFilterParams,
     /// Controller choice and gains.
     pub control: ControllerConfig,
+    /// Feed-forward added to the controller's joint torques (`feedforward.*`).
+    pub feedforward: FeedforwardParams,
     /// The edges to the hardware (`start_enabled`, `imu.*`, `joints.*`, `calibration.*`).
     pub edges: EdgeParams,
 }
@@ -192,6 +195,7 @@ gimbal_core::param_table! {
         // The product's law; the paper's (`paper`) stays selectable and is
         // the experiment's default (ControllerConfig::default()).
         control = ControllerConfig::product() => table,
+        feedforward => table,
     }
     check = ControllerParams::check_rules;
 }

@@ -52,6 +52,10 @@ pub struct Counters {
     /// stamps over 1.5 periods counts the periods it spans minus one (lost
     /// packets, or a source that fell behind).
     pub imu_gaps: u64,
+    /// Steps that added a non-zero feed-forward (`feedforward.*`).
+    pub feedforward_steps: u64,
+    /// Steps in which `feedforward.max_nm` cut some joint's feed-forward.
+    pub feedforward_limited_steps: u64,
 }
 
 impl Counters {
@@ -109,6 +113,11 @@ pub struct StepOutput {
     pub joint_position_rad: Option<[f64; 3]>,
     /// Where the start-up gyro calibration is.
     pub calibration: CalibrationState,
+    /// The feed-forward added to the controller's demand before the effort
+    /// limit, joint order, our joint convention, N·m (zero when off or not running).
+    pub feedforward_nm: [f64; 3],
+    /// `feedforward.max_nm` cut the feed-forward of some joint in this step.
+    pub feedforward_limited: bool,
 }
 
 /// What the controller tracks, in payload axes.

@@ -60,6 +60,8 @@ impl ControllerRuntime {
             };
         let mut jacobian_condition = 0.0;
         let mut jacobian_damped = false;
+        let mut feedforward_nm = [0.0; 3];
+        let mut feedforward_limited = false;
         let (effort_nm, report) = match (status, self.imu) {
             (Status::Running, Some(imu)) => {
                 if recovering {
@@ -101,11 +103,15 @@ impl ControllerRuntime {
                     }
                     _ => None,
                 };
+                let ff = self.feedforward();
+                feedforward_nm = ff.torque_nm;
+                feedforward_limited = ff.limited.iter().any(|&l| l);
                 let input = ControlInput {
                     rate_rad_s: axes::payload_to_joint(rate_xyz),
                     reference,
                     freeze_adaptation: self.freeze_next,
                     torque_map,
+                    joint_feedforward_nm: ff.torque_nm,
                 };
                 match self.controller.step(&input, dt) {
                     Ok(report) => {
@@ -161,12 +167,26 @@ impl ControllerRuntime {
             kinematics: self.params.kinematics,
             joint_position_rad: self.joints.map(|j| j.value.0),
             calibration: self.calibration.state(),
+            feedforward_nm,
+            feedforward_limited,
         };
         self.counters.steps += 1;
+        self.counters.feedforward_steps += u64::from(feedforward_nm.iter().any(|&t| t != 0.0));
+        self.counters.feedforward_limited_steps += u64::from(feedforward_limited);
         self.counters.saturated_steps += u64::from(out.report.saturated.iter().any(|&s| s));
         self.counters.limited_steps += u64::from(joint_limited.iter().any(|&s| s));
         self.counters.damped_steps += u64::from(out.jacobian_damped);
         out
+    }
+
+    /// The feed-forward of this step (joint order), bounded: the friction
+    /// at the joint rates of the last joint state; zero without one.
+    fn feedforward(&self) -> gimbal_core::control::feedforward::FeedforwardTorque {
+        let ff = &self.params.feedforward;
+        match self.joints {
+            Some(j) if ff.any_enabled() => ff.friction_torque(j.value.1),
+            _ => gimbal_core::control::feedforward::FeedforwardTorque::default(),
+        }
     }
 
     /// Near a soft limit, effort towards it fades linearly to zero at the

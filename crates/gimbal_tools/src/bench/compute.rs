@@ -96,6 +96,7 @@ pub(crate) fn compute_inputs() -> Vec<ControlInput> {
                 reference: Reference { rate_rad_s: r, angle_error_rad: None },
                 freeze_adaptation: false,
                 torque_map: None,
+                joint_feedforward_nm: [0.0; 3],
             }
         })
         .collect()

@@ -247,7 +247,7 @@ fn run(cli: &Cli) -> Result<(), String> {
             gains.crossover_hz
         ),
     ];
-    let yaml = rule::to_params_yaml(&gains, "gimbal_controller", &header);
+    let yaml = rule::to_params_yaml(&gains, "/**/gimbal_controller", &header);
     match &cli.output {
         Some(p) => {
             std::fs::write(p, &yaml).map_err(|e| format!("{}: {e}", p.display()))?;

@@ -50,7 +50,8 @@ impl ExperimentConfig {
     /// Applies the file's `gimbal_sim` and `gimbal_controller` sections on
     /// top of `self`: all or nothing. Node-only parameters (QoS, rates of
     /// topics, timeouts) are not the experiment's and are ignored; every
-    /// `plant.*`, `fsmc.*`, `pi.*` name must be known and valid.
+    /// `plant.*`, `fsmc.*`, `pi.*`, `feedforward.*` name must be known
+    /// and valid.
     ///
     /// # Errors
     /// [`ConfigError`] naming the file, the parameter and the value.
@@ -62,6 +63,7 @@ impl ExperimentConfig {
         next.plant = self.plant.with(&pick(&sim, &["plant."], &[])).map_err(bad)?;
         next.controller =
             self.controller.with(&pick(&ctl, &["fsmc.", "pi."], &["controller", "effort_limit_nm"])).map_err(bad)?;
+        next.protocol.feedforward = self.protocol.feedforward.with(&pick(&ctl, &["feedforward."], &[])).map_err(bad)?;
         if let Some(v) = ctl.get("rate_hz") {
             let hz = params::as_f64("rate_hz", v).map_err(bad)?;
             params::require_positive("rate_hz", hz).map_err(bad)?;

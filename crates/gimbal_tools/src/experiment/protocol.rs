@@ -83,6 +83,8 @@ pub struct Protocol {
     pub yaw_mode: YawMode,
     /// The controller's gyro filter chain. Default off.
     pub gyro_filter: gimbal_core::control::filter::GyroFilterParams,
+    /// The controller's feed-forward. Default off (the paper's runs).
+    pub feedforward: gimbal_core::control::feedforward::FeedforwardParams,
 }
 
 impl Default for Protocol {
@@ -101,6 +103,7 @@ impl Default for Protocol {
             attitude_source: AttitudeSource::Gyro,
             yaw_mode: YawMode::Follow,
             gyro_filter: gimbal_core::control::filter::GyroFilterParams::default(),
+            feedforward: gimbal_core::control::feedforward::FeedforwardParams::default(),
         }
     }
 }
@@ -185,6 +188,7 @@ impl Protocol {
         p.attitude.source = self.attitude_source;
         p.yaw_mode = self.yaw_mode;
         p.gyro_filter = self.gyro_filter;
+        p.feedforward = self.feedforward.clone();
         p
     }
 
@@ -204,6 +208,14 @@ impl Protocol {
             ("gyro_filter.notch_q".into(), ParamValue::Double(self.gyro_filter.notch_q)),
             ("gyro_filter.crossover_hz".into(), ParamValue::Double(self.gyro_filter.crossover_hz)),
         ]
+        .into_iter()
+        .chain(
+            self.feedforward
+                .describe()
+                .into_iter()
+                .filter_map(|d| Some((d.name.clone(), self.feedforward.get(&d.name)?))),
+        )
+        .collect()
     }
 }
 

@@ -22,6 +22,7 @@
 use std::f64::consts::PI;
 
 use crate::tune::JointModel;
+use gimbal_core::control::feedforward::FrictionFeedforward;
 use gimbal_core::control::filter::GyroFilterParams;
 use gimbal_core::control::{FsmcParams, PiParams};
 
@@ -70,6 +71,8 @@ pub struct TunedGains {
     pub gyro_filter: GyroFilterParams,
     /// The FSMC design crossover, Hz.
     pub crossover_hz: f64,
+    /// Friction feed-forward from the identified friction, on.
+    pub friction: FrictionFeedforward,
 }
 
 /// Applies the rule; fields the rule does not set (adaptation law,
@@ -109,7 +112,13 @@ pub fn derive_gains(inputs: &RuleInputs, start_fsmc: &FsmcParams, start_pi: &PiP
     }
     let gyro_filter =
         GyroFilterParams { notch_hz, notch_q: NOTCH_Q, crossover_hz: wc / (2.0 * PI), ..GyroFilterParams::default() };
-    TunedGains { fsmc, pi, gyro_filter, crossover_hz: wc / (2.0 * PI) }
+    let friction = FrictionFeedforward {
+        enabled: true,
+        viscous_nm_s_per_rad: inputs.models.map(|m| m.viscous_nm_s_per_rad),
+        coulomb_nm: inputs.models.map(|m| m.coulomb_nm),
+        ..FrictionFeedforward::default()
+    };
+    TunedGains { fsmc, pi, gyro_filter, crossover_hz: wc / (2.0 * PI), friction }
 }
 
 fn arr(a: &[f64]) -> String {
@@ -118,7 +127,9 @@ fn arr(a: &[f64]) -> String {
 }
 
 /// The tuned settings as a ROS 2 parameter file for `gimbal_controller`
-/// (`--params-file`); `header` lines are written as comments on top.
+/// (`--params-file`) under the node key `node` (`/**/gimbal_controller`
+/// reaches the node in any namespace); `header` lines are written as
+/// comments on top.
 #[must_use]
 pub fn to_params_yaml(g: &TunedGains, node: &str, header: &[String]) -> String {
     let mut s = String::new();
@@ -149,6 +160,12 @@ pub fn to_params_yaml(g: &TunedGains, node: &str, header: &[String]) -> String {
     s.push_str(&format!("      notch_hz: {}\n", arr(&g.gyro_filter.notch_hz)));
     s.push_str(&format!("      notch_q: {:.6}\n", g.gyro_filter.notch_q));
     s.push_str(&format!("      crossover_hz: {:.6}\n", g.gyro_filter.crossover_hz));
+    let fr = &g.friction;
+    s.push_str("    feedforward:\n      friction:\n");
+    s.push_str(&format!("        enabled: {}\n", fr.enabled));
+    s.push_str(&format!("        viscous_nm_s_per_rad: {}\n", arr(&fr.viscous_nm_s_per_rad)));
+    s.push_str(&format!("        coulomb_nm: {}\n", arr(&fr.coulomb_nm)));
+    s.push_str(&format!("        smoothing_rad_s: {:.6}\n", fr.smoothing_rad_s));
     s
 }
 

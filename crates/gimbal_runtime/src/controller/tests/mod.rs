@@ -8,6 +8,7 @@ use gimbal_core::geometry::attitude;
 
 mod edges;
 mod estimate;
+mod feedforward;
 mod inputs;
 mod kinematics;
 mod retune;

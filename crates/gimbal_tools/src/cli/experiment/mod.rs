@@ -32,6 +32,20 @@ enum Transport {
     Ros,
 }
 
+/// Which feed-forward the controller adds (`feedforward.*`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum Feedforward {
+    /// None: the paper's runs.
+    Off,
+    /// The joints' friction at the measured joint rates, with the
+    /// `feedforward.friction.*` coefficients of --params (as gimbal_tune writes them).
+    Friction,
+    /// The vehicle's motion (frame IMU or odometry).
+    Frame,
+    /// Friction and frame motion.
+    Both,
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 enum Which {
     Fsmc,
@@ -126,6 +140,10 @@ struct Cli {
     /// Base disturbance amplitude scale (1 = the paper's 2*pi*cos(2*pi*t) deg/s; 0 = still base).
     #[arg(long, default_value_t = 1.0)]
     base_scale: f64,
+    /// The controller's feed-forward: off (the paper's runs), friction
+    /// (coefficients from --params), frame, both.
+    #[arg(long, value_enum, default_value = "off")]
+    feedforward: Feedforward,
     /// Where the plant and controller run.
     #[arg(long, value_enum, default_value = "inprocess")]
     transport: Transport,
@@ -210,6 +228,21 @@ fn run(cli: &Cli) -> Result<(), String> {
         cfg = cfg.apply_file(p).map_err(|e| e.to_string())?;
     }
     cfg.protocol.duration_s = cli.duration;
+    // The switch decides, whatever the file's `enabled` flags say.
+    match cli.feedforward {
+        Feedforward::Off | Feedforward::Friction => {}
+        Feedforward::Frame | Feedforward::Both => {
+            return Err(format!(
+                "--feedforward {}: the frame-motion feed-forward is not available yet (off and friction are)",
+                cli.feedforward.to_possible_value().map_or_else(String::new, |v| v.get_name().to_owned())
+            ));
+        }
+    }
+    let ff = &mut cfg.protocol.feedforward;
+    ff.friction.enabled = matches!(cli.feedforward, Feedforward::Friction | Feedforward::Both);
+    if ff.friction.enabled && ff.friction.viscous_nm_s_per_rad == [0.0; 3] && ff.friction.coulomb_nm == [0.0; 3] {
+        return Err("--feedforward friction: the feedforward.friction.* coefficients are all zero: give --params with them (gimbal_tune writes them)".into());
+    }
     cfg.protocol.axes =
         cli.axes.iter().map(|a| a.parse::<Axis>().map_err(|e| format!("--axes: {e}"))).collect::<Result<_, _>>()?;
     if cfg.protocol.axes.is_empty() {
