@@ -190,3 +190,31 @@ fn a_vehicle_turn_is_ignored_in_lock_and_followed_in_follow() {
         }
     }
 }
+
+/// The flight profile, held level in yaw lock with the Jacobian mapping, with
+/// and without the friction feed-forward `gimbal_tune` identified
+/// (docs/results/friction_identified.yaml): no divergence, the feed-forward
+/// at least halves the roll-and-pitch payload rate for both controllers.
+#[test]
+fn the_flight_profile_is_held_and_friction_feedforward_halves_roll_and_pitch() {
+    use gimbal_plant::runtime::Profile;
+    use gimbal_tools::experiment::config::ExperimentConfig;
+    let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/results/friction_identified.yaml");
+    let cfg = ExperimentConfig::default().apply_file(&file).unwrap();
+    let mut protocol =
+        Protocol { duration_s: 60.0, kinematics: Kinematics::Jacobian, yaw_mode: YawMode::Lock, ..cfg.protocol };
+    protocol.scenario.profile = Profile::Flight;
+    let xy = |r: &HoldResult| r.rate_rms_dps[0].hypot(r.rate_rms_dps[1]);
+    for config in configs() {
+        let hold = |p: &Protocol| {
+            envelope::run_hold(p, &cfg.plant, &config, Kinematics::Jacobian, [0.0; 3], HoldCommand::Angle).unwrap()
+        };
+        let mut off = protocol.clone();
+        off.feedforward.friction.enabled = false;
+        let (without, with) = (hold(&off), hold(&protocol));
+        eprintln!("{:?}: without {:?} °/s, with {:?} °/s", config.kind, without.rate_rms_dps, with.rate_rms_dps);
+        assert!(!without.diverged && !with.diverged);
+        assert!(with.rate_rms_dps.iter().all(|x| *x < 0.2), "{:?}", with.rate_rms_dps);
+        assert!(xy(&with) <= 0.5 * xy(&without), "{:?}: {} vs {}", config.kind, xy(&with), xy(&without));
+    }
+}

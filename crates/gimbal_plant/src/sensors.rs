@@ -55,12 +55,14 @@ pub struct Measurement {
     pub accel_m_s2: [f64; 3],
 }
 
-/// The true specific force at the payload in payload axes, m/s²: −g_E,
-/// gravity (0, 0, −g) of the reference frame seen from the payload attitude
+/// The true specific force at the payload in payload axes, m/s²: a − g,
+/// the acceleration `accel_m_s2` of the rotation point minus gravity
+/// (0, 0, −g), both in the reference frame, seen from the payload attitude
 /// (active, payload → reference).
 #[must_use]
-pub fn specific_force(payload_attitude: &nalgebra::UnitQuaternion<f64>) -> [f64; 3] {
-    payload_attitude.inverse_transform_vector(&Vector3::new(0.0, 0.0, GRAVITY_M_S2)).into()
+pub fn specific_force(payload_attitude: &nalgebra::UnitQuaternion<f64>, accel_m_s2: [f64; 3]) -> [f64; 3] {
+    let a = Vector3::from(accel_m_s2);
+    payload_attitude.inverse_transform_vector(&(a + Vector3::new(0.0, 0.0, GRAVITY_M_S2))).into()
 }
 
 /// Stateful sensor model (owns the noise generator).
@@ -112,7 +114,7 @@ impl Sensors {
                 *g += b;
             }
         }
-        let mut accel = specific_force(&sample.payload_attitude);
+        let mut accel = specific_force(&sample.payload_attitude, sample.base_acceleration_m_s2);
         for (a, b) in accel.iter_mut().zip(self.params.accel_bias_m_s2) {
             if let Some(n) = &self.accel_noise {
                 *a += n.sample(&mut self.accel_rng);
@@ -143,6 +145,7 @@ mod tests {
             joint_velocity_rad_s: [0.0; 3],
             payload_attitude: nalgebra::UnitQuaternion::identity(),
             base_attitude: nalgebra::UnitQuaternion::identity(),
+            base_acceleration_m_s2: [0.0; 3],
         }
     }
 

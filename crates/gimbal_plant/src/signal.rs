@@ -47,6 +47,40 @@ pub enum Signal {
         /// One value per switch time.
         values: Vec<f64>,
     },
+    /// A smooth pulse: 0 before `start_s`, rising to `value` along a
+    /// raised cosine over `rise_s`, held for `hold_s`, falling back the same
+    /// way (finite derivative everywhere: a vehicle's turn).
+    Pulse {
+        /// Start of the rise, s.
+        start_s: f64,
+        /// Length of the rise and of the fall, s, > 0.
+        rise_s: f64,
+        /// Time at `value` between them, s, ≥ 0.
+        hold_s: f64,
+        /// Height of the pulse.
+        value: f64,
+    },
+    /// The rate of a rocking motion swept in frequency, up and back down:
+    /// the angle `A(f) sin θ` (approximately: the rate is exact) with
+    /// `f` sweeping from `f_start_hz` to `f_end_hz` exponentially over
+    /// `sweep_s`, back over the next `sweep_s`, and so on, and `A` going
+    /// from `angle_start` to `angle_end` as a power of `f`; the value is the
+    /// rate `2π f A(f) cos(θ + phase_rad)` (a vehicle rocking harder at
+    /// low frequency than at high, at a similar peak rate).
+    Sweep {
+        /// Angle amplitude at `f_start_hz`.
+        angle_start: f64,
+        /// Angle amplitude at `f_end_hz`.
+        angle_end: f64,
+        /// Frequency at t = 0, Hz, > 0.
+        f_start_hz: f64,
+        /// Frequency at t = `sweep_s`, Hz, > 0.
+        f_end_hz: f64,
+        /// Length of one sweep, s, > 0.
+        sweep_s: f64,
+        /// Phase at t = 0, rad.
+        phase_rad: f64,
+    },
     /// The sum of several signals (e.g. a sinusoid plus a step).
     Sum(Vec<Signal>),
 }
@@ -106,6 +140,32 @@ impl Signal {
                 }
                 Ok(())
             }
+            Signal::Pulse { start_s, rise_s, hold_s, value } => {
+                finite("start_s", *start_s)?;
+                finite("value", *value)?;
+                if !(rise_s.is_finite() && *rise_s > 0.0) {
+                    return Err(bad("rise_s", rise_s.to_string(), "must be finite and > 0"));
+                }
+                if !(hold_s.is_finite() && *hold_s >= 0.0) {
+                    return Err(bad("hold_s", hold_s.to_string(), "must be finite and >= 0"));
+                }
+                Ok(())
+            }
+            Signal::Sweep { angle_start, angle_end, f_start_hz, f_end_hz, sweep_s, phase_rad } => {
+                finite("phase_rad", *phase_rad)?;
+                for (name, x) in [
+                    ("angle_start", angle_start),
+                    ("angle_end", angle_end),
+                    ("f_start_hz", f_start_hz),
+                    ("f_end_hz", f_end_hz),
+                    ("sweep_s", sweep_s),
+                ] {
+                    if !(x.is_finite() && *x > 0.0) {
+                        return Err(bad(name, x.to_string(), "must be finite and > 0"));
+                    }
+                }
+                Ok(())
+            }
             Signal::Sum(parts) => {
                 for (i, p) in parts.iter().enumerate() {
                     p.validate(&format!("{field}[{i}]"))?;
@@ -127,6 +187,7 @@ impl Signal {
                 let n = times_s.partition_point(|&ts| ts <= t_s);
                 if n == 0 { 0.0 } else { values[n - 1] }
             }
+            Signal::Pulse { .. } | Signal::Sweep { .. } => self.value_and_derivative(t_s).0,
             Signal::Sum(parts) => parts.iter().map(|p| p.value(t_s)).sum(),
         }
     }
@@ -144,6 +205,10 @@ impl Signal {
                 let (pv, pd) = p.value_and_derivative(t_s);
                 (v + pv, d + pd)
             }),
+            Signal::Pulse { start_s, rise_s, hold_s, value } => pulse(t_s - start_s, *rise_s, *hold_s, *value),
+            Signal::Sweep { angle_start, angle_end, f_start_hz, f_end_hz, sweep_s, phase_rad } => {
+                sweep(t_s, [*angle_start, *angle_end], [*f_start_hz, *f_end_hz], *sweep_s, *phase_rad)
+            }
             Signal::Constant { .. } | Signal::Steps { .. } => (self.value(t_s), 0.0),
         }
     }
@@ -157,9 +222,63 @@ impl Signal {
                 amplitude * w * (w * t_s + phase_rad).cos()
             }
             Signal::Sum(parts) => parts.iter().map(|p| p.derivative(t_s)).sum(),
+            Signal::Pulse { .. } | Signal::Sweep { .. } => self.value_and_derivative(t_s).1,
             Signal::Constant { .. } | Signal::Steps { .. } => 0.0,
         }
     }
+}
+
+/// A raised-cosine pulse at time `t` after its start: value and derivative.
+fn pulse(t: f64, rise: f64, hold: f64, value: f64) -> (f64, f64) {
+    use std::f64::consts::PI;
+    // The rise as a function of the time into it: (1 - cos(π τ/rise))/2.
+    let edge = |tau: f64| {
+        let (s, c) = (PI * tau / rise).sin_cos();
+        (0.5 * (1.0 - c), 0.5 * PI / rise * s)
+    };
+    if t <= 0.0 || t >= 2.0 * rise + hold {
+        (0.0, 0.0)
+    } else if t < rise {
+        let (v, d) = edge(t);
+        (value * v, value * d)
+    } else if t <= rise + hold {
+        (value, 0.0)
+    } else {
+        let (v, d) = edge(2.0 * rise + hold - t);
+        (value * v, -value * d)
+    }
+}
+
+/// The swept rocking rate (see [`Signal::Sweep`]) at `t`: value and derivative.
+fn sweep(t: f64, angle: [f64; 2], f_hz: [f64; 2], sweep_s: f64, phase: f64) -> (f64, f64) {
+    let k = f_hz[1] / f_hz[0];
+    let ln_k = k.ln();
+    // ∫ 2π f over a sweep of log-linear f.
+    let sweep_phase = |tau: f64| {
+        if ln_k.abs() < 1e-12 {
+            TAU * f_hz[0] * tau
+        } else {
+            TAU * f_hz[0] * sweep_s / ln_k * (k.powf(tau / sweep_s) - 1.0)
+        }
+    };
+    let full = sweep_phase(sweep_s);
+    let period = 2.0 * sweep_s;
+    let n = (t / period).floor();
+    let tau = t - n * period;
+    // Up over the first half, mirrored down over the second.
+    let (x, theta, dlnf) = if tau <= sweep_s {
+        (tau / sweep_s, sweep_phase(tau), ln_k / sweep_s)
+    } else {
+        let back = period - tau;
+        ((back) / sweep_s, 2.0 * full - sweep_phase(back), -ln_k / sweep_s)
+    };
+    let theta = 2.0 * full * n + theta + phase;
+    let f = f_hz[0] * k.powf(x);
+    let beta = if ln_k.abs() < 1e-12 { 0.0 } else { (angle[1] / angle[0]).ln() / ln_k };
+    let a = angle[0] * (f / f_hz[0]).powf(beta);
+    let r = TAU * f * a;
+    let (s, c) = theta.sin_cos();
+    (r * c, r * (1.0 + beta) * dlnf * c - r * TAU * f * s)
 }
 
 /// Prescribed angular motion of the base (the UAV): ω_B about the base's
@@ -168,20 +287,26 @@ impl Signal {
 pub struct BaseMotion {
     /// ω_Bx(t), ω_By(t), ω_Bz(t), rad/s.
     pub axes: [Signal; 3],
+    /// The vehicle's horizontal acceleration to its left (the heading
+    /// frame's +y: the centripetal acceleration of a left turn), m/s². It
+    /// reaches the payload through the accelerometer only: the rotation
+    /// point is where the vehicle's acceleration acts, and balanced frames
+    /// (the default, `plant.mass_kg` 0) feel no torque from it.
+    pub lateral_m_s2: Signal,
 }
 
 impl BaseMotion {
     /// No base motion.
     #[must_use]
     pub fn still() -> Self {
-        Self { axes: [Signal::ZERO, Signal::ZERO, Signal::ZERO] }
+        Self { axes: [Signal::ZERO, Signal::ZERO, Signal::ZERO], lateral_m_s2: Signal::ZERO }
     }
 
     /// The paper's disturbance: ω_Bx = ω_By = ω_Bz = 2π·cos(2πt) °/s.
     #[must_use]
     pub fn paper() -> Self {
         let s = Signal::cosine(TAU.to_radians(), 1.0);
-        Self { axes: [s.clone(), s.clone(), s] }
+        Self { axes: [s.clone(), s.clone(), s], lateral_m_s2: Signal::ZERO }
     }
 
     /// ω_B and ω̇_B at `t_s`.
@@ -262,7 +387,7 @@ impl BaseMotion {
         for (axis, s) in ["x", "y", "z"].iter().zip(&self.axes) {
             s.validate(&format!("{field}.{axis}"))?;
         }
-        Ok(())
+        self.lateral_m_s2.validate(&format!("{field}.lateral_m_s2"))
     }
 }
 
@@ -319,7 +444,7 @@ fn eval_rk4(s: &Signal, t_s: f64, dt_s: f64, phasors: &mut Phasors) -> [(f64, f6
             }
             acc
         }),
-        Signal::Constant { .. } | Signal::Steps { .. } => {
+        Signal::Constant { .. } | Signal::Steps { .. } | Signal::Pulse { .. } | Signal::Sweep { .. } => {
             [t_s, t_s + 0.5 * dt_s, t_s + dt_s].map(|t| s.value_and_derivative(t))
         }
     }
@@ -328,6 +453,51 @@ fn eval_rk4(s: &Signal, t_s: f64, dt_s: f64, phasors: &mut Phasors) -> [(f64, f6
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn derivative_matches_finite_difference(s: &Signal, times: &[f64]) {
+        let h = 1e-6;
+        for &t in times {
+            let fd = (s.value(t + h) - s.value(t - h)) / (2.0 * h);
+            let d = s.derivative(t);
+            assert!((fd - d).abs() < 1e-5 * (1.0 + d.abs()), "at {t}: {d} vs finite difference {fd}");
+        }
+    }
+
+    #[test]
+    fn pulse_rises_holds_and_falls_smoothly() {
+        let p = Signal::Pulse { start_s: 1.0, rise_s: 0.5, hold_s: 2.0, value: 3.0 };
+        assert_eq!((p.value(0.9), p.value(2.0), p.value(4.1)), (0.0, 3.0, 0.0));
+        assert!((p.value(1.25) - 1.5).abs() < 1e-12);
+        assert!((p.value(3.75) - 1.5).abs() < 1e-12);
+        derivative_matches_finite_difference(&p, &[1.1, 1.4, 2.0, 3.6, 3.9]);
+        assert!(p.validate("p").is_ok());
+        let bad = Signal::Pulse { start_s: 0.0, rise_s: 0.0, hold_s: 1.0, value: 1.0 };
+        assert!(bad.validate("p").unwrap_err().to_string().contains("p.rise_s"));
+    }
+
+    #[test]
+    fn sweep_goes_up_and_down_at_a_similar_peak_rate() {
+        let deg = 1.0_f64.to_radians();
+        let s = Signal::Sweep {
+            angle_start: 10.0 * deg,
+            angle_end: 2.0 * deg,
+            f_start_hz: 0.5,
+            f_end_hz: 3.0,
+            sweep_s: 20.0,
+            phase_rad: 0.0,
+        };
+        // Peak rate 2π f A: 31.4 °/s at 0.5 Hz, 37.7 °/s at 3 Hz.
+        let peak = |a: f64, b: f64| {
+            (0..((b - a) * 1000.0) as usize).map(|k| s.value(a + k as f64 * 1e-3).abs()).fold(0.0, f64::max)
+        };
+        assert!((peak(0.0, 2.0) / deg - 31.4).abs() < 1.0, "{}", peak(0.0, 2.0) / deg);
+        assert!((peak(19.0, 21.0) / deg - 37.7).abs() < 1.0, "{}", peak(19.0, 21.0) / deg);
+        assert!((peak(39.0, 40.0) / deg - 31.4).abs() < 1.5, "back down: {}", peak(39.0, 40.0) / deg);
+        derivative_matches_finite_difference(&s, &[0.3, 7.7, 19.99, 20.01, 33.3, 40.5, 61.0]);
+        // The rate integrates to a bounded angle (no drift over several sweeps).
+        let angle: f64 = (0..120_000).map(|k| s.value(k as f64 * 1e-3) * 1e-3).sum();
+        assert!(angle.abs() < 10.0 * deg, "{}", angle / deg);
+    }
 
     #[test]
     fn cosine_starts_at_its_amplitude() {
@@ -377,7 +547,7 @@ mod tests {
         for base in [
             BaseMotion::paper(),
             BaseMotion::still(),
-            BaseMotion { axes: [Signal::sine(0.3, 1.0), Signal::cosine(-0.2, 1.0), sum] },
+            BaseMotion { axes: [Signal::sine(0.3, 1.0), Signal::cosine(-0.2, 1.0), sum], lateral_m_s2: Signal::ZERO },
         ] {
             for (t, h) in [(0.0, 1e-4), (0.3, 1e-4), (0.29999, 1e-4), (123.456, 1e-4), (2.0, 0.05)] {
                 let got = base.rk4_samples(t, h);

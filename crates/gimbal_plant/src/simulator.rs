@@ -37,6 +37,9 @@ pub struct Sample {
     /// Attitude of the base in the reference frame (active, base →
     /// reference), integrated from ω_B; identity (level, yaw 0) at t = 0.
     pub base_attitude: UnitQuaternion<f64>,
+    /// The vehicle's linear acceleration in the reference frame (z up),
+    /// m/s²: its lateral acceleration turned by its heading.
+    pub base_acceleration_m_s2: [f64; 3],
 }
 
 /// Plant + base motion + fixed-step time keeping.
@@ -164,7 +167,20 @@ impl Simulator {
             joint_velocity_rad_s: self.state.qd.into(),
             payload_attitude: self.base_attitude * payload_in_base(&self.state.q),
             base_attitude: self.base_attitude,
+            base_acceleration_m_s2: self.base_acceleration(t),
         }
+    }
+
+    /// The base's linear acceleration at `t` in the reference frame, m/s².
+    fn base_acceleration(&self, t: f64) -> [f64; 3] {
+        let lateral = self.base.lateral_m_s2.value(t);
+        if lateral == 0.0 {
+            return [0.0; 3];
+        }
+        // Left of the heading: the base's x axis projected on the horizon, turned by +90°.
+        let x = self.base_attitude * Vector3::x();
+        let heading = x.y.atan2(x.x);
+        [-lateral * heading.sin(), lateral * heading.cos(), 0.0]
     }
 
     /// Advances one control period with `drive_nm` (azimuth, roll, pitch) held.

@@ -25,6 +25,7 @@ fn lively_base() -> BaseMotion {
             Signal::Sinusoid { amplitude: -0.5, frequency_hz: 0.7, phase_rad: 1.0, offset: 0.0 },
             Signal::Sinusoid { amplitude: 0.6, frequency_hz: 2.1, phase_rad: -0.4, offset: -0.2 },
         ],
+        lateral_m_s2: Signal::ZERO,
     }
 }
 
@@ -364,6 +365,7 @@ fn base_attitude_follows_a_constant_rate_exactly_and_a_sinusoid_to_fourth_order(
     let w = Vector3::new(0.3, -0.2, 0.5);
     let constant = BaseMotion {
         axes: [Signal::Constant { value: w.x }, Signal::Constant { value: w.y }, Signal::Constant { value: w.z }],
+        lateral_m_s2: Signal::ZERO,
     };
     let mut s = PlantState::default();
     let mut att = UnitQuaternion::identity();

@@ -18,7 +18,7 @@ pub use faults::Faults;
 use faults::{active_from, in_window};
 pub use hardware::HardwareEmulation;
 pub use params::{SimMode, SimNodeParams};
-pub use scenario::Scenario;
+pub use scenario::{FLIGHT_PROFILE_S, FLIGHT_TURN, Profile, Scenario};
 
 /// One sample as the sensors report it, with the truth behind it.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -101,6 +101,7 @@ impl SimRuntime {
                     joint_velocity_rad_s: [0.0; 3],
                     payload_attitude: UnitQuaternion::identity(),
                     base_attitude: UnitQuaternion::identity(),
+                    base_acceleration_m_s2: [0.0; 3],
                 },
                 imu_attitude: UnitQuaternion::identity(),
                 command_rad_s: None,

@@ -183,6 +183,20 @@ impl SimNodeParams {
         Table::check(&self.plant)?;
         self.hardware.validate()?;
         let s = &self.scenario;
+        if s.accelerates()
+            && self
+                .plant
+                .mass_kg
+                .iter()
+                .zip(self.plant.cg_offset_m.chunks(3))
+                .any(|(m, c)| *m > 0.0 && c.iter().any(|x| *x != 0.0))
+        {
+            return Err(ParamError::invalid(
+                "scenario",
+                "flight",
+                "the vehicle's acceleration is not modelled on unbalanced frames (plant.mass_kg with plant.cg_offset_m): balance them, or set flight.scale to 0",
+            ));
+        }
         // The physics step must resolve the vibration (ten steps per cycle at least).
         let h = self.period_s() / f64::from(self.physics_substeps.max(1));
         for i in 0..3 {

@@ -4,11 +4,34 @@
 use gimbal_core::Axis;
 use gimbal_core::params::Rule;
 
+use crate::plant::GRAVITY_M_S2;
 use crate::{BaseMotion, Signal};
+
+gimbal_core::spelled_enum! {
+/// The vehicle's motion, on top of the `scenario.base_*` sinusoids.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Profile("scenario") {
+    /// The sinusoids alone (the paper's disturbance by default).
+    Paper => "paper",
+    /// A multirotor's flight, repeating every 60 s (see [`Scenario::base_motion`]).
+    Flight => "flight",
+}
+}
+
+/// Length of the flight profile's manoeuvres, s (the rocking goes on).
+pub const FLIGHT_PROFILE_S: f64 = 60.0;
+
+/// The flight profile's coordinated turn: start and length of its steady
+/// part, s, and its lateral acceleration, in g (at `flight.scale` 1).
+pub const FLIGHT_TURN: (f64, f64, f64) = (20.0, 30.0, 0.3);
 
 /// The base motion and command profile.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Scenario {
+    /// The vehicle's motion on top of the sinusoids.
+    pub profile: Profile,
+    /// Scale of the flight profile's rocking, turns and acceleration (0: none), 1.
+    pub flight_scale: f64,
     /// Base rate sinusoid amplitude per base axis (x, y, z): a + b·sin(2π f t + φ), rad/s.
     pub base_amplitude_rad_s: [f64; 3],
     /// Base sinusoid frequencies, Hz.
@@ -43,6 +66,13 @@ pub struct Scenario {
 
 gimbal_core::param_table! {
     Scenario {
+        profile = Profile::Paper => (
+            "scenario", "", Rule::None,
+            "vehicle motion on top of scenario.base_*: paper (none) | flight (rocking 10 deg at 0.5 Hz to 2 deg at 3 Hz, 60 deg/s yaw turns, a 30 s coordinated turn at 0.3 g)"
+        ),
+        flight_scale = 1.0 => (
+            "flight.scale", "1", Rule::NonNegative, "scale of the flight profile's rocking, turns and acceleration"
+        ),
         // The paper's disturbance, 2π·cos(2πt) °/s on every axis.
         base_amplitude_rad_s = [std::f64::consts::TAU.to_radians(); 3] => (
             "scenario.base_amplitude_rad_s", "rad/s", Rule::Finite, "base rate sinusoid amplitude (x, y, z)"
@@ -89,10 +119,36 @@ gimbal_core::param_table! {
 }
 
 impl Scenario {
-    /// The base motion signals.
+    /// The base motion signals: the sinusoids, vibration, step and turn of
+    /// `scenario.*`, plus with `scenario: flight` (all scaled by
+    /// `flight.scale`, here at 1):
+    ///
+    /// - rocking in roll and pitch, swept from ±10° at 0.5 Hz to ±2° at
+    ///   3 Hz and back (peak rates 31-38 °/s; 20 s sweeps in roll, 27 s in pitch);
+    /// - a 60 °/s yaw turn at 4 s and one back at 12 s (3 s each);
+    /// - a coordinated left turn from 20 s to 50 s: banked 16.7° (rolled in
+    ///   over 19-20 s, out over 50-51 s), turning at 12 °/s with 0.3 g
+    ///   lateral acceleration (14 m/s), both ramped over 1 s at each end.
+    ///
+    /// The turn's rates are the body rates of the banked vehicle; the
+    /// lateral acceleration is the centripetal one, so the specific force
+    /// stays along the vehicle's z axis, as in a real coordinated turn.
     #[must_use]
     pub fn base_motion(&self) -> BaseMotion {
+        let mut motion = self.sinusoid_motion();
+        if self.profile == Profile::Flight && self.flight_scale > 0.0 {
+            let flight = flight_motion(self.flight_scale);
+            for (axis, extra) in motion.axes.iter_mut().zip(flight.axes) {
+                *axis = Signal::Sum(vec![std::mem::replace(axis, Signal::ZERO), extra]);
+            }
+            motion.lateral_m_s2 = flight.lateral_m_s2;
+        }
+        motion
+    }
+
+    fn sinusoid_motion(&self) -> BaseMotion {
         BaseMotion {
+            lateral_m_s2: Signal::ZERO,
             axes: std::array::from_fn(|i| {
                 let wave = Signal::Sinusoid {
                     amplitude: self.base_amplitude_rad_s[i],
@@ -119,6 +175,12 @@ impl Scenario {
         }
     }
 
+    /// Whether the vehicle accelerates (the flight profile's turn).
+    #[must_use]
+    pub fn accelerates(&self) -> bool {
+        self.profile == Profile::Flight && self.flight_scale > 0.0
+    }
+
     /// The command profile (payload x, y, z), if any.
     #[must_use]
     pub fn command(&self) -> Option<[Signal; 3]> {
@@ -127,5 +189,103 @@ impl Scenario {
             c[axis.payload_index()] = Signal::sine(self.command_amplitude_rad_s, self.command_frequency_hz);
             c
         })
+    }
+}
+
+/// The flight profile at `scale` (see [`Scenario::base_motion`]).
+fn flight_motion(scale: f64) -> BaseMotion {
+    let deg = 1.0_f64.to_radians();
+    let rocking = |sweep_s: f64, phase_rad: f64| Signal::Sweep {
+        angle_start: 10.0 * deg * scale,
+        angle_end: 2.0 * deg * scale,
+        f_start_hz: 0.5,
+        f_end_hz: 3.0,
+        sweep_s,
+        phase_rad,
+    };
+    let yaw_turn =
+        |start_s: f64, dps: f64| Signal::Pulse { start_s, rise_s: 0.5, hold_s: 2.0, value: dps * deg * scale };
+    let (t0, hold, g) = FLIGHT_TURN;
+    let a = g * GRAVITY_M_S2 * scale;
+    let bank = -(a / GRAVITY_M_S2).atan();
+    // 14 m/s through the turn: the yaw rate is a / v.
+    let r = a / 14.0;
+    // The body rates of the banked vehicle turning at r about the vertical.
+    // Only once banked: the ratio of the body rates, and with the speed
+    // the lateral acceleration, then match the bank at every instant.
+    let turn = |value: f64| Signal::Pulse { start_s: t0, rise_s: 1.0, hold_s: hold - 2.0, value };
+    // Roll in over the second before the turn, out over the second after it
+    // (a raised-cosine pulse of rise 0.5 s and no hold turns by value·0.5 s).
+    let roll = |start_s: f64, angle: f64| Signal::Pulse { start_s, rise_s: 0.5, hold_s: 0.0, value: angle / 0.5 };
+    BaseMotion {
+        axes: [
+            Signal::Sum(vec![rocking(20.0, 0.0), roll(t0 - 1.0, bank), roll(t0 + hold, -bank)]),
+            Signal::Sum(vec![rocking(27.0, std::f64::consts::FRAC_PI_2), turn(r * bank.sin())]),
+            Signal::Sum(vec![yaw_turn(4.0, 60.0), yaw_turn(12.0, -60.0), turn(r * bank.cos())]),
+        ],
+        lateral_m_s2: turn(a),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{Plant, PlantParams, Simulator};
+    use nalgebra::Vector3;
+
+    /// The flight profile without its rocking.
+    fn turns_only() -> BaseMotion {
+        let mut m = flight_motion(1.0);
+        for axis in &mut m.axes {
+            if let Signal::Sum(parts) = axis {
+                parts.retain(|p| !matches!(p, Signal::Sweep { .. }));
+            }
+        }
+        m
+    }
+
+    #[test]
+    fn the_coordinated_turn_is_banked_so_the_specific_force_stays_on_the_vehicle_z_axis() {
+        let plant = Plant::new(PlantParams::default()).unwrap();
+        let mut sim = Simulator::new(plant, turns_only(), 1e-3, 2).unwrap();
+        let mut heading_at = Vec::new();
+        while sim.time_s() < 40.0 {
+            sim.advance([0.0; 3]).unwrap();
+            let s = sim.sample();
+            if (s.t_s - 30.0).abs() < 5e-4 || (s.t_s - 35.0).abs() < 5e-4 {
+                let x = s.base_attitude * Vector3::x();
+                heading_at.push(x.y.atan2(x.x));
+                let a = Vector3::from(s.base_acceleration_m_s2);
+                let f = s.base_attitude.inverse_transform_vector(&(a + Vector3::new(0.0, 0.0, GRAVITY_M_S2)));
+                // 0.3 g to the left, 1.044 g along the vehicle's z, nothing sideways.
+                assert!((a.norm() / GRAVITY_M_S2 - 0.3).abs() < 1e-9, "{a:?}");
+                assert!(f.x.abs() < 1e-3 && f.y.abs() < 1e-3, "specific force in the vehicle {f:?}");
+                assert!((f.z / GRAVITY_M_S2 - 1.09_f64.sqrt()).abs() < 1e-3, "{f:?}");
+                let (roll, _, _) = s.base_attitude.euler_angles();
+                assert!((roll.to_degrees() + 16.7).abs() < 0.1, "banked left: {}", roll.to_degrees());
+            }
+        }
+        // 12 °/s through the turn.
+        let turned = (heading_at[1] - heading_at[0]).to_degrees();
+        assert!((turned - 60.0).abs() < 0.5, "{turned} deg in 5 s");
+    }
+
+    #[test]
+    fn flight_is_refused_on_unbalanced_frames_and_scales_to_nothing() {
+        use crate::runtime::SimNodeParams;
+        use gimbal_core::params::{ParamSet, ParamValue, Parameters};
+        let mut set = ParamSet::new();
+        set.insert("scenario", ParamValue::String("flight".into()));
+        set.insert("plant.mass_kg", ParamValue::DoubleArray(vec![0.0, 0.0, 0.5]));
+        set.insert("plant.cg_offset_m", ParamValue::DoubleArray(vec![0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.01, 0.0, 0.0]));
+        let e = SimNodeParams::default().with(&set).unwrap_err().to_string();
+        assert!(e.contains("scenario") && e.contains("unbalanced"), "{e}");
+        set.insert("flight.scale", ParamValue::Double(0.0));
+        let p = SimNodeParams::default().with(&set).unwrap();
+        assert_eq!(p.scenario.base_motion(), Scenario::default().base_motion());
+        let mut set = ParamSet::new();
+        set.insert("scenario", ParamValue::String("orbit".into()));
+        let e = SimNodeParams::default().with(&set).unwrap_err().to_string();
+        assert!(e.contains("orbit") && e.contains("paper") && e.contains("flight"), "{e}");
     }
 }

@@ -81,6 +81,8 @@ pub struct HoldResult {
     pub final_error_rpy_deg: [f64; 3],
     /// (t, payload yaw, vehicle yaw), °, sampled every 0.1 s: for the yaw studies.
     pub yaw_trace_deg: Vec<(f64, f64, f64)>,
+    /// (t, payload-rate RMS x, y, z over the 0.1 s up to t), °/s.
+    pub rate_trace_dps: Vec<(f64, [f64; 3])>,
 }
 
 impl HoldResult {
@@ -125,6 +127,8 @@ pub fn run_hold(
     let mut last_q = target;
     let mut trace = Vec::new();
     let mut next_trace = 0.0;
+    let mut rate_trace = Vec::new();
+    let (mut window_sq, mut window_n, mut next_window) = ([0.0; 3], 0u32, 0.1);
     let result = run_pair(&sim_params, cparams, Axis::Pitch, &setpoint, &mut |s, _, _| {
         let t = s.truth.t_s;
         t_end_s = t;
@@ -146,6 +150,15 @@ pub fn run_hold(
                 sum_sq[i] += w[i] * w[i];
             }
             n += 1;
+        }
+        for i in 0..3 {
+            window_sq[i] += w[i] * w[i];
+        }
+        window_n += 1;
+        if t >= next_window - 1e-9 {
+            rate_trace.push((t, window_sq.map(|x| (x / f64::from(window_n)).sqrt())));
+            (window_sq, window_n) = ([0.0; 3], 0);
+            next_window += 0.1;
         }
         true
     });
@@ -171,6 +184,7 @@ pub fn run_hold(
         t_end_s,
         final_error_rpy_deg,
         yaw_trace_deg: trace,
+        rate_trace_dps: rate_trace,
     })
 }
 

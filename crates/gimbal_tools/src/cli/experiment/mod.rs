@@ -10,6 +10,7 @@ use gimbal_core::control::estimator::AttitudeSource;
 use gimbal_core::control::{AdaptationLaw, ControllerConfig, ControllerKind};
 use gimbal_core::params::Parameters;
 use gimbal_core::time::s_to_ns;
+use gimbal_plant::runtime::Profile;
 use gimbal_runtime::controller::{Kinematics, YawMode};
 
 use super::spelled;
@@ -140,6 +141,14 @@ struct Cli {
     /// Base disturbance amplitude scale (1 = the paper's 2*pi*cos(2*pi*t) deg/s; 0 = still base).
     #[arg(long, default_value_t = 1.0)]
     base_scale: f64,
+    /// The vehicle's motion on top of the base sinusoids: paper (none),
+    /// flight (rocking, 60 deg/s yaw turns, a 0.3 g coordinated turn; see
+    /// docs/flight.md), orbit.
+    #[arg(long, default_value = "paper")]
+    scenario: String,
+    /// Scale of the flight profile (1: as described; 0: none).
+    #[arg(long, default_value_t = 1.0)]
+    flight_scale: f64,
     /// The controller's feed-forward: off (the paper's runs), friction
     /// (coefficients from --params), frame, both.
     #[arg(long, value_enum, default_value = "off")]
@@ -238,6 +247,16 @@ fn run(cli: &Cli) -> Result<(), String> {
             ));
         }
     }
+    cfg.protocol.scenario.profile = match cli.scenario.as_str() {
+        "orbit" => {
+            return Err("--scenario orbit: the orbit scenario is not available yet (paper and flight are)".into());
+        }
+        other => other.parse::<Profile>().map_err(|e| format!("--scenario: {e}"))?,
+    };
+    if !(cli.flight_scale.is_finite() && cli.flight_scale >= 0.0) {
+        return Err(format!("--flight-scale {}: must be finite and >= 0", cli.flight_scale));
+    }
+    cfg.protocol.scenario.flight_scale = cli.flight_scale;
     let ff = &mut cfg.protocol.feedforward;
     ff.friction.enabled = matches!(cli.feedforward, Feedforward::Friction | Feedforward::Both);
     if ff.friction.enabled && ff.friction.viscous_nm_s_per_rad == [0.0; 3] && ff.friction.coulomb_nm == [0.0; 3] {

@@ -187,12 +187,33 @@ pub(super) fn run_hold_cli(
     started: Instant,
 ) -> Result<(), String> {
     let mut docs = Vec::new();
+    let mut curves = Vec::new();
     for config in configs {
         let mut protocol = cfg.protocol.clone();
         protocol.yaw_mode = cli.yaw_mode;
-        let r =
-            envelope::run_hold(&protocol, &cfg.plant, config, protocol.kinematics, pose, envelope::HoldCommand::Angle)
-                .map_err(|e| e.to_string())?;
+        let hold = |p: &crate::experiment::Protocol| {
+            envelope::run_hold(p, &cfg.plant, config, p.kinematics, pose, envelope::HoldCommand::Angle)
+                .map_err(|e| e.to_string())
+        };
+        let r = hold(&protocol)?;
+        let with_ff = protocol.feedforward.any_enabled();
+        if cli.plots.is_some() {
+            let name = config.kind.as_str().to_uppercase();
+            if with_ff {
+                // The figure compares: the same hold without the feed-forward.
+                let mut off = protocol.clone();
+                off.feedforward.friction.enabled = false;
+                let r_off = hold(&off)?;
+                curves
+                    .push(plots::HoldCurve { label: format!("{name}, no feed-forward"), points: r_off.rate_trace_dps });
+                curves.push(plots::HoldCurve {
+                    label: format!("{name}, feed-forward"),
+                    points: r.rate_trace_dps.clone(),
+                });
+            } else {
+                curves.push(plots::HoldCurve { label: name, points: r.rate_trace_dps.clone() });
+            }
+        }
         let e = r.final_error_rpy_deg;
         println!(
             "{} {} hold {:?} for {:.0} s ({}, {}): rate RMS {:.4} {:.4} {:.4} deg/s{}; final error roll {:+.3} pitch {:+.3} yaw {:+.3} deg",
@@ -247,9 +268,25 @@ pub(super) fn run_hold_cli(
         }));
     }
     println!("wall time {:.2} s", started.elapsed().as_secs_f64());
+    if let Some(dir) = &cli.plots {
+        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        let p = dir.join("hold.svg");
+        let title = format!(
+            "Payload rate, hold {pose:?} deg, scenario {} (x{}), {} yaw, {} mapping",
+            protocol_scenario(cfg),
+            cfg.protocol.scenario.flight_scale,
+            cli.yaw_mode.as_str(),
+            cfg.protocol.kinematics.as_str()
+        );
+        plots::write_hold_svg(&p, &title, &curves).map_err(|e| e.to_string())?;
+    }
     if let Some(path) = &cli.json {
         let text = serde_json::to_string_pretty(&serde_json::json!({ "hold": docs })).map_err(|e| e.to_string())?;
         std::fs::write(path, text).map_err(|e| format!("{}: {e}", path.display()))?;
     }
     Ok(())
+}
+
+fn protocol_scenario(cfg: &ExperimentConfig) -> &'static str {
+    cfg.protocol.scenario.profile.as_str()
 }

@@ -20,10 +20,12 @@ use plotters::prelude::*;
 
 mod envelope;
 mod figure;
+mod hold;
 mod isolation;
 
 pub use envelope::{HeatCell, write_envelope_svg};
 pub use figure::write_experiment_svg;
+pub use hold::{HoldCurve, write_hold_svg};
 pub use isolation::{IsolationCurve, write_isolation_svg};
 
 /// What plotters' drawing into an SVG string fails with.
