@@ -34,11 +34,29 @@ pub enum AttitudeSource("attitude source") {
 }
 }
 
+crate::spelled_enum! {
+/// What holds the estimate's heading (and its horizon when the vehicle
+/// accelerates). Parameter `attitude.heading_source`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum HeadingSource("heading source") {
+    /// Nothing: yaw is gyro-integrated and drifts with the gyro bias.
+    None => "none",
+    /// The vehicle's attitude (the autopilot's estimate) carried through
+    /// the joint angles: the complementary filter corrects all three axes
+    /// towards it instead of towards the accelerometer, so yaw holds the
+    /// earth heading without drift and the horizon holds through sustained
+    /// acceleration. Needs `attitude.source: complementary`.
+    Vehicle => "vehicle",
+}
+}
+
 /// Gains and thresholds of the estimator (parameters `attitude.*`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AttitudeParams {
     /// Where the attitude comes from.
     pub source: AttitudeSource,
+    /// What holds the heading.
+    pub heading_source: HeadingSource,
     /// Mahony proportional gain k_P (roll/pitch correction time constant 1/k_P), 1/s.
     pub kp_per_s: f64,
     /// Mahony integral gain k_I (gyro-bias estimation), 1/s².
@@ -54,6 +72,10 @@ crate::param_table! {
         source = AttitudeSource::Complementary => (
             "attitude.source", "", Rule::None,
             "attitude estimate: gyro | complementary (accelerometer-corrected, gyro bias estimated) | imu_orientation"
+        ),
+        heading_source = HeadingSource::None => (
+            "attitude.heading_source", "", Rule::None,
+            "heading (and horizon) from: none (yaw gyro-integrated) | vehicle (the vehicle's attitude through the joints; needs source complementary)"
         ),
         kp_per_s = 1.0 => ("attitude.kp_per_s", "1/s", Rule::NonNegative, "complementary filter proportional gain"),
         // The bias settles in about 40 s.
@@ -79,6 +101,8 @@ pub struct AttitudeUpdate {
     pub accel_used: bool,
     /// An accelerometer reading was given but ignored (beyond the tolerance).
     pub accel_ignored: bool,
+    /// A reference attitude corrected the estimate (the accelerometer was not used).
+    pub reference_used: bool,
 }
 
 /// The attitude estimator's state.
@@ -146,6 +170,24 @@ impl AttitudeEstimator {
         accel: Option<&Vector3<f64>>,
         dt_s: f64,
     ) -> (Vector3<f64>, AttitudeUpdate) {
+        self.update_with_reference(params, gyro, accel, None, dt_s)
+    }
+
+    /// [`Self::update`] with a reference attitude (payload → reference
+    /// frame) from elsewhere, e.g. the vehicle's attitude composed with the
+    /// joint angles: for the complementary source, the estimate is then
+    /// corrected towards it on all three axes (the rotation error
+    /// log(q̂⁻¹ q_ref), with the same k_P and k_I) and the accelerometer is
+    /// not used (a vehicle in a turn accelerates it). Without a reference,
+    /// or for the other sources, it is [`Self::update`].
+    pub fn update_with_reference(
+        &mut self,
+        params: &AttitudeParams,
+        gyro: &Vector3<f64>,
+        accel: Option<&Vector3<f64>>,
+        reference: Option<&UnitQuaternion<f64>>,
+        dt_s: f64,
+    ) -> (Vector3<f64>, AttitudeUpdate) {
         let mut used = AttitudeUpdate::default();
         if params.source != AttitudeSource::Complementary {
             // Gyro integration (also between driver orientations, which
@@ -155,7 +197,13 @@ impl AttitudeEstimator {
         }
         let rate = gyro - self.bias;
         let mut correction = Vector3::zeros();
-        if let Some(a) = accel {
+        if let Some(r) = reference {
+            let err = attitude::log(&(self.q.inverse() * r));
+            correction = params.kp_per_s * err;
+            let m = params.max_bias_rad_s;
+            self.bias = (self.bias - dt_s * params.ki_per_s2 * err).map(|b| b.clamp(-m, m));
+            used.reference_used = true;
+        } else if let Some(a) = accel {
             let norm = a.norm();
             if (norm - GRAVITY_M_S2).abs() <= params.accel_tolerance_m_s2 && norm > 0.0 {
                 // Measured (â) and predicted (v̂) "up" in payload axes; the

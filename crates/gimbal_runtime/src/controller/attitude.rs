@@ -37,6 +37,9 @@ impl ControllerRuntime {
             .orientation_xyzw
             .map(|o| UnitQuaternion::new_normalize(nalgebra::Quaternion::new(o[3], o[0], o[1], o[2])));
         let p = self.params.attitude;
+        let reference = self.vehicle_reference(stamp_ns);
+        self.vehicle_stale =
+            p.heading_source == gimbal_core::control::estimator::HeadingSource::Vehicle && reference.is_none();
         // A reading whose magnitude is gravity's within the tolerance.
         let level_by = accel.filter(|a| {
             p.source == AttitudeSource::Complementary
@@ -47,13 +50,15 @@ impl ControllerRuntime {
             // vehicle taken as level and its heading as yaw zero, levelled by
             // the accelerometer when there is a plausible one.
             let from_joints = joints_q.unwrap_or_else(UnitQuaternion::identity);
-            let q0 = match (p.source, orientation, level_by) {
-                (AttitudeSource::ImuOrientation, Some(o), _) => o,
-                (_, _, Some(a)) => AttitudeEstimator::levelled(&a, &from_joints),
+            let q0 = match (p.source, orientation, level_by, reference) {
+                (AttitudeSource::ImuOrientation, Some(o), _, _) => o,
+                (AttitudeSource::Complementary, _, _, Some(r)) => r,
+                (_, _, Some(a), _) => AttitudeEstimator::levelled(&a, &from_joints),
                 _ => from_joints,
             };
             self.estimator.set(q0);
         } else if let Some(a) = level_by
+            && reference.is_none()
             && self
                 .attitude_stamp_ns
                 .is_none_or(|t| !(0..=gimbal_core::time::s_to_ns(self.params.imu_timeout_s)).contains(&(stamp_ns - t)))
@@ -63,12 +68,16 @@ impl ControllerRuntime {
         }
         self.attitude_stamp_ns = Some(stamp_ns);
         let gyro = Vector3::from(gyro_xyz);
-        let (rate, used) = self.estimator.update(&p, &gyro, accel.as_ref(), dt);
+        let (rate, used) = self.estimator.update_with_reference(&p, &gyro, accel.as_ref(), reference.as_ref(), dt);
+        self.counters.vehicle_attitude_steps += u64::from(used.reference_used);
+        self.counters.vehicle_stale_steps += u64::from(self.vehicle_stale);
         if let (AttitudeSource::ImuOrientation, Some(o)) = (p.source, orientation) {
             self.estimator.set(o);
         }
-        self.counters.accel_ignored +=
-            u64::from(used.accel_ignored || (accel.is_none() && p.source == AttitudeSource::Complementary));
+        self.counters.accel_ignored += u64::from(
+            used.accel_ignored
+                || (accel.is_none() && p.source == AttitudeSource::Complementary && !used.reference_used),
+        );
         [rate[0], rate[1], rate[2]]
     }
 
@@ -79,8 +88,12 @@ impl ControllerRuntime {
     /// the mode or the command changes.
     pub(super) fn attitude_error(&mut self, euler: [f64; 3], dt: f64) -> [f64; 3] {
         let q = self.estimator.attitude();
-        let vehicle_yaw = match (self.params.yaw_mode, self.joints) {
-            (YawMode::Follow, Some(j)) => {
+        // The vehicle's own heading when it says it; else from the estimate
+        // and the joint angles.
+        let fresh = self.imu.and_then(|i| self.fresh_vehicle(i.stamp_ns));
+        let vehicle_yaw = match (self.params.yaw_mode, self.joints, fresh) {
+            (YawMode::Follow, _, Some(v)) => Some(attitude::to_euler(&v)[2]),
+            (YawMode::Follow, Some(j), None) => {
                 let base = q * kinematics::payload_in_base(&Vector3::from(j.value.0)).inverse();
                 Some(attitude::to_euler(&base)[2])
             }
@@ -94,8 +107,11 @@ impl ControllerRuntime {
                 // disturbance to reject, not a turn to follow), then a
                 // backlash: the goal is dragged along only by the part of the
                 // heading change beyond the deadband.
+                // The vehicle's own heading is not low-passed: the yaw
+                // target's lag below is then the only smoothing (one lag,
+                // not two, behind a turn); the deadband rejects its wobble.
                 let h = *self.vehicle_yaw_lpf_rad.get_or_insert(v);
-                let h = wrap_pi(h + k * wrap_pi(v - h));
+                let h = if fresh.is_some() { v } else { wrap_pi(h + k * wrap_pi(v - h)) };
                 self.vehicle_yaw_lpf_rad = Some(h);
                 let raw = h + euler[2];
                 let g = *self.yaw_goal_rad.get_or_insert(raw);

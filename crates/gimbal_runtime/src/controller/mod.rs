@@ -5,6 +5,7 @@
 //! - `inputs`: IMU samples and joint states, validated;
 //! - `setpoints`: the commands and when they come in force;
 //! - `attitude`: the attitude estimate and the yaw handling;
+//! - `vehicle`: the vehicle's attitude, for heading and horizon;
 //! - `step`: freshness, the triggers, the control law, the soft limits;
 //! - `status`: what a step reports, and the counters.
 
@@ -20,6 +21,7 @@ mod params;
 mod setpoints;
 mod status;
 mod step;
+mod vehicle;
 
 #[cfg(test)]
 mod tests;
@@ -84,6 +86,10 @@ pub struct ControllerRuntime {
     calibration: GyroCalibration,
     /// The gyro filter chain (joint order).
     gyro_filter: GyroFilter,
+    /// The vehicle's attitude (vehicle → reference), last accepted.
+    vehicle: Option<Stamped<nalgebra::UnitQuaternion<f64>>>,
+    /// The last step wanted the vehicle's attitude and had none fresh.
+    vehicle_stale: bool,
 }
 
 /// Averaging length of the measured IMU spacing, samples.
@@ -135,6 +141,8 @@ impl ControllerRuntime {
             imu_spacing_s: None,
             ramp_left: 0,
             ramp_total: 0,
+            vehicle: None,
+            vehicle_stale: false,
         })
     }
 
@@ -291,5 +299,7 @@ impl ControllerRuntime {
         self.has_run = false;
         self.ramp_left = 0;
         self.gyro_filter.reset();
+        self.vehicle = None;
+        self.vehicle_stale = false;
     }
 }

@@ -90,6 +90,8 @@ pub struct ControllerParams {
     pub jacobian_damping: f64,
     /// Attitude estimation (`attitude.*`).
     pub attitude: AttitudeParams,
+    /// A vehicle attitude further than this from the IMU sample's stamp is stale, s.
+    pub vehicle_timeout_s: f64,
     /// Meaning of the yaw of attitude setpoints.
     pub yaw_mode: YawMode,
     /// Time constant of the yaw target's approach, s.
@@ -176,6 +178,11 @@ gimbal_core::param_table! {
             "largest damping factor of the Jacobian mapping (at the roll singularity)"
         ),
         attitude => table,
+        // The autopilot streams its attitude at 50 Hz or more.
+        vehicle_timeout_s = 0.2 => (
+            "vehicle.timeout_s", "s", Rule::Positive,
+            "a vehicle attitude further than this from the IMU sample's stamp is stale (attitude.heading_source: vehicle)"
+        ),
         yaw_mode = YawMode::Follow => (
             "yaw_mode", "", Rule::None,
             "yaw of angle and attitude setpoints: follow (relative to the vehicle) | lock (earth frame)"
@@ -216,6 +223,15 @@ impl ControllerParams {
                     format!("must be above limits.joint_lower_rad[{i}] = {}", self.joint_lower_rad[i]),
                 ));
             }
+        }
+        if self.attitude.heading_source == gimbal_core::control::estimator::HeadingSource::Vehicle
+            && self.attitude.source != gimbal_core::control::estimator::AttitudeSource::Complementary
+        {
+            return Err(ParamError::invalid(
+                "attitude.heading_source",
+                "vehicle",
+                format!("needs attitude.source complementary (it is {})", self.attitude.source.as_str()),
+            ));
         }
         self.edges.validate()?;
         self.gyro_filter.design(self.rate_hz).map_err(|e| filter_param_error(&e))?;

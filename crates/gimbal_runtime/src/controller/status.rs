@@ -56,6 +56,13 @@ pub struct Counters {
     pub feedforward_steps: u64,
     /// Steps in which `feedforward.max_nm` cut some joint's feed-forward.
     pub feedforward_limited_steps: u64,
+    /// Vehicle attitudes rejected.
+    pub vehicle_rejected: u64,
+    /// Attitude updates corrected by the vehicle's attitude (`attitude.heading_source: vehicle`).
+    pub vehicle_attitude_steps: u64,
+    /// Attitude updates that wanted the vehicle's attitude and had none
+    /// within `vehicle.timeout_s` (or no joint angles): they used the accelerometer.
+    pub vehicle_stale_steps: u64,
 }
 
 impl Counters {

@@ -83,6 +83,8 @@ pub struct HoldResult {
     pub yaw_trace_deg: Vec<(f64, f64, f64)>,
     /// (t, payload-rate RMS x, y, z over the 0.1 s up to t), °/s.
     pub rate_trace_dps: Vec<(f64, [f64; 3])>,
+    /// (t, true attitude error as in `final_error_rpy_deg`), °, every 0.1 s.
+    pub error_trace_deg: Vec<(f64, [f64; 3])>,
 }
 
 impl HoldResult {
@@ -128,6 +130,7 @@ pub fn run_hold(
     let mut trace = Vec::new();
     let mut next_trace = 0.0;
     let mut rate_trace = Vec::new();
+    let mut error_trace = Vec::new();
     let (mut window_sq, mut window_n, mut next_window) = ([0.0; 3], 0u32, 0.1);
     let result = run_pair(&sim_params, cparams, Axis::Pitch, &setpoint, &mut |s, _, _| {
         let t = s.truth.t_s;
@@ -135,6 +138,7 @@ pub fn run_hold(
         last_q = s.truth.payload_attitude;
         if t >= next_trace - 1e-9 {
             trace.push((t, yaw_deg(&s.truth.payload_attitude), yaw_deg(&s.truth.base_attitude)));
+            error_trace.push((t, error_rpy_deg(&s.truth.payload_attitude, pose_deg)));
             next_trace += 0.1;
         }
         let w = s.truth.payload_rate_rad_s.map(f64::to_degrees);
@@ -168,13 +172,7 @@ pub fn run_hold(
         Err(e) => return Err(e),
     }
     let rate_rms_dps = if n == 0 { [f64::NAN; 3] } else { sum_sq.map(|x| (x / n as f64).sqrt()) };
-    let e = attitude::to_euler(&last_q);
-    let wrap = |a: f64| (a + 180.0).rem_euclid(360.0) - 180.0;
-    let final_error_rpy_deg = [
-        wrap(e[0].to_degrees() - pose_deg[0]),
-        wrap(e[1].to_degrees() - pose_deg[1]),
-        wrap(e[2].to_degrees() - pose_deg[2]),
-    ];
+    let final_error_rpy_deg = error_rpy_deg(&last_q, pose_deg);
     Ok(HoldResult {
         controller: config.kind,
         kinematics,
@@ -185,7 +183,15 @@ pub fn run_hold(
         final_error_rpy_deg,
         yaw_trace_deg: trace,
         rate_trace_dps: rate_trace,
+        error_trace_deg: error_trace,
     })
+}
+
+/// REP-103 roll, pitch, yaw of `q` minus `pose_deg`, wrapped, °.
+fn error_rpy_deg(q: &nalgebra::UnitQuaternion<f64>, pose_deg: [f64; 3]) -> [f64; 3] {
+    let e = attitude::to_euler(q);
+    let wrap = |a: f64| (a + 180.0).rem_euclid(360.0) - 180.0;
+    std::array::from_fn(|i| wrap(e[i].to_degrees() - pose_deg[i]))
 }
 
 /// Heading of an attitude, °: the REP-103 yaw.

@@ -81,6 +81,10 @@ pub struct Protocol {
     pub attitude_source: AttitudeSource,
     /// The controller's yaw mode (attitude holds). Default `follow`.
     pub yaw_mode: YawMode,
+    /// What holds the controller's heading. Default `none`; with `vehicle`
+    /// the controller is given the simulator's true base attitude (an
+    /// autopilot's estimate) at every sample.
+    pub heading_source: gimbal_core::control::estimator::HeadingSource,
     /// The controller's gyro filter chain. Default off.
     pub gyro_filter: gimbal_core::control::filter::GyroFilterParams,
     /// The controller's feed-forward. Default off (the paper's runs).
@@ -102,6 +106,7 @@ impl Default for Protocol {
             kinematics: Kinematics::Paper,
             attitude_source: AttitudeSource::Gyro,
             yaw_mode: YawMode::Follow,
+            heading_source: gimbal_core::control::estimator::HeadingSource::None,
             gyro_filter: gimbal_core::control::filter::GyroFilterParams::default(),
             feedforward: gimbal_core::control::feedforward::FeedforwardParams::default(),
         }
@@ -186,6 +191,7 @@ impl Protocol {
             ..ControllerParams::default()
         };
         p.attitude.source = self.attitude_source;
+        p.attitude.heading_source = self.heading_source;
         p.yaw_mode = self.yaw_mode;
         p.gyro_filter = self.gyro_filter;
         p.feedforward = self.feedforward.clone();
@@ -202,6 +208,7 @@ impl Protocol {
             ("joint_state_sync".into(), ParamValue::Bool(true)),
             ("kinematics".into(), ParamValue::String(self.kinematics.as_str().into())),
             ("attitude.source".into(), ParamValue::String(self.attitude_source.as_str().into())),
+            ("attitude.heading_source".into(), ParamValue::String(self.heading_source.as_str().into())),
             ("gyro_filter.lowpass_hz".into(), ParamValue::DoubleArray(self.gyro_filter.lowpass_hz.to_vec())),
             ("gyro_filter.lowpass_q".into(), ParamValue::Double(self.gyro_filter.lowpass_q)),
             ("gyro_filter.notch_hz".into(), ParamValue::DoubleArray(self.gyro_filter.notch_hz.to_vec())),
@@ -301,6 +308,7 @@ pub fn run_pair(
     let mut sim = SimRuntime::new(sim_params.clone())?;
     let mut applied = [0.0; 3];
     let joints = cparams.joints.clone();
+    let vehicle = cparams.attitude.heading_source == gimbal_core::control::estimator::HeadingSource::Vehicle;
     let mut ctl = ControllerRuntime::new(cparams)?;
     let mut last = StepReport::default();
     let lim = sim_params.plant.torque_limit_nm;
@@ -321,6 +329,10 @@ pub fn run_pair(
             s.stamp_ns,
         )
         .map_err(bad)?;
+        if vehicle {
+            let q = s.truth.base_attitude;
+            ctl.on_vehicle_attitude(s.stamp_ns, [q.i, q.j, q.k, q.w], s.stamp_ns).map_err(bad)?;
+        }
         let extras = ImuExtras {
             accel_m_s2: Some(s.measurement.accel_m_s2),
             orientation_xyzw: sim_params.publish_orientation.then(|| {

@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use clap::{Parser, ValueEnum};
 use gimbal_core::Axis;
-use gimbal_core::control::estimator::AttitudeSource;
+use gimbal_core::control::estimator::{AttitudeSource, HeadingSource};
 use gimbal_core::control::{AdaptationLaw, ControllerConfig, ControllerKind};
 use gimbal_core::params::Parameters;
 use gimbal_core::time::s_to_ns;
@@ -67,6 +67,10 @@ struct Cli {
     /// The controller's attitude source.
     #[arg(long, value_parser = spelled::<AttitudeSource>(AttitudeSource::SPELLINGS), default_value = "gyro")]
     attitude_source: AttitudeSource,
+    /// What holds the controller's heading: none, or vehicle (the simulator's
+    /// base attitude as the autopilot's; needs --attitude-source complementary).
+    #[arg(long, value_parser = spelled::<HeadingSource>(HeadingSource::SPELLINGS), default_value = "none")]
+    heading_source: HeadingSource,
     /// Start (and, with --hold, hold) the payload at this REP-103 pose:
     /// roll,pitch,yaw in degrees, the vehicle level.
     #[arg(long, value_delimiter = ',', allow_hyphen_values = true, num_args = 1)]
@@ -274,6 +278,7 @@ fn run(cli: &Cli) -> Result<(), String> {
     cfg.controller.fsmc.adaptation = cli.adaptation;
     cfg.protocol.kinematics = cli.kinematics;
     cfg.protocol.attitude_source = cli.attitude_source;
+    cfg.protocol.heading_source = cli.heading_source;
     if !cli.gyro_bias_dps.is_finite() {
         return Err(format!("--gyro-bias-dps {}: must be finite", cli.gyro_bias_dps));
     }

@@ -231,6 +231,24 @@ pub(super) fn run_hold_cli(
             e[1],
             e[2]
         );
+        if protocol.scenario.accelerates() {
+            let (t0, hold, g) = gimbal_plant::runtime::FLIGHT_TURN;
+            let worst = |axis: usize| {
+                r.error_trace_deg
+                    .iter()
+                    .filter(|(t, _)| *t >= t0 + 1.0 && *t <= t0 + hold - 1.0)
+                    .map(|(_, e)| e[axis].abs())
+                    .fold(0.0, f64::max)
+            };
+            println!(
+                "  coordinated turn ({:.2} g, {t0:.0}-{:.0} s): largest roll error {:.3} deg, pitch {:.3} deg (heading source {})",
+                g * protocol.scenario.flight_scale,
+                t0 + hold,
+                worst(0),
+                worst(1),
+                protocol.heading_source.as_str()
+            );
+        }
         if cli.yaw_turn_dps != 0.0 {
             let at =
                 |t: f64| r.yaw_trace_deg.iter().min_by(|a, b| (a.0 - t).abs().total_cmp(&(b.0 - t).abs())).copied();
