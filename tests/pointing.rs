@@ -218,3 +218,68 @@ fn the_flight_profile_is_held_and_friction_feedforward_halves_roll_and_pitch() {
         assert!(xy(&with) <= 0.5 * xy(&without), "{:?}: {} vs {}", config.kind, xy(&with), xy(&without));
     }
 }
+
+/// Yaw lock with the vehicle's attitude (`attitude.heading_source:
+/// vehicle`, 50 Hz as gimbal_sim publishes it) under a 0.5 °/s gyro bias on
+/// every axis, 600 s, at pitch −60° and next to nadir (+89°): the payload's
+/// earth yaw stays within 1° (without it, tens of degrees); follow mode is
+/// within 2° of the vehicle's heading 1 s after a 60 °/s turn; through the
+/// flight profile's 0.3 g coordinated turn roll and pitch stay within 0.5°
+/// (without it the accelerometer tilts the horizon by degrees).
+#[test]
+fn the_vehicle_heading_holds_yaw_without_drift_and_the_horizon_through_a_turn() {
+    use gimbal_core::control::estimator::HeadingSource;
+    use gimbal_plant::runtime::Profile;
+    let fsmc = ControllerConfig::product();
+    let base = Protocol {
+        kinematics: Kinematics::Jacobian,
+        attitude_source: AttitudeSource::Complementary,
+        ..Protocol::default()
+    };
+    let hold = |p: &Protocol, pose: [f64; 3]| {
+        envelope::run_hold(p, &PlantParams::default(), &fsmc, Kinematics::Jacobian, pose, HoldCommand::Angle).unwrap()
+    };
+    for pose in [[0.0, -60.0, 0.0], [0.0, 89.0, 0.0]] {
+        let mut p = Protocol { duration_s: 600.0, yaw_mode: YawMode::Lock, ..base.clone() };
+        p.sensors.gyro_bias_rad_s = [0.5_f64.to_radians(); 3];
+        let without = hold(&p, pose);
+        p.heading_source = HeadingSource::Vehicle;
+        let with = hold(&p, pose);
+        eprintln!(
+            "lock at {pose:?}, 600 s: yaw error {:.3}° with the vehicle heading, {:.3}° without",
+            with.final_error_rpy_deg[2], without.final_error_rpy_deg[2]
+        );
+        assert!(!with.diverged && with.final_error_rpy_deg[2].abs() < 1.0, "{:?}", with.final_error_rpy_deg);
+        assert!(without.final_error_rpy_deg[2].abs() > 10.0, "{:?}", without.final_error_rpy_deg);
+    }
+    // Follow: a 60 °/s turn over 2-5 s.
+    let mut p =
+        Protocol { duration_s: 8.0, yaw_mode: YawMode::Follow, heading_source: HeadingSource::Vehicle, ..base.clone() };
+    p.sensors.gyro_bias_rad_s = [0.5_f64.to_radians(); 3];
+    p.scenario.yaw_turn_rate_rad_s = 60.0_f64.to_radians();
+    (p.scenario.yaw_turn_start_s, p.scenario.yaw_turn_duration_s) = (2.0, 3.0);
+    let r = hold(&p, [0.0, -30.0, 0.0]);
+    let (_, payload, vehicle) =
+        *r.yaw_trace_deg.iter().min_by(|a, b| (a.0 - 6.0).abs().total_cmp(&(b.0 - 6.0).abs())).unwrap();
+    let lag = (payload - vehicle + 180.0).rem_euclid(360.0) - 180.0;
+    eprintln!("follow, 1 s after a 60 °/s turn: payload − vehicle heading {lag:.2}°");
+    assert!(lag.abs() < 2.0, "{lag}");
+    // The coordinated turn of the flight profile (steady over 21-49 s).
+    for heading_source in [HeadingSource::None, HeadingSource::Vehicle] {
+        let mut p = Protocol { duration_s: 50.0, yaw_mode: YawMode::Follow, heading_source, ..base.clone() };
+        p.scenario.profile = Profile::Flight;
+        let r = hold(&p, [0.0; 3]);
+        let worst = r
+            .error_trace_deg
+            .iter()
+            .filter(|(t, _)| (21.0..=49.0).contains(t))
+            .map(|(_, e)| e[0].abs().max(e[1].abs()))
+            .fold(0.0, f64::max);
+        eprintln!("coordinated 0.3 g turn, heading source {heading_source:?}: largest roll/pitch error {worst:.3}°");
+        if heading_source == HeadingSource::Vehicle {
+            assert!(worst < 0.5, "{worst}");
+        } else {
+            assert!(worst > 5.0, "the accelerometer alone should tilt the horizon in the turn: {worst}");
+        }
+    }
+}

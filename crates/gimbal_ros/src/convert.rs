@@ -96,6 +96,26 @@ pub fn sensor_messages(params: &SimNodeParams, s: &SimSample, stamp_ns: i64, app
     SensorMessages { setpoint, joint_states, imu }
 }
 
+/// `vehicle/imu` of sample `s`, stamped `stamp_ns`: what an autopilot
+/// knows of the vehicle, from the truth: its attitude (base → reference),
+/// its rate and its specific force in its own axes (frame `base`).
+#[must_use]
+pub fn vehicle_imu(s: &SimSample, stamp_ns: i64) -> Imu {
+    let t = &s.truth;
+    let a = nalgebra::Vector3::from(t.base_acceleration_m_s2)
+        + nalgebra::Vector3::new(0.0, 0.0, gimbal_plant::plant::GRAVITY_M_S2);
+    let f = t.base_attitude.inverse_transform_vector(&a);
+    Imu {
+        header: header(stamp_ns, "base"),
+        orientation: quaternion(&t.base_attitude),
+        orientation_covariance: [0.0; 9],
+        angular_velocity: vec3(t.base_rate_rad_s),
+        angular_velocity_covariance: [0.0; 9],
+        linear_acceleration: vec3([f.x, f.y, f.z]),
+        linear_acceleration_covariance: [0.0; 9],
+    }
+}
+
 /// The simulator's ground truth for one sample (`~/truth/*`).
 #[derive(Debug, Clone)]
 pub struct TruthMessages {

@@ -51,6 +51,8 @@ struct SimPublishers {
     setpoint: Publisher<Vector3Stamped>,
     joint_states: Publisher<JointState>,
     imu: Publisher<Imu>,
+    /// `vehicle/imu`: the vehicle's attitude, rate and specific force.
+    vehicle_imu: Publisher<Imu>,
     /// `~/truth`: the whole truth of a sample in one message.
     truth: Publisher<SimTruth>,
     truth_payload: Publisher<Vector3Stamped>,
@@ -125,6 +127,7 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
         setpoint: publisher(&mut node, &st, "setpoint/rate", &reliable)?,
         joint_states: publisher(&mut node, &st, "joint_states", &sensor_qos)?,
         imu: publisher(&mut node, &st, "imu", &sensor_qos)?,
+        vehicle_imu: publisher(&mut node, &st, "vehicle/imu", &sensor_qos)?,
         truth_payload: publisher(&mut node, &st, "~/truth/payload_rate", &truth_qos)?,
         truth_base: publisher(&mut node, &st, "~/truth/base_rate", &truth_qos)?,
         truth_joints: publisher(&mut node, &st, "~/truth/joint_states", &truth_qos)?,
@@ -272,6 +275,13 @@ fn publish_sensors(p: &SimPublishers, params: &SimNodeParams, s: &SimSample, sta
     }
     let _ = p.joint_states.publish(m.joint_states);
     let _ = p.imu.publish(m.imu);
+    // Every rate_hz / vehicle.rate_hz samples (at most every sample).
+    if params.vehicle_rate_hz > 0.0 {
+        let every = (params.rate_hz / params.vehicle_rate_hz).round().max(1.0) as u64;
+        if s.index.is_multiple_of(every) {
+            let _ = p.vehicle_imu.publish(convert::vehicle_imu(s, stamp_ns));
+        }
+    }
 }
 
 /// Publishes `msg` (rebuilt by `make` after a refusal); in lockstep, where

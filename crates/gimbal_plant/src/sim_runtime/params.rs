@@ -46,6 +46,8 @@ pub struct SimNodeParams {
     pub accel_bias_m_s2: [f64; 3],
     /// Fill `imu.orientation` with the true attitude (else REP-145's "none", `covariance[0]` = −1).
     pub publish_orientation: bool,
+    /// Rate of `vehicle/imu` (the vehicle's attitude, rate and specific force, as an autopilot streams them; 0: off), Hz.
+    pub vehicle_rate_hz: f64,
     /// The scenario (`scenario.*`).
     pub scenario: Scenario,
     /// Publish the scenario's command (if it has one) on `setpoint/rate` with each sample.
@@ -95,6 +97,11 @@ gimbal_core::param_table! {
         publish_orientation = false => (
             "sensors.publish_orientation", "", Rule::None,
             "imu.orientation carries the IMU's true attitude (else orientation_covariance[0] = -1: none)"
+        ),
+        // ArduPilot streams AUTOPILOT_STATE_FOR_GIMBAL_DEVICE at 50 Hz.
+        vehicle_rate_hz = 50.0 => (
+            "vehicle.rate_hz", "Hz", Rule::NonNegative,
+            "rate of vehicle/imu: the vehicle's true attitude, rate and specific force (0: off; at most one per sample)"
         ),
         hardware => table,
         scenario => table,

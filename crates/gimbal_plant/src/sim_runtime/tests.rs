@@ -292,7 +292,7 @@ fn a_gravity_loaded_run_differs_from_the_balanced_one_only_when_unbalanced() {
 /// hand-shake and message options.
 /// plant.initial_joint_angles_rad is the pose at t = 0: it applies
 /// from the next run (`~/run`, `~/reset`), not mid-run.
-const READ_BY_THE_NODE: [&str; 7] = [
+const READ_BY_THE_NODE: [&str; 8] = [
     "plant.initial_joint_angles_rad",
     "publish_setpoints",
     "autostart",
@@ -300,7 +300,12 @@ const READ_BY_THE_NODE: [&str; 7] = [
     "resend_period_s",
     "effort_stale_s",
     "sensors.publish_orientation",
+    "vehicle.rate_hz",
 ];
+
+/// Live parameters that act only with the flight profile, which refuses
+/// unbalanced frames: checked from a balanced flight instead.
+const FLIGHT_ONLY: &[&str] = &["scenario", "flight.scale"];
 
 /// What a run shows from sample 100 on (a live set there), 400 samples.
 fn fingerprint(p: &SimNodeParams, change: Option<&SimNodeParams>) -> Vec<String> {
@@ -357,7 +362,7 @@ fn every_live_parameter_changes_the_run_when_set_during_it() {
     let words = ["none", "x", "y", "z", "pitch", "roll", "azimuth", "lockstep", "realtime"];
     let mut no_effect = Vec::new();
     for d in base.describe().into_iter().filter(|d| !d.read_only()) {
-        if READ_BY_THE_NODE.contains(&d.name.as_str()) {
+        if READ_BY_THE_NODE.contains(&d.name.as_str()) || FLIGHT_ONLY.contains(&d.name.as_str()) {
             continue;
         }
         let changed = gimbal_core::params::candidate_values(&d.value, &words).into_iter().find_map(|v| {
@@ -368,6 +373,16 @@ fn every_live_parameter_changes_the_run_when_set_during_it() {
         });
         if changed.is_none() {
             no_effect.push(d.name);
+        }
+    }
+    let mut flight = SimNodeParams::default();
+    flight.scenario.profile = super::Profile::Flight;
+    let reference = fingerprint(&flight, None);
+    for (name, value) in [("scenario", "paper"), ("flight.scale", "0.5")] {
+        let mut q = flight.clone();
+        q.set_one(name, &gimbal_core::params::parse_param_literal(value).unwrap()).unwrap();
+        if fingerprint(&flight, Some(&q)) == reference {
+            no_effect.push(name.to_owned());
         }
     }
     assert!(no_effect.is_empty(), "accepted live but no effect on the run: {no_effect:?}");

@@ -53,6 +53,12 @@ pub(crate) enum Input {
         q: [f64; 4],
         rx_ns: i64,
     },
+    /// `vehicle/imu`'s orientation (None: the message had none).
+    VehicleAttitude {
+        stamp_ns: i64,
+        q: Option<[f64; 4]>,
+        rx_ns: i64,
+    },
     /// `~/enable`: on/off, and where the runtime's answer goes (enabling
     /// may be refused: stale inputs, calibration, a moving payload).
     Enable(bool, futures::channel::oneshot::Sender<Result<(), EnableRefused>>),
@@ -96,6 +102,8 @@ pub(crate) struct Output {
     pub(crate) joint_states_without_velocity: u64,
     /// `feedforward.friction.enabled`.
     pub(crate) friction_feedforward: bool,
+    /// `attitude.heading_source: vehicle` and no fresh vehicle attitude in the last step.
+    pub(crate) vehicle_stale: bool,
 }
 
 /// The control thread's input queue, with the doorbell that wakes it when it
@@ -170,6 +178,8 @@ fn apply(
         Input::RateSetpoint { stamp_ns, v, rx_ns } => rt.on_rate_setpoint(stamp_ns, v, rx_ns),
         Input::AngleSetpoint { stamp_ns, v, rx_ns } => rt.on_angle_setpoint(stamp_ns, v, rx_ns),
         Input::AttitudeSetpoint { stamp_ns, q, rx_ns } => rt.on_attitude_setpoint(stamp_ns, q, rx_ns),
+        Input::VehicleAttitude { stamp_ns, q: Some(q), rx_ns } => rt.on_vehicle_attitude(stamp_ns, q, rx_ns),
+        Input::VehicleAttitude { q: None, .. } => Err(rt.refuse_vehicle_without_orientation()),
         Input::Enable(on, reply) => {
             // The service task may be gone (shut down): nothing to tell then.
             let _ = reply.send(rt.set_enabled(on, now_ns));
@@ -279,6 +289,7 @@ pub(super) fn control_loop(
                 gyro_filter_crossover_hz: rt.gyro_filter().crossover_hz(),
                 joint_states_without_velocity: super::direct_io::JOINT_STATES_WITHOUT_VELOCITY.load(Ordering::Relaxed),
                 friction_feedforward: rt.params().feedforward.friction.enabled,
+                vehicle_stale: rt.vehicle_stale(),
             };
             if outputs.try_send(o).is_err() {
                 dropped_outputs.set(dropped_outputs.get() + 1);
@@ -493,6 +504,10 @@ mod tests {
                 _ if k % 10 == 0 => drop(rt.on_angle_setpoint(t, [0.1, -0.05, 0.3 + 0.001 * k as f64], t)),
                 _ => {}
             }
+            // The vehicle's attitude at 50 Hz, with a gap.
+            if k % 20 == 0 && !(400..450).contains(&k) {
+                let _ = rt.on_vehicle_attitude(t, [0.02 * w, -0.01, 0.05 * q, 1.0], t);
+            }
             let extras = ImuExtras {
                 accel_m_s2: Some([0.3 * w, -0.2, 9.81 + w]),
                 orientation_xyzw: Some([0.01 * w, 0.0, 0.2 * q, 1.0]),
@@ -530,6 +545,7 @@ mod tests {
             "lock",
             "best_effort",
             "reliable",
+            "vehicle",
         ];
         let mut baselines = Vec::new();
         for trigger in [Trigger::Timer, Trigger::Sample] {

@@ -187,7 +187,14 @@ impl Readers {
                 return false;
             }
         }
-        take_each(&r.joint_states, "joint_states", errors, |m| {
+        take_each(&r.vehicle_imu, "vehicle/imu", errors, |m| {
+            let o = m.orientation;
+            handle(Input::VehicleAttitude {
+                stamp_ns: m.header.stamp.to_nanos(),
+                q: (m.orientation_covariance[0] != -1.0).then_some([o.x, o.y, o.z, o.w]),
+                rx_ns: clock.now_ns(),
+            })
+        }) && take_each(&r.joint_states, "joint_states", errors, |m| {
             if m.velocity.is_empty() {
                 JOINT_STATES_WITHOUT_VELOCITY.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
             }

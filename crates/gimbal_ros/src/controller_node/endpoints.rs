@@ -15,6 +15,8 @@ pub(crate) struct Subscriptions {
     pub(crate) rate: Subscription<Vector3Stamped>,
     pub(crate) angle: Subscription<Vector3Stamped>,
     pub(crate) attitude: Subscription<QuaternionStamped>,
+    /// `vehicle/imu`: the vehicle's attitude (its orientation), for `attitude.heading_source: vehicle`.
+    pub(crate) vehicle_imu: Subscription<Imu>,
     pub(crate) clock: Subscription<Clock>,
 }
 
@@ -34,6 +36,7 @@ impl Subscriptions {
             rate: subscription(node, st, "setpoint/rate", &command)?,
             angle: subscription(node, st, "setpoint/angle", &command)?,
             attitude: subscription(node, st, "setpoint/attitude", &command)?,
+            vehicle_imu: subscription(node, st, "vehicle/imu", &sensor)?,
             clock: subscription(node, st, "/clock", &clock_qos)?,
         })
     }

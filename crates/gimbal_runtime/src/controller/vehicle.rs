@@ -37,6 +37,18 @@ impl ControllerRuntime {
         }
     }
 
+    /// Counts a vehicle message without an orientation and says why it is
+    /// of no use.
+    pub fn refuse_vehicle_without_orientation(&mut self) -> InputError {
+        self.counters.vehicle_rejected += 1;
+        InputError::Invalid {
+            topic: "vehicle",
+            field: "orientation_covariance[0]",
+            value: -1.0,
+            reason: "says the message has no orientation: the heading needs the vehicle's attitude",
+        }
+    }
+
     /// The vehicle's attitude at the IMU sample stamped `imu_stamp_ns`, when
     /// `attitude.heading_source` is `vehicle` and the last one is within
     /// `vehicle.timeout_s` of that stamp.

@@ -14,6 +14,7 @@ mod kinematics;
 mod retune;
 mod setpoints;
 mod step;
+mod vehicle;
 
 const MS: i64 = 1_000_000;
 
