@@ -78,3 +78,49 @@ def test_without_joint_states_the_jacobian_mapping_gives_zero_effort_and_stale(l
     assert 'joint states' in controller_values(diags)[0].message
     effort.wait_count(20, 5.0, '/effort')
     assert all(e == 0.0 for m in effort.msgs() for e in m.effort)
+
+
+def vehicle_yawed(yaw):
+    def make(m, t):
+        m.header.frame_id = 'base'
+        m.orientation.x, m.orientation.y = 0.0, 0.0
+        m.orientation.z, m.orientation.w = math.sin(yaw / 2), math.cos(yaw / 2)
+        m.linear_acceleration.z = 9.80665
+    return make
+
+
+def test_the_vehicle_attitude_from_rclpy_sets_the_heading(launch, peer):
+    # rclpy as the autopilot: vehicle/imu with an orientation, the vehicle
+    # yawed 40°. With attitude.heading_source vehicle the controller's
+    # estimate takes that heading (joints at zero: payload yaw = vehicle yaw).
+    yaw = math.radians(40.0)
+    launch('gimbal_controller', '-p', 'attitude.source:=complementary', '-p', 'attitude.heading_source:=vehicle')
+    diags = peer.record(DiagnosticArray, '/diagnostics', reliable(10))
+    attitude = peer.record(QuaternionStamped, '/gimbal_controller/attitude', reliable(100))
+    Feeder(peer, JointState, '/joint_states', best_effort(), 0.005, joints_at(0.0))
+    Feeder(peer, Imu, '/vehicle/imu', best_effort(), 0.02, vehicle_yawed(yaw))
+
+    def imu(m, t):
+        imu_maker((0.0, 0.0, 0.0))(m, t)
+        m.linear_acceleration.z = 9.80665
+    Feeder(peer, Imu, '/imu', best_effort(), 0.005, imu)
+    wait_for(lambda: int(controller_values(diags)[1].get('vehicle_attitude_steps', '0')) > 100, 10.0,
+             'vehicle_attitude_steps counting the corrected updates', lambda: str(controller_values(diags)[1]))
+
+    def heading():
+        q = attitude.last().quaternion
+        return math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z))
+    wait_for(lambda: attitude.count() > 0 and abs(heading() - yaw) < math.radians(0.5), 10.0,
+             "~/attitude's yaw at the vehicle's 40 deg", lambda: f'{math.degrees(heading()):.2f} deg')
+
+
+def test_a_vehicle_imu_without_orientation_is_refused_and_counted(launch, peer):
+    launch('gimbal_controller', '-p', 'attitude.source:=complementary', '-p', 'attitude.heading_source:=vehicle')
+    diags = peer.record(DiagnosticArray, '/diagnostics', reliable(10))
+    Feeder(peer, JointState, '/joint_states', best_effort(), 0.005, joints_at(0.0))
+    Feeder(peer, Imu, '/vehicle/imu', best_effort(), 0.02, imu_maker((0.0, 0.0, 0.0)))
+    Feeder(peer, Imu, '/imu', best_effort(), 0.005, imu_maker((0.0, 0.0, 0.0)))
+    wait_for(lambda: int(controller_values(diags)[1].get('rejected_vehicle', '0')) >= 5
+             and 'vehicle' in (controller_values(diags)[0].message if controller_values(diags)[0] else ''), 10.0,
+             'rejected_vehicle counting, and a WARN about the missing vehicle attitude',
+             lambda: str(controller_values(diags)))
