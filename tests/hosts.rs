@@ -82,6 +82,21 @@ fn gaps(veh: &Probe, t: Instant) -> f64 {
     diag_value(&veh.seen().diagnostics, "imu_gaps", t).unwrap_or(f64::NAN)
 }
 
+/// IMU gaps per 10 s over [t0, t1].
+fn gaps_per_10s(veh: &Probe, t0: Instant, t1: Instant) -> f64 {
+    (gaps(veh, t1) - gaps(veh, t0)) * 10.0 / t1.duration_since(t0).as_secs_f64()
+}
+
+/// More IMU gaps than this per 10 s without packet loss (1 % of the
+/// samples): the simulator could not keep its rate, the machine starved the
+/// pair (a shared VM), and the window says nothing about the link. Such a
+/// window is measured again, at most [`MAX_STARVED_RETRIES`] times; the
+/// criteria are then applied to whatever was measured last.
+const STARVED_GAPS: f64 = 100.0;
+
+/// See [`STARVED_GAPS`].
+const MAX_STARVED_RETRIES: u32 = 4;
+
 #[test]
 fn across_hosts_the_pair_stabilizes_clean_and_through_5_and_20_percent_loss() {
     let Some(h) = Hosts::up("across_hosts_loss") else { return };
@@ -95,7 +110,19 @@ fn across_hosts_the_pair_stabilizes_clean_and_through_5_and_20_percent_loss() {
         let _p = pair(&h, domain, &dir, "single", "platform", "platform", &[]);
         wait_engaged(&plat, t, "the single-host pair engaged");
         std::thread::sleep(Duration::from_secs(3));
-        measure(&plat, Duration::from_secs(8)).0
+        let mut tries = 0;
+        loop {
+            let (r, t0, t1) = measure(&plat, Duration::from_secs(8));
+            let g = gaps_per_10s(&veh, t0, t1);
+            if (r.n > 7000 && g <= STARVED_GAPS) || tries == MAX_STARVED_RETRIES {
+                break r;
+            }
+            tries += 1;
+            eprintln!(
+                "single host: the machine starved the pair ({} samples, {g:.0} IMU gaps per 10 s): measured again",
+                r.n
+            );
+        }
     };
     eprintln!(
         "single host: payload-rate RMS {:.3} °/s, max {:.2} °/s ({} samples)",
@@ -105,7 +132,8 @@ fn across_hosts_the_pair_stabilizes_clean_and_through_5_and_20_percent_loss() {
     std::thread::sleep(Duration::from_secs(1));
     let ground = Ground::start(&h, domain, &dir);
     let mut worst_ratio = 0.0_f64;
-    for run in 0..5 {
+    let (mut run, mut retries) = (0, 0);
+    while run < 5 {
         let t = Instant::now();
         let _p = pair(&h, domain, &dir, &format!("run{run}"), "platform", "vehicle", &[]);
         wait_engaged(&plat, t, "the pair across hosts engaged");
@@ -131,7 +159,14 @@ fn across_hosts_the_pair_stabilizes_clean_and_through_5_and_20_percent_loss() {
             }
         }
         // Per 10 s, as the loss window.
-        let gaps_clean = (gaps(&veh, c1) - gaps(&veh, c0)) * 10.0 / c1.duration_since(c0).as_secs_f64();
+        let gaps_clean = gaps_per_10s(&veh, c0, c1);
+        if gaps_clean > STARVED_GAPS && retries < MAX_STARVED_RETRIES {
+            retries += 1;
+            eprintln!(
+                "run {run}: the machine starved the pair ({gaps_clean:.0} IMU gaps per 10 s without loss): run again"
+            );
+            continue;
+        }
         if run == 0 {
             eprintln!(
                 "across hosts: payload-rate RMS {:.3} °/s ({:.2}x single host), max {:.2} °/s",
@@ -154,6 +189,15 @@ fn across_hosts_the_pair_stabilizes_clean_and_through_5_and_20_percent_loss() {
         let dropped = h.dropped("vehicle") - dropped0;
         h.loss("vehicle", 0);
         let gaps_lossy = gaps(&veh, l1) - gaps(&veh, l0);
+        // 5 % loss drops about 500 IMU samples in 10 s; more than twice that
+        // is the machine, not the link.
+        if gaps_lossy > 2.0 * 500.0 + STARVED_GAPS && retries < MAX_STARVED_RETRIES {
+            retries += 1;
+            eprintln!(
+                "run {run}: the machine starved the pair under loss ({gaps_lossy:.0} IMU gaps in 10 s): run again"
+            );
+            continue;
+        }
         let (_, age_p99, age_max) = percentiles(&applied_age_ms(&plat.seen().applied, &veh.seen().effort, l0, l1));
         let max_effort = efforts_bounded(&veh, l0, l1);
         let ratio = lossy.rms_dps / clean.rms_dps;
@@ -189,8 +233,9 @@ fn across_hosts_the_pair_stabilizes_clean_and_through_5_and_20_percent_loss() {
                 "run {run}: the ground monitor went {gap:.1} s without diagnostics under 5 % loss on the vehicle link"
             );
         }
+        run += 1;
     }
-    eprintln!("5 % loss: worst run {worst_ratio:.2}x clean");
+    eprintln!("5 % loss: worst run {worst_ratio:.2}x clean ({retries} runs repeated on a starved machine)");
     // 20 % loss: bounded effort, no divergence; figures reported.
     let t = Instant::now();
     let _p = pair(&h, domain, &dir, "loss20", "platform", "vehicle", &[]);

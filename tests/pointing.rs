@@ -283,3 +283,83 @@ fn the_vehicle_heading_holds_yaw_without_drift_and_the_horizon_through_a_turn() 
         }
     }
 }
+
+/// Through the flight profile with the vehicle's attitude, the vehicle
+/// topic stops for 5 s mid-turn, and later jumps by 10° in yaw and roll
+/// for 1.5 s: the effort never steps by more than the law's largest step in
+/// the same flight without these events, the runtime says the vehicle is
+/// stale while it is gone and counts the jumps it did not use, and roll and
+/// pitch stay stabilized (the estimate coasts on the gyro).
+#[test]
+fn losing_or_jumping_vehicle_data_in_flight_gives_no_effort_step() {
+    let (normal_du, _, _, normal_rate) = fly_with_vehicle(false);
+    let (du, stale_seen, jumps, rate) = fly_with_vehicle(true);
+    eprintln!(
+        "largest effort step {du:.5} N·m with the loss and the jump, {normal_du:.5} N·m without; roll/pitch rate max {rate:.2} °/s ({normal_rate:.2} without); {jumps} jumps not used"
+    );
+    assert!(stale_seen, "the runtime did not report the vehicle attitude stale");
+    assert!(jumps > 1000, "jumps not seen: {jumps}");
+    assert!(du <= normal_du, "{du} > {normal_du}");
+    assert!(rate < 2.0 * normal_rate.max(1.0), "{rate} vs {normal_rate}");
+}
+
+/// The flight profile held level in follow mode with the vehicle's attitude at
+/// 50 Hz; with `events` it stops over 30-35 s and jumps over 38-39.5 s.
+/// Returns the largest per-step effort change, whether the runtime said the
+/// vehicle was stale while it was gone, the jumps counted, and the largest
+/// roll/pitch payload rate (after 1 s).
+fn fly_with_vehicle(events: bool) -> (f64, bool, u64, f64) {
+    use gimbal_core::control::estimator::HeadingSource;
+    use gimbal_core::geometry::attitude;
+    use gimbal_plant::SimRuntime;
+    use gimbal_plant::runtime::Profile;
+    use gimbal_runtime::ControllerRuntime;
+    let mut protocol = Protocol {
+        duration_s: 45.0,
+        kinematics: Kinematics::Jacobian,
+        attitude_source: AttitudeSource::Complementary,
+        heading_source: HeadingSource::Vehicle,
+        yaw_mode: YawMode::Follow,
+        ..Protocol::default()
+    };
+    protocol.scenario.profile = Profile::Flight;
+    let mut sp = protocol.sim_params(&PlantParams::default(), gimbal_core::Axis::Pitch);
+    sp.scenario.command_axis = None;
+    let cp = protocol.controller_params(&ControllerConfig::product());
+    let joints = cp.joints.clone();
+    let mut sim = SimRuntime::new(sp).unwrap();
+    let mut ctl = ControllerRuntime::new(cp).unwrap();
+    let jump = attitude::from_euler(10.0_f64.to_radians(), 0.0, 10.0_f64.to_radians());
+    let (mut prev, mut worst, mut stale_seen, mut max_rate) = (None::<[f64; 3]>, 0.0_f64, false, 0.0_f64);
+    while !sim.done() {
+        let s = *sim.sample();
+        let t = s.truth.t_s;
+        let gone = events && (30.0..35.0).contains(&t);
+        let jumped = events && (38.0..39.5).contains(&t);
+        ctl.on_angle_setpoint(s.stamp_ns, [0.0; 3], s.stamp_ns).unwrap();
+        let m = &s.measurement;
+        ctl.on_joint_state(s.stamp_ns, &joints, &m.joint_position_rad, &m.joint_velocity_rad_s, s.stamp_ns).unwrap();
+        if s.index.is_multiple_of(20) && !gone {
+            let q = if jumped { jump * s.truth.base_attitude } else { s.truth.base_attitude };
+            ctl.on_vehicle_attitude(s.stamp_ns, [q.i, q.j, q.k, q.w], s.stamp_ns).unwrap();
+        }
+        let extras = gimbal_runtime::controller::ImuExtras { accel_m_s2: Some(m.accel_m_s2), orientation_xyzw: None };
+        ctl.on_imu_full(s.stamp_ns, m.gyro_rad_s, extras, s.stamp_ns).unwrap();
+        let out = ctl.step_sample().unwrap();
+        stale_seen |= gone && t > 30.5 && ctl.vehicle_stale();
+        if let Some(p) = prev
+            && t > 1.0
+        {
+            let d = (0..3).map(|i| (out.effort_nm[i] - p[i]).abs()).fold(0.0, f64::max);
+            if d > worst && std::env::var_os("FLY_DEBUG").is_some() {
+                eprintln!("t {t:.3}: step {d:.5} {:?}", out.effort_nm);
+            }
+            worst = worst.max(d);
+            // Roll and pitch: yaw follows the vehicle's turns.
+            max_rate = s.truth.payload_rate_rad_s[..2].iter().fold(max_rate, |r, x| r.max(x.to_degrees().abs()));
+        }
+        prev = Some(out.effort_nm);
+        sim.advance(out.effort_nm).unwrap();
+    }
+    (worst, stale_seen, ctl.counters().vehicle_jumps, max_rate)
+}

@@ -467,7 +467,7 @@ fn diagnostics(name: &str, rate_hz: f64, snap: &Snapshot, now_ns: i64) -> Diagno
             ),
             Status::Running if o.vehicle_stale => (
                 DiagnosticStatus::WARN,
-                "running; attitude.heading_source is vehicle but no vehicle attitude (vehicle/imu with an orientation) within vehicle.timeout_s: heading gyro-integrated, horizon from the accelerometer".to_owned(),
+                "running; attitude.heading_source is vehicle but no usable vehicle attitude (vehicle/imu with an orientation, within vehicle.timeout_s, not jumping beyond vehicle.max_jump_rad): heading gyro-integrated, horizon from the accelerometer".to_owned(),
             ),
             Status::Running if o.friction_feedforward && o.joint_states_without_velocity > 0 => (
                 DiagnosticStatus::WARN,
@@ -548,6 +548,7 @@ fn diagnostics(name: &str, rate_hz: f64, snap: &Snapshot, now_ns: i64) -> Diagno
             KeyValue::new("rejected_vehicle", c.vehicle_rejected),
             KeyValue::new("vehicle_attitude_steps", c.vehicle_attitude_steps),
             KeyValue::new("vehicle_stale_steps", c.vehicle_stale_steps),
+            KeyValue::new("vehicle_jumps", c.vehicle_jumps),
             KeyValue::new("saturated", format!("{:?}", r.saturated)),
             KeyValue::new("sigma", format!("{:?}", r.sigma)),
             KeyValue::new("f_diagonal", format!("{:?}", [r.f[0][0], r.f[1][1], r.f[2][2]])),

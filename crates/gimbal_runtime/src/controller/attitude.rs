@@ -40,6 +40,18 @@ impl ControllerRuntime {
         let reference = self.vehicle_reference(stamp_ns);
         self.vehicle_stale =
             p.heading_source == gimbal_core::control::estimator::HeadingSource::Vehicle && reference.is_none();
+        if reference.is_some() {
+            self.vehicle_used_ns = Some(stamp_ns);
+        }
+        // Without the vehicle's attitude for a while (a lost topic, a jump)
+        // the estimate coasts on the bias-corrected gyro rather than turning
+        // to the accelerometer at once, which a turning vehicle accelerates:
+        // for VEHICLE_COAST_S after the last vehicle-corrected update.
+        let coasting = self.vehicle_stale
+            && self
+                .vehicle_used_ns
+                .is_some_and(|t| stamp_ns - t <= gimbal_core::time::s_to_ns(super::vehicle::VEHICLE_COAST_S));
+        let accel = if coasting { None } else { accel };
         // A reading whose magnitude is gravity's within the tolerance.
         let level_by = accel.filter(|a| {
             p.source == AttitudeSource::Complementary
@@ -90,7 +102,8 @@ impl ControllerRuntime {
         let q = self.estimator.attitude();
         // The vehicle's own heading when it says it; else from the estimate
         // and the joint angles.
-        let fresh = self.imu.and_then(|i| self.fresh_vehicle(i.stamp_ns));
+        // Only when this step's update used it (fresh, not a jump).
+        let fresh = if self.vehicle_stale { None } else { self.imu.and_then(|i| self.fresh_vehicle(i.stamp_ns)) };
         let vehicle_yaw = match (self.params.yaw_mode, self.joints, fresh) {
             (YawMode::Follow, _, Some(v)) => Some(attitude::to_euler(&v)[2]),
             (YawMode::Follow, Some(j), None) => {
@@ -111,7 +124,13 @@ impl ControllerRuntime {
                 // target's lag below is then the only smoothing (one lag,
                 // not two, behind a turn); the deadband rejects its wobble.
                 let h = *self.vehicle_yaw_lpf_rad.get_or_insert(v);
-                let h = if fresh.is_some() { v } else { wrap_pi(h + k * wrap_pi(v - h)) };
+                // Back from the estimate's heading (low-passed, so behind in a
+                // turn) to the vehicle's: low-passed too until within 0.5°, then
+                // direct; no jump either way.
+                let direct =
+                    fresh.is_some() && (self.vehicle_yaw_direct || wrap_pi(v - h).abs() < 0.5_f64.to_radians());
+                self.vehicle_yaw_direct = direct;
+                let h = if direct { v } else { wrap_pi(h + k * wrap_pi(v - h)) };
                 self.vehicle_yaw_lpf_rad = Some(h);
                 let raw = h + euler[2];
                 let g = *self.yaw_goal_rad.get_or_insert(raw);

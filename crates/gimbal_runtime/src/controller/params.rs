@@ -92,6 +92,8 @@ pub struct ControllerParams {
     pub attitude: AttitudeParams,
     /// A vehicle attitude further than this from the IMU sample's stamp is stale, s.
     pub vehicle_timeout_s: f64,
+    /// Once the estimate follows the vehicle, a vehicle attitude that disagrees with it by more than this is a jump and is not used, rad.
+    pub vehicle_max_jump_rad: f64,
     /// Meaning of the yaw of attitude setpoints.
     pub yaw_mode: YawMode,
     /// Time constant of the yaw target's approach, s.
@@ -182,6 +184,11 @@ gimbal_core::param_table! {
         vehicle_timeout_s = 0.2 => (
             "vehicle.timeout_s", "s", Rule::Positive,
             "a vehicle attitude further than this from the IMU sample's stamp is stale (attitude.heading_source: vehicle)"
+        ),
+        // 5°: the estimate between two 50 Hz vehicle samples moves far less.
+        vehicle_max_jump_rad = 5.0_f64.to_radians() => (
+            "vehicle.max_jump_rad", "rad", Rule::Positive,
+            "once the estimate follows the vehicle, a vehicle attitude further than this from it is a jump: not used (for up to 2 s, then followed again, smoothly)"
         ),
         yaw_mode = YawMode::Follow => (
             "yaw_mode", "", Rule::None,

@@ -60,6 +60,9 @@ pub struct Counters {
     pub vehicle_rejected: u64,
     /// Attitude updates corrected by the vehicle's attitude (`attitude.heading_source: vehicle`).
     pub vehicle_attitude_steps: u64,
+    /// Attitude updates whose vehicle attitude disagreed with the estimate by
+    /// more than `vehicle.max_jump_rad` and was not used.
+    pub vehicle_jumps: u64,
     /// Attitude updates that wanted the vehicle's attitude and had none
     /// within `vehicle.timeout_s` (or no joint angles): they used the accelerometer.
     pub vehicle_stale_steps: u64,

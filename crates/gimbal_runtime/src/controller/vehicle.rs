@@ -11,6 +11,15 @@ use gimbal_core::time::s_to_ns;
 use super::inputs::check_quaternion;
 use super::{ControllerRuntime, InputError, Stamped};
 
+/// A vehicle attitude that disagrees with the estimate for this long is
+/// followed again, s.
+pub const VEHICLE_JUMP_HOLD_S: f64 = 2.0;
+
+/// After the last update corrected by the vehicle's attitude, the estimate
+/// coasts on the gyro (no accelerometer) for this long when the vehicle's
+/// attitude is missing or jumps, s.
+pub const VEHICLE_COAST_S: f64 = 10.0;
+
 impl ControllerRuntime {
     /// The vehicle's attitude (x, y, z, w): vehicle (base) → reference
     /// frame, z up, in the frame whose heading yaw lock is to hold (the
@@ -62,11 +71,40 @@ impl ControllerRuntime {
 
     /// The payload's attitude from the vehicle's and the joint angles, the
     /// estimator's reference for `heading_source: vehicle` (None without
-    /// a fresh vehicle attitude or joint angles).
-    pub(super) fn vehicle_reference(&self, imu_stamp_ns: i64) -> Option<UnitQuaternion<f64>> {
+    /// a fresh vehicle attitude or joint angles, or while it jumps).
+    ///
+    /// Once the estimate has converged to it (within `vehicle.max_jump_rad`),
+    /// a reference further than that from the estimate is a jump (a bad
+    /// message, the autopilot re-aligning): it is not used, counted as
+    /// `vehicle_jumps`, and the estimate goes on without it. A disagreement
+    /// that lasts [`VEHICLE_JUMP_HOLD_S`] is taken as the new truth: the
+    /// estimate converges to it again, at the filter's gain (no jump).
+    pub(super) fn vehicle_reference(&mut self, imu_stamp_ns: i64) -> Option<UnitQuaternion<f64>> {
         let vehicle = self.fresh_vehicle(imu_stamp_ns)?;
         let q = self.joints?.value.0;
-        Some(vehicle * kinematics::payload_in_base(&Vector3::from(q)))
+        let reference = vehicle * kinematics::payload_in_base(&Vector3::from(q));
+        if !self.estimator.initialized() {
+            return Some(reference);
+        }
+        let off = self.estimator.attitude().angle_to(&reference);
+        let limit = self.params.vehicle_max_jump_rad;
+        if off <= limit {
+            self.vehicle_locked = true;
+            self.vehicle_jump_since_ns = None;
+            return Some(reference);
+        }
+        if !self.vehicle_locked {
+            // Still converging (the first vehicle attitude, or after a long jump).
+            return Some(reference);
+        }
+        let since = *self.vehicle_jump_since_ns.get_or_insert(imu_stamp_ns);
+        self.counters.vehicle_jumps += 1;
+        if imu_stamp_ns - since >= s_to_ns(VEHICLE_JUMP_HOLD_S) {
+            self.vehicle_locked = false;
+            self.vehicle_jump_since_ns = None;
+            return Some(reference);
+        }
+        None
     }
 
     /// Whether the last step wanted the vehicle's attitude and had none fresh.
