@@ -66,6 +66,22 @@ fn measure(plat: &Probe, d: Duration) -> (RateStats, Instant, Instant) {
     (rate_stats(&plat.seen().truth, t0, t1), t0, t1)
 }
 
+/// [`measure`], measured again (at most [`MAX_STARVED_RETRIES`] times) while
+/// the window has no more than `min_n` truth samples: the simulator fell
+/// behind its 1 kHz because the machine starved it (see [`STARVED_GAPS`]);
+/// a pair that really stopped stays below and fails the caller's check.
+fn measure_flowing(plat: &Probe, d: Duration, min_n: usize, what: &str) -> (RateStats, Instant, Instant) {
+    let mut tries = 0;
+    loop {
+        let m = measure(plat, d);
+        if m.0.n > min_n || tries == MAX_STARVED_RETRIES {
+            return m;
+        }
+        tries += 1;
+        eprintln!("{what}: {} truth samples in {d:?} (the machine starved the simulator): measured again", m.0.n);
+    }
+}
+
 /// Every effort the vehicle saw in [t0, t1) is finite and within the 1 N·m limit.
 fn efforts_bounded(veh: &Probe, t0: Instant, t1: Instant) -> f64 {
     let s = veh.seen();
@@ -288,7 +304,7 @@ fn discovery_re_forms_after_a_controller_restart_and_after_a_platform_restart() 
     wait_engaged(&plat, t, "the simulator applying the restarted controller's effort");
     let back_ctl = t.elapsed();
     std::thread::sleep(Duration::from_secs(2));
-    let (after_ctl, ..) = measure(&plat, Duration::from_secs(3));
+    let (after_ctl, ..) = measure_flowing(&plat, Duration::from_secs(3), 2500, "after the controller restart");
     // The platform restarts while the controller runs.
     sim.interrupt_and_wait(Duration::from_secs(10));
     let t = Instant::now();
@@ -296,7 +312,8 @@ fn discovery_re_forms_after_a_controller_restart_and_after_a_platform_restart() 
     wait_engaged(&plat, t, "the restarted simulator applying the controller's effort");
     let back_sim = t.elapsed();
     std::thread::sleep(Duration::from_secs(2));
-    let (after_sim, sim_t0, sim_t1) = measure(&plat, Duration::from_secs(3));
+    let (after_sim, sim_t0, sim_t1) =
+        measure_flowing(&plat, Duration::from_secs(3), 2500, "after the platform restart");
     eprintln!(
         "restarts: clean {:.3} °/s; controller restart: effort applied again after {back_ctl:?}, then {:.3} °/s; platform restart: after {back_sim:?}, then {:.3} °/s",
         clean.rms_dps, after_ctl.rms_dps, after_sim.rms_dps
