@@ -17,11 +17,10 @@ fn fixture(name: &str) -> ExperimentConfig {
     ExperimentConfig::default().apply_file(&p).unwrap()
 }
 
-/// Tunes on the start file's plant with inertias × `scale`; returns the
-/// start config, the tuned config, the plant and the simulated seconds.
-fn tune_on(scale: f64, start: &ExperimentConfig) -> (ExperimentConfig, gimbal_plant::PlantParams, f64) {
-    let plant = tune::scaled_inertia(&start.plant, scale);
-    let sp = start.protocol.sim_params(&plant, Axis::Azimuth);
+/// Identifies `plant` in process and applies the tuning rule on top of
+/// `start`'s gains; also returns the simulated seconds.
+fn tuned_gains(start: &ExperimentConfig, plant: &gimbal_plant::PlantParams) -> (rule::TunedGains, f64) {
+    let sp = start.protocol.sim_params(plant, Axis::Azimuth);
     let (out, _) = tune::tune_inprocess(&sp, ExcitationPlan::default(), &mut |_, _| {}).unwrap();
     let inputs = RuleInputs {
         models: out.models,
@@ -29,15 +28,28 @@ fn tune_on(scale: f64, start: &ExperimentConfig) -> (ExperimentConfig, gimbal_pl
         gyro_noise_rad_s: out.gyro_noise_rad_s,
         vibration: out.vibration,
     };
-    let g = rule::derive_gains(&inputs, &start.controller.fsmc, &start.controller.pi);
-    // Through the YAML, as a user would load it.
-    let dir = std::env::temp_dir().join(format!("gimbal_tune_test_{}_{scale}", std::process::id()));
+    (rule::derive_gains(&inputs, &start.controller.fsmc, &start.controller.pi), out.duration_s)
+}
+
+/// `start` with the parameter file `yaml` applied, through a file, as a user
+/// would load it (`tag` names the scratch directory).
+fn apply_yaml(start: &ExperimentConfig, tag: &str, yaml: &str) -> ExperimentConfig {
+    let dir = std::env::temp_dir().join(format!("gimbal_tune_test_{}_{tag}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let y = dir.join("tuned.yaml");
-    std::fs::write(&y, rule::to_params_yaml(&g, "gimbal_controller", &[])).unwrap();
-    let tuned = start.apply_file(&y).unwrap();
+    std::fs::write(&y, yaml).unwrap();
+    let cfg = start.apply_file(&y).unwrap();
     let _ = std::fs::remove_dir_all(&dir);
-    (tuned, plant, out.duration_s)
+    cfg
+}
+
+/// Tunes on the start file's plant with inertias × `scale`; returns the
+/// tuned config, the plant and the simulated seconds.
+fn tune_on(scale: f64, start: &ExperimentConfig) -> (ExperimentConfig, gimbal_plant::PlantParams, f64) {
+    let plant = tune::scaled_inertia(&start.plant, scale);
+    let (g, duration_s) = tuned_gains(start, &plant);
+    let tuned = apply_yaml(start, &scale.to_string(), &rule::to_params_yaml(&g, "gimbal_controller", &[]));
+    (tuned, plant, duration_s)
 }
 
 #[test]
@@ -103,24 +115,11 @@ fn friction_feedforward_identified_by_the_tuner_deepens_isolation_and_tolerates_
     // Identify on the simulator, write the file as gimbal_tune does, and
     // load only its feed-forward section on top of the experiment's gains.
     let start = ExperimentConfig::default();
-    let sp = start.protocol.sim_params(&start.plant, Axis::Azimuth);
-    let (out, _) = tune::tune_inprocess(&sp, ExcitationPlan::default(), &mut |_, _| {}).unwrap();
-    let inputs = RuleInputs {
-        models: out.models,
-        rate_hz: start.protocol.control_rate_hz,
-        gyro_noise_rad_s: out.gyro_noise_rad_s,
-        vibration: out.vibration,
-    };
-    let g = rule::derive_gains(&inputs, &start.controller.fsmc, &start.controller.pi);
+    let (g, _) = tuned_gains(&start, &start.plant);
     let yaml = rule::to_params_yaml(&g, "/**/gimbal_controller", &[]);
     assert!(yaml.contains("/**/gimbal_controller:\n  ros__parameters:\n"), "{yaml}");
     let ff = &yaml[yaml.find("    feedforward:").unwrap()..];
-    let dir = std::env::temp_dir().join(format!("gimbal_ff_test_{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let y = dir.join("friction.yaml");
-    std::fs::write(&y, format!("/**/gimbal_controller:\n  ros__parameters:\n{ff}")).unwrap();
-    let cfg = start.apply_file(&y).unwrap();
-    let _ = std::fs::remove_dir_all(&dir);
+    let cfg = apply_yaml(&start, "friction", &format!("/**/gimbal_controller:\n  ros__parameters:\n{ff}"));
     let fr = &cfg.protocol.feedforward.friction;
     for i in 0..3 {
         assert!((fr.viscous_nm_s_per_rad[i] / cfg.plant.viscous_friction_nm_s_per_rad[i] - 1.0).abs() < 0.05, "{fr:?}");

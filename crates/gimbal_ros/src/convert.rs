@@ -102,16 +102,14 @@ pub fn sensor_messages(params: &SimNodeParams, s: &SimSample, stamp_ns: i64, app
 #[must_use]
 pub fn vehicle_imu(s: &SimSample, stamp_ns: i64) -> Imu {
     let t = &s.truth;
-    let a = nalgebra::Vector3::from(t.base_acceleration_m_s2)
-        + nalgebra::Vector3::new(0.0, 0.0, gimbal_plant::plant::GRAVITY_M_S2);
-    let f = t.base_attitude.inverse_transform_vector(&a);
+    let f = gimbal_plant::sensors::specific_force(&t.base_attitude, t.base_acceleration_m_s2);
     Imu {
         header: header(stamp_ns, "base"),
         orientation: quaternion(&t.base_attitude),
         orientation_covariance: [0.0; 9],
         angular_velocity: vec3(t.base_rate_rad_s),
         angular_velocity_covariance: [0.0; 9],
-        linear_acceleration: vec3([f.x, f.y, f.z]),
+        linear_acceleration: vec3(f),
         linear_acceleration_covariance: [0.0; 9],
     }
 }

@@ -275,12 +275,8 @@ fn publish_sensors(p: &SimPublishers, params: &SimNodeParams, s: &SimSample, sta
     }
     let _ = p.joint_states.publish(m.joint_states);
     let _ = p.imu.publish(m.imu);
-    // Every rate_hz / vehicle.rate_hz samples (at most every sample).
-    if params.vehicle_rate_hz > 0.0 {
-        let every = (params.rate_hz / params.vehicle_rate_hz).round().max(1.0) as u64;
-        if s.index.is_multiple_of(every) {
-            let _ = p.vehicle_imu.publish(convert::vehicle_imu(s, stamp_ns));
-        }
+    if params.publishes_vehicle(s.index) {
+        let _ = p.vehicle_imu.publish(convert::vehicle_imu(s, stamp_ns));
     }
 }
 

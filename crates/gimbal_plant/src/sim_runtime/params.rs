@@ -139,6 +139,14 @@ impl SimNodeParams {
         1.0 / self.rate_hz
     }
 
+    /// Whether sample `index` carries `vehicle/imu`: every rate_hz /
+    /// vehicle.rate_hz samples (at most every sample; never at rate 0).
+    #[must_use]
+    pub fn publishes_vehicle(&self, index: u64) -> bool {
+        self.vehicle_rate_hz > 0.0
+            && index.is_multiple_of((self.rate_hz / self.vehicle_rate_hz).round().max(1.0) as u64)
+    }
+
     /// The end stops must be resolved by the physics step: RK4 is stable
     /// to ω h ≈ 2.8; this asks ω h ≤ 1 for the spring and (c/J) h ≤ 1 for
     /// the damper against the smallest principal inertia, when a stop is set.

@@ -256,7 +256,7 @@ mod tests {
                 let x = s.base_attitude * Vector3::x();
                 heading_at.push(x.y.atan2(x.x));
                 let a = Vector3::from(s.base_acceleration_m_s2);
-                let f = s.base_attitude.inverse_transform_vector(&(a + Vector3::new(0.0, 0.0, GRAVITY_M_S2)));
+                let f = Vector3::from(crate::sensors::specific_force(&s.base_attitude, s.base_acceleration_m_s2));
                 // 0.3 g to the left, 1.044 g along the vehicle's z, nothing sideways.
                 assert!((a.norm() / GRAVITY_M_S2 - 0.3).abs() < 1e-9, "{a:?}");
                 assert!(f.x.abs() < 1e-3 && f.y.abs() < 1e-3, "specific force in the vehicle {f:?}");

@@ -35,6 +35,8 @@ pub(crate) enum Input {
         stamp_ns: i64,
         pos: [f64; 3],
         vel: [f64; 3],
+        /// The message had velocities (else `vel` is zero).
+        velocity_given: bool,
         rx_ns: i64,
     },
     JointsRejected,
@@ -98,8 +100,6 @@ pub(crate) struct Output {
     pub(crate) gyro_filter_lag_rad: [f64; 3],
     /// The frequency that lag is taken at, Hz.
     pub(crate) gyro_filter_crossover_hz: f64,
-    /// Joint states received without velocities so far.
-    pub(crate) joint_states_without_velocity: u64,
     /// `feedforward.friction.enabled`.
     pub(crate) friction_feedforward: bool,
     /// `attitude.heading_source: vehicle` and no fresh vehicle attitude in the last step.
@@ -170,7 +170,13 @@ fn apply(
 ) -> bool {
     let result = match input {
         Input::Imu { stamp_ns, rate, extras, rx_ns } => rt.on_imu_full(stamp_ns, rate, extras, rx_ns),
-        Input::Joints { stamp_ns, pos, vel, rx_ns } => rt.on_joint_arrays(stamp_ns, pos, vel, rx_ns),
+        Input::Joints { stamp_ns, pos, vel, velocity_given, rx_ns } => {
+            rt.on_joint_arrays(stamp_ns, pos, vel, rx_ns).map(|()| {
+                if !velocity_given {
+                    rt.count_joint_state_without_velocity();
+                }
+            })
+        }
         Input::JointsRejected => {
             rt.count_rejected_joint_state();
             Ok(())
@@ -287,7 +293,6 @@ pub(super) fn control_loop(
                 debug_every: debug_every(rt, debug_rate_hz.get()),
                 gyro_filter_lag_rad: rt.gyro_filter().phase_lag_at_crossover_rad(),
                 gyro_filter_crossover_hz: rt.gyro_filter().crossover_hz(),
-                joint_states_without_velocity: super::direct_io::JOINT_STATES_WITHOUT_VELOCITY.load(Ordering::Relaxed),
                 friction_feedforward: rt.params().feedforward.friction.enabled,
                 vehicle_stale: rt.vehicle_stale(),
             };

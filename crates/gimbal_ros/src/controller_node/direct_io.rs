@@ -195,12 +195,16 @@ impl Readers {
                 rx_ns: clock.now_ns(),
             })
         }) && take_each(&r.joint_states, "joint_states", errors, |m| {
-            if m.velocity.is_empty() {
-                JOINT_STATES_WITHOUT_VELOCITY.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-            }
             handle(match match_joint_state(joints, &m.name, &m.position, &m.velocity) {
                 Ok((pos, vel)) => {
-                    Input::Joints { stamp_ns: m.header.stamp.to_nanos(), pos, vel, rx_ns: clock.now_ns() }
+                    let velocity_given = !m.velocity.is_empty();
+                    Input::Joints {
+                        stamp_ns: m.header.stamp.to_nanos(),
+                        pos,
+                        vel,
+                        velocity_given,
+                        rx_ns: clock.now_ns(),
+                    }
                 }
                 Err(_) => Input::JointsRejected,
             })
@@ -215,10 +219,6 @@ impl Readers {
         })
     }
 }
-
-/// Joint states that came without velocities (their rates count as zero,
-/// so the friction feed-forward sees no motion).
-pub(super) static JOINT_STATES_WITHOUT_VELOCITY: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
 
 /// Feeds every sample waiting in `sub` to `f` until it is empty or `f`
 /// says stop (false, returned). Samples the reader cannot hand over are

@@ -259,7 +259,7 @@ pub mod test_support {
 
         /// A joint state in `joints` order, rad and rad/s.
         pub fn joints(&self, stamp_ns: i64, pos: [f64; 3], vel: [f64; 3], rx_ns: i64) {
-            let _ = self.tx.send(Input::Joints { stamp_ns, pos, vel, rx_ns });
+            let _ = self.tx.send(Input::Joints { stamp_ns, pos, vel, velocity_given: true, rx_ns });
         }
 
         /// A rate setpoint (x, y, z), rad/s.

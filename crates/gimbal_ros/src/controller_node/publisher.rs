@@ -469,11 +469,11 @@ fn diagnostics(name: &str, rate_hz: f64, snap: &Snapshot, now_ns: i64) -> Diagno
                 DiagnosticStatus::WARN,
                 "running; attitude.heading_source is vehicle but no usable vehicle attitude (vehicle/imu with an orientation, within vehicle.timeout_s, not jumping beyond vehicle.max_jump_rad): heading gyro-integrated, horizon from the accelerometer".to_owned(),
             ),
-            Status::Running if o.friction_feedforward && o.joint_states_without_velocity > 0 => (
+            Status::Running if o.friction_feedforward && o.counters.joint_states_without_velocity > 0 => (
                 DiagnosticStatus::WARN,
                 format!(
                     "running; {} joint states came without velocities: the friction feed-forward takes their rates as zero",
-                    o.joint_states_without_velocity
+                    o.counters.joint_states_without_velocity
                 ),
             ),
             Status::Running if o.out.feedforward_limited => (
@@ -544,7 +544,7 @@ fn diagnostics(name: &str, rate_hz: f64, snap: &Snapshot, now_ns: i64) -> Diagno
             KeyValue::new("feedforward_nm", format!("{:?}", o.out.feedforward_nm)),
             KeyValue::new("feedforward_steps", c.feedforward_steps),
             KeyValue::new("feedforward_limited_steps", c.feedforward_limited_steps),
-            KeyValue::new("joint_states_without_velocity", o.joint_states_without_velocity),
+            KeyValue::new("joint_states_without_velocity", c.joint_states_without_velocity),
             KeyValue::new("rejected_vehicle", c.vehicle_rejected),
             KeyValue::new("vehicle_attitude_steps", c.vehicle_attitude_steps),
             KeyValue::new("vehicle_stale_steps", c.vehicle_stale_steps),

@@ -38,18 +38,19 @@ impl ControllerRuntime {
             .map(|o| UnitQuaternion::new_normalize(nalgebra::Quaternion::new(o[3], o[0], o[1], o[2])));
         let p = self.params.attitude;
         let reference = self.vehicle_reference(stamp_ns);
-        self.vehicle_stale =
+        self.vehicle.stale =
             p.heading_source == gimbal_core::control::estimator::HeadingSource::Vehicle && reference.is_none();
         if reference.is_some() {
-            self.vehicle_used_ns = Some(stamp_ns);
+            self.vehicle.used_ns = Some(stamp_ns);
         }
         // Without the vehicle's attitude for a while (a lost topic, a jump)
         // the estimate coasts on the bias-corrected gyro rather than turning
         // to the accelerometer at once, which a turning vehicle accelerates:
         // for VEHICLE_COAST_S after the last vehicle-corrected update.
-        let coasting = self.vehicle_stale
+        let coasting = self.vehicle.stale
             && self
-                .vehicle_used_ns
+                .vehicle
+                .used_ns
                 .is_some_and(|t| stamp_ns - t <= gimbal_core::time::s_to_ns(super::vehicle::VEHICLE_COAST_S));
         let accel = if coasting { None } else { accel };
         // A reading whose magnitude is gravity's within the tolerance.
@@ -82,7 +83,7 @@ impl ControllerRuntime {
         let gyro = Vector3::from(gyro_xyz);
         let (rate, used) = self.estimator.update_with_reference(&p, &gyro, accel.as_ref(), reference.as_ref(), dt);
         self.counters.vehicle_attitude_steps += u64::from(used.reference_used);
-        self.counters.vehicle_stale_steps += u64::from(self.vehicle_stale);
+        self.counters.vehicle_stale_steps += u64::from(self.vehicle.stale);
         if let (AttitudeSource::ImuOrientation, Some(o)) = (p.source, orientation) {
             self.estimator.set(o);
         }
@@ -103,7 +104,7 @@ impl ControllerRuntime {
         // The vehicle's own heading when it says it; else from the estimate
         // and the joint angles.
         // Only when this step's update used it (fresh, not a jump).
-        let fresh = if self.vehicle_stale { None } else { self.imu.and_then(|i| self.fresh_vehicle(i.stamp_ns)) };
+        let fresh = if self.vehicle.stale { None } else { self.imu.and_then(|i| self.fresh_vehicle(i.stamp_ns)) };
         let vehicle_yaw = match (self.params.yaw_mode, self.joints, fresh) {
             (YawMode::Follow, _, Some(v)) => Some(attitude::to_euler(&v)[2]),
             (YawMode::Follow, Some(j), None) => {
@@ -128,8 +129,8 @@ impl ControllerRuntime {
                 // turn) to the vehicle's: low-passed too until within 0.5°, then
                 // direct; no jump either way.
                 let direct =
-                    fresh.is_some() && (self.vehicle_yaw_direct || wrap_pi(v - h).abs() < 0.5_f64.to_radians());
-                self.vehicle_yaw_direct = direct;
+                    fresh.is_some() && (self.vehicle.yaw_direct || wrap_pi(v - h).abs() < 0.5_f64.to_radians());
+                self.vehicle.yaw_direct = direct;
                 let h = if direct { v } else { wrap_pi(h + k * wrap_pi(v - h)) };
                 self.vehicle_yaw_lpf_rad = Some(h);
                 let raw = h + euler[2];

@@ -281,7 +281,13 @@ impl ControllerRuntime {
         now_ns: i64,
     ) -> Result<(), InputError> {
         match self.check_joint_state(names, position, velocity) {
-            Ok((pos, vel)) => self.on_joint_arrays(stamp_ns, pos, vel, now_ns),
+            Ok((pos, vel)) => {
+                self.on_joint_arrays(stamp_ns, pos, vel, now_ns)?;
+                if velocity.is_empty() {
+                    self.count_joint_state_without_velocity();
+                }
+                Ok(())
+            }
             Err(e) => {
                 self.counters.joint_states_rejected += 1;
                 Err(e)
@@ -319,6 +325,12 @@ impl ControllerRuntime {
         let value = (self.params.edges.joint_position_in(position), self.params.edges.joint_velocity_in(velocity));
         self.joints = Some(Stamped { stamp_ns, received_ns: now_ns, value });
         Ok(())
+    }
+
+    /// Counts an accepted JointState that came without velocities (matched
+    /// off the control thread, where the message was seen).
+    pub fn count_joint_state_without_velocity(&mut self) {
+        self.counters.joint_states_without_velocity += 1;
     }
 
     /// Counts a JointState rejected off the control thread.

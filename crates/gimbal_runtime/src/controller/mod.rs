@@ -86,21 +86,8 @@ pub struct ControllerRuntime {
     calibration: GyroCalibration,
     /// The gyro filter chain (joint order).
     gyro_filter: GyroFilter,
-    /// The vehicle's attitude (vehicle → reference), last accepted.
-    vehicle: Option<Stamped<nalgebra::UnitQuaternion<f64>>>,
-    /// The last step wanted the vehicle's attitude and had none fresh.
-    vehicle_stale: bool,
-    /// Stamp of the IMU sample since which vehicle attitudes disagree with
-    /// the estimate by more than `vehicle.max_jump_rad` (None: they agree,
-    /// or the estimate does not follow the vehicle yet).
-    vehicle_jump_since_ns: Option<i64>,
-    /// The estimate has converged to the vehicle's attitude.
-    vehicle_locked: bool,
-    /// Stamp of the last IMU sample whose update the vehicle's attitude corrected.
-    vehicle_used_ns: Option<i64>,
-    /// Follow mode takes the vehicle's own heading unfiltered (it is fresh
-    /// and the low-passed heading has caught up with it).
-    vehicle_yaw_direct: bool,
+    /// The vehicle's attitude and what the estimate does with it.
+    vehicle: vehicle::VehicleTrack,
 }
 
 /// Averaging length of the measured IMU spacing, samples.
@@ -152,12 +139,7 @@ impl ControllerRuntime {
             imu_spacing_s: None,
             ramp_left: 0,
             ramp_total: 0,
-            vehicle: None,
-            vehicle_stale: false,
-            vehicle_jump_since_ns: None,
-            vehicle_locked: false,
-            vehicle_used_ns: None,
-            vehicle_yaw_direct: false,
+            vehicle: vehicle::VehicleTrack::default(),
         })
     }
 
@@ -314,11 +296,6 @@ impl ControllerRuntime {
         self.has_run = false;
         self.ramp_left = 0;
         self.gyro_filter.reset();
-        self.vehicle = None;
-        self.vehicle_stale = false;
-        self.vehicle_jump_since_ns = None;
-        self.vehicle_locked = false;
-        self.vehicle_used_ns = None;
-        self.vehicle_yaw_direct = false;
+        self.vehicle = vehicle::VehicleTrack::default();
     }
 }

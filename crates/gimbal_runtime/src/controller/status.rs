@@ -52,6 +52,9 @@ pub struct Counters {
     /// stamps over 1.5 periods counts the periods it spans minus one (lost
     /// packets, or a source that fell behind).
     pub imu_gaps: u64,
+    /// Joint states accepted without velocities: their joint rates count as
+    /// zero, so the friction feed-forward sees no motion.
+    pub joint_states_without_velocity: u64,
     /// Steps that added a non-zero feed-forward (`feedforward.*`).
     pub feedforward_steps: u64,
     /// Steps in which `feedforward.max_nm` cut some joint's feed-forward.

@@ -15,6 +15,26 @@ use super::{ControllerRuntime, InputError, Stamped};
 /// followed again, s.
 pub const VEHICLE_JUMP_HOLD_S: f64 = 2.0;
 
+/// What the runtime keeps of the vehicle's attitude.
+#[derive(Debug, Clone, Copy, Default)]
+pub(super) struct VehicleTrack {
+    /// The last accepted (vehicle → reference).
+    pub(super) attitude: Option<Stamped<UnitQuaternion<f64>>>,
+    /// The last update wanted the vehicle's attitude and had none usable.
+    pub(super) stale: bool,
+    /// Stamp of the IMU sample since which vehicle attitudes disagree with
+    /// the estimate by more than `vehicle.max_jump_rad` (None: they agree,
+    /// or the estimate does not follow the vehicle yet).
+    pub(super) jump_since_ns: Option<i64>,
+    /// The estimate has converged to the vehicle's attitude.
+    pub(super) locked: bool,
+    /// Stamp of the last IMU sample whose update the vehicle's attitude corrected.
+    pub(super) used_ns: Option<i64>,
+    /// Follow mode takes the vehicle's own heading unfiltered (it is fresh
+    /// and the low-passed heading has caught up with it).
+    pub(super) yaw_direct: bool,
+}
+
 /// After the last update corrected by the vehicle's attitude, the estimate
 /// coasts on the gyro (no accelerometer) for this long when the vehicle's
 /// attitude is missing or jumps, s.
@@ -31,12 +51,12 @@ impl ControllerRuntime {
     /// its stamp is from the future or out of order.
     pub fn on_vehicle_attitude(&mut self, stamp_ns: i64, xyzw: [f64; 4], now_ns: i64) -> Result<(), InputError> {
         let checked = check_quaternion("vehicle", xyzw).and_then(|q| {
-            let prev = self.vehicle.map(|v| v.stamp_ns);
+            let prev = self.vehicle.attitude.map(|v| v.stamp_ns);
             self.check_stamp("vehicle", stamp_ns, prev, now_ns).map(|()| q)
         });
         match checked {
             Ok(q) => {
-                self.vehicle = Some(Stamped { stamp_ns, received_ns: now_ns, value: q });
+                self.vehicle.attitude = Some(Stamped { stamp_ns, received_ns: now_ns, value: q });
                 Ok(())
             }
             Err(e) => {
@@ -65,7 +85,7 @@ impl ControllerRuntime {
         if self.params.attitude.heading_source != HeadingSource::Vehicle {
             return None;
         }
-        let v = self.vehicle?;
+        let v = self.vehicle.attitude?;
         ((imu_stamp_ns - v.stamp_ns).abs() <= s_to_ns(self.params.vehicle_timeout_s)).then_some(v.value)
     }
 
@@ -89,19 +109,19 @@ impl ControllerRuntime {
         let off = self.estimator.attitude().angle_to(&reference);
         let limit = self.params.vehicle_max_jump_rad;
         if off <= limit {
-            self.vehicle_locked = true;
-            self.vehicle_jump_since_ns = None;
+            self.vehicle.locked = true;
+            self.vehicle.jump_since_ns = None;
             return Some(reference);
         }
-        if !self.vehicle_locked {
+        if !self.vehicle.locked {
             // Still converging (the first vehicle attitude, or after a long jump).
             return Some(reference);
         }
-        let since = *self.vehicle_jump_since_ns.get_or_insert(imu_stamp_ns);
+        let since = *self.vehicle.jump_since_ns.get_or_insert(imu_stamp_ns);
         self.counters.vehicle_jumps += 1;
         if imu_stamp_ns - since >= s_to_ns(VEHICLE_JUMP_HOLD_S) {
-            self.vehicle_locked = false;
-            self.vehicle_jump_since_ns = None;
+            self.vehicle.locked = false;
+            self.vehicle.jump_since_ns = None;
             return Some(reference);
         }
         None
@@ -110,6 +130,6 @@ impl ControllerRuntime {
     /// Whether the last step wanted the vehicle's attitude and had none fresh.
     #[must_use]
     pub fn vehicle_stale(&self) -> bool {
-        self.vehicle_stale
+        self.vehicle.stale
     }
 }

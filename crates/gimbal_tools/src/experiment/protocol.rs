@@ -310,9 +310,6 @@ pub fn run_pair(
     let joints = cparams.joints.clone();
     let vehicle = cparams.attitude.heading_source == gimbal_core::control::estimator::HeadingSource::Vehicle;
     let mut ctl = ControllerRuntime::new(cparams)?;
-    let vehicle = vehicle && sim_params.vehicle_rate_hz > 0.0;
-    let vehicle_every =
-        if vehicle { (sim_params.rate_hz / sim_params.vehicle_rate_hz).round().max(1.0) as u64 } else { 1 };
     let mut last = StepReport::default();
     let lim = sim_params.plant.torque_limit_nm;
     while !sim.done() {
@@ -332,8 +329,8 @@ pub fn run_pair(
             s.stamp_ns,
         )
         .map_err(bad)?;
-        // As gimbal_sim publishes vehicle/imu: every rate_hz / vehicle.rate_hz samples.
-        if vehicle && s.index.is_multiple_of(vehicle_every) {
+        // As gimbal_sim publishes vehicle/imu.
+        if vehicle && sim_params.publishes_vehicle(s.index) {
             let q = s.truth.base_attitude;
             ctl.on_vehicle_attitude(s.stamp_ns, [q.i, q.j, q.k, q.w], s.stamp_ns).map_err(bad)?;
         }

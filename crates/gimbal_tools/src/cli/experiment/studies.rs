@@ -291,7 +291,7 @@ pub(super) fn run_hold_cli(
         let p = dir.join("hold.svg");
         let title = format!(
             "Payload rate, hold {pose:?} deg, scenario {} (x{}), {} yaw, {} mapping",
-            protocol_scenario(cfg),
+            cfg.protocol.scenario.profile.as_str(),
             cfg.protocol.scenario.flight_scale,
             cli.yaw_mode.as_str(),
             cfg.protocol.kinematics.as_str()
@@ -303,8 +303,4 @@ pub(super) fn run_hold_cli(
         std::fs::write(path, text).map_err(|e| format!("{}: {e}", path.display()))?;
     }
     Ok(())
-}
-
-fn protocol_scenario(cfg: &ExperimentConfig) -> &'static str {
-    cfg.protocol.scenario.profile.as_str()
 }

@@ -6,7 +6,7 @@ use std::path::Path;
 
 use plotters::prelude::*;
 
-use super::{AXIS_NAMES, DrawError, PlotError, RUN_COLOURS, write_svg};
+use super::{AXIS_NAMES, DrawError, PlotError, RUN_COLOURS, draw_panel_legend, name_series, write_svg};
 
 /// One curve of the hold figure.
 #[derive(Debug, Clone, PartialEq)]
@@ -66,18 +66,11 @@ fn render(svg: &mut String, title: &str, curves: &[HoldCurve]) -> Result<(), Dra
                 c.points.iter().filter(|(_, v)| ok(v[axis])).map(|(t, v)| (*t, v[axis].log10())).collect();
             let series = chart.draw_series(LineSeries::new(pts, colour.stroke_width(1)))?;
             if axis == 0 {
-                series
-                    .label(c.label.clone())
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2)));
+                name_series(series, &c.label, colour);
             }
         }
         if axis == 0 {
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::UpperRight)
-                .background_style(WHITE.mix(0.8))
-                .border_style(BLACK.mix(0.3))
-                .draw()?;
+            draw_panel_legend(&mut chart, SeriesLabelPosition::UpperRight)?;
         }
     }
     root.present()?;

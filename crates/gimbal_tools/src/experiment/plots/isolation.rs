@@ -4,7 +4,7 @@ use std::path::Path;
 
 use plotters::prelude::*;
 
-use super::{AXIS_NAMES, DrawError, PlotError, RUN_COLOURS, Y_TICKS, write_svg};
+use super::{AXIS_NAMES, DrawError, PlotError, RUN_COLOURS, Y_TICKS, draw_panel_legend, name_series, write_svg};
 
 /// One curve of the isolation figure: a controller's isolation degree over
 /// frequency on each payload axis.
@@ -79,19 +79,12 @@ fn render_isolation(svg: &mut String, title: &str, curves: &[IsolationCurve]) ->
                 c.points.iter().filter(|(f, d)| finite(f, d)).map(|(f, d)| (f.log10(), d[axis])).collect();
             let series = chart.draw_series(LineSeries::new(pts.clone(), colour.stroke_width(2)))?;
             if axis == 0 {
-                series
-                    .label(c.label.clone())
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2)));
+                name_series(series, &c.label, colour);
             }
             chart.draw_series(pts.iter().map(|&p| Circle::new(p, 3, colour.filled())))?;
         }
         if axis == 0 {
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::LowerRight)
-                .background_style(WHITE.mix(0.8))
-                .border_style(BLACK.mix(0.3))
-                .draw()?;
+            draw_panel_legend(&mut chart, SeriesLabelPosition::LowerRight)?;
         }
     }
     root.present()?;

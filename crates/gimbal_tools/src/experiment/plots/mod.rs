@@ -31,6 +31,23 @@ pub use isolation::{IsolationCurve, write_isolation_svg};
 /// What plotters' drawing into an SVG string fails with.
 pub type DrawError = DrawingAreaErrorKind<std::io::Error>;
 
+/// One panel of the panel-per-axis figures (isolation, hold): f64 on both axes.
+type Panel<'a, 'b> = ChartContext<
+    'a,
+    SVGBackend<'b>,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
+/// Names a drawn series in the panel's legend with a line in its colour.
+fn name_series(series: &mut plotters::chart::SeriesAnno<'_, SVGBackend<'_>>, label: &str, colour: RGBColor) {
+    series.label(label).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2)));
+}
+
+/// Draws the panel's legend in a framed box at `at`.
+fn draw_panel_legend<'b>(chart: &mut Panel<'b, 'b>, at: SeriesLabelPosition) -> Result<(), DrawError> {
+    chart.configure_series_labels().position(at).background_style(WHITE.mix(0.8)).border_style(BLACK.mix(0.3)).draw()
+}
+
 /// Writes a rendered SVG to `path`, logging it.
 fn write_svg(path: &Path, svg: String) -> Result<(), PlotError> {
     std::fs::write(path, svg).map_err(|source| PlotError::Io { path: path.to_path_buf(), source })?;
