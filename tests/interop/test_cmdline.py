@@ -67,7 +67,7 @@ def test_sigint_exits_cleanly(launch, peer, binary):
     rc = p.stop(timeout=EXIT_TIMEOUT_S)
     assert rc == 0, f'{binary} after SIGINT: exit {rc} (None = killed after {EXIT_TIMEOUT_S} s)\n{p.tail()}'
     assert time.monotonic() - t0 < 3.0, f'{binary} took {time.monotonic() - t0:.1f} s to exit on SIGINT'
-    errors = [line for line in p.output().splitlines() if ' ERROR ' in line]
+    errors = [line for line in p.output().splitlines() if line.startswith('[ERROR]')]
     assert not errors, f'{binary} logged errors during a clean run + shutdown: {errors[:5]}'
     # Gone from the graph soon after (participant removal announced).
     wait_graph(peer, 5.0, f'{binary} to leave the graph', lambda pr: (binary, '/') not in pr.nodes(),

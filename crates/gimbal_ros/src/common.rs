@@ -211,6 +211,7 @@ impl Startup {
     pub fn init_logging(&self) -> Option<LogReceiver> {
         let level = self.ros.log_level.unwrap_or(log::LevelFilter::Info);
         let mut b = env_logger::Builder::new();
+        b.format(crate::console::format);
         b.filter_level(level);
         // RustDDS and ros2-client are chatty at info; keep them at warn unless debugging.
         let quiet = if level >= log::LevelFilter::Debug { level } else { log::LevelFilter::Warn };

@@ -16,6 +16,7 @@
 
 pub mod args;
 pub mod common;
+pub mod console;
 pub mod controller_node;
 pub mod convert;
 pub mod mavlink_bridge;

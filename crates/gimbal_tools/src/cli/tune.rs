@@ -95,9 +95,9 @@ struct Cli {
 /// The command: parses `std::env::args`, runs, prints.
 #[must_use]
 pub fn main() -> ExitCode {
-    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or(
+    gimbal_ros::console::tool_logger(
         "info,rustdds=warn,rustdds::network::udp_sender=error,rustdds::discovery::discovery_db=off,ros2_client=warn",
-    ))
+    )
     .init();
     let cli = Cli::parse();
     match run(&cli) {
