@@ -21,10 +21,11 @@ from pymavlink import mavutil  # noqa: E402
 from pymavlink.dialects.v20 import common as mav  # noqa: E402
 
 from geometry_msgs.msg import QuaternionStamped  # noqa: E402
+from nav_msgs.msg import Odometry  # noqa: E402
 from rcl_interfaces.srv import GetParameters  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 
-from interop_support import ROOT, reliable, wait_for  # noqa: E402
+from interop_support import ROOT, best_effort, reliable, wait_for  # noqa: E402
 
 PARAMS = str(ROOT / 'params' / 'realtime.yaml')
 SYS, COMP = 1, mav.MAV_COMP_ID_GIMBAL
@@ -210,5 +211,34 @@ def test_gimbal_manager_points_the_payload_through_the_bridge(launch, peer):
             f'neutral: payload x axis {truth_x_axis(truth)} not forward and level'
         mode = peer.call(get_params, req, 5.0, 'get_parameters').values[0].string_value
         assert mode == 'follow', mode
+    finally:
+        manager.close()
+
+
+def test_the_autopilot_attitude_reaches_the_controller_as_rep103_odometry(launch, peer):
+    # ArduPilot streams AUTOPILOT_STATE_FOR_GIMBAL_DEVICE (FRD -> NED); the
+    # bridge publishes it on vehicle/odometry in REP-103 frames (odom -> base_link,
+    # FLU -> ENU): heading 30 deg East of North is ENU yaw 60 deg.
+    port = free_udp_port()
+    bridge = launch('gimbal_mavlink', '-p', f'mavlink_url:=udpin:127.0.0.1:{port}')
+    odom = peer.record(Odometry, '/vehicle/odometry', best_effort())
+    manager = Manager(port)
+    try:
+        q = euler_q(0.0, math.radians(5.0), math.radians(30.0))
+
+        def stream():
+            manager.m.mav.autopilot_state_for_gimbal_device_send(SYS, COMP, 0, [float(x) for x in q], 0,
+                                                                 0.0, 0.0, 0.0, 0, 0.0, 0, 0)
+            return odom.count() >= 5
+        wait_for(stream, 15.0, 'vehicle/odometry from the bridge', lambda: bridge.describe(), period=0.05)
+        m = odom.last()
+        assert (m.header.frame_id, m.child_frame_id) == ('odom', 'base_link'), (m.header.frame_id, m.child_frame_id)
+        o = m.pose.pose.orientation
+        w = (o.w, o.x, o.y, o.z)
+        nose = rotate(w, (1.0, 0.0, 0.0))
+        yaw = math.degrees(math.atan2(nose[1], nose[0]))
+        up = math.degrees(math.asin(nose[2]))
+        print(f'vehicle/odometry: nose yaw {yaw:.3f} deg (ENU), {up:.3f} deg up')
+        assert abs(yaw - 60.0) < 0.01 and abs(up - 5.0) < 0.01, (yaw, up)
     finally:
         manager.close()

@@ -7,6 +7,7 @@ import math
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import QuaternionStamped
+from nav_msgs.msg import Odometry
 from sensor_msgs.msg import Imu, JointState
 
 from interop_support import JOINTS, STALE, Feeder, best_effort, imu_maker, level_of, reliable, wait_for
@@ -123,4 +124,52 @@ def test_a_vehicle_imu_without_orientation_is_refused_and_counted(launch, peer):
     wait_for(lambda: int(controller_values(diags)[1].get('rejected_vehicle', '0')) >= 5
              and 'vehicle' in (controller_values(diags)[0].message if controller_values(diags)[0] else ''), 10.0,
              'rejected_vehicle counting, and a WARN about the missing vehicle attitude',
+             lambda: str(controller_values(diags)))
+
+
+def odometry_yawed(yaw, frame='odom', child='base_link'):
+    def make(m, t):
+        m.header.frame_id = frame
+        m.child_frame_id = child
+        o = m.pose.pose.orientation
+        o.x, o.y, o.z, o.w = 0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)
+    return make
+
+
+def test_the_vehicle_odometry_from_rclpy_sets_the_heading(launch, peer):
+    # rclpy as an autopilot bridge: nav_msgs/Odometry (odom -> base_link,
+    # REP-103) with the vehicle yawed -70 deg; vehicle.source odometry.
+    yaw = math.radians(-70.0)
+    launch('gimbal_controller', '-p', 'attitude.source:=complementary', '-p', 'attitude.heading_source:=vehicle',
+           '-p', 'vehicle.source:=odometry')
+    diags = peer.record(DiagnosticArray, '/diagnostics', reliable(10))
+    attitude = peer.record(QuaternionStamped, '/gimbal_controller/attitude', reliable(100))
+    Feeder(peer, JointState, '/joint_states', best_effort(), 0.005, joints_at(0.0))
+    Feeder(peer, Odometry, '/vehicle/odometry', best_effort(), 0.02, odometry_yawed(yaw))
+
+    def imu(m, t):
+        imu_maker((0.0, 0.0, 0.0))(m, t)
+        m.linear_acceleration.z = 9.80665
+    Feeder(peer, Imu, '/imu', best_effort(), 0.005, imu)
+    wait_for(lambda: int(controller_values(diags)[1].get('vehicle_attitude_steps', '0')) > 100, 10.0,
+             'vehicle_attitude_steps counting the corrected updates', lambda: str(controller_values(diags)[1]))
+
+    def heading():
+        q = attitude.last().quaternion
+        return math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z))
+    wait_for(lambda: attitude.count() > 0 and abs(heading() - yaw) < math.radians(0.5), 10.0,
+             "~/attitude's yaw at the odometry's -70 deg", lambda: f'{math.degrees(heading()):.2f} deg')
+
+
+def test_a_vehicle_odometry_in_ned_frames_is_refused_and_counted(launch, peer):
+    # mavros' odom_ned / base_link_frd are not REP-103: refused, never guessed.
+    launch('gimbal_controller', '-p', 'attitude.source:=complementary', '-p', 'attitude.heading_source:=vehicle',
+           '-p', 'vehicle.source:=odometry')
+    diags = peer.record(DiagnosticArray, '/diagnostics', reliable(10))
+    Feeder(peer, JointState, '/joint_states', best_effort(), 0.005, joints_at(0.0))
+    Feeder(peer, Odometry, '/vehicle/odometry', best_effort(), 0.02, odometry_yawed(0.3, frame='odom_ned'))
+    Feeder(peer, Imu, '/imu', best_effort(), 0.005, imu_maker((0.0, 0.0, 0.0)))
+    wait_for(lambda: int(controller_values(diags)[1].get('rejected_vehicle', '0')) >= 5
+             and int(controller_values(diags)[1].get('vehicle_attitude_steps', '0')) == 0, 10.0,
+             'rejected_vehicle counting the NED odometry, and no vehicle attitude used',
              lambda: str(controller_values(diags)))

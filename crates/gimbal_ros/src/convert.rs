@@ -5,8 +5,8 @@
 use nalgebra::UnitQuaternion;
 
 use crate::msgs::{
-    ControllerState, Float64MultiArray, Header, Imu, JointState, Quaternion, QuaternionStamped, SimTruth, Time,
-    Vector3, Vector3Stamped,
+    ControllerState, Float64MultiArray, Header, Imu, JointState, Odometry, Pose, PoseWithCovariance, Quaternion,
+    QuaternionStamped, SimTruth, Time, Twist, TwistWithCovariance, Vector3, Vector3Stamped,
 };
 use gimbal_core::control::row_major;
 use gimbal_core::control::{ControllerKind, axes};
@@ -111,6 +111,29 @@ pub fn vehicle_imu(s: &SimSample, stamp_ns: i64) -> Imu {
         angular_velocity_covariance: [0.0; 9],
         linear_acceleration: vec3(f),
         linear_acceleration_covariance: [0.0; 9],
+    }
+}
+
+/// `vehicle/odometry` from the truth, as an autopilot bridge publishes it:
+/// the base's attitude in [`REFERENCE_FRAME`] (child frame `base`) and its
+/// rate in its own axes. Position and linear velocity are zero: the
+/// simulated base rotates in place (the flight profile's coordinated turn
+/// is a sustained acceleration without a path), which is what the
+/// controller uses of it (the attitude).
+#[must_use]
+pub fn vehicle_odometry(s: &SimSample, stamp_ns: i64) -> Odometry {
+    let t = &s.truth;
+    Odometry {
+        header: header(stamp_ns, REFERENCE_FRAME),
+        child_frame_id: "base".into(),
+        pose: PoseWithCovariance {
+            pose: Pose { orientation: quaternion(&t.base_attitude), ..Pose::default() },
+            covariance: [0.0; 36],
+        },
+        twist: TwistWithCovariance {
+            twist: Twist { linear: Vector3::default(), angular: vec3(t.base_rate_rad_s) },
+            covariance: [0.0; 36],
+        },
     }
 }
 
@@ -333,20 +356,37 @@ pub fn tf_message(
 
 /// Why an `effort` JointState was ignored.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub(crate) enum EffortError {
+pub enum EffortError {
     /// `effort` and `name` differ in length.
     #[error("effort has {efforts} entries for {names} names")]
-    Length { efforts: usize, names: usize },
+    Length {
+        /// Entries of `effort`.
+        efforts: usize,
+        /// Entries of `name`.
+        names: usize,
+    },
     /// A simulated joint is not named.
     #[error("joint '{joint}' missing (names = {names:?})")]
-    MissingJoint { joint: String, names: Vec<String> },
+    MissingJoint {
+        /// The joint not found.
+        joint: String,
+        /// The message's names.
+        names: Vec<String>,
+    },
     /// An effort is NaN or infinite.
     #[error("effort[{index}] ({joint}) = {value} is not finite")]
-    NotFinite { index: usize, joint: String, value: f64 },
+    NotFinite {
+        /// Index in the message.
+        index: usize,
+        /// The joint it belongs to.
+        joint: String,
+        /// The value.
+        value: f64,
+    },
 }
 
 /// Efforts of an `effort` JointState in `joints` order.
-pub(crate) fn match_effort(joints: &[String; 3], names: &[String], effort: &[f64]) -> Result<[f64; 3], EffortError> {
+pub fn match_effort(joints: &[String; 3], names: &[String], effort: &[f64]) -> Result<[f64; 3], EffortError> {
     if effort.len() != names.len() {
         return Err(EffortError::Length { efforts: effort.len(), names: names.len() });
     }

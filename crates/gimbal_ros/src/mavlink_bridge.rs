@@ -42,7 +42,8 @@ use crate::common::{
 };
 use crate::convert;
 use crate::msgs::{
-    DiagnosticArray, JointState, QuaternionStamped, RosMessage, RosService, SetBool, SetBoolRequest, Vector3Stamped,
+    DiagnosticArray, JointState, Odometry, Pose, PoseWithCovariance, QuaternionStamped, RosMessage, RosService,
+    SetBool, SetBoolRequest, Vector3Stamped,
 };
 use crate::qos::{Reliability, TopicQos};
 use gimbal_core::params::{ParamError, ParamSet, ParamValue, as_f64, as_f64_array, as_i64, as_string, as_string_array};
@@ -204,6 +205,8 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
     let attitude_pub = node.create_publisher::<QuaternionStamped>(&t, None).map_err(mw)?;
     let t = topic(&mut node, "setpoint/rate", Vector3Stamped::type_name(), &command_qos)?;
     let rate_pub = node.create_publisher::<Vector3Stamped>(&t, None).map_err(mw)?;
+    let t = topic(&mut node, "vehicle/odometry", Odometry::type_name(), &sensor_qos)?;
+    let odometry_pub = node.create_publisher::<Odometry>(&t, None).map_err(mw)?;
     let set_client: Client<SetParametersRequest, SetParametersResponse> = node
         .create_client(
             ServiceMapping::Enhanced,
@@ -311,6 +314,23 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
                             Vector3Stamped { header: convert::header(now, "gimbal_payload"), vector: convert::vec3(w) };
                         if let Err(e) = rate_pub.async_publish(m).await {
                             log::warn!("setpoint/rate: publish failed: {e:?}");
+                        }
+                    }
+                    Action::VehicleAttitude(xyzw) => {
+                        // Only the attitude: AUTOPILOT_STATE's velocities are
+                        // NED earth-frame, the twist would be in body axes.
+                        let o = crate::msgs::Quaternion { x: xyzw[0], y: xyzw[1], z: xyzw[2], w: xyzw[3] };
+                        let m = Odometry {
+                            header: convert::header(now, "odom"),
+                            child_frame_id: "base_link".into(),
+                            pose: PoseWithCovariance {
+                                pose: Pose { orientation: o, ..Pose::default() },
+                                ..Default::default()
+                            },
+                            ..Default::default()
+                        };
+                        if let Err(e) = odometry_pub.async_publish(m).await {
+                            log::warn!("vehicle/odometry: publish failed: {e:?}");
                         }
                     }
                     Action::YawMode(frame) => set_yaw_mode(&set_client, &controller, frame).await,

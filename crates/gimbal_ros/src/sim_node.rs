@@ -25,7 +25,8 @@ use crate::common::{
 };
 use crate::convert::{self, match_effort};
 use crate::msgs::{
-    Clock, Imu, JointState, QuaternionStamped, SimTruth, Time, Trigger as TriggerSrv, TriggerResponse, Vector3Stamped,
+    Clock, Imu, JointState, Odometry, QuaternionStamped, SimTruth, Time, Trigger as TriggerSrv, TriggerResponse,
+    Vector3Stamped,
 };
 use crate::param_server::ParamServer;
 use crate::qos::{Reliability, TopicQos};
@@ -53,6 +54,8 @@ struct SimPublishers {
     imu: Publisher<Imu>,
     /// `vehicle/imu`: the vehicle's attitude, rate and specific force.
     vehicle_imu: Publisher<Imu>,
+    /// `vehicle/odometry`: the vehicle's attitude and rate, as an autopilot bridge gives them.
+    vehicle_odometry: Publisher<Odometry>,
     /// `~/truth`: the whole truth of a sample in one message.
     truth: Publisher<SimTruth>,
     truth_payload: Publisher<Vector3Stamped>,
@@ -128,6 +131,7 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
         joint_states: publisher(&mut node, &st, "joint_states", &sensor_qos)?,
         imu: publisher(&mut node, &st, "imu", &sensor_qos)?,
         vehicle_imu: publisher(&mut node, &st, "vehicle/imu", &sensor_qos)?,
+        vehicle_odometry: publisher(&mut node, &st, "vehicle/odometry", &sensor_qos)?,
         truth_payload: publisher(&mut node, &st, "~/truth/payload_rate", &truth_qos)?,
         truth_base: publisher(&mut node, &st, "~/truth/base_rate", &truth_qos)?,
         truth_joints: publisher(&mut node, &st, "~/truth/joint_states", &truth_qos)?,
@@ -277,6 +281,7 @@ fn publish_sensors(p: &SimPublishers, params: &SimNodeParams, s: &SimSample, sta
     let _ = p.imu.publish(m.imu);
     if params.publishes_vehicle(s.index) {
         let _ = p.vehicle_imu.publish(convert::vehicle_imu(s, stamp_ns));
+        let _ = p.vehicle_odometry.publish(convert::vehicle_odometry(s, stamp_ns));
     }
 }
 

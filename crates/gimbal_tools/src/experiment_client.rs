@@ -248,6 +248,7 @@ fn drive<T>(
     // The run must not start before our readers are matched to the nodes'
     // writers, or its first samples are lost.
     let wait = Duration::from_secs(20);
+    let discovery_started = std::time::Instant::now();
     let (truth_matched, state_matched) = rt.block_on(async {
         let truth = until_matched(wait, || truth_sub.wait_for_publisher(&node)).await;
         let state = until_matched(wait, || state_sub.wait_for_publisher(&node)).await;
@@ -307,6 +308,10 @@ fn drive<T>(
         service_found(&ctl_get, &node, "gimbal_controller get_parameters", domain).await?;
         service_found(&ctl_reset, &node, "gimbal_controller ~/reset", domain).await?;
         service_found(&sim_get, &node, "gimbal_sim get_parameters", domain).await?;
+        log::info!(
+            "discovery: every writer and service of both nodes matched {:.0} ms after the readers were created",
+            discovery_started.elapsed().as_secs_f64() * 1e3
+        );
         // The controller must step once per sample for lockstep.
         let got =
             call(&ctl_get, GetParametersRequest { names: vec!["trigger".into(), "rate_hz".into()] }, 10.0).await?;

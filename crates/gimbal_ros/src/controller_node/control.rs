@@ -55,11 +55,17 @@ pub(crate) enum Input {
         q: [f64; 4],
         rx_ns: i64,
     },
-    /// `vehicle/imu`'s orientation (None: the message had none).
+    /// The vehicle's orientation, from `vehicle/imu` or `vehicle/odometry`
+    /// (None: the message had none).
     VehicleAttitude {
         stamp_ns: i64,
         q: Option<[f64; 4]>,
         rx_ns: i64,
+    },
+    /// A `vehicle/odometry` whose frame `field` names axes we do not use.
+    VehicleFrame {
+        field: &'static str,
+        frame: String,
     },
     /// `~/enable`: on/off, and where the runtime's answer goes (enabling
     /// may be refused: stale inputs, calibration, a moving payload).
@@ -186,6 +192,9 @@ fn apply(
         Input::AttitudeSetpoint { stamp_ns, q, rx_ns } => rt.on_attitude_setpoint(stamp_ns, q, rx_ns),
         Input::VehicleAttitude { stamp_ns, q: Some(q), rx_ns } => rt.on_vehicle_attitude(stamp_ns, q, rx_ns),
         Input::VehicleAttitude { q: None, .. } => Err(rt.refuse_vehicle_without_orientation()),
+        Input::VehicleFrame { field, frame } => {
+            Err(rt.refuse_vehicle_frame("vehicle/odometry", field, frame, super::vehicle_input::NOT_REP103))
+        }
         Input::Enable(on, reply) => {
             // The service task may be gone (shut down): nothing to tell then.
             let _ = reply.send(rt.set_enabled(on, now_ns));

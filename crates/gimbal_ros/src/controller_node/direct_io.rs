@@ -10,6 +10,7 @@ use ros2_client::{Publisher, Subscription};
 use rustdds::mio1;
 
 use super::control::Input;
+use super::vehicle_input::{self, VehicleSource};
 use crate::common::NodeClock;
 use crate::controller_node::endpoints::Subscriptions;
 use crate::convert;
@@ -187,36 +188,40 @@ impl Readers {
                 return false;
             }
         }
-        take_each(&r.vehicle_imu, "vehicle/imu", errors, |m| {
-            let o = m.orientation;
-            handle(Input::VehicleAttitude {
-                stamp_ns: m.header.stamp.to_nanos(),
-                q: (m.orientation_covariance[0] != -1.0).then_some([o.x, o.y, o.z, o.w]),
-                rx_ns: clock.now_ns(),
-            })
-        }) && take_each(&r.joint_states, "joint_states", errors, |m| {
-            handle(match match_joint_state(joints, &m.name, &m.position, &m.velocity) {
-                Ok((pos, vel)) => {
-                    let velocity_given = !m.velocity.is_empty();
-                    Input::Joints {
-                        stamp_ns: m.header.stamp.to_nanos(),
-                        pos,
-                        vel,
-                        velocity_given,
-                        rx_ns: clock.now_ns(),
+        // Only the chosen vehicle topic is taken from (a take costs a system call).
+        let vehicle = match r.vehicle_source {
+            VehicleSource::Imu => take_each(&r.vehicle_imu, "vehicle/imu", errors, |m| {
+                handle(vehicle_input::from_imu(&m, clock.now_ns()))
+            }),
+            VehicleSource::Odometry => take_each(&r.vehicle_odometry, "vehicle/odometry", errors, |m| {
+                handle(vehicle_input::from_odometry(m, clock.now_ns()))
+            }),
+        };
+        vehicle
+            && take_each(&r.joint_states, "joint_states", errors, |m| {
+                handle(match match_joint_state(joints, &m.name, &m.position, &m.velocity) {
+                    Ok((pos, vel)) => {
+                        let velocity_given = !m.velocity.is_empty();
+                        Input::Joints {
+                            stamp_ns: m.header.stamp.to_nanos(),
+                            pos,
+                            vel,
+                            velocity_given,
+                            rx_ns: clock.now_ns(),
+                        }
                     }
-                }
-                Err(_) => Input::JointsRejected,
+                    Err(_) => Input::JointsRejected,
+                })
             })
-        }) && take_each(&r.imu, "imu", errors, |m| {
-            let v = m.angular_velocity;
-            handle(Input::Imu {
-                stamp_ns: m.header.stamp.to_nanos(),
-                rate: [v.x, v.y, v.z],
-                extras: convert::imu_extras(&m),
-                rx_ns: clock.now_ns(),
+            && take_each(&r.imu, "imu", errors, |m| {
+                let v = m.angular_velocity;
+                handle(Input::Imu {
+                    stamp_ns: m.header.stamp.to_nanos(),
+                    rate: [v.x, v.y, v.z],
+                    extras: convert::imu_extras(&m),
+                    rx_ns: clock.now_ns(),
+                })
             })
-        })
     }
 }
 

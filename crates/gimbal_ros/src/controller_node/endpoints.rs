@@ -4,8 +4,9 @@
 use ros2_client::Subscription;
 
 use super::params::ControllerNodeParams;
+use super::vehicle_input::VehicleSource;
 use crate::common::{NodeError, Startup, qos, subscription};
-use crate::msgs::{Clock, Imu, JointState, QuaternionStamped, Vector3Stamped};
+use crate::msgs::{Clock, Imu, JointState, Odometry, QuaternionStamped, Vector3Stamped};
 use crate::qos::{Reliability, TopicQos};
 
 /// Everything `gimbal_controller` subscribes to.
@@ -17,6 +18,10 @@ pub(crate) struct Subscriptions {
     pub(crate) attitude: Subscription<QuaternionStamped>,
     /// `vehicle/imu`: the vehicle's attitude (its orientation), for `attitude.heading_source: vehicle`.
     pub(crate) vehicle_imu: Subscription<Imu>,
+    /// `vehicle/odometry`: the same from the autopilot's odometry.
+    pub(crate) vehicle_odometry: Subscription<Odometry>,
+    /// Which of the two is read (`vehicle.source`).
+    pub(crate) vehicle_source: VehicleSource,
     pub(crate) clock: Subscription<Clock>,
 }
 
@@ -37,6 +42,8 @@ impl Subscriptions {
             angle: subscription(node, st, "setpoint/angle", &command)?,
             attitude: subscription(node, st, "setpoint/attitude", &command)?,
             vehicle_imu: subscription(node, st, "vehicle/imu", &sensor)?,
+            vehicle_odometry: subscription(node, st, "vehicle/odometry", &sensor)?,
+            vehicle_source: p.vehicle_source,
             clock: subscription(node, st, "/clock", &clock_qos)?,
         })
     }

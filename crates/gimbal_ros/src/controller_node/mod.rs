@@ -26,6 +26,7 @@ mod lifecycle;
 pub mod params;
 mod publisher;
 mod services;
+pub mod vehicle_input;
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64};

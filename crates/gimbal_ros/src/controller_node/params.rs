@@ -5,6 +5,7 @@
 use gimbal_core::params::{ParamError, Rule};
 use gimbal_runtime::ControllerParams;
 
+use super::vehicle_input::VehicleSource;
 use crate::qos::{Reliability, TopicQos};
 
 /// All `gimbal_controller` parameters, one table (`ros2 param list` shows
@@ -40,6 +41,9 @@ pub struct ControllerNodeParams {
     pub command_reliability: Reliability,
     /// History depth of the setpoints and of everything published. Start-up only.
     pub command_depth: i64,
+    /// The topic of the vehicle's attitude (`vehicle/imu` or
+    /// `vehicle/odometry`). Start-up only.
+    pub vehicle_source: VehicleSource,
 }
 
 gimbal_core::param_table! {
@@ -76,6 +80,10 @@ gimbal_core::param_table! {
         command_depth = 10 => (
             "qos.command.depth", "", Rule::Int(1, 10_000),
             "setpoints and published topics: history depth", read_only
+        ),
+        vehicle_source = VehicleSource::Imu => (
+            "vehicle.source", "", Rule::None,
+            "the vehicle's attitude from: imu (vehicle/imu) | odometry (vehicle/odometry, ENU/FLU frames)", read_only
         ),
     }
     check = ControllerNodeParams::check_rules;

@@ -91,6 +91,18 @@ pub enum InputError {
          use a driver that fills orientation or set attitude.source to complementary or gyro"
     )]
     NoOrientation,
+    /// A frame name says the data is in frames the controller does not use.
+    #[error("{topic}: {field} = '{frame}' {reason}")]
+    Frame {
+        /// The topic.
+        topic: &'static str,
+        /// Which field.
+        field: &'static str,
+        /// The frame name given.
+        frame: String,
+        /// Why it is refused.
+        reason: &'static str,
+    },
     /// A stamp went backwards.
     #[error("{topic}: stamp {stamp_ns} ns is older than the previous {previous_ns} ns")]
     OutOfOrder {

@@ -78,6 +78,19 @@ impl ControllerRuntime {
         }
     }
 
+    /// Counts a vehicle message whose frame `field` is `frame` and says
+    /// why it is refused (`reason`).
+    pub fn refuse_vehicle_frame(
+        &mut self,
+        topic: &'static str,
+        field: &'static str,
+        frame: String,
+        reason: &'static str,
+    ) -> InputError {
+        self.counters.vehicle_rejected += 1;
+        InputError::Frame { topic, field, frame, reason }
+    }
+
     /// The vehicle's attitude at the IMU sample stamped `imu_stamp_ns`, when
     /// `attitude.heading_source` is `vehicle` and the last one is within
     /// `vehicle.timeout_s` of that stamp.

@@ -9,6 +9,19 @@ pub fn flip_frd_flu(q: &UnitQuaternion<f64>) -> UnitQuaternion<f64> {
     UnitQuaternion::new_unchecked(Quaternion::new(q.w, q.i, -q.j, -q.k))
 }
 
+/// A vehicle attitude from MAVLink's convention (FRD body → NED earth) to
+/// REP-103's (FLU body → ENU earth): q_ENU←NED ⊗ q ⊗ q_FRD←FLU, where
+/// ENU←NED swaps x and y and negates z (a half turn about (1, 1, 0)/√2)
+/// and FRD←FLU is a half turn about x. A vehicle level with its nose North
+/// (NED identity) is yawed +90° in ENU.
+#[must_use]
+pub fn ned_frd_to_enu_flu(q: &UnitQuaternion<f64>) -> UnitQuaternion<f64> {
+    let h = std::f64::consts::FRAC_1_SQRT_2;
+    let enu_from_ned = UnitQuaternion::new_unchecked(Quaternion::new(0.0, h, h, 0.0));
+    let frd_from_flu = UnitQuaternion::new_unchecked(Quaternion::new(0.0, 1.0, 0.0, 0.0));
+    enu_from_ned * q * frd_from_flu
+}
+
 /// A vector between FRD and FLU axes (either way): (x, y, z) → (x, −y, −z).
 #[must_use]
 pub fn flip_vector(v: [f64; 3]) -> [f64; 3] {

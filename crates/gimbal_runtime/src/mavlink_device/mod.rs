@@ -45,7 +45,7 @@ mod tests;
 
 pub use commands::SetAttitudeError;
 pub use config::{DeviceConfig, DeviceConfigError};
-pub use frames::{YawFrame, flip_frd_flu, flip_vector};
+pub use frames::{YawFrame, flip_frd_flu, flip_vector, ned_frd_to_enu_flu};
 
 /// MAV_COMP_ID_GIMBAL: the component id of the first gimbal.
 pub const MAV_COMP_ID_GIMBAL: u8 = 154;
@@ -71,6 +71,10 @@ pub enum Action {
     Rate([f64; 3]),
     /// Call the controller's `~/enable` (false: retract, zero effort).
     Enable(bool),
+    /// Publish on `vehicle/odometry`: the autopilot's attitude of the
+    /// vehicle (`AUTOPILOT_STATE_FOR_GIMBAL_DEVICE`), FLU body → ENU earth
+    /// (REP-103), (x, y, z, w), for `attitude.heading_source: vehicle`.
+    VehicleAttitude([f64; 4]),
 }
 
 /// The controller's health as its `/diagnostics` status says it.
@@ -211,13 +215,9 @@ impl Device {
             }
             MavMessage::AUTOPILOT_STATE_FOR_GIMBAL_DEVICE(a) if self.addressed(a.target_system, a.target_component) => {
                 self.manager_ns = Some(now_ns);
-                self.on_autopilot_attitude([
-                    f64::from(a.q[0]),
-                    f64::from(a.q[1]),
-                    f64::from(a.q[2]),
-                    f64::from(a.q[3]),
-                ]);
-                (Vec::new(), Vec::new())
+                let wxyz = a.q.map(f64::from);
+                self.on_autopilot_attitude(wxyz);
+                (Vec::new(), autopilot_attitude(wxyz).into_iter().collect())
             }
             MavMessage::HEARTBEAT(h) if h.mavtype != MavType::MAV_TYPE_GIMBAL => {
                 // A manager (autopilot or ground station) on the link.
@@ -249,6 +249,18 @@ impl Device {
         self.north_yaw_rad = wrap_pi(vehicle_ned + vehicle_ref);
         self.north_known = true;
     }
+}
+
+/// The vehicle attitude action of an autopilot attitude (w, x, y, z; FRD →
+/// NED), None unless finite with a norm within 10 % of 1.
+fn autopilot_attitude(wxyz: [f64; 4]) -> Option<Action> {
+    let q = Quaternion::new(wxyz[0], wxyz[1], wxyz[2], wxyz[3]);
+    let n = q.norm();
+    if !(n.is_finite() && (0.9..=1.1).contains(&n)) {
+        return None;
+    }
+    let r = ned_frd_to_enu_flu(&UnitQuaternion::new_normalize(q));
+    Some(Action::VehicleAttitude([r.i, r.j, r.k, r.w]))
 }
 
 fn wrap_pi(a: f64) -> f64 {

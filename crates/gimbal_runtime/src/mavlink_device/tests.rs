@@ -276,3 +276,33 @@ fn north_from_the_autopilot_turns_earth_frame_yaw() {
     let MavMessage::GIMBAL_DEVICE_ATTITUDE_STATUS(s) = d.attitude_status(NOW) else { panic!() };
     assert!((f64::from(s.delta_yaw) - std::f64::consts::FRAC_PI_2).abs() < 1e-5, "{}", s.delta_yaw);
 }
+
+#[test]
+fn the_autopilot_attitude_goes_to_the_controller_in_rep103_frames() {
+    let mut d = device();
+    // Heading 30° East of North, nose 10° up (NED/FRD): ENU yaw 60°, pitch 10° up.
+    let ned = attitude::from_euler(0.0, 10f64.to_radians(), 30f64.to_radians());
+    let msg = |q: [f32; 4]| {
+        MavMessage::AUTOPILOT_STATE_FOR_GIMBAL_DEVICE(
+            mavlink::dialects::common::AUTOPILOT_STATE_FOR_GIMBAL_DEVICE_DATA {
+                target_system: 1,
+                target_component: MAV_COMP_ID_GIMBAL,
+                q,
+                ..Default::default()
+            },
+        )
+    };
+    let (_, a) = d.on_message(&msg([ned.w as f32, ned.i as f32, ned.j as f32, ned.k as f32]), NOW);
+    let [Action::VehicleAttitude(xyzw)] = a.as_slice() else { panic!("{a:?}") };
+    let q = UnitQuaternion::new_normalize(Quaternion::new(xyzw[3], xyzw[0], xyzw[1], xyzw[2]));
+    let e = attitude::to_euler(&q).map(f64::to_degrees);
+    // REP-103: pitch positive nose down, so nose up is negative.
+    assert!(e[0].abs() < 1e-4 && (e[1] + 10.0).abs() < 1e-4 && (e[2] - 60.0).abs() < 1e-4, "{e:?}");
+    // The nose (body x) points North-East-ish and up in ENU.
+    let nose = q * Vector3::x();
+    assert!(nose.y > nose.x && nose.x > 0.0 && nose.z > 0.0, "{nose:?}");
+    // An unusable quaternion gives nothing to the controller.
+    for bad in [[f32::NAN, 0.0, 0.0, 0.0], [0.0; 4], [2.0, 0.0, 0.0, 0.0]] {
+        assert!(d.on_message(&msg(bad), NOW).1.is_empty(), "{bad:?}");
+    }
+}

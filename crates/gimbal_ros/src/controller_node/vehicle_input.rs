@@ -1,0 +1,89 @@
+//! Where the controller takes the vehicle's attitude from
+//! (`vehicle.source`): the frame IMU's orientation (`vehicle/imu`) or the
+//! autopilot's odometry (`vehicle/odometry`), and the frame check of the
+//! latter.
+
+use super::control::Input;
+use crate::msgs::{Imu, Odometry};
+
+gimbal_core::spelled_enum! {
+/// The topic the vehicle's attitude comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum VehicleSource("vehicle source") {
+    /// `vehicle/imu` (`sensor_msgs/Imu`): its orientation.
+    Imu => "imu",
+    /// `vehicle/odometry` (`nav_msgs/Odometry`): its pose's orientation.
+    Odometry => "odometry",
+}
+}
+
+/// Why a frame name is refused: the frame's name says NED or FRD axes
+/// (mavros' `odom_ned` and `base_link_frd`, PX4's conventions), while the
+/// controller's vehicle attitude is ENU/FLU (REP-103). Such a message would
+/// turn the heading by 90° and flip the horizon: refused, never converted
+/// by guesswork.
+pub const NOT_REP103: &str =
+    "names NED/FRD axes; vehicle/odometry must be ENU/FLU (REP-103), as mavros' odom/base_link";
+
+fn says_ned_or_frd(frame: &str) -> bool {
+    let f = frame.to_ascii_lowercase();
+    f.ends_with("_ned") || f.ends_with("_frd") || f == "ned" || f == "frd"
+}
+
+/// The input of one `vehicle/imu` message.
+pub(super) fn from_imu(m: &Imu, rx_ns: i64) -> Input {
+    let o = m.orientation;
+    Input::VehicleAttitude {
+        stamp_ns: m.header.stamp.to_nanos(),
+        q: (m.orientation_covariance[0] != -1.0).then_some([o.x, o.y, o.z, o.w]),
+        rx_ns,
+    }
+}
+
+/// The input of one `vehicle/odometry` message: the orientation of
+/// `child_frame_id` (the vehicle) in `header.frame_id` (the world), or the
+/// refusal of a frame that is not REP-103.
+pub(super) fn from_odometry(m: Odometry, rx_ns: i64) -> Input {
+    if says_ned_or_frd(&m.header.frame_id) {
+        return Input::VehicleFrame { field: "header.frame_id", frame: m.header.frame_id };
+    }
+    if says_ned_or_frd(&m.child_frame_id) {
+        return Input::VehicleFrame { field: "child_frame_id", frame: m.child_frame_id };
+    }
+    let o = m.pose.pose.orientation;
+    Input::VehicleAttitude { stamp_ns: m.header.stamp.to_nanos(), q: Some([o.x, o.y, o.z, o.w]), rx_ns }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn odometry(frame: &str, child: &str) -> Odometry {
+        let mut m = Odometry { child_frame_id: child.into(), ..Odometry::default() };
+        m.header.frame_id = frame.into();
+        m.pose.pose.orientation.z = 0.0;
+        m
+    }
+
+    #[test]
+    fn odometry_in_enu_flu_frames_gives_its_orientation() {
+        for (f, c) in [("odom", "base_link"), ("map", "base_link"), ("", "")] {
+            let i = from_odometry(odometry(f, c), 5);
+            assert!(
+                matches!(i, Input::VehicleAttitude { q: Some([0.0, 0.0, 0.0, 1.0]), rx_ns: 5, .. }),
+                "{f}/{c}: {i:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn ned_and_frd_frames_are_refused_naming_the_field_and_frame() {
+        let i = from_odometry(odometry("odom_ned", "base_link"), 0);
+        assert!(matches!(&i, Input::VehicleFrame { field: "header.frame_id", frame } if frame == "odom_ned"), "{i:?}");
+        let i = from_odometry(odometry("odom", "base_link_FRD"), 0);
+        assert!(
+            matches!(&i, Input::VehicleFrame { field: "child_frame_id", frame } if frame == "base_link_FRD"),
+            "{i:?}"
+        );
+    }
+}
