@@ -17,6 +17,10 @@ use std::path::Path;
 use mavlink::dialects::common::MavMessage;
 use mavlink::{MavlinkVersion, Message};
 use proptest::prelude::*;
+
+#[path = "common/hostile_values.rs"]
+mod hostile_values;
+use hostile_values::{hostile_f64, name};
 use proptest::sample::Index;
 use rustdds::RepresentationIdentifier;
 use rustdds::no_key::{DeserializerAdapter, SerializerAdapter};
@@ -51,39 +55,13 @@ fn config() -> ProptestConfig {
 // Values a hostile peer would send
 // ---------------------------------------------------------------------------
 
-fn hostile_f64() -> impl Strategy<Value = f64> {
-    prop_oneof![
-        Just(f64::NAN),
-        Just(f64::INFINITY),
-        Just(f64::NEG_INFINITY),
-        Just(f64::MAX),
-        Just(-f64::MAX),
-        Just(f64::MIN_POSITIVE),
-        Just(-0.0),
-        Just(-1.0),
-        -1e3..1e3f64,
-        -1.0..1.0f64,
-    ]
-}
-
-fn text() -> impl Strategy<Value = String> {
-    prop_oneof![
-        Just("azimuth_joint".to_owned()),
-        Just("roll_joint".to_owned()),
-        Just("pitch_joint".to_owned()),
-        Just(String::new()),
-        "[a-z_/]{0,16}",
-        "\\PC{0,12}",
-    ]
-}
-
 fn time() -> impl Strategy<Value = Time> {
     prop_oneof![(any::<i32>(), any::<u32>()), (0i32..100, 0u32..1_000_000_000), (Just(i32::MIN), Just(u32::MAX)),]
         .prop_map(|(sec, nanosec)| Time { sec, nanosec })
 }
 
 fn header() -> impl Strategy<Value = Header> {
-    (time(), text()).prop_map(|(stamp, frame_id)| Header { stamp, frame_id })
+    (time(), name()).prop_map(|(stamp, frame_id)| Header { stamp, frame_id })
 }
 
 fn vector3() -> impl Strategy<Value = Vector3> {
@@ -126,7 +104,7 @@ fn odometry() -> impl Strategy<Value = Odometry> {
             })
         ]
     };
-    (header(), text(), vector3(), quaternion(), cov(), vector3(), vector3(), cov()).prop_map(
+    (header(), name(), vector3(), quaternion(), cov(), vector3(), vector3(), cov()).prop_map(
         |(header, child_frame_id, p, orientation, pc, linear, angular, tc)| Odometry {
             header,
             child_frame_id,
@@ -141,7 +119,7 @@ fn odometry() -> impl Strategy<Value = Odometry> {
 
 fn joint_state() -> impl Strategy<Value = JointState> {
     let v = || prop::collection::vec(hostile_f64(), 0..5);
-    (header(), prop::collection::vec(text(), 0..5), v(), v(), v())
+    (header(), prop::collection::vec(name(), 0..5), v(), v(), v())
         .prop_map(|(header, name, position, velocity, effort)| JointState { header, name, position, velocity, effort })
 }
 
@@ -154,7 +132,7 @@ fn quaternion_stamped() -> impl Strategy<Value = QuaternionStamped> {
 }
 
 fn diagnostic_array() -> impl Strategy<Value = DiagnosticArray> {
-    let status = (any::<u8>(), text(), text(), text(), prop::collection::vec((text(), text()), 0..4)).prop_map(
+    let status = (any::<u8>(), name(), name(), name(), prop::collection::vec((name(), name()), 0..4)).prop_map(
         |(level, name, message, hardware_id, kv)| DiagnosticStatus {
             level,
             name,
@@ -173,9 +151,9 @@ fn raw_value() -> impl Strategy<Value = raw::ParameterValue> {
         any::<bool>(),
         prop_oneof![any::<i64>(), -5i64..2000],
         hostile_f64(),
-        text(),
+        name(),
         prop::collection::vec(hostile_f64(), 0..13),
-        prop::collection::vec(text(), 0..4),
+        prop::collection::vec(name(), 0..4),
         prop::collection::vec(any::<i64>(), 0..4),
     )
         .prop_map(|(ptype, b, i, d, s, da, sa, ia)| raw::ParameterValue {
@@ -195,7 +173,7 @@ fn raw_value() -> impl Strategy<Value = raw::ParameterValue> {
 /// A name of the controller's table, or something else.
 fn param_name() -> impl Strategy<Value = String> {
     let names: Vec<String> = ControllerNodeParams::default().describe().into_iter().map(|d| d.name).collect();
-    prop_oneof![3 => prop::sample::select(names), 1 => Just("use_sim_time".to_owned()), 1 => text()]
+    prop_oneof![3 => prop::sample::select(names), 1 => Just("use_sim_time".to_owned()), 1 => name()]
 }
 
 fn set_parameters() -> impl Strategy<Value = SetParametersRequest> {
@@ -385,7 +363,7 @@ proptest! {
 
     #[test]
     fn clock_diagnostics_and_service_request_payloads_decode_or_fail_cleanly(
-        t in time(), diag in diagnostic_array(), b in any::<bool>(), id in any::<u8>(), label in text(),
+        t in time(), diag in diagnostic_array(), b in any::<bool>(), id in any::<u8>(), label in name(),
         h in hack(), be in any::<bool>(),
     ) {
         if let Some(c) = decode::<Clock>(&apply(cdr(&Clock { clock: t }), &h), be) {

@@ -10,20 +10,9 @@ use gimbal_runtime::controller::Trigger;
 use gimbal_runtime::{ControllerParams, ControllerRuntime};
 use proptest::prelude::*;
 
-fn hostile_f64() -> impl Strategy<Value = f64> {
-    prop_oneof![
-        Just(f64::NAN),
-        Just(f64::INFINITY),
-        Just(f64::NEG_INFINITY),
-        Just(f64::MAX),
-        Just(-f64::MAX),
-        Just(0.0),
-        Just(-0.0),
-        Just(f64::MIN_POSITIVE),
-        -1e3..1e3f64,
-        -0.5..0.5f64,
-    ]
-}
+#[path = "common/hostile_values.rs"]
+mod hostile_values;
+use hostile_values::{hostile_f64, name};
 
 fn stamp() -> impl Strategy<Value = i64> {
     prop_oneof![Just(i64::MIN), Just(i64::MAX), Just(0i64), -10_000_000_000i64..10_000_000_000i64]
@@ -39,17 +28,6 @@ enum Msg {
     Reset,
     StepTimer(i64),
     StepSample,
-}
-
-fn name() -> impl Strategy<Value = String> {
-    prop_oneof![
-        Just("azimuth_joint".to_owned()),
-        Just("roll_joint".to_owned()),
-        Just("pitch_joint".to_owned()),
-        Just(String::new()),
-        "[a-z_]{0,12}",
-        "\\PC{0,8}",
-    ]
 }
 
 fn msg() -> impl Strategy<Value = Msg> {

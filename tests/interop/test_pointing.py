@@ -90,16 +90,16 @@ def vehicle_yawed(yaw):
     return make
 
 
-def test_the_vehicle_attitude_from_rclpy_sets_the_heading(launch, peer):
-    # rclpy as the autopilot: vehicle/imu with an orientation, the vehicle
-    # yawed 40°. With attitude.heading_source vehicle the controller's
-    # estimate takes that heading (joints at zero: payload yaw = vehicle yaw).
-    yaw = math.radians(40.0)
-    launch('gimbal_controller', '-p', 'attitude.source:=complementary', '-p', 'attitude.heading_source:=vehicle')
+def check_vehicle_heading(launch, peer, yaw, extra, feed):
+    """With attitude.heading_source vehicle, the controller's estimate takes
+    the vehicle's heading (joints at zero: payload yaw = vehicle yaw);
+    `feed()` starts the vehicle topic."""
+    launch('gimbal_controller', '-p', 'attitude.source:=complementary', '-p', 'attitude.heading_source:=vehicle',
+           *extra)
     diags = peer.record(DiagnosticArray, '/diagnostics', reliable(10))
     attitude = peer.record(QuaternionStamped, '/gimbal_controller/attitude', reliable(100))
     Feeder(peer, JointState, '/joint_states', best_effort(), 0.005, joints_at(0.0))
-    Feeder(peer, Imu, '/vehicle/imu', best_effort(), 0.02, vehicle_yawed(yaw))
+    feed()
 
     def imu(m, t):
         imu_maker((0.0, 0.0, 0.0))(m, t)
@@ -112,7 +112,15 @@ def test_the_vehicle_attitude_from_rclpy_sets_the_heading(launch, peer):
         q = attitude.last().quaternion
         return math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z))
     wait_for(lambda: attitude.count() > 0 and abs(heading() - yaw) < math.radians(0.5), 10.0,
-             "~/attitude's yaw at the vehicle's 40 deg", lambda: f'{math.degrees(heading()):.2f} deg')
+             f"~/attitude's yaw at the vehicle's {math.degrees(yaw):.0f} deg",
+             lambda: f'{math.degrees(heading()):.2f} deg')
+
+
+def test_the_vehicle_attitude_from_rclpy_sets_the_heading(launch, peer):
+    # rclpy as the autopilot: vehicle/imu with an orientation, the vehicle yawed 40 deg.
+    yaw = math.radians(40.0)
+    check_vehicle_heading(launch, peer, yaw, [],
+                          lambda: Feeder(peer, Imu, '/vehicle/imu', best_effort(), 0.02, vehicle_yawed(yaw)))
 
 
 def test_a_vehicle_imu_without_orientation_is_refused_and_counted(launch, peer):
@@ -140,25 +148,8 @@ def test_the_vehicle_odometry_from_rclpy_sets_the_heading(launch, peer):
     # rclpy as an autopilot bridge: nav_msgs/Odometry (odom -> base_link,
     # REP-103) with the vehicle yawed -70 deg; vehicle.source odometry.
     yaw = math.radians(-70.0)
-    launch('gimbal_controller', '-p', 'attitude.source:=complementary', '-p', 'attitude.heading_source:=vehicle',
-           '-p', 'vehicle.source:=odometry')
-    diags = peer.record(DiagnosticArray, '/diagnostics', reliable(10))
-    attitude = peer.record(QuaternionStamped, '/gimbal_controller/attitude', reliable(100))
-    Feeder(peer, JointState, '/joint_states', best_effort(), 0.005, joints_at(0.0))
-    Feeder(peer, Odometry, '/vehicle/odometry', best_effort(), 0.02, odometry_yawed(yaw))
-
-    def imu(m, t):
-        imu_maker((0.0, 0.0, 0.0))(m, t)
-        m.linear_acceleration.z = 9.80665
-    Feeder(peer, Imu, '/imu', best_effort(), 0.005, imu)
-    wait_for(lambda: int(controller_values(diags)[1].get('vehicle_attitude_steps', '0')) > 100, 10.0,
-             'vehicle_attitude_steps counting the corrected updates', lambda: str(controller_values(diags)[1]))
-
-    def heading():
-        q = attitude.last().quaternion
-        return math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z))
-    wait_for(lambda: attitude.count() > 0 and abs(heading() - yaw) < math.radians(0.5), 10.0,
-             "~/attitude's yaw at the odometry's -70 deg", lambda: f'{math.degrees(heading()):.2f} deg')
+    check_vehicle_heading(launch, peer, yaw, ['-p', 'vehicle.source:=odometry'],
+                          lambda: Feeder(peer, Odometry, '/vehicle/odometry', best_effort(), 0.02, odometry_yawed(yaw)))
 
 
 def test_a_vehicle_odometry_in_ned_frames_is_refused_and_counted(launch, peer):
