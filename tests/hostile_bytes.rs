@@ -21,6 +21,9 @@ use proptest::prelude::*;
 #[path = "common/hostile_values.rs"]
 mod hostile_values;
 use hostile_values::{hostile_f64, name};
+#[path = "hostile_bytes/messages.rs"]
+mod messages;
+use messages::*;
 use proptest::sample::Index;
 use rustdds::RepresentationIdentifier;
 use rustdds::no_key::{DeserializerAdapter, SerializerAdapter};
@@ -32,8 +35,7 @@ use gimbal_core::params::{Parameters, ParamsDocument};
 use gimbal_ros::args::parse_command_line;
 use gimbal_ros::controller_node::ControllerNodeParams;
 use gimbal_ros::msgs::{
-    ChangeStateRequest, Clock, DiagnosticArray, DiagnosticStatus, Header, Imu, JointState, KeyValue, Odometry, Point,
-    Pose, PoseWithCovariance, Quaternion, QuaternionStamped, SetBoolRequest, Time, Twist, TwistWithCovariance, Vector3,
+    ChangeStateRequest, Clock, DiagnosticArray, Imu, JointState, Odometry, QuaternionStamped, SetBoolRequest,
     Vector3Stamped,
 };
 use gimbal_ros::{convert, param_server};
@@ -49,137 +51,6 @@ fn cases() -> u32 {
 
 fn config() -> ProptestConfig {
     ProptestConfig { cases: cases(), failure_persistence: None, ..ProptestConfig::default() }
-}
-
-// ---------------------------------------------------------------------------
-// Values a hostile peer would send
-// ---------------------------------------------------------------------------
-
-fn time() -> impl Strategy<Value = Time> {
-    prop_oneof![(any::<i32>(), any::<u32>()), (0i32..100, 0u32..1_000_000_000), (Just(i32::MIN), Just(u32::MAX)),]
-        .prop_map(|(sec, nanosec)| Time { sec, nanosec })
-}
-
-fn header() -> impl Strategy<Value = Header> {
-    (time(), name()).prop_map(|(stamp, frame_id)| Header { stamp, frame_id })
-}
-
-fn vector3() -> impl Strategy<Value = Vector3> {
-    (hostile_f64(), hostile_f64(), hostile_f64()).prop_map(|(x, y, z)| Vector3 { x, y, z })
-}
-
-fn quaternion() -> impl Strategy<Value = Quaternion> {
-    prop_oneof![
-        (hostile_f64(), hostile_f64(), hostile_f64(), hostile_f64()).prop_map(|(x, y, z, w)| Quaternion { x, y, z, w }),
-        Just(Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 1.0 }),
-    ]
-}
-
-fn covariance() -> impl Strategy<Value = [f64; 9]> {
-    prop_oneof![Just([0.0; 9]), Just([-1.0; 9]), prop::array::uniform9(hostile_f64())]
-}
-
-fn imu() -> impl Strategy<Value = Imu> {
-    (header(), quaternion(), covariance(), vector3(), covariance(), vector3(), covariance()).prop_map(
-        |(header, orientation, oc, angular_velocity, ac, linear_acceleration, lc)| Imu {
-            header,
-            orientation,
-            orientation_covariance: oc,
-            angular_velocity,
-            angular_velocity_covariance: ac,
-            linear_acceleration,
-            linear_acceleration_covariance: lc,
-        },
-    )
-}
-
-fn odometry() -> impl Strategy<Value = Odometry> {
-    let cov = || {
-        prop_oneof![
-            Just([0.0; 36]),
-            prop::collection::vec(hostile_f64(), 36).prop_map(|v| {
-                let mut c = [0.0; 36];
-                c.copy_from_slice(&v);
-                c
-            })
-        ]
-    };
-    (header(), name(), vector3(), quaternion(), cov(), vector3(), vector3(), cov()).prop_map(
-        |(header, child_frame_id, p, orientation, pc, linear, angular, tc)| Odometry {
-            header,
-            child_frame_id,
-            pose: PoseWithCovariance {
-                pose: Pose { position: Point { x: p.x, y: p.y, z: p.z }, orientation },
-                covariance: pc,
-            },
-            twist: TwistWithCovariance { twist: Twist { linear, angular }, covariance: tc },
-        },
-    )
-}
-
-fn joint_state() -> impl Strategy<Value = JointState> {
-    let v = || prop::collection::vec(hostile_f64(), 0..5);
-    (header(), prop::collection::vec(name(), 0..5), v(), v(), v())
-        .prop_map(|(header, name, position, velocity, effort)| JointState { header, name, position, velocity, effort })
-}
-
-fn vector3_stamped() -> impl Strategy<Value = Vector3Stamped> {
-    (header(), vector3()).prop_map(|(header, vector)| Vector3Stamped { header, vector })
-}
-
-fn quaternion_stamped() -> impl Strategy<Value = QuaternionStamped> {
-    (header(), quaternion()).prop_map(|(header, quaternion)| QuaternionStamped { header, quaternion })
-}
-
-fn diagnostic_array() -> impl Strategy<Value = DiagnosticArray> {
-    let status = (any::<u8>(), name(), name(), name(), prop::collection::vec((name(), name()), 0..4)).prop_map(
-        |(level, name, message, hardware_id, kv)| DiagnosticStatus {
-            level,
-            name,
-            message,
-            hardware_id,
-            values: kv.into_iter().map(|(key, value)| KeyValue { key, value }).collect(),
-        },
-    );
-    (header(), prop::collection::vec(status, 0..3)).prop_map(|(header, status)| DiagnosticArray { header, status })
-}
-
-/// A parameter value of any type code (also undefined ones), with hostile contents.
-fn raw_value() -> impl Strategy<Value = raw::ParameterValue> {
-    (
-        prop_oneof![0u8..10, any::<u8>()],
-        any::<bool>(),
-        prop_oneof![any::<i64>(), -5i64..2000],
-        hostile_f64(),
-        name(),
-        prop::collection::vec(hostile_f64(), 0..13),
-        prop::collection::vec(name(), 0..4),
-        prop::collection::vec(any::<i64>(), 0..4),
-    )
-        .prop_map(|(ptype, b, i, d, s, da, sa, ia)| raw::ParameterValue {
-            ptype,
-            boolean_value: b,
-            int_value: i,
-            double_value: d,
-            string_value: s,
-            byte_array: vec![1, 2, 3],
-            bool_array: vec![b; 3],
-            int_array: ia,
-            double_array: da,
-            string_array: sa,
-        })
-}
-
-/// A name of the controller's table, or something else.
-fn param_name() -> impl Strategy<Value = String> {
-    let names: Vec<String> = ControllerNodeParams::default().describe().into_iter().map(|d| d.name).collect();
-    prop_oneof![3 => prop::sample::select(names), 1 => Just("use_sim_time".to_owned()), 1 => name()]
-}
-
-fn set_parameters() -> impl Strategy<Value = SetParametersRequest> {
-    prop::collection::vec((param_name(), raw_value()), 0..5).prop_map(|v| SetParametersRequest {
-        parameter: v.into_iter().map(|(name, value)| raw::Parameter { name, value }).collect(),
-    })
 }
 
 // ---------------------------------------------------------------------------
