@@ -36,11 +36,17 @@ pub fn format(buf: &mut env_logger::fmt::Formatter, record: &log::Record<'_>) ->
     )
 }
 
+/// The command-line tools' default filter: ours at info, the middleware's
+/// chatter at warn (its large discovery datagrams at error, its discovery
+/// database off).
+pub const TOOL_FILTER: &str =
+    "info,rustdds=warn,rustdds::network::udp_sender=error,rustdds::discovery::discovery_db=off,ros2_client=warn";
+
 /// An env_logger builder for a command-line tool: `RUST_LOG` if set, else
-/// `default_filter`, in the ROS 2 layout.
+/// [`TOOL_FILTER`], in the ROS 2 layout.
 #[must_use]
-pub fn tool_logger(default_filter: &str) -> env_logger::Builder {
-    let mut b = env_logger::Builder::from_env(env_logger::Env::default().default_filter_or(default_filter));
+pub fn tool_logger() -> env_logger::Builder {
+    let mut b = env_logger::Builder::from_env(env_logger::Env::default().default_filter_or(TOOL_FILTER));
     b.format(format);
     b
 }

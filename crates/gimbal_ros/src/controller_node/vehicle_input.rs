@@ -25,9 +25,13 @@ pub enum VehicleSource("vehicle source") {
 pub const NOT_REP103: &str =
     "names NED/FRD axes; vehicle/odometry must be ENU/FLU (REP-103), as mavros' odom/base_link";
 
+/// `ned`, `frd`, or a name ending `_ned` / `_frd`, in any case (no
+/// allocation: this runs on the control thread).
 fn says_ned_or_frd(frame: &str) -> bool {
-    let f = frame.to_ascii_lowercase();
-    f.ends_with("_ned") || f.ends_with("_frd") || f == "ned" || f == "frd"
+    let b = frame.as_bytes();
+    let Some(tail) = b.len().checked_sub(3).map(|k| &b[k..]) else { return false };
+    let axes = tail.eq_ignore_ascii_case(b"ned") || tail.eq_ignore_ascii_case(b"frd");
+    axes && (b.len() == 3 || b[b.len() - 4] == b'_')
 }
 
 /// The input of one `vehicle/imu` message.
@@ -80,6 +84,15 @@ mod tests {
     fn ned_and_frd_frames_are_refused_naming_the_field_and_frame() {
         let i = from_odometry(odometry("odom_ned", "base_link"), 0);
         assert!(matches!(&i, Input::VehicleFrame { field: "header.frame_id", frame } if frame == "odom_ned"), "{i:?}");
+        let i = from_odometry(odometry("odom", "base_link_FRD"), 0);
+        assert!(
+            matches!(&i, Input::VehicleFrame { field: "child_frame_id", frame } if frame == "base_link_FRD"),
+            "{i:?}"
+        );
+        let i = from_odometry(odometry("NED", "base_link"), 0);
+        assert!(matches!(&i, Input::VehicleFrame { field: "header.frame_id", .. }), "{i:?}");
+        // A name merely ending in the letters is not an axes convention.
+        assert!(!says_ned_or_frd("planned") && !says_ned_or_frd("ed"));
         let i = from_odometry(odometry("odom", "base_link_FRD"), 0);
         assert!(
             matches!(&i, Input::VehicleFrame { field: "child_frame_id", frame } if frame == "base_link_FRD"),

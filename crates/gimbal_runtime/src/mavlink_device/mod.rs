@@ -215,9 +215,13 @@ impl Device {
             }
             MavMessage::AUTOPILOT_STATE_FOR_GIMBAL_DEVICE(a) if self.addressed(a.target_system, a.target_component) => {
                 self.manager_ns = Some(now_ns);
-                let wxyz = a.q.map(f64::from);
-                self.on_autopilot_attitude(wxyz);
-                (Vec::new(), autopilot_attitude(wxyz).into_iter().collect())
+                // The vehicle's attitude for the controller, and North from it.
+                let q = autopilot_attitude(a.q.map(f64::from));
+                if let Some(q) = &q {
+                    self.on_autopilot_attitude(q);
+                }
+                let vehicle = q.map(|q| ned_frd_to_enu_flu(&q)).map(|r| Action::VehicleAttitude([r.i, r.j, r.k, r.w]));
+                (Vec::new(), vehicle.into_iter().collect())
             }
             MavMessage::HEARTBEAT(h) if h.mavtype != MavType::MAV_TYPE_GIMBAL => {
                 // A manager (autopilot or ground station) on the link.
@@ -237,30 +241,21 @@ impl Device {
     /// North from the autopilot's attitude (w, x, y, z; NED): the yaw of our
     /// reference frame from North is the vehicle's NED heading plus its
     /// heading in our frame (FLU yaw is the negative of NED yaw).
-    fn on_autopilot_attitude(&mut self, wxyz: [f64; 4]) {
-        let q = Quaternion::new(wxyz[0], wxyz[1], wxyz[2], wxyz[3]);
-        let n = q.norm();
-        if !(n.is_finite() && (0.9..=1.1).contains(&n)) {
-            return;
-        }
+    fn on_autopilot_attitude(&mut self, q: &UnitQuaternion<f64>) {
         let Some(vehicle_ref) = self.vehicle_yaw_rad() else { return };
         // The NED attitude's yaw, by the same Euler convention (z-y-x).
-        let vehicle_ned = attitude::to_euler(&UnitQuaternion::new_normalize(q))[2];
+        let vehicle_ned = attitude::to_euler(q)[2];
         self.north_yaw_rad = wrap_pi(vehicle_ned + vehicle_ref);
         self.north_known = true;
     }
 }
 
-/// The vehicle attitude action of an autopilot attitude (w, x, y, z; FRD →
-/// NED), None unless finite with a norm within 10 % of 1.
-fn autopilot_attitude(wxyz: [f64; 4]) -> Option<Action> {
+/// An autopilot attitude (w, x, y, z; FRD → NED), normalised; None unless
+/// finite with a norm within 10 % of 1.
+fn autopilot_attitude(wxyz: [f64; 4]) -> Option<UnitQuaternion<f64>> {
     let q = Quaternion::new(wxyz[0], wxyz[1], wxyz[2], wxyz[3]);
     let n = q.norm();
-    if !(n.is_finite() && (0.9..=1.1).contains(&n)) {
-        return None;
-    }
-    let r = ned_frd_to_enu_flu(&UnitQuaternion::new_normalize(q));
-    Some(Action::VehicleAttitude([r.i, r.j, r.k, r.w]))
+    (n.is_finite() && (0.9..=1.1).contains(&n)).then(|| UnitQuaternion::new_normalize(q))
 }
 
 fn wrap_pi(a: f64) -> f64 {

@@ -215,10 +215,7 @@ struct Cli {
 /// The command: parses `std::env::args`, runs, prints.
 #[must_use]
 pub fn main() -> ExitCode {
-    gimbal_ros::console::tool_logger(
-        "info,rustdds=warn,rustdds::network::udp_sender=error,rustdds::discovery::discovery_db=off,ros2_client=warn",
-    )
-    .init();
+    gimbal_ros::console::tool_logger().init();
     let cli = Cli::parse();
     match run(&cli) {
         Ok(()) => ExitCode::SUCCESS,
