@@ -21,7 +21,9 @@ use std::path::Path;
 
 use std::time::{Duration, Instant};
 
-use common::hosts::{Ground, Hosts, Probe, RateStats, applied_age_ms, diag_value, epoch_s, percentiles, rate_stats};
+use common::hosts::{
+    Ground, Hosts, Probe, RateStats, Topic, applied_age_ms, diag_value, epoch_s, percentiles, rate_stats,
+};
 
 use common::{Proc, params_file, scratch};
 
@@ -66,19 +68,25 @@ fn measure(plat: &Probe, d: Duration) -> (RateStats, Instant, Instant) {
     (rate_stats(&plat.seen().truth, t0, t1), t0, t1)
 }
 
-/// [`measure`], measured again (at most [`MAX_STARVED_RETRIES`] times) while
-/// the window has no more than `min_n` truth samples: the simulator fell
-/// behind its 1 kHz because the machine starved it (see [`STARVED_GAPS`]);
-/// a pair that really stopped stays below and fails the caller's check.
-fn measure_flowing(plat: &Probe, d: Duration, min_n: usize, what: &str) -> (RateStats, Instant, Instant) {
-    let mut tries = 0;
+/// [`measure`], measured again while the window has no more than `min_n`
+/// truth samples and `patience` lasts: the simulator fell behind its 1 kHz
+/// because the machine starved it (see [`Patience`]); a pair that really
+/// stopped stays below and fails the caller's check.
+fn measure_flowing(
+    plat: &Probe,
+    d: Duration,
+    min_n: usize,
+    what: &str,
+    patience: &mut Patience,
+) -> (RateStats, Instant, Instant) {
     loop {
+        let steal = Steal::now();
         let m = measure(plat, d);
-        if m.0.n > min_n || tries == MAX_STARVED_RETRIES {
+        if m.0.n > min_n
+            || !patience.again(m.1, &format!("{what}: {} truth samples in {d:?}, {}", m.0.n, steal.since()))
+        {
             return m;
         }
-        tries += 1;
-        eprintln!("{what}: {} truth samples in {d:?} (the machine starved the simulator): measured again", m.0.n);
     }
 }
 
@@ -105,39 +113,116 @@ fn gaps_per_10s(veh: &Probe, t0: Instant, t1: Instant) -> f64 {
 
 /// More IMU gaps than this per 10 s without packet loss (1 % of the
 /// samples): the simulator could not keep its rate, the machine starved the
-/// pair (a shared VM), and the window says nothing about the link. Such a
-/// window is measured again, at most [`MAX_STARVED_RETRIES`] times; the
-/// criteria are then applied to whatever was measured last.
+/// pair, and the window says nothing about the link (see [`Patience`]).
 const STARVED_GAPS: f64 = 100.0;
 
-/// See [`STARVED_GAPS`].
-const MAX_STARVED_RETRIES: u32 = 4;
+/// Why the clean window [t0, t1) of `veh`'s controller was starved, if it
+/// was: more than [`STARVED_GAPS`] IMU gaps per 10 s, or the controller's
+/// own deadline misses and late samples, with no fault on the wire.
+fn starved_without_loss(veh: &Probe, t0: Instant, t1: Instant) -> Option<String> {
+    let g = gaps_per_10s(veh, t0, t1);
+    let vs = veh.seen();
+    let at = |k: &str, t: Instant| diag_value(&vs.diagnostics, k, t).unwrap_or(f64::NAN);
+    let (misses, late) =
+        (at("deadline_misses", t1) - at("deadline_misses", t0), at("late_samples", t1) - at("late_samples", t0));
+    (g > STARVED_GAPS || misses > 0.0 || late > 0.0)
+        .then(|| format!("without loss {g:.0} IMU gaps per 10 s, {misses} deadline misses and {late} late samples"))
+}
+
+/// The CPU time the hypervisor gave to other guests (steal), from `/proc/stat`:
+/// on a shared VM it is what starves a real-time pair, and it is printed with
+/// every window measured again.
+struct Steal {
+    at: [u64; 2],
+}
+
+impl Steal {
+    /// (steal, total) jiffies of all CPUs so far.
+    fn read() -> [u64; 2] {
+        let text = std::fs::read_to_string("/proc/stat").unwrap_or_default();
+        let f: Vec<u64> =
+            text.lines().next().unwrap_or_default().split_whitespace().skip(1).filter_map(|x| x.parse().ok()).collect();
+        [f.get(7).copied().unwrap_or(0), f.iter().take(8).sum()]
+    }
+
+    fn now() -> Steal {
+        Steal { at: Steal::read() }
+    }
+
+    /// "steal N %" since [`Steal::now`].
+    fn since(&self) -> String {
+        let [s, t] = Steal::read();
+        let (ds, dt) = (s.saturating_sub(self.at[0]), t.saturating_sub(self.at[1]));
+        format!("steal {:.0} % of the CPU time", 100.0 * ds as f64 / dt.max(1) as f64)
+    }
+}
+
+/// How long a test may spend measuring again the windows a starved machine
+/// spoiled (a shared 2-vCPU VM: steal time, a neighbour's burst). A window
+/// is starved when the pair could not keep its 1 kHz without any fault on
+/// the wire (see [`STARVED_GAPS`]). A starved window in which a criterion
+/// fails says nothing about the link, so it is measured again, with a fresh
+/// pair where the test needs one, for as long as this lasts; the reference
+/// window (both nodes on one host) must not be starved at all. The criteria
+/// are never relaxed: once this is spent they apply to whatever was
+/// measured last, and a pair that is really broken fails them.
+const STARVED_PATIENCE: Duration = Duration::from_secs(180);
+
+/// The time left of [`STARVED_PATIENCE`] in one test.
+struct Patience {
+    spent: Duration,
+    retries: u32,
+}
+
+impl Patience {
+    fn new() -> Patience {
+        Patience { spent: Duration::ZERO, retries: 0 }
+    }
+
+    /// Whether the starved attempt that began at `since` may be repeated;
+    /// prints `why` and the choice.
+    fn again(&mut self, since: Instant, why: &str) -> bool {
+        self.spent += since.elapsed();
+        let again = self.spent < STARVED_PATIENCE;
+        if again {
+            self.retries += 1;
+        }
+        eprintln!(
+            "{why}: the machine starved the pair; {}",
+            if again {
+                format!("measured again ({:.0} s of {STARVED_PATIENCE:?} spent)", self.spent.as_secs_f64())
+            } else {
+                format!("{STARVED_PATIENCE:?} spent: the criteria apply to this window")
+            }
+        );
+        again
+    }
+}
 
 #[test]
 fn across_hosts_the_pair_stabilizes_clean_and_through_5_and_20_percent_loss() {
     let Some(h) = Hosts::up("across_hosts_loss") else { return };
     let domain = 81;
     let dir = scratch("hosts_loss");
-    let plat = Probe::start(Some(&h), "platform", domain);
-    let veh = Probe::start(Some(&h), "vehicle", domain);
+    let mut patience = Patience::new();
+    let plat = Probe::start(Some(&h), "platform", domain, &[Topic::Truth, Topic::JointStates]);
+    let veh = Probe::start(Some(&h), "vehicle", domain, &[Topic::Effort, Topic::Diagnostics]);
     // Reference: both nodes on one host.
     let single = {
         let t = Instant::now();
         let _p = pair(&h, domain, &dir, "single", "platform", "platform", &[]);
         wait_engaged(&plat, t, "the single-host pair engaged");
         std::thread::sleep(Duration::from_secs(3));
-        let mut tries = 0;
         loop {
+            let steal = Steal::now();
             let (r, t0, t1) = measure(&plat, Duration::from_secs(8));
             let g = gaps_per_10s(&veh, t0, t1);
-            if (r.n > 7000 && g <= STARVED_GAPS) || tries == MAX_STARVED_RETRIES {
+            if (r.n > 7000 && g <= STARVED_GAPS)
+                || !patience
+                    .again(t0, &format!("single host: {} samples, {g:.0} IMU gaps per 10 s, {}", r.n, steal.since()))
+            {
                 break r;
             }
-            tries += 1;
-            eprintln!(
-                "single host: the machine starved the pair ({} samples, {g:.0} IMU gaps per 10 s): measured again",
-                r.n
-            );
         }
     };
     eprintln!(
@@ -148,49 +233,37 @@ fn across_hosts_the_pair_stabilizes_clean_and_through_5_and_20_percent_loss() {
     std::thread::sleep(Duration::from_secs(1));
     let ground = Ground::start(&h, domain, &dir);
     let mut worst_ratio = 0.0_f64;
-    let (mut run, mut retries) = (0, 0);
+    let mut run = 0;
     while run < 5 {
         let t = Instant::now();
+        let steal = Steal::now();
         let _p = pair(&h, domain, &dir, &format!("run{run}"), "platform", "vehicle", &[]);
         wait_engaged(&plat, t, "the pair across hosts engaged");
         std::thread::sleep(Duration::from_secs(3));
-        let (mut clean, mut c0, mut c1) = measure(&plat, Duration::from_secs(if run == 0 { 8 } else { 5 }));
-        if run == 0 && clean.rms_dps > 1.2 * single.rms_dps {
-            // A starved VM (CI runs these tests side by side) shows in the
-            // controller's own counters: then the window says nothing about
-            // the link, and it is measured once more.
-            let vs = veh.seen();
-            let at = |k: &str, t: Instant| diag_value(&vs.diagnostics, k, t).unwrap_or(f64::NAN);
-            let (misses, late) = (
-                at("deadline_misses", c1) - at("deadline_misses", c0),
-                at("late_samples", c1) - at("late_samples", c0),
-            );
-            drop(vs);
-            eprintln!(
-                "across hosts: {:.3} °/s (max {:.2}) in a window with {misses} deadline misses and {late} late samples",
-                clean.rms_dps, clean.max_dps
-            );
-            if misses > 0.0 || late > 0.0 {
-                (clean, c0, c1) = measure(&plat, Duration::from_secs(8));
-            }
-        }
+        let (clean, c0, c1) = measure(&plat, Duration::from_secs(if run == 0 { 8 } else { 5 }));
         // Per 10 s, as the loss window.
         let gaps_clean = gaps_per_10s(&veh, c0, c1);
-        if gaps_clean > STARVED_GAPS && retries < MAX_STARVED_RETRIES {
-            retries += 1;
-            eprintln!(
-                "run {run}: the machine starved the pair ({gaps_clean:.0} IMU gaps per 10 s without loss): run again"
-            );
-            continue;
-        }
+        let starved_clean = starved_without_loss(&veh, c0, c1);
         if run == 0 {
+            let ratio = clean.rms_dps / single.rms_dps;
+            if ratio > 1.2
+                && let Some(why) = &starved_clean
+                && patience.again(
+                    t,
+                    &format!(
+                        "run 0: across hosts {:.3} °/s, {ratio:.2}x single host, {why}, {}",
+                        clean.rms_dps,
+                        steal.since()
+                    ),
+                )
+            {
+                continue;
+            }
             eprintln!(
-                "across hosts: payload-rate RMS {:.3} °/s ({:.2}x single host), max {:.2} °/s",
-                clean.rms_dps,
-                clean.rms_dps / single.rms_dps,
-                clean.max_dps
+                "across hosts: payload-rate RMS {:.3} °/s ({ratio:.2}x single host), max {:.2} °/s",
+                clean.rms_dps, clean.max_dps
             );
-            assert!(clean.rms_dps <= 1.2 * single.rms_dps, "across hosts {clean:?} vs single host {single:?}");
+            assert!(ratio <= 1.2, "across hosts {clean:?} vs single host {single:?}");
             if let Some(g) = &ground {
                 g.wait_for_diagnostics(Duration::from_secs(10));
             }
@@ -205,53 +278,61 @@ fn across_hosts_the_pair_stabilizes_clean_and_through_5_and_20_percent_loss() {
         let dropped = h.dropped("vehicle") - dropped0;
         h.loss("vehicle", 0);
         let gaps_lossy = gaps(&veh, l1) - gaps(&veh, l0);
-        // 5 % loss drops about 500 IMU samples in 10 s; more than twice that
-        // is the machine, not the link.
-        if gaps_lossy > 2.0 * 500.0 + STARVED_GAPS && retries < MAX_STARVED_RETRIES {
-            retries += 1;
-            eprintln!(
-                "run {run}: the machine starved the pair under loss ({gaps_lossy:.0} IMU gaps in 10 s): run again"
-            );
-            continue;
-        }
         let (_, age_p99, age_max) = percentiles(&applied_age_ms(&plat.seen().applied, &veh.seen().effort, l0, l1));
         let max_effort = efforts_bounded(&veh, l0, l1);
         let ratio = lossy.rms_dps / clean.rms_dps;
-        worst_ratio = worst_ratio.max(ratio);
-        eprintln!(
+        let line = format!(
             "run {run}: clean {:.3} °/s, 5 % loss {:.3} °/s ({ratio:.2}x), max {:.2} °/s, {dropped} packets dropped in 10 s, IMU gaps counted {gaps_clean:.0} (clean) / {gaps_lossy:.0} (loss) per 10 s, applied torque age p99 {age_p99:.1} ms max {age_max:.1} ms, max |effort| {max_effort:.2} N·m",
             clean.rms_dps, lossy.rms_dps, lossy.max_dps
         );
-        assert!(dropped > 500, "the loss rule dropped only {dropped} packets");
-        assert!(lossy.n > 9000, "truth kept flowing: {lossy:?}");
-        assert!(
-            lossy.rms_dps.is_finite() && lossy.max_dps < DIVERGED_DPS,
-            "run {run}: diverged under 5 % loss: {lossy:?}"
-        );
-        assert!(
-            ratio <= 1.5,
-            "run {run}: 5 % loss RMS {:.3} °/s is {ratio:.2}x clean {:.3} °/s",
-            lossy.rms_dps,
-            clean.rms_dps
-        );
-        // Diagnostics count the gaps: lost IMU samples show up as late ones.
-        // 5 % of 10 000 IMU samples are lost: the controller's diagnostics
-        // count them (clean windows count a few too, when the loaded machine
-        // delays the simulator).
-        assert!(
-            gaps_lossy >= 300.0,
-            "imu_gaps counted {gaps_lossy} of ~500 lost IMU samples in 10 s (clean: {gaps_clean:.0})"
-        );
+        let mut failed = Vec::new();
+        if dropped <= 500 {
+            failed.push(format!("the loss rule dropped only {dropped} packets"));
+        }
+        if lossy.n <= 9000 {
+            failed.push(format!("truth kept flowing: {lossy:?}"));
+        }
+        if !(lossy.rms_dps.is_finite() && lossy.max_dps < DIVERGED_DPS) {
+            failed.push(format!("diverged under 5 % loss: {lossy:?}"));
+        }
+        if ratio > 1.5 {
+            failed.push(format!("5 % loss RMS {:.3} °/s is {ratio:.2}x clean {:.3} °/s", lossy.rms_dps, clean.rms_dps));
+        }
+        // Diagnostics count the gaps: 5 % of 10 000 IMU samples are lost,
+        // and the controller's diagnostics count them (clean windows count a
+        // few too, when the loaded machine delays the simulator).
+        if gaps_lossy < 300.0 {
+            failed.push(format!("imu_gaps counted {gaps_lossy} of ~500 lost IMU samples in 10 s"));
+        }
         if let Some(g) = &ground {
             let gap = g.longest_gap_s(e0, epoch_s());
-            assert!(
-                gap < 2.5,
-                "run {run}: the ground monitor went {gap:.1} s without diagnostics under 5 % loss on the vehicle link"
-            );
+            if gap >= 2.5 {
+                failed.push(format!(
+                    "the ground monitor went {gap:.1} s without diagnostics under 5 % loss on the vehicle link"
+                ));
+            }
         }
+        // 5 % loss drops about 500 IMU samples in 10 s; more than twice that
+        // is the machine, not the link. So is a simulator that fell behind:
+        // the truth comes to the probe on its own host, through no lossy link.
+        let starved_loss = (gaps_lossy > 2.0 * 500.0 + STARVED_GAPS || lossy.n <= 9000)
+            .then(|| format!("{gaps_lossy:.0} IMU gaps and {} truth samples in 10 s under loss", lossy.n));
+        if !failed.is_empty()
+            && let Some(why) = starved_clean.as_ref().or(starved_loss.as_ref())
+            && patience.again(t, &format!("{line}\n  failed: {}; {why}, {}", failed.join("; "), steal.since()))
+        {
+            continue;
+        }
+        eprintln!("{line}");
+        assert!(failed.is_empty(), "run {run}: {}", failed.join("; "));
+        worst_ratio = worst_ratio.max(ratio);
         run += 1;
     }
-    eprintln!("5 % loss: worst run {worst_ratio:.2}x clean ({retries} runs repeated on a starved machine)");
+    eprintln!(
+        "5 % loss: worst run {worst_ratio:.2}x clean ({} windows measured again on a starved machine, {:.0} s)",
+        patience.retries,
+        patience.spent.as_secs_f64()
+    );
     // 20 % loss: bounded effort, no divergence; figures reported.
     let t = Instant::now();
     let _p = pair(&h, domain, &dir, "loss20", "platform", "vehicle", &[]);
@@ -286,8 +367,9 @@ fn discovery_re_forms_after_a_controller_restart_and_after_a_platform_restart() 
     let Some(h) = Hosts::up("restarts") else { return };
     let domain = 83;
     let dir = scratch("hosts_restarts");
+    let mut patience = Patience::new();
     let p = params_file("realtime.yaml");
-    let plat = Probe::start(Some(&h), "platform", domain);
+    let plat = Probe::start(Some(&h), "platform", domain, &[Topic::Truth, Topic::JointStates, Topic::Diagnostics]);
     let ground = Ground::start(&h, domain, &dir);
     let sim_args = ["--ros-args", "--params-file", &p, "-p", "mode:=realtime"];
     let ctl_args = ["--ros-args", "--params-file", &p];
@@ -304,7 +386,8 @@ fn discovery_re_forms_after_a_controller_restart_and_after_a_platform_restart() 
     wait_engaged(&plat, t, "the simulator applying the restarted controller's effort");
     let back_ctl = t.elapsed();
     std::thread::sleep(Duration::from_secs(2));
-    let (after_ctl, ..) = measure_flowing(&plat, Duration::from_secs(3), 2500, "after the controller restart");
+    let (after_ctl, ..) =
+        measure_flowing(&plat, Duration::from_secs(3), 2500, "after the controller restart", &mut patience);
     // The platform restarts while the controller runs.
     sim.interrupt_and_wait(Duration::from_secs(10));
     let t = Instant::now();
@@ -313,7 +396,7 @@ fn discovery_re_forms_after_a_controller_restart_and_after_a_platform_restart() 
     let back_sim = t.elapsed();
     std::thread::sleep(Duration::from_secs(2));
     let (after_sim, sim_t0, sim_t1) =
-        measure_flowing(&plat, Duration::from_secs(3), 2500, "after the platform restart");
+        measure_flowing(&plat, Duration::from_secs(3), 2500, "after the platform restart", &mut patience);
     eprintln!(
         "restarts: clean {:.3} °/s; controller restart: effort applied again after {back_ctl:?}, then {:.3} °/s; platform restart: after {back_sim:?}, then {:.3} °/s",
         clean.rms_dps, after_ctl.rms_dps, after_sim.rms_dps
@@ -358,8 +441,8 @@ fn a_second_pair_on_another_domain_on_the_same_links_never_exchanges_a_sample() 
     let (a, b) = (84, 85);
     let dir = scratch("hosts_isolation");
     let joints_b = "joints:=[b_azimuth, b_roll, b_pitch]";
-    let ga = Probe::start(Some(&h), "ground", a);
-    let gb = Probe::start(Some(&h), "ground", b);
+    let ga = Probe::start(Some(&h), "ground", a, &[Topic::Effort, Topic::JointStates]);
+    let gb = Probe::start(Some(&h), "ground", b, &[Topic::Effort, Topic::JointStates]);
     let _pa = pair(&h, a, &dir, "a", "platform", "vehicle", &[]);
     let _pb = pair(&h, b, &dir, "b", "platform", "vehicle", &["-p", joints_b]);
     for (g, what) in [(&ga, "domain a"), (&gb, "domain b")] {
@@ -404,8 +487,8 @@ fn probe_loss() {
     let loss: u32 = std::env::var("PROBE_LOSS").ok().and_then(|s| s.parse().ok()).unwrap_or(5);
     let extra: Vec<String> =
         std::env::var("PROBE_SIM_ARGS").map(|s| s.split_whitespace().map(str::to_owned).collect()).unwrap_or_default();
-    let plat = Probe::start(Some(&h), "platform", domain);
-    let veh = Probe::start(Some(&h), "vehicle", domain);
+    let plat = Probe::start(Some(&h), "platform", domain, &[Topic::Truth, Topic::JointStates, Topic::Diagnostics]);
+    let veh = Probe::start(Some(&h), "vehicle", domain, &[Topic::Effort, Topic::Imu]);
     let mut sim_args = vec!["--ros-args", "--params-file", &p, "-p", "mode:=realtime"];
     sim_args.extend(extra.iter().map(String::as_str));
     let _sim = h.start("platform", "gimbal_sim", &sim_args, domain, dir.join("sim.log"), &[]);

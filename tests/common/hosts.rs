@@ -188,8 +188,26 @@ pub struct Seen {
     pub by_joint_name: std::collections::HashMap<(&'static str, String), usize>,
 }
 
+/// A topic a [`Probe`] can record.
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+pub enum Topic {
+    /// `/gimbal_sim/truth/payload_rate` into [`Seen::truth`].
+    Truth,
+    /// `/effort` into [`Seen::effort`].
+    Effort,
+    /// `/joint_states` into [`Seen::applied`] and [`Seen::joint_pos`].
+    JointStates,
+    /// `/diagnostics` into [`Seen::diagnostics`].
+    Diagnostics,
+    /// `/imu` into [`Seen::imu`].
+    Imu,
+}
+
 /// DDS readers of one host's view (best effort: the probe asks for no
 /// repairs and holds nothing back), in this process, in the host's namespace.
+/// A probe reads only the topics it is given: each 1 kHz topic costs the
+/// probe a decode per sample and its writer a send, and on a 2-core machine
+/// every reader a test does not need takes CPU from the real-time pair.
 pub struct Probe {
     stop: Arc<AtomicBool>,
     thread: Option<std::thread::JoinHandle<()>>,
@@ -197,14 +215,25 @@ pub struct Probe {
     pub seen: Arc<Mutex<Seen>>,
 }
 
+/// `sub`'s samples, or a stream that never yields when the topic is not read.
+fn samples<M: serde::de::DeserializeOwned + 'static>(
+    sub: &Option<ros2_client::Subscription<M>>,
+) -> futures::stream::LocalBoxStream<'_, (M, ros2_client::MessageInfo)> {
+    match sub {
+        Some(s) => s.async_stream().filter_map(|r| async move { r.ok() }).boxed_local(),
+        None => futures::stream::pending().boxed_local(),
+    }
+}
+
 impl Probe {
-    /// Starts a probe on `host` of `hosts` (or in this process's namespace for `None`).
-    pub fn start(hosts: Option<&Hosts>, host: &str, domain: u16) -> Probe {
+    /// Starts a probe of `topics` on `host` of `hosts` (or in this process's namespace for `None`).
+    pub fn start(hosts: Option<&Hosts>, host: &str, domain: u16, topics: &[Topic]) -> Probe {
         let stop = Arc::new(AtomicBool::new(false));
         let seen = Arc::new(Mutex::new(Seen::default()));
         let (stop2, seen2) = (Arc::clone(&stop), Arc::clone(&seen));
         let ns = hosts.map(|h| h.ns(host));
         let node_name = format!("probe_{host}");
+        let topics = topics.to_vec();
         let (ready_tx, ready_rx) = std::sync::mpsc::channel::<()>();
         let thread = std::thread::spawn(move || {
             if let Some(ns) = &ns {
@@ -218,64 +247,48 @@ impl Probe {
                 .unwrap();
             let be = qos(TopicQos { reliability: Reliability::BestEffort, depth: 200 });
             let name = |s: &str| ros2_client::Name::parse(s).unwrap();
-            let truth = node
-                .create_subscription::<Vector3Stamped>(
-                    &node
-                        .create_topic(&name("/gimbal_sim/truth/payload_rate"), Vector3Stamped::type_name(), &be)
-                        .unwrap(),
-                    None,
-                )
-                .unwrap();
-            let effort = node
-                .create_subscription::<JointState>(
-                    &node.create_topic(&name("/effort"), JointState::type_name(), &be).unwrap(),
-                    None,
-                )
-                .unwrap();
-            let applied = node
-                .create_subscription::<JointState>(
-                    &node.create_topic(&name("/joint_states"), JointState::type_name(), &be).unwrap(),
-                    None,
-                )
-                .unwrap();
-            let diag = node
-                .create_subscription::<DiagnosticArray>(
-                    &node.create_topic(&name("/diagnostics"), DiagnosticArray::type_name(), &be).unwrap(),
-                    None,
-                )
-                .unwrap();
-            let imu = node
-                .create_subscription::<Imu>(&node.create_topic(&name("/imu"), Imu::type_name(), &be).unwrap(), None)
-                .unwrap();
+            macro_rules! sub {
+                ($topic:expr, $ty:ty, $name:literal) => {
+                    topics.contains(&$topic).then(|| {
+                        let t = node.create_topic(&name($name), <$ty>::type_name(), &be).unwrap();
+                        node.create_subscription::<$ty>(&t, None).unwrap()
+                    })
+                };
+            }
+            let truth = sub!(Topic::Truth, Vector3Stamped, "/gimbal_sim/truth/payload_rate");
+            let effort = sub!(Topic::Effort, JointState, "/effort");
+            let applied = sub!(Topic::JointStates, JointState, "/joint_states");
+            let diag = sub!(Topic::Diagnostics, DiagnosticArray, "/diagnostics");
+            let imu = sub!(Topic::Imu, Imu, "/imu");
             let _ = ready_tx.send(());
             rt.block_on(async {
-                let (t, e, a, d) = (truth.async_stream(), effort.async_stream(), applied.async_stream(), diag.async_stream());
-                let i = imu.async_stream();
+                let (t, e, a, d, i) =
+                    (samples(&truth), samples(&effort), samples(&applied), samples(&diag), samples(&imu));
                 pin_mut!(t, e, a, d, i);
                 let mut tick = tokio::time::interval(Duration::from_millis(20));
                 loop {
                     tokio::select! {
-                        Some(Ok((m, _))) = t.next() => seen2.lock().unwrap().truth.push((Instant::now(), m.header.stamp.to_nanos(), [m.vector.x, m.vector.y, m.vector.z])),
-                        Some(Ok((m, i))) = e.next() => {
+                        Some((m, _)) = t.next() => seen2.lock().unwrap().truth.push((Instant::now(), m.header.stamp.to_nanos(), [m.vector.x, m.vector.y, m.vector.z])),
+                        Some((m, i)) = e.next() => {
                             let mut s = seen2.lock().unwrap();
                             s.writers.insert(i.publisher_gid());
                             *s.by_joint_name.entry(("effort", m.name.first().cloned().unwrap_or_default())).or_default() += 1;
                             s.effort.push((Instant::now(), m.header.stamp.to_nanos(), m.effort));
                         }
-                        Some(Ok((m, i))) = a.next() => {
+                        Some((m, i)) = a.next() => {
                             let mut s = seen2.lock().unwrap();
                             s.writers.insert(i.publisher_gid());
                             *s.by_joint_name.entry(("joint_states", m.name.first().cloned().unwrap_or_default())).or_default() += 1;
                             s.joint_pos.push((Instant::now(), m.position));
                             s.applied.push((Instant::now(), m.header.stamp.to_nanos(), m.effort));
                         }
-                        Some(Ok((m, _))) = d.next() => {
+                        Some((m, _)) = d.next() => {
                             for s in m.status {
                                 let kv = s.values.into_iter().map(|k| (k.key, k.value)).collect();
                                 seen2.lock().unwrap().diagnostics.push((Instant::now(), s.level, s.message, kv));
                             }
                         }
-                        Some(Ok(_)) = i.next() => seen2.lock().unwrap().imu.push(Instant::now()),
+                        Some(_) = i.next() => seen2.lock().unwrap().imu.push(Instant::now()),
                         _ = tick.tick() => if stop2.load(Ordering::SeqCst) { break },
                     }
                 }

@@ -19,8 +19,8 @@ fn a_2_s_link_outage_gives_stale_and_zero_effort_then_a_bumpless_recovery() {
     let Some(h) = Hosts::up("link_outage") else { return };
     let domain = 82;
     let dir = scratch("hosts_outage");
-    let plat = Probe::start(Some(&h), "platform", domain);
-    let veh = Probe::start(Some(&h), "vehicle", domain);
+    let plat = Probe::start(Some(&h), "platform", domain, &[Topic::Truth, Topic::JointStates]);
+    let veh = Probe::start(Some(&h), "vehicle", domain, &[Topic::Imu, Topic::Effort, Topic::Diagnostics]);
     let ground = Ground::start(&h, domain, &dir);
     let mut last_pair = None;
     let mut clean = None;
