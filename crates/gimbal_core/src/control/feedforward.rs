@@ -1,6 +1,8 @@
 //! Feed-forward of what the vehicle does to the payload, added to the
 //! controller's joint torques: the joints' friction at the rates the
-//! encoders measure (`feedforward.friction.*`).
+//! encoders measure (`feedforward.friction.*`), and the frames' inertial
+//! coupling from the vehicle's own rate and its derivative
+//! (`feedforward.frame.*`, see [`FrameFeedforward`]).
 //!
 //! Friction is the largest disturbance the base motion puts through the
 //! joints: to hold the payload still while the base turns, every joint
@@ -19,6 +21,9 @@
 #[allow(unused_imports)]
 use crate::prelude::*;
 
+use nalgebra::Vector3;
+
+use crate::geometry::kinematics::{Rotations, frame_rates, jacobian};
 use crate::geometry::trig;
 use crate::params::Rule;
 
@@ -58,11 +63,162 @@ crate::param_table! {
     }
 }
 
+/// Frame-motion feed-forward (`feedforward.frame.*`).
+///
+/// The vehicle's rate ω_B and angular acceleration ω̇_B (a frame IMU on the
+/// base, or the autopilot's odometry) say how the joints must turn for the
+/// payload to stay still: the joint-rate demand q̇_d = J(q)⁻¹ (ω_d − R_EB ω_B)
+/// (ω_d the commanded payload rate, R_EB ω_B the base rate in payload axes)
+/// and the joint acceleration q̈_d that keeps the payload's inertial
+/// acceleration zero. The torque the frames then need is the inverse
+/// dynamics of the chain, τ = M(q) q̈_d + h(q, q̇_d, ω_B, ω̇_B) (recursive
+/// Newton–Euler, balanced frames), with the frames' principal inertias as
+/// the integrator knows them (CAD, or measured): the inertial coupling the
+/// feedback would otherwise only answer once the payload has moved. With
+/// the friction feed-forward on, the friction is taken at q̇_d too, which
+/// leads the encoders' rate.
+///
+/// Within [`MIN_COS_ROLL`] of the roll singularity J(q) cannot be inverted
+/// and this feed-forward is zero.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FrameFeedforward {
+    /// Add the frame-motion feed-forward.
+    pub enabled: bool,
+    /// Principal inertias of the azimuth frame (x, y, z), kg·m².
+    pub inertia_azimuth_kg_m2: [f64; 3],
+    /// Principal inertias of the roll frame (x, y, z), kg·m².
+    pub inertia_roll_kg_m2: [f64; 3],
+    /// Principal inertias of the pitch frame with the payload (x, y, z), kg·m².
+    pub inertia_pitch_kg_m2: [f64; 3],
+    /// Cut-off of the low-pass on the vehicle's angular acceleration (the
+    /// derivative of its rate), Hz.
+    pub accel_lowpass_hz: f64,
+    /// Time over which the feed-forward fades in when vehicle data comes and
+    /// out when it stops or goes stale, s.
+    pub fade_s: f64,
+}
+
+crate::param_table! {
+    FrameFeedforward {
+        enabled = false => (
+            "feedforward.frame.enabled", "", Rule::None,
+            "add the frames' inertial coupling from the vehicle's rate and its derivative (vehicle.source's topic)"
+        ),
+        inertia_azimuth_kg_m2 = [0.0; 3] => (
+            "feedforward.frame.inertia_azimuth_kg_m2", "kg·m²", Rule::NonNegative,
+            "principal inertias (x, y, z) of the azimuth frame, the feed-forward's model"
+        ),
+        inertia_roll_kg_m2 = [0.0; 3] => (
+            "feedforward.frame.inertia_roll_kg_m2", "kg·m²", Rule::NonNegative,
+            "principal inertias (x, y, z) of the roll frame, the feed-forward's model"
+        ),
+        inertia_pitch_kg_m2 = [0.0; 3] => (
+            "feedforward.frame.inertia_pitch_kg_m2", "kg·m²", Rule::NonNegative,
+            "principal inertias (x, y, z) of the pitch frame with the payload, the feed-forward's model"
+        ),
+        // Well above a multirotor's rocking (0.5-3 Hz), so that its lag
+        // (3 ms) costs little; a MEMS frame gyro's noise (0.005 °/s/√Hz)
+        // differentiated at 1 kHz and low-passed here is about 0.1 rad/s²,
+        // a few mN·m on a small gimbal's frames.
+        accel_lowpass_hz = 50.0 => (
+            "feedforward.frame.accel_lowpass_hz", "Hz", Rule::Positive,
+            "cut-off of the low-pass on the vehicle's angular acceleration"
+        ),
+        fade_s = 0.1 => (
+            "feedforward.frame.fade_s", "s", Rule::Positive,
+            "fade in and out of the frame feed-forward when vehicle data comes, stops or goes stale"
+        ),
+    }
+}
+
+/// Below this |cos θ_R| (within 5.7° of roll ±90°, where J(q) is singular)
+/// the frame-motion feed-forward is zero.
+pub const MIN_COS_ROLL: f64 = 0.1;
+
+/// The vehicle's motion in its own (base) axes.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct VehicleMotion {
+    /// ω_B, rad/s.
+    pub rate_rad_s: [f64; 3],
+    /// ω̇_B, rad/s².
+    pub accel_rad_s2: [f64; 3],
+}
+
+/// What the frame-motion feed-forward asks of the joints.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct FrameDemand {
+    /// q̇_d: the joint rates that hold the payload at its commanded rate, rad/s.
+    pub joint_rate_rad_s: [f64; 3],
+    /// The frames' inertial torque at q̇_d and q̈_d, N·m (joint order, unbounded).
+    pub torque_nm: [f64; 3],
+}
+
+/// Angular accelerations of the frames A, R, E (each in its own axes) for
+/// base rate `omega_b`, base acceleration `omega_b_dot` (in B), joint rates
+/// `qd` and joint accelerations `qdd`:
+/// ω̇_child = R ω̇_parent + ω_child × (axis θ̇) + axis θ̈.
+fn frame_accelerations(
+    rot: &Rotations,
+    w: &crate::geometry::kinematics::FrameRates,
+    qd: &Vector3<f64>,
+    qdd: &Vector3<f64>,
+    omega_b_dot: &Vector3<f64>,
+) -> [Vector3<f64>; 3] {
+    let mut wd_a = rot.ba_mul(omega_b_dot);
+    wd_a.x += w.azimuth.y * qd[0];
+    wd_a.y -= w.azimuth.x * qd[0];
+    wd_a.z += qdd[0];
+    let mut wd_r = rot.ar_mul(&wd_a);
+    wd_r.y += w.roll.z * qd[1];
+    wd_r.z -= w.roll.y * qd[1];
+    wd_r.x += qdd[1];
+    let mut wd_e = rot.re_mul(&wd_r);
+    wd_e.x -= w.pitch.z * qd[2];
+    wd_e.z += w.pitch.x * qd[2];
+    wd_e.y += qdd[2];
+    [wd_a, wd_r, wd_e]
+}
+
+impl FrameFeedforward {
+    /// The joint-rate demand and the frames' torque at joint angles `q`
+    /// for the commanded payload rate `payload_rate_rad_s` (payload x, y, z)
+    /// and the vehicle's motion `v`; `None` next to the roll singularity
+    /// ([`MIN_COS_ROLL`]) or for non-finite inputs.
+    #[must_use]
+    pub fn demand(&self, q: [f64; 3], payload_rate_rad_s: [f64; 3], v: &VehicleMotion) -> Option<FrameDemand> {
+        let q = Vector3::from(q);
+        let rot = Rotations::new(&q);
+        if rot.sin_cos()[1].1.abs() < MIN_COS_ROLL {
+            return None;
+        }
+        let j_inv = jacobian(&q).try_inverse()?;
+        let (w_b, wd_b) = (Vector3::from(v.rate_rad_s), Vector3::from(v.accel_rad_s2));
+        let base_in_payload = rot.re_mul(&rot.ar_mul(&rot.ba_mul(&w_b)));
+        let qd = j_inv * (Vector3::from(payload_rate_rad_s) - base_in_payload);
+        let w = frame_rates(&rot, &w_b, &qd);
+        // ω̇_E is affine in q̈ with slope J(q): the q̈ that cancels its rest.
+        let [_, _, wd_e0] = frame_accelerations(&rot, &w, &qd, &Vector3::zeros(), &wd_b);
+        let qdd = -(j_inv * wd_e0);
+        let [wd_a, wd_r, wd_e] = frame_accelerations(&rot, &w, &qd, &qdd, &wd_b);
+        let euler = |j: &[f64; 3], w: &Vector3<f64>, wd: &Vector3<f64>| {
+            let j = Vector3::from(*j);
+            j.component_mul(wd) + w.cross(&j.component_mul(w))
+        };
+        let n_e = euler(&self.inertia_pitch_kg_m2, &w.pitch, &wd_e);
+        let n_r = euler(&self.inertia_roll_kg_m2, &w.roll, &wd_r) + rot.re_tr_mul(&n_e);
+        let n_a = euler(&self.inertia_azimuth_kg_m2, &w.azimuth, &wd_a) + rot.ar_tr_mul(&n_r);
+        let out = FrameDemand { joint_rate_rad_s: qd.into(), torque_nm: [n_a.z, n_r.x, n_e.y] };
+        out.joint_rate_rad_s.iter().chain(out.torque_nm.iter()).all(|x| x.is_finite()).then_some(out)
+    }
+}
+
 /// Feed-forward settings (`feedforward.*`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct FeedforwardParams {
     /// Friction from the joint rates.
     pub friction: FrictionFeedforward,
+    /// The frames' inertial coupling from the vehicle's motion.
+    pub frame: FrameFeedforward,
     /// Bound of each joint's feed-forward torque, N·m.
     pub max_nm: [f64; 3],
 }
@@ -70,6 +226,7 @@ pub struct FeedforwardParams {
 crate::param_table! {
     FeedforwardParams {
         friction => table,
+        frame => table,
         // A fifth of the default motors' 1 N·m: friction of a small gimbal
         // is a few hundredths; more means wrong coefficients.
         max_nm = [0.2; 3] => (
@@ -92,21 +249,30 @@ impl FeedforwardParams {
     /// Whether any feed-forward is on.
     #[must_use]
     pub fn any_enabled(&self) -> bool {
-        self.friction.enabled
+        self.friction.enabled || self.frame.enabled
     }
 
     /// The friction feed-forward at joint rates `qd_rad_s` (joint order),
     /// bounded; zero when off.
     #[must_use]
     pub fn friction_torque(&self, qd_rad_s: [f64; 3]) -> FeedforwardTorque {
+        self.bounded(qd_rad_s, [0.0; 3])
+    }
+
+    /// The friction feed-forward at joint rates `qd_rad_s` (zero when off)
+    /// plus `extra_nm`, bounded per joint by `feedforward.max_nm`.
+    #[must_use]
+    pub fn bounded(&self, qd_rad_s: [f64; 3], extra_nm: [f64; 3]) -> FeedforwardTorque {
         let f = &self.friction;
-        if !f.enabled {
-            return FeedforwardTorque::default();
-        }
         let mut out = FeedforwardTorque::default();
         for i in 0..3 {
             let qd = qd_rad_s[i];
-            let t = f.viscous_nm_s_per_rad[i] * qd + f.coulomb_nm[i] * trig::tanh(qd / f.smoothing_rad_s);
+            let friction = if f.enabled {
+                f.viscous_nm_s_per_rad[i] * qd + f.coulomb_nm[i] * trig::tanh(qd / f.smoothing_rad_s)
+            } else {
+                0.0
+            };
+            let t = friction + extra_nm[i];
             let m = self.max_nm[i];
             out.limited[i] = t.abs() > m;
             out.torque_nm[i] = t.clamp(-m, m);

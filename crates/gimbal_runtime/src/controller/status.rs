@@ -59,6 +59,8 @@ pub struct Counters {
     pub feedforward_steps: u64,
     /// Steps in which `feedforward.max_nm` cut some joint's feed-forward.
     pub feedforward_limited_steps: u64,
+    /// Steps that added the frame-motion feed-forward (in full or fading).
+    pub frame_feedforward_steps: u64,
     /// Vehicle attitudes rejected.
     pub vehicle_rejected: u64,
     /// Attitude updates corrected by the vehicle's attitude (`attitude.heading_source: vehicle`).

@@ -103,7 +103,11 @@ impl ControllerRuntime {
                     }
                     _ => None,
                 };
-                let ff = self.feedforward();
+                let payload_rate = match self.reference {
+                    Command::Rate(r) => r,
+                    Command::Attitude(_) => [0.0; 3],
+                };
+                let ff = self.feedforward(imu.stamp_ns, payload_rate, dt);
                 feedforward_nm = ff.torque_nm;
                 feedforward_limited = ff.limited.iter().any(|&l| l);
                 let input = ControlInput {
@@ -179,14 +183,44 @@ impl ControllerRuntime {
         out
     }
 
-    /// The feed-forward of this step (joint order), bounded: the friction
-    /// at the joint rates of the last joint state; zero without one.
-    fn feedforward(&self) -> gimbal_core::control::feedforward::FeedforwardTorque {
-        let ff = &self.params.feedforward;
-        match self.joints {
-            Some(j) if ff.any_enabled() => ff.friction_torque(j.value.1),
-            _ => gimbal_core::control::feedforward::FeedforwardTorque::default(),
+    /// The feed-forward of this step (joint order), bounded; zero without a
+    /// joint state. The friction at the joint rates of the last joint state
+    /// or, with the frame-motion feed-forward in full, at its joint-rate
+    /// demand (blended while it fades); plus the frames' inertial torque for
+    /// the vehicle's motion at the IMU sample stamped `imu_stamp_ns`, faded in
+    /// over `feedforward.frame.fade_s` when fresh vehicle motion comes and out
+    /// (from its last value) when it stops, goes stale, or J(q) is singular.
+    fn feedforward(
+        &mut self,
+        imu_stamp_ns: i64,
+        payload_rate_rad_s: [f64; 3],
+        dt: f64,
+    ) -> gimbal_core::control::feedforward::FeedforwardTorque {
+        let Some(j) = self.joints else { return gimbal_core::control::feedforward::FeedforwardTorque::default() };
+        if !self.params.feedforward.frame.enabled {
+            self.vehicle.frame_gain = 0.0;
         }
+        if !self.params.feedforward.any_enabled() {
+            return gimbal_core::control::feedforward::FeedforwardTorque::default();
+        }
+        let mut qd = j.value.1;
+        let mut frame_nm = [0.0; 3];
+        if self.params.feedforward.frame.enabled {
+            let motion = self.fresh_vehicle_motion(imu_stamp_ns);
+            let frame = &self.params.feedforward.frame;
+            let demand = motion.and_then(|v| frame.demand(j.value.0, payload_rate_rad_s, &v));
+            let step = dt / frame.fade_s;
+            let g = &mut self.vehicle.frame_gain;
+            *g = if demand.is_some() { (*g + step).min(1.0) } else { (*g - step).max(0.0) };
+            let g = *g;
+            if let Some(d) = demand {
+                self.vehicle.frame_torque_nm = d.torque_nm;
+                qd = std::array::from_fn(|i| qd[i] + g * (d.joint_rate_rad_s[i] - qd[i]));
+            }
+            frame_nm = self.vehicle.frame_torque_nm.map(|t| t * g);
+            self.counters.frame_feedforward_steps += u64::from(g > 0.0);
+        }
+        self.params.feedforward.bounded(qd, frame_nm)
     }
 
     /// Near a soft limit, effort towards it fades linearly to zero at the

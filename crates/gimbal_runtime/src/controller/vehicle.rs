@@ -1,12 +1,16 @@
 //! What the vehicle says about itself: its attitude (the autopilot's
 //! estimate, `vehicle/odometry` or a frame IMU's orientation), used for the
-//! heading and horizon (`attitude.heading_source: vehicle`).
+//! heading and horizon (`attitude.heading_source: vehicle`), and its rate,
+//! whose derivative gives its angular acceleration, for the frame-motion
+//! feed-forward (`feedforward.frame.*`).
 
 use nalgebra::{UnitQuaternion, Vector3};
 
 use gimbal_core::control::estimator::HeadingSource;
 use gimbal_core::geometry::kinematics;
 use gimbal_core::time::s_to_ns;
+
+use gimbal_core::control::feedforward::VehicleMotion;
 
 use super::inputs::check_quaternion;
 use super::{ControllerRuntime, InputError, Stamped};
@@ -33,7 +37,24 @@ pub(super) struct VehicleTrack {
     /// Follow mode takes the vehicle's own heading unfiltered (it is fresh
     /// and the low-passed heading has caught up with it).
     pub(super) yaw_direct: bool,
+    /// The last accepted vehicle rate ω_B (base axes), rad/s.
+    pub(super) rate: Option<Stamped<[f64; 3]>>,
+    /// ω̇_B, low-passed (`feedforward.frame.accel_lowpass_hz`), rad/s²;
+    /// None until two rates a usable interval apart.
+    pub(super) accel_rad_s2: Option<[f64; 3]>,
+    /// The frame feed-forward's fade, 0 (off) to 1 (in full).
+    pub(super) frame_gain: f64,
+    /// The last frame feed-forward torque computed, N·m: what fades out
+    /// when the vehicle's rate stops or goes stale.
+    pub(super) frame_torque_nm: [f64; 3],
 }
+
+/// The largest vehicle rate taken, rad/s (2000 °/s: a MEMS gyro's full scale).
+pub const MAX_VEHICLE_RATE_RAD_S: f64 = 34.9;
+
+/// Two vehicle rates further apart than this give no acceleration (the
+/// derivative restarts), s.
+const MAX_RATE_INTERVAL_S: f64 = 0.1;
 
 /// After the last update corrected by the vehicle's attitude, the estimate
 /// coasts on the gyro (no accelerometer) for this long when the vehicle's
@@ -64,6 +85,63 @@ impl ControllerRuntime {
                 Err(e)
             }
         }
+    }
+
+    /// The vehicle's rate ω_B (x, y, z in its own, the base's, axes, rad/s;
+    /// `vehicle/imu`'s angular velocity, or `vehicle/odometry`'s twist in
+    /// its child frame) stamped `stamp_ns`: its derivative, low-passed, is
+    /// the vehicle's angular acceleration for the frame-motion feed-forward.
+    ///
+    /// # Errors
+    /// [`InputError`] if a component is not finite or beyond
+    /// [`MAX_VEHICLE_RATE_RAD_S`], or the stamp is from the future or out of
+    /// order (the derivative is left as it was).
+    pub fn on_vehicle_rate(&mut self, stamp_ns: i64, rate_rad_s: [f64; 3], now_ns: i64) -> Result<(), InputError> {
+        let checked = check_vehicle_rate(rate_rad_s).and_then(|()| {
+            let prev = self.vehicle.rate.map(|v| v.stamp_ns);
+            self.check_stamp("vehicle", stamp_ns, prev, now_ns)
+        });
+        if let Err(e) = checked {
+            self.counters.vehicle_rejected += 1;
+            return Err(e);
+        }
+        let v = &mut self.vehicle;
+        match v.rate {
+            Some(prev) if stamp_ns > prev.stamp_ns => {
+                let dt = gimbal_core::time::ns_to_s(stamp_ns - prev.stamp_ns);
+                if dt <= MAX_RATE_INTERVAL_S {
+                    let raw: [f64; 3] = std::array::from_fn(|i| (rate_rad_s[i] - prev.value[i]) / dt);
+                    let tau = 1.0 / (2.0 * std::f64::consts::PI * self.params.feedforward.frame.accel_lowpass_hz);
+                    let k = dt / (dt + tau);
+                    v.accel_rad_s2 = Some(match v.accel_rad_s2 {
+                        Some(a) => std::array::from_fn(|i| a[i] + k * (raw[i] - a[i])),
+                        None => raw,
+                    });
+                } else {
+                    v.accel_rad_s2 = None;
+                }
+            }
+            _ => v.accel_rad_s2 = None,
+        }
+        v.rate = Some(Stamped { stamp_ns, received_ns: now_ns, value: rate_rad_s });
+        Ok(())
+    }
+
+    /// The vehicle's motion at the IMU sample stamped `imu_stamp_ns`: its
+    /// last rate and acceleration when the rate is within
+    /// `vehicle.timeout_s` of that stamp and an acceleration is known.
+    pub(super) fn fresh_vehicle_motion(&self, imu_stamp_ns: i64) -> Option<VehicleMotion> {
+        let r = self.vehicle.rate?;
+        let accel_rad_s2 = self.vehicle.accel_rad_s2?;
+        ((imu_stamp_ns - r.stamp_ns).abs() <= s_to_ns(self.params.vehicle_timeout_s))
+            .then_some(VehicleMotion { rate_rad_s: r.value, accel_rad_s2 })
+    }
+
+    /// Whether the frame-motion feed-forward is on and has no fresh vehicle
+    /// motion (it fades out, or stays off, and the loop runs without it).
+    #[must_use]
+    pub fn frame_feedforward_stale(&self) -> bool {
+        self.params.feedforward.frame.enabled && self.vehicle.frame_gain < 1.0
     }
 
     /// Counts a vehicle message without an orientation and says why it is
@@ -145,4 +223,21 @@ impl ControllerRuntime {
     pub fn vehicle_stale(&self) -> bool {
         self.vehicle.stale
     }
+}
+
+fn check_vehicle_rate(rate_rad_s: [f64; 3]) -> Result<(), InputError> {
+    for (x, field) in rate_rad_s.iter().zip(["angular_velocity.x", "angular_velocity.y", "angular_velocity.z"]) {
+        if !x.is_finite() {
+            return Err(InputError::NonFinite { topic: "vehicle", field, value: *x });
+        }
+        if x.abs() > MAX_VEHICLE_RATE_RAD_S {
+            return Err(InputError::Invalid {
+                topic: "vehicle",
+                field,
+                value: *x,
+                reason: "is beyond 34.9 rad/s (2000 °/s), more than a vehicle turns",
+            });
+        }
+    }
+    Ok(())
 }

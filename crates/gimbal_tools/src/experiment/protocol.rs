@@ -172,6 +172,12 @@ impl Protocol {
             publish_setpoints: true,
             autostart: false,
             actuation_delay_s: self.actuation_delay_s,
+            // The frame-motion feed-forward reads a frame IMU at the loop rate.
+            vehicle_rate_hz: if self.feedforward.frame.enabled {
+                self.control_rate_hz
+            } else {
+                SimNodeParams::default().vehicle_rate_hz
+            },
             ..SimNodeParams::default()
         }
     }
@@ -309,6 +315,7 @@ pub fn run_pair(
     let mut applied = [0.0; 3];
     let joints = cparams.joints.clone();
     let vehicle = cparams.attitude.heading_source == gimbal_core::control::estimator::HeadingSource::Vehicle;
+    let frame = cparams.feedforward.frame.enabled;
     let mut ctl = ControllerRuntime::new(cparams)?;
     let mut last = StepReport::default();
     let lim = sim_params.plant.torque_limit_nm;
@@ -330,9 +337,14 @@ pub fn run_pair(
         )
         .map_err(bad)?;
         // As gimbal_sim publishes vehicle/imu.
-        if vehicle && sim_params.publishes_vehicle(s.index) {
-            let q = s.truth.base_attitude;
-            ctl.on_vehicle_attitude(s.stamp_ns, [q.i, q.j, q.k, q.w], s.stamp_ns).map_err(bad)?;
+        if sim_params.publishes_vehicle(s.index) {
+            if vehicle {
+                let q = s.truth.base_attitude;
+                ctl.on_vehicle_attitude(s.stamp_ns, [q.i, q.j, q.k, q.w], s.stamp_ns).map_err(bad)?;
+            }
+            if frame {
+                ctl.on_vehicle_rate(s.stamp_ns, s.truth.base_rate_rad_s, s.stamp_ns).map_err(bad)?;
+            }
         }
         let extras = ImuExtras {
             accel_m_s2: Some(s.measurement.accel_m_s2),

@@ -41,7 +41,10 @@ enum Feedforward {
     /// The joints' friction at the measured joint rates, with the
     /// `feedforward.friction.*` coefficients of --params (as gimbal_tune writes them).
     Friction,
-    /// The vehicle's motion (frame IMU or odometry).
+    /// The frames' inertial coupling from the vehicle's rate and its
+    /// derivative (a frame IMU at the loop rate), with the
+    /// `feedforward.frame.inertia_*` of --params, or the simulator's
+    /// inertias times --frame-model-scale when --params gives none.
     Frame,
     /// Friction and frame motion.
     Both,
@@ -157,6 +160,11 @@ struct Cli {
     /// (coefficients from --params), frame, both.
     #[arg(long, value_enum, default_value = "off")]
     feedforward: Feedforward,
+    /// With --feedforward frame|both and no feedforward.frame.inertia_* in
+    /// --params: the frame model's inertias are the simulator's times this
+    /// (1: an exact model; 0.7 or 1.3: a 30 % error).
+    #[arg(long, default_value_t = 1.0)]
+    frame_model_scale: f64,
     /// Where the plant and controller run.
     #[arg(long, value_enum, default_value = "inprocess")]
     transport: Transport,
@@ -239,15 +247,6 @@ fn run(cli: &Cli) -> Result<(), String> {
     }
     cfg.protocol.duration_s = cli.duration;
     // The switch decides, whatever the file's `enabled` flags say.
-    match cli.feedforward {
-        Feedforward::Off | Feedforward::Friction => {}
-        Feedforward::Frame | Feedforward::Both => {
-            return Err(format!(
-                "--feedforward {}: the frame-motion feed-forward is not available yet (off and friction are)",
-                cli.feedforward.to_possible_value().map_or_else(String::new, |v| v.get_name().to_owned())
-            ));
-        }
-    }
     cfg.protocol.scenario.profile = match cli.scenario.as_str() {
         "orbit" => {
             return Err("--scenario orbit: the orbit scenario is not available yet (paper and flight are)".into());
@@ -262,6 +261,21 @@ fn run(cli: &Cli) -> Result<(), String> {
     ff.friction.enabled = matches!(cli.feedforward, Feedforward::Friction | Feedforward::Both);
     if ff.friction.enabled && ff.friction.viscous_nm_s_per_rad == [0.0; 3] && ff.friction.coulomb_nm == [0.0; 3] {
         return Err("--feedforward friction: the feedforward.friction.* coefficients are all zero: give --params with them (gimbal_tune writes them)".into());
+    }
+    ff.frame.enabled = matches!(cli.feedforward, Feedforward::Frame | Feedforward::Both);
+    let frame = &mut ff.frame;
+    if frame.enabled
+        && [frame.inertia_azimuth_kg_m2, frame.inertia_roll_kg_m2, frame.inertia_pitch_kg_m2].iter().flatten().all(|&j| j == 0.0)
+    {
+        // The frames' model as an integrator has it from CAD: here the
+        // simulator's own inertias (scale them with --frame-model-scale).
+        let k = cli.frame_model_scale;
+        if !(k.is_finite() && k >= 0.0) {
+            return Err(format!("--frame-model-scale {k}: must be finite and >= 0"));
+        }
+        frame.inertia_azimuth_kg_m2 = cfg.plant.inertia_azimuth_kg_m2.map(|j| j * k);
+        frame.inertia_roll_kg_m2 = cfg.plant.inertia_roll_kg_m2.map(|j| j * k);
+        frame.inertia_pitch_kg_m2 = cfg.plant.inertia_pitch_kg_m2.map(|j| j * k);
     }
     cfg.protocol.axes =
         cli.axes.iter().map(|a| a.parse::<Axis>().map_err(|e| format!("--axes: {e}"))).collect::<Result<_, _>>()?;
