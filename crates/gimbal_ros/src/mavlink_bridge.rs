@@ -43,7 +43,7 @@ use crate::common::{
 use crate::convert;
 use crate::msgs::{
     DiagnosticArray, JointState, Odometry, Pose, PoseWithCovariance, QuaternionStamped, RosMessage, RosService,
-    SetBool, SetBoolRequest, Vector3Stamped,
+    SetBool, SetBoolRequest, TwistWithCovariance, Vector3Stamped,
 };
 use crate::qos::{Reliability, TopicQos};
 use gimbal_core::params::{ParamError, ParamSet, ParamValue, as_f64, as_f64_array, as_i64, as_string, as_string_array};
@@ -318,8 +318,13 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
                     }
                     Action::VehicleAttitude(xyzw) => {
                         // Only the attitude: AUTOPILOT_STATE's velocities are
-                        // NED earth-frame, the twist would be in body axes.
+                        // NED earth-frame, the twist would be in body axes,
+                        // and of the body rates it gives only the yaw rate:
+                        // the twist is marked unknown (covariance[0] −1), so
+                        // the frame-motion feed-forward does not take it.
                         let o = crate::msgs::Quaternion { x: xyzw[0], y: xyzw[1], z: xyzw[2], w: xyzw[3] };
+                        let mut twist_covariance = [0.0; 36];
+                        twist_covariance[0] = -1.0;
                         let m = Odometry {
                             header: convert::header(now, "odom"),
                             child_frame_id: "base_link".into(),
@@ -327,7 +332,7 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
                                 pose: Pose { orientation: o, ..Pose::default() },
                                 ..Default::default()
                             },
-                            ..Default::default()
+                            twist: TwistWithCovariance { covariance: twist_covariance, ..Default::default() },
                         };
                         if let Err(e) = odometry_pub.async_publish(m).await {
                             log::warn!("vehicle/odometry: publish failed: {e:?}");

@@ -149,6 +149,9 @@ pub struct VehicleMotion {
 pub struct FrameDemand {
     /// q̇_d: the joint rates that hold the payload at its commanded rate, rad/s.
     pub joint_rate_rad_s: [f64; 3],
+    /// q̈_d: the joint accelerations that keep the payload's inertial
+    /// acceleration zero, rad/s².
+    pub joint_accel_rad_s2: [f64; 3],
     /// The frames' inertial torque at q̇_d and q̈_d, N·m (joint order, unbounded).
     pub torque_nm: [f64; 3],
 }
@@ -207,8 +210,11 @@ impl FrameFeedforward {
         let n_e = euler(&self.inertia_pitch_kg_m2, &w.pitch, &wd_e);
         let n_r = euler(&self.inertia_roll_kg_m2, &w.roll, &wd_r) + rot.re_tr_mul(&n_e);
         let n_a = euler(&self.inertia_azimuth_kg_m2, &w.azimuth, &wd_a) + rot.ar_tr_mul(&n_r);
-        let out = FrameDemand { joint_rate_rad_s: qd.into(), torque_nm: [n_a.z, n_r.x, n_e.y] };
-        out.joint_rate_rad_s.iter().chain(out.torque_nm.iter()).all(|x| x.is_finite()).then_some(out)
+        let out =
+            FrameDemand { joint_rate_rad_s: qd.into(), joint_accel_rad_s2: qdd.into(), torque_nm: [n_a.z, n_r.x, n_e.y] };
+        let finite =
+            out.joint_rate_rad_s.iter().chain(&out.joint_accel_rad_s2).chain(&out.torque_nm).all(|x| x.is_finite());
+        finite.then_some(out)
     }
 }
 
@@ -323,6 +329,78 @@ mod tests {
         let t = p.friction_torque([-0.5, 0.5, 0.0]);
         assert_eq!(t.torque_nm, [-0.1, 0.5, 0.0]);
         assert_eq!(t.limited, [true, false, false]);
+    }
+
+    fn frame(j: f64) -> FrameFeedforward {
+        FrameFeedforward {
+            enabled: true,
+            inertia_azimuth_kg_m2: [j; 3],
+            inertia_roll_kg_m2: [j; 3],
+            inertia_pitch_kg_m2: [j; 3],
+            ..FrameFeedforward::default()
+        }
+    }
+
+    #[test]
+    fn a_still_base_asks_nothing_and_a_base_yaw_is_countered_by_the_azimuth() {
+        let f = frame(0.02);
+        let still = f.demand([0.3, -0.2, 0.5], [0.0; 3], &VehicleMotion::default()).unwrap();
+        assert_eq!(still.joint_rate_rad_s.map(f64::abs), [0.0; 3]);
+        assert!(still.torque_nm.iter().all(|t| t.abs() < 1e-15), "{still:?}");
+        // At q = 0 the joint axes are the payload's z, x, y.
+        let yaw = VehicleMotion { rate_rad_s: [0.0, 0.0, 1.0], accel_rad_s2: [0.0, 0.0, 2.0] };
+        let d = f.demand([0.0; 3], [0.0; 3], &yaw).unwrap();
+        assert!((d.joint_rate_rad_s[0] + 1.0).abs() < 1e-15 && d.joint_rate_rad_s[1..].iter().all(|x| x.abs() < 1e-15));
+        assert!((d.joint_accel_rad_s2[0] + 2.0).abs() < 1e-15, "{d:?}");
+        // The whole chain above the azimuth joint stays still: only the
+        // azimuth frame's own inertia is driven (with the base, inertially
+        // still too), so the torque is 0 here; a commanded payload rate adds its share.
+        assert!(d.torque_nm.iter().all(|t| t.abs() < 1e-15), "{d:?}");
+        let track = f.demand([0.0; 3], [0.0, 0.0, 0.5], &yaw).unwrap();
+        assert!((track.joint_rate_rad_s[0] + 0.5).abs() < 1e-15, "{track:?}");
+    }
+
+    #[test]
+    fn the_demand_keeps_the_payload_still_and_the_torque_scales_with_the_inertias() {
+        use crate::geometry::kinematics::{Rotations, frame_rates};
+        let v = VehicleMotion { rate_rad_s: [0.4, -0.7, 1.1], accel_rad_s2: [3.0, 1.5, -2.0] };
+        let q = [0.4, 0.3, -0.6];
+        let d = frame(0.02).demand(q, [0.0; 3], &v).unwrap();
+        // One step of h along the demand: the payload's rate stays zero to O(h²).
+        let h = 1e-6;
+        let rate_at = |t: f64| {
+            let qt = Vector3::from(q) + Vector3::from(d.joint_rate_rad_s) * t;
+            let qdt = Vector3::from(d.joint_rate_rad_s) + Vector3::from(d.joint_accel_rad_s2) * t;
+            let wb = Vector3::from(v.rate_rad_s) + Vector3::from(v.accel_rad_s2) * t;
+            frame_rates(&Rotations::new(&qt), &wb, &qdt).pitch
+        };
+        assert!(rate_at(0.0).norm() < 1e-15, "{:?}", rate_at(0.0));
+        assert!(rate_at(h).norm() < 1e-10, "payload accelerates: {:?}", rate_at(h) / h);
+        let d2 = frame(0.04).demand(q, [0.0; 3], &v).unwrap();
+        for i in 0..3 {
+            assert!((d2.torque_nm[i] - 2.0 * d.torque_nm[i]).abs() < 1e-14, "{d:?} {d2:?}");
+        }
+        assert!(d.torque_nm.iter().any(|t| t.abs() > 1e-3), "{d:?}");
+    }
+
+    #[test]
+    fn next_to_the_roll_singularity_or_with_bad_inputs_there_is_none() {
+        let f = frame(0.02);
+        let v = VehicleMotion { rate_rad_s: [0.1, 0.2, 0.3], accel_rad_s2: [0.0; 3] };
+        assert!(f.demand([0.0, 1.5, 0.0], [0.0; 3], &v).is_none(), "cos 1.5 = 0.07");
+        assert!(f.demand([0.0, 1.4, 0.0], [0.0; 3], &v).is_some(), "cos 1.4 = 0.17");
+        let nan = VehicleMotion { rate_rad_s: [f64::NAN, 0.0, 0.0], accel_rad_s2: [0.0; 3] };
+        assert!(f.demand([0.0; 3], [0.0; 3], &nan).is_none());
+    }
+
+    #[test]
+    fn bounded_adds_the_extra_torque_to_the_friction_and_limits_the_sum() {
+        let p = FeedforwardParams { max_nm: [0.1, 0.1, 0.1], ..on(0.0, 0.05) };
+        let t = p.bounded([1.0, -1.0, 1.0], [0.02, 0.02, 0.08]);
+        assert!((t.torque_nm[0] - 0.07).abs() < 1e-9 && (t.torque_nm[1] + 0.03).abs() < 1e-9, "{t:?}");
+        assert_eq!((t.torque_nm[2], t.limited), (0.1, [false, false, true]));
+        let off = FeedforwardParams::default().bounded([1.0; 3], [0.01, 0.0, -0.01]);
+        assert_eq!(off.torque_nm, [0.01, 0.0, -0.01], "the friction off adds nothing");
     }
 
     #[test]

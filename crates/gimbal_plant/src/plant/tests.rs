@@ -477,3 +477,38 @@ fn new_plant_parameters_are_validated_by_name() {
         assert!(PlantParams::default().describe().iter().any(|d| d.name == name), "{name} described");
     }
 }
+
+/// The controller's frame-motion feed-forward models the same chain on its
+/// own (its inertias are parameters): with the plant's inertias its torque
+/// is the plant's inverse dynamics at its demand, and the plant driven with
+/// it (plus its friction) keeps the payload's inertial acceleration zero.
+#[test]
+fn the_frame_feedforward_model_is_the_plant_s_inverse_dynamics() {
+    use gimbal_core::control::feedforward::{FrameFeedforward, VehicleMotion};
+    use gimbal_core::geometry::kinematics::jacobian;
+    let p = plant();
+    let pp = p.params().clone();
+    let f = FrameFeedforward {
+        enabled: true,
+        inertia_azimuth_kg_m2: pp.inertia_azimuth_kg_m2,
+        inertia_roll_kg_m2: pp.inertia_roll_kg_m2,
+        inertia_pitch_kg_m2: pp.inertia_pitch_kg_m2,
+        ..FrameFeedforward::default()
+    };
+    let mut rng = Lcg(7);
+    for _ in 0..200 {
+        let q = rng.vec(1.2);
+        let v = VehicleMotion { rate_rad_s: rng.vec(1.5).into(), accel_rad_s2: rng.vec(10.0).into() };
+        let Some(d) = f.demand(q.into(), [0.0; 3], &v) else { continue };
+        let (qd, qdd) = (Vector3::from(d.joint_rate_rad_s), Vector3::from(d.joint_accel_rad_s2));
+        let (wb, wbd) = (Vector3::from(v.rate_rad_s), Vector3::from(v.accel_rad_s2));
+        let tau = p.inverse_dynamics(&q, &qd, &qdd, &wb, &wbd);
+        assert!((tau - Vector3::from(d.torque_nm)).norm() < 1e-12, "q {q:?}: plant {tau:?} model {:?}", d.torque_nm);
+        // The payload's inertial acceleration with q̈_d: J q̈_d + (its rest) = 0,
+        // from the plant's own inverse dynamics (the rest is where q̈ = 0).
+        let m = p.mass_matrix(&q);
+        let rest = m.try_inverse().unwrap() * (tau - p.inverse_dynamics(&q, &qd, &Vector3::zeros(), &wb, &wbd));
+        assert!((rest - qdd).norm() < 1e-9 * (1.0 + qdd.norm()), "M⁻¹(τ − h) {rest:?} vs q̈_d {qdd:?}");
+        assert!(jacobian(&q).determinant().abs() > 0.05);
+    }
+}

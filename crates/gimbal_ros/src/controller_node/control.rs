@@ -55,11 +55,12 @@ pub(crate) enum Input {
         q: [f64; 4],
         rx_ns: i64,
     },
-    /// The vehicle's orientation, from `vehicle/imu` or `vehicle/odometry`
-    /// (None: the message had none).
-    VehicleAttitude {
+    /// The vehicle's orientation and rate, from `vehicle/imu` or
+    /// `vehicle/odometry` (None: the message had none).
+    Vehicle {
         stamp_ns: i64,
         q: Option<[f64; 4]>,
+        rate: Option<[f64; 3]>,
         rx_ns: i64,
     },
     /// A `vehicle/odometry` whose frame `field` names axes we do not use.
@@ -110,6 +111,9 @@ pub(crate) struct Output {
     pub(crate) friction_feedforward: bool,
     /// `attitude.heading_source: vehicle` and no fresh vehicle attitude in the last step.
     pub(crate) vehicle_stale: bool,
+    /// `feedforward.frame.enabled` and no fresh vehicle rate in the last
+    /// step (the frame feed-forward faded out or fading).
+    pub(crate) frame_feedforward_stale: bool,
 }
 
 /// The control thread's input queue, with the doorbell that wakes it when it
@@ -190,8 +194,16 @@ fn apply(
         Input::RateSetpoint { stamp_ns, v, rx_ns } => rt.on_rate_setpoint(stamp_ns, v, rx_ns),
         Input::AngleSetpoint { stamp_ns, v, rx_ns } => rt.on_angle_setpoint(stamp_ns, v, rx_ns),
         Input::AttitudeSetpoint { stamp_ns, q, rx_ns } => rt.on_attitude_setpoint(stamp_ns, q, rx_ns),
-        Input::VehicleAttitude { stamp_ns, q: Some(q), rx_ns } => rt.on_vehicle_attitude(stamp_ns, q, rx_ns),
-        Input::VehicleAttitude { q: None, .. } => Err(rt.refuse_vehicle_without_orientation()),
+        Input::Vehicle { stamp_ns, q, rate, rx_ns } => {
+            let rate_taken = rate.map_or(Ok(()), |w| rt.on_vehicle_rate(stamp_ns, w, rx_ns));
+            let attitude_taken = match q {
+                Some(q) => rt.on_vehicle_attitude(stamp_ns, q, rx_ns),
+                // Of no use without a rate, or when the heading needs the attitude.
+                None if rate.is_none() || rt.wants_vehicle_attitude() => Err(rt.refuse_vehicle_without_orientation()),
+                None => Ok(()),
+            };
+            rate_taken.and(attitude_taken)
+        }
         Input::VehicleFrame { field, frame } => {
             Err(rt.refuse_vehicle_frame("vehicle/odometry", field, frame, super::vehicle_input::NOT_REP103))
         }
@@ -304,6 +316,7 @@ pub(super) fn control_loop(
                 gyro_filter_crossover_hz: rt.gyro_filter().crossover_hz(),
                 friction_feedforward: rt.params().feedforward.friction.enabled,
                 vehicle_stale: rt.vehicle_stale(),
+                frame_feedforward_stale: rt.frame_feedforward_stale(),
             };
             if outputs.try_send(o).is_err() {
                 dropped_outputs.set(dropped_outputs.get() + 1);

@@ -469,6 +469,10 @@ fn diagnostics(name: &str, rate_hz: f64, snap: &Snapshot, now_ns: i64) -> Diagno
                 DiagnosticStatus::WARN,
                 "running; attitude.heading_source is vehicle but no usable vehicle attitude (vehicle/imu with an orientation, within vehicle.timeout_s, not jumping beyond vehicle.max_jump_rad): heading gyro-integrated, horizon from the accelerometer".to_owned(),
             ),
+            Status::Running if o.frame_feedforward_stale => (
+                DiagnosticStatus::WARN,
+                "running; feedforward.frame is on but no fresh vehicle rate (vehicle.source's topic with an angular velocity, within vehicle.timeout_s): running without the frame feed-forward".to_owned(),
+            ),
             Status::Running if o.friction_feedforward && o.counters.joint_states_without_velocity > 0 => (
                 DiagnosticStatus::WARN,
                 format!(
@@ -479,7 +483,7 @@ fn diagnostics(name: &str, rate_hz: f64, snap: &Snapshot, now_ns: i64) -> Diagno
             Status::Running if o.out.feedforward_limited => (
                 DiagnosticStatus::WARN,
                 format!(
-                    "running; the feed-forward {:?} N·m hit feedforward.max_nm: check feedforward.friction.*",
+                    "running; the feed-forward {:?} N·m hit feedforward.max_nm: check feedforward.friction.* and feedforward.frame.*",
                     o.out.feedforward_nm
                 ),
             ),
@@ -544,6 +548,7 @@ fn diagnostics(name: &str, rate_hz: f64, snap: &Snapshot, now_ns: i64) -> Diagno
             KeyValue::new("feedforward_nm", format!("{:?}", o.out.feedforward_nm)),
             KeyValue::new("feedforward_steps", c.feedforward_steps),
             KeyValue::new("feedforward_limited_steps", c.feedforward_limited_steps),
+            KeyValue::new("frame_feedforward_steps", c.frame_feedforward_steps),
             KeyValue::new("joint_states_without_velocity", c.joint_states_without_velocity),
             KeyValue::new("rejected_vehicle", c.vehicle_rejected),
             KeyValue::new("vehicle_attitude_steps", c.vehicle_attitude_steps),

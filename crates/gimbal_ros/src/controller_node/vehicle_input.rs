@@ -1,7 +1,10 @@
-//! Where the controller takes the vehicle's attitude from
-//! (`vehicle.source`): the frame IMU's orientation (`vehicle/imu`) or the
-//! autopilot's odometry (`vehicle/odometry`), and the frame check of the
-//! latter.
+//! Where the controller takes the vehicle's attitude and rate from
+//! (`vehicle.source`): the frame IMU's orientation and angular velocity
+//! (`vehicle/imu`) or the autopilot's odometry (`vehicle/odometry`: the
+//! pose's orientation, the twist's angular velocity in `child_frame_id`),
+//! and the frame check of the latter. A rate marked unknown (covariance[0]
+//! −1, `sensor_msgs/Imu`'s convention, also read on the odometry's twist)
+//! is not taken.
 
 use super::control::Input;
 use crate::msgs::{Imu, Odometry};
@@ -36,10 +39,11 @@ fn says_ned_or_frd(frame: &str) -> bool {
 
 /// The input of one `vehicle/imu` message.
 pub(super) fn from_imu(m: &Imu, rx_ns: i64) -> Input {
-    let o = m.orientation;
-    Input::VehicleAttitude {
+    let (o, w) = (m.orientation, m.angular_velocity);
+    Input::Vehicle {
         stamp_ns: m.header.stamp.to_nanos(),
         q: (m.orientation_covariance[0] != -1.0).then_some([o.x, o.y, o.z, o.w]),
+        rate: (m.angular_velocity_covariance[0] != -1.0).then_some([w.x, w.y, w.z]),
         rx_ns,
     }
 }
@@ -54,8 +58,13 @@ pub(super) fn from_odometry(m: Odometry, rx_ns: i64) -> Input {
     if says_ned_or_frd(&m.child_frame_id) {
         return Input::VehicleFrame { field: "child_frame_id", frame: m.child_frame_id };
     }
-    let o = m.pose.pose.orientation;
-    Input::VehicleAttitude { stamp_ns: m.header.stamp.to_nanos(), q: Some([o.x, o.y, o.z, o.w]), rx_ns }
+    let (o, w) = (m.pose.pose.orientation, m.twist.twist.angular);
+    Input::Vehicle {
+        stamp_ns: m.header.stamp.to_nanos(),
+        q: Some([o.x, o.y, o.z, o.w]),
+        rate: (m.twist.covariance[0] != -1.0).then_some([w.x, w.y, w.z]),
+        rx_ns,
+    }
 }
 
 #[cfg(test)]
@@ -73,10 +82,7 @@ mod tests {
     fn odometry_in_enu_flu_frames_gives_its_orientation() {
         for (f, c) in [("odom", "base_link"), ("map", "base_link"), ("", "")] {
             let i = from_odometry(odometry(f, c), 5);
-            assert!(
-                matches!(i, Input::VehicleAttitude { q: Some([0.0, 0.0, 0.0, 1.0]), rx_ns: 5, .. }),
-                "{f}/{c}: {i:?}"
-            );
+            assert!(matches!(i, Input::Vehicle { q: Some([0.0, 0.0, 0.0, 1.0]), rx_ns: 5, .. }), "{f}/{c}: {i:?}");
         }
     }
 

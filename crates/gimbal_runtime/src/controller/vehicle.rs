@@ -144,6 +144,12 @@ impl ControllerRuntime {
         self.params.feedforward.frame.enabled && self.vehicle.frame_gain < 1.0
     }
 
+    /// Whether the heading takes the vehicle's attitude (`attitude.heading_source: vehicle`).
+    #[must_use]
+    pub fn wants_vehicle_attitude(&self) -> bool {
+        self.params.attitude.heading_source == HeadingSource::Vehicle
+    }
+
     /// Counts a vehicle message without an orientation and says why it is
     /// of no use.
     pub fn refuse_vehicle_without_orientation(&mut self) -> InputError {

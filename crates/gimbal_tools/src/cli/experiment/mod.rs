@@ -265,7 +265,10 @@ fn run(cli: &Cli) -> Result<(), String> {
     ff.frame.enabled = matches!(cli.feedforward, Feedforward::Frame | Feedforward::Both);
     let frame = &mut ff.frame;
     if frame.enabled
-        && [frame.inertia_azimuth_kg_m2, frame.inertia_roll_kg_m2, frame.inertia_pitch_kg_m2].iter().flatten().all(|&j| j == 0.0)
+        && [frame.inertia_azimuth_kg_m2, frame.inertia_roll_kg_m2, frame.inertia_pitch_kg_m2]
+            .iter()
+            .flatten()
+            .all(|&j| j == 0.0)
     {
         // The frames' model as an integrator has it from CAD: here the
         // simulator's own inertias (scale them with --frame-model-scale).
