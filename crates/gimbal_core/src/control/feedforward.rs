@@ -210,8 +210,11 @@ impl FrameFeedforward {
         let n_e = euler(&self.inertia_pitch_kg_m2, &w.pitch, &wd_e);
         let n_r = euler(&self.inertia_roll_kg_m2, &w.roll, &wd_r) + rot.re_tr_mul(&n_e);
         let n_a = euler(&self.inertia_azimuth_kg_m2, &w.azimuth, &wd_a) + rot.ar_tr_mul(&n_r);
-        let out =
-            FrameDemand { joint_rate_rad_s: qd.into(), joint_accel_rad_s2: qdd.into(), torque_nm: [n_a.z, n_r.x, n_e.y] };
+        let out = FrameDemand {
+            joint_rate_rad_s: qd.into(),
+            joint_accel_rad_s2: qdd.into(),
+            torque_nm: [n_a.z, n_r.x, n_e.y],
+        };
         let finite =
             out.joint_rate_rad_s.iter().chain(&out.joint_accel_rad_s2).chain(&out.torque_nm).all(|x| x.is_finite());
         finite.then_some(out)
