@@ -105,4 +105,24 @@ mod tests {
             "{i:?}"
         );
     }
+
+    #[test]
+    fn the_rate_comes_from_the_imu_s_angular_velocity_and_the_odometry_s_twist_unless_marked_unknown() {
+        let mut imu = Imu::default();
+        imu.angular_velocity.x = 0.5;
+        imu.angular_velocity.z = -1.0;
+        let i = from_imu(&imu, 0);
+        assert!(matches!(i, Input::Vehicle { rate: Some([0.5, 0.0, -1.0]), .. }), "{i:?}");
+        imu.angular_velocity_covariance[0] = -1.0;
+        imu.orientation_covariance[0] = -1.0;
+        let i = from_imu(&imu, 0);
+        assert!(matches!(i, Input::Vehicle { q: None, rate: None, .. }), "{i:?}");
+        let mut m = odometry("odom", "base_link");
+        m.twist.twist.angular.y = 0.25;
+        let i = from_odometry(m.clone(), 0);
+        assert!(matches!(i, Input::Vehicle { rate: Some([0.0, 0.25, 0.0]), .. }), "{i:?}");
+        m.twist.covariance[0] = -1.0;
+        let i = from_odometry(m, 0);
+        assert!(matches!(i, Input::Vehicle { q: Some(_), rate: None, .. }), "{i:?}");
+    }
 }
