@@ -97,8 +97,9 @@ pub fn sensor_messages(params: &SimNodeParams, s: &SimSample, stamp_ns: i64, app
 }
 
 /// `vehicle/imu` of sample `s`, stamped `stamp_ns`: what an autopilot
-/// knows of the vehicle, from the truth: its attitude (base → reference),
-/// its rate and its specific force in its own axes (frame `base`).
+/// and a frame IMU know of the vehicle: its attitude (base → reference)
+/// and specific force in its own axes (frame `base`) from the truth, its
+/// rate as the frame IMU measures it (`vehicle.gyro_*`: noise and bias).
 #[must_use]
 pub fn vehicle_imu(s: &SimSample, stamp_ns: i64) -> Imu {
     let t = &s.truth;
@@ -107,7 +108,7 @@ pub fn vehicle_imu(s: &SimSample, stamp_ns: i64) -> Imu {
         header: header(stamp_ns, "base"),
         orientation: quaternion(&t.base_attitude),
         orientation_covariance: [0.0; 9],
-        angular_velocity: vec3(t.base_rate_rad_s),
+        angular_velocity: vec3(s.vehicle_gyro_rad_s),
         angular_velocity_covariance: [0.0; 9],
         linear_acceleration: vec3(f),
         linear_acceleration_covariance: [0.0; 9],

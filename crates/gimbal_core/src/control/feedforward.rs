@@ -96,6 +96,11 @@ pub struct FrameFeedforward {
     /// Time over which the feed-forward fades in when vehicle data comes and
     /// out when it stops or goes stale, s.
     pub fade_s: f64,
+    /// Time constant of the estimate of the vehicle rate's bias, s (0:
+    /// not estimated): the vehicle's rate as the payload gyro and the
+    /// encoders give it, R_EBᵀ (ω_E − J(q) q̇), against the one the vehicle
+    /// reports, averaged.
+    pub bias_time_s: f64,
 }
 
 crate::param_table! {
@@ -127,6 +132,10 @@ crate::param_table! {
         fade_s = 0.1 => (
             "feedforward.frame.fade_s", "s", Rule::Positive,
             "fade in and out of the frame feed-forward when vehicle data comes, stops or goes stale"
+        ),
+        bias_time_s = 10.0 => (
+            "feedforward.frame.bias_time_s", "s", Rule::NonNegative,
+            "time constant of the vehicle rate's bias estimate against the payload gyro and the encoders (0: none)"
         ),
     }
 }
@@ -180,6 +189,17 @@ fn frame_accelerations(
     wd_e.z += w.pitch.x * qd[2];
     wd_e.y += qdd[2];
     [wd_a, wd_r, wd_e]
+}
+
+/// The base's rate (in its own axes) that payload rate `payload_rate_rad_s`
+/// (payload x, y, z) and joint rates `qd_rad_s` at joint angles `q` imply:
+/// R_EBᵀ (ω_E − J(q) q̇), rad/s.
+#[must_use]
+pub fn base_rate_from_payload(q: [f64; 3], qd_rad_s: [f64; 3], payload_rate_rad_s: [f64; 3]) -> [f64; 3] {
+    let q = Vector3::from(q);
+    let rot = Rotations::new(&q);
+    let relative = Vector3::from(payload_rate_rad_s) - jacobian(&q) * Vector3::from(qd_rad_s);
+    (crate::geometry::kinematics::base_to_payload(&rot).transpose() * relative).into()
 }
 
 impl FrameFeedforward {
@@ -384,6 +404,15 @@ mod tests {
             assert!((d2.torque_nm[i] - 2.0 * d.torque_nm[i]).abs() < 1e-14, "{d:?} {d2:?}");
         }
         assert!(d.torque_nm.iter().any(|t| t.abs() > 1e-3), "{d:?}");
+    }
+
+    #[test]
+    fn the_base_rate_from_the_payload_and_the_joints_inverts_the_chain() {
+        use crate::geometry::kinematics::{Rotations, frame_rates};
+        let (q, qd, wb) = ([0.3, -0.4, 0.7], [0.2, -0.1, 0.5], Vector3::new(0.6, -0.2, 0.9));
+        let we = frame_rates(&Rotations::new(&Vector3::from(q)), &wb, &Vector3::from(qd)).pitch;
+        let back = Vector3::from(base_rate_from_payload(q, qd, we.into()));
+        assert!((back - wb).norm() < 1e-14, "{back:?} vs {wb:?}");
     }
 
     #[test]

@@ -38,6 +38,9 @@ pub struct SimSample {
     pub command_rad_s: Option<[f64; 3]>,
     /// A sensor dropout is in force: the node publishes no sensor data.
     pub dropped: bool,
+    /// The frame IMU's angular velocity (base axes): the base rate with
+    /// `vehicle.gyro_noise_rad_s` and `vehicle.gyro_bias_rad_s`, rad/s.
+    pub vehicle_gyro_rad_s: [f64; 3],
 }
 
 /// The simulator node's logic.
@@ -52,6 +55,8 @@ pub struct SimRuntime {
     delayed: [[f64; 3]; MAX_DELAY_STEPS],
     delay_steps: usize,
     burst: Sensors,
+    /// The frame IMU on the base (`vehicle.gyro_*`).
+    frame_imu: Sensors,
     stuck_value: Option<f64>,
 }
 
@@ -77,6 +82,7 @@ impl SimRuntime {
         };
         let mut rt = Self {
             burst: Sensors::new(burst_params),
+            frame_imu: Sensors::new(params.frame_imu_params()),
             stuck_value: None,
             delayed: [[0.0; 3]; MAX_DELAY_STEPS],
             delay_steps,
@@ -106,6 +112,7 @@ impl SimRuntime {
                 imu_attitude: UnitQuaternion::identity(),
                 command_rad_s: None,
                 dropped: false,
+                vehicle_gyro_rad_s: [0.0; 3],
             },
         };
         rt.take_sample();
@@ -154,7 +161,10 @@ impl SimRuntime {
             let v = *self.stuck_value.get_or_insert(measurement.gyro_rad_s[axis]);
             measurement.gyro_rad_s[axis] = v;
         }
+        let vehicle_gyro_rad_s =
+            self.frame_imu.measure(&Sample { payload_rate_rad_s: truth.base_rate_rad_s, ..truth }).gyro_rad_s;
         self.current = SimSample {
+            vehicle_gyro_rad_s,
             index: self.sim.step_index(),
             // From the step count, so stamps are exact multiples of the period.
             stamp_ns: s_to_ns(t),
@@ -232,6 +242,9 @@ impl SimRuntime {
             }
             if fresh.params.sensor_params() != self.params.sensor_params() {
                 self.sensors = fresh.sensors;
+            }
+            if fresh.params.frame_imu_params() != self.params.frame_imu_params() {
+                self.frame_imu = fresh.frame_imu;
             }
             if (fresh.params.rate_hz, fresh.params.physics_substeps)
                 != (self.params.rate_hz, self.params.physics_substeps)

@@ -7,6 +7,9 @@ use gimbal_core::params::{ParamError, Rule, Table};
 use super::{Faults, HardwareEmulation, Scenario};
 use crate::{PlantParams, SensorParams};
 
+/// Mixed into `seed` for the frame IMU's noise stream.
+const FRAME_IMU_SEED: u64 = 0xf4a3_e1a0;
+
 gimbal_core::spelled_enum! {
 /// How the simulator keeps time.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -48,6 +51,10 @@ pub struct SimNodeParams {
     pub publish_orientation: bool,
     /// Rate of `vehicle/imu` (the vehicle's attitude, rate and specific force, as an autopilot streams them; 0: off), Hz.
     pub vehicle_rate_hz: f64,
+    /// White noise RMS of the frame IMU's angular velocity on `vehicle/imu`, rad/s.
+    pub vehicle_gyro_noise_rad_s: f64,
+    /// Bias (x, y, z) of the frame IMU's angular velocity on `vehicle/imu`, rad/s.
+    pub vehicle_gyro_bias_rad_s: [f64; 3],
     /// The scenario (`scenario.*`).
     pub scenario: Scenario,
     /// Publish the scenario's command (if it has one) on `setpoint/rate` with each sample.
@@ -101,7 +108,16 @@ gimbal_core::param_table! {
         // ArduPilot streams AUTOPILOT_STATE_FOR_GIMBAL_DEVICE at 50 Hz.
         vehicle_rate_hz = 50.0 => (
             "vehicle.rate_hz", "Hz", Rule::NonNegative,
-            "rate of vehicle/imu: the vehicle's true attitude, rate and specific force (0: off; at most one per sample)"
+            "rate of vehicle/imu: the vehicle's true attitude and specific force, the frame IMU's rate (0: off; at most one per sample)"
+        ),
+        // A MEMS gyro's 0.005 °/s/√Hz sampled at 1 kHz: 0.11 °/s RMS.
+        vehicle_gyro_noise_rad_s = 0.002 => (
+            "vehicle.gyro_noise_rad_s", "rad/s", Rule::NonNegative,
+            "white noise RMS of the frame IMU's angular velocity on vehicle/imu (its own stream, from seed)"
+        ),
+        vehicle_gyro_bias_rad_s = [0.0; 3] => (
+            "vehicle.gyro_bias_rad_s", "rad/s", Rule::Finite,
+            "bias (x, y, z) of the frame IMU's angular velocity on vehicle/imu"
         ),
         hardware => table,
         scenario => table,
@@ -191,6 +207,19 @@ impl SimNodeParams {
             gyro_bias_rad_s: self.gyro_bias_rad_s,
             accel_noise_m_s2: self.accel_noise_m_s2,
             accel_bias_m_s2: self.accel_bias_m_s2,
+        }
+    }
+
+    /// The frame IMU on the base: the base rate with its own noise and bias,
+    /// on its own noise stream (the payload sensors' stay as they are).
+    pub(super) fn frame_imu_params(&self) -> SensorParams {
+        SensorParams {
+            gyro_noise_rad_s: self.vehicle_gyro_noise_rad_s,
+            encoder_resolution_rad: 0.0,
+            seed: (self.seed as u64) ^ FRAME_IMU_SEED,
+            gyro_bias_rad_s: self.vehicle_gyro_bias_rad_s,
+            accel_noise_m_s2: 0.0,
+            accel_bias_m_s2: [0.0; 3],
         }
     }
 

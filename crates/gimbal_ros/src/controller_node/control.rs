@@ -114,6 +114,8 @@ pub(crate) struct Output {
     /// `feedforward.frame.enabled` and no fresh vehicle rate in the last
     /// step (the frame feed-forward faded out or fading).
     pub(crate) frame_feedforward_stale: bool,
+    /// The estimated bias of the vehicle's rate, rad/s.
+    pub(crate) vehicle_rate_bias_rad_s: [f64; 3],
 }
 
 /// The control thread's input queue, with the doorbell that wakes it when it
@@ -317,6 +319,7 @@ pub(super) fn control_loop(
                 friction_feedforward: rt.params().feedforward.friction.enabled,
                 vehicle_stale: rt.vehicle_stale(),
                 frame_feedforward_stale: rt.frame_feedforward_stale(),
+                vehicle_rate_bias_rad_s: rt.vehicle_rate_bias_rad_s(),
             };
             if outputs.try_send(o).is_err() {
                 dropped_outputs.set(dropped_outputs.get() + 1);

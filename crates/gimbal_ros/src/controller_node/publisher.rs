@@ -549,6 +549,7 @@ fn diagnostics(name: &str, rate_hz: f64, snap: &Snapshot, now_ns: i64) -> Diagno
             KeyValue::new("feedforward_steps", c.feedforward_steps),
             KeyValue::new("feedforward_limited_steps", c.feedforward_limited_steps),
             KeyValue::new("frame_feedforward_steps", c.frame_feedforward_steps),
+            KeyValue::new("vehicle_rate_bias_rad_s", format!("{:?}", o.vehicle_rate_bias_rad_s)),
             KeyValue::new("joint_states_without_velocity", c.joint_states_without_velocity),
             KeyValue::new("rejected_vehicle", c.vehicle_rejected),
             KeyValue::new("vehicle_attitude_steps", c.vehicle_attitude_steps),

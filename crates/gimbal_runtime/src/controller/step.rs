@@ -1,6 +1,7 @@
 //! The step: freshness of the inputs, the timer and sample triggers, the
 //! control law with the recovery ramp, and the soft joint limits.
 
+use gimbal_core::control::feedforward::base_rate_from_payload;
 use gimbal_core::control::{ControlInput, Controller, Gains, Reference, StepReport, axes};
 use gimbal_core::time::s_to_ns;
 
@@ -107,7 +108,7 @@ impl ControllerRuntime {
                     Command::Rate(r) => r,
                     Command::Attitude(_) => [0.0; 3],
                 };
-                let ff = self.feedforward(imu.stamp_ns, payload_rate, dt);
+                let ff = self.feedforward(imu.stamp_ns, payload_rate, rate_xyz, dt);
                 feedforward_nm = ff.torque_nm;
                 feedforward_limited = ff.limited.iter().any(|&l| l);
                 let input = ControlInput {
@@ -190,10 +191,16 @@ impl ControllerRuntime {
     /// the vehicle's motion at the IMU sample stamped `imu_stamp_ns`, faded in
     /// over `feedforward.frame.fade_s` when fresh vehicle motion comes and out
     /// (from its last value) when it stops, goes stale, or J(q) is singular.
+    /// The vehicle's rate is taken less its estimated bias: the payload's
+    /// measured rate `measured_xyz` and the joint rates give the base's rate
+    /// too ([`base_rate_from_payload`]), and the difference, averaged over
+    /// `feedforward.frame.bias_time_s`, is the vehicle rate's bias (not
+    /// estimated from joint states without velocities).
     fn feedforward(
         &mut self,
         imu_stamp_ns: i64,
         payload_rate_rad_s: [f64; 3],
+        measured_xyz: [f64; 3],
         dt: f64,
     ) -> gimbal_core::control::feedforward::FeedforwardTorque {
         let Some(j) = self.joints else { return gimbal_core::control::feedforward::FeedforwardTorque::default() };
@@ -206,8 +213,19 @@ impl ControllerRuntime {
         let mut qd = j.value.1;
         let mut frame_nm = [0.0; 3];
         if self.params.feedforward.frame.enabled {
-            let motion = self.fresh_vehicle_motion(imu_stamp_ns);
+            let mut motion = self.fresh_vehicle_motion(imu_stamp_ns);
             let frame = &self.params.feedforward.frame;
+            if let Some(v) = &mut motion {
+                let b = &mut self.vehicle.rate_bias_rad_s;
+                if frame.bias_time_s > 0.0 && self.counters.joint_states_without_velocity == 0 {
+                    let implied = base_rate_from_payload(j.value.0, j.value.1, measured_xyz);
+                    let k = dt / (frame.bias_time_s + dt);
+                    for i in 0..3 {
+                        b[i] += k * ((v.rate_rad_s[i] - implied[i]) - b[i]);
+                    }
+                }
+                v.rate_rad_s = std::array::from_fn(|i| v.rate_rad_s[i] - b[i]);
+            }
             let demand = motion.and_then(|v| frame.demand(j.value.0, payload_rate_rad_s, &v));
             let step = dt / frame.fade_s;
             let g = &mut self.vehicle.frame_gain;

@@ -47,6 +47,8 @@ pub(super) struct VehicleTrack {
     /// The last frame feed-forward torque computed, N·m: what fades out
     /// when the vehicle's rate stops or goes stale.
     pub(super) frame_torque_nm: [f64; 3],
+    /// The estimated bias of the vehicle's rate (`feedforward.frame.bias_time_s`), rad/s.
+    pub(super) rate_bias_rad_s: [f64; 3],
 }
 
 /// The largest vehicle rate taken, rad/s (2000 °/s: a MEMS gyro's full scale).
@@ -135,6 +137,12 @@ impl ControllerRuntime {
         let accel_rad_s2 = self.vehicle.accel_rad_s2?;
         ((imu_stamp_ns - r.stamp_ns).abs() <= s_to_ns(self.params.vehicle_timeout_s))
             .then_some(VehicleMotion { rate_rad_s: r.value, accel_rad_s2 })
+    }
+
+    /// The estimated bias of the vehicle's rate, rad/s (zero until estimated).
+    #[must_use]
+    pub fn vehicle_rate_bias_rad_s(&self) -> [f64; 3] {
+        self.vehicle.rate_bias_rad_s
     }
 
     /// Whether the frame-motion feed-forward is on and has no fresh vehicle

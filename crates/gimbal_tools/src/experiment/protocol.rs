@@ -73,6 +73,8 @@ pub struct Protocol {
     /// zero-order hold of docs/design.md; a real-time loop on one host adds one
     /// to two periods).
     pub actuation_delay_s: f64,
+    /// Bias of the frame IMU's rate (`vehicle.gyro_bias_rad_s`), rad/s.
+    pub frame_gyro_bias_rad_s: [f64; 3],
     /// The controller's torque mapping. Default `paper` (the paper's
     /// pairing, so the default run reproduces its tables exactly).
     pub kinematics: Kinematics,
@@ -103,6 +105,7 @@ impl Default for Protocol {
             axes: Axis::ALL.to_vec(),
             record: false,
             actuation_delay_s: 0.0,
+            frame_gyro_bias_rad_s: [0.0; 3],
             kinematics: Kinematics::Paper,
             attitude_source: AttitudeSource::Gyro,
             yaw_mode: YawMode::Follow,
@@ -172,6 +175,7 @@ impl Protocol {
             publish_setpoints: true,
             autostart: false,
             actuation_delay_s: self.actuation_delay_s,
+            vehicle_gyro_bias_rad_s: self.frame_gyro_bias_rad_s,
             // The frame-motion feed-forward reads a frame IMU at the loop rate.
             vehicle_rate_hz: if self.feedforward.frame.enabled {
                 self.control_rate_hz
@@ -343,7 +347,7 @@ pub fn run_pair(
                 ctl.on_vehicle_attitude(s.stamp_ns, [q.i, q.j, q.k, q.w], s.stamp_ns).map_err(bad)?;
             }
             if frame {
-                ctl.on_vehicle_rate(s.stamp_ns, s.truth.base_rate_rad_s, s.stamp_ns).map_err(bad)?;
+                ctl.on_vehicle_rate(s.stamp_ns, s.vehicle_gyro_rad_s, s.stamp_ns).map_err(bad)?;
             }
         }
         let extras = ImuExtras {

@@ -25,6 +25,9 @@ fn frame_model() -> FrameFeedforward {
         inertia_azimuth_kg_m2: [0.020, 0.022, 0.018],
         inertia_roll_kg_m2: [0.012, 0.010, 0.014],
         inertia_pitch_kg_m2: [0.020, 0.016, 0.022],
+        // These tests hold the joints still under a turning base: no bias
+        // estimate, which would take the whole rate for one.
+        bias_time_s: 0.0,
         ..FrameFeedforward::default()
     }
 }
@@ -150,4 +153,25 @@ fn after_an_outage_the_feedforward_ramps_in_with_the_effort() {
     assert!(first.abs() < 1e-12, "the ramp starts at zero: {first}");
     let later = r.step_timer(102 * MS).effort_nm[0];
     assert!(later > 0.0 && later < 0.03, "{later}");
+}
+
+#[test]
+fn the_vehicle_rate_s_bias_is_estimated_against_the_payload_gyro_and_the_encoders() {
+    let frame = FrameFeedforward { bias_time_s: 10.0, ..frame_model() };
+    let feedforward = FeedforwardParams { frame, ..FeedforwardParams::default() };
+    let mut r = ControllerRuntime::new(ControllerParams { trigger: Trigger::Timer, feedforward, ..paper() }).unwrap();
+    // The base turns at 0.3 rad/s in yaw; the azimuth joint counters it and
+    // the payload is still; the frame IMU reads the turn plus its bias.
+    let bias = [0.01, -0.02, 0.005];
+    for k in 0..60_000 {
+        let t = k * MS;
+        r.on_imu(t, [0.0; 3], t).unwrap();
+        r.on_joint_arrays(t, [0.0; 3], [-0.3, 0.0, 0.0], t).unwrap();
+        r.on_vehicle_rate(t, [bias[0], bias[1], 0.3 + bias[2]], t).unwrap();
+        r.step_timer(t);
+    }
+    let b = r.vehicle_rate_bias_rad_s();
+    for i in 0..3 {
+        assert!((b[i] - bias[i]).abs() < 1e-4, "estimated {b:?}, true {bias:?}");
+    }
 }

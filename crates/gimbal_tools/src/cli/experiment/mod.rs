@@ -165,6 +165,9 @@ struct Cli {
     /// (1: an exact model; 0.7 or 1.3: a 30 % error).
     #[arg(long, default_value_t = 1.0)]
     frame_model_scale: f64,
+    /// Bias of the simulated frame IMU's rate on each axis (vehicle.gyro_bias_rad_s), deg/s.
+    #[arg(long, default_value_t = 0.0)]
+    frame_gyro_bias_dps: f64,
     /// Where the plant and controller run.
     #[arg(long, value_enum, default_value = "inprocess")]
     transport: Transport,
@@ -297,6 +300,10 @@ fn run(cli: &Cli) -> Result<(), String> {
         return Err(format!("--gyro-bias-dps {}: must be finite", cli.gyro_bias_dps));
     }
     cfg.protocol.sensors.gyro_bias_rad_s = [cli.gyro_bias_dps.to_radians(); 3];
+    if !cli.frame_gyro_bias_dps.is_finite() {
+        return Err(format!("--frame-gyro-bias-dps {}: must be finite", cli.frame_gyro_bias_dps));
+    }
+    cfg.protocol.frame_gyro_bias_rad_s = [cli.frame_gyro_bias_dps.to_radians(); 3];
     if let Some(v) = &cli.cg_offset_mm {
         let mm: [f64; 3] = match v.as_slice() {
             [x] => [*x, 0.0, 0.0],
