@@ -2,7 +2,7 @@
 //! (`vehicle.source`): the frame IMU's orientation and angular velocity
 //! (`vehicle/imu`) or the autopilot's odometry (`vehicle/odometry`: the
 //! pose's orientation, the twist's angular velocity in `child_frame_id`),
-//! and the frame check of the latter. A rate marked unknown (covariance[0]
+//! and the frame check of the latter. A rate marked unknown (`covariance[0]`
 //! −1, `sensor_msgs/Imu`'s convention, also read on the odometry's twist)
 //! is not taken.
 

@@ -96,7 +96,7 @@ impl ControllerRuntime {
     ///
     /// # Errors
     /// [`InputError`] if a component is not finite or beyond
-    /// [`MAX_VEHICLE_RATE_RAD_S`], or the stamp is from the future or out of
+    /// 34.9 rad/s (2000 °/s), or the stamp is from the future or out of
     /// order (the derivative is left as it was).
     pub fn on_vehicle_rate(&mut self, stamp_ns: i64, rate_rad_s: [f64; 3], now_ns: i64) -> Result<(), InputError> {
         let checked = check_vehicle_rate(rate_rad_s).and_then(|()| {
