@@ -1,16 +1,20 @@
 //! A reliable, KEEP_ALL stream between two RustDDS participants delivers
-//! every sample while the machine is loaded: CPU hog threads beside the
-//! pair, and a consumer that is descheduled now and then (as a loaded
-//! machine does to it) so that samples pile up, received and acknowledged,
-//! in the reader's cache before the application takes them.
+//! every sample on a loaded machine, as `gimbal_sim`'s `~/truth` to
+//! `gimbal_experiment` must: CPU hog threads beside the pair, a consumer
+//! that is descheduled now and then (samples pile up in the reading
+//! participant, received and acknowledged, before the application takes
+//! them), and, inside a private network namespace, nftables packet loss on
+//! the loopback (lost DATA and ACKNACKs, repaired by the reliable protocol).
 //!
-//! Run inside `launch_scripts/netns-run` (DDS stays on a private loopback).
+//! Run inside `launch_scripts/netns-run` (DDS stays on a private loopback;
+//! the loss rule is only ever added in a private namespace).
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::collections::BTreeSet;
-use std::sync::Arc;
+use std::process::{Command, Stdio};
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 use std::thread;
 use std::time::{Duration, Instant};
 
@@ -18,8 +22,13 @@ use rustdds::policy::{Durability, History, Reliability};
 use rustdds::{DomainParticipant, QosPolicies, QosPolicyBuilder, TopicKind};
 use serde::{Deserialize, Serialize};
 
-/// The DDS domain of this test (60-69 are this test's).
-const DOMAIN: u16 = 61;
+/// One scenario at a time: each loads the whole machine, and the loss rule
+/// applies to the whole namespace.
+static SERIAL: Mutex<()> = Mutex::new(());
+
+fn serial() -> MutexGuard<'static, ()> {
+    SERIAL.lock().unwrap_or_else(PoisonError::into_inner)
+}
 
 /// One sample: its phase (0 = warm-up, 1 = counted) and sequence number.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -30,6 +39,8 @@ struct Probe {
     pad: Vec<u8>,
 }
 
+/// The QoS of `~/truth` on both sides: reliable, KEEP_ALL, volatile, no
+/// resource limits (as ros2-client builds it).
 fn reliable_keep_all() -> QosPolicies {
     QosPolicyBuilder::new()
         .reliability(Reliability::Reliable { max_blocking_time: rustdds::Duration::from_secs(1) })
@@ -74,6 +85,75 @@ impl Drop for CpuHogs {
     }
 }
 
+/// The nftables table of the loss rule.
+const LOSS_TABLE: &str = "reliable_loss_test";
+
+/// Drops `pct` % of the UDP datagrams sent on the loopback while alive
+/// (removed on drop).
+struct LoopbackLoss;
+
+impl LoopbackLoss {
+    /// The rule, or why it cannot be added here: only in a private network
+    /// namespace (never the machine's own loopback), as root, with nft.
+    fn add(pct: u32) -> Result<LoopbackLoss, String> {
+        // netns-run's namespace has the loopback and nothing else.
+        let dev = std::fs::read_to_string("/proc/self/net/dev").map_err(|e| format!("/proc/self/net/dev: {e}"))?;
+        let interfaces: Vec<&str> = dev.lines().skip(2).filter_map(|l| l.split(':').next()).map(str::trim).collect();
+        if interfaces != ["lo"] || std::env::var("NETNS_RUN_INSIDE").as_deref() != Ok("1") {
+            return Err(format!(
+                "not inside launch_scripts/netns-run's private network namespace (interfaces {interfaces:?})"
+            ));
+        }
+        let rules = format!(
+            "table inet {LOSS_TABLE} {{\n  chain output {{\n    type filter hook output priority 0; policy accept;\n    \
+             oifname \"lo\" meta l4proto udp numgen random mod 100 < {pct} counter drop\n  }}\n}}\n"
+        );
+        let mut child = Command::new("nft")
+            .args(["-f", "-"])
+            .stdin(Stdio::piped())
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .map_err(|e| format!("nft: {e}"))?;
+        std::io::Write::write_all(&mut child.stdin.take().unwrap(), rules.as_bytes()).map_err(|e| e.to_string())?;
+        let out = child.wait_with_output().map_err(|e| e.to_string())?;
+        if !out.status.success() {
+            return Err(format!("nft: {}", String::from_utf8_lossy(&out.stderr).trim()));
+        }
+        Ok(LoopbackLoss)
+    }
+
+    /// Datagrams the rule has dropped so far.
+    fn dropped(&self) -> u64 {
+        let out = Command::new("nft").args(["list", "table", "inet", LOSS_TABLE]).output().unwrap();
+        let text = String::from_utf8_lossy(&out.stdout);
+        text.split_whitespace().skip_while(|w| *w != "packets").nth(1).and_then(|n| n.parse().ok()).unwrap_or(0)
+    }
+}
+
+impl Drop for LoopbackLoss {
+    fn drop(&mut self) {
+        let _ = Command::new("nft").args(["delete", "table", "inet", LOSS_TABLE]).status();
+    }
+}
+
+/// How a run loads the pair.
+struct Load {
+    /// DDS domain (60-69 are this test's).
+    domain: u16,
+    /// Counted samples.
+    n: u32,
+    /// Write rate.
+    rate_hz: f64,
+    /// CPU hog threads beside the pair.
+    hogs: usize,
+    /// The consumer pauses `stall` after every `stall_every` samples taken (0: never).
+    stall_every: u32,
+    stall: Duration,
+    /// Longest wait, after the last write, for the rest.
+    settle: Duration,
+}
+
 /// What the reader got of the counted samples.
 #[derive(Debug)]
 struct Outcome {
@@ -83,6 +163,8 @@ struct Outcome {
     /// Warm-up samples written before the counted ones (the writer's RTPS
     /// sequence number of counted sample `k` is `warmups + 1 + k`).
     warmups: u32,
+    /// Whether the writer saw every sample acknowledged within the settle time.
+    acked: bool,
 }
 
 impl Outcome {
@@ -106,21 +188,19 @@ fn ranges(sns: &[u32]) -> String {
     out.join(" ")
 }
 
-/// Writes `n` counted samples at `rate_hz` from one participant to a reader
-/// of another, the reader's consumer pausing `stall` every `stall_every`
-/// samples, with `hogs` CPU hog threads running; waits up to `settle` after
-/// the last write for the rest to arrive.
-fn run(n: u32, rate_hz: f64, hogs: usize, stall_every: u32, stall: Duration, settle: Duration) -> Outcome {
-    let topic_name = format!("reliable_loss_{}", std::process::id());
+/// Writes `load.n` counted samples from one participant to a reader of
+/// another, under `load`.
+fn run(load: &Load) -> Outcome {
+    let topic_name = format!("reliable_loss_{}_{}", std::process::id(), load.domain);
     let qos = reliable_keep_all();
 
-    let pub_dp = DomainParticipant::new(DOMAIN).expect("writer participant");
-    let sub_dp = DomainParticipant::new(DOMAIN).expect("reader participant");
-    let pub_topic = pub_dp
-        .create_topic(topic_name.clone(), "gimbal_fsmc::Probe".into(), &qos, TopicKind::NoKey)
-        .unwrap();
+    let pub_dp = DomainParticipant::new(load.domain).expect("writer participant");
+    let sub_dp = DomainParticipant::new(load.domain).expect("reader participant");
+    let pub_topic =
+        pub_dp.create_topic(topic_name.clone(), "gimbal_fsmc::Probe".into(), &qos, TopicKind::NoKey).unwrap();
     let sub_topic = sub_dp.create_topic(topic_name, "gimbal_fsmc::Probe".into(), &qos, TopicKind::NoKey).unwrap();
-    let writer = pub_dp.create_publisher(&qos).unwrap().create_datawriter_no_key_cdr::<Probe>(&pub_topic, None).unwrap();
+    let writer =
+        pub_dp.create_publisher(&qos).unwrap().create_datawriter_no_key_cdr::<Probe>(&pub_topic, None).unwrap();
     let reader = sub_dp
         .create_subscriber(&qos)
         .unwrap()
@@ -128,14 +208,16 @@ fn run(n: u32, rate_hz: f64, hogs: usize, stall_every: u32, stall: Duration, set
         .unwrap();
 
     let warm = Arc::new(AtomicBool::new(false));
-    let done = Arc::new(AtomicBool::new(false));
+    let all_in = Arc::new(AtomicBool::new(false));
+    let give_up = Arc::new(AtomicBool::new(false));
     let consumer = {
-        let (warm, done) = (warm.clone(), done.clone());
+        let (warm, all_in, give_up) = (warm.clone(), all_in.clone(), give_up.clone());
+        let (n, stall_every, stall) = (load.n, load.stall_every, load.stall);
         thread::spawn(move || {
             let mut received = BTreeSet::new();
             let mut duplicates = 0;
             let mut taken = 0u32;
-            loop {
+            while !give_up.load(Ordering::Acquire) {
                 match reader.try_take_one() {
                     Ok(Some(s)) => {
                         let p = s.into_value();
@@ -146,17 +228,15 @@ fn run(n: u32, rate_hz: f64, hogs: usize, stall_every: u32, stall: Duration, set
                         if !received.insert(p.seq) {
                             duplicates += 1;
                         }
+                        if received.len() == n as usize {
+                            all_in.store(true, Ordering::Release);
+                        }
                         taken += 1;
                         if stall_every > 0 && taken.is_multiple_of(stall_every) {
                             thread::sleep(stall);
                         }
                     }
-                    Ok(None) => {
-                        if done.load(Ordering::Acquire) {
-                            break;
-                        }
-                        thread::sleep(Duration::from_micros(200));
-                    }
+                    Ok(None) => thread::sleep(Duration::from_micros(200)),
                     Err(e) => panic!("take: {e:?}"),
                 }
             }
@@ -164,7 +244,7 @@ fn run(n: u32, rate_hz: f64, hogs: usize, stall_every: u32, stall: Duration, set
         })
     };
 
-    // Warm-up: until the reader has one sample, both sides have matched.
+    // Warm-up: once the reader has one sample, both sides have matched.
     let t0 = Instant::now();
     let mut warmups = 0;
     while !warm.load(Ordering::Acquire) {
@@ -174,17 +254,16 @@ fn run(n: u32, rate_hz: f64, hogs: usize, stall_every: u32, stall: Duration, set
         thread::sleep(Duration::from_millis(20));
     }
 
-    let hogs = CpuHogs::start(hogs);
-    let period = Duration::from_secs_f64(1.0 / rate_hz);
+    let hogs = CpuHogs::start(load.hogs);
+    let period = Duration::from_secs_f64(1.0 / load.rate_hz);
     let t_start = Instant::now();
-    for seq in 0..n {
-        let due = t_start + period * seq;
-        if let Some(wait) = due.checked_duration_since(Instant::now()) {
+    for seq in 0..load.n {
+        if let Some(wait) = (t_start + period * seq).checked_duration_since(Instant::now()) {
             thread::sleep(wait);
         }
         let mut sample = Probe { phase: 1, seq, pad: vec![(seq % 251) as u8; 240] };
-        // A reliable write blocks (up to max_blocking_time) when the writer's
-        // window is full; it never drops. Retry a write that timed out.
+        // A reliable write blocks (up to max_blocking_time) while the
+        // writer's window is full, and never drops: retry one that timed out.
         loop {
             match writer.write(sample, None) {
                 Ok(()) => break,
@@ -194,30 +273,81 @@ fn run(n: u32, rate_hz: f64, hogs: usize, stall_every: u32, stall: Duration, set
         }
     }
     drop(hogs);
-    // Every counted sample acknowledged by the reader, or the settle time over.
-    let _ = writer.wait_for_acknowledgments(settle);
-    thread::sleep(Duration::from_millis(500));
-    done.store(true, Ordering::Release);
+    let acked = writer.wait_for_acknowledgments(load.settle).unwrap_or(false);
+    // Acknowledged samples are in the reader's participant: give the consumer
+    // (which may be paused) time to take them.
+    let t_end = Instant::now();
+    while !all_in.load(Ordering::Acquire) && t_end.elapsed() < load.settle {
+        thread::sleep(Duration::from_millis(10));
+    }
+    give_up.store(true, Ordering::Release);
     let (received, duplicates) = consumer.join().unwrap();
-    Outcome { sent: n, received, duplicates, warmups }
+    Outcome { sent: load.n, received, duplicates, warmups, acked }
 }
 
-#[test]
-fn a_reliable_keep_all_stream_delivers_every_sample_on_a_loaded_machine() {
+/// Runs `load` and asserts that every counted sample arrived exactly once.
+fn check(what: &str, load: &Load, loss: Option<&LoopbackLoss>) {
     let t0 = Instant::now();
-    let n = 3000;
-    let o = run(n, 3000.0, 2, 500, Duration::from_millis(60), Duration::from_secs(10));
+    let o = run(load);
     let missing = o.missing();
     eprintln!(
-        "reliable_loss: {} of {} received, {} missing ({}; RTPS SN = that + {}), {} duplicates, {:.1} s",
+        "{what}: {} of {} received, {} missing ({}; RTPS SN = that + {}), {} duplicates, acknowledged: {}, \
+         datagrams dropped by the loss rule: {}, {:.1} s",
         o.received.len(),
         o.sent,
         missing.len(),
         ranges(&missing),
         o.warmups + 1,
         o.duplicates,
+        o.acked,
+        loss.map_or_else(|| "no rule".to_string(), |l| l.dropped().to_string()),
         t0.elapsed().as_secs_f64()
     );
-    assert_eq!(o.duplicates, 0, "a sample delivered twice");
-    assert!(missing.is_empty(), "{} of {n} samples never delivered: {}", missing.len(), ranges(&missing));
+    assert_eq!(o.duplicates, 0, "{what}: a sample delivered twice");
+    assert!(
+        missing.is_empty(),
+        "{what}: {} of {} samples never delivered (acknowledged by the reader: {}): {}",
+        missing.len(),
+        o.sent,
+        o.acked,
+        ranges(&missing)
+    );
+}
+
+/// The consumer descheduled for 60 ms every 500 samples of a 3 kHz stream:
+/// about 180 samples arrive, and are acknowledged, while it sleeps.
+#[test]
+fn a_reliable_keep_all_stream_delivers_every_sample_to_a_consumer_that_falls_behind() {
+    let _serial = serial();
+    let load = Load {
+        domain: 61,
+        n: 3000,
+        rate_hz: 3000.0,
+        hogs: 2,
+        stall_every: 500,
+        stall: Duration::from_millis(60),
+        settle: Duration::from_secs(10),
+    };
+    check("consumer falls behind", &load, None);
+}
+
+/// 10 000 samples at 3 kHz beside CPU hogs (more runnable threads than
+/// cores) and, in a private namespace, 5 % loss on the loopback.
+#[test]
+fn a_reliable_keep_all_stream_delivers_every_sample_under_cpu_load_and_packet_loss() {
+    let _serial = serial();
+    let loss = LoopbackLoss::add(5).inspect_err(|why| eprintln!("no packet loss in this run: {why}")).ok();
+    let load = Load {
+        domain: 62,
+        n: 10_000,
+        rate_hz: 3000.0,
+        hogs: 3,
+        stall_every: 0,
+        stall: Duration::ZERO,
+        settle: Duration::from_secs(15),
+    };
+    check("CPU load and 5 % loss", &load, loss.as_ref());
+    if let Some(l) = &loss {
+        assert!(l.dropped() > 0, "the loss rule dropped nothing");
+    }
 }
