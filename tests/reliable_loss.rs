@@ -139,7 +139,7 @@ impl Drop for LoopbackLoss {
 
 /// How a run loads the pair.
 struct Load {
-    /// DDS domain (60-69 are this test's).
+    /// DDS domain (one per scenario, used by no other test).
     domain: u16,
     /// Counted samples.
     n: u32,
@@ -320,7 +320,7 @@ fn check(what: &str, load: &Load, loss: Option<&LoopbackLoss>) {
 fn a_reliable_keep_all_stream_delivers_every_sample_to_a_consumer_that_falls_behind() {
     let _serial = serial();
     let load = Load {
-        domain: 61,
+        domain: 66,
         n: 3000,
         rate_hz: 3000.0,
         hogs: 2,
@@ -338,7 +338,7 @@ fn a_reliable_keep_all_stream_delivers_every_sample_under_cpu_load_and_packet_lo
     let _serial = serial();
     let loss = LoopbackLoss::add(5).inspect_err(|why| eprintln!("no packet loss in this run: {why}")).ok();
     let load = Load {
-        domain: 62,
+        domain: 67,
         n: 10_000,
         rate_hz: 3000.0,
         hogs: 3,
