@@ -4,7 +4,10 @@
 //! feed-forwards (the identified friction and the frame motion from a frame
 //! IMU) at most halve the payload-rate RMS on every axis, for the FSMC and
 //! PI; with the frame model's inertias 30 % off they still do better than
-//! without.
+//! without. Over ROS 2 in real time (the simulator node in real time with
+//! its frame IMU on `vehicle/imu` at 1 kHz, the controller node with
+//! `params/realtime.yaml`, rate hold at zero) the figures come from the
+//! probe `probe_realtime_flight`, run by hand inside netns-run.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -12,6 +15,10 @@ mod common;
 
 use std::path::Path;
 use std::process::Command;
+use std::time::{Duration, Instant};
+
+use common::Proc;
+use common::hosts::{Probe, Topic};
 
 /// Payload-rate RMS per axis (x, y, z), °/s, per controller ("fsmc", "pi").
 fn hold(feedforward: &str, frame_model_scale: f64) -> Vec<(String, [f64; 3])> {
@@ -63,4 +70,84 @@ fn both_feedforwards_at_least_halve_the_flight_profile_s_payload_rate_on_every_a
     // Without feed-forward the FSMC holds better than PI on every axis.
     let (fsmc, pi) = (&off[0].1, &off[1].1);
     assert!((0..3).all(|i| fsmc[i] < pi[i]), "fsmc {fsmc:?} pi {pi:?}");
+}
+
+/// Payload-rate RMS per axis (x, y, z), °/s, over the truth that arrived in [from, to), and the sample count.
+fn rms_per_axis(truth: &[(Instant, i64, [f64; 3])], from: Instant, to: Instant) -> ([f64; 3], usize) {
+    let w: Vec<_> = truth.iter().filter(|t| t.0 >= from && t.0 < to).collect();
+    let n = w.len().max(1) as f64;
+    (std::array::from_fn(|i| (w.iter().map(|t| t.2[i].to_degrees().powi(2)).sum::<f64>() / n).sqrt()), w.len())
+}
+
+/// One real-time run of the flight profile: the pair started afresh, the
+/// payload-rate RMS per axis over seconds 5-25 of the profile.
+fn realtime_run(domain: u16, kind: &str, feedforward: &str) -> ([f64; 3], usize) {
+    let dir = common::scratch("flight_realtime");
+    let rt = common::params_file("realtime.yaml");
+    let friction = Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/results/friction_identified.yaml");
+    let friction = friction.display().to_string();
+    let probe = Probe::start(None, "flight", domain, &[Topic::Truth]);
+    let sim_args = ["--ros-args", "--params-file", &rt, "-p", "mode:=realtime", "-p", "scenario:=flight"];
+    let sim_extra = ["-p", "vehicle.rate_hz:=1000.0"];
+    let kind_arg = format!("controller:={kind}");
+    let mut ctl_args = vec!["--ros-args", "--params-file", &rt, "-p", &kind_arg];
+    // The frames' model: the simulator's inertias, as from CAD.
+    let frame = [
+        "feedforward.frame.enabled:=true",
+        "feedforward.frame.inertia_azimuth_kg_m2:=[0.020, 0.022, 0.018]",
+        "feedforward.frame.inertia_roll_kg_m2:=[0.012, 0.010, 0.014]",
+        "feedforward.frame.inertia_pitch_kg_m2:=[0.020, 0.016, 0.022]",
+    ];
+    if feedforward == "friction" || feedforward == "both" {
+        ctl_args.extend(["--params-file", &friction]);
+    }
+    if feedforward == "frame" || feedforward == "both" {
+        for f in &frame {
+            ctl_args.extend(["-p", f]);
+        }
+    }
+    let extra = std::env::var("FLIGHT_CTL_ARGS").unwrap_or_default();
+    ctl_args.extend(extra.split_whitespace());
+    let tag = format!("{kind}_{feedforward}");
+    let ctl = Proc::start("gimbal_controller", &ctl_args, domain, dir.join(format!("ctl_{tag}.log")));
+    // The profile starts with the simulator: after the controller is up.
+    std::thread::sleep(Duration::from_secs(2));
+    let all_sim: Vec<&str> = sim_args.iter().chain(&sim_extra).copied().collect();
+    let _sim = Proc::start("gimbal_sim", &all_sim, domain, dir.join(format!("sim_{tag}.log")));
+    probe.wait_for("the simulator's truth", Duration::from_secs(30), |s| !s.truth.is_empty());
+    let t0 = probe.seen().truth[0].0;
+    std::thread::sleep((t0 + Duration::from_secs(25)).saturating_duration_since(Instant::now()));
+    let r = rms_per_axis(&probe.seen().truth, t0 + Duration::from_secs(5), t0 + Duration::from_secs(25));
+    if std::env::var("FLIGHT_WINDOWS").is_ok() {
+        let w: Vec<String> = (0..25)
+            .map(|k| {
+                let from = t0 + Duration::from_secs(k);
+                let (x, n) = rms_per_axis(&probe.seen().truth, from, from + Duration::from_secs(1));
+                format!("{k}s {:.2}/{:.2}/{:.2} ({n})", x[0], x[1], x[2])
+            })
+            .collect();
+        eprintln!("  {tag} per second (x/y/z °/s): {}", w.join(", "));
+    }
+    drop(ctl);
+    r
+}
+
+/// Not a test: the real-time flight profile for `FLIGHT_KIND` (fsmc) with
+/// the feed-forwards `FLIGHT_FF` (off friction frame both),
+/// `FLIGHT_CTL_ARGS` added to the controller's arguments, and with
+/// `FLIGHT_WINDOWS` the RMS of every second. Inside netns-run:
+/// `launch_scripts/netns-run cargo test --release --test flight probe_realtime -- --ignored --nocapture`.
+#[test]
+#[ignore = "investigation probe; run by hand"]
+fn probe_realtime_flight() {
+    if std::env::var("NETNS_RUN_INSIDE").as_deref() != Ok("1") {
+        eprintln!("SKIPPED: needs a private network namespace (launch_scripts/netns-run)");
+        return;
+    }
+    let kind = std::env::var("FLIGHT_KIND").unwrap_or_else(|_| "fsmc".into());
+    let which = std::env::var("FLIGHT_FF").unwrap_or_else(|_| "off friction frame both".into());
+    for (i, ff) in which.split_whitespace().enumerate() {
+        let (r, n) = realtime_run(76 + i as u16, &kind, ff);
+        eprintln!("real time, {kind}, {ff}: {r:.4?} °/s ({n} samples)");
+    }
 }
