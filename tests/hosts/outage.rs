@@ -221,29 +221,43 @@ fn a_2_s_link_outage_gives_stale_and_zero_effort_then_a_bumpless_recovery() {
     // The ground link goes down: the monitor misses diagnostics only then,
     // and the pair does not notice.
     if let Some(g) = &ground {
-        g.wait_for_diagnostics(Duration::from_secs(5));
-        let e0 = epoch_s();
-        std::thread::sleep(Duration::from_secs(3));
-        let before_gap = g.longest_gap_s(e0, epoch_s());
-        let down = epoch_s();
-        h.link("ground", false);
-        let (r, ..) = measure(&plat, Duration::from_secs(2));
-        h.link("ground", true);
-        let up = epoch_s();
-        std::thread::sleep(Duration::from_secs(4));
-        let d = g.diagnostics();
-        let in_outage = d.iter().filter(|x| x.0 > down + 0.1 && x.0 < up).count();
-        let after = d.iter().filter(|x| x.0 > up).count();
-        let surface = g.surface_samples(up + 1.0, up + 3.0);
-        eprintln!(
-            "ground link outage: diagnostics {in_outage} during, {after} in 4 s after (longest gap before {before_gap:.2} s), sliding surface {surface} samples in 2 s after; pair RMS {:.3} °/s meanwhile",
-            r.rms_dps
-        );
-        assert!(before_gap < 2.5, "the monitor had a {before_gap:.1} s gap before its outage");
-        assert_eq!(in_outage, 0, "diagnostics reached the ground while its link was down");
-        assert!(after >= 2, "diagnostics came back to the ground after its link did ({after})");
-        assert!(surface > 50, "~/sliding_surface came back to the ground ({surface} in 2 s)");
-        assert!(r.rms_dps <= 1.5 * clean.rms_dps, "the pair suffered from the ground's outage: {r:?}");
+        let mut patience = Patience::new();
+        loop {
+            g.wait_for_diagnostics(Duration::from_secs(5));
+            let (t, steal) = (Instant::now(), Steal::now());
+            let e0 = epoch_s();
+            std::thread::sleep(Duration::from_secs(3));
+            let before_gap = g.longest_gap_s(e0, epoch_s());
+            let down = epoch_s();
+            h.link("ground", false);
+            let (r, r0, r1) = measure(&plat, Duration::from_secs(2));
+            h.link("ground", true);
+            let up = epoch_s();
+            std::thread::sleep(Duration::from_secs(4));
+            let d = g.diagnostics();
+            let in_outage = d.iter().filter(|x| x.0 > down + 0.1 && x.0 < up).count();
+            let after = d.iter().filter(|x| x.0 > up).count();
+            let surface = g.surface_samples(up + 1.0, up + 3.0);
+            eprintln!(
+                "ground link outage: diagnostics {in_outage} during, {after} in 4 s after (longest gap before {before_gap:.2} s), sliding surface {surface} samples in 2 s after; pair RMS {:.3} °/s meanwhile ({} samples)",
+                r.rms_dps, r.n
+            );
+            // The pair's window, measured again when the machine starved it
+            // (the ground's link is not the pair's: a starved window says
+            // nothing about it).
+            if r.rms_dps > 1.5 * clean.rms_dps
+                && let Some(why) = starved_without_loss(&veh, r0, r1)
+                && patience.again(t, &format!("ground outage: pair RMS {:.3} °/s, {why}, {}", r.rms_dps, steal.since()))
+            {
+                continue;
+            }
+            assert!(before_gap < 2.5, "the monitor had a {before_gap:.1} s gap before its outage");
+            assert_eq!(in_outage, 0, "diagnostics reached the ground while its link was down");
+            assert!(after >= 2, "diagnostics came back to the ground after its link did ({after})");
+            assert!(surface > 50, "~/sliding_surface came back to the ground ({surface} in 2 s)");
+            assert!(r.rms_dps <= 1.5 * clean.rms_dps, "the pair suffered from the ground's outage: {r:?}");
+            break;
+        }
     }
     drop(last_pair);
 }
