@@ -10,8 +10,57 @@ struct OutageRun {
     after: f64,
     recovered: f64,
     settled: f64,
+    /// Largest payload rate component 2-4 s after the link, °/s.
+    settled_max: f64,
     at_up_dps: f64,
     reference: InProcessOutage,
+    /// From the first IMU sample after the gap to the first non-zero effort.
+    recovery: Duration,
+    /// Largest |effort| in the first 5 ms of the recovery, N·m.
+    ramp_start: f64,
+}
+
+/// More deadline misses or late samples than this in the controller's ~4 s
+/// after the link came back (1 % of its cycles; an unloaded machine gives
+/// 0-20): the machine starved the pair, and the recovery it measured says
+/// nothing about the controller (see [`Patience`]).
+const STARVED_AFTER_UP: f64 = 40.0;
+
+/// How late the ground monitor (rclpy, spinning every 50 ms) may write a
+/// diagnostics message it read from its socket before its link went down, s.
+const MONITOR_LAG_S: f64 = 0.3;
+
+impl OutageRun {
+    /// The criteria this run fails, each with its figures. The 0-2 s window
+    /// holds the transient that removes the drift picked up while the effort
+    /// was zero: it must be within 1.5x of clean or of the same outage
+    /// without DDS, whichever is larger (the physics floor). From 200 ms on
+    /// the payload must be back within 1.5x of clean.
+    fn failures(&self) -> Vec<String> {
+        let mut f = Vec::new();
+        if self.recovery > Duration::from_millis(100) {
+            f.push(format!("effort came back {:?} after the link", self.recovery));
+        }
+        if self.ramp_start > 0.25 {
+            f.push(format!("the effort jumped to {:.3} N·m at the recovery (not bumpless)", self.ramp_start));
+        }
+        if !(self.after.is_finite() && self.settled_max < DIVERGED_DPS) {
+            f.push(format!("diverged: 0-2 s RMS {:.3} °/s, 2-4 s max {:.2} °/s", self.after, self.settled_max));
+        }
+        let floor = self.clean.max(self.reference.after);
+        if self.after > 1.5 * floor {
+            f.push(format!(
+                "0-2 s after the link {:.3} °/s, more than 1.5x both clean {:.3} and the same outage without DDS {:.3}",
+                self.after, self.clean, self.reference.after
+            ));
+        }
+        for (what, x) in [("0.2-2 s", self.recovered), ("2-4 s", self.settled)] {
+            if x > 1.5 * self.clean {
+                f.push(format!("{what} after the link came back the RMS is {x:.3} °/s, {:.2}x clean", x / self.clean));
+            }
+        }
+        f
+    }
 }
 
 #[test]
@@ -25,12 +74,19 @@ fn a_2_s_link_outage_gives_stale_and_zero_effort_then_a_bumpless_recovery() {
     let mut last_pair = None;
     let mut clean = None;
     let mut runs: Vec<OutageRun> = Vec::new();
+    let mut patience = Patience::new();
     // Five runs, each a fresh pair: consecutive outages in one run add up
     // (the payload drifts while the effort is zero, and the joints with it).
-    for run in 0..5 {
+    // A run the machine starved after link up, and that fails a criterion,
+    // is run again while the patience lasts.
+    let mut attempt = 0;
+    while runs.len() < 5 {
+        let run = runs.len();
+        attempt += 1;
         drop(last_pair.take());
         let t = Instant::now();
-        last_pair = Some(pair(&h, domain, &dir, &format!("outage{run}"), "platform", "vehicle", &[]));
+        let steal = Steal::now();
+        last_pair = Some(pair(&h, domain, &dir, &format!("outage{attempt}"), "platform", "vehicle", &[]));
         wait_engaged(&plat, t, "the pair across hosts engaged");
         std::thread::sleep(Duration::from_secs(3));
         let (c, ..) = measure(&plat, Duration::from_secs(4));
@@ -167,17 +223,34 @@ fn a_2_s_link_outage_gives_stale_and_zero_effort_then_a_bumpless_recovery() {
             "  controller after link up (diagnostics, ~4 s): {} deadline misses, {} late samples",
             starved.0, starved.1
         );
-        runs.push(OutageRun {
+        let r = OutageRun {
             clean: clean.rms_dps,
             after: after.rms_dps,
             recovered: recovered.rms_dps,
             settled: settled.rms_dps,
+            settled_max: settled.max_dps,
             at_up_dps: at_up.unwrap_or(f64::NAN),
             reference,
-        });
-        assert!(recovery <= Duration::from_millis(100), "run {run}: effort came back {recovery:?} after the link");
-        assert!(ramp_start <= 0.25, "run {run}: the effort jumped to {ramp_start} N·m at the recovery (not bumpless)");
-        assert!(after.max_dps.is_finite() && settled.max_dps < DIVERGED_DPS, "run {run}: {after:?} {settled:?}");
+            recovery,
+            ramp_start,
+        };
+        let failed = r.failures();
+        if !failed.is_empty()
+            && (starved.0 > STARVED_AFTER_UP || starved.1 > STARVED_AFTER_UP)
+            && patience.again(
+                t,
+                &format!(
+                    "outage {run}: {}; {} deadline misses and {} late samples after link up, {}",
+                    failed.join("; "),
+                    starved.0,
+                    starved.1,
+                    steal.since()
+                ),
+            )
+        {
+            continue;
+        }
+        runs.push(r);
     }
     // Every run's figures, then the checks: the acceptance's 0-2 s ratio is
     // printed for each run; what physics allows is the same outage without
@@ -201,41 +274,30 @@ fn a_2_s_link_outage_gives_stale_and_zero_effort_then_a_bumpless_recovery() {
     let within_clean = runs.iter().filter(|r| r.after <= 1.5 * r.clean).count();
     eprintln!("  0-2 s within 1.5x clean in {within_clean} of {} runs", runs.len());
     for (k, r) in runs.iter().enumerate() {
-        let floor = r.clean.max(r.reference.after);
-        assert!(
-            r.after <= 1.5 * floor,
-            "run {k}: 0-2 s after the link {:.3} °/s, more than 1.5x both clean {:.3} and the same outage without DDS {:.3}",
-            r.after,
-            r.clean,
-            r.reference.after
-        );
-        for (what, x) in [("0.2-2 s", r.recovered), ("2-4 s", r.settled)] {
-            assert!(
-                x <= 1.5 * r.clean,
-                "run {k}: {what} after the link came back the RMS is {x:.3} °/s, {:.2}x clean",
-                x / r.clean
-            );
-        }
+        let failed = r.failures();
+        assert!(failed.is_empty(), "run {k}: {}", failed.join("; "));
     }
     let clean = clean.unwrap();
     // The ground link goes down: the monitor misses diagnostics only then,
     // and the pair does not notice.
     if let Some(g) = &ground {
-        let mut patience = Patience::new();
         loop {
             g.wait_for_diagnostics(Duration::from_secs(5));
             let (t, steal) = (Instant::now(), Steal::now());
             let e0 = epoch_s();
             std::thread::sleep(Duration::from_secs(3));
             let before_gap = g.longest_gap_s(e0, epoch_s());
-            let down = epoch_s();
             h.link("ground", false);
+            // The link is down once `ip link` returns; what the monitor
+            // writes up to MONITOR_LAG_S later it may have read from its
+            // socket before (a loaded machine delays the rclpy spin).
+            let down = epoch_s();
             let (r, r0, r1) = measure(&plat, Duration::from_secs(2));
             h.link("ground", true);
             let up = epoch_s();
             std::thread::sleep(Duration::from_secs(4));
             let d = g.diagnostics();
-            let in_outage = d.iter().filter(|x| x.0 > down + 0.1 && x.0 < up).count();
+            let in_outage = d.iter().filter(|x| x.0 > down + MONITOR_LAG_S && x.0 < up).count();
             let after = d.iter().filter(|x| x.0 > up).count();
             let surface = g.surface_samples(up + 1.0, up + 3.0);
             eprintln!(
@@ -252,7 +314,12 @@ fn a_2_s_link_outage_gives_stale_and_zero_effort_then_a_bumpless_recovery() {
                 continue;
             }
             assert!(before_gap < 2.5, "the monitor had a {before_gap:.1} s gap before its outage");
-            assert_eq!(in_outage, 0, "diagnostics reached the ground while its link was down");
+            let late: Vec<String> =
+                d.iter().filter(|x| x.0 > down && x.0 < up).map(|x| format!("{:.2} s", x.0 - down)).collect();
+            assert_eq!(
+                in_outage, 0,
+                "diagnostics reached the ground while its link was down (at {late:?} after it went down)"
+            );
             assert!(after >= 2, "diagnostics came back to the ground after its link did ({after})");
             assert!(surface > 50, "~/sliding_surface came back to the ground ({surface} in 2 s)");
             assert!(r.rms_dps <= 1.5 * clean.rms_dps, "the pair suffered from the ground's outage: {r:?}");
