@@ -6,8 +6,10 @@
 //! PI; with the frame model's inertias 30 % off they still do better than
 //! without. Over ROS 2 in real time (the simulator node in real time with
 //! its frame IMU on `vehicle/imu` at 1 kHz, the controller node with
-//! `params/realtime.yaml`, rate hold at zero) the figures come from the
-//! probe `probe_realtime_flight`, run by hand inside netns-run.
+//! `params/realtime.yaml` and `attitude.heading_source: vehicle`, rate hold
+//! at zero) the same halving holds on every axis. The probe
+//! `probe_realtime_flight`, run by hand inside netns-run, prints the
+//! real-time figures for other settings.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -19,6 +21,14 @@ use std::time::{Duration, Instant};
 
 use common::Proc;
 use common::hosts::{Probe, Topic};
+
+/// One test at a time in this binary: the in-process runs load the CPU the
+/// real-time pair needs.
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn serial() -> std::sync::MutexGuard<'static, ()> {
+    SERIAL.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+}
 
 /// Payload-rate RMS per axis (x, y, z), °/s, per controller ("fsmc", "pi").
 fn hold(feedforward: &str, frame_model_scale: f64) -> Vec<(String, [f64; 3])> {
@@ -51,6 +61,7 @@ fn hold(feedforward: &str, frame_model_scale: f64) -> Vec<(String, [f64; 3])> {
 
 #[test]
 fn both_feedforwards_at_least_halve_the_flight_profile_s_payload_rate_on_every_axis() {
+    let _turn = serial();
     let off = hold("off", 1.0);
     let runs = [("friction", 1.0), ("frame", 1.0), ("both", 1.0), ("both", 0.7), ("both", 1.3)];
     let with: Vec<_> = runs.iter().map(|(ff, k)| hold(ff, *k)).collect();
@@ -82,6 +93,11 @@ fn rms_per_axis(truth: &[(Instant, i64, [f64; 3])], from: Instant, to: Instant) 
 /// One real-time run of the flight profile: the pair started afresh, the
 /// payload-rate RMS per axis over seconds 5-25 of the profile.
 fn realtime_run(domain: u16, kind: &str, feedforward: &str) -> ([f64; 3], usize) {
+    realtime_run_with(domain, kind, feedforward, &std::env::var("FLIGHT_CTL_ARGS").unwrap_or_default())
+}
+
+/// [`realtime_run`] with `extra` added to the controller's arguments.
+fn realtime_run_with(domain: u16, kind: &str, feedforward: &str, extra: &str) -> ([f64; 3], usize) {
     let dir = common::scratch("flight_realtime");
     let rt = common::params_file("realtime.yaml");
     let friction = Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/results/friction_identified.yaml");
@@ -106,7 +122,6 @@ fn realtime_run(domain: u16, kind: &str, feedforward: &str) -> ([f64; 3], usize)
             ctl_args.extend(["-p", f]);
         }
     }
-    let extra = std::env::var("FLIGHT_CTL_ARGS").unwrap_or_default();
     ctl_args.extend(extra.split_whitespace());
     let tag = format!("{kind}_{feedforward}");
     let ctl = Proc::start("gimbal_controller", &ctl_args, domain, dir.join(format!("ctl_{tag}.log")));
@@ -130,6 +145,46 @@ fn realtime_run(domain: u16, kind: &str, feedforward: &str) -> ([f64; 3], usize)
     }
     drop(ctl);
     r
+}
+
+/// Truth samples in the 20 s window below which the machine starved the
+/// real-time pair (1 kHz: 20 000; a starved VM delivers 15 000-19 000).
+const STARVED_BELOW: usize = 19_000;
+
+/// [`realtime_run`], run again (at most twice more) while the machine
+/// starved it and its RMS is above `limit` on some axis (when given).
+fn realtime_run_fed(domain: u16, kind: &str, feedforward: &str, args: &str, limit: Option<[f64; 3]>) -> [f64; 3] {
+    for attempt in 0..3 {
+        let (r, n) = realtime_run_with(domain, kind, feedforward, args);
+        eprintln!("real time, {kind}, {feedforward}: {r:.4?} °/s ({n} samples)");
+        let fails = limit.is_some_and(|l| (0..3).any(|i| r[i] > l[i]));
+        if n >= STARVED_BELOW || !fails || attempt == 2 {
+            return r;
+        }
+        eprintln!("  the machine starved the pair ({n} of 20 000 samples): run again");
+    }
+    unreachable!()
+}
+
+#[test]
+fn over_ros2_in_real_time_both_feedforwards_at_least_halve_the_flight_profile_s_payload_rate() {
+    if std::env::var("NETNS_RUN_INSIDE").as_deref() != Ok("1") {
+        eprintln!("SKIPPED: needs a private network namespace (launch_scripts/netns-run)");
+        return;
+    }
+    let _turn = serial();
+    // The simulator's vehicle/imu carries the vehicle's attitude: the
+    // estimator takes its gravity direction (and heading) from it, so the
+    // 0.3 g turn does not tilt the horizon or charge the gyro-bias estimate.
+    let args = "-p attitude.heading_source:=vehicle";
+    for (i, kind) in ["fsmc", "pi"].into_iter().enumerate() {
+        let domain = 94 + 2 * i as u16;
+        let off = realtime_run_fed(domain, kind, "off", args, None);
+        let both = realtime_run_fed(domain + 1, kind, "both", args, Some(off.map(|x| 0.5 * x)));
+        let ratio: [f64; 3] = std::array::from_fn(|k| both[k] / off[k]);
+        eprintln!("real time, {kind}: both {ratio:.2?} of off");
+        assert!(ratio.iter().all(|x| *x <= 0.5), "{kind}: both feed-forwards give {ratio:.2?} of off");
+    }
 }
 
 /// Not a test: the real-time flight profile for `FLIGHT_KIND` (fsmc) with
