@@ -221,7 +221,8 @@ fn the_flight_profile_is_held_and_friction_feedforward_halves_roll_and_pitch() {
 
 /// Yaw lock with the vehicle's attitude (`attitude.heading_source:
 /// vehicle`, 50 Hz as gimbal_sim publishes it) under a 0.5 °/s gyro bias on
-/// every axis, 600 s, at pitch −60° and next to nadir (+89°): the payload's
+/// every axis, 600 s, at pitch −60°, next to nadir (+89°) and at REP-103
+/// nadir (+90°, where the Euler yaw is undefined): the payload's
 /// earth yaw stays within 1° (without it, tens of degrees); follow mode is
 /// within 2° of the vehicle's heading 1 s after a 60 °/s turn; through the
 /// flight profile's 0.3 g coordinated turn roll and pitch stay within 0.5°
@@ -239,18 +240,31 @@ fn the_vehicle_heading_holds_yaw_without_drift_and_the_horizon_through_a_turn() 
     let hold = |p: &Protocol, pose: [f64; 3]| {
         envelope::run_hold(p, &PlantParams::default(), &fsmc, Kinematics::Jacobian, pose, HoldCommand::Angle).unwrap()
     };
-    for pose in [[0.0, -60.0, 0.0], [0.0, 89.0, 0.0]] {
+    // The earth-frame yaw error is the rotation about the vertical from the
+    // pose to the payload (defined at nadir, where the Euler yaw is not).
+    for pose in [[0.0, -60.0, 0.0], [0.0, 89.0, 0.0], [0.0, 90.0, 0.0]] {
         let mut p = Protocol { duration_s: 600.0, yaw_mode: YawMode::Lock, ..base.clone() };
         p.sensors.gyro_bias_rad_s = [0.5_f64.to_radians(); 3];
         let without = hold(&p, pose);
         p.heading_source = HeadingSource::Vehicle;
         let with = hold(&p, pose);
         eprintln!(
-            "lock at {pose:?}, 600 s: yaw error {:.3}° with the vehicle heading, {:.3}° without",
-            with.final_error_rpy_deg[2], without.final_error_rpy_deg[2]
+            "lock at {pose:?}, 600 s: yaw error {:.3}° (tilt {:.3}°) with the vehicle heading, {:.3}° without",
+            with.final_heading_error_deg, with.final_tilt_error_deg, without.final_heading_error_deg
         );
-        assert!(!with.diverged && with.final_error_rpy_deg[2].abs() < 1.0, "{:?}", with.final_error_rpy_deg);
-        assert!(without.final_error_rpy_deg[2].abs() > 10.0, "{:?}", without.final_error_rpy_deg);
+        let brief = |r: &HoldResult| {
+            format!(
+                "diverged {}, {:.1} s, heading {:.3}°, tilt {:.3}°",
+                r.diverged, r.t_end_s, r.final_heading_error_deg, r.final_tilt_error_deg
+            )
+        };
+        assert!(!with.diverged && with.t_end_s >= 599.0, "{pose:?}: {}", brief(&with));
+        assert!(
+            with.final_heading_error_deg.abs() < 1.0 && with.final_tilt_error_deg < 1.0,
+            "{pose:?}: {}",
+            brief(&with)
+        );
+        assert!(!without.diverged && without.final_heading_error_deg.abs() > 10.0, "{pose:?}: {}", brief(&without));
     }
     // Follow: a 60 °/s turn over 2-5 s.
     let mut p =

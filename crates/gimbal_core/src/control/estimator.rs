@@ -149,13 +149,24 @@ impl AttitudeEstimator {
         self.bias
     }
 
-    /// The attitude with roll and pitch from a specific-force reading (which
-    /// points up at rest) and the yaw of `yaw_from`: the levelled start.
+    /// `from` tilted by the smallest rotation that makes its "up" agree with
+    /// a specific-force reading (which points up at rest): the levelled
+    /// start. The rotation is about a horizontal axis, so `from`'s heading
+    /// is kept, at every pose: unlike roll and pitch from atan2 of the
+    /// reading's components, it stays defined at and near nadir, where the
+    /// reading lies along the payload's x axis.
     #[must_use]
-    pub fn levelled(accel: &Vector3<f64>, yaw_from: &UnitQuaternion<f64>) -> UnitQuaternion<f64> {
-        let roll = accel[1].atan2(accel[2]);
-        let pitch = (-accel[0]).atan2(accel[1].hypot(accel[2]));
-        attitude::from_euler(roll, pitch, attitude::to_euler(yaw_from)[2])
+    pub fn levelled(accel: &Vector3<f64>, from: &UnitQuaternion<f64>) -> UnitQuaternion<f64> {
+        let v = from.inverse_transform_vector(&Vector3::z());
+        let a = accel.normalize();
+        // d takes the measured up onto the predicted one: (from ⊗ d)⁻¹ z = a.
+        let d = UnitQuaternion::rotation_between(&a, &v).unwrap_or_else(|| {
+            // Upside down: half a turn about any axis across the reading.
+            let across = a.cross(&Vector3::x());
+            let across = if across.norm() > 0.5 { across } else { a.cross(&Vector3::y()) };
+            UnitQuaternion::from_axis_angle(&nalgebra::Unit::new_normalize(across), core::f64::consts::PI)
+        });
+        from * d
     }
 
     /// Advances by one sample of `dt_s` with the gyro reading `gyro` (payload
@@ -293,9 +304,21 @@ mod tests {
     }
 
     #[test]
-    fn levelled_start_takes_roll_and_pitch_from_gravity() {
+    fn levelled_start_takes_the_tilt_from_gravity_and_keeps_the_heading_at_every_pose() {
         let truth = attitude::from_euler(0.2, -1.2, 0.7);
         let q = AttitudeEstimator::levelled(&up_in(&truth), &truth);
         assert!(q.angle_to(&truth) < 1e-12);
+        // From a start 3° off in roll and pitch, at nadir too: the tilt is the
+        // reading's, the heading the start's.
+        for pitch in [-90.0_f64, -45.0, 0.0, 89.99, 90.0] {
+            let truth = attitude::from_euler(0.0, pitch.to_radians(), 0.4);
+            let from = attitude::exp(&Vector3::new(0.05, -0.03, 0.0)) * truth;
+            let q = AttitudeEstimator::levelled(&up_in(&truth), &from);
+            assert!(up_in(&q).angle(&up_in(&truth)) < 1e-7, "pitch {pitch}");
+            let h = attitude::heading_error(&q, &truth);
+            assert!(h.abs() < 0.2_f64.to_radians(), "pitch {pitch}: heading moved {h}");
+        }
+        let flipped = AttitudeEstimator::levelled(&Vector3::new(0.0, 0.0, -GRAVITY_M_S2), &UnitQuaternion::identity());
+        assert!(up_in(&flipped).angle(&Vector3::new(0.0, 0.0, -1.0)) < 1e-7);
     }
 }

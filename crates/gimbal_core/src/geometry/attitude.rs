@@ -72,9 +72,59 @@ pub fn to_euler(q: &UnitQuaternion<f64>) -> [f64; 3] {
     [roll, pitch, yaw]
 }
 
+/// The yaw y (rad, in (−π, π]) for which `from_euler(roll_rad,
+/// pitch_rad, y)` is closest to `q`: the twist about the reference z axis of
+/// q ⊗ from_euler(roll, pitch, 0)⁻¹. It is the heading of `q` in the sense
+/// of a command with that roll and pitch, and unlike the yaw of
+/// [`to_euler`] it stays well defined at and near pitch ±90° (nadir), where
+/// the Euler split of yaw and roll is ill-conditioned. For `q` =
+/// from_euler(roll, pitch, Y) it is Y.
+#[must_use]
+pub fn heading_for(q: &UnitQuaternion<f64>, roll_rad: f64, pitch_rad: f64) -> f64 {
+    twist_z(&(q * from_euler(roll_rad, pitch_rad, 0.0).inverse()))
+}
+
+/// The rotation about the reference z axis (rad, in (−π, π]) that takes
+/// `target` closest to `q`: the heading error of `q` against `target`,
+/// well defined at every pose (see [`heading_for`]).
+#[must_use]
+pub fn heading_error(q: &UnitQuaternion<f64>, target: &UnitQuaternion<f64>) -> f64 {
+    twist_z(&(q * target.inverse()))
+}
+
+/// The angle (rad, in (−π, π]) of the twist of `p` about z (swing-twist
+/// decomposition): the rotation about z with the largest |⟨p, ·⟩|.
+fn twist_z(p: &UnitQuaternion<f64>) -> f64 {
+    let y = 2.0 * p.k.atan2(p.w);
+    if y > core::f64::consts::PI {
+        y - core::f64::consts::TAU
+    } else if y <= -core::f64::consts::PI {
+        y + core::f64::consts::TAU
+    } else {
+        y
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn heading_for_is_the_yaw_of_the_command_at_every_pitch_including_nadir() {
+        for pitch in [-90.0_f64, -89.999, -60.0, 0.0, 45.0, 89.999, 90.0] {
+            for yaw in [-179.0_f64, -90.0, -10.0, 0.0, 33.0, 179.0] {
+                let (p, y) = (pitch.to_radians(), yaw.to_radians());
+                let q = from_euler(0.2, p, y);
+                assert!((heading_for(&q, 0.2, p) - y).abs() < 1e-9, "pitch {pitch} yaw {yaw}");
+                // A small rotation off the command: the heading moves by
+                // its component about the vertical only.
+                let off = exp(&Vector3::new(1e-6, -2e-6, 0.0)) * q;
+                assert!((heading_for(&off, 0.2, p) - y).abs() < 1e-5, "pitch {pitch} yaw {yaw}");
+                let turned = exp(&Vector3::new(0.0, 0.0, 0.01)) * q;
+                assert!((heading_error(&turned, &q) - 0.01).abs() < 1e-12);
+            }
+        }
+    }
 
     #[test]
     fn integration_of_a_constant_rate_is_the_closed_form() {

@@ -147,7 +147,10 @@ impl ControllerRuntime {
                 euler[2]
             }
         };
-        let y = *self.yaw_target_rad.get_or_insert_with(|| attitude::to_euler(&q)[2]);
+        // The first target: the estimate's heading in the sense of this
+        // command's roll and pitch (not its Euler yaw, which at and near
+        // nadir is any angle: the payload would be turned to it).
+        let y = *self.yaw_target_rad.get_or_insert_with(|| attitude::heading_for(&q, euler[0], euler[1]));
         let y = wrap_pi(y + k * wrap_pi(goal - y));
         self.yaw_target_rad = Some(y);
         let qd = attitude::from_euler(euler[0], euler[1], y);

@@ -79,6 +79,13 @@ pub struct HoldResult {
     /// (start pose)⁻¹ ⊗ (payload) split as REP-103 roll, pitch, yaw
     /// differences, °.
     pub final_error_rpy_deg: [f64; 3],
+    /// True heading error at the end: the rotation about the earth
+    /// vertical from the start pose to the payload ([`attitude::heading_error`]),
+    /// °. Unlike the Euler yaw difference it is defined at nadir.
+    pub final_heading_error_deg: f64,
+    /// True tilt error at the end: the angle between the payload's "up"
+    /// and the start pose's, °.
+    pub final_tilt_error_deg: f64,
     /// (t, payload yaw, vehicle yaw), °, sampled every 0.1 s: for the yaw studies.
     pub yaw_trace_deg: Vec<(f64, f64, f64)>,
     /// (t, payload-rate RMS x, y, z over the 0.1 s up to t), °/s.
@@ -173,6 +180,9 @@ pub fn run_hold(
     }
     let rate_rms_dps = if n == 0 { [f64::NAN; 3] } else { sum_sq.map(|x| (x / n as f64).sqrt()) };
     let final_error_rpy_deg = error_rpy_deg(&last_q, pose_deg);
+    let final_heading_error_deg = attitude::heading_error(&last_q, &target).to_degrees();
+    let up = |q: &UnitQuaternion<f64>| q.inverse_transform_vector(&nalgebra::Vector3::z());
+    let final_tilt_error_deg = up(&last_q).angle(&up(&target)).to_degrees();
     Ok(HoldResult {
         controller: config.kind,
         kinematics,
@@ -181,6 +191,8 @@ pub fn run_hold(
         diverged,
         t_end_s,
         final_error_rpy_deg,
+        final_heading_error_deg,
+        final_tilt_error_deg,
         yaw_trace_deg: trace,
         rate_trace_dps: rate_trace,
         error_trace_deg: error_trace,

@@ -216,7 +216,7 @@ pub(super) fn run_hold_cli(
         }
         let e = r.final_error_rpy_deg;
         println!(
-            "{} {} hold {:?} for {:.0} s ({}, {}): rate RMS {:.4} {:.4} {:.4} deg/s{}; final error roll {:+.3} pitch {:+.3} yaw {:+.3} deg",
+            "{} {} hold {:?} for {:.0} s ({}, {}): rate RMS {:.4} {:.4} {:.4} deg/s{}; final error roll {:+.3} pitch {:+.3} yaw {:+.3} deg, heading {:+.3} deg, tilt {:.3} deg",
             r.controller,
             r.kinematics,
             pose,
@@ -229,7 +229,9 @@ pub(super) fn run_hold_cli(
             if r.diverged { " DIVERGED" } else { "" },
             e[0],
             e[1],
-            e[2]
+            e[2],
+            r.final_heading_error_deg,
+            r.final_tilt_error_deg
         );
         if protocol.scenario.accelerates() {
             let (t0, hold, g) = gimbal_plant::runtime::FLIGHT_TURN;
@@ -282,6 +284,8 @@ pub(super) fn run_hold_cli(
             "rate_rms_dps": r.rate_rms_dps,
             "diverged": r.diverged,
             "final_error_rpy_deg": r.final_error_rpy_deg,
+            "final_heading_error_deg": r.final_heading_error_deg,
+            "final_tilt_error_deg": r.final_tilt_error_deg,
             "yaw_trace_deg": r.yaw_trace_deg,
         }));
     }
