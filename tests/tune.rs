@@ -130,8 +130,9 @@ fn friction_feedforward_identified_by_the_tuner_deepens_isolation_and_tolerates_
     for ((kind, f, off), (_, _, on)) in without.iter().zip(&with) {
         let gain: Vec<f64> = (0..3).map(|a| off[a] - on[a]).collect();
         eprintln!("{kind:?} {f:.1} Hz: without {off:.2?} dB, with {on:.2?} dB: {gain:.1?} dB deeper");
-        // PI: at least 15 dB deeper everywhere. FSMC: at least 6 dB at 1
-        // and 5 Hz; at 0.2 Hz its own floor (not friction) limits it.
+        // PI: at least 15 dB deeper everywhere. The FSMC with the paper's
+        // a = 1: at least 6 dB at 1 and 5 Hz; at 0.2 Hz its own floor (not
+        // friction) limits it, which a stiffer a removes (below).
         let need = match (kind, *f < 0.5) {
             (ControllerKind::Pi, _) => 15.0,
             (ControllerKind::Fsmc, false) => 6.0,
@@ -143,6 +144,29 @@ fn friction_feedforward_identified_by_the_tuner_deepens_isolation_and_tolerates_
         for ((kind, f, off), (_, _, on)) in without.iter().zip(&isolation_db(&cfg, Some(k))) {
             eprintln!("friction x{k}: {kind:?} {f:.1} Hz: {on:.2?} dB (without {off:.2?})");
             assert!((0..3).all(|a| on[a] <= off[a]), "friction x{k}: {kind:?} at {f} Hz shallower: {on:?} vs {off:?}");
+        }
+    }
+    // What the FSMC needs under feed-forward: a stiffer fixed gain. With
+    // a = 10 N·m·s/rad (the shipped a = 1 is the paper's) its own floor drops
+    // and the feed-forward deepens it at least 6 dB at 0.2 Hz too, without
+    // ever making it shallower with the friction 30 % off.
+    let mut stiff = cfg.clone();
+    stiff.controller.fsmc.a = [10.0; 3];
+    let fsmc = |v: Vec<(ControllerKind, f64, [f64; 3])>| -> Vec<(f64, [f64; 3])> {
+        v.into_iter().filter(|p| p.0 == ControllerKind::Fsmc).map(|p| (p.1, p.2)).collect()
+    };
+    let without = fsmc(isolation_db(&stiff, None));
+    for k in [1.0, 0.7, 1.3] {
+        for ((f, off), (_, on)) in without.iter().zip(fsmc(isolation_db(&stiff, Some(k)))) {
+            let gain: Vec<f64> = (0..3).map(|a| off[a] - on[a]).collect();
+            eprintln!(
+                "FSMC a = 10, friction x{k}, {f:.1} Hz: without {off:.2?} dB, with {on:.2?} dB: {gain:.1?} dB deeper"
+            );
+            let need = if k == 1.0 { 6.0 } else { 0.0 };
+            assert!(
+                gain.iter().all(|&d| d >= need),
+                "FSMC a = 10, friction x{k}, {f} Hz: {gain:?} dB deeper, need {need}"
+            );
         }
     }
 }
