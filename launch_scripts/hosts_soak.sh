@@ -13,6 +13,14 @@
 # minute), soak.svg (RSS and IAE over time), the nodes' smaps at minutes 1,
 # 10, 20, 30 and the logs; the summary is printed.
 #
+# SOAK_LOSS_PCT=N drops N % of the UDP packets in and out of the vehicle
+# host (its controller's link; nftables, as hosts.sh loss) for the whole run.
+# SOAK_HOGS=N:ON:OFF starves the machine on purpose: N CPU hogs (busy
+# loops) run for ON s, then none for OFF s, over and over (e.g. 2:20:40, a
+# third of the time both cores taken). The experiment's count of reliable
+# ~/truth samples lost (`... samples lost in real time`, none when absent)
+# and the controller's deadline misses are in the summary.
+#
 # SOAK_HEAPTRACK=ctl|sim|both runs that node under heaptrack (the trace in
 # OUT_DIR/heaptrack.NODE.*; `heaptrack_print -M OUT.massif TRACE` gives the
 # heap over time by allocation site). RSS is then the node's own process
@@ -32,6 +40,13 @@ py="$root/.venv/bin/python"
 (cd "$root" && cargo build --release --quiet --bins)
 h="$here/hosts.sh"
 "$h" up
+loss_pct="${SOAK_LOSS_PCT:-0}"
+[[ "$loss_pct" =~ ^[0-9]+$ ]] && [ "$loss_pct" -le 100 ] || { echo "hosts_soak.sh: SOAK_LOSS_PCT must be an integer 0..100, got '$loss_pct'" >&2; exit 1; }
+hogs="${SOAK_HOGS:-}"
+if [ -n "$hogs" ] && ! [[ "$hogs" =~ ^[0-9]+:[0-9]+:[0-9]+$ ]]; then
+  echo "hosts_soak.sh: SOAK_HOGS must be N:ON:OFF (hogs, seconds on, seconds off), got '$hogs'" >&2
+  exit 1
+fi
 pids=() # our children, waited for
 sig=()  # what gets SIGINT: the nodes themselves (not heaptrack's script) and the rest
 cleanup() {
@@ -98,6 +113,19 @@ sample() { # minute: wall s, VmRSS and RssAnon (kB) of both nodes, the 1-minute 
   printf ',%s\n' "$(cut -d' ' -f1 /proc/loadavg)"
 }
 sleep 5
+[ "$loss_pct" = 0 ] || "$h" loss vehicle "$loss_pct"
+if [ -n "$hogs" ]; then
+  IFS=: read -r hog_n hog_on hog_off <<<"$hogs"
+  (
+    trap 'kill $(jobs -p) 2>/dev/null; exit 0' INT TERM
+    while true; do
+      for _ in $(seq "$hog_n"); do timeout "$hog_on" sh -c 'while :; do :; done' & done
+      wait
+      sleep "$hog_off" & wait $!
+    done
+  ) &
+  pids+=("$!")
+fi
 echo "minute,wall_s,ctl_rss_kb,ctl_anon_kb,sim_rss_kb,sim_anon_kb,load1" > "$out/rss.csv"
 "$h" exec ground "$bin/gimbal_experiment" --transport ros --realtime --params "$params" --controller fsmc \
   --adaptation bounded --axes azimuth --duration "$soak" --json "$out/soak.json" > "$out/experiment.txt" 2>&1 &
@@ -121,7 +149,9 @@ status=0
 wait "$exp" || status=$?
 cleanup
 trap - EXIT
-echo "soak: ${soak} s real time across hosts (experiment exit $status), params $(basename "$params"), output in $out"
+echo "soak: ${soak} s real time across hosts (experiment exit $status), params $(basename "$params"), ${loss_pct} % loss on the vehicle's link, CPU hogs ${hogs:-none} (N:on s:off s), output in $out"
+lost="$(grep -h "samples lost in real time" "$out/experiment.txt" || true)"
+echo "reliable ~/truth: ${lost:-no sample lost}"
 grep -h "loop period over the run\|inputs over the run" "$out/controller.log" | sed 's/^\[[^]]*\] */controller: /' || true
 python3 "$here/soak_report.py" "$out"
 exit "$status"
