@@ -54,11 +54,20 @@ pub struct ServiceStats {
     pub unmatched: AtomicU64,
     /// Replies that had to wait for the match.
     pub waited: AtomicU64,
+    /// Requests refused unread: they came without a related sample
+    /// identity, so not in rmw_fastrtps's ("enhanced") format but with the
+    /// call's header inside the body (rmw_cyclonedds, or the "basic"
+    /// mapping), which this server would read as the request itself.
+    pub foreign: AtomicU64,
 }
 
 /// The counters of every server of this process (one node per process).
-pub static STATS: ServiceStats =
-    ServiceStats { replies: AtomicU64::new(0), unmatched: AtomicU64::new(0), waited: AtomicU64::new(0) };
+pub static STATS: ServiceStats = ServiceStats {
+    replies: AtomicU64::new(0),
+    unmatched: AtomicU64::new(0),
+    waited: AtomicU64::new(0),
+    foreign: AtomicU64::new(0),
+};
 
 /// Who asked: the request's related sample identity.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -207,10 +216,25 @@ where
                                 rid.sequence_number
                             },
                         },
-                        None => RequestId {
-                            client: GUID::from(info.publisher_gid()),
-                            sequence_number: info.sequence_number(),
-                        },
+                        None => {
+                            // rmw_fastrtps and ros2-client clients always send
+                            // one. Without it the body starts with a header
+                            // (rmw_cyclonedds: 16 bytes of client GUID and
+                            // sequence number), which the request type would
+                            // decode as its fields: a Trigger would run, a
+                            // SetBool would read a GUID byte as its data.
+                            // Refused, not acted on; no reply (the client
+                            // could not read ours).
+                            let n = STATS.foreign.fetch_add(1, Ordering::Relaxed) + 1;
+                            log::warn!(
+                                "{}: request from {:?} refused: no related sample identity, so not rmw_fastrtps's \
+                                 request format (a client on rmw_cyclonedds? this server speaks rmw_fastrtps's \
+                                 only); {n} such requests so far",
+                                self.name,
+                                GUID::from(info.publisher_gid())
+                            );
+                            continue;
+                        }
                     };
                     log::debug!("{}: request {} from {:?}", self.name, id.sequence_number, id.client);
                     let resp = handle(req).await;

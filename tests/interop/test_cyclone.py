@@ -1,0 +1,177 @@
+"""A second DDS vendor: Eclipse Cyclone DDS (the `cyclonedds` Python binding,
+no ROS), beside rclpy on Fast DDS, as our nodes' peer.
+
+1. The closed loop through a Cyclone relay (gimbal_sim's imu and
+   joint_states to the controller, its effort back: Cyclone reads what
+   RustDDS writes and writes what RustDDS reads, with ROS 2 wire names and
+   types) stabilizes like the same loop through the rclpy relay, measured
+   in the same test: payload-rate RMS within 1.2x.
+2. Reliable both ways under 5 % packet loss (nftables on `lo`), with
+   Cyclone and with rclpy as the peer: gimbal_sim in lockstep, the peer
+   answering each IMU sample once with a reliable effort (a lost one stalls
+   the run) and reading the reliable keep-all truth (none may be missing).
+   The repairs run through the vendored RustDDS's ACKNACK and HEARTBEAT
+   handling with both vendors.
+"""
+
+import json
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from rclpy.serialization import deserialize_message
+from geometry_msgs.msg import Vector3Stamped
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
+
+from interop_support import ROOT, RT_PRIORITY, FileRecord, wait_for
+
+HERE = Path(__file__).resolve().parent
+RELAY = HERE / 'relay.py'
+CYCLONE_RELAY = HERE / 'cyclone_relay.py'
+PEER = HERE / 'lockstep_peer.py'
+ROUTES = [
+    'sensor_msgs/msg/Imu:/sim/imu:/imu:best_effort',
+    'sensor_msgs/msg/JointState:/sim/joint_states:/joint_states:best_effort',
+    'sensor_msgs/msg/JointState:/effort:/sim/effort:reliable',
+]
+SETTLE_S, WINDOW_S = 1.0, 6.0
+
+
+def rms_after_reset(launch, peer, tmp_path, relay_program, tag):
+    """Payload-rate RMS (x, y, z), °/s, over [SETTLE_S, SETTLE_S + WINDOW_S]
+    of a run started with /gimbal_sim/reset under control, the loop closed
+    through the relay `relay_program`; the nodes are stopped after."""
+    truth_file, effort_file = tmp_path / f'truth_{tag}.rec', tmp_path / f'effort_{tag}.rec'
+    recorder = launch(f'recorder_{tag}', raw_args=[
+        f'record=geometry_msgs/msg/Vector3Stamped:/gimbal_sim/truth/payload_rate:reliable:{truth_file}',
+        f'record=sensor_msgs/msg/JointState:/sim/effort:reliable:{effort_file}',
+    ], program=[sys.executable, str(RELAY)], realtime=max(1, RT_PRIORITY - 5))
+    relay = launch(f'relay_{tag}', raw_args=ROUTES, program=[sys.executable, str(relay_program)], realtime=True)
+    for p in (recorder, relay):
+        wait_for(lambda: 'ready' in p.output(), 15.0, f'{p.binary} to start', lambda: p.describe())
+    sim = launch('gimbal_sim', '-p', 'mode:=realtime', '-r', 'imu:=/sim/imu', '-r', 'joint_states:=/sim/joint_states',
+                 '-r', 'effort:=/sim/effort', realtime=True)
+    ctl = launch('gimbal_controller', '--params-file', str(ROOT / 'params/realtime.yaml'), realtime=True)
+    truth, efforts = FileRecord(truth_file), FileRecord(effort_file)
+    wait_for(lambda: any(any(deserialize_message(r, JointState).effort) for r in efforts.msgs()[-50:]), 20.0,
+             f'non-zero efforts through the {tag} relay', lambda: f'{ctl.describe()}; {relay.describe()}')
+    for node in ('gimbal_controller', 'gimbal_sim'):
+        r = peer.call(peer.node.create_client(Trigger, f'/{node}/reset'), Trigger.Request(), what=f'/{node}/reset')
+        assert r.success, r
+    runs = [[]]
+
+    def update():
+        for raw in truth.msgs()[sum(map(len, runs)):]:
+            m = deserialize_message(raw, Vector3Stamped)
+            t = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
+            if runs[-1] and t < runs[-1][-1][0]:
+                runs.append([])
+            runs[-1].append((t, (m.vector.x, m.vector.y, m.vector.z)))
+        return runs
+    wait_for(lambda: len(update()) >= 2 and runs[-1][-1][0] >= SETTLE_S + WINDOW_S, 40.0,
+             f'{SETTLE_S + WINDOW_S} s of truth after /gimbal_sim/reset ({tag})', lambda: f'{relay.describe()}')
+    sel = [w for t, w in runs[-1] if SETTLE_S <= t <= SETTLE_S + WINDOW_S]
+    assert len(sel) >= 0.75 * WINDOW_S * 1000, f'{tag}: only {len(sel)} truth samples in {WINDOW_S} s'
+    rms = [math.degrees(math.sqrt(sum(w[i] ** 2 for w in sel) / len(sel))) for i in range(3)]
+    for p in (ctl, sim, relay, recorder):
+        p.stop(timeout=5.0)
+    return rms, len(sel)
+
+
+@pytest.mark.time_limit(150)
+def test_the_loop_through_cyclone_stabilizes_like_the_loop_through_rclpy(launch, peer, tmp_path):
+    fast, n_fast = rms_after_reset(launch, peer, tmp_path, RELAY, 'rclpy')
+    cyc, n_cyc = rms_after_reset(launch, peer, tmp_path, CYCLONE_RELAY, 'cyclone')
+    total = lambda r: math.sqrt(sum(x * x for x in r))  # noqa: E731
+    print(f'payload-rate RMS x/y/z °/s: through rclpy {[round(x, 4) for x in fast]} ({n_fast} samples), '
+          f'through Cyclone {[round(x, 4) for x in cyc]} ({n_cyc}); ratio {total(cyc) / total(fast):.2f}')
+    assert all(x < 1.0 for x in cyc), f'not stabilized through Cyclone: {cyc} °/s'
+    assert total(cyc) <= 1.2 * total(fast), f'through Cyclone {cyc} °/s, through rclpy {fast} °/s: over 1.2x'
+
+
+LOSS_TABLE = 'gimbal_interop_loss'
+
+
+def set_loss(pct: int):
+    subprocess.run(['nft', 'delete', 'table', 'inet', LOSS_TABLE], capture_output=True)
+    if pct:
+        rule = f'oifname "lo" meta l4proto udp numgen random mod 100 < {pct} counter drop'
+        subprocess.run(['nft', '-f', '-'], check=True, text=True, input=(
+            f'table inet {LOSS_TABLE} {{ chain out {{ type filter hook output priority 0; policy accept; {rule}; }}; }}'))
+
+
+def dropped() -> int:
+    out = subprocess.run(['nft', 'list', 'table', 'inet', LOSS_TABLE], capture_output=True, text=True).stdout
+    return sum(int(w.split()[1]) for w in out.split('counter')[1:] if w.split()[0] == 'packets')
+
+
+@pytest.mark.time_limit(150)
+@pytest.mark.parametrize('vendor', ['cyclone', 'rclpy'])
+def test_reliable_topics_lose_nothing_both_ways_under_5_percent_loss(launch, domain_id, vendor):
+    if subprocess.run(['nft', 'list', 'tables'], capture_output=True).returncode != 0:
+        pytest.skip('nft (nftables) not available here: no packet loss')
+    n = 3000
+    set_loss(5)
+    try:
+        peer_proc = subprocess.Popen([sys.executable, str(PEER), vendor, str(n), '150'],
+                                     env=dict(os.environ, ROS_DOMAIN_ID=str(domain_id)),
+                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=HERE)
+        sim = launch('gimbal_sim', '--params-file', str(ROOT / 'params/default.yaml'), '-p', 'mode:=lockstep',
+                     '-p', f'scenario.duration_s:={n / 1000}', '-p', 'publish_setpoints:=false',
+                     # The peer's start-up (its interpreter, its discovery) may
+                     # take seconds on a loaded machine; a lost effort is never
+                     # answered again, so it still stalls the run for good.
+                     '-p', 'effort_timeout_s:=100.0')
+        out, err = peer_proc.communicate(timeout=200)
+        lost = dropped()
+    finally:
+        set_loss(0)
+    assert peer_proc.returncode == 0, err[-3000:]
+    r = json.loads(out.strip().splitlines()[-1])
+    print(f'{vendor}, 5 % loss ({lost} packets dropped): {r}')
+    assert lost > 50, f'the loss rule dropped only {lost} packets'
+    log = sim.output()
+    assert 'run finished: ' + str(n) + ' samples' in log, (
+        f'the lockstep run did not finish: an effort from {vendor} was lost? {r}; sim log tail: {log[-2000:]}')
+    assert r['answered'] == n, r
+    assert r['gaps'] == 0 and r['last_ns'] == (n - 1) * 1_000_000, f'reliable truth samples lost to {vendor}: {r}'
+
+
+def test_a_service_request_in_rmw_cyclonedds_format_is_refused_not_acted_on(launch, domain_id):
+    """Our servers speak rmw_fastrtps's request format. A request in
+    rmw_cyclonedds's (the call's header inside the body, no related sample
+    identity) would decode as a wrong request: a `~/reset` Trigger would
+    run. It is refused with a WARN instead, and the simulator does not
+    restart (its truth stamps go on rising)."""
+    from cyclonedds.core import Policy, Qos
+    from cyclonedds.pub import DataWriter
+    from cyclonedds.sub import DataReader, InvalidSample
+    from cyclonedds.topic import Topic
+    from cyclonedds.util import duration
+
+    from cyclone_types import TriggerRequestCyclone, Vector3Stamped, participant
+    sim = launch('gimbal_sim', '-p', 'mode:=realtime')
+    dp = participant(domain_id)
+    rel = Qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.History.KeepLast(10))
+    truth = DataReader(dp, Topic(dp, 'rt/gimbal_sim/truth/payload_rate', Vector3Stamped),
+                       qos=Qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.History.KeepAll))
+    rq = DataWriter(dp, Topic(dp, 'rq/gimbal_sim/resetRequest', TriggerRequestCyclone), qos=rel)
+    stamps = []
+
+    def take():
+        stamps.extend(s.header.stamp.sec + s.header.stamp.nanosec * 1e-9
+                      for s in truth.take(N=1000) if not isinstance(s, InvalidSample))
+        return stamps
+    wait_for(lambda: len(take()) > 0 and stamps[-1] > 2.0, 20.0, '2 s of truth through Cyclone', sim.describe)
+    wait_for(lambda: 'refused' in sim.output() or (rq.write(TriggerRequestCyclone(
+        guid_second_half=[1, 2, 3, 4, 5, 6, 7, 8], sequence_number_low=1)) and False), 10.0,
+        'the simulator to refuse the Cyclone-format ~/reset', sim.describe)
+    t_refused = stamps[-1] if take() else 0.0
+    wait_for(lambda: take()[-1] > t_refused + 1.0, 10.0, '1 s more of truth', sim.describe)
+    print([ln for ln in sim.output().splitlines() if 'refused' in ln][:1])
+    restarted = [b for a, b in zip(stamps, stamps[1:]) if b < a]
+    assert not restarted, f'the simulator restarted (its time went back to {restarted[0]} s): the request was acted on'
