@@ -36,7 +36,7 @@ PEER = HERE / 'lockstep_peer.py'
 ROUTES = [
     'sensor_msgs/msg/Imu:/sim/imu:/imu:best_effort',
     'sensor_msgs/msg/JointState:/sim/joint_states:/joint_states:best_effort',
-    'sensor_msgs/msg/JointState:/effort:/sim/effort:reliable',
+    'sensor_msgs/msg/JointState:/effort:/sim/effort:reliable:lat',
 ]
 SETTLE_S, WINDOW_S = 1.0, 6.0
 
@@ -48,7 +48,9 @@ def rms_after_reset(launch, peer, tmp_path, relay_program, tag):
     truth_file, effort_file = tmp_path / f'truth_{tag}.rec', tmp_path / f'effort_{tag}.rec'
     recorder = launch(f'recorder_{tag}', raw_args=[
         f'record=geometry_msgs/msg/Vector3Stamped:/gimbal_sim/truth/payload_rate:reliable:{truth_file}',
-        f'record=sensor_msgs/msg/JointState:/sim/effort:reliable:{effort_file}',
+        # The controller's own effort (RustDDS to rclpy): the loop is closed
+        # once it is non-zero; the relay's counts show it went through.
+        f'record=sensor_msgs/msg/JointState:/effort:reliable:{effort_file}',
     ], program=[sys.executable, str(RELAY)], realtime=max(1, RT_PRIORITY - 5))
     relay = launch(f'relay_{tag}', raw_args=ROUTES, program=[sys.executable, str(relay_program)], realtime=True)
     for p in (recorder, relay):
@@ -58,7 +60,7 @@ def rms_after_reset(launch, peer, tmp_path, relay_program, tag):
     ctl = launch('gimbal_controller', '--params-file', str(ROOT / 'params/realtime.yaml'), realtime=True)
     truth, efforts = FileRecord(truth_file), FileRecord(effort_file)
     wait_for(lambda: any(any(deserialize_message(r, JointState).effort) for r in efforts.msgs()[-50:]), 20.0,
-             f'non-zero efforts through the {tag} relay', lambda: f'{ctl.describe()}; {relay.describe()}')
+             f'non-zero efforts from the controller ({tag} relay)', lambda: f'{ctl.describe()}; {relay.describe()}')
     for node in ('gimbal_controller', 'gimbal_sim'):
         r = peer.call(peer.node.create_client(Trigger, f'/{node}/reset'), Trigger.Request(), what=f'/{node}/reset')
         assert r.success, r
@@ -79,6 +81,8 @@ def rms_after_reset(launch, peer, tmp_path, relay_program, tag):
     rms = [math.degrees(math.sqrt(sum(w[i] ** 2 for w in sel) / len(sel))) for i in range(3)]
     for p in (ctl, sim, relay, recorder):
         p.stop(timeout=5.0)
+    lat = [ln for ln in relay.output().splitlines() if ln.startswith('latency ')]
+    print(f'{tag} relay: {lat[0] if lat else "no latency figures"} (IMU stamp to effort through the relay, p50 p99 max ms)')
     return rms, len(sel)
 
 
