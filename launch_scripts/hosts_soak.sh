@@ -55,6 +55,8 @@ cleanup() {
   for p in "${sig[@]}"; do
     for i in $(seq 100); do kill -0 "$p" 2>/dev/null || break; sleep 0.1; done
   done
+  # The hog loop is a background subshell, which ignores SIGINT: TERM.
+  [ -z "${hog_loop:-}" ] || kill -TERM "$hog_loop" 2>/dev/null || true
   for p in "${pids[@]}"; do kill -INT "$p" 2>/dev/null || true; done
   for p in "${pids[@]}"; do wait "$p" 2>/dev/null || true; done
   "$h" down
@@ -124,7 +126,8 @@ if [ -n "$hogs" ]; then
       sleep "$hog_off" & wait $!
     done
   ) &
-  pids+=("$!")
+  hog_loop=$!
+  pids+=("$hog_loop")
 fi
 echo "minute,wall_s,ctl_rss_kb,ctl_anon_kb,sim_rss_kb,sim_anon_kb,load1" > "$out/rss.csv"
 "$h" exec ground "$bin/gimbal_experiment" --transport ros --realtime --params "$params" --controller fsmc \
