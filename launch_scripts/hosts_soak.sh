@@ -21,6 +21,9 @@
 # ~/truth samples lost (`... samples lost in real time`, none when absent)
 # and the controller's deadline misses are in the summary.
 #
+# SOAK_KINEMATICS=jacobian|paper is the mapping the experiment sets on the
+# controller (default jacobian, as params/realtime.yaml ships).
+#
 # SOAK_HEAPTRACK=ctl|sim|both runs that node under heaptrack (the trace in
 # OUT_DIR/heaptrack.NODE.*; `heaptrack_print -M OUT.massif TRACE` gives the
 # heap over time by allocation site). RSS is then the node's own process
@@ -130,8 +133,14 @@ if [ -n "$hogs" ]; then
   pids+=("$hog_loop")
 fi
 echo "minute,wall_s,ctl_rss_kb,ctl_anon_kb,sim_rss_kb,sim_anon_kb,load1" > "$out/rss.csv"
+# --kinematics: the experiment sets the controller's mapping; its default is
+# the paper's pairing (for the tables), which loses the payload once the
+# roll and pitch joints move far (a starved stretch can push them there).
+# The soak runs what params/realtime.yaml ships, the Jacobian, unless
+# SOAK_KINEMATICS says otherwise.
 "$h" exec ground "$bin/gimbal_experiment" --transport ros --realtime --params "$params" --controller fsmc \
-  --adaptation bounded --axes azimuth --duration "$soak" --json "$out/soak.json" > "$out/experiment.txt" 2>&1 &
+  --adaptation bounded --axes azimuth --kinematics "${SOAK_KINEMATICS:-jacobian}" --duration "$soak" \
+  --json "$out/soak.json" > "$out/experiment.txt" 2>&1 &
 exp=$!
 pids+=("$exp")
 t0=$(date +%s)
@@ -152,7 +161,7 @@ status=0
 wait "$exp" || status=$?
 cleanup
 trap - EXIT
-echo "soak: ${soak} s real time across hosts (experiment exit $status), params $(basename "$params"), ${loss_pct} % loss on the vehicle's link, CPU hogs ${hogs:-none} (N:on s:off s), output in $out"
+echo "soak: ${soak} s real time across hosts (experiment exit $status), params $(basename "$params"), ${loss_pct} % loss on the vehicle's link, CPU hogs ${hogs:-none} (N:on s:off s), kinematics ${SOAK_KINEMATICS:-jacobian}, output in $out"
 lost="$(grep -h "samples lost in real time" "$out/experiment.txt" || true)"
 echo "reliable ~/truth: ${lost:-no sample lost}"
 grep -h "loop period over the run\|inputs over the run" "$out/controller.log" | sed 's/^\[[^]]*\] */controller: /' || true
