@@ -54,10 +54,9 @@ pub struct ServiceStats {
     pub unmatched: AtomicU64,
     /// Replies that had to wait for the match.
     pub waited: AtomicU64,
-    /// Requests refused unread: they came without a related sample
-    /// identity, so not in rmw_fastrtps's ("enhanced") format but with the
-    /// call's header inside the body (rmw_cyclonedds, or the "basic"
-    /// mapping), which this server would read as the request itself.
+    /// Requests refused unread: from a Cyclone DDS client without a related
+    /// sample identity, so in rmw_cyclonedds's format (the call's header
+    /// inside the body), which this server would read as the request itself.
     pub foreign: AtomicU64,
 }
 
@@ -68,6 +67,13 @@ pub static STATS: ServiceStats = ServiceStats {
     waited: AtomicU64::new(0),
     foreign: AtomicU64::new(0),
 };
+
+/// Whether `writer` belongs to an Eclipse Cyclone DDS participant: its GUID
+/// prefix starts with Cyclone's RTPS vendor id 01.10 (Cyclone, like Fast
+/// DDS with 01.0f and RustDDS, puts its vendor id at the head of the prefix).
+fn is_cyclone(writer: GUID) -> bool {
+    writer.prefix.as_ref()[..2] == [0x01, 0x10]
+}
 
 /// Who asked: the request's related sample identity.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -216,25 +222,31 @@ where
                                 rid.sequence_number
                             },
                         },
-                        None => {
-                            // rmw_fastrtps and ros2-client clients always send
-                            // one. Without it the body starts with a header
-                            // (rmw_cyclonedds: 16 bytes of client GUID and
-                            // sequence number), which the request type would
-                            // decode as its fields: a Trigger would run, a
-                            // SetBool would read a GUID byte as its data.
-                            // Refused, not acted on; no reply (the client
-                            // could not read ours).
+                        None if is_cyclone(GUID::from(info.publisher_gid())) => {
+                            // rmw_cyclonedds puts the call's 16-byte header
+                            // (client GUID half, sequence number) inside the
+                            // body and sends no related sample identity: the
+                            // request type would decode the header as its
+                            // fields (a Trigger would run, a SetBool would read
+                            // a GUID byte as its data). Refused, not acted on;
+                            // no reply (the client could not read ours).
                             let n = STATS.foreign.fetch_add(1, Ordering::Relaxed) + 1;
                             log::warn!(
-                                "{}: request from {:?} refused: no related sample identity, so not rmw_fastrtps's \
-                                 request format (a client on rmw_cyclonedds? this server speaks rmw_fastrtps's \
-                                 only); {n} such requests so far",
+                                "{}: request from {:?} refused: a Cyclone DDS client without a related sample \
+                                 identity, so rmw_cyclonedds's request format, which this server does not speak \
+                                 (it speaks rmw_fastrtps's); {n} such requests so far",
                                 self.name,
                                 GUID::from(info.publisher_gid())
                             );
                             continue;
                         }
+                        // A RustDDS writer's repair of a request can come
+                        // without its inline QoS: the request writer names
+                        // the client.
+                        None => RequestId {
+                            client: GUID::from(info.publisher_gid()),
+                            sequence_number: info.sequence_number(),
+                        },
                     };
                     log::debug!("{}: request {} from {:?}", self.name, id.sequence_number, id.client);
                     let resp = handle(req).await;
