@@ -61,6 +61,9 @@ def rms_after_reset(launch, peer, tmp_path, relay_program, tag):
     truth, efforts = FileRecord(truth_file), FileRecord(effort_file)
     wait_for(lambda: any(any(deserialize_message(r, JointState).effort) for r in efforts.msgs()[-50:]), 20.0,
              f'non-zero efforts from the controller ({tag} relay)', lambda: f'{ctl.describe()}; {relay.describe()}')
+    # Truth from before the reset (the recorder matched): the reset then
+    # shows as the stamps starting again.
+    wait_for(lambda: truth.count() >= 500, 20.0, f'truth from gimbal_sim ({tag})', lambda: f'{recorder.describe()}')
     for node in ('gimbal_controller', 'gimbal_sim'):
         r = peer.call(peer.node.create_client(Trigger, f'/{node}/reset'), Trigger.Request(), what=f'/{node}/reset')
         assert r.success, r
