@@ -6,6 +6,12 @@ simulator (it never steps twice and is not answered again), so a run that
 reaches its last sample proves every effort arrived; the truth's stamps,
 1 ms apart, show whether any reliable truth sample was lost.
 
+A sample is answered only once the effort writer has matched the
+simulator's reader: an effort written before that (volatile) is never
+delivered, and the sample would stay unanswered for good. The simulator
+publishes an unanswered sample again every `resend_period_s`, so the
+first one matched is answered then.
+
     lockstep_peer.py cyclone|rclpy N [TIMEOUT_S]
 
 Prints one JSON line: answered, truth (count), gaps (missing stamps after
@@ -36,9 +42,13 @@ def run_cyclone(n: int, timeout: float) -> dict:
     eff = DataWriter(dp, Topic(dp, dds_topic('/effort'), JointState),
                      qos=Qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.History.KeepLast(10)))
 
+    matched = []
+
     def step(answered, stamps):
+        if not matched and eff.get_matched_subscriptions():
+            matched.append(True)
         for s in imu.take(N=100):
-            if isinstance(s, InvalidSample):
+            if isinstance(s, InvalidSample) or not matched:
                 continue
             st = s.header.stamp.sec * 10**9 + s.header.stamp.nanosec
             if st not in answered:
@@ -55,17 +65,20 @@ def run_cyclone(n: int, timeout: float) -> dict:
 def run_rclpy(n: int, timeout: float) -> dict:
     import rclpy
     from geometry_msgs.msg import Vector3Stamped
+    from rclpy.event_handler import PublisherEventCallbacks
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import Imu, JointState
     rclpy.init()
     node = rclpy.create_node('lockstep_peer')
-    answered, stamps = set(), []
-    eff = node.create_publisher(JointState, '/effort',
-                                QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+    answered, stamps, matched = set(), [], []
+    eff = node.create_publisher(
+        JointState, '/effort', QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE),
+        event_callbacks=PublisherEventCallbacks(
+            matched=lambda info: matched.append(True) if info.current_count > 0 else None))
 
     def on_imu(m):
         st = m.header.stamp.sec * 10**9 + m.header.stamp.nanosec
-        if st not in answered:
+        if matched and st not in answered:
             answered.add(st)
             e = JointState()
             e.header.stamp = m.header.stamp
