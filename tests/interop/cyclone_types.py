@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 
 import cyclonedds.idl.annotations as annotate
 from cyclonedds.idl import IdlStruct
-from cyclonedds.idl.types import array, float64, int32, sequence, uint8, uint32
+from cyclonedds.idl.types import array, float64, int32, int64, sequence, uint8, uint32, uint64
 
 
 @dataclass
@@ -129,13 +129,144 @@ def dds_topic(ros_name: str) -> str:
 
 
 
+# Services in rmw_cyclonedds's format: each request and reply body starts
+# with the call's header (`cdds_request_header_t`: the client's id, the
+# request writer's instance handle, and the call's sequence number), then
+# the request or response, on `rq/<service>Request` / `rr/<service>Reply`.
+
 @dataclass
 @annotate.final
 class TriggerRequestCyclone(IdlStruct, typename='std_srvs::srv::dds_::Trigger_Request_'):
-    """std_srvs/srv/Trigger's request as rmw_cyclonedds writes it: the call's
-    16-byte header (the client GUID's last 8 bytes, the sequence number's
-    high and low halves), then the body (rosidl's placeholder member)."""
-    guid_second_half: array[uint8, 8] = field(default_factory=lambda: [0] * 8)
-    sequence_number_high: int32 = 0
-    sequence_number_low: uint32 = 0
+    client_id: uint64 = 0
+    seq: int64 = 0
     structure_needs_at_least_one_member: uint8 = 0
+
+
+@dataclass
+@annotate.final
+class TriggerResponseCyclone(IdlStruct, typename='std_srvs::srv::dds_::Trigger_Response_'):
+    client_id: uint64 = 0
+    seq: int64 = 0
+    success: bool = False
+    message: str = ''
+
+
+@dataclass
+@annotate.final
+class SetBoolRequestCyclone(IdlStruct, typename='std_srvs::srv::dds_::SetBool_Request_'):
+    client_id: uint64 = 0
+    seq: int64 = 0
+    data: bool = False
+
+
+@dataclass
+@annotate.final
+class SetBoolResponseCyclone(IdlStruct, typename='std_srvs::srv::dds_::SetBool_Response_'):
+    client_id: uint64 = 0
+    seq: int64 = 0
+    success: bool = False
+    message: str = ''
+
+
+@dataclass
+@annotate.final
+class ParameterValue(IdlStruct, typename='rcl_interfaces::msg::dds_::ParameterValue_'):
+    type: uint8 = 0
+    bool_value: bool = False
+    integer_value: int64 = 0
+    double_value: float64 = 0.0
+    string_value: str = ''
+    byte_array_value: sequence[uint8] = field(default_factory=list)
+    bool_array_value: sequence[bool] = field(default_factory=list)
+    integer_array_value: sequence[int64] = field(default_factory=list)
+    double_array_value: sequence[float64] = field(default_factory=list)
+    string_array_value: sequence[str] = field(default_factory=list)
+
+
+@dataclass
+@annotate.final
+class GetParametersRequestCyclone(IdlStruct, typename='rcl_interfaces::srv::dds_::GetParameters_Request_'):
+    client_id: uint64 = 0
+    seq: int64 = 0
+    names: sequence[str] = field(default_factory=list)
+
+
+@dataclass
+@annotate.final
+class GetParametersResponseCyclone(IdlStruct, typename='rcl_interfaces::srv::dds_::GetParameters_Response_'):
+    client_id: uint64 = 0
+    seq: int64 = 0
+    values: sequence[ParameterValue] = field(default_factory=list)
+
+
+@dataclass
+@annotate.final
+class Parameter(IdlStruct, typename='rcl_interfaces::msg::dds_::Parameter_'):
+    name: str = ''
+    value: ParameterValue = field(default_factory=ParameterValue)
+
+
+@dataclass
+@annotate.final
+class SetParametersResult(IdlStruct, typename='rcl_interfaces::msg::dds_::SetParametersResult_'):
+    successful: bool = False
+    reason: str = ''
+
+
+@dataclass
+@annotate.final
+class SetParametersRequestCyclone(IdlStruct, typename='rcl_interfaces::srv::dds_::SetParameters_Request_'):
+    client_id: uint64 = 0
+    seq: int64 = 0
+    parameters: sequence[Parameter] = field(default_factory=list)
+
+
+@dataclass
+@annotate.final
+class SetParametersResponseCyclone(IdlStruct, typename='rcl_interfaces::srv::dds_::SetParameters_Response_'):
+    client_id: uint64 = 0
+    seq: int64 = 0
+    results: sequence[SetParametersResult] = field(default_factory=list)
+
+
+class CycloneServiceClient:
+    """A client of one service as rmw_cyclonedds makes it: a request writer
+    and a reply reader (reliable, keep last 10, as rmw's services' QoS),
+    and its id in each request's header; a reply is ours when it carries
+    our id and call."""
+
+    def __init__(self, dp, service: str, request_type, response_type, client_id: int):
+        from cyclonedds.core import Policy, Qos
+        from cyclonedds.pub import DataWriter
+        from cyclonedds.sub import DataReader
+        from cyclonedds.topic import Topic
+        from cyclonedds.util import duration
+        qos = Qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.History.KeepLast(10))
+        name = service.lstrip('/')
+        self.writer = DataWriter(dp, Topic(dp, f'rq/{name}Request', request_type), qos=qos)
+        self.reader = DataReader(dp, Topic(dp, f'rr/{name}Reply', response_type), qos=qos)
+        self.client_id, self.seq = client_id, 0
+        self.others = 0
+
+    def matched(self) -> bool:
+        return bool(self.writer.get_matched_subscriptions()) and bool(self.reader.get_matched_publications())
+
+    def call(self, request, timeout: float):
+        """Writes `request` (its header filled in) and returns our reply, or
+        None after `timeout`; replies for other calls are counted in `others`."""
+        import time
+
+        from cyclonedds.sub import InvalidSample
+        self.seq += 1
+        request.client_id, request.seq = self.client_id, self.seq
+        self.writer.write(request)
+        end = time.time() + timeout
+        while time.time() < end:
+            for r in self.reader.take(N=10):
+                if isinstance(r, InvalidSample):
+                    continue
+                if (r.client_id, r.seq) == (self.client_id, self.seq):
+                    return r
+                self.others += 1
+            time.sleep(0.002)
+        return None

@@ -12,6 +12,8 @@ no ROS), beside rclpy on Fast DDS, as our nodes' peer.
    the run) and reading the reliable keep-all truth (none may be missing).
    The repairs run through the vendored RustDDS's ACKNACK and HEARTBEAT
    handling with both vendors.
+3. Services in rmw_cyclonedds's request/reply format, answered by our
+   servers beside rmw_fastrtps's, with our own clients on the same services.
 """
 
 import json
@@ -148,37 +150,100 @@ def test_reliable_topics_lose_nothing_both_ways_under_5_percent_loss(launch, dom
     assert r['gaps'] == 0 and r['last_ns'] == (n - 1) * 1_000_000, f'reliable truth samples lost to {vendor}: {r}'
 
 
-def test_a_service_request_in_rmw_cyclonedds_format_is_refused_not_acted_on(launch, domain_id):
-    """Our servers speak rmw_fastrtps's request format. A request in
-    rmw_cyclonedds's (the call's header inside the body, no related sample
-    identity) would decode as a wrong request: a `~/reset` Trigger would
-    run. It is refused with a WARN instead, and the simulator does not
-    restart (its truth stamps go on rising)."""
-    from cyclonedds.core import Policy, Qos
-    from cyclonedds.pub import DataWriter
-    from cyclonedds.sub import DataReader, InvalidSample
-    from cyclonedds.topic import Topic
-    from cyclonedds.util import duration
+def cyclone_safe_call(client, request, timeout):
+    """`client.call`, where a reply this client cannot decode (another
+    format's, for another client) is skipped like one for another call."""
+    try:
+        return client.call(request, timeout)
+    except Exception as e:  # noqa: BLE001 - the binding raises plain exceptions on a bad sample
+        client.others += 1
+        print(f'undecodable reply skipped: {e!r}')
+        return None
 
-    from cyclone_types import TriggerRequestCyclone, Vector3Stamped, participant
-    sim = launch('gimbal_sim', '-p', 'mode:=realtime')
+
+@pytest.mark.time_limit(150)
+def test_services_answer_every_call_in_rmw_cyclonedds_format(launch, domain_id, peer):
+    """rmw_cyclonedds's service format (the call's header inside the body,
+    no related sample identity): every call of a Cyclone client is answered
+    with its header, by the controller's and the simulator's servers, while
+    an rclpy client on the same service is answered too; then a lockstep
+    experiment (our own ros2-client clients) runs while Cyclone clients
+    call the same services, whose replies reach the experiment's reply
+    readers too: it must finish."""
+    from rcl_interfaces.srv import GetParameters
+
+    from cyclone_types import (GetParametersRequestCyclone, GetParametersResponseCyclone, SetBoolRequestCyclone,
+                               SetBoolResponseCyclone, TriggerRequestCyclone, TriggerResponseCyclone,
+                               CycloneServiceClient, participant)
+    params = str(ROOT / 'params/default.yaml')
+    sim = launch('gimbal_sim', '--params-file', params, '-p', 'autostart:=false')
+    ctl = launch('gimbal_controller', '--params-file', params, '-p', 'trigger:=sample', '-p', 'setpoint_sync:=true')
     dp = participant(domain_id)
-    rel = Qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.History.KeepLast(10))
-    truth = DataReader(dp, Topic(dp, 'rt/gimbal_sim/truth/payload_rate', Vector3Stamped),
-                       qos=Qos(Policy.Reliability.Reliable(duration(seconds=1)), Policy.History.KeepAll))
-    rq = DataWriter(dp, Topic(dp, 'rq/gimbal_sim/resetRequest', TriggerRequestCyclone), qos=rel)
-    stamps = []
+    enable = CycloneServiceClient(dp, 'gimbal_controller/enable', SetBoolRequestCyclone, SetBoolResponseCyclone,
+                                  0x1111_2222_3333_4444)
+    ctl_get = CycloneServiceClient(dp, 'gimbal_controller/get_parameters', GetParametersRequestCyclone,
+                                   GetParametersResponseCyclone, 0x5555_6666_7777_8888)
+    sim_reset = CycloneServiceClient(dp, 'gimbal_sim/reset', TriggerRequestCyclone, TriggerResponseCyclone,
+                                     0x0123_4567_89ab_cdef)
+    sim_get = CycloneServiceClient(dp, 'gimbal_sim/get_parameters', GetParametersRequestCyclone,
+                                   GetParametersResponseCyclone, 0x7edc_ba98_7654_3210)
+    clients = [enable, ctl_get, sim_reset, sim_get]
+    wait_for(lambda: all(c.matched() for c in clients), 30.0, 'the Cyclone clients to match both servers',
+             lambda: sim.describe() + ctl.describe())
+    fast_get = peer.node.create_client(GetParameters, '/gimbal_controller/get_parameters')
+    calls = 15
+    for k in range(calls):
+        # No IMU yet: enabling is refused, and says why (read as `false`,
+        # the request would have disabled the controller, successfully).
+        r = cyclone_safe_call(enable, SetBoolRequestCyclone(data=True), 5.0)
+        assert r is not None, f'call {k}: ~/enable in Cyclone format not answered'
+        assert not r.success and 'no fresh IMU data' in r.message, f'call {k}: {r}'
+        r = cyclone_safe_call(ctl_get, GetParametersRequestCyclone(names=['trigger', 'rate_hz']), 5.0)
+        assert r is not None, f'call {k}: controller ~/get_parameters in Cyclone format not answered'
+        assert [v.type for v in r.values] == [4, 3] and r.values[0].string_value == 'sample', r
+        r = cyclone_safe_call(sim_reset, TriggerRequestCyclone(), 5.0)
+        assert r is not None and r.success, f'call {k}: simulator ~/reset in Cyclone format not answered: {r}'
+        r = cyclone_safe_call(sim_get, GetParametersRequestCyclone(names=['mode']), 5.0)
+        assert r is not None and r.values[0].string_value == 'lockstep', f'call {k}: {r}'
+        # rmw_fastrtps's client on the same service skips the Cyclone
+        # replies and gets its own.
+        rq = GetParameters.Request()
+        rq.names = ['trigger']
+        assert peer.call(fast_get, rq, 5.0, 'rclpy get_parameters').values[0].string_value == 'sample'
+    print(f'{4 * calls} Cyclone-format calls answered; replies for others seen by the Cyclone clients: '
+          f'{[c.others for c in clients]}')
 
-    def take():
-        stamps.extend(s.header.stamp.sec + s.header.stamp.nanosec * 1e-9
-                      for s in truth.take(N=1000) if not isinstance(s, InvalidSample))
-        return stamps
-    wait_for(lambda: len(take()) > 0 and stamps[-1] > 2.0, 20.0, '2 s of truth through Cyclone', sim.describe)
-    wait_for(lambda: 'refused' in sim.output() or (rq.write(TriggerRequestCyclone(
-        guid_second_half=[1, 2, 3, 4, 5, 6, 7, 8], sequence_number_low=1)) and False), 10.0,
-        'the simulator to refuse the Cyclone-format ~/reset', sim.describe)
-    t_refused = stamps[-1] if take() else 0.0
-    wait_for(lambda: take()[-1] > t_refused + 1.0, 10.0, '1 s more of truth', sim.describe)
-    print([ln for ln in sim.output().splitlines() if 'refused' in ln][:1])
-    restarted = [b for a, b in zip(stamps, stamps[1:]) if b < a]
-    assert not restarted, f'the simulator restarted (its time went back to {restarted[0]} s): the request was acted on'
+    # Our own clients, beside Cyclone ones on the same services: the
+    # experiment sets parameters on both nodes before each of its runs; an
+    # empty set (answered with no results) changes nothing.
+    import threading
+
+    from cyclone_types import SetParametersRequestCyclone, SetParametersResponseCyclone
+    setters = [CycloneServiceClient(dp, f'{n}/set_parameters', SetParametersRequestCyclone,
+                                    SetParametersResponseCyclone, 0x4242_0000_0000_0000 + i)
+               for i, n in enumerate(['gimbal_controller', 'gimbal_sim'])]
+    wait_for(lambda: all(c.matched() for c in setters), 30.0, 'the Cyclone set_parameters clients to match')
+    stop = threading.Event()
+    hammered = []
+
+    def hammer():
+        while not stop.is_set():
+            for c in setters:
+                r = cyclone_safe_call(c, SetParametersRequestCyclone(), 2.0)
+                hammered.append(r is not None and r.results == [])
+            stop.wait(0.005)
+    t = threading.Thread(target=hammer)
+    t.start()
+    try:
+        exp = subprocess.run([str(ROOT / 'target/release/gimbal_experiment'), '--transport', 'ros', '--params', params,
+                              '--duration', '3'], capture_output=True, text=True, timeout=120,
+                             env=dict(os.environ, ROS_DOMAIN_ID=str(domain_id), RUST_LOG='gimbal_ros::service=debug'), cwd=ROOT)
+    finally:
+        stop.set()
+        t.join()
+    skipped = exp.stderr.count('a reply for another client')
+    assert exp.returncode == 0, f'the experiment failed beside Cyclone clients:\n{exp.stderr[-3000:]}'
+    print(f'experiment finished beside {len(hammered)} Cyclone-format calls, {sum(hammered)} answered; '
+          f'it skipped {skipped} replies it could not read (for the Cyclone clients)')
+    assert len(hammered) > 50 and all(hammered), f'{len(hammered) - sum(hammered)} Cyclone calls unanswered'
+    assert skipped > 0, 'no Cyclone-format reply reached the experiment: the test did not test the crossing'

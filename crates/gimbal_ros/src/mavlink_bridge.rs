@@ -426,7 +426,7 @@ where
     Resp: ros2_client::Message + 'static,
 {
     // The controller may be restarting: a bounded wait, then the next command retries.
-    match tokio::time::timeout(Duration::from_secs(3), c.async_call_service(req)).await {
+    match tokio::time::timeout(Duration::from_secs(3), crate::service::call_service(c, req)).await {
         Ok(Ok(r)) => Ok(r),
         Ok(Err(e)) => Err(CallError::Failed(e)),
         Err(_) => Err(CallError::Timeout),

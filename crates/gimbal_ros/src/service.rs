@@ -21,6 +21,27 @@
 //!   appears, the reply is sent anyway, logged, and counted
 //!   ([`ServiceStats::unmatched`]).
 //!
+//! It answers both request formats ROS 2 uses on DDS:
+//!
+//! - rmw_fastrtps's (and RustDDS's): the body is the request, the call is
+//!   named by the related sample identity in the inline QoS, and so is the
+//!   reply;
+//! - rmw_cyclonedds's: a 16-byte header inside the body (the client's id,
+//!   a `uint64`, and the call's sequence number, an `int64`), then the
+//!   request, 8-aligned; no related sample identity. The reply carries the
+//!   same header before the response.
+//!
+//! A request cannot tell its format by its bytes, only by its sender, so
+//! each server has a reader and a writer per format on the same topics. A
+//! request without a related sample identity from a Cyclone DDS participant
+//! (GUID prefix `01 10`) is taken in Cyclone's format; every other request in
+//! rmw_fastrtps's. The other format's reader drops it (it may not decode
+//! there at all). Both reply writers reach every client; each client keeps
+//! only its own reply (rmw_fastrtps by the related sample identity, which
+//! the Cyclone-format reply does not carry; rmw_cyclonedds by the header,
+//! which ours does not carry: the first 16 bytes of our reply are a
+//! response's fields, which would have to equal the client's id and call).
+//!
 //! Everything is built from the public APIs of ros2-client (`Subscription`,
 //! `Name::to_dds_name`, `Context::domain_participant`) and RustDDS
 //! (`DataWriter::write_with_options`, `try_recv_status`).
@@ -35,6 +56,7 @@ use ros2_client::{Name, NodeName, QosProfile};
 use rustdds::no_key::DataWriter;
 use rustdds::serialization::CDRSerializerAdapter;
 use rustdds::{GUID, SampleIdentity, SequenceNumber, StatusEvented, TopicKind, WriteOptionsBuilder};
+use serde::{Deserialize, Serialize};
 
 use crate::common::{NodeError, Startup, mw, service_qos};
 use crate::msgs::RosService;
@@ -54,10 +76,12 @@ pub struct ServiceStats {
     pub unmatched: AtomicU64,
     /// Replies that had to wait for the match.
     pub waited: AtomicU64,
-    /// Requests refused unread: from a Cyclone DDS client without a related
-    /// sample identity, so in rmw_cyclonedds's format (the call's header
-    /// inside the body), which this server would read as the request itself.
-    pub foreign: AtomicU64,
+    /// Requests taken in rmw_cyclonedds's format (from a Cyclone DDS client
+    /// without a related sample identity) and answered in it.
+    pub cyclone: AtomicU64,
+    /// Requests that did not decode in one of the two formats (each request
+    /// is read in both; see [`Server::serve`]).
+    pub undecodable: AtomicU64,
 }
 
 /// The counters of every server of this process (one node per process).
@@ -65,7 +89,8 @@ pub static STATS: ServiceStats = ServiceStats {
     replies: AtomicU64::new(0),
     unmatched: AtomicU64::new(0),
     waited: AtomicU64::new(0),
-    foreign: AtomicU64::new(0),
+    cyclone: AtomicU64::new(0),
+    undecodable: AtomicU64::new(0),
 };
 
 /// Whether `writer` belongs to an Eclipse Cyclone DDS participant: its GUID
@@ -73,6 +98,48 @@ pub static STATS: ServiceStats = ServiceStats {
 /// DDS with 01.0f and RustDDS, puts its vendor id at the head of the prefix).
 fn is_cyclone(writer: GUID) -> bool {
     writer.prefix.as_ref()[..2] == [0x01, 0x10]
+}
+
+/// rmw_cyclonedds's call header, at the head of a request's and a reply's
+/// body (`cdds_request_header_t` in `rmw_cyclonedds_cpp/src/serdata.hpp`).
+/// The server copies it into the reply unchanged; the client keeps the
+/// replies that carry its own.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct CycloneHeader {
+    /// The client's id: its request writer's instance handle
+    /// (`rmw_send_request`: `header.guid = info->client.pub->pubiid`).
+    pub guid: u64,
+    /// The call's sequence number.
+    pub seq: i64,
+}
+
+/// A request or reply in rmw_cyclonedds's format: the header, then the body
+/// (8-aligned, as the 16-byte header leaves it).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CycloneWrapped<M> {
+    /// Which call.
+    pub header: CycloneHeader,
+    /// The request or the response.
+    pub body: M,
+}
+
+impl<M: ros2_client::Message> ros2_client::Message for CycloneWrapped<M> {}
+
+/// Who asked, and in which format.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Caller {
+    /// rmw_fastrtps's format: the reply names the call by its related sample
+    /// identity.
+    Fast(RequestId),
+    /// rmw_cyclonedds's format: the reply carries the request's header;
+    /// `client` is the request writer (whose participant holds the reply
+    /// reader).
+    Cyclone {
+        /// The request writer.
+        client: GUID,
+        /// The header to copy into the reply.
+        header: CycloneHeader,
+    },
 }
 
 /// Who asked: the request's related sample identity.
@@ -89,7 +156,10 @@ pub struct Server<Req, Resp: serde::Serialize> {
     name: String,
     requests: ros2_client::Subscription<Req>,
     replies: DataWriter<Resp, CDRSerializerAdapter<Resp>>,
-    matched: Mutex<HashSet<GUID>>,
+    cyclone_requests: ros2_client::Subscription<CycloneWrapped<Req>>,
+    cyclone_replies: DataWriter<CycloneWrapped<Resp>, CDRSerializerAdapter<CycloneWrapped<Resp>>>,
+    /// The reply readers matched by `replies` and by `cyclone_replies`.
+    matched: [Mutex<HashSet<GUID>>; 2],
 }
 
 /// The DDS type names of service `pkg/Name`: `pkg::srv::dds_::Name_Request_`.
@@ -154,10 +224,25 @@ where
             )
             .map_err(mw)?;
         let requests = node.create_subscription::<Req>(&rq, Some(qos.clone())).map_err(mw)?;
+        let cyclone_requests = node.create_subscription::<CycloneWrapped<Req>>(&rq, Some(qos.clone())).map_err(mw)?;
         let publisher = dp.create_publisher(&dds_qos).map_err(mw)?;
-        let replies =
-            publisher.create_datawriter_no_key::<Resp, CDRSerializerAdapter<Resp>>(&rr, Some(dds_qos)).map_err(mw)?;
-        Ok(Self { name: name.to_string(), requests, replies, matched: Mutex::new(HashSet::new()) })
+        let replies = publisher
+            .create_datawriter_no_key::<Resp, CDRSerializerAdapter<Resp>>(&rr, Some(dds_qos.clone()))
+            .map_err(mw)?;
+        let cyclone_replies = publisher
+            .create_datawriter_no_key::<CycloneWrapped<Resp>, CDRSerializerAdapter<CycloneWrapped<Resp>>>(
+                &rr,
+                Some(dds_qos),
+            )
+            .map_err(mw)?;
+        Ok(Self {
+            name: name.to_string(),
+            requests,
+            replies,
+            cyclone_requests,
+            cyclone_replies,
+            matched: [Mutex::new(HashSet::new()), Mutex::new(HashSet::new())],
+        })
     }
 
     /// The resolved service name.
@@ -166,30 +251,38 @@ where
         &self.name
     }
 
-    /// Takes the reply writer's match statuses into the matched set.
+    /// Takes the reply writers' match statuses into the matched sets.
     fn drain_statuses(&self) {
-        let mut set = match self.matched.lock() {
-            Ok(g) => g,
-            Err(p) => p.into_inner(),
-        };
-        while let Some(status) = self.replies.try_recv_status() {
-            if let rustdds::DataWriterStatus::PublicationMatched { current, reader, .. } = status {
-                if current.count_change() > 0 {
-                    set.insert(reader);
-                } else if current.count_change() < 0 {
-                    set.remove(&reader);
+        fn drain(set: &Mutex<HashSet<GUID>>, mut next: impl FnMut() -> Option<rustdds::DataWriterStatus>) {
+            let mut set = match set.lock() {
+                Ok(g) => g,
+                Err(p) => p.into_inner(),
+            };
+            while let Some(status) = next() {
+                if let rustdds::DataWriterStatus::PublicationMatched { current, reader, .. } = status {
+                    if current.count_change() > 0 {
+                        set.insert(reader);
+                    } else if current.count_change() < 0 {
+                        set.remove(&reader);
+                    }
                 }
             }
         }
+        drain(&self.matched[0], || self.replies.try_recv_status());
+        drain(&self.matched[1], || self.cyclone_replies.try_recv_status());
     }
 
-    /// Whether the reply reader of `client` is matched: that reader itself
-    /// when the client named a reader (rmw_fastrtps, rmw_cyclonedds), else
-    /// a reader of the same participant (a RustDDS client names its request
-    /// writer).
-    fn is_matched(&self, client: GUID) -> bool {
+    /// Whether the reply reader of `client` is matched by the writer of its
+    /// format: that reader itself when the client named a reader
+    /// (rmw_fastrtps), else a reader of the same participant (a RustDDS
+    /// client names its request writer, and so does a Cyclone one).
+    fn is_matched(&self, caller: &Caller) -> bool {
         self.drain_statuses();
-        let set = match self.matched.lock() {
+        let (set, client) = match caller {
+            Caller::Fast(id) => (&self.matched[0], id.client),
+            Caller::Cyclone { client, .. } => (&self.matched[1], *client),
+        };
+        let set = match set.lock() {
             Ok(g) => g,
             Err(p) => p.into_inner(),
         };
@@ -201,75 +294,91 @@ where
     }
 
     /// Serves requests until the node goes away: `handle` computes each
-    /// reply, which is sent once the client can receive it (see the module
-    /// docs).
+    /// reply, which is sent once the client can receive it, in the client's
+    /// format (see the module docs).
+    ///
+    /// A request that does not decode in one of the formats is counted
+    /// ([`ServiceStats::undecodable`]) and logged at debug level with the
+    /// error. It is not a WARN: every request reaches both readers, a
+    /// well-formed request in one format may fail to decode in the other,
+    /// and the error does not name the sender. One that decodes in neither
+    /// is not answered (it names no call): its client times out, as with
+    /// rmw_fastrtps.
     pub async fn serve<F, Fut>(&self, mut handle: F)
     where
         F: FnMut(Req) -> Fut,
         Fut: std::future::Future<Output = Resp>,
     {
-        let stream = self.requests.async_stream();
+        enum In<A, B> {
+            Fast(A),
+            Cyclone(B),
+        }
+        let fast = self.requests.async_stream().map(In::Fast);
+        let cyclone = self.cyclone_requests.async_stream().map(In::Cyclone);
+        let stream = futures::stream::select(fast, cyclone);
         pin_mut!(stream);
-        while let Some(r) = stream.next().await {
-            match r {
-                Ok((req, info)) => {
-                    let id = match info.related_request_id() {
-                        Some(rid) => RequestId {
-                            client: GUID::from(rid.writer_gid),
-                            sequence_number: if rid.sequence_number == i64::from(SequenceNumber::UNKNOWN) {
-                                info.sequence_number()
-                            } else {
-                                rid.sequence_number
-                            },
-                        },
-                        None if is_cyclone(GUID::from(info.publisher_gid())) => {
-                            // rmw_cyclonedds puts the call's 16-byte header
-                            // (client GUID half, sequence number) inside the
-                            // body and sends no related sample identity: the
-                            // request type would decode the header as its
-                            // fields (a Trigger would run, a SetBool would read
-                            // a GUID byte as its data). Refused, not acted on;
-                            // no reply (the client could not read ours).
-                            let n = STATS.foreign.fetch_add(1, Ordering::Relaxed) + 1;
-                            log::warn!(
-                                "{}: request from {:?} refused: a Cyclone DDS client without a related sample \
-                                 identity, so rmw_cyclonedds's request format, which this server does not speak \
-                                 (it speaks rmw_fastrtps's); {n} such requests so far",
-                                self.name,
-                                GUID::from(info.publisher_gid())
-                            );
-                            continue;
-                        }
+        while let Some(item) = stream.next().await {
+            let (caller, req) = match item {
+                In::Fast(Ok((req, info))) => {
+                    let writer = GUID::from(info.publisher_gid());
+                    match info.related_request_id() {
+                        Some(rid) => (
+                            Caller::Fast(RequestId {
+                                client: GUID::from(rid.writer_gid),
+                                sequence_number: if rid.sequence_number == i64::from(SequenceNumber::UNKNOWN) {
+                                    info.sequence_number()
+                                } else {
+                                    rid.sequence_number
+                                },
+                            }),
+                            req,
+                        ),
+                        // rmw_cyclonedds's format: the other reader has it.
+                        None if is_cyclone(writer) => continue,
                         // A RustDDS writer's repair of a request can come
                         // without its inline QoS: the request writer names
                         // the client.
-                        None => RequestId {
-                            client: GUID::from(info.publisher_gid()),
-                            sequence_number: info.sequence_number(),
-                        },
-                    };
-                    log::debug!("{}: request {} from {:?}", self.name, id.sequence_number, id.client);
-                    let resp = handle(req).await;
-                    self.reply(id, resp).await;
+                        None => {
+                            (Caller::Fast(RequestId { client: writer, sequence_number: info.sequence_number() }), req)
+                        }
+                    }
                 }
-                Err(e) => log::warn!("{}: request receive error {e:?}", self.name),
-            }
+                In::Cyclone(Ok((wrapped, info))) => {
+                    let writer = GUID::from(info.publisher_gid());
+                    if info.related_request_id().is_some() || !is_cyclone(writer) {
+                        continue;
+                    }
+                    STATS.cyclone.fetch_add(1, Ordering::Relaxed);
+                    (Caller::Cyclone { client: writer, header: wrapped.header }, wrapped.body)
+                }
+                // Each request arrives at both readers, and a well-formed
+                // request in one format may not decode in the other: an
+                // error names no sender, so it is no WARN (see above).
+                In::Fast(Err(e)) | In::Cyclone(Err(e)) => {
+                    STATS.undecodable.fetch_add(1, Ordering::Relaxed);
+                    log::debug!("{}: a request that does not decode in one of the formats: {e:?}", self.name);
+                    continue;
+                }
+            };
+            log::debug!("{}: request from {:?}", self.name, caller);
+            let resp = handle(req).await;
+            self.reply(caller, resp).await;
         }
     }
 
-    /// Sends `resp` to the client of `id`, after waiting up to
+    /// Sends `resp` to `caller` in its format, after waiting up to
     /// [`MATCH_WAIT`] for its reply reader to be matched.
-    pub async fn reply(&self, id: RequestId, resp: Resp) {
+    pub async fn reply(&self, caller: Caller, resp: Resp) {
         let start = Instant::now();
         let mut waited = false;
-        while !self.is_matched(id.client) {
+        while !self.is_matched(&caller) {
             if start.elapsed() >= MATCH_WAIT {
                 let n = STATS.unmatched.fetch_add(1, Ordering::Relaxed) + 1;
                 log::warn!(
-                    "{}: the reply reader of client {:?} is not matched after {} ms; replying anyway \
+                    "{}: the reply reader of {:?} is not matched after {} ms; replying anyway \
                      ({n} such replies so far)",
                     self.name,
-                    id.client,
+                    caller,
                     MATCH_WAIT.as_millis()
                 );
                 break;
@@ -278,25 +387,69 @@ where
             tokio::time::sleep(Duration::from_millis(1)).await;
         }
         STATS.waited.fetch_add(u64::from(waited), Ordering::Relaxed);
-        log::debug!(
-            "{}: reply {} to {:?} after {:.1} ms",
-            self.name,
-            id.sequence_number,
-            id.client,
-            start.elapsed().as_secs_f64() * 1e3
-        );
-        let opts = WriteOptionsBuilder::new()
-            .source_timestamp(rustdds::Timestamp::now())
-            .related_sample_identity(SampleIdentity {
-                writer_guid: id.client,
-                sequence_number: SequenceNumber::from(id.sequence_number),
-            })
-            .build();
-        match self.replies.async_write_with_options(resp, opts).await {
-            Ok(_) => {
+        log::debug!("{}: reply to {:?} after {:.1} ms", self.name, caller, start.elapsed().as_secs_f64() * 1e3);
+        let sent = match caller {
+            Caller::Fast(id) => {
+                let opts = WriteOptionsBuilder::new()
+                    .source_timestamp(rustdds::Timestamp::now())
+                    .related_sample_identity(SampleIdentity {
+                        writer_guid: id.client,
+                        sequence_number: SequenceNumber::from(id.sequence_number),
+                    })
+                    .build();
+                self.replies
+                    .async_write_with_options(resp, opts)
+                    .await
+                    .map(|_| ())
+                    .map_err(|e| format!("{:?}", e.forget_data()))
+            }
+            Caller::Cyclone { header, .. } => {
+                let opts = WriteOptionsBuilder::new().source_timestamp(rustdds::Timestamp::now()).build();
+                self.cyclone_replies
+                    .async_write_with_options(CycloneWrapped { header, body: resp }, opts)
+                    .await
+                    .map(|_| ())
+                    .map_err(|e| format!("{:?}", e.forget_data()))
+            }
+        };
+        match sent {
+            Ok(()) => {
                 STATS.replies.fetch_add(1, Ordering::Relaxed);
             }
-            Err(e) => log::warn!("{}: reply failed: {:?}", self.name, e.forget_data()),
+            Err(e) => log::warn!("{}: reply failed: {e}", self.name),
+        }
+    }
+}
+
+/// Calls `client`'s service with `req` and waits for its reply, skipping
+/// replies for other clients that ros2-client cannot decode.
+///
+/// ros2-client's `async_call_service` fails at the first reply it cannot
+/// read. Every server's replies reach every client of the service, and a
+/// server that answers rmw_cyclonedds clients too (ours, see the module
+/// docs) sends them replies without a related sample identity, which an
+/// rmw_fastrtps-format client cannot decode: they are someone else's and
+/// are skipped here, as rmw_fastrtps skips them. Any other error ends the
+/// call.
+///
+/// # Errors
+/// The request could not be written, or the reply reader failed.
+pub async fn call_service<Req, Resp>(
+    client: &ros2_client::Client<Req, Resp>,
+    req: Req,
+) -> Result<Resp, ros2_client::service::CallServiceError<()>>
+where
+    Req: ros2_client::Message + 'static,
+    Resp: ros2_client::Message + 'static,
+{
+    let id = client.async_send_request(req).await?;
+    loop {
+        match client.async_receive_response(id).await {
+            Ok(r) => return Ok(r),
+            Err(ros2_client::error::ReadError::Deserialization { reason }) => {
+                log::debug!("a reply for another client (or in another format) skipped: {reason}");
+            }
+            Err(e) => return Err(e.into()),
         }
     }
 }

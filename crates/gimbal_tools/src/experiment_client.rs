@@ -412,7 +412,7 @@ async fn call<Req: ros2_client::Message + Clone + 'static, Resp: ros2_client::Me
     req: Req,
     timeout_s: f64,
 ) -> Result<Resp, NodeError> {
-    match tokio::time::timeout(Duration::from_secs_f64(timeout_s), c.async_call_service(req)).await {
+    match tokio::time::timeout(Duration::from_secs_f64(timeout_s), gimbal_ros::service::call_service(c, req)).await {
         Ok(Ok(r)) => Ok(r),
         Ok(Err(e)) => Err(NodeError::Middleware(format!("service call failed: {e:?}"))),
         Err(_) => Err(NodeError::Runtime(format!("service call timed out after {timeout_s} s"))),

@@ -571,7 +571,7 @@ fn diagnostics(name: &str, rate_hz: f64, snap: &Snapshot, now_ns: i64) -> Diagno
         KeyValue::new("service_replies", STATS.replies.load(Ordering::Relaxed)),
         KeyValue::new("service_replies_waited_for_match", STATS.waited.load(Ordering::Relaxed)),
         KeyValue::new("service_replies_unmatched", STATS.unmatched.load(Ordering::Relaxed)),
-        KeyValue::new("service_requests_foreign", STATS.foreign.load(Ordering::Relaxed)),
+        KeyValue::new("service_requests_cyclone", STATS.cyclone.load(Ordering::Relaxed)),
     ]);
     DiagnosticArray {
         header: header(now_ns),
