@@ -170,6 +170,62 @@ pub fn cap_malloc_arenas() -> bool {
     }
 }
 
+/// Pre-faults the process's malloc heap for a node whose memory is locked
+/// (`mlockall`): one arena (unless `MALLOC_ARENA_MAX` is set), never
+/// trimmed, allocations under 1 MiB from it, and `mib` MiB of it touched
+/// at start-up and freed again, so the heap is resident from the start.
+/// Returns the MiB touched (0 off Linux/glibc or for `mib` 0).
+///
+/// Why: with memory locked, every page the heap grows to stays resident
+/// (glibc cannot give interior pages back: `MADV_DONTNEED` fails on locked
+/// pages), so the resident size is the heap's high-water mark. Under load
+/// (a starved machine, a lossy link) the middleware's transient buffers
+/// (receive chunks, unacknowledged samples) peak higher now and then, and
+/// each new peak grew a glibc arena in a step that stayed: +0.75 MiB and
+/// +1.5 MiB at minutes 13 and 26 of a 30-minute starved soak, where the
+/// live heap swung between 11 and 27 MiB (heaptrack). A pre-faulted heap
+/// larger than those peaks takes them without growing, and the loop takes
+/// no page fault when it does (the RT practice for `mlockall`ed processes).
+/// One arena, so the pre-faulted heap is the one every thread uses; small
+/// allocations come from glibc's per-thread caches without its lock, and
+/// the control thread allocates nothing per step.
+pub fn prefault_heap(mib: usize) -> usize {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    {
+        if mib == 0 {
+            return 0;
+        }
+        const BLOCK: usize = 64 * 1024;
+        // SAFETY: mallopt only reads its two integer arguments.
+        unsafe {
+            if std::env::var_os("MALLOC_ARENA_MAX").is_none() {
+                libc::mallopt(libc::M_ARENA_MAX, 1);
+            }
+            libc::mallopt(libc::M_TRIM_THRESHOLD, i32::MAX);
+            libc::mallopt(libc::M_MMAP_THRESHOLD, 1024 * 1024);
+        }
+        let blocks = mib * 1024 * 1024 / BLOCK;
+        let mut held: Vec<Vec<u8>> = Vec::with_capacity(blocks);
+        for _ in 0..blocks {
+            let mut b = Vec::<u8>::with_capacity(BLOCK);
+            let p = b.as_mut_ptr();
+            for off in (0..BLOCK).step_by(4096) {
+                // SAFETY: `off < BLOCK`, within the allocation; volatile so
+                // the touch is not optimised away.
+                unsafe { std::ptr::write_volatile(p.add(off), 0) };
+            }
+            held.push(b);
+        }
+        drop(held);
+        mib
+    }
+    #[cfg(not(all(target_os = "linux", target_env = "gnu")))]
+    {
+        let _ = mib;
+        0
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

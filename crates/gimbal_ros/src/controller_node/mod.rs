@@ -72,7 +72,10 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
     let runtime = ControllerRuntime::new(params.runtime.clone())?;
     if params.lock_memory {
         match realtime::lock_memory() {
-            Ok(()) => log::info!("memory locked (mlockall)"),
+            Ok(()) => {
+                let mib = realtime::prefault_heap(usize::try_from(params.prefault_heap_mib).unwrap_or(0));
+                log::info!("memory locked (mlockall), {mib} MiB of heap pre-faulted");
+            }
             Err(e) => log::warn!("realtime.lock_memory refused ({e}); memory not locked"),
         }
     }

@@ -33,6 +33,10 @@ pub struct ControllerNodeParams {
     /// Lock the process's memory (`mlockall`) so the loop never
     /// page-faults; refused → a warning. Start-up only.
     pub lock_memory: bool,
+    /// With `lock_memory`: MiB of malloc heap pre-faulted at start-up (one
+    /// arena, never trimmed), so the resident size stays flat under load;
+    /// 0 = none (see `gimbal_runtime::realtime::prefault_heap`). Start-up only.
+    pub prefault_heap_mib: i64,
     /// Reliability of `imu` and `joint_states`. Start-up only.
     pub sensor_reliability: Reliability,
     /// History depth of `imu` and `joint_states`. Start-up only.
@@ -54,6 +58,10 @@ gimbal_core::param_table! {
             "SCHED_FIFO priority of the control thread, 0: normal scheduling", read_only
         ),
         lock_memory = false => ("realtime.lock_memory", "", Rule::None, "mlockall the process memory", read_only),
+        prefault_heap_mib = 32 => (
+            "realtime.prefault_heap_mib", "MiB", Rule::Int(0, 4096),
+            "with lock_memory: malloc heap pre-faulted at start-up (one arena, never trimmed), 0: none", read_only
+        ),
         debug_rate_hz = 50.0 => ("debug_rate_hz", "Hz", Rule::Positive, "rate of ~/sliding_surface, ~/sigma and ~/attitude"),
         lifecycle = false => (
             "lifecycle", "", Rule::None,
