@@ -313,6 +313,13 @@ pub fn start_node<T: Parameters>(
     let st = Startup::parse(args, default_name)?;
     let log_rx = st.init_logging();
     gimbal_runtime::realtime::cap_malloc_arenas();
+    if gimbal_runtime::alloc_count::enable_from_env().map_err(|_| NodeError::Env {
+        name: gimbal_runtime::alloc_count::ENV,
+        value: std::env::var(gimbal_runtime::alloc_count::ENV).unwrap_or_default(),
+        reason: "must be 1 (count allocations) or 0",
+    })? {
+        log::info!("counting heap allocations ({}=1)", gimbal_runtime::alloc_count::ENV);
+    }
     let mut overrides = st.overrides()?;
     let use_sim_time = overrides.remove("use_sim_time");
     let params = defaults.with(&overrides)?;

@@ -521,11 +521,33 @@ fn realtime_loop(
     let mut held: ([f64; 3], f64) = ([0.0; 3], -1.0);
     let mut stale_logged = false;
     let mut reply: Option<oneshot::Sender<Result<String, String>>> = None;
+    // Allocation counting (GIMBAL_COUNT_ALLOCS=1): the steady state is from
+    // step ALLOC_FROM on (start-up and discovery before).
+    const ALLOC_FROM: u64 = 2000;
+    let (mut steps, mut alloc_mark): (u64, Option<u64>) = (0, None);
+    let log_allocs = |steps: u64, mark: Option<u64>| {
+        if let (Some(n), Some(n0)) = (gimbal_runtime::alloc_count::count(), mark)
+            && steps > ALLOC_FROM
+        {
+            log::info!(
+                "heap allocations: {n} in all, {:.2} per step over the last {} steps",
+                (n - n0) as f64 / (steps - ALLOC_FROM) as f64,
+                steps - ALLOC_FROM
+            );
+        }
+    };
     loop {
         ticker.wait();
+        steps += 1;
+        if steps == ALLOC_FROM {
+            alloc_mark = gimbal_runtime::alloc_count::count();
+        }
         loop {
             match cmds.try_recv() {
-                Ok(Command::Stop) | Err(TryRecvError::Disconnected) => return,
+                Ok(Command::Stop) | Err(TryRecvError::Disconnected) => {
+                    log_allocs(steps, alloc_mark);
+                    return;
+                }
                 Ok(Command::Run(r)) => {
                     // A new run from t = 0; answered when its duration has elapsed.
                     rt.restart();

@@ -18,6 +18,7 @@
 //!
 //! Times are ROS times in integer nanoseconds.
 
+pub mod alloc_count;
 pub mod bringup;
 pub mod controller;
 

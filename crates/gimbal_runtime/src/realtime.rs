@@ -7,7 +7,7 @@
 //! `mlockall`. Each is best effort: a refusal (no privilege) is reported to
 //! the caller, who logs a warning and carries on.
 //!
-//! This is the crate's only `unsafe`: plain libc calls with valid arguments.
+//! With `alloc_count.rs`, the crate's only `unsafe`: plain libc calls with valid arguments.
 #![allow(unsafe_code)]
 
 /// A monotonic instant, ns.

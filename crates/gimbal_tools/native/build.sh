@@ -4,7 +4,7 @@
 # headers from VENV/include, libraries from VENV/lib, libpython linked
 # (the wheels' *__rosidl_generator_py.so need its symbols at load time), and
 # an rpath to VENV/lib and every site-packages/ros_*.libs so the binaries run
-# without LD_LIBRARY_PATH.
+# without LD_LIBRARY_PATH. Also the raw UDP ping-pong (udp.c, libc only).
 #
 #   crates/gimbal_tools/native/build.sh VENV OUT_DIR
 set -euo pipefail
@@ -27,4 +27,5 @@ for prog in relay pinger; do
     -lrcl -lrcutils -lrmw -lrosidl_runtime_c -lsensor_msgs__rosidl_generator_c -lsensor_msgs__rosidl_typesupport_c \
     -Wl,--disable-new-dtags "${rpath[@]}"
 done
-echo "built $out/gimbal_native_relay and $out/gimbal_native_pinger"
+gcc -O2 -Wall -Wextra -Werror -o "$out/gimbal_native_udp" "$here/udp.c"
+echo "built $out/gimbal_native_relay, gimbal_native_pinger and gimbal_native_udp"

@@ -225,6 +225,8 @@ pub(super) fn spawn_diagnostics(
     rt.spawn(async move {
         let mut tick = tokio::time::interval(Duration::from_secs(1));
         let mut snap = Snapshot::default();
+        // (allocations, steps) at the last report, when counting.
+        let mut counted: Option<(u64, u64)> = None;
         loop {
             tick.tick().await;
             // try_recv only: a receiver that never blocks never
@@ -232,7 +234,21 @@ pub(super) fn spawn_diagnostics(
             while let Ok(s) = snapshots.try_recv() {
                 snap = s;
             }
-            let msg = diagnostics(&name, rate_hz, &snap, clock.now_ns());
+            let mut msg = diagnostics(&name, rate_hz, &snap, clock.now_ns());
+            if let Some(n) = gimbal_runtime::alloc_count::count() {
+                let steps = snap.last.as_ref().map_or(0, |o| o.counters.steps);
+                if let Some(st) = msg.status.first_mut() {
+                    st.values.push(KeyValue::new("allocations", n));
+                    if let Some((n0, s0)) = counted
+                        && steps > s0
+                    {
+                        // The whole process's allocations over the last
+                        // report's steps.
+                        st.values.push(KeyValue::new("allocations_per_step", (n - n0) as f64 / (steps - s0) as f64));
+                    }
+                }
+                counted = Some((n, steps));
+            }
             if let Err(e) = diag_pub.async_publish(msg).await {
                 log::debug!("/diagnostics publish failed: {e:?}");
             }

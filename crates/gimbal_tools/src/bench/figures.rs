@@ -112,6 +112,36 @@ pub(crate) fn declare_all(rep: &mut Report, s: &Setup) {
     rep.declare(Latency, "pingpong_ours_steps_per_s", "gimbal_controller round trips/s, back to back", "steps/s", Info);
     rep.declare(Relay, "latency_ratio_rclpy_over_ours", "p50 ratio rclpy / ours", "x", AtLeast(2.0));
     rep.declare(Relay, "latency_ratio_rclpy_over_relay", "p50 ratio rclpy / minimal relay (floor)", "x", Info);
+    for (prefix, who) in [
+        ("latency_native_ping_ours", "gimbal_controller"),
+        ("latency_native_ping_rs_relay", "minimal relay"),
+        ("latency_native", "native rcl/Fast DDS relay"),
+        ("latency_native_ping_rclpy", "rclpy relay"),
+    ] {
+        rep.declare(Latency, &format!("{prefix}_p50_us"), &format!("native pinger: {who} p50"), "µs", Info);
+        rep.declare(Latency, &format!("{prefix}_p99_us"), &format!("native pinger: {who} p99"), "µs", Info);
+        rep.declare(
+            Latency,
+            &format!("{prefix}_cpu_us_per_sample"),
+            &format!("native pinger: {who} CPU/sample"),
+            "µs",
+            Info,
+        );
+        rep.declare(
+            Latency,
+            &format!("{prefix}_switches_per_sample"),
+            &format!("native pinger: {who} context switches/sample"),
+            "",
+            Info,
+        );
+    }
+    rep.declare(Latency, "latency_ours_over_native_p50", "p50 ratio ours / native rcl relay", "x", AtMost(1.0));
+    rep.declare(Latency, "latency_ours_over_native_p99", "p99 ratio ours / native rcl relay", "x", AtMost(1.0));
+    rep.declare(Realtime, "controller_allocs_per_step", "controller heap allocations per step", "", AtMost(1.0));
+    rep.declare(Realtime, "sim_allocs_per_step", "simulator heap allocations per step", "", Info);
+    rep.declare(Latency, "cpu_ours_over_native", "CPU/sample ratio ours / native rcl relay", "x", AtMost(1.0));
+    rep.declare(Latency, "latency_udp_roundtrip_p50_us", "raw UDP round trip p50 (floor)", "µs", Info);
+    rep.declare(Latency, "latency_ours_over_udp_p50", "p50 ratio ours / raw UDP (goal <= 3)", "x", Info);
     rep.declare(Latency, "latency_ours_over_relay_p50", "p50 ratio ours / minimal relay", "x", AtMost(1.15));
     rep.declare(Latency, "latency_ours_over_relay_p99", "p99 ratio ours / minimal relay", "x", AtMost(1.3));
     rep.declare(

@@ -297,8 +297,10 @@ pub(crate) fn latency_figures(rep: &mut Report, prefix: &str, l: &Latency) -> Re
 /// relay phase is on, the rclpy relay (`domain + 1`,
 /// launch_scripts/bench_relay.py) side by side: the paced latency in
 /// windows taking turns (ours, minimal, rclpy, twice), so that the ratios
-/// compare the same minutes of this shared VM; then the back-to-back round
-/// trips of ours and the minimal relay.
+/// compare the same minutes of this shared VM; then the same relays and the
+/// native rcl relay (`domain + 3`) driven by the native rcl pinger, in
+/// windows taking turns, and the raw UDP floor ([`native_windows`]); then
+/// the back-to-back round trips of ours and the minimal relay.
 pub(crate) fn latency_phase(s: &Setup, rep: &mut Report, domain: u16) -> Result<(), String> {
     // The rclpy relay first (the only child that may be missing): without
     // the venv the phase still measures ours and the minimal relay.
@@ -344,6 +346,7 @@ pub(crate) fn latency_phase(s: &Setup, rep: &mut Report, domain: u16) -> Result<
                 rclpy = pool(rclpy, measure_latency(s, domain + 1, p, half)?);
             }
         }
+        native_windows(s, rep, domain, &mut ctl, &mut rs, py.as_mut(), half)?;
         let pp_ours = measure_pingpong(domain, &mut ctl, 5000)?;
         let pp_relay = measure_pingpong(domain + 2, &mut rs, 5000)?;
         for (prefix, l) in [("latency_ours", &ours), ("latency_rs_relay", &relay), ("latency_rclpy", &rclpy)] {
@@ -476,4 +479,98 @@ pub(crate) fn back_to_back(
         }
     }
     Ok(n as f64 / t0.elapsed().as_secs_f64())
+}
+
+/// The native baselines (see [`crate::bench::native`]): every relay driven
+/// by the native pinger in windows taking turns (four rounds of `n / 2`),
+/// the raw UDP ping-pong, and the ratios of ours to both. Without the
+/// venv's rcl headers or gcc the figures are left out, with a note.
+fn native_windows(
+    s: &Setup,
+    rep: &mut Report,
+    domain: u16,
+    ctl: &mut Proc,
+    rs: &mut Proc,
+    mut py: Option<&mut Proc>,
+    n: usize,
+) -> Result<(), String> {
+    use crate::bench::native;
+    let nat = match native::build(s) {
+        Ok(n) => n,
+        Err(e) => {
+            rep.notes.push(format!("native baselines not measured: {e}"));
+            return Ok(());
+        }
+    };
+    let relay_path = nat.relay.clone();
+    let mut nr = s.spawn("latency_native_relay", &relay_path, &[], domain + 3, Capture::None)?;
+    let r = (|| -> Result<(), String> {
+        watch(&mut [&mut nr], Duration::from_millis(500))?;
+        let half = (n / 2).max(1);
+        let (mut ours, mut rsr, mut nat_p, mut rclpy) = (
+            native::Pinged::default(),
+            native::Pinged::default(),
+            native::Pinged::default(),
+            native::Pinged::default(),
+        );
+        for _ in 0..4 {
+            native::ping(s, &nat, domain, ctl, half, &mut ours)?;
+            native::ping(s, &nat, domain + 2, rs, half, &mut rsr)?;
+            native::ping(s, &nat, domain + 3, &mut nr, half, &mut nat_p)?;
+            if let Some(p) = py.as_deref_mut() {
+                native::ping(s, &nat, domain + 1, p, half, &mut rclpy)?;
+            }
+        }
+        let (o50, o99, ocpu) =
+            native::figures(rep, "latency_native_ping_ours", "gimbal_controller (trigger: sample)", ours)?;
+        native::figures(rep, "latency_native_ping_rs_relay", "the minimal ros2-client relay", rsr)?;
+        let (n50, n99, ncpu) = native::figures(rep, "latency_native", "the native rcl/Fast DDS relay", nat_p)?;
+        if let (Some(o), Some(n)) = (ocpu, ncpu)
+            && n > 0.0
+        {
+            rep.set(
+                "cpu_ours_over_native",
+                o / n,
+                format!(
+                    "{} µs (gimbal_controller) / {} µs (native rcl relay) of CPU per sample under the native pinger",
+                    fmt_num(o),
+                    fmt_num(n)
+                ),
+                Map::new(),
+            );
+        }
+        if py.is_some() {
+            native::figures(rep, "latency_native_ping_rclpy", "the rclpy relay", rclpy)?;
+        }
+        for (q, ours, native) in [("p50", o50, n50), ("p99", o99, n99)] {
+            rep.set(
+                &format!("latency_ours_over_native_{q}"),
+                ours / native,
+                format!(
+                    "{q} {} µs (gimbal_controller) / {} µs (native rcl relay), both driven by the native pinger",
+                    fmt_num(ours),
+                    fmt_num(native)
+                ),
+                Map::new(),
+            );
+        }
+        let (u50, u99) = native::udp_floor(s, &nat, 2 * n)?;
+        rep.set(
+            "latency_udp_roundtrip_p50_us",
+            u50,
+            format!("raw UDP ping-pong between two processes on loopback, 64 bytes; p99 {} µs", fmt_num(u99)),
+            extra(&[("p99", json!(u99))]),
+        );
+        rep.set(
+            "latency_ours_over_udp_p50",
+            o50 / u50,
+            format!("p50 {} µs (gimbal_controller, native pinger) / {} µs (raw UDP)", fmt_num(o50), fmt_num(u50)),
+            Map::new(),
+        );
+        eprintln!("  raw UDP round trip: p50 {} µs, p99 {} µs", fmt_num(u50), fmt_num(u99));
+        Ok(())
+    })();
+    let stopped = nr.stop(Duration::from_secs(5));
+    r?;
+    stopped.map(|_| ())
 }

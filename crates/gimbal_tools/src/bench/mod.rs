@@ -36,6 +36,7 @@ mod compute;
 mod figures;
 mod latency;
 mod lockstep;
+mod native;
 mod proc;
 mod realtime;
 mod relay;
@@ -430,6 +431,11 @@ pub fn main(args: impl IntoIterator<Item = std::ffi::OsString>) -> ExitCode {
                     if let Err(e) = r {
                         eprintln!("  rt_1000hz_sample failed: {e}");
                         rep.errors.push((ph, format!("rt_1000hz_sample: {e}")));
+                        out = Err(String::new());
+                    }
+                    if let Err(e) = realtime::allocs_run(&s, &mut rep, d) {
+                        eprintln!("  allocs_1000hz failed: {e}");
+                        rep.errors.push((ph, format!("allocs_1000hz: {e}")));
                         out = Err(String::new());
                     }
                 }

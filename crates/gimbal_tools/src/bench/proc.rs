@@ -142,6 +142,10 @@ impl Proc {
         Ok(Self { name: name.to_owned(), child, log, status: None, stdout, reader })
     }
 
+    pub(crate) fn name(&self) -> &str {
+        &self.name
+    }
+
     pub(crate) fn pid(&self) -> u32 {
         self.child.id()
     }

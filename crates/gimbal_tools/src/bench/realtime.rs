@@ -246,24 +246,103 @@ fn spawn_pair(
     trigger: &str,
     domain: u16,
 ) -> Result<(crate::bench::proc::Proc, crate::bench::proc::Proc), String> {
+    spawn_pair_env(s, tag, rate, trigger, domain, &[])
+}
+
+fn spawn_pair_env(
+    s: &Setup,
+    tag: &str,
+    rate: f64,
+    trigger: &str,
+    domain: u16,
+    extra_env: &[(&str, &str)],
+) -> Result<(crate::bench::proc::Proc, crate::bench::proc::Proc), String> {
     let rtp = Setup::path_arg(&s.rt_params)?;
     let r = format!("rate_hz:={rate:.1}");
-    let sim = s.spawn(
-        &format!("{tag}_gimbal_sim"),
-        &s.exe("gimbal_sim"),
+    let mut env = s.env(domain);
+    env.extend(extra_env.iter().map(|&(k, v)| (k.to_owned(), v.to_owned())));
+    let spawn = |name: String, exe: &str, args: &[&str]| {
+        let args: Vec<String> = args.iter().map(|a| (*a).to_owned()).collect();
+        eprintln!("  starting {name} (ROS_DOMAIN_ID={domain}): {exe} {}", args.join(" "));
+        crate::bench::proc::Proc::spawn(&name, &s.exe(exe), &args, &env, s.log(&name), Capture::None)
+    };
+    let sim = spawn(
+        format!("{tag}_gimbal_sim"),
+        "gimbal_sim",
         &["--ros-args", "--params-file", rtp, "-p", "mode:=realtime", "-p", &r],
-        domain,
-        Capture::None,
     )?;
     let t = format!("trigger:={trigger}");
-    let ctl = s.spawn(
-        &format!("{tag}_gimbal_controller"),
-        &s.exe("gimbal_controller"),
+    let ctl = spawn(
+        format!("{tag}_gimbal_controller"),
+        "gimbal_controller",
         &["--ros-args", "--params-file", rtp, "-p", &t, "-p", &r],
-        domain,
-        Capture::None,
     )?;
     Ok((sim, ctl))
+}
+
+/// Heap allocations per control step: the real-time pair at 1 kHz
+/// (`trigger: sample`) with `GIMBAL_COUNT_ALLOCS=1`, the controller's
+/// `/diagnostics` counts read 2 s after start and 10 s later (the whole
+/// process per step: its DDS threads' allocations too), and the
+/// simulator's own count per step from its exit log. A run of its own: the
+/// counting is off in every other run.
+pub(crate) fn allocs_run(s: &Setup, rep: &mut Report, domain: u16) -> Result<(), String> {
+    let tag = "allocs_1000hz";
+    let (mut sim, mut ctl) =
+        spawn_pair_env(s, tag, 1000.0, "sample", domain, &[(gimbal_runtime::alloc_count::ENV, "1")])?;
+    let diag = DiagListener::start(domain)?;
+    let read = |d: &DiagListener| -> Option<(f64, f64)> {
+        let g = d.last.lock().ok()?;
+        let st = g.as_ref()?.status.first()?.clone();
+        let get = |k: &str| st.values.iter().find(|kv| kv.key == k).and_then(|kv| kv.value.parse::<f64>().ok());
+        Some((get("allocations")?, get("steps")?))
+    };
+    let r = (|| -> Result<(f64, f64, f64), String> {
+        watch(&mut [&mut sim, &mut ctl], Duration::from_secs(3))?;
+        let a = read(&diag).ok_or_else(|| ctl.failure("no allocations in /diagnostics 3 s after start"))?;
+        watch(&mut [&mut sim, &mut ctl], Duration::from_secs(10))?;
+        let b = read(&diag).ok_or_else(|| ctl.failure("no allocations in /diagnostics"))?;
+        if b.1 <= a.1 {
+            return Err(ctl.failure("made no steps in 10 s"));
+        }
+        Ok(((b.0 - a.0) / (b.1 - a.1), b.1 - a.1, b.0))
+    })();
+    let st_ctl = ctl.stop(Duration::from_secs(5));
+    let st_sim = sim.stop(Duration::from_secs(5));
+    drop(diag);
+    let (per_step, steps, total) = r?;
+    st_ctl?;
+    st_sim?;
+    rep.set(
+        "controller_allocs_per_step",
+        per_step,
+        format!(
+            "heap allocations of the whole gimbal_controller process per control step over {} steps (1 kHz, trigger: sample, against the real-time simulator; {} in all since start)",
+            fmt_num(steps),
+            fmt_num(total)
+        ),
+        Map::new(),
+    );
+    let log = std::fs::read_to_string(&sim.log).map_err(|e| format!("{}: {e}", sim.log.display()))?;
+    let sim_per_step = log.lines().rev().find_map(|l| {
+        let t = l.split("heap allocations: ").nth(1)?;
+        t.split(", ").nth(1)?.split(' ').next()?.parse::<f64>().ok()
+    });
+    match sim_per_step {
+        Some(x) => rep.set(
+            "sim_allocs_per_step",
+            x,
+            "heap allocations of the whole gimbal_sim process per simulation step (from its exit log, after its first 2000 steps)".into(),
+            Map::new(),
+        ),
+        None => rep.notes.push("sim_allocs_per_step: the simulator logged no allocation count at exit".into()),
+    }
+    eprintln!(
+        "  allocations per step: {} (gimbal_controller), {} (gimbal_sim)",
+        fmt_num(per_step),
+        sim_per_step.map_or("?".into(), fmt_num)
+    );
+    Ok(())
 }
 
 /// The controller's CPU and context switches at 1 kHz as real time runs it
