@@ -38,6 +38,7 @@ use gimbal_ros::msgs::{
     ChangeStateRequest, Clock, DiagnosticArray, Imu, JointState, Odometry, QuaternionStamped, SetBoolRequest,
     Vector3Stamped,
 };
+use gimbal_ros::service::{CycloneHeader, CycloneWrapped};
 use gimbal_ros::{convert, param_server};
 use gimbal_runtime::mavlink_device::{Action, Device, DeviceConfig};
 use gimbal_runtime::{ControllerParams, ControllerRuntime};
@@ -245,6 +246,30 @@ proptest! {
         let _ = decode::<SetBoolRequest>(&apply(cdr(&SetBoolRequest { data: b }), &h), be);
         let transition = gimbal_ros::msgs::LifecycleTransition { id, label };
         let _ = decode::<ChangeStateRequest>(&apply(cdr(&ChangeStateRequest { transition }), &h), be);
+    }
+
+    /// The servers' second request reader: rmw_cyclonedds's format, the
+    /// call's 16-byte header, then the request.
+    #[test]
+    fn cyclone_format_service_request_payloads_decode_or_fail_cleanly(
+        guid in any::<u64>(), seq in any::<i64>(), b in any::<bool>(), req in set_parameters(),
+        h in hack(), be in any::<bool>(),
+    ) {
+        let header = CycloneHeader { guid, seq };
+        let _ = decode::<CycloneWrapped<SetBoolRequest>>(
+            &apply(cdr(&CycloneWrapped { header, body: SetBoolRequest { data: b } }), &h), be);
+        if let Some(d) = decode::<CycloneWrapped<SetParametersRequest>>(
+            &apply(cdr(&CycloneWrapped { header, body: req }), &h), be)
+        {
+            let set: Vec<(String, raw::ParameterValue)> =
+                d.body.parameter.iter().map(|p| (p.name.clone(), p.value.clone())).collect();
+            // Planned like any other set: all or nothing, never a panic.
+            let _ = param_server::plan(&ControllerNodeParams::default(), &set);
+        }
+        // An unchanged payload decodes to what was sent.
+        let clean = cdr(&CycloneWrapped { header, body: SetBoolRequest { data: b } });
+        let d = decode::<CycloneWrapped<SetBoolRequest>>(&clean, false);
+        prop_assert!(d.is_some_and(|d| d.header == header && d.body.data == b));
     }
 
     #[test]
