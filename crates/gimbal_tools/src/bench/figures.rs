@@ -116,6 +116,7 @@ pub(crate) fn declare_all(rep: &mut Report, s: &Setup) {
         ("latency_native_ping_ours", "gimbal_controller"),
         ("latency_native_ping_rs_relay", "minimal relay"),
         ("latency_native", "native rcl/Fast DDS relay"),
+        ("latency_native_udp", "native rcl/Fast DDS relay, UDP only"),
         ("latency_native_ping_rclpy", "rclpy relay"),
     ] {
         rep.declare(Latency, &format!("{prefix}_p50_us"), &format!("native pinger: {who} p50"), "µs", Info);
@@ -139,6 +140,8 @@ pub(crate) fn declare_all(rep: &mut Report, s: &Setup) {
     rep.declare(Latency, "latency_ours_over_native_p99", "p99 ratio ours / native rcl relay", "x", AtMost(1.0));
     rep.declare(Realtime, "controller_allocs_per_step", "controller heap allocations per step", "", AtMost(1.0));
     rep.declare(Realtime, "sim_allocs_per_step", "simulator heap allocations per step", "", Info);
+    rep.declare(Latency, "latency_ours_over_native_udp_p50", "p50 ratio ours / native relay, UDP only", "x", Info);
+    rep.declare(Latency, "latency_ours_over_native_udp_p99", "p99 ratio ours / native relay, UDP only", "x", Info);
     rep.declare(Latency, "cpu_ours_over_native", "CPU/sample ratio ours / native rcl relay", "x", AtMost(1.0));
     rep.declare(Latency, "latency_udp_roundtrip_p50_us", "raw UDP round trip p50 (floor)", "µs", Info);
     rep.declare(Latency, "latency_ours_over_udp_p50", "p50 ratio ours / raw UDP (goal <= 3)", "x", Info);

@@ -504,10 +504,25 @@ fn native_windows(
     };
     let relay_path = nat.relay.clone();
     let mut nr = s.spawn("latency_native_relay", &relay_path, &[], domain + 3, Capture::None)?;
+    // The same relay with Fast DDS's UDP transport only: between two Fast
+    // DDS processes on one host the default is shared memory, which ours
+    // (RustDDS, UDP only) cannot use.
+    let mut env = s.env(domain + 4);
+    env.push(("FASTDDS_BUILTIN_TRANSPORTS".into(), "UDPv4".into()));
+    eprintln!("  starting latency_native_relay_udp (ROS_DOMAIN_ID={}, FASTDDS_BUILTIN_TRANSPORTS=UDPv4)", domain + 4);
+    let mut nu = Proc::spawn(
+        "latency_native_relay_udp",
+        &relay_path,
+        &[],
+        &env,
+        s.log("latency_native_relay_udp"),
+        Capture::None,
+    )?;
     let r = (|| -> Result<(), String> {
-        watch(&mut [&mut nr], Duration::from_millis(500))?;
+        watch(&mut [&mut nr, &mut nu], Duration::from_millis(500))?;
         let half = (n / 2).max(1);
-        let (mut ours, mut rsr, mut nat_p, mut rclpy) = (
+        let (mut ours, mut rsr, mut nat_p, mut rclpy, mut nat_u) = (
+            native::Pinged::default(),
             native::Pinged::default(),
             native::Pinged::default(),
             native::Pinged::default(),
@@ -517,6 +532,7 @@ fn native_windows(
             native::ping(s, &nat, domain, ctl, half, &mut ours)?;
             native::ping(s, &nat, domain + 2, rs, half, &mut rsr)?;
             native::ping(s, &nat, domain + 3, &mut nr, half, &mut nat_p)?;
+            native::ping(s, &nat, domain + 4, &mut nu, half, &mut nat_u)?;
             if let Some(p) = py.as_deref_mut() {
                 native::ping(s, &nat, domain + 1, p, half, &mut rclpy)?;
             }
@@ -525,6 +541,20 @@ fn native_windows(
             native::figures(rep, "latency_native_ping_ours", "gimbal_controller (trigger: sample)", ours)?;
         native::figures(rep, "latency_native_ping_rs_relay", "the minimal ros2-client relay", rsr)?;
         let (n50, n99, ncpu) = native::figures(rep, "latency_native", "the native rcl/Fast DDS relay", nat_p)?;
+        let (nu50, nu99, _) =
+            native::figures(rep, "latency_native_udp", "the native rcl/Fast DDS relay, UDP transport only", nat_u)?;
+        for (q, ours, native) in [("p50", o50, nu50), ("p99", o99, nu99)] {
+            rep.set(
+                &format!("latency_ours_over_native_udp_{q}"),
+                ours / native,
+                format!(
+                    "{q} {} µs (gimbal_controller) / {} µs (native rcl relay, FASTDDS_BUILTIN_TRANSPORTS=UDPv4)",
+                    fmt_num(ours),
+                    fmt_num(native)
+                ),
+                Map::new(),
+            );
+        }
         if let (Some(o), Some(n)) = (ocpu, ncpu)
             && n > 0.0
         {
@@ -571,6 +601,8 @@ fn native_windows(
         Ok(())
     })();
     let stopped = nr.stop(Duration::from_secs(5));
+    let stopped_u = nu.stop(Duration::from_secs(5));
     r?;
-    stopped.map(|_| ())
+    stopped?;
+    stopped_u.map(|_| ())
 }
