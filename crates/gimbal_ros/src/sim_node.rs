@@ -587,7 +587,8 @@ fn realtime_loop(
             stale_logged = false;
         }
         let s = *rt.sample();
-        let params = rt.params().clone();
+        // Borrowed, not cloned: a clone per step allocated (its strings).
+        let params = rt.params();
         let lim = params.plant.torque_limit_nm;
         let applied: [f64; 3] = std::array::from_fn(|i| effort[i].clamp(-lim[i], lim[i]));
         // Sensors carry ROS (wall) time; the truth carries simulation time
@@ -598,9 +599,9 @@ fn realtime_loop(
             _ => -1.0,
         };
         if !s.dropped {
-            publish_sensors(p, &params, &s, now_ns, applied);
+            publish_sensors(p, params, &s, now_ns, applied);
         }
-        publish_truth(p, node, &params, &s, s.stamp_ns, held.0, held.1);
+        publish_truth(p, node, params, &s, s.stamp_ns, held.0, held.1);
         held = (applied, age_s);
         if let Err(e) = rt.advance(effort) {
             log::error!("simulation stopped: {e}");
