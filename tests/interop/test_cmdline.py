@@ -63,6 +63,10 @@ def test_sigint_exits_cleanly(launch, peer, binary):
     p = launch(binary, *(['-p', 'autostart:=false'] if binary == 'gimbal_sim' else []))
     wait_graph(peer, 10.0, f'{binary} in the graph', lambda pr: (binary, '/') in pr.nodes(),
                lambda pr: f'nodes {sorted(pr.nodes())}; {p.describe()}')
+    # Past its start-up discovery burst: a node stopped within about 0.2 s
+    # of start can stay in a Fast DDS peer's graph until its lease expires
+    # (about 1 in 6 runs here; see docs/limits.md).
+    time.sleep(1.0)
     t0 = time.monotonic()
     rc = p.stop(timeout=EXIT_TIMEOUT_S)
     assert rc == 0, f'{binary} after SIGINT: exit {rc} (None = killed after {EXIT_TIMEOUT_S} s)\n{p.tail()}'
