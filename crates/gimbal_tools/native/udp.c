@@ -19,24 +19,7 @@
 #include <time.h>
 #include <unistd.h>
 
-static int64_t now_ns(void) {
-  struct timespec t;
-  clock_gettime(CLOCK_MONOTONIC, &t);
-  return (int64_t)t.tv_sec * 1000000000LL + t.tv_nsec;
-}
-
-static int cmp_double(const void *a, const void *b) {
-  double x = *(const double *)a, y = *(const double *)b;
-  return (x > y) - (x < y);
-}
-
-static double quantile(const double *v, size_t n, double q) {
-  if (n == 0) return -1.0;
-  size_t r = (size_t)(q * (double)n + 0.999999);
-  if (r < 1) r = 1;
-  if (r > n) r = n;
-  return v[r - 1];
-}
+#include "timing.h"
 
 int main(int argc, char **argv) {
   if (argc < 3 || (strcmp(argv[1], "echo") && strcmp(argv[1], "ping")) || (!strcmp(argv[1], "ping") && argc < 5)) {

@@ -543,18 +543,6 @@ fn native_windows(
         let (n50, n99, ncpu) = native::figures(rep, "latency_native", "the native rcl/Fast DDS relay", nat_p)?;
         let (nu50, nu99, _) =
             native::figures(rep, "latency_native_udp", "the native rcl/Fast DDS relay, UDP transport only", nat_u)?;
-        for (q, ours, native) in [("p50", o50, nu50), ("p99", o99, nu99)] {
-            rep.set(
-                &format!("latency_ours_over_native_udp_{q}"),
-                ours / native,
-                format!(
-                    "{q} {} µs (gimbal_controller) / {} µs (native rcl relay, FASTDDS_BUILTIN_TRANSPORTS=UDPv4)",
-                    fmt_num(ours),
-                    fmt_num(native)
-                ),
-                Map::new(),
-            );
-        }
         if let (Some(o), Some(n)) = (ocpu, ncpu)
             && n > 0.0
         {
@@ -572,17 +560,22 @@ fn native_windows(
         if py.is_some() {
             native::figures(rep, "latency_native_ping_rclpy", "the rclpy relay", rclpy)?;
         }
-        for (q, ours, native) in [("p50", o50, n50), ("p99", o99, n99)] {
-            rep.set(
-                &format!("latency_ours_over_native_{q}"),
-                ours / native,
-                format!(
-                    "{q} {} µs (gimbal_controller) / {} µs (native rcl relay), both driven by the native pinger",
-                    fmt_num(ours),
-                    fmt_num(native)
-                ),
-                Map::new(),
-            );
+        for (suffix, who, native) in [
+            ("native", "native rcl relay", [n50, n99]),
+            ("native_udp", "native rcl relay, FASTDDS_BUILTIN_TRANSPORTS=UDPv4", [nu50, nu99]),
+        ] {
+            for ((q, ours), native) in [("p50", o50), ("p99", o99)].into_iter().zip(native) {
+                rep.set(
+                    &format!("latency_ours_over_{suffix}_{q}"),
+                    ours / native,
+                    format!(
+                        "{q} {} µs (gimbal_controller) / {} µs ({who}), both driven by the native pinger",
+                        fmt_num(ours),
+                        fmt_num(native)
+                    ),
+                    Map::new(),
+                );
+            }
         }
         let (u50, u99) = native::udp_floor(s, &nat, 2 * n)?;
         rep.set(
