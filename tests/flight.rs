@@ -20,7 +20,7 @@ use std::process::Command;
 use std::time::{Duration, Instant};
 
 use common::Proc;
-use common::hosts::{Probe, Topic};
+use common::hosts::{Probe, Steal, Topic, diag_value};
 
 /// One test at a time in this binary: the in-process runs load the CPU the
 /// real-time pair needs.
@@ -92,17 +92,48 @@ fn rms_per_axis(truth: &[(Instant, i64, [f64; 3])], from: Instant, to: Instant) 
 
 /// One real-time run of the flight profile: the pair started afresh, the
 /// payload-rate RMS per axis over seconds 5-25 of the profile.
-fn realtime_run(domain: u16, kind: &str, feedforward: &str) -> ([f64; 3], usize) {
+fn realtime_run(domain: u16, kind: &str, feedforward: &str) -> Window {
     realtime_run_with(domain, kind, feedforward, &std::env::var("FLIGHT_CTL_ARGS").unwrap_or_default())
 }
 
+/// What one real-time run measured over seconds 5-25 of the profile.
+struct Window {
+    /// Payload-rate RMS per axis, °/s.
+    rms: [f64; 3],
+    /// Truth samples that arrived (1 kHz: 20 000).
+    samples: usize,
+    /// The controller's deadline misses and late samples in the window
+    /// (from its `/diagnostics`; NaN when none was seen).
+    misses: f64,
+    late: f64,
+    /// The CPU time the hypervisor stole over the window, %.
+    steal: f64,
+}
+
+impl Window {
+    /// Why the machine starved this run, if it did: fewer samples than
+    /// [`STARVED_BELOW`], the controller late or missing its deadlines more
+    /// than [`STARVED_LATE`] times, or more than [`STARVED_STEAL`] % stolen.
+    fn starved(&self) -> Option<String> {
+        (self.samples < STARVED_BELOW || !(self.misses + self.late <= STARVED_LATE) || self.steal > STARVED_STEAL)
+            .then(|| self.describe())
+    }
+
+    fn describe(&self) -> String {
+        format!(
+            "{} of 20 000 samples, {} deadline misses and {} late samples, steal {:.0} %",
+            self.samples, self.misses, self.late, self.steal
+        )
+    }
+}
+
 /// [`realtime_run`] with `extra` added to the controller's arguments.
-fn realtime_run_with(domain: u16, kind: &str, feedforward: &str, extra: &str) -> ([f64; 3], usize) {
+fn realtime_run_with(domain: u16, kind: &str, feedforward: &str, extra: &str) -> Window {
     let dir = common::scratch("flight_realtime");
     let rt = common::params_file("realtime.yaml");
     let friction = Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/results/friction_identified.yaml");
     let friction = friction.display().to_string();
-    let probe = Probe::start(None, "flight", domain, &[Topic::Truth]);
+    let probe = Probe::start(None, "flight", domain, &[Topic::Truth, Topic::Diagnostics]);
     let sim_args = ["--ros-args", "--params-file", &rt, "-p", "mode:=realtime", "-p", "scenario:=flight"];
     let sim_extra = ["-p", "vehicle.rate_hz:=1000.0"];
     let kind_arg = format!("controller:={kind}");
@@ -131,37 +162,54 @@ fn realtime_run_with(domain: u16, kind: &str, feedforward: &str, extra: &str) ->
     let _sim = Proc::start("gimbal_sim", &all_sim, domain, dir.join(format!("sim_{tag}.log")));
     probe.wait_for("the simulator's truth", Duration::from_secs(30), |s| !s.truth.is_empty());
     let t0 = probe.seen().truth[0].0;
-    std::thread::sleep((t0 + Duration::from_secs(25)).saturating_duration_since(Instant::now()));
-    let r = rms_per_axis(&probe.seen().truth, t0 + Duration::from_secs(5), t0 + Duration::from_secs(25));
+    let (w0, w1) = (t0 + Duration::from_secs(5), t0 + Duration::from_secs(25));
+    std::thread::sleep(w0.saturating_duration_since(Instant::now()));
+    let steal = Steal::now();
+    // The controller's diagnostics come at 1 Hz: the window's counters are
+    // read from the last report before each end, so wait for one after it.
+    std::thread::sleep((w1 + Duration::from_millis(1500)).saturating_duration_since(Instant::now()));
+    let steal = steal.percent();
+    let seen = probe.seen();
+    let (rms, samples) = rms_per_axis(&seen.truth, w0, w1);
+    let at = |k: &str, t: Instant| diag_value(&seen.diagnostics, k, t).unwrap_or(f64::NAN);
+    let (misses, late) =
+        (at("deadline_misses", w1) - at("deadline_misses", w0), at("late_samples", w1) - at("late_samples", w0));
     if std::env::var("FLIGHT_WINDOWS").is_ok() {
         let w: Vec<String> = (0..25)
             .map(|k| {
                 let from = t0 + Duration::from_secs(k);
-                let (x, n) = rms_per_axis(&probe.seen().truth, from, from + Duration::from_secs(1));
+                let (x, n) = rms_per_axis(&seen.truth, from, from + Duration::from_secs(1));
                 format!("{k}s {:.2}/{:.2}/{:.2} ({n})", x[0], x[1], x[2])
             })
             .collect();
         eprintln!("  {tag} per second (x/y/z °/s): {}", w.join(", "));
     }
     drop(ctl);
-    r
+    Window { rms, samples, misses, late, steal }
 }
 
 /// Truth samples in the 20 s window below which the machine starved the
 /// real-time pair (1 kHz: 20 000; a starved VM delivers 15 000-19 000).
 const STARVED_BELOW: usize = 19_000;
 
+/// The controller's deadline misses plus late samples in the 20 s window
+/// above which the machine starved it (0.25 %; an unloaded run has 4-10).
+const STARVED_LATE: f64 = 50.0;
+
+/// Stolen CPU time over the window above which the machine starved the pair, %.
+const STARVED_STEAL: f64 = 5.0;
+
 /// [`realtime_run`], run again (at most twice more) while the machine
 /// starved it and its RMS is above `limit` on some axis (when given).
 fn realtime_run_fed(domain: u16, kind: &str, feedforward: &str, args: &str, limit: Option<[f64; 3]>) -> [f64; 3] {
     for attempt in 0..3 {
-        let (r, n) = realtime_run_with(domain, kind, feedforward, args);
-        eprintln!("real time, {kind}, {feedforward}: {r:.4?} °/s ({n} samples)");
-        let fails = limit.is_some_and(|l| (0..3).any(|i| r[i] > l[i]));
-        if n >= STARVED_BELOW || !fails || attempt == 2 {
-            return r;
+        let w = realtime_run_with(domain, kind, feedforward, args);
+        eprintln!("real time, {kind}, {feedforward}: {:.4?} °/s ({})", w.rms, w.describe());
+        let fails = limit.is_some_and(|l| (0..3).any(|i| w.rms[i] > l[i]));
+        match w.starved() {
+            Some(why) if fails && attempt < 2 => eprintln!("  the machine starved the pair ({why}): run again"),
+            _ => return w.rms,
         }
-        eprintln!("  the machine starved the pair ({n} of 20 000 samples): run again");
     }
     unreachable!()
 }
@@ -202,7 +250,7 @@ fn probe_realtime_flight() {
     let kind = std::env::var("FLIGHT_KIND").unwrap_or_else(|_| "fsmc".into());
     let which = std::env::var("FLIGHT_FF").unwrap_or_else(|_| "off friction frame both".into());
     for (i, ff) in which.split_whitespace().enumerate() {
-        let (r, n) = realtime_run(76 + i as u16, &kind, ff);
-        eprintln!("real time, {kind}, {ff}: {r:.4?} °/s ({n} samples)");
+        let w = realtime_run(76 + i as u16, &kind, ff);
+        eprintln!("real time, {kind}, {ff}: {:.4?} °/s ({})", w.rms, w.describe());
     }
 }

@@ -22,7 +22,7 @@ use std::path::Path;
 use std::time::{Duration, Instant};
 
 use common::hosts::{
-    Ground, Hosts, Probe, RateStats, Topic, applied_age_ms, diag_value, epoch_s, percentiles, rate_stats,
+    Ground, Hosts, Probe, RateStats, Steal, Topic, applied_age_ms, diag_value, epoch_s, percentiles, rate_stats,
 };
 
 use common::{Proc, params_file, scratch};
@@ -127,34 +127,6 @@ fn starved_without_loss(veh: &Probe, t0: Instant, t1: Instant) -> Option<String>
         (at("deadline_misses", t1) - at("deadline_misses", t0), at("late_samples", t1) - at("late_samples", t0));
     (g > STARVED_GAPS || misses > 0.0 || late > 0.0)
         .then(|| format!("without loss {g:.0} IMU gaps per 10 s, {misses} deadline misses and {late} late samples"))
-}
-
-/// The CPU time the hypervisor gave to other guests (steal), from `/proc/stat`:
-/// on a shared VM it is what starves a real-time pair, and it is printed with
-/// every window measured again.
-struct Steal {
-    at: [u64; 2],
-}
-
-impl Steal {
-    /// (steal, total) jiffies of all CPUs so far.
-    fn read() -> [u64; 2] {
-        let text = std::fs::read_to_string("/proc/stat").unwrap_or_default();
-        let f: Vec<u64> =
-            text.lines().next().unwrap_or_default().split_whitespace().skip(1).filter_map(|x| x.parse().ok()).collect();
-        [f.get(7).copied().unwrap_or(0), f.iter().take(8).sum()]
-    }
-
-    fn now() -> Steal {
-        Steal { at: Steal::read() }
-    }
-
-    /// "steal N %" since [`Steal::now`].
-    fn since(&self) -> String {
-        let [s, t] = Steal::read();
-        let (ds, dt) = (s.saturating_sub(self.at[0]), t.saturating_sub(self.at[1]));
-        format!("steal {:.0} % of the CPU time", 100.0 * ds as f64 / dt.max(1) as f64)
-    }
 }
 
 /// How long a test may spend measuring again the windows a starved machine

@@ -481,3 +481,36 @@ impl Ground {
         t.windows(2).map(|w| w[1] - w[0]).fold(0.0, f64::max)
     }
 }
+
+/// The CPU time the hypervisor gave to other guests (steal), from `/proc/stat`:
+/// on a shared VM it is what starves a real-time pair, and it is printed with
+/// every window measured again.
+pub struct Steal {
+    at: [u64; 2],
+}
+
+impl Steal {
+    /// (steal, total) jiffies of all CPUs so far.
+    fn read() -> [u64; 2] {
+        let text = std::fs::read_to_string("/proc/stat").unwrap_or_default();
+        let f: Vec<u64> =
+            text.lines().next().unwrap_or_default().split_whitespace().skip(1).filter_map(|x| x.parse().ok()).collect();
+        [f.get(7).copied().unwrap_or(0), f.iter().take(8).sum()]
+    }
+
+    pub fn now() -> Steal {
+        Steal { at: Steal::read() }
+    }
+
+    /// The share of all CPU time stolen since [`Steal::now`], %.
+    pub fn percent(&self) -> f64 {
+        let [s, t] = Steal::read();
+        let (ds, dt) = (s.saturating_sub(self.at[0]), t.saturating_sub(self.at[1]));
+        100.0 * ds as f64 / dt.max(1) as f64
+    }
+
+    /// "steal N %" since [`Steal::now`].
+    pub fn since(&self) -> String {
+        format!("steal {:.0} % of the CPU time", self.percent())
+    }
+}
