@@ -115,7 +115,10 @@ impl Window {
     /// [`STARVED_BELOW`], the controller late or missing its deadlines more
     /// than [`STARVED_LATE`] times, or more than [`STARVED_STEAL`] % stolen.
     fn starved(&self) -> Option<String> {
-        (self.samples < STARVED_BELOW || !(self.misses + self.late <= STARVED_LATE) || self.steal > STARVED_STEAL)
+        (self.samples < STARVED_BELOW
+            || (self.misses + self.late).is_nan()
+            || self.misses + self.late > STARVED_LATE
+            || self.steal > STARVED_STEAL)
             .then(|| self.describe())
     }
 
