@@ -44,12 +44,10 @@ impl Watch {
         let (stop2, seen2) = (Arc::clone(&stop), Arc::clone(&seen));
         let thread = std::thread::spawn(move || {
             let inside = std::env::var("NETNS_RUN_INSIDE").as_deref() == Ok("1");
-            let env = Environment {
-                domain_id: domain,
-                discovery: if inside { DiscoveryRange::Subnet } else { DiscoveryRange::Localhost },
-            };
+            let env =
+                Environment::unsecured(domain, if inside { DiscoveryRange::Subnet } else { DiscoveryRange::Localhost });
             let rt = tokio::runtime::Builder::new_current_thread().enable_all().build().unwrap();
-            let ctx = env.context().unwrap();
+            let ctx = env.context("/").unwrap();
             let mut node = ctx
                 .new_node(ros2_client::NodeName::new("/", "test_watch").unwrap(), ros2_client::NodeOptions::new())
                 .unwrap();

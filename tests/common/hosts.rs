@@ -19,6 +19,7 @@ use futures::{StreamExt, pin_mut};
 use gimbal_ros::common::{DiscoveryRange, Environment, qos};
 use gimbal_ros::msgs::{DiagnosticArray, Imu, JointState, RosMessage, Vector3Stamped};
 use gimbal_ros::qos::{Reliability, TopicQos};
+use gimbal_ros::security::SecurityEnv;
 
 use super::{Proc, bin};
 
@@ -228,6 +229,18 @@ fn samples<M: serde::de::DeserializeOwned + 'static>(
 impl Probe {
     /// Starts a probe of `topics` on `host` of `hosts` (or in this process's namespace for `None`).
     pub fn start(hosts: Option<&Hosts>, host: &str, domain: u16, topics: &[Topic]) -> Probe {
+        Probe::start_with(hosts, host, domain, topics, SecurityEnv::default())
+    }
+
+    /// [`Probe::start`] with the `ROS_SECURITY_*` settings `security` (its
+    /// enclave by default `/probe_<host>`).
+    pub fn start_with(
+        hosts: Option<&Hosts>,
+        host: &str,
+        domain: u16,
+        topics: &[Topic],
+        security: SecurityEnv,
+    ) -> Probe {
         let stop = Arc::new(AtomicBool::new(false));
         let seen = Arc::new(Mutex::new(Seen::default()));
         let (stop2, seen2) = (Arc::clone(&stop), Arc::clone(&seen));
@@ -239,9 +252,9 @@ impl Probe {
             if let Some(ns) = &ns {
                 enter_netns(ns).unwrap_or_else(|e| panic!("setns {ns}: {e}"));
             }
-            let env = Environment { domain_id: domain, discovery: DiscoveryRange::Subnet };
+            let env = Environment { security, ..Environment::unsecured(domain, DiscoveryRange::Subnet) };
             let rt = tokio::runtime::Builder::new_current_thread().enable_all().build().unwrap();
-            let ctx = env.context().unwrap();
+            let ctx = env.context(&format!("/{node_name}")).unwrap();
             let mut node = ctx
                 .new_node(ros2_client::NodeName::new("/", &node_name).unwrap(), ros2_client::NodeOptions::new())
                 .unwrap();

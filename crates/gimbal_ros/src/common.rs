@@ -10,6 +10,7 @@ use rustdds::DomainParticipantBuilder;
 
 use crate::args::{ArgsError, CommandLine, RosArgs, parse_command_line};
 use crate::qos::{Reliability, TopicQos};
+use crate::security::{self, Plan, SecurityEnv};
 use gimbal_core::params::{ParamError, ParamFileError, ParamSet, ParamValue, Parameters};
 
 /// Why a node could not start. Each names the offending input.
@@ -40,6 +41,9 @@ pub enum NodeError {
     /// DDS or ros2-client failed.
     #[error("ROS 2 middleware: {0}")]
     Middleware(String),
+    /// Security asked for and not possible (`ROS_SECURITY_STRATEGY=Enforce`).
+    #[error("security: {0}")]
+    Security(String),
     /// A run-time failure.
     #[error("{0}")]
     Runtime(String),
@@ -68,6 +72,8 @@ pub struct Environment {
     pub domain_id: u16,
     /// Discovery range.
     pub discovery: DiscoveryRange,
+    /// The `ROS_SECURITY_*` variables ([`crate::security`]).
+    pub security: SecurityEnv,
 }
 
 impl Environment {
@@ -116,14 +122,23 @@ impl Environment {
                 _ => DiscoveryRange::Subnet,
             },
         };
-        Ok(Self { domain_id, discovery })
+        Ok(Self { domain_id, discovery, security: SecurityEnv::from_lookup(&get)? })
     }
 
-    /// A DDS context honouring the domain and discovery range.
+    /// An unsecured environment on `domain_id` (tools and tests).
+    #[must_use]
+    pub fn unsecured(domain_id: u16, discovery: DiscoveryRange) -> Self {
+        Self { domain_id, discovery, security: SecurityEnv::default() }
+    }
+
+    /// A DDS context honouring the domain, the discovery range and the
+    /// `ROS_SECURITY_*` variables, whose enclave is `default_enclave` (the
+    /// node's full name, or its `--enclave`) unless overridden.
     ///
     /// # Errors
-    /// [`NodeError::Middleware`] if DDS cannot start.
-    pub fn context(&self) -> Result<Context, NodeError> {
+    /// [`NodeError::Security`] under `ROS_SECURITY_STRATEGY=Enforce`
+    /// without a usable enclave; [`NodeError::Middleware`] if DDS cannot start.
+    pub fn context(&self, default_enclave: &str) -> Result<Context, NodeError> {
         if let Ok(peers) = std::env::var("ROS_STATIC_PEERS")
             && !peers.trim().is_empty()
         {
@@ -133,6 +148,43 @@ impl Environment {
                 "ROS_STATIC_PEERS={peers:?} is ignored: RustDDS cannot discover by unicast peers; discovery needs multicast on the link"
             );
         }
+        let plan = self.security.plan(default_enclave)?;
+        let plan = match plan {
+            Plan::Secured { name, dir } => match self.secured_participant(&name, &dir) {
+                Ok(dp) => {
+                    log::info!("security: joined domain {} with enclave {name} ({})", self.domain_id, dir.display());
+                    security::record(&Plan::Secured { name, dir });
+                    return Context::from_domain_participant(dp).map_err(mw);
+                }
+                Err(why) => self.security.without(format!("enclave {name} ({}): {why}", dir.display()))?,
+            },
+            other => other,
+        };
+        if let Plan::Fallback(why) = &plan {
+            log::warn!("security: {why}; ROS_SECURITY_STRATEGY=Permissive: running unsecured");
+        }
+        security::record(&plan);
+        let dp = self.builder().build().map_err(mw)?;
+        Context::from_domain_participant(dp).map_err(mw)
+    }
+
+    /// A participant with RustDDS's builtin security plugins loaded from the
+    /// enclave's folder, or why not.
+    #[cfg(feature = "security")]
+    fn secured_participant(&self, _name: &str, dir: &std::path::Path) -> Result<rustdds::DomainParticipant, String> {
+        // SROS2 keys are not encrypted: no password.
+        let files = rustdds::DomainParticipantSecurityConfigFiles::with_ros_default_names(dir, String::new());
+        self.builder().builtin_security(files).build().map_err(|e| format!("{e:?}"))
+    }
+
+    /// Built without the `security` feature: no plugins to load.
+    #[cfg(not(feature = "security"))]
+    fn secured_participant(&self, _name: &str, _dir: &std::path::Path) -> Result<rustdds::DomainParticipant, String> {
+        Err("this build has no DDS Security (built without the security feature)".into())
+    }
+
+    /// A participant builder for the domain and discovery range.
+    fn builder(&self) -> DomainParticipantBuilder {
         let mut b = DomainParticipantBuilder::new(self.domain_id);
         match self.discovery {
             DiscoveryRange::Subnet => {}
@@ -140,8 +192,7 @@ impl Environment {
             // No interface for multicast and no same-host announcements: nothing is discovered.
             DiscoveryRange::Off => b = b.with_only_networks(Vec::<IpAddr>::new()).same_host_loopback(false),
         }
-        let dp = b.build().map_err(mw)?;
-        Context::from_domain_participant(dp).map_err(mw)
+        b
     }
 }
 
@@ -172,6 +223,16 @@ impl Startup {
         let node_name = ros.node_name_or(default_name).to_owned();
         let namespace = ros.namespace_or_root().to_owned();
         Ok(Self { ros, node_name, namespace, env: Environment::from_env()? })
+    }
+
+    /// The node's DDS context: [`Environment::context`] with the enclave
+    /// given by `--ros-args --enclave`, else the node's full name.
+    ///
+    /// # Errors
+    /// As [`Environment::context`].
+    pub fn context(&self) -> Result<Context, NodeError> {
+        let fqn = self.fqn();
+        self.env.context(self.ros.enclave.as_deref().unwrap_or(&fqn))
     }
 
     /// `/ns/name`.
@@ -585,9 +646,9 @@ mod tests {
 
     #[test]
     fn environment_defaults_and_overrides() {
-        assert_eq!(env(&[]).unwrap(), Environment { domain_id: 0, discovery: DiscoveryRange::Subnet });
+        assert_eq!(env(&[]).unwrap(), Environment::unsecured(0, DiscoveryRange::Subnet));
         let e = env(&[("ROS_DOMAIN_ID", "42"), ("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")]).unwrap();
-        assert_eq!(e, Environment { domain_id: 42, discovery: DiscoveryRange::Localhost });
+        assert_eq!(e, Environment::unsecured(42, DiscoveryRange::Localhost));
         assert_eq!(env(&[("ROS_LOCALHOST_ONLY", "1")]).unwrap().discovery, DiscoveryRange::Localhost);
         assert_eq!(env(&[("ROS_AUTOMATIC_DISCOVERY_RANGE", "OFF")]).unwrap().discovery, DiscoveryRange::Off);
     }

@@ -23,5 +23,6 @@ pub mod mavlink_bridge;
 pub mod msgs;
 pub mod param_server;
 pub mod qos;
+pub mod security;
 pub mod service;
 pub mod sim_node;

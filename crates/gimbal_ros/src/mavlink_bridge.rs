@@ -187,7 +187,7 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
     );
 
     let rt = node_runtime()?;
-    let ctx = st.env.context()?;
+    let ctx = st.context()?;
     let mut node = ctx.new_node(st.ros_node_name()?, NodeOptions::new().enable_rosout(true)).map_err(mw)?;
     let command_qos = qos(TopicQos { reliability: Reliability::Reliable, depth: 10 });
     let sensor_qos = qos(TopicQos { reliability: Reliability::BestEffort, depth: 5 });

@@ -99,7 +99,7 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
     );
 
     let tokio_rt = node_runtime()?;
-    let ctx = st.env.context()?;
+    let ctx = st.context()?;
     let (cmd_tx, cmd_rx) = bounded::<Command>(64);
     let mut node = ctx.new_node(st.ros_node_name()?, node_options()).map_err(mw)?;
     let param_server = {

@@ -164,7 +164,7 @@ pub fn run(args: Vec<String>) -> Result<Report, BringUpCliError> {
 
 fn run_ros(st: &Startup, o: &Options) -> Result<Report, BringUpCliError> {
     let tokio_rt = node_runtime()?;
-    let ctx = st.env.context()?;
+    let ctx = st.context()?;
     let mut node = ctx.new_node(st.ros_node_name()?, ros2_client::NodeOptions::new()).map_err(mw)?;
     let sensor = qos(TopicQos { reliability: Reliability::BestEffort, depth: 5 });
     let reliable = qos(TopicQos { reliability: Reliability::Reliable, depth: 10 });

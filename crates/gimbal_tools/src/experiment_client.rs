@@ -186,7 +186,7 @@ fn drive<T>(
         .build()
         .map_err(|e| NodeError::Runtime(e.to_string()))?;
     let env = Environment::from_env()?;
-    let ctx = env.context()?;
+    let ctx = env.context("/gimbal_experiment")?;
     let mut node = ctx
         .new_node(
             ros2_client::NodeName::new("/", "gimbal_experiment").map_err(mw)?,

@@ -15,5 +15,6 @@ pub mod cli;
 pub mod experiment;
 pub mod experiment_client;
 pub mod mcap_recorder;
+pub mod policy;
 pub mod tune;
 pub mod tune_client;

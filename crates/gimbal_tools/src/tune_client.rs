@@ -59,7 +59,7 @@ pub fn tune_over_ros(
         .build()
         .map_err(|e| NodeError::Runtime(e.to_string()))?;
     let env = Environment::from_env()?;
-    let ctx = env.context()?;
+    let ctx = env.context("/gimbal_tune")?;
     let mut node = ctx
         .new_node(ros2_client::NodeName::new("/", "gimbal_tune").map_err(mw)?, NodeOptions::new().enable_rosout(false))
         .map_err(mw)?;

@@ -93,7 +93,7 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
 
     // 2. Endpoints.
     let tokio_rt = node_runtime()?;
-    let ctx = st.env.context()?;
+    let ctx = st.context()?;
     let (in_tx, in_rx) = bounded::<Input>(QUEUE);
     // With `trigger: sample` the control thread waits on its IMU reader and
     // this poll's doorbell (rung by the inbox); on its timer it needs neither.

@@ -589,6 +589,15 @@ fn diagnostics(name: &str, rate_hz: f64, snap: &Snapshot, now_ns: i64) -> Diagno
         KeyValue::new("service_replies_unmatched", STATS.unmatched.load(Ordering::Relaxed)),
         KeyValue::new("service_requests_cyclone", STATS.cyclone.load(Ordering::Relaxed)),
     ]);
+    // DDS Security: how the node joined, and what the layer refused.
+    let sec = rustdds::security_stats::security_counts();
+    values.extend([
+        KeyValue::new("security", crate::security::joined()),
+        KeyValue::new("security_messages_rejected", sec.messages_rejected),
+        KeyValue::new("security_submessages_rejected", sec.submessages_rejected),
+        KeyValue::new("security_unprotected_rejected", sec.unprotected_rejected),
+        KeyValue::new("duplicates_ignored", sec.duplicates_ignored),
+    ]);
     DiagnosticArray {
         header: header(now_ns),
         status: vec![DiagnosticStatus { level, name: name.into(), message, hardware_id: "gimbal".into(), values }],

@@ -274,7 +274,7 @@ pub(crate) fn watch(procs: &mut [&mut Proc], d: Duration) -> Result<(), String> 
 
 /// A DDS participant of our own in `domain` (loopback only).
 pub(crate) fn context(domain: u16) -> Result<ros2_client::Context, String> {
-    Environment { domain_id: domain, discovery: DiscoveryRange::Localhost }.context().map_err(|e| e.to_string())
+    Environment::unsecured(domain, DiscoveryRange::Localhost).context("/gimbal_bench").map_err(|e| e.to_string())
 }
 
 pub(crate) fn err<E: std::fmt::Debug>(what: &str) -> impl FnOnce(E) -> String + '_ {

@@ -1,6 +1,7 @@
 //! The command lines of the tools; each binary's `main` calls one of these.
 
 pub mod experiment;
+pub mod policy;
 pub mod tune;
 
 use clap::builder::{PossibleValuesParser, TypedValueParser};
