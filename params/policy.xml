@@ -73,7 +73,7 @@
 
     <!-- A ground station: reads every topic and sends setpoints; it may not
          write the sensors or the effort, nor call the nodes' services
-         (enable, reset, parameters). -->
+         (enable, reset, parameters); it answers its own. -->
     <enclave path="/ground_station">
       <profiles>
         <profile ns="/" node="ground_station">
@@ -83,7 +83,11 @@
           <topics publish="ALLOW">
             <topic>setpoint/*</topic>
             <topic>/rosout</topic>
+            <topic>/parameter_events</topic>
           </topics>
+          <services reply="ALLOW">
+            <service>~/*</service>
+          </services>
         </profile>
       </profiles>
     </enclave>
@@ -99,10 +103,15 @@
           </topics>
           <topics publish="ALLOW">
             <topic>setpoint/*</topic>
+            <topic>/rosout</topic>
+            <topic>/parameter_events</topic>
           </topics>
           <services request="ALLOW">
             <service>/gimbal_controller/*</service>
             <service>/gimbal_sim/*</service>
+          </services>
+          <services reply="ALLOW">
+            <service>~/*</service>
           </services>
         </profile>
       </profiles>
@@ -118,10 +127,15 @@
           </topics>
           <topics publish="ALLOW">
             <topic>setpoint/*</topic>
+            <topic>/rosout</topic>
+            <topic>/parameter_events</topic>
           </topics>
           <services request="ALLOW">
             <service>/gimbal_controller/*</service>
             <service>/gimbal_sim/*</service>
+          </services>
+          <services reply="ALLOW">
+            <service>~/*</service>
           </services>
         </profile>
       </profiles>

@@ -38,7 +38,7 @@ colcon build --cargo-args --release \
   -DCMAKE_PROJECT_INCLUDE="$root/tests/interop/wheel_fix.cmake"
 
 bin="$ws/install/gimbal_fsmc_nodes/lib/gimbal_fsmc"
-for b in gimbal_controller gimbal_sim gimbal_mavlink gimbal_experiment gimbal_tune gimbal_bringup gimbal_bench; do
+for b in gimbal_controller gimbal_sim gimbal_mavlink gimbal_experiment gimbal_tune gimbal_bringup gimbal_policy gimbal_bench; do
   [ -x "$bin/$b" ] || { echo "not installed: $bin/$b" >&2; exit 1; }
 done
 for d in params launch_scripts msg urdf; do

@@ -14,6 +14,7 @@ pub fn bin(name: &str) -> PathBuf {
         "gimbal_sim" => env!("CARGO_BIN_EXE_gimbal_sim"),
         "gimbal_tune" => env!("CARGO_BIN_EXE_gimbal_tune"),
         "gimbal_bringup" => env!("CARGO_BIN_EXE_gimbal_bringup"),
+        "gimbal_policy" => env!("CARGO_BIN_EXE_gimbal_policy"),
         _ => env!("CARGO_BIN_EXE_gimbal_experiment"),
     };
     PathBuf::from(p)
@@ -37,9 +38,15 @@ pub struct Proc {
 
 impl Proc {
     pub fn start(name: &str, args: &[&str], domain: u16, log: PathBuf) -> Proc {
+        Proc::start_env(name, args, domain, log, &[])
+    }
+
+    /// [`Proc::start`] with the environment variables `vars` added.
+    pub fn start_env(name: &str, args: &[&str], domain: u16, log: PathBuf, vars: &[(&str, String)]) -> Proc {
         let mut cmd = Command::new(bin(name));
         cmd.args(args).stdout(Stdio::null()).stderr(fs::File::create(&log).unwrap());
         env(&mut cmd, domain);
+        cmd.envs(vars.iter().map(|(k, v)| (*k, v.as_str())));
         Proc { child: cmd.spawn().unwrap(), log }
     }
 
@@ -97,11 +104,23 @@ pub fn env(cmd: &mut Command, domain: u16) {
 
 /// Runs a command to completion under a timeout: (exit code, stdout, stderr).
 pub fn run(name: &str, args: &[&str], domain: u16, timeout: Duration) -> (Option<i32>, String, String) {
+    run_env(name, args, domain, timeout, &[])
+}
+
+/// [`run`] with the environment variables `vars` added.
+pub fn run_env(
+    name: &str,
+    args: &[&str],
+    domain: u16,
+    timeout: Duration,
+    vars: &[(&str, String)],
+) -> (Option<i32>, String, String) {
     let dir = scratch(&format!("run_{domain}"));
     let (out, err) = (dir.join("stdout"), dir.join("stderr"));
     let mut cmd = Command::new(bin(name));
     cmd.args(args).stdout(fs::File::create(&out).unwrap()).stderr(fs::File::create(&err).unwrap());
     env(&mut cmd, domain);
+    cmd.envs(vars.iter().map(|(k, v)| (*k, v.as_str())));
     let mut child = cmd.spawn().unwrap();
     let t0 = Instant::now();
     let status = loop {

@@ -203,6 +203,12 @@ pub(crate) fn record(plan: &Plan) {
     });
 }
 
+/// Whether this process joined a secured domain.
+#[must_use]
+pub fn secured() -> bool {
+    joined().starts_with("enclave")
+}
+
 /// How this process joined the domain: `off`, `off (permissive fallback)` or
 /// `enclave /name`; `off` before any context was made.
 #[must_use]

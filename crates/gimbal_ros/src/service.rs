@@ -156,10 +156,19 @@ pub struct Server<Req, Resp: serde::Serialize> {
     name: String,
     requests: ros2_client::Subscription<Req>,
     replies: DataWriter<Resp, CDRSerializerAdapter<Resp>>,
-    cyclone_requests: ros2_client::Subscription<CycloneWrapped<Req>>,
-    cyclone_replies: DataWriter<CycloneWrapped<Resp>, CDRSerializerAdapter<CycloneWrapped<Resp>>>,
-    /// The reply readers matched by `replies` and by `cyclone_replies`.
+    /// The rmw_cyclonedds-format reader and reply writer; none in a secured
+    /// domain (no Cyclone DDS peer can join one here, and RustDDS's crypto
+    /// plugin cannot key one local endpoint to two endpoints of the same
+    /// remote participant, which the pair of formats would ask of every client).
+    cyclone: Option<CycloneEndpoints<Req, Resp>>,
+    /// The reply readers matched by `replies` and by `cyclone`'s.
     matched: [Mutex<HashSet<GUID>>; 2],
+}
+
+/// The second, rmw_cyclonedds-format reader and reply writer of a [`Server`].
+struct CycloneEndpoints<Req, Resp: serde::Serialize> {
+    requests: ros2_client::Subscription<CycloneWrapped<Req>>,
+    replies: DataWriter<CycloneWrapped<Resp>, CDRSerializerAdapter<CycloneWrapped<Resp>>>,
 }
 
 /// The DDS type names of service `pkg/Name`: `pkg::srv::dds_::Name_Request_`.
@@ -224,23 +233,28 @@ where
             )
             .map_err(mw)?;
         let requests = node.create_subscription::<Req>(&rq, Some(qos.clone())).map_err(mw)?;
-        let cyclone_requests = node.create_subscription::<CycloneWrapped<Req>>(&rq, Some(qos.clone())).map_err(mw)?;
         let publisher = dp.create_publisher(&dds_qos).map_err(mw)?;
         let replies = publisher
             .create_datawriter_no_key::<Resp, CDRSerializerAdapter<Resp>>(&rr, Some(dds_qos.clone()))
             .map_err(mw)?;
-        let cyclone_replies = publisher
-            .create_datawriter_no_key::<CycloneWrapped<Resp>, CDRSerializerAdapter<CycloneWrapped<Resp>>>(
-                &rr,
-                Some(dds_qos),
-            )
-            .map_err(mw)?;
+        let cyclone = if crate::security::secured() {
+            None
+        } else {
+            Some(CycloneEndpoints {
+                requests: node.create_subscription::<CycloneWrapped<Req>>(&rq, Some(qos.clone())).map_err(mw)?,
+                replies: publisher
+                    .create_datawriter_no_key::<CycloneWrapped<Resp>, CDRSerializerAdapter<CycloneWrapped<Resp>>>(
+                        &rr,
+                        Some(dds_qos),
+                    )
+                    .map_err(mw)?,
+            })
+        };
         Ok(Self {
             name: name.to_string(),
             requests,
             replies,
-            cyclone_requests,
-            cyclone_replies,
+            cyclone,
             matched: [Mutex::new(HashSet::new()), Mutex::new(HashSet::new())],
         })
     }
@@ -269,7 +283,9 @@ where
             }
         }
         drain(&self.matched[0], || self.replies.try_recv_status());
-        drain(&self.matched[1], || self.cyclone_replies.try_recv_status());
+        if let Some(c) = &self.cyclone {
+            drain(&self.matched[1], || c.replies.try_recv_status());
+        }
     }
 
     /// Whether the reply reader of `client` is matched by the writer of its
@@ -314,7 +330,9 @@ where
             Cyclone(B),
         }
         let fast = self.requests.async_stream().map(In::Fast);
-        let cyclone = self.cyclone_requests.async_stream().map(In::Cyclone);
+        // Empty without the Cyclone endpoints; `select` goes on with `fast`.
+        let cyclone =
+            futures::stream::iter(self.cyclone.as_ref()).flat_map(|c| c.requests.async_stream()).map(In::Cyclone);
         let stream = futures::stream::select(fast, cyclone);
         pin_mut!(stream);
         while let Some(item) = stream.next().await {
@@ -405,11 +423,15 @@ where
             }
             Caller::Cyclone { header, .. } => {
                 let opts = WriteOptionsBuilder::new().source_timestamp(rustdds::Timestamp::now()).build();
-                self.cyclone_replies
-                    .async_write_with_options(CycloneWrapped { header, body: resp }, opts)
-                    .await
-                    .map(|_| ())
-                    .map_err(|e| format!("{:?}", e.forget_data()))
+                match &self.cyclone {
+                    Some(c) => c
+                        .replies
+                        .async_write_with_options(CycloneWrapped { header, body: resp }, opts)
+                        .await
+                        .map(|_| ())
+                        .map_err(|e| format!("{:?}", e.forget_data())),
+                    None => Err("no rmw_cyclonedds-format endpoints in a secured domain".to_owned()),
+                }
             }
         };
         match sent {
