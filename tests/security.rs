@@ -410,14 +410,62 @@ fn probe_secured_sample_sizes() {
         (ctx, n)
     };
     let (_c1, mut n1) = mk("a");
+    // A writer that writes from before the reader's participant exists.
+    {
+        let q = qos(TopicQos { reliability: Reliability::Reliable, depth: 10 });
+        let name = ros2_client::Name::new("/setpoint", "early").unwrap();
+        let t = n1.create_topic(&name, Vector3Stamped::type_name(), &q).unwrap();
+        let w = n1.create_publisher::<Vector3Stamped>(&t, None).unwrap();
+        let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let stop2 = std::sync::Arc::clone(&stop);
+        let th = std::thread::spawn(move || {
+            let mut k = 0;
+            while !stop2.load(std::sync::atomic::Ordering::Relaxed) {
+                let m = Vector3Stamped {
+                    header: Header { stamp: Time::from_nanos(k), frame_id: format!("early{k}") },
+                    vector: Vector3 { x: 0.0, y: 0.0, z: 0.0 },
+                };
+                let _ = w.publish(m);
+                k += 1;
+                std::thread::sleep(Duration::from_millis(100));
+            }
+        });
+        std::thread::sleep(Duration::from_secs(1));
+        let (_c3, mut n3) = mk("c");
+        let t3 = n3.create_topic(&name, Vector3Stamped::type_name(), &q).unwrap();
+        let r3 = n3.create_subscription::<Vector3Stamped>(&t3, None).unwrap();
+        std::thread::sleep(Duration::from_secs(4));
+        let mut got = Vec::new();
+        while let Ok(Some((m, _))) = r3.take() {
+            got.push(m.header.stamp.nanosec);
+        }
+        eprintln!("early writer: got {} samples {:?}", got.len(), got);
+        stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        let _ = th.join();
+    }
     let (_c2, mut n2) = mk("b");
     let q = qos(TopicQos { reliability: Reliability::Reliable, depth: 100 });
     let name = ros2_client::Name::new("/setpoint", "rate").unwrap();
     let t1 = n1.create_topic(&name, Vector3Stamped::type_name(), &q).unwrap();
     let t2 = n2.create_topic(&name, Vector3Stamped::type_name(), &q).unwrap();
     let w = n1.create_publisher::<Vector3Stamped>(&t1, None).unwrap();
+    let w2 = n1.create_publisher::<Vector3Stamped>(&t1, None).unwrap();
     let r = n2.create_subscription::<Vector3Stamped>(&t2, None).unwrap();
     std::thread::sleep(Duration::from_secs(3));
+    // Two writers of one participant, one reader.
+    for (i, wr) in [&w, &w2].into_iter().enumerate() {
+        let m = Vector3Stamped {
+            header: Header { stamp: Time::from_nanos(0), frame_id: format!("writer{i}") },
+            vector: Vector3 { x: 0.0, y: 0.0, z: 0.0 },
+        };
+        wr.publish(m).unwrap();
+    }
+    std::thread::sleep(Duration::from_millis(500));
+    let mut got = Vec::new();
+    while let Ok(Some((m, _))) = r.take() {
+        got.push(m.header.frame_id);
+    }
+    eprintln!("two writers: got {got:?}");
     for size in [10usize, 100, 1000, 1500, 4000, 20000, 70000] {
         for k in 0..3 {
             let m = Vector3Stamped {
