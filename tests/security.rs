@@ -394,10 +394,10 @@ fn probe_secured_sample_sizes() {
     let domain = 45;
     let dir = scratch("sec_sizes");
     let ks = dir.join("ks");
-    keystore(&ks, &params_policy(), domain, &["/ground_station"], &[]);
-    let mk = |name: &str| {
+    keystore(&ks, &params_policy(), domain, &["/ground_station", "/gimbal_controller"], &[]);
+    let mk_as = |name: &str, enclave: &str| {
         let env = Environment {
-            security: secured_env(&ks, "/ground_station"),
+            security: secured_env(&ks, enclave),
             ..Environment::unsecured(domain, DiscoveryRange::Subnet)
         };
         let ctx = env.context("/x").unwrap();
@@ -409,6 +409,7 @@ fn probe_secured_sample_sizes() {
             .unwrap();
         (ctx, n)
     };
+    let mk = |name: &str| mk_as(name, "/ground_station");
     let (_c1, mut n1) = mk("a");
     // A writer that writes from before the reader's participant exists.
     {
@@ -442,6 +443,40 @@ fn probe_secured_sample_sizes() {
         eprintln!("early writer: got {} samples {:?}", got.len(), got);
         stop.store(true, std::sync::atomic::Ordering::Relaxed);
         let _ = th.join();
+    }
+    // The controller's diagnostics' type and size, between two participants.
+    {
+        use gimbal_ros::msgs::{DiagnosticArray, DiagnosticStatus, KeyValue};
+        let q = qos(TopicQos { reliability: Reliability::Reliable, depth: 10 });
+        let name = ros2_client::Name::new("/", "diagnostics").unwrap();
+        let (_c5, mut n5) = mk_as("gimbal_controller", "/gimbal_controller");
+        let t = n5.create_topic(&name, DiagnosticArray::type_name(), &q).unwrap();
+        let w = n5.create_publisher::<DiagnosticArray>(&t, None).unwrap();
+        let (_c4, mut n4) = mk("d");
+        let t4 = n4.create_topic(&name, DiagnosticArray::type_name(), &q).unwrap();
+        let r4 = n4.create_subscription::<DiagnosticArray>(&t4, None).unwrap();
+        std::thread::sleep(Duration::from_secs(3));
+        for k in 0..3 {
+            let values =
+                (0..70).map(|i| KeyValue::new(&format!("key_number_{i}"), format!("[{k}.0, 1.0, 2.0]"))).collect();
+            let m = DiagnosticArray {
+                header: Header { stamp: Time::from_nanos(k), frame_id: String::new() },
+                status: vec![DiagnosticStatus {
+                    level: 0,
+                    name: "x".into(),
+                    message: "ok".into(),
+                    hardware_id: "g".into(),
+                    values,
+                }],
+            };
+            w.publish(m).unwrap();
+        }
+        std::thread::sleep(Duration::from_millis(500));
+        let mut got = 0;
+        while let Ok(Some(_)) = r4.take() {
+            got += 1;
+        }
+        eprintln!("diagnostics-like: got {got} of 3");
     }
     let (_c2, mut n2) = mk("b");
     let q = qos(TopicQos { reliability: Reliability::Reliable, depth: 100 });
