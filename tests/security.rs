@@ -458,7 +458,7 @@ fn probe_secured_sample_sizes() {
         std::thread::sleep(Duration::from_secs(3));
         for k in 0..3 {
             let values =
-                (0..70).map(|i| KeyValue::new(&format!("key_number_{i}"), format!("[{k}.0, 1.0, 2.0]"))).collect();
+                (0..70).map(|i| KeyValue::new(format!("key_number_{i}"), format!("[{k}.0, 1.0, 2.0]"))).collect();
             let m = DiagnosticArray {
                 header: Header { stamp: Time::from_nanos(k), frame_id: String::new() },
                 status: vec![DiagnosticStatus {
