@@ -4,16 +4,15 @@
 //!
 //! - `Enforce` without a usable enclave: the node fails fast naming the path
 //!   (no DDS is opened; runs anywhere).
-//! - Inside netns-run: an expired identity certificate is refused; in a
+//! - Inside netns-run: the secured lockstep experiment gives the in-process
+//!   numbers bit for bit; an expired identity certificate is refused; in a
 //!   secured real-time pair a participant without
 //!   credentials sees nothing and moves nothing, one with valid credentials
 //!   but without the permission for `setpoint/rate` cannot create the writer,
 //!   one that forges its permissions (signed by a CA of its own) moves
 //!   nothing, and the ground station, which has the permission, moves the
-//!   payload.
-//! - Not yet passing, so ignored (docs/limits.md): the secured lockstep
-//!   experiment (our service calls time out in a secured domain). Tampered
-//!   and replayed packets have no test yet.
+//!   payload, and the controller's `/diagnostics` says it joined with its
+//!   enclave. Tampered and replayed packets have no test yet.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -23,7 +22,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-use common::hosts::{Probe, Topic};
+use common::hosts::{Probe, Topic, diag_value};
 use common::{Proc, bin, params_file, run_env, scratch};
 use gimbal_ros::common::{DiscoveryRange, Environment, qos};
 use gimbal_ros::msgs::{Header, RosMessage, Time, Vector3, Vector3Stamped};
@@ -143,7 +142,6 @@ fn metrics(path: &Path) -> Vec<(String, f64)> {
 }
 
 #[test]
-#[ignore = "fails: in a secured domain our service calls time out (the server cannot decode the request's payload); docs/limits.md"]
 fn the_secured_lockstep_experiment_gives_the_in_process_numbers_bit_for_bit() {
     if !inside() {
         return;
@@ -310,9 +308,25 @@ fn in_a_secured_graph_only_what_the_policy_permits_reads_or_moves_anything() {
         dir.join("sim.log"),
         &vars,
     );
-    let ground =
-        Probe::start_with(None, "ground", domain, &[Topic::Truth, Topic::Effort], secured_env(&ks, "/ground_station"));
+    let ground = Probe::start_with(
+        None,
+        "ground",
+        domain,
+        &[Topic::Truth, Topic::Effort, Topic::Diagnostics],
+        secured_env(&ks, "/ground_station"),
+    );
     ground.wait_for("the secured truth", Duration::from_secs(30), |s| s.truth.len() > 1000);
+    ground.wait_for("the controller's diagnostics", Duration::from_secs(10), |s| {
+        s.diagnostics.iter().any(|d| d.3.iter().any(|(k, _)| k == "security"))
+    });
+    let diag = |key: &str| diag_value(&ground.seen().diagnostics, key, Instant::now());
+    let joined = ground
+        .seen()
+        .diagnostics
+        .iter()
+        .rev()
+        .find_map(|d| d.3.iter().find(|(k, _)| k == "security").map(|(_, v)| v.clone()));
+    assert_eq!(joined.as_deref(), Some("enclave /gimbal_controller"));
 
     // No credentials: sees nothing, moves nothing.
     let open = Probe::start(None, "open", domain, &[Topic::Truth, Topic::Effort, Topic::Imu, Topic::Diagnostics]);
@@ -338,10 +352,14 @@ fn in_a_secured_graph_only_what_the_policy_permits_reads_or_moves_anything() {
     assert!(why.contains("not allowed"), "{why}");
 
     // Forged permissions (its own CA): accepted by itself, refused by the graph.
+    let rejected0 = diag("security_messages_rejected").unwrap_or(f64::NAN);
     let forged = RateSender::start(domain, secured_env(&rogue, "/intruder"), "intruder", 0.3).unwrap();
     std::thread::sleep(Duration::from_secs(4));
     let (z, n) = mean_z(&ground, Duration::from_secs(1));
-    eprintln!("forged permissions: payload z {z:.4} rad/s ({n} samples)");
+    eprintln!(
+        "forged permissions: payload z {z:.4} rad/s ({n} samples); the controller's rejected messages {rejected0} -> {}",
+        diag("security_messages_rejected").unwrap_or(f64::NAN)
+    );
     assert!(z.abs() < 0.03 && n > 500, "the forged command moved the payload: {z} rad/s");
     drop(forged);
 
