@@ -171,5 +171,28 @@
         </profile>
       </profiles>
     </enclave>
+
+    <!-- gimbal_bench's sensor side (the cost of security, secured against
+         unsecured): writes the payload's sensors as an IMU and a motor
+         driver would, reads the effort. -->
+    <enclave path="/gimbal_bench">
+      <profiles>
+        <profile ns="/" node="gimbal_bench">
+          <topics subscribe="ALLOW">
+            <topic>effort</topic>
+            <topic>/parameter_events</topic>
+          </topics>
+          <topics publish="ALLOW">
+            <topic>imu</topic>
+            <topic>joint_states</topic>
+            <topic>/rosout</topic>
+            <topic>/parameter_events</topic>
+          </topics>
+          <services reply="ALLOW">
+            <service>~/*</service>
+          </services>
+        </profile>
+      </profiles>
+    </enclave>
   </enclaves>
 </policy>

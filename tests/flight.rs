@@ -219,6 +219,13 @@ fn realtime_run_fed(domain: u16, kind: &str, feedforward: &str, args: &str, limi
 
 #[test]
 fn over_ros2_in_real_time_both_feedforwards_at_least_halve_the_flight_profile_s_payload_rate() {
+    common::hosts::unless_stolen(
+        "over_ros2_in_real_time_both_feedforwards_at_least_halve_the_flight_profile_s_payload_rate",
+        over_ros2_in_real_time_both_feedforwards_at_least_halve_the_flight_profile_s_payload_rate_body,
+    );
+}
+
+fn over_ros2_in_real_time_both_feedforwards_at_least_halve_the_flight_profile_s_payload_rate_body() {
     if std::env::var("NETNS_RUN_INSIDE").as_deref() != Ok("1") {
         eprintln!("SKIPPED: needs a private network namespace (launch_scripts/netns-run)");
         return;

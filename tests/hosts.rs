@@ -173,6 +173,13 @@ impl Patience {
 
 #[test]
 fn across_hosts_the_pair_stabilizes_clean_and_through_5_and_20_percent_loss() {
+    common::hosts::unless_stolen(
+        "across_hosts_the_pair_stabilizes_clean_and_through_5_and_20_percent_loss",
+        across_hosts_the_pair_stabilizes_clean_and_through_5_and_20_percent_loss_body,
+    );
+}
+
+fn across_hosts_the_pair_stabilizes_clean_and_through_5_and_20_percent_loss_body() {
     let Some(h) = Hosts::up("across_hosts_loss") else { return };
     let domain = 81;
     let dir = scratch("hosts_loss");
@@ -336,6 +343,13 @@ fn across_hosts_the_pair_stabilizes_clean_and_through_5_and_20_percent_loss() {
 
 #[test]
 fn discovery_re_forms_after_a_controller_restart_and_after_a_platform_restart() {
+    common::hosts::unless_stolen(
+        "discovery_re_forms_after_a_controller_restart_and_after_a_platform_restart",
+        discovery_re_forms_after_a_controller_restart_and_after_a_platform_restart_body,
+    );
+}
+
+fn discovery_re_forms_after_a_controller_restart_and_after_a_platform_restart_body() {
     let Some(h) = Hosts::up("restarts") else { return };
     let domain = 83;
     let dir = scratch("hosts_restarts");

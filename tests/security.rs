@@ -12,7 +12,10 @@
 //!   one that forges its permissions (signed by a CA of its own) moves
 //!   nothing, and the ground station, which has the permission, moves the
 //!   payload, and the controller's `/diagnostics` says it joined with its
-//!   enclave. Tampered and replayed packets have no test yet.
+//!   enclave; everything the controller received for 2 s, captured off the
+//!   loopback and sent again, moves nothing: as it was it is dropped as
+//!   duplicates, with a bit flipped it is rejected (both counted in the
+//!   controller's diagnostics).
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -195,6 +198,8 @@ fn the_secured_lockstep_experiment_gives_the_in_process_numbers_bit_for_bit() {
 /// refused its writer.
 struct RateSender {
     stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    /// The commanded z rate, rad/s (f64 bits).
+    z: std::sync::Arc<std::sync::atomic::AtomicU64>,
     thread: Option<std::thread::JoinHandle<()>>,
 }
 
@@ -214,6 +219,8 @@ impl RateSender {
         let writer = n.create_publisher::<Vector3Stamped>(&topic, None).map_err(|e| format!("{e:?}"))?;
         let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
         let stop2 = std::sync::Arc::clone(&stop);
+        let zs = std::sync::Arc::new(std::sync::atomic::AtomicU64::new(z.to_bits()));
+        let z2 = std::sync::Arc::clone(&zs);
         let thread = std::thread::spawn(move || {
             let _keep = (ctx, n);
             let t0 = std::time::SystemTime::now();
@@ -221,13 +228,47 @@ impl RateSender {
                 let ns = t0.elapsed().unwrap_or_default().as_nanos() as i64;
                 let m = Vector3Stamped {
                     header: Header { stamp: Time::from_nanos(ns), frame_id: String::new() },
-                    vector: Vector3 { x: 0.0, y: 0.0, z },
+                    vector: Vector3 {
+                        x: 0.0,
+                        y: 0.0,
+                        z: f64::from_bits(z2.load(std::sync::atomic::Ordering::Relaxed)),
+                    },
                 };
                 let _ = writer.publish(m);
                 std::thread::sleep(Duration::from_millis(20));
             }
         });
-        Ok(RateSender { stop, thread: Some(thread) })
+        Ok(RateSender { stop, z: zs, thread: Some(thread) })
+    }
+
+    /// Commands `z` rad/s from now on.
+    fn set(&self, z: f64) {
+        self.z.store(z.to_bits(), std::sync::atomic::Ordering::Relaxed);
+    }
+}
+
+/// Runs tests/security/replay.py with `args`; its JSON summary.
+fn replay_py(args: &[&str], domain: u16) -> serde_json::Value {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/security/replay.py");
+    let out =
+        Command::new("python3").arg(&script).args(args).env("ROS_DOMAIN_ID", domain.to_string()).output().unwrap();
+    assert!(out.status.success(), "replay.py {args:?}: {}", String::from_utf8_lossy(&out.stderr));
+    serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("replay.py {args:?}: {e}"))
+}
+
+/// Waits until the payload's z rate is within 0.03 rad/s of `z` (mean over
+/// 0.5 s); how long it took, or None after `limit`.
+fn settles_at(probe: &Probe, z: f64, limit: Duration) -> Option<Duration> {
+    let t0 = Instant::now();
+    loop {
+        std::thread::sleep(Duration::from_millis(200));
+        let (m, n) = mean_z(probe, Duration::from_millis(500));
+        if (m - z).abs() < 0.03 && n > 200 {
+            return Some(t0.elapsed());
+        }
+        if t0.elapsed() > limit {
+            return None;
+        }
     }
 }
 
@@ -380,6 +421,58 @@ fn in_a_secured_graph_only_what_the_policy_permits_reads_or_moves_anything() {
     eprintln!("ground station: payload z {moved:?} rad/s after {:?}", t0.elapsed());
     assert!(moved.is_some(), "the ground station's command did not move the payload");
     assert!(ground.seen().effort.len() > effort0 + 500, "the ground station reads the effort");
+
+    // Replayed and tampered packets. Everything other processes send the
+    // controller (the ground station's 0.3 rad/s commands, the simulator's
+    // sensors, acknowledgements) is captured off the loopback for 2 s; the
+    // ground station then commands 0, and the capture is sent again, first
+    // as it was (a replay), then with one bit flipped (tampered).
+    let capture = dir.join("captured.jsonl");
+    let pid = ctl.child.id().to_string();
+    let cap = replay_py(&["capture", "--pid", &pid, "--seconds", "2", "--out", capture.to_str().unwrap()], domain);
+    let captured = cap["captured"].as_u64().unwrap();
+    eprintln!("captured: {cap}");
+    assert!(captured > 100, "captured only {captured} datagrams to the controller: {cap}");
+    station.set(0.0);
+    let still = settles_at(&ground, 0.0, Duration::from_secs(10));
+    assert!(still.is_some(), "the payload did not stop on the ground station's 0");
+    let counts = |at: Instant| {
+        let d = |k: &str| diag_value(&ground.seen().diagnostics, k, at).unwrap_or(f64::NAN);
+        (d("duplicates_ignored"), d("security_messages_rejected") + d("security_submessages_rejected"))
+    };
+    // The diagnostics are published at 1 Hz: a count read after 1.5 s
+    // includes everything received before the wait began.
+    let settle = || std::thread::sleep(Duration::from_millis(1500));
+    for tamper in [false, true] {
+        let what = if tamper { "tampered" } else { "replayed" };
+        let before = counts(Instant::now());
+        let t = Instant::now();
+        let mut args = vec!["send", "--file", capture.to_str().unwrap()];
+        if tamper {
+            args.push("--tamper");
+        }
+        let sent = replay_py(&args, domain)["sent"].as_u64().unwrap();
+        let sent_in = t.elapsed();
+        settle();
+        let (z, n) = mean_z(&ground, t.elapsed());
+        let worst = {
+            let s = ground.seen();
+            s.truth.iter().filter(|x| x.0 >= t).map(|x| x.2[2].abs()).fold(0.0, f64::max)
+        };
+        settle();
+        let after = counts(Instant::now());
+        let (dups, rejected) = (after.0 - before.0, after.1 - before.1);
+        eprintln!(
+            "{what}: {sent} datagrams in {sent_in:?}; duplicates ignored +{dups}, protected messages rejected +{rejected}; payload z mean {z:.4}, worst {worst:.4} rad/s ({n} samples)"
+        );
+        assert!(n > 500, "{what}: the truth stopped ({n} samples)");
+        assert!(z.abs() < 0.03 && worst < 0.1, "{what} packets moved the payload: mean {z}, worst {worst} rad/s");
+        if tamper {
+            assert!(rejected >= 0.9 * sent as f64, "{what}: {rejected} of {sent} rejected");
+        } else {
+            assert!(dups >= 0.5 * sent as f64, "{what}: {dups} duplicates ignored of {sent} sent");
+        }
+    }
     drop(station);
     drop(sim);
     drop(ctl);

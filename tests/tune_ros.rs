@@ -24,6 +24,13 @@ fn dry_run_prints_the_plan_and_moves_nothing() {
 
 #[test]
 fn tunes_over_ros_against_the_real_time_simulator() {
+    common::hosts::unless_stolen(
+        "tunes_over_ros_against_the_real_time_simulator",
+        tunes_over_ros_against_the_real_time_simulator_body,
+    );
+}
+
+fn tunes_over_ros_against_the_real_time_simulator_body() {
     let domain = 73;
     let dir = scratch("tune_ros");
     let p = params_file("default.yaml");

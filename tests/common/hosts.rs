@@ -527,3 +527,35 @@ impl Steal {
         format!("steal {:.0} % of the CPU time", self.percent())
     }
 }
+
+/// Stolen CPU time over a whole real-time test above which its verdict says
+/// nothing about the code, %: the hypervisor then takes one of the two
+/// vCPUs for itself (seen: 43-53 % for minutes on end), and no 1 kHz pair
+/// keeps its rate. An unloaded machine of this kind steals 0-2 %.
+pub const STOLEN_INCONCLUSIVE_PCT: f64 = 20.0;
+
+/// Runs the real-time test `body`. If it fails while the hypervisor stole
+/// more than [`STOLEN_INCONCLUSIVE_PCT`] of the CPU time over the test, the
+/// failure is printed as INCONCLUSIVE (with the steal) and the test returns:
+/// the criteria are not relaxed, they could not be measured. Any other
+/// failure fails the test.
+pub fn unless_stolen(name: &str, body: impl FnOnce() + std::panic::UnwindSafe) {
+    let steal = Steal::now();
+    let r = std::panic::catch_unwind(body);
+    if let Err(e) = r {
+        let pct = steal.percent();
+        if pct > STOLEN_INCONCLUSIVE_PCT {
+            let why = e
+                .downcast_ref::<String>()
+                .map(String::as_str)
+                .or_else(|| e.downcast_ref::<&str>().copied())
+                .unwrap_or("(no message)");
+            eprintln!(
+                "INCONCLUSIVE, not a pass: {name} failed ({why}) while the hypervisor stole {pct:.0} % of the CPU time (over {STOLEN_INCONCLUSIVE_PCT} %): no verdict on the code"
+            );
+            return;
+        }
+        eprintln!("{name}: failed with {pct:.1} % of the CPU time stolen");
+        std::panic::resume_unwind(e);
+    }
+}

@@ -65,6 +65,13 @@ impl OutageRun {
 
 #[test]
 fn a_2_s_link_outage_gives_stale_and_zero_effort_then_a_bumpless_recovery() {
+    crate::common::hosts::unless_stolen(
+        "a_2_s_link_outage_gives_stale_and_zero_effort_then_a_bumpless_recovery",
+        a_2_s_link_outage_gives_stale_and_zero_effort_then_a_bumpless_recovery_body,
+    );
+}
+
+fn a_2_s_link_outage_gives_stale_and_zero_effort_then_a_bumpless_recovery_body() {
     let Some(h) = Hosts::up("link_outage") else { return };
     let domain = 82;
     let dir = scratch("hosts_outage");

@@ -145,6 +145,22 @@ pub(crate) fn declare_all(rep: &mut Report, s: &Setup) {
     rep.declare(Latency, "cpu_ours_over_native", "CPU/sample ratio ours / native rcl relay", "x", AtMost(1.0));
     rep.declare(Latency, "latency_udp_roundtrip_p50_us", "raw UDP round trip p50 (floor)", "µs", Info);
     rep.declare(Latency, "latency_ours_over_udp_p50", "p50 ratio ours / raw UDP (goal <= 3)", "x", Info);
+    for (prefix, who) in [("latency_unsecured", "unsecured controller"), ("latency_secured", "secured controller")] {
+        rep.declare(Security, &format!("{prefix}_p50_us"), &format!("IMU -> effort p50 ({who})"), "us", Info);
+        rep.declare(Security, &format!("{prefix}_p99_us"), &format!("IMU -> effort p99 ({who})"), "us", Info);
+        rep.declare(Security, &format!("{prefix}_max_us"), &format!("IMU -> effort max ({who})"), "us", Info);
+        rep.declare(Security, &format!("{prefix}_cpu_pct"), &format!("CPU of the {who} at 1 kHz"), "%", Info);
+        rep.declare(
+            Security,
+            &format!("{prefix}_switches_per_sample"),
+            &format!("switches per sample ({who})"),
+            "count",
+            Info,
+        );
+    }
+    rep.declare(Security, "security_latency_ratio_p50", "p50 ratio secured / unsecured", "x", AtMost(1.3));
+    rep.declare(Security, "security_latency_ratio_p99", "p99 ratio secured / unsecured", "x", AtMost(1.3));
+    rep.declare(Security, "security_cpu_ratio", "controller CPU ratio secured / unsecured", "x", AtMost(1.3));
     rep.declare(Latency, "latency_ours_over_relay_p50", "p50 ratio ours / minimal relay", "x", AtMost(1.15));
     rep.declare(Latency, "latency_ours_over_relay_p99", "p99 ratio ours / minimal relay", "x", AtMost(1.3));
     rep.declare(

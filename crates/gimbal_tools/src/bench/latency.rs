@@ -10,14 +10,14 @@ use futures::{StreamExt, pin_mut};
 use ros2_client::{Name, NodeName, NodeOptions};
 use serde_json::{Map, json};
 
-use gimbal_ros::common::qos;
+use gimbal_ros::common::{DiscoveryRange, Environment, qos};
 use gimbal_ros::msgs::{Header, Imu, JointState, Quaternion, RosMessage, Time, Vector3};
 use gimbal_ros::qos::{Reliability, TopicQos};
 use gimbal_runtime::realtime::{self, Ticker};
 
 use crate::bench::proc::{Capture, CpuWindow, Proc};
 use crate::bench::report::{Report, extra, fmt_num, pct, sorted};
-use crate::bench::{JOINTS, Setup, context, err, watch};
+use crate::bench::{JOINTS, Setup, err, watch};
 
 pub(crate) struct Latency {
     /// Sorted, µs.
@@ -37,7 +37,7 @@ pub(crate) struct Latency {
 impl Latency {
     /// Two windows of the same peer as one: the samples pooled, the CPU
     /// and switch figures averaged (the windows are of equal length).
-    fn merge(self, o: Latency) -> Latency {
+    pub(crate) fn merge(self, o: Latency) -> Latency {
         let mean = |a: Option<f64>, b: Option<f64>| match (a, b) {
             (Some(a), Some(b)) => Some(0.5 * (a + b)),
             (a, b) => a.or(b),
@@ -69,7 +69,13 @@ pub(crate) struct SensorSide {
 
 impl SensorSide {
     pub(crate) fn new(domain: u16, node_name: &str) -> Result<Self, String> {
-        let ctx = context(domain)?;
+        Self::in_env(&Environment::unsecured(domain, DiscoveryRange::Localhost), node_name)
+    }
+
+    /// The same in `env` (a secured domain with its `ROS_SECURITY_*`
+    /// settings; the enclave defaults to `/gimbal_bench`).
+    pub(crate) fn in_env(env: &Environment, node_name: &str) -> Result<Self, String> {
+        let ctx = env.context("/gimbal_bench").map_err(|e| e.to_string())?;
         let mut node = ctx
             .new_node(NodeName::new("/", node_name).map_err(err("node name"))?, NodeOptions::new().enable_rosout(false))
             .map_err(err("node"))?;
@@ -129,7 +135,12 @@ impl SensorSide {
 /// Publishes IMU (+ joint states) at `rate_hz` stamped with the monotonic
 /// send time, and takes the latency of each effort whose stamp is one of ours.
 pub(crate) fn measure_latency(s: &Setup, domain: u16, peer: &mut Proc, n: usize) -> Result<Latency, String> {
-    let mut side = SensorSide::new(domain, "gimbal_bench")?;
+    measure_latency_in(s, &Environment::unsecured(domain, DiscoveryRange::Localhost), peer, n)
+}
+
+/// [`measure_latency`] with the sensor side in `env` (e.g. a secured domain).
+pub(crate) fn measure_latency_in(s: &Setup, env: &Environment, peer: &mut Proc, n: usize) -> Result<Latency, String> {
+    let mut side = SensorSide::in_env(env, "gimbal_bench")?;
     let eff_sub = side.effort_subscription()?;
 
     // Receiver: the same async path as the controller's own subscriptions.

@@ -41,6 +41,7 @@ mod proc;
 mod realtime;
 mod relay;
 mod report;
+mod security;
 mod sim_phase;
 mod traffic;
 
@@ -81,6 +82,8 @@ pub(crate) enum Phase {
     Latency,
     /// IMU → effort latency through the rclpy relay; the lockstep traffic floor.
     Relay,
+    /// DDS Security's cost: latency and controller CPU, secured over unsecured.
+    Security,
 }
 
 impl Phase {
@@ -94,6 +97,9 @@ impl Phase {
                 "5. latency IMU -> effort: gimbal_controller (sample trigger), the minimal ros2-client relay and the rclpy relay, windows taking turns"
             }
             Phase::Relay => "6. the rclpy relay (measured beside ours in phase 5); the lockstep traffic floor",
+            Phase::Security => {
+                "7. DDS Security: IMU -> effort latency and controller CPU at 1 kHz, secured and unsecured, windows taking turns"
+            }
         }
     }
 }
@@ -106,7 +112,12 @@ pub struct Cli {
     #[arg(long)]
     pub(crate) json: Option<PathBuf>,
     /// Phases to run (comma separated).
-    #[arg(long, value_enum, value_delimiter = ',', default_value = "compute,sim,lockstep,realtime,latency,relay")]
+    #[arg(
+        long,
+        value_enum,
+        value_delimiter = ',',
+        default_value = "compute,sim,lockstep,realtime,latency,relay,security"
+    )]
     pub(crate) only: Vec<Phase>,
     /// Time budget per compute figure, s.
     #[arg(long, default_value_t = 1.5)]
@@ -130,7 +141,7 @@ pub struct Cli {
     /// estimated wall time is below this, s; otherwise extrapolate.
     #[arg(long, default_value_t = 60.0)]
     pub(crate) demo_budget_s: f64,
-    /// First ROS_DOMAIN_ID; each DDS run takes its own (base .. base+7).
+    /// First ROS_DOMAIN_ID; each DDS run takes its own (base .. base+9).
     /// Default: $ROS_DOMAIN_ID if set, else 80.
     #[arg(long)]
     pub(crate) domain_id: Option<u16>,
@@ -198,8 +209,8 @@ impl Setup {
                 _ => 80,
             },
         };
-        if domain > 225 {
-            return Err(format!("domain id {domain}: the runs use {domain}..{}, above 232", domain + 7));
+        if domain > 223 {
+            return Err(format!("domain id {domain}: the runs use {domain}..{}, above 232", domain + 9));
         }
         let logs = match &cli.logs {
             Some(l) => l.clone(),
@@ -379,7 +390,7 @@ pub fn main(args: impl IntoIterator<Item = std::ffi::OsString>) -> ExitCode {
         );
     }
     let phases: Vec<Phase> =
-        [Phase::Compute, Phase::Sim, Phase::Lockstep, Phase::Realtime, Phase::Latency, Phase::Relay]
+        [Phase::Compute, Phase::Sim, Phase::Lockstep, Phase::Realtime, Phase::Latency, Phase::Relay, Phase::Security]
             .into_iter()
             .filter(|p| s.cli.only.contains(p))
             .collect();
@@ -389,7 +400,7 @@ pub fn main(args: impl IntoIterator<Item = std::ffi::OsString>) -> ExitCode {
         thread::available_parallelism().map_or(0, std::num::NonZero::get),
         s.logs.display(),
         s.domain,
-        s.domain + 7
+        s.domain + 9
     );
     for &ph in &phases {
         eprintln!("== {} ({:.0} s)", ph.title(), started.elapsed().as_secs_f64());
@@ -447,6 +458,9 @@ pub fn main(args: impl IntoIterator<Item = std::ffi::OsString>) -> ExitCode {
                 |rep| latency_phase(&s, rep, s.domain + 4),
             ),
             Phase::Relay => run_guarded(&mut rep, &["lockstep_traffic"], |rep| relay_phase(&s, rep, s.domain + 7)),
+            Phase::Security => run_guarded(&mut rep, &["security_", "latency_secured", "latency_unsecured"], |rep| {
+                security::security_phase(&s, rep, s.domain + 8)
+            }),
         };
         if let Err(e) = r
             && !e.is_empty()
@@ -483,7 +497,7 @@ pub fn main(args: impl IntoIterator<Item = std::ffi::OsString>) -> ExitCode {
             "load_average_start": load_start,
             "load_average_end": load_end,
             "netns": s.in_netns,
-            "domain_ids": [s.domain, s.domain + 7],
+            "domain_ids": [s.domain, s.domain + 9],
             "logs": s.logs.display().to_string(),
             "phases": phases.iter().map(|p| format!("{p:?}").to_lowercase()).collect::<Vec<_>>(),
         });
