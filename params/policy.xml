@@ -10,14 +10,15 @@
 
   The nodes run in the root namespace here. Run them in another namespace,
   or under other node names, and the profile's ns and node must follow
-  (the enclave path need not).
+  (the enclave path need not). Comments go inside an <enclave>: sros2
+  takes every child of <enclaves> for an enclave, a comment too.
 -->
 <policy version="0.2.0">
   <enclaves>
-    <!-- The controller: reads the payload's sensors, the vehicle's inputs and
-         setpoints; writes the effort, its diagnostics and its own topics;
-         answers its own services (enable, reset, parameters, lifecycle). -->
     <enclave path="/gimbal_controller">
+      <!-- The controller: reads the payload's sensors, the vehicle's inputs and
+           setpoints; writes the effort, its diagnostics and its own topics;
+           answers its own services (enable, reset, parameters, lifecycle). -->
       <profiles>
         <profile ns="/" node="gimbal_controller">
           <topics subscribe="ALLOW">
@@ -44,9 +45,9 @@
       </profiles>
     </enclave>
 
-    <!-- The simulator: the reverse of the controller, plus its truth, the
-         vehicle's inputs, /clock and its scripted rate command. -->
     <enclave path="/gimbal_sim">
+      <!-- The simulator: the reverse of the controller, plus its truth, the
+           vehicle's inputs, /clock and its scripted rate command. -->
       <profiles>
         <profile ns="/" node="gimbal_sim">
           <topics subscribe="ALLOW">
@@ -71,10 +72,10 @@
       </profiles>
     </enclave>
 
-    <!-- A ground station: reads every topic and sends setpoints; it may not
-         write the sensors or the effort, nor call the nodes' services
-         (enable, reset, parameters); it answers its own. -->
     <enclave path="/ground_station">
+      <!-- A ground station: reads every topic and sends setpoints; it may not
+           write the sensors or the effort, nor call the nodes' services
+           (enable, reset, parameters); it answers its own. -->
       <profiles>
         <profile ns="/" node="ground_station">
           <topics subscribe="ALLOW">
@@ -92,10 +93,10 @@
       </profiles>
     </enclave>
 
-    <!-- gimbal_experiment: runs the paper's experiment against the pair
-         (reads every topic, calls the controller's and the simulator's
-         services, sends setpoints). -->
     <enclave path="/gimbal_experiment">
+      <!-- gimbal_experiment: runs the paper's experiment against the pair
+           (reads every topic, calls the controller's and the simulator's
+           services, sends setpoints). -->
       <profiles>
         <profile ns="/" node="gimbal_experiment">
           <topics subscribe="ALLOW">
@@ -117,9 +118,9 @@
       </profiles>
     </enclave>
 
-    <!-- gimbal_tune: identifies the plant and writes gains (calls the
-         controller's and the simulator's services, reads every topic). -->
     <enclave path="/gimbal_tune">
+      <!-- gimbal_tune: identifies the plant and writes gains (calls the
+           controller's and the simulator's services, reads every topic). -->
       <profiles>
         <profile ns="/" node="gimbal_tune">
           <topics subscribe="ALLOW">
@@ -141,11 +142,11 @@
       </profiles>
     </enclave>
 
-    <!-- gimbal_mavlink: the autopilot's gimbal device. Reads the
-         controller's attitude, the joints and the diagnostics; writes
-         attitude and rate setpoints and the vehicle's odometry; sets the
-         controller's parameters (yaw mode). -->
     <enclave path="/gimbal_mavlink">
+      <!-- gimbal_mavlink: the autopilot's gimbal device. Reads the
+           controller's attitude, the joints and the diagnostics; writes
+           attitude and rate setpoints and the vehicle's odometry; sets the
+           controller's parameters (yaw mode). -->
       <profiles>
         <profile ns="/" node="gimbal_mavlink">
           <topics subscribe="ALLOW">
@@ -172,10 +173,10 @@
       </profiles>
     </enclave>
 
-    <!-- gimbal_bench's sensor side (the cost of security, secured against
-         unsecured): writes the payload's sensors as an IMU and a motor
-         driver would, reads the effort. -->
     <enclave path="/gimbal_bench">
+      <!-- gimbal_bench's sensor side (the cost of security, secured against
+           unsecured): writes the payload's sensors as an IMU and a motor
+           driver would, reads the effort. -->
       <profiles>
         <profile ns="/" node="gimbal_bench">
           <topics subscribe="ALLOW">

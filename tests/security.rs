@@ -144,6 +144,27 @@ fn metrics(path: &Path) -> Vec<(String, f64)> {
     out
 }
 
+/// A keystore made by sros2's own code (`tests/security/sros2_keystore.py`,
+/// what `ros2 security generate_artifacts -k ks -p policy` makes), or None
+/// (with a message) without the venv.
+fn sros2_keystore(ks: &Path, policy: &Path, domain: u16) -> Option<()> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let py = root.join(".venv/bin/python");
+    if !py.is_file() {
+        eprintln!("SKIPPED: no {} (tests/interop/requirements.txt): no sros2 keystore", py.display());
+        return None;
+    }
+    let out = Command::new(py)
+        .arg(root.join("tests/security/sros2_keystore.py"))
+        .arg(ks)
+        .arg(policy)
+        .env("ROS_DOMAIN_ID", domain.to_string())
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "sros2_keystore.py: {}", String::from_utf8_lossy(&out.stderr));
+    Some(())
+}
+
 #[test]
 fn the_secured_lockstep_experiment_gives_the_in_process_numbers_bit_for_bit() {
     if !inside() {
@@ -154,6 +175,30 @@ fn the_secured_lockstep_experiment_gives_the_in_process_numbers_bit_for_bit() {
     let dir = scratch("sec_lockstep");
     let ks = dir.join("ks");
     keystore(&ks, &params_policy(), domain, &[], &[]);
+    secured_lockstep(&ks, &dir, domain);
+}
+
+/// The same with the keystore sros2 makes from `params/policy.xml` (the
+/// files of `ros2 security generate_artifacts` on a full install).
+#[test]
+fn with_a_keystore_made_by_sros2_the_secured_lockstep_experiment_gives_the_same_numbers() {
+    if !inside() {
+        return;
+    }
+    let _turn = serial();
+    let domain = 46;
+    let dir = scratch("sec_lockstep_sros2");
+    let ks = dir.join("ks");
+    if sros2_keystore(&ks, &params_policy(), domain).is_none() {
+        return;
+    }
+    secured_lockstep(&ks, &dir, domain);
+}
+
+/// The paper's experiment (1 s) over a secured lockstep pair with keystore
+/// `ks` against the in-process one: every metric equal bit for bit.
+fn secured_lockstep(ks: &Path, dir: &Path, domain: u16) {
+    let ks = ks.to_path_buf();
     let vars = secured(&ks, "Enforce");
     let p = params_file("default.yaml");
     let sim = Proc::start_env(
@@ -179,7 +224,7 @@ fn the_secured_lockstep_experiment_gives_the_in_process_numbers_bit_for_bit() {
     assert_eq!(code, Some(0), "secured run failed:\n{out}\n{err}\nsim:\n{}\nctl:\n{}", sim.log(), ctl.log());
     eprintln!("secured lockstep experiment: {:.1} s", t0.elapsed().as_secs_f64());
     for (name, log) in [("sim", sim.log()), ("ctl", ctl.log())] {
-        assert!(log.contains("security: joined domain 42 with enclave"), "{name}:\n{log}");
+        assert!(log.contains(&format!("security: joined domain {domain} with enclave")), "{name}:\n{log}");
     }
     let mut args = vec!["--transport", "inprocess", "--json", inp_json.to_str().unwrap()];
     args.extend(common);
