@@ -10,6 +10,7 @@ use crate::prelude::*;
 pub mod attitude;
 pub mod frames;
 pub mod kinematics;
+pub mod look_at;
 pub mod trig;
 
 pub use kinematics::{r_ar, r_ba, r_re};
