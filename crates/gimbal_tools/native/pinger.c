@@ -77,7 +77,12 @@ int main(int argc, char **argv) {
   CHECK(rcl_subscription_init(&eff_sub, &node, ROSIDL_GET_MSG_TYPE_SUPPORT(sensor_msgs, msg, JointState), "effort",
                               &sopt));
 
+  /* rosidl's __init sets only the fields with a default value, and a double
+   * sequence's __init does not zero its elements: zero them here, or the
+   * messages carry whatever the stack and the heap held (the controller
+   * then refuses them as non-physical rates). */
   sensor_msgs__msg__Imu imu;
+  memset(&imu, 0, sizeof imu);
   sensor_msgs__msg__Imu__init(&imu);
   imu.orientation.w = 1.0;
   rosidl_runtime_c__String__assign(&imu.header.frame_id, "payload");
@@ -88,6 +93,7 @@ int main(int argc, char **argv) {
   for (int i = 0; i < 3; i++) rosidl_runtime_c__String__assign(&js.name.data[i], joints[i]);
   rosidl_runtime_c__double__Sequence__init(&js.position, 3);
   rosidl_runtime_c__double__Sequence__init(&js.velocity, 3);
+  for (int i = 0; i < 3; i++) js.position.data[i] = js.velocity.data[i] = 0.0;
   sensor_msgs__msg__JointState eff;
   sensor_msgs__msg__JointState__init(&eff);
 

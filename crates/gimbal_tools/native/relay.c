@@ -9,6 +9,7 @@
  */
 #include <signal.h>
 #include <stdio.h>
+#include <string.h>
 #include <stdlib.h>
 
 #include <rcl/error_handling.h>
@@ -54,6 +55,7 @@ int main(int argc, char **argv) {
   CHECK(rcl_publisher_init(&pub, &node, ROSIDL_GET_MSG_TYPE_SUPPORT(sensor_msgs, msg, JointState), "effort", &popt));
 
   sensor_msgs__msg__Imu imu;
+  memset(&imu, 0, sizeof imu);
   sensor_msgs__msg__Imu__init(&imu);
   sensor_msgs__msg__JointState eff;
   sensor_msgs__msg__JointState__init(&eff);
@@ -61,6 +63,8 @@ int main(int argc, char **argv) {
   rosidl_runtime_c__String__Sequence__init(&eff.name, 3);
   for (int i = 0; i < 3; i++) rosidl_runtime_c__String__assign(&eff.name.data[i], joints[i]);
   rosidl_runtime_c__double__Sequence__init(&eff.effort, 3);
+  /* A double sequence's __init does not zero its elements. */
+  for (int i = 0; i < 3; i++) eff.effort.data[i] = 0.0;
 
   rcl_wait_set_t ws = rcl_get_zero_initialized_wait_set();
   CHECK(rcl_wait_set_init(&ws, 1, 0, 0, 0, 0, 0, &ctx, alloc));
