@@ -5,7 +5,7 @@
 use nalgebra::UnitQuaternion;
 
 use crate::msgs::{
-    ControllerState, Float64MultiArray, Header, Imu, JointState, Odometry, Pose, PoseWithCovariance, Quaternion,
+    ControllerState, Float64MultiArray, Header, Imu, JointState, Odometry, Point, Pose, PoseWithCovariance, Quaternion,
     QuaternionStamped, SimTruth, Time, Twist, TwistWithCovariance, Vector3, Vector3Stamped,
 };
 use gimbal_core::control::row_major;
@@ -124,15 +124,18 @@ pub fn vehicle_imu(s: &SimSample, stamp_ns: i64) -> Imu {
 #[must_use]
 pub fn vehicle_odometry(s: &SimSample, stamp_ns: i64) -> Odometry {
     let t = &s.truth;
+    let [x, y, z] = s.vehicle_position_m;
+    // The twist is in the child frame (the base), as nav_msgs/Odometry has it.
+    let v = t.base_attitude.inverse_transform_vector(&nalgebra::Vector3::from(s.vehicle_velocity_m_s));
     Odometry {
         header: header(stamp_ns, REFERENCE_FRAME),
         child_frame_id: "base".into(),
         pose: PoseWithCovariance {
-            pose: Pose { orientation: quaternion(&t.base_attitude), ..Pose::default() },
+            pose: Pose { position: Point { x, y, z }, orientation: quaternion(&t.base_attitude) },
             covariance: [0.0; 36],
         },
         twist: TwistWithCovariance {
-            twist: Twist { linear: Vector3::default(), angular: vec3(t.base_rate_rad_s) },
+            twist: Twist { linear: Vector3 { x: v.x, y: v.y, z: v.z }, angular: vec3(t.base_rate_rad_s) },
             covariance: [0.0; 36],
         },
     }

@@ -41,6 +41,10 @@ pub struct SimSample {
     /// The frame IMU's angular velocity (base axes): the base rate with
     /// `vehicle.gyro_noise_rad_s` and `vehicle.gyro_bias_rad_s`, rad/s.
     pub vehicle_gyro_rad_s: [f64; 3],
+    /// The vehicle's position (world frame), m ([`Scenario::vehicle_position_m`]).
+    pub vehicle_position_m: [f64; 3],
+    /// The vehicle's velocity (world frame), m/s.
+    pub vehicle_velocity_m_s: [f64; 3],
 }
 
 /// The simulator node's logic.
@@ -113,6 +117,8 @@ impl SimRuntime {
                 command_rad_s: None,
                 dropped: false,
                 vehicle_gyro_rad_s: [0.0; 3],
+                vehicle_position_m: [0.0; 3],
+                vehicle_velocity_m_s: [0.0; 3],
             },
         };
         rt.take_sample();
@@ -165,6 +171,8 @@ impl SimRuntime {
             self.frame_imu.measure(&Sample { payload_rate_rad_s: truth.base_rate_rad_s, ..truth }).gyro_rad_s;
         self.current = SimSample {
             vehicle_gyro_rad_s,
+            vehicle_position_m: self.params.scenario.vehicle_position_m(t),
+            vehicle_velocity_m_s: self.params.scenario.vehicle_velocity_m_s(t),
             index: self.sim.step_index(),
             // From the step count, so stamps are exact multiples of the period.
             stamp_ns: s_to_ns(t),

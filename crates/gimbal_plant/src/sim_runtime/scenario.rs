@@ -15,6 +15,14 @@ pub enum Profile("scenario") {
     Paper => "paper",
     /// A multirotor's flight, repeating every 60 s (see [`Scenario::base_motion`]).
     Flight => "flight",
+    /// A circle about the world origin (`orbit.*`), counter-clockwise, the
+    /// vehicle heading along it, with the flight profile's rocking on top
+    /// (see [`Scenario::vehicle_position_m`]).
+    Orbit => "orbit",
+    /// A straight pass over the world origin along +x, with the flight
+    /// profile's rocking on top: `orbit.altitude_m` up, at
+    /// `orbit.speed_m_s`, starting `orbit.radius_m` before it.
+    Pass => "pass",
 }
 }
 
@@ -32,6 +40,12 @@ pub struct Scenario {
     pub profile: Profile,
     /// Scale of the flight profile's rocking, turns and acceleration (0: none), 1.
     pub flight_scale: f64,
+    /// The orbit's radius about the world origin, m.
+    pub orbit_radius_m: f64,
+    /// The speed along the orbit, m/s.
+    pub orbit_speed_m_s: f64,
+    /// The orbit's height above the world origin, m.
+    pub orbit_altitude_m: f64,
     /// Base rate sinusoid amplitude per base axis (x, y, z): a + b·sin(2π f t + φ), rad/s.
     pub base_amplitude_rad_s: [f64; 3],
     /// Base sinusoid frequencies, Hz.
@@ -68,10 +82,15 @@ gimbal_core::param_table! {
     Scenario {
         profile = Profile::Paper => (
             "scenario", "", Rule::None,
-            "vehicle motion on top of scenario.base_*: paper (none) | flight (rocking 10 deg at 0.5 Hz to 2 deg at 3 Hz, 60 deg/s yaw turns, a 30 s coordinated turn at 0.3 g)"
+            "vehicle motion on top of scenario.base_*: paper (none) | flight (rocking 10 deg at 0.5 Hz to 2 deg at 3 Hz, 60 deg/s yaw turns, a 30 s coordinated turn at 0.3 g) | orbit (a circle about the world origin, orbit.*, with the flight rocking) | pass (straight over the world origin along +x: orbit.altitude_m up, orbit.speed_m_s, from orbit.radius_m before it)"
         ),
         flight_scale = 1.0 => (
             "flight.scale", "1", Rule::NonNegative, "scale of the flight profile's rocking, turns and acceleration"
+        ),
+        orbit_radius_m = 20.0 => ("orbit.radius_m", "m", Rule::Positive, "scenario orbit: radius about the world origin"),
+        orbit_speed_m_s = 5.0 => ("orbit.speed_m_s", "m/s", Rule::NonNegative, "scenario orbit: speed along the circle"),
+        orbit_altitude_m = 10.0 => (
+            "orbit.altitude_m", "m", Rule::Finite, "scenario orbit: height above the world origin (the target)"
         ),
         // The paper's disturbance, 2π·cos(2πt) °/s on every axis.
         base_amplitude_rad_s = [std::f64::consts::TAU.to_radians(); 3] => (
@@ -136,14 +155,65 @@ impl Scenario {
     #[must_use]
     pub fn base_motion(&self) -> BaseMotion {
         let mut motion = self.sinusoid_motion();
-        if self.profile == Profile::Flight && self.flight_scale > 0.0 {
-            let flight = flight_motion(self.flight_scale);
-            for (axis, extra) in motion.axes.iter_mut().zip(flight.axes) {
+        let add = |motion: &mut BaseMotion, extra: [Signal; 3]| {
+            for (axis, extra) in motion.axes.iter_mut().zip(extra) {
                 *axis = Signal::Sum(vec![std::mem::replace(axis, Signal::ZERO), extra]);
             }
+        };
+        if self.profile == Profile::Flight && self.flight_scale > 0.0 {
+            let flight = flight_motion(self.flight_scale);
+            add(&mut motion, flight.axes);
             motion.lateral_m_s2 = flight.lateral_m_s2;
         }
+        if self.profile == Profile::Orbit {
+            // Heading along the circle: turning left at v / r, with the
+            // centripetal acceleration v² / r to the left.
+            let (r, v) = (self.orbit_radius_m, self.orbit_speed_m_s);
+            let [x, y] =
+                if self.flight_scale > 0.0 { flight_rocking(self.flight_scale) } else { [Signal::ZERO, Signal::ZERO] };
+            add(&mut motion, [x, y, Signal::Constant { value: v / r }]);
+            motion.lateral_m_s2 = Signal::Constant { value: v * v / r };
+        }
+        if self.profile == Profile::Pass && self.flight_scale > 0.0 {
+            let [x, y] = flight_rocking(self.flight_scale);
+            add(&mut motion, [x, y, Signal::ZERO]);
+        }
         motion
+    }
+
+    /// The vehicle's position at `t_s` (world frame: the base's axes at
+    /// t = 0, z up), m: with `scenario: orbit` on the circle of
+    /// `orbit.radius_m` about the origin at `orbit.altitude_m`, starting at
+    /// (0, −r) heading along +x (so the base's initial attitude is the
+    /// orbit's), counter-clockwise at `orbit.speed_m_s`; with `scenario:
+    /// pass` on the line y = 0 at that height, from x = −`orbit.radius_m`
+    /// along +x; else still at the origin.
+    #[must_use]
+    pub fn vehicle_position_m(&self, t_s: f64) -> [f64; 3] {
+        let (r, v, h) = (self.orbit_radius_m, self.orbit_speed_m_s, self.orbit_altitude_m);
+        match self.profile {
+            Profile::Orbit => {
+                let a = -std::f64::consts::FRAC_PI_2 + v / r * t_s;
+                [r * a.cos(), r * a.sin(), h]
+            }
+            Profile::Pass => [v * t_s - r, 0.0, h],
+            Profile::Paper | Profile::Flight => [0.0; 3],
+        }
+    }
+
+    /// The vehicle's velocity at `t_s` (world frame), m/s: the derivative of
+    /// [`Scenario::vehicle_position_m`].
+    #[must_use]
+    pub fn vehicle_velocity_m_s(&self, t_s: f64) -> [f64; 3] {
+        let (r, v) = (self.orbit_radius_m, self.orbit_speed_m_s);
+        match self.profile {
+            Profile::Orbit => {
+                let a = -std::f64::consts::FRAC_PI_2 + v / r * t_s;
+                [-v * a.sin(), v * a.cos(), 0.0]
+            }
+            Profile::Pass => [v, 0.0, 0.0],
+            Profile::Paper | Profile::Flight => [0.0; 3],
+        }
     }
 
     fn sinusoid_motion(&self) -> BaseMotion {
@@ -178,7 +248,8 @@ impl Scenario {
     /// Whether the vehicle accelerates (the flight profile's turn).
     #[must_use]
     pub fn accelerates(&self) -> bool {
-        self.profile == Profile::Flight && self.flight_scale > 0.0
+        (self.profile == Profile::Flight && self.flight_scale > 0.0)
+            || (self.profile == Profile::Orbit && self.orbit_speed_m_s > 0.0)
     }
 
     /// The command profile (payload x, y, z), if any.
@@ -190,6 +261,20 @@ impl Scenario {
             c
         })
     }
+}
+
+/// The flight profile's rocking alone at `scale` (roll, pitch rates).
+fn flight_rocking(scale: f64) -> [Signal; 2] {
+    let deg = 1.0_f64.to_radians();
+    let rocking = |sweep_s: f64, phase_rad: f64| Signal::Sweep {
+        angle_start: 10.0 * deg * scale,
+        angle_end: 2.0 * deg * scale,
+        f_start_hz: 0.5,
+        f_end_hz: 3.0,
+        sweep_s,
+        phase_rad,
+    };
+    [rocking(20.0, 0.0), rocking(27.0, std::f64::consts::FRAC_PI_2)]
 }
 
 /// The flight profile at `scale` (see [`Scenario::base_motion`]).
@@ -284,8 +369,8 @@ mod tests {
         let p = SimNodeParams::default().with(&set).unwrap();
         assert_eq!(p.scenario.base_motion(), Scenario::default().base_motion());
         let mut set = ParamSet::new();
-        set.insert("scenario", ParamValue::String("orbit".into()));
+        set.insert("scenario", ParamValue::String("spiral".into()));
         let e = SimNodeParams::default().with(&set).unwrap_err().to_string();
-        assert!(e.contains("orbit") && e.contains("paper") && e.contains("flight"), "{e}");
+        assert!(e.contains("spiral") && e.contains("orbit") && e.contains("paper") && e.contains("flight"), "{e}");
     }
 }

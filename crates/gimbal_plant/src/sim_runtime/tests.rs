@@ -305,7 +305,7 @@ const READ_BY_THE_NODE: [&str; 8] = [
 
 /// Live parameters that act only with the flight profile, which refuses
 /// unbalanced frames: checked from a balanced flight instead.
-const FLIGHT_ONLY: &[&str] = &["scenario", "flight.scale"];
+const FLIGHT_ONLY: &[&str] = &["scenario", "flight.scale", "orbit.radius_m", "orbit.speed_m_s", "orbit.altitude_m"];
 
 /// What a run shows from sample 100 on (a live set there), 400 samples.
 fn fingerprint(p: &SimNodeParams, change: Option<&SimNodeParams>) -> Vec<String> {
@@ -382,6 +382,16 @@ fn every_live_parameter_changes_the_run_when_set_during_it() {
         let mut q = flight.clone();
         q.set_one(name, &gimbal_core::params::parse_param_literal(value).unwrap()).unwrap();
         if fingerprint(&flight, Some(&q)) == reference {
+            no_effect.push(name.to_owned());
+        }
+    }
+    let mut orbit = SimNodeParams::default();
+    orbit.scenario.profile = super::Profile::Orbit;
+    let reference = fingerprint(&orbit, None);
+    for (name, value) in [("orbit.radius_m", "30.0"), ("orbit.speed_m_s", "2.0"), ("orbit.altitude_m", "20.0")] {
+        let mut q = orbit.clone();
+        q.set_one(name, &gimbal_core::params::parse_param_literal(value).unwrap()).unwrap();
+        if fingerprint(&orbit, Some(&q)) == reference {
             no_effect.push(name.to_owned());
         }
     }

@@ -85,6 +85,14 @@ pub enum InputError {
         /// Why.
         reason: &'static str,
     },
+    /// A command the configuration cannot carry out.
+    #[error("{topic}: refused: {reason}")]
+    Unsupported {
+        /// The topic.
+        topic: &'static str,
+        /// Why.
+        reason: &'static str,
+    },
     /// `attitude.source` is `imu_orientation` but the IMU message has none.
     #[error(
         "imu: no orientation (orientation_covariance[0] = -1) but attitude.source = imu_orientation: \

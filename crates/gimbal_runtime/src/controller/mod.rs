@@ -18,6 +18,7 @@ use gimbal_core::params::{ParamError, Parameters};
 mod attitude;
 mod inputs;
 mod params;
+mod pointing;
 mod setpoints;
 mod status;
 mod step;
@@ -88,6 +89,8 @@ pub struct ControllerRuntime {
     gyro_filter: GyroFilter,
     /// The vehicle's attitude and what the estimate does with it.
     vehicle: vehicle::VehicleTrack,
+    /// The vehicle's position and the pointing command.
+    pointing: pointing::PointTrack,
 }
 
 /// Averaging length of the measured IMU spacing, samples.
@@ -140,6 +143,7 @@ impl ControllerRuntime {
             ramp_left: 0,
             ramp_total: 0,
             vehicle: vehicle::VehicleTrack::default(),
+            pointing: pointing::PointTrack::default(),
         })
     }
 
@@ -292,6 +296,7 @@ impl ControllerRuntime {
         self.yaw_target_rad = None;
         self.yaw_goal_rad = None;
         self.vehicle_yaw_lpf_rad = None;
+        self.pointing = pointing::PointTrack::default();
         self.last_sample_ns = None;
         self.has_run = false;
         self.ramp_left = 0;

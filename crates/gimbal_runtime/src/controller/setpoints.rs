@@ -61,7 +61,7 @@ impl ControllerRuntime {
         self.reference
     }
 
-    fn accept_setpoint(
+    pub(super) fn accept_setpoint(
         &mut self,
         check: Result<(), InputError>,
         stamp_ns: i64,

@@ -144,6 +144,9 @@ pub enum Command {
     /// frame, rad (`setpoint/angle`, `setpoint/attitude`); the yaw's meaning
     /// depends on `yaw_mode`.
     Attitude([f64; 3]),
+    /// The camera axis (payload x) at a place (x, y, z) in the world frame
+    /// of the vehicle's odometry, m (`setpoint/point`), the horizon level.
+    Point([f64; 3]),
 }
 
 impl Default for Command {

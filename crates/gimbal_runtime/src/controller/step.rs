@@ -79,6 +79,10 @@ impl ControllerRuntime {
                 self.has_run = true;
                 let gyro = self.gyro_filter.step(imu.value);
                 let rate_xyz = self.update_attitude(axes::joint_to_payload(gyro), imu.stamp_ns, dt);
+                if !matches!(self.reference, Command::Point(_)) {
+                    self.pointing.look = None;
+                    self.pointing.commanded = None;
+                }
                 let reference = match self.reference {
                     Command::Rate(r) => {
                         self.yaw_target_rad = None;
@@ -90,6 +94,19 @@ impl ControllerRuntime {
                         rate_rad_s: [0.0; 3],
                         angle_error_rad: Some(axes::payload_to_joint(self.attitude_error(euler, dt))),
                     },
+                    Command::Point(target) => {
+                        // The yaw of a later angle setpoint starts afresh
+                        // from the attitude then.
+                        self.yaw_target_rad = None;
+                        self.yaw_goal_rad = None;
+                        self.vehicle_yaw_lpf_rad = None;
+                        let q = self.estimator.attitude();
+                        let (rate, error) = self.pointing_reference(target, &q, imu.stamp_ns, dt);
+                        Reference {
+                            rate_rad_s: axes::payload_to_joint(rate),
+                            angle_error_rad: Some(axes::payload_to_joint(error)),
+                        }
+                    }
                 };
                 let torque_map = match (self.params.kinematics, self.joints) {
                     (Kinematics::Jacobian, Some(j)) => {
@@ -107,6 +124,7 @@ impl ControllerRuntime {
                 let payload_rate = match self.reference {
                     Command::Rate(r) => r,
                     Command::Attitude(_) => [0.0; 3],
+                    Command::Point(_) => self.pointing.rate_rad_s,
                 };
                 let ff = self.feedforward(imu.stamp_ns, payload_rate, rate_xyz, dt);
                 feedforward_nm = ff.torque_nm;

@@ -7,6 +7,7 @@ pub mod envelope;
 pub mod isolation;
 pub mod metrics;
 pub mod plots;
+pub mod point_at;
 pub mod protocol;
 pub mod report;
 pub mod time_series;

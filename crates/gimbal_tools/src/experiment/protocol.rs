@@ -298,6 +298,8 @@ pub enum Setpoint {
     Rate([f64; 3]),
     /// `setpoint/angle`: REP-103 roll, pitch, yaw, rad.
     Angle([f64; 3]),
+    /// `setpoint/point`: the place to look at (world frame), m.
+    Point([f64; 3]),
 }
 
 /// The two node runtimes wired back to back, message for message as the
@@ -330,6 +332,7 @@ pub fn run_pair(
         match setpoint(&s) {
             Setpoint::Rate(r) => ctl.on_rate_setpoint(s.stamp_ns, r, s.stamp_ns),
             Setpoint::Angle(a) => ctl.on_angle_setpoint(s.stamp_ns, a, s.stamp_ns),
+            Setpoint::Point(p) => ctl.on_point_setpoint(s.stamp_ns, p, s.stamp_ns),
         }
         .map_err(bad)?;
         ctl.on_joint_state(
@@ -349,6 +352,8 @@ pub fn run_pair(
             if frame {
                 ctl.on_vehicle_rate(s.stamp_ns, s.vehicle_gyro_rad_s, s.stamp_ns).map_err(bad)?;
             }
+            // vehicle/odometry's pose position.
+            ctl.on_vehicle_position(s.stamp_ns, s.vehicle_position_m, s.stamp_ns).map_err(bad)?;
         }
         let extras = ImuExtras {
             accel_m_s2: Some(s.measurement.accel_m_s2),

@@ -58,3 +58,23 @@ fn an_unstamped_setpoint_after_stamped_ones_keeps_the_other_inputs() {
     assert_eq!(r.counters().time_jumps, 0);
     assert_eq!(r.counters().recoveries, 0);
 }
+
+#[test]
+fn a_point_setpoint_needs_the_vehicle_heading_and_finite_coordinates() {
+    let mut r = runtime(Trigger::Timer, false);
+    let e = r.on_point_setpoint(0, [10.0, 0.0, 0.0], 0).unwrap_err().to_string();
+    assert!(e.contains("setpoint/point") && e.contains("attitude.heading_source: vehicle"), "{e}");
+    assert!(matches!(r.command(), Command::Rate(_)), "nothing changed: {:?}", r.command());
+    let mut p = r.params().clone();
+    p.attitude.heading_source = gimbal_core::control::estimator::HeadingSource::Vehicle;
+    let mut r = ControllerRuntime::new(p).unwrap();
+    let e = r.on_point_setpoint(0, [f64::NAN, 0.0, 0.0], 0).unwrap_err().to_string();
+    assert!(e.contains("setpoint/point") && e.contains("vector.x"), "{e}");
+    let e = r.on_vehicle_position(0, [0.0, f64::INFINITY, 0.0], 0).unwrap_err().to_string();
+    assert!(e.contains("vehicle/odometry") && e.contains("pose.pose.position.y"), "{e}");
+    r.on_point_setpoint(MS, [10.0, 0.0, -5.0], MS).unwrap();
+    assert!(matches!(r.command(), Command::Point(t) if t == [10.0, 0.0, -5.0]), "{:?}", r.command());
+    // Back to a rate: the pointing state goes.
+    r.on_rate_setpoint(2 * MS, [0.0; 3], 2 * MS).unwrap();
+    assert!(r.line_of_sight().is_none());
+}

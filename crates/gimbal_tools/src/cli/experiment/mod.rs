@@ -251,8 +251,11 @@ fn run(cli: &Cli) -> Result<(), String> {
     cfg.protocol.duration_s = cli.duration;
     // The switch decides, whatever the file's `enabled` flags say.
     cfg.protocol.scenario.profile = match cli.scenario.as_str() {
-        "orbit" => {
-            return Err("--scenario orbit: the orbit scenario is not available yet (paper and flight are)".into());
+        "orbit" | "pass" => {
+            return Err(format!(
+                "--scenario {}: the vehicle flies it for pointing at a place (setpoint/point), which gimbal_experiment does not run (paper and flight are its scenarios)",
+                cli.scenario
+            ));
         }
         other => other.parse::<Profile>().map_err(|e| format!("--scenario: {e}"))?,
     };
