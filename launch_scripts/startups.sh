@@ -18,6 +18,7 @@ logs="$(mktemp -d)"
 times="$logs/discovery_ms.txt"
 : > "$times"
 failures=0
+reruns=0
 for i in $(seq 1 "$n"); do
   export ROS_DOMAIN_ID=$(( 20 + i % 200 ))
   "$bin/gimbal_sim" --ros-args --params-file "$params" -p autostart:=false > "$logs/sim.log" 2>&1 &
@@ -29,6 +30,8 @@ for i in $(seq 1 "$n"); do
   if "$bin/gimbal_experiment" --transport ros --params "$params" --duration 1 --axes pitch --controller fsmc \
       > "$logs/exp.log" 2>&1; then
     ms=$(grep -o 'matched [0-9]* ms' "$logs/exp.log" | grep -o '[0-9]*' | tail -1)
+    # A lockstep run that lost samples is run again by the experiment.
+    reruns=$((reruns + $(grep -c 'running it again' "$logs/exp.log" || true)))
     echo "${ms:-nan}" >> "$times"
     printf 'run %3d (domain %3d): matched after %s ms, run took %d ms\n' "$i" "$ROS_DOMAIN_ID" "${ms:-?}" \
       $(( ($(date +%s%N) - t0) / 1000000 ))
@@ -41,6 +44,7 @@ for i in $(seq 1 "$n"); do
   kill -INT "$sim" "$ctl" 2>/dev/null || true
   wait "$sim" "$ctl" 2>/dev/null || true
 done
+echo "lockstep runs the experiment ran again (samples lost): $reruns"
 python3 - "$times" "$n" "$failures" <<'EOF'
 import sys
 v = sorted(float(x) for x in open(sys.argv[1]) if x.strip() and x.strip() != 'nan')

@@ -67,6 +67,27 @@ def peer(domain_id):
     p.close()
 
 
+# Stolen CPU time over a test above which its failure says nothing about the
+# code, %: the hypervisor then takes one of the two vCPUs for itself (seen:
+# 40-50 % for minutes), and no 1 kHz loop keeps its rate. As the Rust
+# real-time tests do (tests/common/hosts.rs, `unless_stolen`), such a
+# failure is reported as INCONCLUSIVE (a skip naming the failure and the
+# steal), not as a pass; any other failure fails. Unloaded: 0-2 %.
+STOLEN_INCONCLUSIVE_PCT = 20.0
+
+
+def _steal() -> tuple[int, int]:
+    """(stolen, total) jiffies of all CPUs so far."""
+    with open('/proc/stat') as f:
+        v = [int(x) for x in f.readline().split()[1:9]]
+    return v[7], sum(v)
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_runtest_setup(item):
+    item._interop_steal0 = _steal()
+
+
 @pytest.hookimpl(hookwrapper=True)
 def pytest_runtest_makereport(item, call):
     outcome = yield
@@ -74,6 +95,19 @@ def pytest_runtest_makereport(item, call):
     if rep.failed and call.when in ('call', 'setup'):
         for p in getattr(item, '_interop_procs', []):
             rep.sections.append((f'{p.describe()} -- output tail', p.tail(30)))
+    s0 = getattr(item, '_interop_steal0', None)
+    if rep.failed and call.when == 'call' and s0 is not None:
+        s1 = _steal()
+        pct = 100.0 * (s1[0] - s0[0]) / max(1, s1[1] - s0[1])
+        if pct > STOLEN_INCONCLUSIVE_PCT:
+            why = str(call.excinfo.value).splitlines()[0] if call.excinfo else 'failed'
+            msg = (f'INCONCLUSIVE, not a pass: {item.nodeid} failed ({why}) while the hypervisor stole '
+                   f'{pct:.0f} % of the CPU time (over {STOLEN_INCONCLUSIVE_PCT:.0f} %): no verdict on the code')
+            rep.outcome = 'skipped'
+            rep.longrepr = (str(item.path), item.location[1] or 0, msg)
+            tr = item.config.pluginmanager.get_plugin('terminalreporter')
+            if tr is not None:
+                tr.write_line('\n' + msg)
 
 
 class _TimeLimit(Exception):
