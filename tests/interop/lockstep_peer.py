@@ -107,6 +107,14 @@ def loop(n, timeout, step, answered=None, stamps=None) -> dict:
     while time.time() - t0 < timeout and not (stamps and stamps[-1] >= last):
         step(answered, stamps)
     wall = time.time() - t0
+    # The last sample's truth can come before its IMU sample is answered,
+    # and a reliable effort lost on the wire is repaired only after the
+    # writer's next heartbeat (Fast DDS: 3 s): keep answering, and keep the
+    # writer alive, for 5 s more, or the simulator waits for that effort
+    # for good (a loaded run once ended with 2 999 of 3 000 answered).
+    linger = time.time() + 5.0
+    while time.time() < linger and time.time() - t0 < timeout:
+        step(answered, stamps)
     gaps = sum((b - a) // 1_000_000 - 1 for a, b in zip(stamps, stamps[1:]) if b - a != 1_000_000)
     return {'answered': len(answered), 'truth': len(stamps), 'gaps': gaps,
             'first_ns': stamps[0] if stamps else None, 'last_ns': stamps[-1] if stamps else None,

@@ -21,6 +21,7 @@ import math
 import os
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -143,8 +144,16 @@ def test_reliable_topics_lose_nothing_both_ways_under_5_percent_loss(launch, dom
     r = json.loads(out.strip().splitlines()[-1])
     print(f'{vendor}, 5 % loss ({lost} packets dropped): {r}')
     assert lost > 50, f'the loss rule dropped only {lost} packets'
+    # The simulator logs the end of the run just after its last truth sample,
+    # which the peer may have read already: allow it a moment (a loaded
+    # machine once read the log before the line was there).
+    finished = 'run finished: ' + str(n) + ' samples'
+    until = time.monotonic() + 10.0
     log = sim.output()
-    assert 'run finished: ' + str(n) + ' samples' in log, (
+    while finished not in log and time.monotonic() < until and sim.alive():
+        time.sleep(0.2)
+        log = sim.output()
+    assert finished in log, (
         f'the lockstep run did not finish: an effort from {vendor} was lost? {r}; sim log tail: {log[-2000:]}')
     assert r['answered'] == n, r
     assert r['gaps'] == 0 and r['last_ns'] == (n - 1) * 1_000_000, f'reliable truth samples lost to {vendor}: {r}'
