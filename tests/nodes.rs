@@ -10,32 +10,10 @@
 mod common;
 
 use std::fs;
-use std::path::Path;
 use std::process::Command;
 use std::time::Duration;
 
-use common::{Proc, bin, env, params_file, run, scratch};
-
-fn metrics(path: &Path) -> Vec<(String, f64)> {
-    let doc: serde_json::Value = serde_json::from_str(&fs::read_to_string(path).unwrap()).unwrap();
-    let mut out = Vec::new();
-    for run in doc["runs"].as_array().unwrap() {
-        let c = run["controller"].as_str().unwrap();
-        for (axis, e) in run["experiments"].as_object().unwrap() {
-            for m in ["iae", "ise"] {
-                out.push((format!("{c}/{axis}/tracking/{m}"), e["tracking"][m].as_f64().unwrap()));
-                for (other, v) in e["coupling"].as_object().unwrap() {
-                    out.push((format!("{c}/{axis}/{other}/{m}"), v[m].as_f64().unwrap()));
-                }
-            }
-            for (i, v) in e["final_sigma"].as_array().unwrap().iter().enumerate() {
-                out.push((format!("{c}/{axis}/sigma[{i}]"), v.as_f64().unwrap()));
-            }
-        }
-    }
-    out.sort_by(|a, b| a.0.cmp(&b.0));
-    out
-}
+use common::{Proc, bin, env, metrics, params_file, run, scratch};
 
 /// Runs the protocol over ROS 2 in lockstep against a fresh pair and
 /// in-process with the same arguments; every metric and final gain must

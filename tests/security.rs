@@ -26,7 +26,7 @@ use std::process::Command;
 use std::time::{Duration, Instant};
 
 use common::hosts::{Probe, Topic, diag_value};
-use common::{Proc, bin, params_file, run_env, scratch};
+use common::{Proc, bin, metrics, params_file, run_env, scratch};
 use gimbal_ros::common::{DiscoveryRange, Environment, qos};
 use gimbal_ros::msgs::{Header, RosMessage, Time, Vector3, Vector3Stamped};
 use gimbal_ros::qos::{Reliability, TopicQos};
@@ -120,28 +120,6 @@ fn enforce_without_a_usable_enclave_fails_fast_naming_the_path_and_opens_no_dds(
 
 fn params_policy() -> PathBuf {
     PathBuf::from(params_file("policy.xml"))
-}
-
-/// Metric name and value of the experiment's JSON, sorted.
-fn metrics(path: &Path) -> Vec<(String, f64)> {
-    let doc: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
-    let mut out = Vec::new();
-    for run in doc["runs"].as_array().unwrap() {
-        let c = run["controller"].as_str().unwrap();
-        for (axis, e) in run["experiments"].as_object().unwrap() {
-            for m in ["iae", "ise"] {
-                out.push((format!("{c}/{axis}/tracking/{m}"), e["tracking"][m].as_f64().unwrap()));
-                for (other, v) in e["coupling"].as_object().unwrap() {
-                    out.push((format!("{c}/{axis}/{other}/{m}"), v[m].as_f64().unwrap()));
-                }
-            }
-            for (i, v) in e["final_sigma"].as_array().unwrap().iter().enumerate() {
-                out.push((format!("{c}/{axis}/sigma[{i}]"), v.as_f64().unwrap()));
-            }
-        }
-    }
-    out.sort_by(|a, b| a.0.cmp(&b.0));
-    out
 }
 
 /// A keystore made by sros2's own code (`tests/security/sros2_keystore.py`,
