@@ -181,8 +181,14 @@ def test_gimbal_manager_points_the_payload_through_the_bridge(launch, peer):
         right = euler_q(0.0, 0.0, math.radians(30.0))
         yawed = lambda: (a := truth_x_axis(truth)) is not None and angle_between(  # noqa: E731
             a, (math.cos(math.radians(-30)), math.sin(math.radians(-30)), 0.0)) < 1.5
-        assert hold(manager, right, mav.GIMBAL_DEVICE_FLAGS_YAW_LOCK, 15.0, yawed), \
-            f'payload x axis {truth_x_axis(truth)} not at yaw -30 deg (REP-103)'
+        if not hold(manager, right, mav.GIMBAL_DEVICE_FLAGS_YAW_LOCK, 15.0, yawed):
+            st = manager.get('GIMBAL_DEVICE_ATTITUDE_STATUS')
+            a = truth_x_axis(truth)
+            b = status_x_axis_frd(st) if st is not None else None
+            raise AssertionError(
+                f'payload x axis {a} (yaw {math.degrees(math.atan2(a[1], a[0])):.2f} deg) not at yaw -30 deg '
+                f'(REP-103); the status reports x axis (FRD) {b}'
+                + (f' (yaw {-math.degrees(math.atan2(b[1], b[0])):.2f} deg REP-103)' if b is not None else ''))
         req = GetParameters.Request()
         req.names = ['yaw_mode']
         mode = peer.call(get_params, req, 5.0, 'get_parameters').values[0].string_value

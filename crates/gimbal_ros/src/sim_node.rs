@@ -501,6 +501,14 @@ fn describe_run(p: &SimNodeParams) -> String {
     )
 }
 
+/// For a tick `late_ns` late: the periods to catch up (at most `max`) and
+/// the periods given up beyond that.
+fn periods_behind(late_ns: i64, period_ns: i64, max: i64) -> (i64, u64) {
+    let behind = late_ns.max(0) / period_ns.max(1);
+    let catch_up = behind.min(max);
+    (catch_up, u64::try_from(behind - catch_up).unwrap_or(0))
+}
+
 fn realtime_loop(
     mut rt: SimRuntime,
     cmds: &Receiver<Command>,
@@ -536,8 +544,30 @@ fn realtime_loop(
             );
         }
     };
+    // The physics keeps up with the wall clock: a tick that comes k
+    // periods late (a stalled thread, a loaded or stolen CPU) advances it
+    // k + 1 periods under the torque then held, the truth published for
+    // each, the sensors for the newest. Advanced once per tick instead, the
+    // simulation runs slow while the sensors carry wall time: on a loaded
+    // machine the gyro integrated over its stamps said 60° where the
+    // payload had turned 36°. Beyond MAX_CATCH_UP periods the time is given
+    // up (counted, logged).
+    const MAX_CATCH_UP: i64 = 100;
+    let mut lost_periods: u64 = 0;
+    let mut lost_logged_at: u64 = 0;
     loop {
-        ticker.wait();
+        let (_, late_ns) = ticker.wait();
+        let (catch_up, lost) = periods_behind(late_ns, ticker_period_ns, MAX_CATCH_UP);
+        if lost > 0 {
+            lost_periods += lost;
+            if lost_periods >= lost_logged_at.saturating_mul(2).max(1) {
+                log::warn!(
+                    "the simulation fell behind the wall clock: {lost_periods} periods given up in all \
+                     (a stall of more than {MAX_CATCH_UP} periods)"
+                );
+                lost_logged_at = lost_periods;
+            }
+        }
         steps += 1;
         if steps == ALLOC_FROM {
             alloc_mark = gimbal_runtime::alloc_count::count();
@@ -586,31 +616,50 @@ fn realtime_loop(
         } else {
             stale_logged = false;
         }
-        let s = *rt.sample();
-        // Borrowed, not cloned: a clone per step allocated (its strings).
-        let params = rt.params();
-        let lim = params.plant.torque_limit_nm;
-        let applied: [f64; 3] = std::array::from_fn(|i| effort[i].clamp(-lim[i], lim[i]));
-        // Sensors carry ROS (wall) time; the truth carries simulation time
-        // since the run started, so runs can be compared sample by sample.
-        let now_ns = wall_ns();
-        let age_s = match effort_stamp_ns {
-            Some(stamp) if fresh => ns_to_s(now_ns - stamp),
-            _ => -1.0,
-        };
-        if !s.dropped {
-            publish_sensors(p, params, &s, now_ns, applied);
+        for k in (0..=catch_up).rev() {
+            let s = *rt.sample();
+            // Borrowed, not cloned: a clone per step allocated (its strings).
+            let params = rt.params();
+            let lim = params.plant.torque_limit_nm;
+            let applied: [f64; 3] = std::array::from_fn(|i| effort[i].clamp(-lim[i], lim[i]));
+            // Sensors carry ROS (wall) time; the truth carries simulation time
+            // since the run started, so runs can be compared sample by sample.
+            let now_ns = wall_ns();
+            let age_s = match effort_stamp_ns {
+                Some(stamp) if fresh => ns_to_s(now_ns - stamp),
+                _ => -1.0,
+            };
+            // Catching up: the sensor samples of the periods already past
+            // are not sent (a driver would deliver them late, in a burst);
+            // the newest is.
+            if k == 0 && !s.dropped {
+                publish_sensors(p, params, &s, now_ns, applied);
+            }
+            publish_truth(p, node, params, &s, s.stamp_ns, held.0, held.1);
+            held = (applied, age_s);
+            if let Err(e) = rt.advance(effort) {
+                log::error!("simulation stopped: {e}");
+                return;
+            }
+            if rt.done()
+                && let Some(tx) = reply.take()
+            {
+                let _ = tx.send(Ok(format!("ran {} samples in real time", s.index)));
+            }
         }
-        publish_truth(p, node, params, &s, s.stamp_ns, held.0, held.1);
-        held = (applied, age_s);
-        if let Err(e) = rt.advance(effort) {
-            log::error!("simulation stopped: {e}");
-            return;
-        }
-        if rt.done()
-            && let Some(tx) = reply.take()
-        {
-            let _ = tx.send(Ok(format!("ran {} samples in real time", s.index)));
-        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::periods_behind;
+
+    #[test]
+    fn a_late_tick_catches_up_the_periods_it_missed_up_to_the_cap() {
+        const P: i64 = 1_000_000;
+        assert_eq!(periods_behind(-5, P, 100), (0, 0));
+        assert_eq!(periods_behind(P - 1, P, 100), (0, 0));
+        assert_eq!(periods_behind(3 * P + 10, P, 100), (3, 0));
+        assert_eq!(periods_behind(250 * P, P, 100), (100, 150));
     }
 }

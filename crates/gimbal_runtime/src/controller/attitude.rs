@@ -79,6 +79,21 @@ impl ControllerRuntime {
             self.estimator.set(AttitudeEstimator::levelled(&a, &self.estimator.attitude()));
             self.counters.attitude_relevels += 1;
         }
+        // The estimate moves on sample time, not step time: a timer step
+        // that meets the sample of the step before again (the next one was
+        // late) adds nothing, and one after a skipped sample (two arrived
+        // between steps) covers both spacings. Integrating each step's
+        // period instead gains or loses a period of rotation at each such
+        // step, which adds up in a slew: under load, 2-7° of heading in a
+        // 30° yaw slew, for good (nothing observes the heading).
+        let spacing_ns = self.attitude_stamp_ns.map(|t| stamp_ns - t);
+        let dt = match spacing_ns {
+            Some(0) => 0.0,
+            Some(d) if d > 0 && d <= gimbal_core::time::s_to_ns(self.params.imu_timeout_s) => {
+                gimbal_core::time::ns_to_s(d)
+            }
+            _ => dt,
+        };
         self.attitude_stamp_ns = Some(stamp_ns);
         let gyro = Vector3::from(gyro_xyz);
         let (rate, used) = self.estimator.update_with_reference(&p, &gyro, accel.as_ref(), reference.as_ref(), dt);

@@ -90,7 +90,9 @@ fn after_an_imu_gap_beyond_the_timeout_roll_and_pitch_are_levelled_afresh_and_th
             assert!((rpy[0] - tipped).abs() < 1e-3, "roll {rpy:?} after a {gap_ms} ms gap");
             assert!((rpy[2] - yaw_before).abs() < 1e-9, "yaw kept: {rpy:?}");
         } else {
-            assert!(rpy[0].abs() < 1e-3, "a {gap_ms} ms gap keeps the estimate: {rpy:?}");
+            // One complementary step over the gap: k_P × 40 ms of the
+            // 10° error, 0.4°.
+            assert!(rpy[0].abs() < 0.05 * tipped, "a {gap_ms} ms gap keeps the estimate: {rpy:?}");
         }
         for _ in 0..3000 {
             t += MS;
