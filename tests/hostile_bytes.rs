@@ -35,8 +35,8 @@ use gimbal_core::params::{Parameters, ParamsDocument};
 use gimbal_ros::args::parse_command_line;
 use gimbal_ros::controller_node::ControllerNodeParams;
 use gimbal_ros::msgs::{
-    ChangeStateRequest, Clock, DiagnosticArray, Imu, JointState, Odometry, QuaternionStamped, SetBoolRequest,
-    Vector3Stamped,
+    ChangeStateRequest, Clock, DiagnosticArray, Imu, JointState, Odometry, PointStamped, QuaternionStamped,
+    SetBoolRequest, Vector3Stamped,
 };
 use gimbal_ros::service::{CycloneHeader, CycloneWrapped};
 use gimbal_ros::{convert, param_server};
@@ -187,8 +187,12 @@ proptest! {
     ) {
         if let Some(d) = decode::<Odometry>(&apply(cdr(&m), &h), be) {
             let mut rt = runtime();
-            let o = d.pose.pose.orientation;
-            refused(rt.on_vehicle_attitude(d.header.stamp.to_nanos(), [o.x, o.y, o.z, o.w], NOW_NS))?;
+            let (o, p, v) = (d.pose.pose.orientation, d.pose.pose.position, d.twist.twist.linear);
+            let stamp = d.header.stamp.to_nanos();
+            refused(rt.on_vehicle_attitude(stamp, [o.x, o.y, o.z, o.w], NOW_NS))?;
+            // The pose's position and the twist's velocity, as the node takes them.
+            refused(rt.on_vehicle_motion(stamp, [p.x, p.y, p.z], Some([v.x, v.y, v.z]), NOW_NS))?;
+            refused(rt.point_reachable([0.0; 3], NOW_NS))?;
             check_effort(&mut rt, NOW_NS)?;
         }
     }
@@ -213,7 +217,8 @@ proptest! {
 
     #[test]
     fn setpoint_payloads_decode_or_are_refused_and_the_effort_stays_bounded(
-        v in vector3_stamped(), q in quaternion_stamped(), h in hack(), be in any::<bool>(), which in 0u8..3,
+        v in vector3_stamped(), q in quaternion_stamped(), pt in point_stamped(), h in hack(), be in any::<bool>(),
+        which in 0u8..4,
     ) {
         let mut rt = runtime();
         match which {
@@ -221,6 +226,16 @@ proptest! {
                 if let Some(d) = decode::<Vector3Stamped>(&apply(cdr(&v), &h), be) {
                     let (s, x) = (d.header.stamp.to_nanos(), [d.vector.x, d.vector.y, d.vector.z]);
                     refused(if which == 0 { rt.on_rate_setpoint(s, x, NOW_NS) } else { rt.on_angle_setpoint(s, x, NOW_NS) })?;
+                }
+            }
+            3 => {
+                if let Some(d) = decode::<PointStamped>(&apply(cdr(&pt), &h), be) {
+                    // A pose to look from, then the place.
+                    rt.on_vehicle_attitude(NOW_NS, [0.0, 0.0, 0.0, 1.0], NOW_NS).unwrap();
+                    rt.on_vehicle_position(NOW_NS, [20.0, 0.0, 10.0], NOW_NS).unwrap();
+                    let x = [d.point.x, d.point.y, d.point.z];
+                    refused(rt.point_reachable(x, NOW_NS))?;
+                    refused(rt.on_point_setpoint(d.header.stamp.to_nanos(), x, NOW_NS))?;
                 }
             }
             _ => {

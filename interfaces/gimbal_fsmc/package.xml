@@ -5,7 +5,8 @@
   <version>0.1.0</version>
   <description>
     Message definitions of gimbal_fsmc: gimbal_fsmc/msg/ControllerState, the
-    per-step state the gimbal_controller node publishes on ~/state. The .msg
+    per-step state the gimbal_controller node publishes on ~/state, and the
+    action gimbal_fsmc/action/PointAt it serves as ~/point_at. The .msg
     files are the repository's msg/ (shared with the Rust nodes, which are the
     colcon package gimbal_fsmc_nodes at the repository root).
   </description>
@@ -16,6 +17,8 @@
   <buildtool_depend>rosidl_default_generators</buildtool_depend>
 
   <depend>std_msgs</depend>
+  <depend>geometry_msgs</depend>
+  <depend>action_msgs</depend>
 
   <exec_depend>rosidl_default_runtime</exec_depend>
 

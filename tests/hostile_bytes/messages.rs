@@ -8,8 +8,8 @@ use ros2_client::rcl_interfaces::SetParametersRequest;
 use gimbal_core::params::Parameters;
 use gimbal_ros::controller_node::ControllerNodeParams;
 use gimbal_ros::msgs::{
-    DiagnosticArray, DiagnosticStatus, Header, Imu, JointState, KeyValue, Odometry, Point, Pose, PoseWithCovariance,
-    Quaternion, QuaternionStamped, Time, Twist, TwistWithCovariance, Vector3, Vector3Stamped,
+    DiagnosticArray, DiagnosticStatus, Header, Imu, JointState, KeyValue, Odometry, Point, PointStamped, Pose,
+    PoseWithCovariance, Quaternion, QuaternionStamped, Time, Twist, TwistWithCovariance, Vector3, Vector3Stamped,
 };
 
 use super::hostile_values::{hostile_f64, name};
@@ -88,6 +88,10 @@ pub fn joint_state() -> impl Strategy<Value = JointState> {
 
 pub fn vector3_stamped() -> impl Strategy<Value = Vector3Stamped> {
     (header(), vector3()).prop_map(|(header, vector)| Vector3Stamped { header, vector })
+}
+
+pub fn point_stamped() -> impl Strategy<Value = PointStamped> {
+    (header(), vector3()).prop_map(|(header, v)| PointStamped { header, point: Point { x: v.x, y: v.y, z: v.z } })
 }
 
 pub fn quaternion_stamped() -> impl Strategy<Value = QuaternionStamped> {

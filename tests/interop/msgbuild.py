@@ -47,7 +47,7 @@ TYPE = 'ControllerState'
 IFACE_DIR = ROOT / 'interfaces' / 'gimbal_fsmc'
 WHEEL_FIX = HERE / 'wheel_fix.cmake'
 # What a change of rebuilds the package (besides the installed wheels, see _package_key).
-PACKAGE_INPUTS = (MSG_FILE, IFACE_DIR / 'package.xml', IFACE_DIR / 'CMakeLists.txt', WHEEL_FIX)
+PACKAGE_INPUTS = (MSG_FILE, ROOT / 'action' / 'PointAt.action', IFACE_DIR / 'package.xml', IFACE_DIR / 'CMakeLists.txt', WHEEL_FIX)
 # Distributions (dist-info name prefixes) whose versions are part of the cache key.
 BUILD_DISTS = ('ros_', 'cmake-', 'ninja-', 'numpy-', 'catkin_pkg-', 'empy-', 'lark')
 
@@ -307,6 +307,14 @@ def controller_state_class():
             raise RuntimeError(f'gimbal_fsmc imported from {origin}, not from the package build {site}')
         _CLASS = ControllerState
     return _CLASS
+
+
+def point_at_class():
+    """`gimbal_fsmc.action.PointAt` from the package build (after the same
+    loading as `controller_state_class`)."""
+    controller_state_class()
+    from gimbal_fsmc.action import PointAt
+    return PointAt
 
 
 def controller_state_type():

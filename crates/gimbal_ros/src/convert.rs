@@ -5,8 +5,9 @@
 use nalgebra::UnitQuaternion;
 
 use crate::msgs::{
-    ControllerState, Float64MultiArray, Header, Imu, JointState, Odometry, Point, Pose, PoseWithCovariance, Quaternion,
-    QuaternionStamped, SimTruth, Time, Twist, TwistWithCovariance, Vector3, Vector3Stamped,
+    ControllerState, Float64MultiArray, Header, Imu, JointState, Odometry, Point, PointStamped, Pose,
+    PoseWithCovariance, Quaternion, QuaternionStamped, SimTruth, Time, Twist, TwistWithCovariance, Vector3,
+    Vector3Stamped,
 };
 use gimbal_core::control::row_major;
 use gimbal_core::control::{ControllerKind, axes};
@@ -117,10 +118,9 @@ pub fn vehicle_imu(s: &SimSample, stamp_ns: i64) -> Imu {
 
 /// `vehicle/odometry` from the truth, as an autopilot bridge publishes it:
 /// the base's attitude in [`REFERENCE_FRAME`] (child frame `base`) and its
-/// rate in its own axes. Position and linear velocity are zero: the
-/// simulated base rotates in place (the flight profile's coordinated turn
-/// is a sustained acceleration without a path), which is what the
-/// controller uses of it (the attitude).
+/// rate in its own axes, its position and its velocity (in the child
+/// frame). The position moves in the flying scenarios (`orbit`, `pass`);
+/// elsewhere the base rotates in place at the origin.
 #[must_use]
 pub fn vehicle_odometry(s: &SimSample, stamp_ns: i64) -> Odometry {
     let t = &s.truth;
@@ -154,6 +154,12 @@ pub struct TruthMessages {
     pub payload_attitude: QuaternionStamped,
     /// Base attitude (active, base → [`REFERENCE_FRAME`]), integrated from ω_B.
     pub base_attitude: QuaternionStamped,
+    /// The camera axis (payload x), a unit vector in [`REFERENCE_FRAME`].
+    pub camera_axis: Vector3Stamped,
+    /// The vehicle's position in [`REFERENCE_FRAME`], m (what
+    /// `vehicle/odometry` carries, stamped with simulation time like the
+    /// rest of the truth).
+    pub vehicle_position: PointStamped,
 }
 
 /// The truth messages of sample `s`, stamped `stamp_ns`.
@@ -176,6 +182,14 @@ pub fn truth_messages(params: &SimNodeParams, s: &SimSample, stamp_ns: i64) -> T
         base_attitude: QuaternionStamped {
             header: header(stamp_ns, REFERENCE_FRAME),
             quaternion: quaternion(&s.truth.base_attitude),
+        },
+        camera_axis: Vector3Stamped {
+            header: header(stamp_ns, REFERENCE_FRAME),
+            vector: vec3((s.truth.payload_attitude * nalgebra::Vector3::x()).into()),
+        },
+        vehicle_position: {
+            let [x, y, z] = s.vehicle_position_m;
+            PointStamped { header: header(stamp_ns, REFERENCE_FRAME), point: Point { x, y, z } }
         },
     }
 }

@@ -176,6 +176,12 @@ fn dds_type(package: &str, name: &str, part: &str) -> String {
     format!("{package}::srv::dds_::{name}_{part}_")
 }
 
+/// A request as one of the two readers took it.
+enum Incoming<Req> {
+    Fast(ros2_client::ReadResult<(Req, ros2_client::MessageInfo)>),
+    Cyclone(ros2_client::ReadResult<(CycloneWrapped<Req>, ros2_client::MessageInfo)>),
+}
+
 /// The server of service type `S` (one of ours in [`crate::msgs`]).
 pub type ServerOf<S> = Server<<S as RosService>::Request, <S as RosService>::Response>;
 
@@ -211,6 +217,29 @@ where
         package: &str,
         type_name: &str,
     ) -> Result<Self, NodeError> {
+        Self::with_types(
+            node,
+            ctx,
+            st,
+            written,
+            &dds_type(package, type_name, "Request"),
+            &dds_type(package, type_name, "Response"),
+        )
+    }
+
+    /// A server at `written` whose request and response have the DDS type
+    /// names given (an action's services: `pkg::action::dds_::Name_SendGoal_Request_`).
+    ///
+    /// # Errors
+    /// As [`Server::new`].
+    pub fn with_types(
+        node: &mut ros2_client::Node,
+        ctx: &ros2_client::Context,
+        st: &Startup,
+        written: &str,
+        request_type: &str,
+        response_type: &str,
+    ) -> Result<Self, NodeError> {
         let name: Name = st.service_name(written)?;
         let node_name: NodeName = st.ros_node_name()?;
         let qos: QosProfile = service_qos();
@@ -219,7 +248,7 @@ where
         let rq = dp
             .create_topic(
                 name.to_dds_name("rq", &node_name, "Request"),
-                dds_type(package, type_name, "Request"),
+                request_type.to_owned(),
                 &dds_qos,
                 TopicKind::NoKey,
             )
@@ -227,7 +256,7 @@ where
         let rr = dp
             .create_topic(
                 name.to_dds_name("rr", &node_name, "Reply"),
-                dds_type(package, type_name, "Response"),
+                response_type.to_owned(),
                 &dds_qos,
                 TopicKind::NoKey,
             )
@@ -325,63 +354,99 @@ where
         F: FnMut(Req) -> Fut,
         Fut: std::future::Future<Output = Resp>,
     {
-        enum In<A, B> {
-            Fast(A),
-            Cyclone(B),
-        }
-        let fast = self.requests.async_stream().map(In::Fast);
-        // Empty without the Cyclone endpoints; `select` goes on with `fast`.
-        let cyclone =
-            futures::stream::iter(self.cyclone.as_ref()).flat_map(|c| c.requests.async_stream()).map(In::Cyclone);
-        let stream = futures::stream::select(fast, cyclone);
+        let stream = self.requests_stream();
         pin_mut!(stream);
         while let Some(item) = stream.next().await {
-            let (caller, req) = match item {
-                In::Fast(Ok((req, info))) => {
-                    let writer = GUID::from(info.publisher_gid());
-                    match info.related_request_id() {
-                        Some(rid) => (
-                            Caller::Fast(RequestId {
-                                client: GUID::from(rid.writer_gid),
-                                sequence_number: if rid.sequence_number == i64::from(SequenceNumber::UNKNOWN) {
-                                    info.sequence_number()
-                                } else {
-                                    rid.sequence_number
-                                },
-                            }),
-                            req,
-                        ),
-                        // rmw_cyclonedds's format: the other reader has it.
-                        None if is_cyclone(writer) => continue,
-                        // A RustDDS writer's repair of a request can come
-                        // without its inline QoS: the request writer names
-                        // the client.
-                        None => {
-                            (Caller::Fast(RequestId { client: writer, sequence_number: info.sequence_number() }), req)
-                        }
-                    }
-                }
-                In::Cyclone(Ok((wrapped, info))) => {
-                    let writer = GUID::from(info.publisher_gid());
-                    if info.related_request_id().is_some() || !is_cyclone(writer) {
-                        continue;
-                    }
-                    STATS.cyclone.fetch_add(1, Ordering::Relaxed);
-                    (Caller::Cyclone { client: writer, header: wrapped.header }, wrapped.body)
-                }
-                // Each request arrives at both readers, and a well-formed
-                // request in one format may not decode in the other: an
-                // error names no sender, so it is no WARN (see above).
-                In::Fast(Err(e)) | In::Cyclone(Err(e)) => {
-                    STATS.undecodable.fetch_add(1, Ordering::Relaxed);
-                    log::debug!("{}: a request that does not decode in one of the formats: {e:?}", self.name);
-                    continue;
-                }
-            };
-            log::debug!("{}: request from {:?}", self.name, caller);
+            let Some((caller, req)) = self.taken(item) else { continue };
             let resp = handle(req).await;
             self.reply(caller, resp).await;
         }
+    }
+
+    /// [`Server::serve`] with the replies computed concurrently: a request
+    /// whose reply waits (an action's result, sent when its goal ends)
+    /// does not hold up the requests after it.
+    pub async fn serve_concurrently<F, Fut>(&self, mut handle: F)
+    where
+        F: FnMut(Req) -> Fut,
+        Fut: std::future::Future<Output = Resp>,
+    {
+        let stream = self.requests_stream().fuse();
+        pin_mut!(stream);
+        let mut pending = futures::stream::FuturesUnordered::new();
+        loop {
+            futures::select! {
+                item = stream.next() => match item {
+                    Some(item) => {
+                        if let Some((caller, req)) = self.taken(item) {
+                            let fut = handle(req);
+                            pending.push(async move { (caller, fut.await) });
+                        }
+                    }
+                    None => break,
+                },
+                done = pending.select_next_some() => {
+                    let (caller, resp) = done;
+                    self.reply(caller, resp).await;
+                }
+            }
+        }
+    }
+
+    /// Both formats' requests, as they come.
+    fn requests_stream(&self) -> impl futures::Stream<Item = Incoming<Req>> + '_ {
+        let fast = self.requests.async_stream().map(Incoming::Fast);
+        // Empty without the Cyclone endpoints; `select` goes on with `fast`.
+        let cyclone =
+            futures::stream::iter(self.cyclone.as_ref()).flat_map(|c| c.requests.async_stream()).map(Incoming::Cyclone);
+        futures::stream::select(fast, cyclone)
+    }
+
+    /// The caller and request of one incoming sample, or None when it is
+    /// the other format's or does not decode (see [`Server::serve`]).
+    fn taken(&self, item: Incoming<Req>) -> Option<(Caller, Req)> {
+        let taken = match item {
+            Incoming::Fast(Ok((req, info))) => {
+                let writer = GUID::from(info.publisher_gid());
+                match info.related_request_id() {
+                    Some(rid) => (
+                        Caller::Fast(RequestId {
+                            client: GUID::from(rid.writer_gid),
+                            sequence_number: if rid.sequence_number == i64::from(SequenceNumber::UNKNOWN) {
+                                info.sequence_number()
+                            } else {
+                                rid.sequence_number
+                            },
+                        }),
+                        req,
+                    ),
+                    // rmw_cyclonedds's format: the other reader has it.
+                    None if is_cyclone(writer) => return None,
+                    // A RustDDS writer's repair of a request can come
+                    // without its inline QoS: the request writer names
+                    // the client.
+                    None => (Caller::Fast(RequestId { client: writer, sequence_number: info.sequence_number() }), req),
+                }
+            }
+            Incoming::Cyclone(Ok((wrapped, info))) => {
+                let writer = GUID::from(info.publisher_gid());
+                if info.related_request_id().is_some() || !is_cyclone(writer) {
+                    return None;
+                }
+                STATS.cyclone.fetch_add(1, Ordering::Relaxed);
+                (Caller::Cyclone { client: writer, header: wrapped.header }, wrapped.body)
+            }
+            // Each request arrives at both readers, and a well-formed
+            // request in one format may not decode in the other: an
+            // error names no sender, so it is no WARN (see above).
+            Incoming::Fast(Err(e)) | Incoming::Cyclone(Err(e)) => {
+                STATS.undecodable.fetch_add(1, Ordering::Relaxed);
+                log::debug!("{}: a request that does not decode in one of the formats: {e:?}", self.name);
+                return None;
+            }
+        };
+        log::debug!("{}: request from {:?}", self.name, taken.0);
+        Some(taken)
     }
 
     /// Sends `resp` to `caller` in its format, after waiting up to

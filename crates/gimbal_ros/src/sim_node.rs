@@ -25,8 +25,8 @@ use crate::common::{
 };
 use crate::convert::{self, match_effort};
 use crate::msgs::{
-    Clock, Imu, JointState, Odometry, QuaternionStamped, SimTruth, Time, Trigger as TriggerSrv, TriggerResponse,
-    Vector3Stamped,
+    Clock, Imu, JointState, Odometry, PointStamped, QuaternionStamped, SimTruth, Time, Trigger as TriggerSrv,
+    TriggerResponse, Vector3Stamped,
 };
 use crate::param_server::ParamServer;
 use crate::qos::{Reliability, TopicQos};
@@ -63,10 +63,14 @@ struct SimPublishers {
     truth_joints: Publisher<JointState>,
     truth_payload_attitude: Publisher<QuaternionStamped>,
     truth_base_attitude: Publisher<QuaternionStamped>,
-    /// Fully qualified names of the five per-field truth topics.
-    truth_topics: [String; 5],
+    /// `~/truth/camera_axis`: the payload's x axis in the world frame.
+    truth_camera_axis: Publisher<Vector3Stamped>,
+    /// `~/truth/vehicle_position`: the vehicle's position in the world frame.
+    truth_vehicle_position: Publisher<PointStamped>,
+    /// Fully qualified names of the seven per-field truth topics.
+    truth_topics: [String; 7],
     /// Which of them have a subscriber, and when that was last looked up.
-    truth_listened: std::cell::Cell<([bool; 5], Option<Instant>)>,
+    truth_listened: std::cell::Cell<([bool; 7], Option<Instant>)>,
 }
 
 /// How often the simulator looks up the subscribers of the per-field truth topics.
@@ -137,14 +141,18 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
         truth_joints: publisher(&mut node, &st, "~/truth/joint_states", &truth_qos)?,
         truth_payload_attitude: publisher(&mut node, &st, "~/truth/payload_attitude", &truth_qos)?,
         truth_base_attitude: publisher(&mut node, &st, "~/truth/base_attitude", &truth_qos)?,
+        truth_camera_axis: publisher(&mut node, &st, "~/truth/camera_axis", &truth_qos)?,
+        truth_vehicle_position: publisher(&mut node, &st, "~/truth/vehicle_position", &truth_qos)?,
         truth_topics: [
             st.name("~/truth/payload_rate")?.to_string(),
             st.name("~/truth/base_rate")?.to_string(),
             st.name("~/truth/joint_states")?.to_string(),
             st.name("~/truth/payload_attitude")?.to_string(),
             st.name("~/truth/base_attitude")?.to_string(),
+            st.name("~/truth/camera_axis")?.to_string(),
+            st.name("~/truth/vehicle_position")?.to_string(),
         ],
-        truth_listened: std::cell::Cell::new(([false; 5], None)),
+        truth_listened: std::cell::Cell::new(([false; 7], None)),
     };
     // In real time the newest effort is the only one worth applying: a
     // reliable reader would hold every later effort back until a lost one is
@@ -271,15 +279,23 @@ impl EffortIn {
     }
 }
 
-/// Publishes the sensor topics (and the setpoint) of `s` stamped `stamp_ns`.
-fn publish_sensors(p: &SimPublishers, params: &SimNodeParams, s: &SimSample, stamp_ns: i64, applied: [f64; 3]) {
+/// Publishes the sensor topics (and the setpoint) of `s` stamped `stamp_ns`;
+/// the vehicle's too when `vehicle` (its sample is due).
+fn publish_sensors(
+    p: &SimPublishers,
+    params: &SimNodeParams,
+    s: &SimSample,
+    stamp_ns: i64,
+    applied: [f64; 3],
+    vehicle: bool,
+) {
     let m = convert::sensor_messages(params, s, stamp_ns, applied);
     if let Some(sp) = m.setpoint {
         let _ = p.setpoint.publish(sp);
     }
     let _ = p.joint_states.publish(m.joint_states);
     let _ = p.imu.publish(m.imu);
-    if params.publishes_vehicle(s.index) {
+    if vehicle {
         let _ = p.vehicle_imu.publish(convert::vehicle_imu(s, stamp_ns));
         let _ = p.vehicle_odometry.publish(convert::vehicle_odometry(s, stamp_ns));
     }
@@ -347,6 +363,12 @@ fn publish_truth(
     }
     if wanted[4] {
         let _ = p.truth_base_attitude.publish(m.base_attitude);
+    }
+    if wanted[5] {
+        let _ = p.truth_camera_axis.publish(m.camera_axis);
+    }
+    if wanted[6] {
+        let _ = p.truth_vehicle_position.publish(m.vehicle_position);
     }
 }
 
@@ -431,7 +453,7 @@ fn lockstep_loop(
             continue;
         }
         // Sensors first: the controller computes while the truth goes out.
-        publish_sensors(p, rt.params(), &s, s.stamp_ns, applied);
+        publish_sensors(p, rt.params(), &s, s.stamp_ns, applied, rt.params().publishes_vehicle(s.index));
         let _ = p.clock.publish(Clock { clock: Time::from_nanos(s.stamp_ns) });
         publish_truth(p, node, rt.params(), &s, s.stamp_ns, applied, -1.0);
         let params = rt.params();
@@ -457,7 +479,7 @@ fn lockstep_loop(
                 if started.elapsed() >= timeout {
                     break None;
                 }
-                publish_sensors(p, rt.params(), &s, s.stamp_ns, applied);
+                publish_sensors(p, rt.params(), &s, s.stamp_ns, applied, rt.params().publishes_vehicle(s.index));
                 last_send = Instant::now();
                 continue;
             }
@@ -554,6 +576,7 @@ fn realtime_loop(
     // up (counted, logged).
     const MAX_CATCH_UP: i64 = 100;
     let mut lost_periods: u64 = 0;
+    let mut vehicle_due = false;
     let mut lost_logged_at: u64 = 0;
     loop {
         let (_, late_ns) = ticker.wait();
@@ -632,8 +655,13 @@ fn realtime_loop(
             // Catching up: the sensor samples of the periods already past
             // are not sent (a driver would deliver them late, in a burst);
             // the newest is.
+            // A vehicle sample due in a period caught up is sent with the
+            // newest (the vehicle's data would otherwise pause: the
+            // controller's heading reference and feed-forward age).
+            vehicle_due |= params.publishes_vehicle(s.index);
             if k == 0 && !s.dropped {
-                publish_sensors(p, params, &s, now_ns, applied);
+                publish_sensors(p, params, &s, now_ns, applied, vehicle_due);
+                vehicle_due = false;
             }
             publish_truth(p, node, params, &s, s.stamp_ns, held.0, held.1);
             held = (applied, age_s);

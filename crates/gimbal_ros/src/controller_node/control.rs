@@ -13,6 +13,7 @@ use rustdds::mio1;
 
 use super::direct_io::{DirectIo, split};
 use super::params::ControllerNodeParams;
+use super::point_action::{PointShared, PointState};
 use crate::common::NodeClock;
 use gimbal_core::control::ControllerKind;
 use gimbal_core::edges::EnableRefused;
@@ -61,7 +62,33 @@ pub(crate) enum Input {
         stamp_ns: i64,
         q: Option<[f64; 4]>,
         rate: Option<[f64; 3]>,
+        /// The odometry's position (world frame), m, its velocity (world
+        /// frame, m/s; None when marked unknown) and the world frame's name
+        /// (`header.frame_id`); None from `vehicle/imu`.
+        position: Option<([f64; 3], Option<[f64; 3]>, String)>,
         rx_ns: i64,
+    },
+    /// `setpoint/point`: a place (x, y, z), m, in `frame`.
+    PointSetpoint {
+        stamp_ns: i64,
+        target: [f64; 3],
+        frame: String,
+        rx_ns: i64,
+    },
+    /// A `~/point_at` goal: checked (frame, reach), put in force, answered.
+    PointGoal {
+        token: u64,
+        target: [f64; 3],
+        frame: String,
+        reply: futures::channel::oneshot::Sender<Result<(), String>>,
+    },
+    /// The `~/point_at` goal `token` was canceled: the command before it
+    /// comes back, if the goal's command is still in force.
+    PointGoalEnd {
+        token: u64,
+        /// Put the command before the goal back (canceled), or keep the
+        /// pointing as a plain command (succeeded).
+        restore: bool,
     },
     /// A `vehicle/odometry` whose frame `field` names axes we do not use.
     VehicleFrame {
@@ -134,6 +161,10 @@ impl Inbox {
     }
 
     /// Queues without blocking, then rings.
+    // An input travels by value through the bounded queue (176 bytes);
+    // boxing its larger variants would allocate on the control thread,
+    // which builds inputs from its own readers.
+    #[allow(clippy::result_large_err)]
     pub(crate) fn try_send(&self, input: Input) -> Result<(), TrySendError<Input>> {
         let r = self.tx.try_send(input);
         if r.is_ok() {
@@ -179,7 +210,18 @@ fn apply(
     input: Input,
     rejected_log: &mut u64,
     now_ns: i64,
+    point: &mut PointState,
 ) -> bool {
+    // A setpoint on a topic ends a `~/point_at` goal in force.
+    if matches!(
+        input,
+        Input::RateSetpoint { .. }
+            | Input::AngleSetpoint { .. }
+            | Input::AttitudeSetpoint { .. }
+            | Input::PointSetpoint { .. }
+    ) {
+        point.replaced_by_setpoint();
+    }
     let result = match input {
         Input::Imu { stamp_ns, rate, extras, rx_ns } => rt.on_imu_full(stamp_ns, rate, extras, rx_ns),
         Input::Joints { stamp_ns, pos, vel, velocity_given, rx_ns } => {
@@ -196,8 +238,16 @@ fn apply(
         Input::RateSetpoint { stamp_ns, v, rx_ns } => rt.on_rate_setpoint(stamp_ns, v, rx_ns),
         Input::AngleSetpoint { stamp_ns, v, rx_ns } => rt.on_angle_setpoint(stamp_ns, v, rx_ns),
         Input::AttitudeSetpoint { stamp_ns, q, rx_ns } => rt.on_attitude_setpoint(stamp_ns, q, rx_ns),
-        Input::Vehicle { stamp_ns, q, rate, rx_ns } => {
-            let rate_taken = rate.map_or(Ok(()), |w| rt.on_vehicle_rate(stamp_ns, w, rx_ns));
+        Input::Vehicle { stamp_ns, q, rate, position, rx_ns } => {
+            let position_taken = match position {
+                Some((p, v, frame)) => {
+                    point.world_frame(frame);
+                    rt.on_vehicle_motion(stamp_ns, p, v, rx_ns)
+                }
+                None => Ok(()),
+            };
+            let rate_taken =
+                position_taken.and_then(|()| rate.map_or(Ok(()), |w| rt.on_vehicle_rate(stamp_ns, w, rx_ns)));
             let attitude_taken = match q {
                 Some(q) => rt.on_vehicle_attitude(stamp_ns, q, rx_ns),
                 // Of no use without a rate, or when the heading needs the attitude.
@@ -205,6 +255,18 @@ fn apply(
                 None => Ok(()),
             };
             rate_taken.and(attitude_taken)
+        }
+        Input::PointSetpoint { stamp_ns, target, frame, rx_ns } => match point.check_frame(&frame) {
+            Ok(()) => rt.on_point_setpoint(stamp_ns, target, rx_ns),
+            Err(expected) => Err(rt.refuse_point_frame("setpoint/point", frame, expected)),
+        },
+        Input::PointGoal { token, target, frame, reply } => {
+            let _ = reply.send(point.start_goal(rt, token, target, &frame, now_ns));
+            Ok(())
+        }
+        Input::PointGoalEnd { token, restore } => {
+            point.end_goal(rt, token, restore, now_ns);
+            Ok(())
         }
         Input::VehicleFrame { field, frame } => {
             Err(rt.refuse_vehicle_frame("vehicle/odometry", field, frame, super::vehicle_input::NOT_REP103))
@@ -253,6 +315,8 @@ fn debug_every(rt: &ControllerRuntime, debug_rate_hz: f64) -> u64 {
 /// once is caught up step by step; a larger leap resynchronizes.
 const SIM_CATCH_UP_PERIODS: i64 = 100;
 
+// The control thread's whole world, each part from elsewhere in the node.
+#[allow(clippy::too_many_arguments)]
 pub(super) fn control_loop(
     mut rt: ControllerRuntime,
     node: &ControllerNodeParams,
@@ -261,6 +325,7 @@ pub(super) fn control_loop(
     clock: &NodeClock,
     dropped_inputs: &AtomicU64,
     io: Option<DirectIo>,
+    point_shared: Arc<PointShared>,
 ) {
     if !realtime::minimize_timer_slack() {
         log::warn!("could not reduce the control thread's timer slack; wake-ups may be up to 50 µs late");
@@ -281,8 +346,10 @@ pub(super) fn control_loop(
     // The last effort published here (stamp, N·m), repeated for a resend.
     let last_effort = std::cell::Cell::new(None::<(i64, [f64; 3])>);
     let (mut readers, effort_out, wake_publisher) = split(io);
+    let mut point = PointState::new(Arc::clone(&point_shared));
     let emit =
         |rt: &ControllerRuntime, out: StepOutput, start: i64, late_ns: i64, resend: bool, last: &mut Option<i64>| {
+            point_shared.after_step(rt);
             if let Some(e) = &effort_out {
                 let (stamp, effort) = if resend {
                     last_effort.get().unwrap_or((out.stamp_ns, out.effort_nm))
@@ -344,7 +411,7 @@ pub(super) fn control_loop(
                 loop {
                     match inputs.try_recv() {
                         Ok(i) => {
-                            if !apply(&mut rt, &debug_rate_hz, i, &mut rejected, clock.now_ns()) {
+                            if !apply(&mut rt, &debug_rate_hz, i, &mut rejected, clock.now_ns(), &mut point) {
                                 return;
                             }
                         }
@@ -355,7 +422,9 @@ pub(super) fn control_loop(
                 // The node's IMU and joint states wait in their readers until
                 // this tick: no wake-up of any thread per sample.
                 if let Some(r) = readers.as_mut()
-                    && !r.drain(clock, &mut |i| apply(&mut rt, &debug_rate_hz, i, &mut rejected, clock.now_ns()))
+                    && !r.drain(clock, &mut |i| {
+                        apply(&mut rt, &debug_rate_hz, i, &mut rejected, clock.now_ns(), &mut point)
+                    })
                 {
                     return;
                 }
@@ -416,7 +485,7 @@ pub(super) fn control_loop(
             // One input: apply it, then step every sample it completes.
             let mut handle = |i: Input| -> bool {
                 let duplicate = matches!(i, Input::Imu { stamp_ns, .. } if Some(stamp_ns) == rt.last_sample_ns());
-                if !apply(&mut rt, &debug_rate_hz, i, &mut rejected, clock.now_ns()) {
+                if !apply(&mut rt, &debug_rate_hz, i, &mut rejected, clock.now_ns(), &mut point) {
                     return false;
                 }
                 let start = realtime::monotonic_ns();

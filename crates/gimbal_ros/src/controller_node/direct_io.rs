@@ -28,6 +28,8 @@ pub(crate) const INBOX_TOKEN: mio1::Token = mio1::Token(2);
 pub(super) const RATE_TOKEN: mio1::Token = mio1::Token(3);
 pub(super) const ANGLE_TOKEN: mio1::Token = mio1::Token(4);
 pub(super) const ATTITUDE_TOKEN: mio1::Token = mio1::Token(5);
+/// mio token of `setpoint/point`.
+pub(super) const POINT_TOKEN: mio1::Token = mio1::Token(7);
 
 /// The DDS endpoints the node's control thread serves itself (none in
 /// `test_support`): it takes every subscription's samples from its reader
@@ -98,6 +100,7 @@ impl Readers {
             reg.register(&mut self.r.rate, RATE_TOKEN, mio1::Interest::READABLE)?;
             reg.register(&mut self.r.angle, ANGLE_TOKEN, mio1::Interest::READABLE)?;
             reg.register(&mut self.r.attitude, ATTITUDE_TOKEN, mio1::Interest::READABLE)?;
+            reg.register(&mut self.r.point, POINT_TOKEN, mio1::Interest::READABLE)?;
         }
         Ok(())
     }
@@ -119,6 +122,7 @@ impl Readers {
             moved(setpoint_sync, &mut self.r.rate, RATE_TOKEN);
             moved(setpoint_sync, &mut self.r.angle, ANGLE_TOKEN);
             moved(setpoint_sync, &mut self.r.attitude, ATTITUDE_TOKEN);
+            moved(setpoint_sync, &mut self.r.point, POINT_TOKEN);
             self.registered.0 = setpoint_sync;
         }
         if self.registered.1 != joint_state_sync {
@@ -148,7 +152,7 @@ impl Readers {
         for ev in &self.check_events {
             match ev.token() {
                 CLOCK_TOKEN => clock = true,
-                RATE_TOKEN | ANGLE_TOKEN | ATTITUDE_TOKEN => setpoints = true,
+                RATE_TOKEN | ANGLE_TOKEN | ATTITUDE_TOKEN | POINT_TOKEN => setpoints = true,
                 _ => {}
             }
         }
@@ -181,6 +185,14 @@ impl Readers {
                 handle(Input::AttitudeSetpoint {
                     stamp_ns: m.header.stamp.to_nanos(),
                     q: [o.x, o.y, o.z, o.w],
+                    rx_ns: clock.now_ns(),
+                })
+            }) && take_each(&r.point, "setpoint/point", errors, |m| {
+                let p = m.point;
+                handle(Input::PointSetpoint {
+                    stamp_ns: m.header.stamp.to_nanos(),
+                    target: [p.x, p.y, p.z],
+                    frame: m.header.frame_id,
                     rx_ns: clock.now_ns(),
                 })
             });

@@ -6,7 +6,7 @@ use ros2_client::Subscription;
 use super::params::ControllerNodeParams;
 use super::vehicle_input::VehicleSource;
 use crate::common::{NodeError, Startup, qos, subscription};
-use crate::msgs::{Clock, Imu, JointState, Odometry, QuaternionStamped, Vector3Stamped};
+use crate::msgs::{Clock, Imu, JointState, Odometry, PointStamped, QuaternionStamped, Vector3Stamped};
 use crate::qos::{Reliability, TopicQos};
 
 /// Everything `gimbal_controller` subscribes to.
@@ -16,6 +16,8 @@ pub(crate) struct Subscriptions {
     pub(crate) rate: Subscription<Vector3Stamped>,
     pub(crate) angle: Subscription<Vector3Stamped>,
     pub(crate) attitude: Subscription<QuaternionStamped>,
+    /// `setpoint/point`: a place to look at, in the odometry's world frame.
+    pub(crate) point: Subscription<PointStamped>,
     /// `vehicle/imu`: the vehicle's attitude (its orientation), for `attitude.heading_source: vehicle`.
     pub(crate) vehicle_imu: Subscription<Imu>,
     /// `vehicle/odometry`: the same from the autopilot's odometry.
@@ -41,6 +43,7 @@ impl Subscriptions {
             rate: subscription(node, st, "setpoint/rate", &command)?,
             angle: subscription(node, st, "setpoint/angle", &command)?,
             attitude: subscription(node, st, "setpoint/attitude", &command)?,
+            point: subscription(node, st, "setpoint/point", &command)?,
             vehicle_imu: subscription(node, st, "vehicle/imu", &sensor)?,
             vehicle_odometry: subscription(node, st, "vehicle/odometry", &sensor)?,
             vehicle_source: p.vehicle_source,

@@ -24,6 +24,7 @@ mod direct_io;
 mod endpoints;
 mod lifecycle;
 pub mod params;
+mod point_action;
 mod publisher;
 mod services;
 pub mod vehicle_input;
@@ -136,6 +137,8 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
     let effort = publishers.take_effort().ok_or_else(|| NodeError::Runtime("effort publisher already taken".into()))?;
     let diag_pub = crate::common::publisher(&mut node, &st, "/diagnostics", &crate::common::qos(params.command_qos()))?;
     let services = services::Services::create(&mut node, &ctx, &st)?;
+    let point_action = point_action::PointAction::create(&mut node, &ctx, &st)?;
+    let point_shared = point_action::PointShared::new();
     let managed = if params.lifecycle { Some(lifecycle::LifecycleNode::create(&mut node, &ctx, &st)?) } else { None };
     if managed.is_some() {
         // Unconfigured: no effort until activated (queued before any other input).
@@ -154,6 +157,7 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
     }
     let active = managed.as_ref().map(|m| Arc::clone(&m.active));
     tasks.extend(services.spawn(&tokio_rt, &in_tx, &dropped_inputs, active));
+    tasks.extend(point_action.spawn(&tokio_rt, &in_tx, &dropped_inputs, Arc::clone(&point_shared), clock.clone()));
     if let Some(m) = managed {
         tasks.extend(m.spawn(&tokio_rt, &in_tx, &dropped_inputs));
     }
@@ -191,7 +195,16 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
         std::thread::Builder::new()
             .name("control".into())
             .spawn(move || {
-                control::control_loop(runtime, &node_params, &in_rx, &out_tx, &clock, &dropped_inputs, Some(io))
+                control::control_loop(
+                    runtime,
+                    &node_params,
+                    &in_rx,
+                    &out_tx,
+                    &clock,
+                    &dropped_inputs,
+                    Some(io),
+                    point_shared,
+                );
             })
             .map_err(|e| NodeError::Runtime(e.to_string()))?
     };
@@ -250,6 +263,7 @@ pub mod test_support {
                     &NodeClock::new(false),
                     &Arc::new(AtomicU64::new(0)),
                     None,
+                    super::point_action::PointShared::new(),
                 );
             });
             Ok(Self { tx, rx, thread: Some(thread) })

@@ -44,6 +44,7 @@ pub(super) fn from_imu(m: &Imu, rx_ns: i64) -> Input {
         stamp_ns: m.header.stamp.to_nanos(),
         q: (m.orientation_covariance[0] != -1.0).then_some([o.x, o.y, o.z, o.w]),
         rate: (m.angular_velocity_covariance[0] != -1.0).then_some([w.x, w.y, w.z]),
+        position: None,
         rx_ns,
     }
 }
@@ -58,11 +59,20 @@ pub(super) fn from_odometry(m: Odometry, rx_ns: i64) -> Input {
     if says_ned_or_frd(&m.child_frame_id) {
         return Input::VehicleFrame { field: "child_frame_id", frame: m.child_frame_id };
     }
-    let (o, w) = (m.pose.pose.orientation, m.twist.twist.angular);
+    let (o, w, p) = (m.pose.pose.orientation, m.twist.twist.angular, m.pose.pose.position);
+    // The twist's linear velocity is in the child frame (the vehicle's):
+    // into the world frame by the pose's orientation.
+    let l = m.twist.twist.linear;
+    let q = nalgebra::Quaternion::new(o.w, o.x, o.y, o.z);
+    let velocity = (q.norm().is_finite() && q.norm() > 0.5 && m.twist.covariance[0] != -1.0).then(|| {
+        let v = nalgebra::UnitQuaternion::new_normalize(q) * nalgebra::Vector3::new(l.x, l.y, l.z);
+        [v.x, v.y, v.z]
+    });
     Input::Vehicle {
         stamp_ns: m.header.stamp.to_nanos(),
         q: Some([o.x, o.y, o.z, o.w]),
         rate: (m.twist.covariance[0] != -1.0).then_some([w.x, w.y, w.z]),
+        position: Some(([p.x, p.y, p.z], velocity, m.header.frame_id)),
         rx_ns,
     }
 }

@@ -77,6 +77,7 @@ macro_rules! ros_message {
     };
 }
 
+mod action;
 mod diagnostic_msgs;
 mod geometry_msgs;
 mod gimbal_fsmc;
@@ -87,6 +88,7 @@ mod std_msgs;
 mod std_srvs;
 mod time;
 
+pub use action::*;
 pub use diagnostic_msgs::*;
 pub use geometry_msgs::*;
 pub use gimbal_fsmc::*;

@@ -111,6 +111,17 @@ pub enum InputError {
         /// Why it is refused.
         reason: &'static str,
     },
+    /// A place given in another frame than the world frame of the
+    /// vehicle's odometry (or before any odometry named it).
+    #[error("{topic}: header.frame_id = '{frame}' is not the world frame of vehicle/odometry ({expected})")]
+    WorldFrame {
+        /// The topic.
+        topic: &'static str,
+        /// The frame name given.
+        frame: String,
+        /// The odometry's `header.frame_id`, or why there is none.
+        expected: String,
+    },
     /// A stamp went backwards.
     #[error("{topic}: stamp {stamp_ns} ns is older than the previous {previous_ns} ns")]
     OutOfOrder {

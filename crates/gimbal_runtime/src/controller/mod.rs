@@ -30,6 +30,7 @@ mod tests;
 pub use inputs::{ImuExtras, InputError, match_joint_state};
 use params::filter_param_error;
 pub use params::{ControllerParams, Kinematics, Trigger, YawMode};
+pub use pointing::PointRefused;
 pub use status::{Command, Counters, Status, StepOutput};
 
 #[derive(Debug, Clone, Copy)]

@@ -40,6 +40,8 @@ pub const POSITION_STALE_S: f64 = 0.5;
 pub(super) struct PointTrack {
     /// The last accepted vehicle position (world frame), m.
     pub(super) position: Option<Stamped<[f64; 3]>>,
+    /// The vehicle's velocity with that position (world frame), m/s.
+    pub(super) velocity_m_s: Option<[f64; 3]>,
     /// The look-at command since the point setpoint came in force (None:
     /// not pointing).
     pub(super) look: Option<look_at::LookAt>,
@@ -81,6 +83,25 @@ impl ControllerRuntime {
     /// [`InputError`] if non-finite, beyond 10 000 km, or its stamp
     /// is from the future or out of order.
     pub fn on_vehicle_position(&mut self, stamp_ns: i64, position_m: [f64; 3], now_ns: i64) -> Result<(), InputError> {
+        self.on_vehicle_motion(stamp_ns, position_m, None, now_ns)
+    }
+
+    /// [`Self::on_vehicle_position`] with the vehicle's velocity (world
+    /// frame), m/s, when known: the position is then brought forward to
+    /// each step's IMU stamp (an odometry at 50 Hz is up to 20 ms old: 0.1 m
+    /// at 5 m/s, 0.26° of line of sight at 22 m). A velocity that is not
+    /// finite or beyond 1 000 m/s is not used.
+    ///
+    /// # Errors
+    /// As [`Self::on_vehicle_position`].
+    pub fn on_vehicle_motion(
+        &mut self,
+        stamp_ns: i64,
+        position_m: [f64; 3],
+        velocity_m_s: Option<[f64; 3]>,
+        now_ns: i64,
+    ) -> Result<(), InputError> {
+        self.pointing.velocity_m_s = velocity_m_s.filter(|v| v.iter().all(|c| c.is_finite() && c.abs() <= 1000.0));
         check_vector("vehicle/odometry", position_m, MAX_POSITION_M, "(the world's extent)").map_err(|e| match e {
             InputError::NonFinite { value, field, .. } => {
                 InputError::NonFinite { topic: "vehicle/odometry", field: position_field(field), value }
@@ -122,7 +143,9 @@ impl ControllerRuntime {
         let before = look.last();
         let desired = match fresh {
             Some(p) => {
-                let los = Vector3::from(target_m) - Vector3::from(p.value);
+                let ahead_s = gimbal_core::time::ns_to_s(stamp_ns - p.stamp_ns).clamp(0.0, POSITION_STALE_S);
+                let v = self.pointing.velocity_m_s.map_or_else(Vector3::zeros, Vector3::from);
+                let los = Vector3::from(target_m) - (Vector3::from(p.value) + v * ahead_s);
                 match look.step(&los, dt, UPRIGHT_RATE_RAD_S) {
                     Some(d) => {
                         let u = los.normalize();
@@ -149,6 +172,108 @@ impl ControllerRuntime {
         self.pointing.rate_rad_s = [rate.x, rate.y, rate.z];
         let e = attitude::log(&(commanded.inverse() * q));
         ([rate.x, rate.y, rate.z], [e.x, e.y, e.z])
+    }
+}
+
+/// Why a place cannot be pointed at now.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PointRefused {
+    /// The controller does not hold the world's heading.
+    #[error("needs attitude.heading_source: vehicle (the attitude estimate's heading is the world's only then)")]
+    NoHeading,
+    /// No vehicle pose to look from yet (or none for longer than 0.5 s).
+    #[error("no fresh vehicle {0} (vehicle/odometry) to look from")]
+    NoPose(&'static str),
+    /// The target is where the vehicle is.
+    #[error("the target is {0:.3} m from the vehicle: no line of sight")]
+    AtVehicle(f64),
+    /// Non-finite or beyond the world's extent.
+    #[error("{0}")]
+    Invalid(String),
+    /// A joint would have to go beyond its soft limit.
+    #[error(
+        "out of range: {joint} would have to be at {angle_deg:.1}° (limits.joint_lower_rad/upper_rad: \
+         {lower_deg:.1}° .. {upper_deg:.1}°)"
+    )]
+    OutOfRange {
+        /// The joint's name.
+        joint: String,
+        /// Where it would have to be, °.
+        angle_deg: f64,
+        /// Its soft limits, °.
+        lower_deg: f64,
+        /// See `lower_deg`.
+        upper_deg: f64,
+    },
+}
+
+impl ControllerRuntime {
+    /// Puts `command` (one this runtime accepted before, e.g. the command
+    /// in force before a point-at goal) in force again from `now_ns`, as a
+    /// new setpoint would be.
+    ///
+    /// # Errors
+    /// [`InputError`] as the setpoint's own topic would refuse it now.
+    pub fn restore_command(&mut self, command: Command, now_ns: i64) -> Result<(), InputError> {
+        match command {
+            Command::Rate(r) => self.on_rate_setpoint(0, r, now_ns),
+            Command::Attitude(e) => self.accept_setpoint(Ok(()), 0, Command::Attitude(e), now_ns),
+            Command::Point(t) => self.on_point_setpoint(0, t, now_ns),
+        }
+    }
+
+    /// Counts and returns the refusal of a point setpoint given in `frame`
+    /// where the world frame is `expected` (the odometry's
+    /// `header.frame_id`, or a note that none came yet).
+    pub fn refuse_point_frame(&mut self, topic: &'static str, frame: String, expected: String) -> InputError {
+        self.counters.setpoints_rejected += 1;
+        InputError::WorldFrame { topic, frame, expected }
+    }
+
+    /// Whether `target_m` (world frame, m) can be looked at from the
+    /// vehicle's pose now: the look-at attitude's joint angles within the
+    /// soft limits (`limits.joint_lower_rad` / `joint_upper_rad`).
+    ///
+    /// # Errors
+    /// [`PointRefused`] naming what is missing, or the joint out of range.
+    pub fn point_reachable(&self, target_m: [f64; 3], now_ns: i64) -> Result<(), PointRefused> {
+        check_vector("target", target_m, MAX_POSITION_M, "(the world's extent)")
+            .map_err(|e| PointRefused::Invalid(e.to_string()))?;
+        if self.params.attitude.heading_source != HeadingSource::Vehicle {
+            return Err(PointRefused::NoHeading);
+        }
+        let stale = |stamp_ns: i64| age_s(now_ns, stamp_ns) > POSITION_STALE_S;
+        let position =
+            self.pointing.position.filter(|p| !stale(p.received_ns)).ok_or(PointRefused::NoPose("position"))?;
+        let vehicle =
+            self.vehicle.attitude.filter(|a| !stale(a.received_ns)).ok_or(PointRefused::NoPose("attitude"))?;
+        let los = Vector3::from(target_m) - Vector3::from(position.value);
+        let desired = look_at::upright(&los).ok_or(PointRefused::AtVehicle(los.norm()))?;
+        let joints = gimbal_core::geometry::kinematics::joint_angles_for(&(vehicle.value.inverse() * desired));
+        for i in 0..3 {
+            let (lo, hi) = (self.params.joint_lower_rad[i], self.params.joint_upper_rad[i]);
+            // A joint angle and its turns by whole revolutions are the same pose.
+            let turns = [0.0, std::f64::consts::TAU, -std::f64::consts::TAU];
+            if !turns.iter().any(|t| (lo..=hi).contains(&(joints[i] + t))) {
+                return Err(PointRefused::OutOfRange {
+                    joint: self.params.joints[i].clone(),
+                    angle_deg: joints[i].to_degrees(),
+                    lower_deg: lo.to_degrees(),
+                    upper_deg: hi.to_degrees(),
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// The angle between the camera axis of the attitude estimate (payload
+    /// x) and the line of sight of the pointing command in force, rad; None
+    /// when not pointing.
+    #[must_use]
+    pub fn pointing_error_rad(&self) -> Option<f64> {
+        let los = Vector3::from(self.line_of_sight()?);
+        let axis = self.estimator.attitude() * Vector3::x();
+        Some(axis.angle(&los))
     }
 }
 

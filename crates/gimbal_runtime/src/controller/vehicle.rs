@@ -7,7 +7,7 @@
 use nalgebra::{UnitQuaternion, Vector3};
 
 use gimbal_core::control::estimator::HeadingSource;
-use gimbal_core::geometry::kinematics;
+use gimbal_core::geometry::{attitude, kinematics};
 use gimbal_core::time::s_to_ns;
 
 use gimbal_core::control::feedforward::VehicleMotion;
@@ -185,13 +185,31 @@ impl ControllerRuntime {
 
     /// The vehicle's attitude at the IMU sample stamped `imu_stamp_ns`, when
     /// `attitude.heading_source` is `vehicle` and the last one is within
-    /// `vehicle.timeout_s` of that stamp.
+    /// `vehicle.timeout_s` of that stamp: brought forward to that stamp by
+    /// the vehicle's own rate when one of about the same time is known.
+    ///
+    /// An autopilot's attitude comes at 30-50 Hz, the IMU at 1 kHz: used as
+    /// it is, the vehicle's attitude is up to a period old, and composed with
+    /// the joint angles of now it is off by the vehicle's turn since (0.6° at
+    /// 30 °/s of rocking and 20 ms, more when a message is late), an error
+    /// the estimator is pulled towards.
     pub(super) fn fresh_vehicle(&self, imu_stamp_ns: i64) -> Option<UnitQuaternion<f64>> {
         if self.params.attitude.heading_source != HeadingSource::Vehicle {
             return None;
         }
         let v = self.vehicle.attitude?;
-        ((imu_stamp_ns - v.stamp_ns).abs() <= s_to_ns(self.params.vehicle_timeout_s)).then_some(v.value)
+        let timeout_ns = s_to_ns(self.params.vehicle_timeout_s);
+        let age_ns = imu_stamp_ns - v.stamp_ns;
+        if age_ns.abs() > timeout_ns {
+            return None;
+        }
+        match self.vehicle.rate {
+            Some(r) if (r.stamp_ns - v.stamp_ns).abs() <= timeout_ns => {
+                let w = Vector3::from(r.value);
+                Some(attitude::integrate(&v.value, &w, gimbal_core::time::ns_to_s(age_ns)))
+            }
+            _ => Some(v.value),
+        }
     }
 
     /// The payload's attitude from the vehicle's and the joint angles, the

@@ -352,8 +352,9 @@ pub fn run_pair(
             if frame {
                 ctl.on_vehicle_rate(s.stamp_ns, s.vehicle_gyro_rad_s, s.stamp_ns).map_err(bad)?;
             }
-            // vehicle/odometry's pose position.
-            ctl.on_vehicle_position(s.stamp_ns, s.vehicle_position_m, s.stamp_ns).map_err(bad)?;
+            // vehicle/odometry's pose position and velocity.
+            ctl.on_vehicle_motion(s.stamp_ns, s.vehicle_position_m, Some(s.vehicle_velocity_m_s), s.stamp_ns)
+                .map_err(bad)?;
         }
         let extras = ImuExtras {
             accel_m_s2: Some(s.measurement.accel_m_s2),

@@ -78,3 +78,24 @@ fn a_point_setpoint_needs_the_vehicle_heading_and_finite_coordinates() {
     r.on_rate_setpoint(2 * MS, [0.0; 3], 2 * MS).unwrap();
     assert!(r.line_of_sight().is_none());
 }
+
+#[test]
+fn a_place_out_of_the_joints_reach_is_refused_naming_the_joint() {
+    let mut p = runtime(Trigger::Timer, false).params().clone();
+    p.attitude.heading_source = gimbal_core::control::estimator::HeadingSource::Vehicle;
+    p.joint_lower_rad = [-1e9, -1e9, -0.3];
+    p.joint_upper_rad = [1e9, 1e9, 0.3];
+    let mut r = ControllerRuntime::new(p).unwrap();
+    let e = r.point_reachable([0.0; 3], MS).unwrap_err().to_string();
+    assert!(e.contains("vehicle position"), "{e}");
+    // 20 m out, 10 m up, level, heading +x: the target is 26.6° down, behind.
+    r.on_vehicle_attitude(MS, [0.0, 0.0, 0.0, 1.0], MS).unwrap();
+    r.on_vehicle_position(MS, [20.0, 0.0, 10.0], MS).unwrap();
+    let e = r.point_reachable([0.0; 3], MS).unwrap_err().to_string();
+    assert!(e.contains("pitch_joint") && e.contains("26.6") && e.contains("17.2"), "{e}");
+    // 3 m down only at 20 m: 8.5°, within reach.
+    r.point_reachable([0.0, 0.0, 7.0], MS).unwrap();
+    // Stale pose: refused.
+    let e = r.point_reachable([0.0, 0.0, 7.0], 2_000 * MS).unwrap_err().to_string();
+    assert!(e.contains("no fresh vehicle"), "{e}");
+}

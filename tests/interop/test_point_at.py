@@ -1,0 +1,250 @@
+"""Pointing at a place over ROS 2 in real time: rclpy as the client of the
+action ~/point_at (gimbal_fsmc/action/PointAt) and publisher of
+setpoint/point, while gimbal_sim flies an orbit about the target (radius
+20 m, 5 m/s, 10 m up, the flight profile's rocking on top) or a straight
+pass over it, and publishes the truth: ~/truth/camera_axis and
+~/truth/vehicle_position (simulation time, paired by stamp)."""
+
+from __future__ import annotations
+
+import math
+import statistics
+import time
+
+import pytest
+from action_msgs.msg import GoalStatus
+from geometry_msgs.msg import PointStamped, Vector3Stamped
+from rclpy.action import ActionClient
+from sensor_msgs.msg import JointState
+
+from interop_support import ROOT, reliable, wait_for
+from msgbuild import point_at_class
+
+REALTIME = str(ROOT / 'params' / 'realtime.yaml')
+POINT_AT = str(ROOT / 'params' / 'point_at.yaml')
+ACTION = '/gimbal_controller/point_at'
+
+
+def stamp_ns(h) -> int:
+    return h.stamp.sec * 1_000_000_000 + h.stamp.nanosec
+
+
+class Truth:
+    """The true angle between the camera axis and the line of sight to a
+    target, per simulation sample (both truth topics, paired by stamp)."""
+
+    def __init__(self, peer, target=(0.0, 0.0, 0.0)):
+        self.target = target
+        self.axis = peer.record(Vector3Stamped, '/gimbal_sim/truth/camera_axis', reliable(2000))
+        self.position = peer.record(PointStamped, '/gimbal_sim/truth/vehicle_position', reliable(2000))
+
+    def errors_deg(self, t0_ns: int = 0, t1_ns: int = 2**62) -> list[tuple[int, float]]:
+        """(stamp ns, error °) of every sample with both topics, in [t0, t1)."""
+        pos = {stamp_ns(m.header): m.point for m in self.position.msgs()}
+        out = []
+        for m in self.axis.msgs():
+            s = stamp_ns(m.header)
+            p = pos.get(s)
+            if p is None or not t0_ns <= s < t1_ns:
+                continue
+            los = (self.target[0] - p.x, self.target[1] - p.y, self.target[2] - p.z)
+            n = math.sqrt(sum(c * c for c in los))
+            a = (m.vector.x, m.vector.y, m.vector.z)
+            c = sum(x * y for x, y in zip(a, los)) / n
+            out.append((s, math.degrees(math.acos(max(-1.0, min(1.0, c))))))
+        out.sort()
+        return out
+
+    def newest_ns(self) -> int:
+        m = self.axis.last()
+        return stamp_ns(m.header) if m is not None else 0
+
+    def sim_ns_at(self, mono_s: float) -> int:
+        """The simulation time (truth stamps) at monotonic time `mono_s`.
+
+        The truth is stamped with simulation time, which runs at the wall
+        clock's rate; this process may take the samples late (it falls
+        behind at 2 kHz on a loaded machine). The least (arrival − stamp)
+        over the samples is the offset of the two clocks plus the shortest
+        delivery time."""
+        items = self.axis.snapshot()
+        offset = min(t - stamp_ns(m.header) * 1e-9 for t, m in items)
+        return int((mono_s - offset) * 1e9)
+
+
+def target(frame='world', xyz=(0.0, 0.0, 0.0)):
+    PointAt = point_at_class()
+    g = PointAt.Goal()
+    g.target.header.frame_id = frame
+    g.target.point.x, g.target.point.y, g.target.point.z = xyz
+    g.tolerance_rad = 0.0
+    return g
+
+
+def start_pair(launch, controller='fsmc', scenario='orbit', extra=()):
+    import os
+    sim_extra = os.environ.get('SIM_EXTRA', '').split()
+    sim = launch('gimbal_sim', '--params-file', REALTIME, '--params-file', POINT_AT, '-p', 'mode:=realtime',
+                 '-p', f'scenario:={scenario}', *sim_extra, realtime=True)
+    ctl = launch('gimbal_controller', '--params-file', REALTIME, '--params-file', POINT_AT,
+                 '-p', f'controller:={controller}', *extra, realtime=True)
+    return sim, ctl
+
+
+def send(peer, client, goal, feedback=None, timeout=10.0):
+    wait_for(lambda: client.server_is_ready(), 15.0, 'the ~/point_at action server')
+    fut = client.send_goal_async(goal, feedback_callback=feedback)
+    return peer.result(fut, timeout, '~/point_at send_goal')
+
+
+def summary(errs):
+    v = [e for _, e in errs]
+    return math.sqrt(sum(e * e for e in v) / len(v)), max(v)
+
+
+@pytest.mark.parametrize('controller', ['fsmc', 'pi'])
+def test_on_an_orbit_the_camera_stays_on_the_target_and_cancel_goes_back(launch, peer, controller):
+    PointAt = point_at_class()
+    sim, ctl = start_pair(launch, controller)
+    truth = Truth(peer)
+    effort = peer.record(JointState, '/effort', reliable(10000))
+    client = ActionClient(peer.node, PointAt, ACTION)
+    truth.axis.wait_count(100, 20.0, f'~/truth/camera_axis; {sim.describe()}')
+    feedback = []
+    handle = send(peer, client, target(), lambda f: feedback.append((time.monotonic(), f.feedback.error_rad)))
+    assert handle.accepted, f'goal refused; {ctl.describe()}'
+    t_goal = truth.sim_ns_at(time.monotonic())
+    result = handle.get_result_async()
+    time.sleep(32.0)
+    t_end = truth.sim_ns_at(time.monotonic())
+    wait_for(lambda: truth.newest_ns() >= t_end - 50_000_000, 10.0, 'the truth to catch up')
+    errs = truth.errors_deg(t_goal + 2_000_000_000, t_end)
+    rms, worst = summary(errs)
+    span_s = (errs[-1][0] - errs[0][0]) * 1e-9 if errs else 0.0
+    every = max(1, len(errs) // 30)
+    print('errors (s after the goal, deg):', [(round((s - t_goal) * 1e-9, 1), round(e, 2)) for s, e in errs[::every]])
+    # Feedback: rate over the 30 s, and agreement with the truth at the
+    # time it arrived (the newest truth error then).
+    fb = [(t, e) for t, e in feedback]
+    fb_window = [t for t, _ in fb if t >= fb[0][0] + 2.0] if fb else []
+    fb_hz = (len(fb_window) - 1) / (fb_window[-1] - fb_window[0]) if len(fb_window) > 1 else 0.0
+    print(f'{controller} orbit: camera axis to target RMS {rms:.3f} deg, max {worst:.3f} deg over {span_s:.1f} s '
+          f'({len(errs)} samples); feedback {len(fb)} messages, {fb_hz:.1f} Hz; '
+          f'last feedback {math.degrees(fb[-1][1]) if fb else float("nan"):.3f} deg')
+    assert span_s >= 28.0, f'truth over {span_s:.1f} s only ({len(errs)} paired samples)'
+    assert rms < 0.5 and worst < 1.5, f'{controller}: RMS {rms:.3f} deg, max {worst:.3f} deg; {ctl.describe()}'
+    assert fb_hz >= 10.0, f'feedback at {fb_hz:.1f} Hz'
+    # The feedback (the estimate's error) against the truth's at the end.
+    last_truth = errs[-1][1]
+    recent_fb = [math.degrees(e) for t, e in fb[-10:]]
+    assert abs(statistics.median(recent_fb) - last_truth) < 0.5, (recent_fb, last_truth)
+    assert not result.done(), 'a tolerance-0 goal ended by itself'
+
+    # Cancel: the command before the goal (the rate command 0 the node
+    # starts with: hold the attitude) comes back, with no step in effort.
+    n_before = effort.count()
+    cancel = peer.result(handle.cancel_goal_async(), 5.0, '~/point_at cancel_goal')
+    assert len(cancel.goals_canceling) == 1, cancel
+    res = peer.result(result, 5.0, '~/point_at get_result')
+    assert res.status == GoalStatus.STATUS_CANCELED, res
+    print(f'result: status {res.status}, final error {math.degrees(res.result.final_error_rad):.3f} deg, '
+          f'"{res.result.message}"')
+    time.sleep(1.0)
+    e = [m.effort for m in effort.msgs()]
+    steps = [max(abs(a - b) for a, b in zip(e[i], e[i - 1])) for i in range(1, len(e))]
+    before = sorted(steps[max(0, n_before - 4000):n_before - 200])
+    around = steps[n_before - 200:n_before + 500]
+    normal = before[int(0.999 * (len(before) - 1))]
+    print(f'effort step per sample: 99.9th percentile before the cancel {normal:.4f} N m, '
+          f'largest around it {max(around):.4f} N m')
+    assert max(around) <= max(normal * 1.5, 0.01), (max(around), normal)
+
+
+def test_a_pass_over_the_target_goes_through_nadir(launch, peer):
+    PointAt = point_at_class()
+    sim, ctl = start_pair(launch, 'fsmc', 'pass')
+    truth = Truth(peer)
+    client = ActionClient(peer.node, PointAt, ACTION)
+    truth.axis.wait_count(10, 20.0, f'~/truth/camera_axis; {sim.describe()}')
+    handle = send(peer, client, target())
+    assert handle.accepted, f'goal refused; {ctl.describe()}'
+    t_goal = truth.sim_ns_at(time.monotonic())
+    # The pass: 20 m before the target at 5 m/s, 8 s to overhead; 14 s in all.
+    time.sleep(14.0)
+    t_end = truth.sim_ns_at(time.monotonic())
+    wait_for(lambda: truth.newest_ns() >= t_end - 50_000_000, 10.0, 'the truth to catch up')
+    errs = truth.errors_deg(t_goal + 2_000_000_000, t_end)
+    rms, worst = summary(errs)
+    # Overhead: the smallest true distance in the window was passed.
+    pos = [(stamp_ns(m.header), math.hypot(m.point.x, m.point.y)) for m in truth.position.msgs()]
+    closest = min(d for s, d in pos if s >= t_goal)
+    print(f'pass: camera axis to target RMS {rms:.3f} deg, max {worst:.3f} deg ({len(errs)} samples); '
+          f'closest horizontal distance {closest:.2f} m')
+    assert closest < 0.5, f'the pass came no closer than {closest:.2f} m'
+    assert rms < 0.5 and worst < 1.5, f'pass: RMS {rms:.3f} deg, max {worst:.3f} deg; {ctl.describe()}'
+
+
+def test_goals_out_of_range_or_in_another_frame_are_refused_with_the_reason(launch, peer):
+    PointAt = point_at_class()
+    # Pitch within ±0.1 rad (5.7°): the target, 27° down (17-37° as the
+    # vehicle rocks by up to 10°), is out of reach.
+    sim, ctl = start_pair(launch, extra=('-p', 'limits.joint_lower_rad:=[-1.0e9, -1.0e9, -0.1]',
+                                         '-p', 'limits.joint_upper_rad:=[1.0e9, 1.0e9, 0.1]'))
+    truth = Truth(peer)
+    client = ActionClient(peer.node, PointAt, ACTION)
+    truth.axis.wait_count(10, 20.0, f'~/truth/camera_axis; {sim.describe()}')
+    time.sleep(1.0)
+    for goal, says in [(target(), 'pitch_joint'), (target('map'), "'map'"),
+                       (target(xyz=(math.nan, 0.0, 0.0)), 'NaN')]:
+        handle = send(peer, client, goal)
+        assert not handle.accepted, f'goal {goal.target} accepted; {ctl.output()[-3000:]}'
+        res = peer.result(handle.get_result_async(), 5.0, 'get_result of a refused goal')
+        assert res.status == GoalStatus.STATUS_ABORTED and says in res.result.message, res
+        wait_for(lambda: says in ctl.output(), 5.0, f'the refusal ("{says}") in the log', ctl.describe)
+        print(f'refused: {res.result.message}')
+
+
+
+def test_a_malformed_point_setpoint_is_refused_and_nothing_moves(launch, peer):
+    # The paper's gentle base motion, not the flight: the payload holds
+    # still to a small fraction of a degree, so a move would show.
+    sim, ctl = start_pair(launch, scenario='paper')
+    truth = Truth(peer)
+    truth.axis.wait_count(10, 20.0, f'~/truth/camera_axis; {sim.describe()}')
+    time.sleep(2.0)
+    axis0 = truth.axis.last().vector
+    pub = peer.publisher(PointStamped, '/setpoint/point', reliable())
+    for frame, x in [('map', 0.0), ('world', math.nan)]:
+        m = PointStamped()
+        m.header.frame_id = frame
+        m.point.x = x
+        for _ in range(5):
+            pub.publish(m)
+            time.sleep(0.1)
+    time.sleep(1.0)
+    axis1 = truth.axis.last().vector
+    moved = math.degrees(math.acos(min(1.0, axis0.x * axis1.x + axis0.y * axis1.y + axis0.z * axis1.z)))
+    out = ctl.output()
+    assert "header.frame_id = 'map' is not the world frame of vehicle/odometry ('world')" in out, ctl.describe()
+    assert 'setpoint/point' in out and 'NaN' in out, ctl.describe()
+    print(f'the camera axis moved {moved:.3f} deg while the malformed setpoints came')
+    assert moved < 0.5, f'the camera axis moved {moved:.2f} deg'
+
+
+def test_the_point_topic_tracks_a_target_and_a_rate_setpoint_takes_over(launch, peer):
+    sim, ctl = start_pair(launch)
+    truth = Truth(peer, (5.0, -3.0, 0.0))
+    truth.axis.wait_count(10, 20.0, f'~/truth/camera_axis; {sim.describe()}')
+    pub = peer.publisher(PointStamped, '/setpoint/point', reliable())
+    m = PointStamped()
+    m.header.frame_id = 'world'
+    m.point.x, m.point.y = 5.0, -3.0
+    t0 = truth.sim_ns_at(time.monotonic())
+    for _ in range(3):
+        pub.publish(m)
+        time.sleep(0.2)
+    time.sleep(10.0)
+    errs = truth.errors_deg(t0 + 3_000_000_000, truth.newest_ns())
+    rms, worst = summary(errs)
+    print(f'setpoint/point (5, -3, 0): RMS {rms:.3f} deg, max {worst:.3f} deg over {len(errs)} samples')
+    assert rms < 0.5 and worst < 1.5, f'RMS {rms:.3f} deg, max {worst:.3f} deg; {ctl.describe()}'
