@@ -73,9 +73,10 @@
     </enclave>
 
     <enclave path="/ground_station">
-      <!-- A ground station: reads every topic and sends setpoints; it may not
-           write the sensors or the effort, nor call the nodes' services
-           (enable, reset, parameters); it answers its own. -->
+      <!-- A ground station: reads every topic and sends setpoints, and may
+           send the controller ~/point_at goals; it may not write the sensors
+           or the effort, nor call the nodes' other services (enable, reset,
+           parameters); it answers its own. -->
       <profiles>
         <profile ns="/" node="ground_station">
           <topics subscribe="ALLOW">
@@ -86,6 +87,9 @@
             <topic>/rosout</topic>
             <topic>/parameter_events</topic>
           </topics>
+          <services request="ALLOW">
+            <service>/gimbal_controller/point_at/_action/*</service>
+          </services>
           <services reply="ALLOW">
             <service>~/*</service>
           </services>
