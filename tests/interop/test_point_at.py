@@ -84,8 +84,10 @@ def target(frame='world', xyz=(0.0, 0.0, 0.0)):
 def start_pair(launch, controller='fsmc', scenario='orbit', extra=()):
     import os
     sim_extra = os.environ.get('SIM_EXTRA', '').split()
+    # The truth topics at 200 Hz: this process takes them at that rate
+    # without falling behind, and loads the two cores less.
     sim = launch('gimbal_sim', '--params-file', REALTIME, '--params-file', POINT_AT, '-p', 'mode:=realtime',
-                 '-p', f'scenario:={scenario}', *sim_extra, realtime=True)
+                 '-p', f'scenario:={scenario}', '-p', 'truth.topics_rate_hz:=200.0', *sim_extra, realtime=True)
     ctl = launch('gimbal_controller', '--params-file', REALTIME, '--params-file', POINT_AT,
                  '-p', f'controller:={controller}', *extra, realtime=True)
     return sim, ctl
@@ -109,7 +111,7 @@ def test_on_an_orbit_the_camera_stays_on_the_target_and_cancel_goes_back(launch,
     truth = Truth(peer)
     effort = peer.record(JointState, '/effort', reliable(10000))
     client = ActionClient(peer.node, PointAt, ACTION)
-    truth.axis.wait_count(100, 20.0, f'~/truth/camera_axis; {sim.describe()}')
+    truth.axis.wait_count(20, 20.0, f'~/truth/camera_axis; {sim.describe()}')
     feedback = []
     handle = send(peer, client, target(), lambda f: feedback.append((time.monotonic(), f.feedback.error_rad)))
     assert handle.accepted, f'goal refused; {ctl.describe()}'
@@ -131,7 +133,7 @@ def test_on_an_orbit_the_camera_stays_on_the_target_and_cancel_goes_back(launch,
     print(f'{controller} orbit: camera axis to target RMS {rms:.3f} deg, max {worst:.3f} deg over {span_s:.1f} s '
           f'({len(errs)} samples); feedback {len(fb)} messages, {fb_hz:.1f} Hz; '
           f'last feedback {math.degrees(fb[-1][1]) if fb else float("nan"):.3f} deg')
-    assert span_s >= 28.0, f'truth over {span_s:.1f} s only ({len(errs)} paired samples)'
+    assert span_s >= 29.0, f'truth over {span_s:.1f} s only ({len(errs)} paired samples)'
     assert rms < 0.5 and worst < 1.5, f'{controller}: RMS {rms:.3f} deg, max {worst:.3f} deg; {ctl.describe()}'
     assert fb_hz >= 10.0, f'feedback at {fb_hz:.1f} Hz'
     # The feedback (the estimate's error) against the truth's at the end.

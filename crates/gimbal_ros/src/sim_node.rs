@@ -345,7 +345,7 @@ fn publish_truth(
         wanted = std::array::from_fn(|i| node.subscription_count(&p.truth_topics[i]) > 0);
         p.truth_listened.set((wanted, Some(Instant::now())));
     }
-    if !wanted.contains(&true) {
+    if !wanted.contains(&true) || !params.publishes_truth_topics(s.index) {
         return;
     }
     let m = convert::truth_messages(params, s, stamp_ns);

@@ -57,6 +57,8 @@ pub struct SimNodeParams {
     pub vehicle_gyro_bias_rad_s: [f64; 3],
     /// The scenario (`scenario.*`).
     pub scenario: Scenario,
+    /// Rate of the per-field truth topics (0: every sample), Hz.
+    pub truth_topics_rate_hz: f64,
     /// Publish the scenario's command (if it has one) on `setpoint/rate` with each sample.
     pub publish_setpoints: bool,
     /// Lockstep: start running at launch; otherwise wait for `~/run`.
@@ -121,6 +123,10 @@ gimbal_core::param_table! {
         ),
         hardware => table,
         scenario => table,
+        truth_topics_rate_hz = 0.0 => (
+            "truth.topics_rate_hz", "Hz", Rule::NonNegative,
+            "rate of the per-field truth topics (~/truth/payload_rate, ~/truth/camera_axis, ...): 0 every sample; ~/truth is always every sample"
+        ),
         publish_setpoints = true => (
             "publish_setpoints", "", Rule::None, "publish the scenario's command on setpoint/rate with each sample"
         ),
@@ -153,6 +159,14 @@ impl SimNodeParams {
     #[must_use]
     pub fn period_s(&self) -> f64 {
         1.0 / self.rate_hz
+    }
+
+    /// Whether sample `index` carries the per-field truth topics: every
+    /// rate_hz / truth.topics_rate_hz samples (every sample at 0).
+    #[must_use]
+    pub fn publishes_truth_topics(&self, index: u64) -> bool {
+        self.truth_topics_rate_hz <= 0.0
+            || index.is_multiple_of((self.rate_hz / self.truth_topics_rate_hz).round().max(1.0) as u64)
     }
 
     /// Whether sample `index` carries `vehicle/imu`: every rate_hz /
