@@ -54,7 +54,14 @@ fn a_sensor_dropout_gives_zero_effort_within_the_timeout_then_recovers() {
     // imu_timeout_s + one period + scheduling and delivery slack.
     let deadline = last_imu + Duration::from_millis(50 + 1 + 30);
     let during: Vec<_> = seen.effort.iter().filter(|e| e.0 > deadline && e.0 < resumed).collect();
-    assert!(during.len() > 1000, "the controller kept publishing during the dropout ({} efforts)", during.len());
+    // Zero efforts keep coming at the control rate (1 kHz); the observer, on
+    // a loaded machine with other tests beside it, took 52 % of them in one run.
+    let periods = (resumed - deadline).as_secs_f64() * 1000.0;
+    assert!(
+        during.len() as f64 > periods / 3.0,
+        "the controller kept publishing during the dropout: {} efforts observed in {periods:.0} periods",
+        during.len()
+    );
     let nonzero: Vec<_> = during.iter().filter(|e| e.1.iter().any(|x| *x != 0.0)).collect();
     assert!(
         nonzero.is_empty(),

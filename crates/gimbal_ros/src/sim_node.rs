@@ -574,7 +574,7 @@ fn realtime_loop(
     // machine the gyro integrated over its stamps said 60° where the
     // payload had turned 36°. Beyond MAX_CATCH_UP periods the time is given
     // up (counted, logged).
-    const MAX_CATCH_UP: i64 = 100;
+    const MAX_CATCH_UP: i64 = 20;
     let mut lost_periods: u64 = 0;
     let mut vehicle_due = false;
     let mut lost_logged_at: u64 = 0;

@@ -292,7 +292,7 @@ fn a_gravity_loaded_run_differs_from_the_balanced_one_only_when_unbalanced() {
 /// hand-shake and message options.
 /// plant.initial_joint_angles_rad is the pose at t = 0: it applies
 /// from the next run (`~/run`, `~/reset`), not mid-run.
-const READ_BY_THE_NODE: [&str; 8] = [
+const READ_BY_THE_NODE: [&str; 9] = [
     "plant.initial_joint_angles_rad",
     "publish_setpoints",
     "autostart",
@@ -301,6 +301,7 @@ const READ_BY_THE_NODE: [&str; 8] = [
     "effort_stale_s",
     "sensors.publish_orientation",
     "vehicle.rate_hz",
+    "truth.topics_rate_hz",
 ];
 
 /// Live parameters that act only with the flight profile, which refuses

@@ -521,7 +521,14 @@ fn feedback_step(
     let mut changed = false;
     for g in goals.iter_mut().filter(|g| !g.ended()) {
         if g.token != active {
-            end(g, goal_status::ABORTED, error, "ended: replaced by a setpoint on a setpoint/* topic");
+            // Tokens grow: a larger one in force is a newer goal (its
+            // send_goal has not booked it yet).
+            let why = if active > g.token {
+                "ended: replaced by a newer goal"
+            } else {
+                "ended: replaced by a setpoint on a setpoint/* topic"
+            };
+            end(g, goal_status::ABORTED, error, why);
             changed = true;
             continue;
         }

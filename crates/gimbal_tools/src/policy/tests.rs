@@ -134,7 +134,12 @@ fn the_shipped_policy_lets_each_enclave_do_its_part_only() {
     );
     let ground = allow("/ground_station");
     assert!(has(&ground, "subscribe", "rt/*") && has(&ground, "publish", "rt/setpoint/*"));
-    assert!(!ground.iter().any(|(v, t)| v == "publish" && (t == "rt/effort" || t == "rt/imu" || t.starts_with("rq"))));
+    // Requests only to the controller's ~/point_at action.
+    assert!(has(&ground, "publish", "rq/gimbal_controller/point_at/_action/*Request"));
+    assert!(!ground.iter().any(|(v, t)| v == "publish"
+        && (t == "rt/effort"
+            || t == "rt/imu"
+            || (t.starts_with("rq") && !t.starts_with("rq/gimbal_controller/point_at/")))));
     let exp = allow("/gimbal_experiment");
     assert!(has(&exp, "publish", "rq/gimbal_controller/*Request") && has(&exp, "subscribe", "rr/gimbal_sim/*Reply"));
     assert!(matches!(p.enclave_at("/nobody"), Err(PolicyError::NoEnclave(..))));
