@@ -8,7 +8,11 @@ import time
 
 from interop_support import PARAM_SERVICES, wait_for, wait_graph
 
-GRAPH_TIMEOUT = 10.0
+# How long rclpy's graph may take to show our nodes, their topics and
+# services. The controller's action ~/point_at added 14 endpoints (three
+# servers in two request formats, feedback and status); a loaded run of the
+# suite once saw the node and 6 of its topics still missing after 10 s.
+GRAPH_TIMEOUT = 20.0
 
 V3 = 'geometry_msgs/msg/Vector3Stamped'
 JS = 'sensor_msgs/msg/JointState'

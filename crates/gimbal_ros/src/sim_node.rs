@@ -566,15 +566,18 @@ fn realtime_loop(
             );
         }
     };
-    // The physics keeps up with the wall clock: a tick that comes k
-    // periods late (a stalled thread, a loaded or stolen CPU) advances it
-    // k + 1 periods under the torque then held, the truth published for
-    // each, the sensors for the newest. Advanced once per tick instead, the
-    // simulation runs slow while the sensors carry wall time: on a loaded
-    // machine the gyro integrated over its stamps said 60° where the
-    // payload had turned 36°. Beyond MAX_CATCH_UP periods the time is given
-    // up (counted, logged).
-    const MAX_CATCH_UP: i64 = 20;
+    // A tick that comes k periods late (a stalled thread, a loaded or
+    // stolen CPU) could advance the physics k + 1 periods under the torque
+    // then held, the truth published for each, the sensors for the newest:
+    // the simulation would keep the wall clock's pace. It does not
+    // (MAX_CATCH_UP = 0): caught up by as little as 3 periods, the
+    // real-time loop through an rclpy relay went unstable on this loaded
+    // VM (46-161 °/s, against 0.5-0.8 °/s without). Advanced once per tick,
+    // the simulation runs slow when starved while the sensors carry wall
+    // time: a gyro integrated over its stamps then turns further than the
+    // payload did (60° against 36° in a yaw slew at about half speed;
+    // docs/limits.md). The periods given up are counted and logged.
+    const MAX_CATCH_UP: i64 = 0;
     let mut lost_periods: u64 = 0;
     let mut vehicle_due = false;
     let mut lost_logged_at: u64 = 0;
@@ -586,7 +589,7 @@ fn realtime_loop(
             if lost_periods >= lost_logged_at.saturating_mul(2).max(1) {
                 log::warn!(
                     "the simulation fell behind the wall clock: {lost_periods} periods given up in all \
-                     (a stall of more than {MAX_CATCH_UP} periods)"
+                     (simulated time runs slower than the sensors' stamps)"
                 );
                 lost_logged_at = lost_periods;
             }
