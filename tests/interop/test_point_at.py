@@ -102,7 +102,7 @@ def send(peer, client, goal, feedback=None, timeout=10.0):
 # The accuracy over ROS 2 in real time (RMS < 0.5°, max < 1.5°, on the
 # orbit, the pass and the topic) is not reached reliably on the 2-vCPU VM
 # this suite is run on (docs/pointing.md, "Over ROS 2 in real time": the
-# orbit 0.66-1.7° RMS under 20-46 % steal); it is asserted with
+# orbit 0.66-1.7° RMS under 20-46 % steal, 3.5° with the shipped simulator); it is asserted with
 # INTEROP_POINT_AT_ACCURACY=1 and printed otherwise, so that the suite's
 # other checks gate the build.
 ASSERT_ACCURACY = os.environ.get('INTEROP_POINT_AT_ACCURACY') == '1'
@@ -123,7 +123,7 @@ def summary(errs):
 
 # PI's run checks the same mechanics as the FSMC's; it is there for its
 # accuracy, asserted only on request (above).
-@pytest.mark.time_limit(150)
+@pytest.mark.time_limit(180)
 @pytest.mark.parametrize('controller', ['fsmc', 'pi'] if ASSERT_ACCURACY else ['fsmc'])
 def test_on_an_orbit_the_camera_stays_on_the_target_and_cancel_goes_back(launch, peer, controller):
     PointAt = point_at_class()
@@ -135,11 +135,12 @@ def test_on_an_orbit_the_camera_stays_on_the_target_and_cancel_goes_back(launch,
     feedback = []
     handle = send(peer, client, target(), lambda f: feedback.append((time.monotonic(), f.feedback.error_rad)))
     assert handle.accepted, f'goal refused; {ctl.describe()}'
-    t_goal = truth.sim_ns_at(time.monotonic())
+    t_goal = truth.newest_ns()
     result = handle.get_result_async()
-    time.sleep(32.0)
-    t_end = truth.sim_ns_at(time.monotonic())
-    wait_for(lambda: truth.newest_ns() >= t_end - 50_000_000, 10.0, 'the truth to catch up')
+    # 32 s of simulated time (a starved real-time simulator runs slower
+    # than the wall clock).
+    t_end = t_goal + 32_000_000_000
+    wait_for(lambda: truth.newest_ns() >= t_end, 100.0, '32 s of simulated time')
     errs = truth.errors_deg(t_goal + 2_000_000_000, t_end)
     rms, worst = summary(errs)
     span_s = (errs[-1][0] - errs[0][0]) * 1e-9 if errs else 0.0
@@ -192,6 +193,7 @@ def test_on_an_orbit_the_camera_stays_on_the_target_and_cancel_goes_back(launch,
         assert fb_worst < 0.5, f'feedback off the truth by up to {fb_worst:.3f} deg'
 
 
+@pytest.mark.time_limit(120)
 def test_a_pass_over_the_target_goes_through_nadir(launch, peer):
     PointAt = point_at_class()
     sim, ctl = start_pair(launch, 'fsmc', 'pass')
@@ -200,11 +202,10 @@ def test_a_pass_over_the_target_goes_through_nadir(launch, peer):
     truth.axis.wait_count(10, 20.0, f'~/truth/camera_axis; {sim.describe()}')
     handle = send(peer, client, target())
     assert handle.accepted, f'goal refused; {ctl.describe()}'
-    t_goal = truth.sim_ns_at(time.monotonic())
+    t_goal = truth.newest_ns()
     # The pass: 20 m before the target at 5 m/s, 8 s to overhead; 14 s in all.
-    time.sleep(14.0)
-    t_end = truth.sim_ns_at(time.monotonic())
-    wait_for(lambda: truth.newest_ns() >= t_end - 50_000_000, 10.0, 'the truth to catch up')
+    t_end = t_goal + 14_000_000_000
+    wait_for(lambda: truth.newest_ns() >= t_end, 60.0, '14 s of simulated time')
     errs = truth.errors_deg(t_goal + 2_000_000_000, t_end)
     rms, worst = summary(errs)
     # Overhead: the smallest true distance in the window was passed.
@@ -263,6 +264,7 @@ def test_a_malformed_point_setpoint_is_refused_and_nothing_moves(launch, peer):
     assert moved < 0.5, f'the camera axis moved {moved:.2f} deg'
 
 
+@pytest.mark.time_limit(120)
 def test_the_point_topic_tracks_a_target(launch, peer):
     sim, ctl = start_pair(launch)
     truth = Truth(peer, (5.0, -3.0, 0.0))
@@ -271,11 +273,11 @@ def test_the_point_topic_tracks_a_target(launch, peer):
     m = PointStamped()
     m.header.frame_id = 'world'
     m.point.x, m.point.y = 5.0, -3.0
-    t0 = truth.sim_ns_at(time.monotonic())
+    t0 = truth.newest_ns()
     for _ in range(3):
         pub.publish(m)
         time.sleep(0.2)
-    time.sleep(10.0)
+    wait_for(lambda: truth.newest_ns() >= t0 + 10_000_000_000, 60.0, '10 s of simulated time')
     errs = truth.errors_deg(t0 + 3_000_000_000, truth.newest_ns())
     rms, worst = summary(errs)
     print(f'setpoint/point (5, -3, 0): RMS {rms:.3f} deg, max {worst:.3f} deg over {len(errs)} samples')
