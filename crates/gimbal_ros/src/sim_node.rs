@@ -279,23 +279,15 @@ impl EffortIn {
     }
 }
 
-/// Publishes the sensor topics (and the setpoint) of `s` stamped `stamp_ns`;
-/// the vehicle's too when `vehicle` (its sample is due).
-fn publish_sensors(
-    p: &SimPublishers,
-    params: &SimNodeParams,
-    s: &SimSample,
-    stamp_ns: i64,
-    applied: [f64; 3],
-    vehicle: bool,
-) {
+/// Publishes the sensor topics (and the setpoint) of `s` stamped `stamp_ns`.
+fn publish_sensors(p: &SimPublishers, params: &SimNodeParams, s: &SimSample, stamp_ns: i64, applied: [f64; 3]) {
     let m = convert::sensor_messages(params, s, stamp_ns, applied);
     if let Some(sp) = m.setpoint {
         let _ = p.setpoint.publish(sp);
     }
     let _ = p.joint_states.publish(m.joint_states);
     let _ = p.imu.publish(m.imu);
-    if vehicle {
+    if params.publishes_vehicle(s.index) {
         let _ = p.vehicle_imu.publish(convert::vehicle_imu(s, stamp_ns));
         let _ = p.vehicle_odometry.publish(convert::vehicle_odometry(s, stamp_ns));
     }
@@ -453,7 +445,7 @@ fn lockstep_loop(
             continue;
         }
         // Sensors first: the controller computes while the truth goes out.
-        publish_sensors(p, rt.params(), &s, s.stamp_ns, applied, rt.params().publishes_vehicle(s.index));
+        publish_sensors(p, rt.params(), &s, s.stamp_ns, applied);
         let _ = p.clock.publish(Clock { clock: Time::from_nanos(s.stamp_ns) });
         publish_truth(p, node, rt.params(), &s, s.stamp_ns, applied, -1.0);
         let params = rt.params();
@@ -479,7 +471,7 @@ fn lockstep_loop(
                 if started.elapsed() >= timeout {
                     break None;
                 }
-                publish_sensors(p, rt.params(), &s, s.stamp_ns, applied, rt.params().publishes_vehicle(s.index));
+                publish_sensors(p, rt.params(), &s, s.stamp_ns, applied);
                 last_send = Instant::now();
                 continue;
             }
@@ -523,14 +515,6 @@ fn describe_run(p: &SimNodeParams) -> String {
     )
 }
 
-/// For a tick `late_ns` late: the periods to catch up (at most `max`) and
-/// the periods given up beyond that.
-fn periods_behind(late_ns: i64, period_ns: i64, max: i64) -> (i64, u64) {
-    let behind = late_ns.max(0) / period_ns.max(1);
-    let catch_up = behind.min(max);
-    (catch_up, u64::try_from(behind - catch_up).unwrap_or(0))
-}
-
 fn realtime_loop(
     mut rt: SimRuntime,
     cmds: &Receiver<Command>,
@@ -567,31 +551,28 @@ fn realtime_loop(
         }
     };
     // A tick that comes k periods late (a stalled thread, a loaded or
-    // stolen CPU) could advance the physics k + 1 periods under the torque
-    // then held, the truth published for each, the sensors for the newest:
-    // the simulation would keep the wall clock's pace. It does not
-    // (MAX_CATCH_UP = 0): caught up by as little as 3 periods, the
-    // real-time loop through an rclpy relay went unstable on this loaded
-    // VM (46-161 °/s, against 0.5-0.8 °/s without). Advanced once per tick,
-    // the simulation runs slow when starved while the sensors carry wall
-    // time: a gyro integrated over its stamps then turns further than the
-    // payload did (60° against 36° in a yaw slew at about half speed;
-    // docs/limits.md). The periods given up are counted and logged.
-    const MAX_CATCH_UP: i64 = 0;
-    let mut lost_periods: u64 = 0;
-    let mut vehicle_due = false;
-    let mut lost_logged_at: u64 = 0;
+    // stolen CPU) skips the k periods: the physics advances one period per
+    // tick. Catching them up instead (k + 1 periods under the torque then
+    // held) keeps the wall clock's pace, but caught up by as little as 3
+    // periods the real-time loop through an rclpy relay went unstable on a
+    // loaded VM (46-161 °/s, against 0.5-0.8 °/s without). So a starved
+    // simulation runs slow while the sensors carry wall time, and a gyro
+    // integrated over its stamps turns further than the payload did (60°
+    // against 36° in a yaw slew at about half speed; docs/limits.md). The
+    // periods skipped are counted and logged.
+    let mut skipped_periods: u64 = 0;
+    let mut skipped_logged_at: u64 = 0;
     loop {
         let (_, late_ns) = ticker.wait();
-        let (catch_up, lost) = periods_behind(late_ns, ticker_period_ns, MAX_CATCH_UP);
-        if lost > 0 {
-            lost_periods += lost;
-            if lost_periods >= lost_logged_at.saturating_mul(2).max(1) {
+        let skipped = u64::try_from(late_ns / ticker_period_ns).unwrap_or(0);
+        if skipped > 0 {
+            skipped_periods += skipped;
+            if skipped_periods >= skipped_logged_at.saturating_mul(2).max(1) {
                 log::warn!(
-                    "the simulation fell behind the wall clock: {lost_periods} periods given up in all \
+                    "the simulation fell behind the wall clock: {skipped_periods} periods skipped in all \
                      (simulated time runs slower than the sensors' stamps)"
                 );
-                lost_logged_at = lost_periods;
+                skipped_logged_at = skipped_periods;
             }
         }
         steps += 1;
@@ -642,55 +623,31 @@ fn realtime_loop(
         } else {
             stale_logged = false;
         }
-        for k in (0..=catch_up).rev() {
-            let s = *rt.sample();
-            // Borrowed, not cloned: a clone per step allocated (its strings).
-            let params = rt.params();
-            let lim = params.plant.torque_limit_nm;
-            let applied: [f64; 3] = std::array::from_fn(|i| effort[i].clamp(-lim[i], lim[i]));
-            // Sensors carry ROS (wall) time; the truth carries simulation time
-            // since the run started, so runs can be compared sample by sample.
-            let now_ns = wall_ns();
-            let age_s = match effort_stamp_ns {
-                Some(stamp) if fresh => ns_to_s(now_ns - stamp),
-                _ => -1.0,
-            };
-            // Catching up: the sensor samples of the periods already past
-            // are not sent (a driver would deliver them late, in a burst);
-            // the newest is.
-            // A vehicle sample due in a period caught up is sent with the
-            // newest (the vehicle's data would otherwise pause: the
-            // controller's heading reference and feed-forward age).
-            vehicle_due |= params.publishes_vehicle(s.index);
-            if k == 0 && !s.dropped {
-                publish_sensors(p, params, &s, now_ns, applied, vehicle_due);
-                vehicle_due = false;
-            }
-            publish_truth(p, node, params, &s, s.stamp_ns, held.0, held.1);
-            held = (applied, age_s);
-            if let Err(e) = rt.advance(effort) {
-                log::error!("simulation stopped: {e}");
-                return;
-            }
-            if rt.done()
-                && let Some(tx) = reply.take()
-            {
-                let _ = tx.send(Ok(format!("ran {} samples in real time", s.index)));
-            }
+        let s = *rt.sample();
+        // Borrowed, not cloned: a clone per step allocated (its strings).
+        let params = rt.params();
+        let lim = params.plant.torque_limit_nm;
+        let applied: [f64; 3] = std::array::from_fn(|i| effort[i].clamp(-lim[i], lim[i]));
+        // Sensors carry ROS (wall) time; the truth carries simulation time
+        // since the run started, so runs can be compared sample by sample.
+        let now_ns = wall_ns();
+        let age_s = match effort_stamp_ns {
+            Some(stamp) if fresh => ns_to_s(now_ns - stamp),
+            _ => -1.0,
+        };
+        if !s.dropped {
+            publish_sensors(p, params, &s, now_ns, applied);
         }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::periods_behind;
-
-    #[test]
-    fn a_late_tick_catches_up_the_periods_it_missed_up_to_the_cap() {
-        const P: i64 = 1_000_000;
-        assert_eq!(periods_behind(-5, P, 100), (0, 0));
-        assert_eq!(periods_behind(P - 1, P, 100), (0, 0));
-        assert_eq!(periods_behind(3 * P + 10, P, 100), (3, 0));
-        assert_eq!(periods_behind(250 * P, P, 100), (100, 150));
+        publish_truth(p, node, params, &s, s.stamp_ns, held.0, held.1);
+        held = (applied, age_s);
+        if let Err(e) = rt.advance(effort) {
+            log::error!("simulation stopped: {e}");
+            return;
+        }
+        if rt.done()
+            && let Some(tx) = reply.take()
+        {
+            let _ = tx.send(Ok(format!("ran {} samples in real time", s.index)));
+        }
     }
 }
