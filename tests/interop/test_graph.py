@@ -6,7 +6,7 @@ import pytest
 
 import time
 
-from interop_support import PARAM_SERVICES, wait_for, wait_graph
+from interop_support import PARAM_SERVICES, Peer, wait_for, wait_graph
 
 # How long rclpy's graph may take to show our nodes, their topics and
 # services. The controller's action ~/point_at added 14 endpoints (three
@@ -160,3 +160,40 @@ def test_clock_has_a_single_type_with_sim_time(launch, peer):
     assert types == ['rosgraph_msgs/msg/Clock'], f'/clock types {types}'
     readers = peer.node.get_subscriptions_info_by_topic('/clock')
     assert [(i.node_name, i.topic_type) for i in readers] == [('gimbal_controller', 'rosgraph_msgs/msg/Clock')], readers
+
+
+# Start-ups of the controller and the simulator at the same moment as a new
+# rclpy node. Each must appear in rclpy's graph within STARTUP_LIMIT_S.
+# Without the vendored RustDDS's announcements to a newly discovered
+# participant (vendor/rustdds/VENDORED.md, change 13), Fast DDS missed at least
+# one of the two nodes in 1 start-up in 4 (a script starting the pair with a
+# fresh rclpy node each time: 28 of 105) to 1 in 18 (this test: 2 of 36): it
+# acknowledged their SEDP samples but never matched the endpoints. With it:
+# 0 of 30 and 0 of 36, a few nodes seen after about 1.1 s instead of 0.2 s.
+STARTUPS = 20
+STARTUP_LIMIT_S = 5.0
+
+
+def test_nodes_started_together_are_all_seen(launch, domain_id):
+    times = []
+    for i in range(STARTUPS):
+        peer = Peer(domain_id, name=f'interop_peer_{i}')
+        try:
+            c = launch('gimbal_controller', '-r', f'__node:=c{i}')
+            s = launch('gimbal_sim', '-r', f'__node:=s{i}', '-p', 'autostart:=false')
+            t0 = time.monotonic()
+            want = {(f'c{i}', '/'), (f's{i}', '/')}
+            seen = {}
+            while time.monotonic() - t0 < STARTUP_LIMIT_S and len(seen) < 2:
+                for n in want & peer.nodes():
+                    seen.setdefault(n, time.monotonic() - t0)
+                time.sleep(0.02)
+            missing = sorted(want - set(seen))
+            assert not missing, (f'start-up {i + 1} of {STARTUPS}: {missing} not in the rclpy graph after '
+                                 f'{STARTUP_LIMIT_S} s (seen {sorted(peer.nodes())}); earlier start-ups: {times} s')
+            times.append(round(max(seen.values()), 2))
+            c.stop()
+            s.stop()
+        finally:
+            peer.close()
+    print(f'{STARTUPS} start-ups, both nodes seen after (s): {times}')
