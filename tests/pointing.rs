@@ -179,7 +179,7 @@ fn a_vehicle_turn_is_ignored_in_lock_and_followed_in_follow() {
                     );
                     assert!(wrap(after.2 - start.2) > 99.0, "the vehicle turned");
                 }
-                YawMode::Follow => {
+                YawMode::Follow | YawMode::Fpv => {
                     assert!(
                         wrap(after.1 - after.2).abs() < 2.0,
                         "{}: follow 1.5 s after the turn {after:?}",

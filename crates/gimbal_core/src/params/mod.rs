@@ -38,7 +38,9 @@ pub use error::{
 pub use slot::{NamedIndex, Slot};
 pub use spelled::UnknownVariant;
 pub use table::{Field, Meta, Rule, Table, markdown, splice};
-pub use value::{ParamValue, as_bool, as_f64, as_f64_array, as_f64_vec, as_i64, as_string, as_string_array};
+pub use value::{
+    ParamValue, as_bool, as_f64, as_f64_array, as_f64_vec, as_i64, as_i64_array, as_string, as_string_array,
+};
 
 #[cfg(feature = "std")]
 pub use yaml::{

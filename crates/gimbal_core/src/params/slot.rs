@@ -69,6 +69,16 @@ impl Slot for i64 {
     }
 }
 
+impl<const N: usize> Slot for [i64; N] {
+    fn get(&self) -> ParamValue {
+        ParamValue::IntegerArray(self.to_vec())
+    }
+    fn set(&mut self, name: &str, v: &ParamValue) -> Result<(), ParamError> {
+        *self = crate::params::as_i64_array(name, v)?;
+        Ok(())
+    }
+}
+
 impl Slot for u32 {
     fn get(&self) -> ParamValue {
         ParamValue::Integer(i64::from(*self))

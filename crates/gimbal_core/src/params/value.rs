@@ -209,6 +209,19 @@ pub fn as_i64(name: &str, v: &ParamValue) -> Result<i64, ParamError> {
     }
 }
 
+/// An integer array of `N` (doubles are not accepted, as for [`as_i64`]).
+///
+/// # Errors
+/// [`ParamError::WrongType`] for any other type, [`ParamError::WrongLength`].
+pub fn as_i64_array<const N: usize>(name: &str, v: &ParamValue) -> Result<[i64; N], ParamError> {
+    let ParamValue::IntegerArray(xs) = v else { return Err(wrong_type(name, "integer array", v)) };
+    <[i64; N]>::try_from(xs.as_slice()).map_err(|_| ParamError::WrongLength {
+        name: name.to_owned(),
+        expected: N,
+        got: xs.len(),
+    })
+}
+
 /// A bool.
 ///
 /// # Errors

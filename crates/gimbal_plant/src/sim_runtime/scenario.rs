@@ -72,6 +72,9 @@ pub struct Scenario {
     pub yaw_turn_start_s: f64,
     /// Length of the turn (0 = off), s.
     pub yaw_turn_duration_s: f64,
+    /// Length of the turn's raised-cosine roll-in and roll-out (0: a step,
+    /// which the prescribed base motion passes straight to the payload), s.
+    pub yaw_turn_rise_s: f64,
     /// Frame vibration (a UAV's rotors, typically 80-200 Hz) frequency per base axis (x, y, z), Hz.
     pub vibration_hz: [f64; 3],
     /// Amplitude of the vibration per base axis (x, y, z), rad/s.
@@ -125,6 +128,10 @@ gimbal_core::param_table! {
         yaw_turn_start_s = 0.0 => ("scenario.yaw_turn_start_s", "s", Rule::NonNegative, "base-yaw turn start"),
         yaw_turn_duration_s = 0.0 => (
             "scenario.yaw_turn_duration_s", "s", Rule::NonNegative, "base-yaw turn length (0: off)"
+        ),
+        yaw_turn_rise_s = 0.0 => (
+            "scenario.yaw_turn_rise_s", "s", Rule::NonNegative,
+            "base-yaw turn: raised-cosine roll-in and roll-out within the turn's length (0: a rate step)"
         ),
         vibration_hz = [0.0; 3] => (
             "scenario.vibration_hz", "Hz", Rule::NonNegative,
@@ -238,7 +245,17 @@ impl Scenario {
                 }
                 if i == 2 && self.yaw_turn_rate_rad_s != 0.0 && self.yaw_turn_duration_s > 0.0 {
                     let (t0, t1) = (self.yaw_turn_start_s, self.yaw_turn_start_s + self.yaw_turn_duration_s);
-                    parts.push(Signal::Steps { times_s: vec![t0, t1], values: vec![self.yaw_turn_rate_rad_s, 0.0] });
+                    let rise = self.yaw_turn_rise_s.min(0.5 * self.yaw_turn_duration_s);
+                    parts.push(if rise > 0.0 {
+                        Signal::Pulse {
+                            start_s: t0,
+                            rise_s: rise,
+                            hold_s: self.yaw_turn_duration_s - 2.0 * rise,
+                            value: self.yaw_turn_rate_rad_s,
+                        }
+                    } else {
+                        Signal::Steps { times_s: vec![t0, t1], values: vec![self.yaw_turn_rate_rad_s, 0.0] }
+                    });
                 }
                 if parts.len() == 1 { parts.remove(0) } else { Signal::Sum(parts) }
             }),

@@ -68,6 +68,11 @@ pub(crate) enum Input {
         position: Option<([f64; 3], Option<[f64; 3]>, String)>,
         rx_ns: i64,
     },
+    /// `joy`: a joystick's axes.
+    Joy {
+        axes: Vec<f32>,
+        rx_ns: i64,
+    },
     /// `setpoint/point`: a place (x, y, z), m, in `frame`.
     PointSetpoint {
         stamp_ns: i64,
@@ -256,6 +261,7 @@ fn apply(
             };
             rate_taken.and(attitude_taken)
         }
+        Input::Joy { axes, rx_ns } => rt.on_joy(&axes, rx_ns),
         Input::PointSetpoint { stamp_ns, target, frame, rx_ns } => match point.check_frame(&frame) {
             Ok(()) => rt.on_point_setpoint(stamp_ns, target, rx_ns),
             Err(expected) => Err(rt.refuse_point_frame("setpoint/point", frame, expected)),

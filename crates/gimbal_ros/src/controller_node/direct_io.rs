@@ -30,6 +30,8 @@ pub(super) const ANGLE_TOKEN: mio1::Token = mio1::Token(4);
 pub(super) const ATTITUDE_TOKEN: mio1::Token = mio1::Token(5);
 /// mio token of `setpoint/point`.
 pub(super) const POINT_TOKEN: mio1::Token = mio1::Token(7);
+/// mio token of `joy` (always in the check poll: a joystick never wakes the loop).
+pub(super) const JOY_TOKEN: mio1::Token = mio1::Token(8);
 
 /// The DDS endpoints the node's control thread serves itself (none in
 /// `test_support`): it takes every subscription's samples from its reader
@@ -101,6 +103,7 @@ impl Readers {
             reg.register(&mut self.r.angle, ANGLE_TOKEN, mio1::Interest::READABLE)?;
             reg.register(&mut self.r.attitude, ATTITUDE_TOKEN, mio1::Interest::READABLE)?;
             reg.register(&mut self.r.point, POINT_TOKEN, mio1::Interest::READABLE)?;
+            reg.register(&mut self.r.joy, JOY_TOKEN, mio1::Interest::READABLE)?;
         }
         Ok(())
     }
@@ -152,7 +155,7 @@ impl Readers {
         for ev in &self.check_events {
             match ev.token() {
                 CLOCK_TOKEN => clock = true,
-                RATE_TOKEN | ANGLE_TOKEN | ATTITUDE_TOKEN | POINT_TOKEN => setpoints = true,
+                RATE_TOKEN | ANGLE_TOKEN | ATTITUDE_TOKEN | POINT_TOKEN | JOY_TOKEN => setpoints = true,
                 _ => {}
             }
         }
@@ -174,28 +177,29 @@ impl Readers {
         }
         if setpoints_ready {
             let vector = |m: &Vector3Stamped| (m.header.stamp.to_nanos(), [m.vector.x, m.vector.y, m.vector.z]);
-            let ok = take_each(&r.rate, "setpoint/rate", errors, |m| {
-                let (stamp_ns, v) = vector(&m);
-                handle(Input::RateSetpoint { stamp_ns, v, rx_ns: clock.now_ns() })
-            }) && take_each(&r.angle, "setpoint/angle", errors, |m| {
-                let (stamp_ns, v) = vector(&m);
-                handle(Input::AngleSetpoint { stamp_ns, v, rx_ns: clock.now_ns() })
-            }) && take_each(&r.attitude, "setpoint/attitude", errors, |m| {
-                let o = m.quaternion;
-                handle(Input::AttitudeSetpoint {
-                    stamp_ns: m.header.stamp.to_nanos(),
-                    q: [o.x, o.y, o.z, o.w],
-                    rx_ns: clock.now_ns(),
-                })
-            }) && take_each(&r.point, "setpoint/point", errors, |m| {
-                let p = m.point;
-                handle(Input::PointSetpoint {
-                    stamp_ns: m.header.stamp.to_nanos(),
-                    target: [p.x, p.y, p.z],
-                    frame: m.header.frame_id,
-                    rx_ns: clock.now_ns(),
-                })
-            });
+            let ok =
+                take_each(&r.rate, "setpoint/rate", errors, |m| {
+                    let (stamp_ns, v) = vector(&m);
+                    handle(Input::RateSetpoint { stamp_ns, v, rx_ns: clock.now_ns() })
+                }) && take_each(&r.angle, "setpoint/angle", errors, |m| {
+                    let (stamp_ns, v) = vector(&m);
+                    handle(Input::AngleSetpoint { stamp_ns, v, rx_ns: clock.now_ns() })
+                }) && take_each(&r.attitude, "setpoint/attitude", errors, |m| {
+                    let o = m.quaternion;
+                    handle(Input::AttitudeSetpoint {
+                        stamp_ns: m.header.stamp.to_nanos(),
+                        q: [o.x, o.y, o.z, o.w],
+                        rx_ns: clock.now_ns(),
+                    })
+                }) && take_each(&r.point, "setpoint/point", errors, |m| {
+                    let p = m.point;
+                    handle(Input::PointSetpoint {
+                        stamp_ns: m.header.stamp.to_nanos(),
+                        target: [p.x, p.y, p.z],
+                        frame: m.header.frame_id,
+                        rx_ns: clock.now_ns(),
+                    })
+                }) && take_each(&r.joy, "joy", errors, |m| handle(Input::Joy { axes: m.axes, rx_ns: clock.now_ns() }));
             if !ok {
                 return false;
             }

@@ -6,7 +6,7 @@ use ros2_client::Subscription;
 use super::params::ControllerNodeParams;
 use super::vehicle_input::VehicleSource;
 use crate::common::{NodeError, Startup, qos, subscription};
-use crate::msgs::{Clock, Imu, JointState, Odometry, PointStamped, QuaternionStamped, Vector3Stamped};
+use crate::msgs::{Clock, Imu, JointState, Joy, Odometry, PointStamped, QuaternionStamped, Vector3Stamped};
 use crate::qos::{Reliability, TopicQos};
 
 /// Everything `gimbal_controller` subscribes to.
@@ -18,6 +18,8 @@ pub(crate) struct Subscriptions {
     pub(crate) attitude: Subscription<QuaternionStamped>,
     /// `setpoint/point`: a place to look at, in the odometry's world frame.
     pub(crate) point: Subscription<PointStamped>,
+    /// `joy`: a joystick, for manual control (`manual.*`).
+    pub(crate) joy: Subscription<Joy>,
     /// `vehicle/imu`: the vehicle's attitude (its orientation), for `attitude.heading_source: vehicle`.
     pub(crate) vehicle_imu: Subscription<Imu>,
     /// `vehicle/odometry`: the same from the autopilot's odometry.
@@ -29,7 +31,7 @@ pub(crate) struct Subscriptions {
 
 impl Subscriptions {
     /// Sensors with `qos.sensor.*`, setpoints with `qos.command.*`,
-    /// `/clock` best effort, keep last 1.
+    /// `/clock` best effort, keep last 1, `joy` best effort, keep last 10.
     pub(super) fn create(
         node: &mut ros2_client::Node,
         st: &Startup,
@@ -37,6 +39,10 @@ impl Subscriptions {
     ) -> Result<Self, NodeError> {
         let (sensor, command) = (qos(p.sensor_qos()), qos(p.command_qos()));
         let clock_qos = qos(TopicQos { reliability: Reliability::BestEffort, depth: 1 });
+        // Best effort matches a joystick publisher of either kind (joy_node
+        // publishes reliable, others with the sensor profile); the newest
+        // reading is all that matters.
+        let joy_qos = qos(TopicQos { reliability: Reliability::BestEffort, depth: 10 });
         Ok(Self {
             imu: subscription(node, st, "imu", &sensor)?,
             joint_states: subscription(node, st, "joint_states", &sensor)?,
@@ -44,6 +50,7 @@ impl Subscriptions {
             angle: subscription(node, st, "setpoint/angle", &command)?,
             attitude: subscription(node, st, "setpoint/attitude", &command)?,
             point: subscription(node, st, "setpoint/point", &command)?,
+            joy: subscription(node, st, "joy", &joy_qos)?,
             vehicle_imu: subscription(node, st, "vehicle/imu", &sensor)?,
             vehicle_odometry: subscription(node, st, "vehicle/odometry", &sensor)?,
             vehicle_source: p.vehicle_source,

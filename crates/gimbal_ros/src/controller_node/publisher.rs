@@ -563,6 +563,7 @@ fn diagnostics(name: &str, rate_hz: f64, snap: &Snapshot, now_ns: i64) -> Diagno
             KeyValue::new("effort_nm", format!("{:?}", o.out.effort_nm)),
             KeyValue::new("feedforward_nm", format!("{:?}", o.out.feedforward_nm)),
             KeyValue::new("feedforward_steps", c.feedforward_steps),
+            KeyValue::new("manual_steps", c.manual_steps),
             KeyValue::new("feedforward_limited_steps", c.feedforward_limited_steps),
             KeyValue::new("frame_feedforward_steps", c.frame_feedforward_steps),
             KeyValue::new("vehicle_rate_bias_rad_s", format!("{:?}", o.vehicle_rate_bias_rad_s)),

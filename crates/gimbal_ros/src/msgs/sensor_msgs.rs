@@ -62,3 +62,15 @@ ros_message!(
         ("effort", "float64[]"),
     ]
 );
+
+/// `sensor_msgs/msg/Joy`: a joystick's axes (−1..1) and buttons.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Joy {
+    /// Stamp of the reading.
+    pub header: Header,
+    /// The axes, each −1..1.
+    pub axes: Vec<f32>,
+    /// The buttons, 0 or 1.
+    pub buttons: Vec<i32>,
+}
+ros_message!(Joy, "sensor_msgs", "Joy", [("header", "std_msgs/Header"), ("axes", "float32[]"), ("buttons", "int32[]")]);

@@ -6,7 +6,8 @@ use nalgebra::{UnitQuaternion, Vector3};
 use gimbal_core::control::estimator::{AttitudeEstimator, AttitudeSource};
 use gimbal_core::geometry::{attitude, kinematics};
 
-use super::{ControllerRuntime, YawMode};
+use super::follow::{JOIN_S, Join, Target, step_law, wrap_pi};
+use super::{AxisMode, ControllerRuntime};
 
 impl ControllerRuntime {
     /// The attitude estimate (payload → reference) and the gyro-bias
@@ -109,73 +110,181 @@ impl ControllerRuntime {
         [rate[0], rate[1], rate[2]]
     }
 
-    /// The attitude error log(q_d⁻¹ ⊗ q) (payload x, y, z), rad, for an
-    /// attitude command (REP-103 roll, pitch, yaw), with the yaw target
-    /// brought towards its goal (vehicle heading + yaw in follow, the yaw in
-    /// lock) through a first-order lag of `yaw_follow_time_s`: no jump when
-    /// the mode or the command changes.
-    pub(super) fn attitude_error(&mut self, euler: [f64; 3], dt: f64) -> [f64; 3] {
+    /// The attitude command's feed-forward rate and error (both payload x,
+    /// y, z; rad/s, rad) for an attitude command `euler` (REP-103 roll,
+    /// pitch, yaw), each axis per its mode (`roll_mode`, `pitch_mode`,
+    /// `yaw_mode`):
+    /// - yaw in lock and follow, roll and pitch in follow: the target
+    ///   approaches its goal (the setpoint; in follow, plus the vehicle's
+    ///   angle, behind a deadband) under the follow shaping
+    ///   ([`super::follow`]); yaw's first-order lag is `yaw_follow_time_s`;
+    /// - roll and pitch in lock, and fpv axes: the target is the goal (in fpv
+    ///   the vehicle's angle plus the setpoint, rigidly);
+    /// - after a mode change the axis's setpoint angle is taken again in the
+    ///   new mode's frame (the camera stays where it looks), and the target
+    ///   blends from the old law into the new over [`JOIN_S`]: no jump.
+    ///
+    /// The rate fed forward is the targets' shaped motion (not their jumps
+    /// with the setpoint or the vehicle); the error is log(q_d⁻¹ ⊗ q).
+    pub(super) fn attitude_error(&mut self, mut euler: [f64; 3], dt: f64) -> ([f64; 3], [f64; 3]) {
         let q = self.estimator.attitude();
-        // The vehicle's own heading when it says it; else from the estimate
-        // and the joint angles.
-        // Only when this step's update used it (fresh, not a jump).
+        let p = &self.params;
+        let modes = [p.roll_mode, p.pitch_mode, p.yaw_mode];
+        // The vehicle's own attitude when it says it (only when this step's
+        // update used it: fresh, not a jump); else from the estimate and
+        // the joint angles; unknown without joint angles (the axis then acts
+        // as in lock).
         let fresh = if self.vehicle.stale { None } else { self.imu.and_then(|i| self.fresh_vehicle(i.stamp_ns)) };
-        let vehicle_yaw = match (self.params.yaw_mode, self.joints, fresh) {
-            (YawMode::Follow, _, Some(v)) => Some(attitude::to_euler(&v)[2]),
-            (YawMode::Follow, Some(j), None) => {
-                let base = q * kinematics::payload_in_base(&Vector3::from(j.value.0)).inverse();
-                Some(attitude::to_euler(&base)[2])
-            }
-            // Without joint angles the vehicle's heading is unknown: follow acts as lock.
-            _ => None,
-        };
-        let k = 1.0 - (-dt / self.params.yaw_follow_time_s).exp();
-        let goal = match vehicle_yaw {
-            Some(v) => {
-                // The vehicle's heading, low-passed (its yaw wobble is a
-                // disturbance to reject, not a turn to follow), then a
-                // backlash: the goal is dragged along only by the part of the
-                // heading change beyond the deadband.
-                // The vehicle's own heading is not low-passed: the yaw
-                // target's lag below is then the only smoothing (one lag,
-                // not two, behind a turn); the deadband rejects its wobble.
-                let h = *self.vehicle_yaw_lpf_rad.get_or_insert(v);
-                // Back from the estimate's heading (low-passed, so behind in a
-                // turn) to the vehicle's: low-passed too until within 0.5°, then
-                // direct; no jump either way.
-                let direct =
-                    fresh.is_some() && (self.vehicle.yaw_direct || wrap_pi(v - h).abs() < 0.5_f64.to_radians());
-                self.vehicle.yaw_direct = direct;
-                let h = if direct { v } else { wrap_pi(h + k * wrap_pi(v - h)) };
-                self.vehicle_yaw_lpf_rad = Some(h);
-                let raw = h + euler[2];
-                let g = *self.yaw_goal_rad.get_or_insert(raw);
-                let d = wrap_pi(raw - g);
-                let db = self.params.yaw_follow_deadband_rad;
-                let g = wrap_pi(g + (d - d.clamp(-db, db)));
-                self.yaw_goal_rad = Some(g);
-                g
-            }
-            None => {
-                self.yaw_goal_rad = None;
-                self.vehicle_yaw_lpf_rad = None;
-                euler[2]
+        let vehicle = match (modes.iter().any(|m| *m != AxisMode::Lock), fresh, self.joints) {
+            (false, ..) | (true, None, None) => None,
+            (true, Some(v), _) => Some(attitude::to_euler(&v)),
+            (true, None, Some(j)) => {
+                Some(attitude::to_euler(&(q * kinematics::payload_in_base(&Vector3::from(j.value.0)).inverse())))
             }
         };
-        // The first target: the estimate's heading in the sense of this
-        // command's roll and pitch (not its Euler yaw, which at and near
-        // nadir is any angle: the payload would be turned to it).
-        let y = *self.yaw_target_rad.get_or_insert_with(|| attitude::heading_for(&q, euler[0], euler[1]));
-        let y = wrap_pi(y + k * wrap_pi(goal - y));
-        self.yaw_target_rad = Some(y);
-        let qd = attitude::from_euler(euler[0], euler[1], y);
+        let (follow, yaw_time_s) = (self.params.follow, self.params.yaw_follow_time_s);
+        let estimate = attitude::to_euler(&q);
+        let effective = |m: AxisMode| if vehicle.is_some() { m } else { AxisMode::Lock };
+        let mut target = [0.0; 3];
+        let mut rate = [0.0; 3];
+        for i in 0..3 {
+            let mode = effective(modes[i]);
+            let shape = follow.shape(i, yaw_time_s);
+            // Yaw's goal is approached through its lag in lock too.
+            let shaped = |m: AxisMode| m == AxisMode::Follow || (i == 2 && m == AxisMode::Lock);
+            let prev = self.targets.modes.map(|m| m[i]);
+            if let Some(prev) = prev.filter(|p| *p != mode) {
+                // The old law goes on, blended out; the new starts from the
+                // target in force.
+                let setpoint = euler[i];
+                self.targets.join[i] =
+                    self.targets.target[i].map(|from| Join { from_mode: Some(prev), from, setpoint, since: 0.0 });
+                if let Some(t) = &mut self.targets.target[i] {
+                    t.rate = 0.0;
+                }
+                if mode == AxisMode::Follow {
+                    self.targets.held_goal[i] = None;
+                }
+                // The camera stays where it looks: the setpoint's angle on
+                // this axis is taken again in the new mode's frame.
+                if let (Some(t), Some(v)) = (self.targets.target[i], vehicle) {
+                    let relative = if mode == AxisMode::Lock { 0.0 } else { v[i] };
+                    let a = wrap_pi(t.angle - relative);
+                    euler[i] =
+                        if i == 1 { a.clamp(-std::f64::consts::FRAC_PI_2, std::f64::consts::FRAC_PI_2) } else { a };
+                    if let super::Command::Attitude(e) = &mut self.reference {
+                        e[i] = euler[i];
+                    }
+                }
+            }
+            let goal = self.axis_goal(i, mode, vehicle, euler, fresh.is_some(), dt);
+            if self.targets.target[i].is_none() {
+                // The first target: in lock the goal (roll and pitch go
+                // there, as a setpoint does), else where the payload is,
+                // joined from there (yaw: the estimate's heading in the sense
+                // of this command's roll and pitch, not its Euler yaw, which at
+                // and near nadir is any angle: the payload would be turned to
+                // it).
+                let start = match (i, mode) {
+                    (2, _) => attitude::heading_for(&q, euler[0], euler[1]),
+                    (_, AxisMode::Lock) => goal,
+                    _ => estimate[i],
+                };
+                let t = Target { angle: start, rate: 0.0 };
+                self.targets.target[i] = Some(t);
+                if !shaped(mode) && mode != AxisMode::Lock {
+                    self.targets.join[i] = Some(Join { from_mode: None, from: t, setpoint: euler[i], since: 0.0 });
+                }
+            }
+            let Some(t) = &mut self.targets.target[i] else { continue };
+            let to_ff = step_law(t, goal, shaped(mode), &shape, dt);
+            let to = *t;
+            (target[i], rate[i]) = match self.targets.join[i] {
+                Some(mut j) if j.since + dt < JOIN_S => {
+                    j.since += dt;
+                    let from_ff = match j.from_mode {
+                        Some(m) => {
+                            let mut old = euler;
+                            old[i] = j.setpoint;
+                            let g = self.axis_goal(i, m, vehicle, old, fresh.is_some(), dt);
+                            step_law(&mut j.from, g, shaped(m), &shape, dt)
+                        }
+                        None => 0.0,
+                    };
+                    self.targets.join[i] = Some(j);
+                    let w = j.weight();
+                    (wrap_pi(j.from.angle + w * wrap_pi(to.angle - j.from.angle)), (1.0 - w) * from_ff + w * to_ff)
+                }
+                _ => {
+                    self.targets.join[i] = None;
+                    (to.angle, to_ff)
+                }
+            };
+            // Follow's state only while a law in force uses it.
+            let follows = |m: Option<AxisMode>| m == Some(AxisMode::Follow);
+            if !follows(Some(mode)) && !follows(self.targets.join[i].and_then(|j| j.from_mode)) {
+                self.targets.held_goal[i] = None;
+                if i == 2 {
+                    self.vehicle_yaw_lpf_rad = None;
+                }
+            }
+        }
+        self.targets.modes = Some(modes.map(effective));
+        // Pitch stays a pitch.
+        target[1] = target[1].clamp(-std::f64::consts::FRAC_PI_2, std::f64::consts::FRAC_PI_2);
+        let qd = attitude::from_euler(target[0], target[1], target[2]);
+        let rate = euler_rates_to_body(target[0], target[1], rate);
         let e = attitude::log(&(qd.inverse() * q));
-        [e[0], e[1], e[2]]
+        (rate, [e[0], e[1], e[2]])
+    }
+
+    /// Axis `i`'s goal in `mode` for the setpoint `euler`: in lock the
+    /// setpoint; in fpv the vehicle's angle plus it; in follow the same
+    /// behind the deadband (yaw: the heading of [`Self::follow_heading`]).
+    fn axis_goal(
+        &mut self,
+        i: usize,
+        mode: AxisMode,
+        vehicle: Option<[f64; 3]>,
+        euler: [f64; 3],
+        fresh: bool,
+        dt: f64,
+    ) -> f64 {
+        match (mode, vehicle) {
+            (AxisMode::Follow, Some(v)) if i == 2 => {
+                let h = self.follow_heading(v[2], fresh, dt);
+                self.targets.backlash(2, h + euler[2], self.params.yaw_follow_deadband_rad)
+            }
+            (AxisMode::Follow, Some(v)) => {
+                self.targets.backlash(i, v[i] + euler[i], self.params.follow.deadband_rad[i])
+            }
+            (AxisMode::Fpv, Some(v)) => wrap_pi(v[i] + euler[i]),
+            _ => euler[i],
+        }
+    }
+
+    /// Follow mode's heading to follow: the vehicle's heading `v`, low-passed
+    /// (its yaw wobble is a disturbance to reject, not a turn to follow)
+    /// while it comes from the estimate; the vehicle's own heading (`fresh`)
+    /// is not: the yaw target's lag is then the only smoothing (one lag, not
+    /// two, behind a turn), and the deadband rejects its wobble. Back from the
+    /// estimate's heading (low-passed, so behind in a turn) to the vehicle's:
+    /// low-passed too until within 0.5°, then direct; no jump either way.
+    fn follow_heading(&mut self, v: f64, fresh: bool, dt: f64) -> f64 {
+        let k = 1.0 - (-dt / self.params.yaw_follow_time_s).exp();
+        let h = *self.vehicle_yaw_lpf_rad.get_or_insert(v);
+        let direct = fresh && (self.vehicle.yaw_direct || wrap_pi(v - h).abs() < 0.5_f64.to_radians());
+        self.vehicle.yaw_direct = direct;
+        let h = if direct { v } else { wrap_pi(h + k * wrap_pi(v - h)) };
+        self.vehicle_yaw_lpf_rad = Some(h);
+        h
     }
 }
 
-/// `a` wrapped into (−π, π].
-fn wrap_pi(a: f64) -> f64 {
-    let w = a.rem_euclid(std::f64::consts::TAU);
-    if w > std::f64::consts::PI { w - std::f64::consts::TAU } else { w }
+/// The body rates (x, y, z) of the REP-103 (z-y-x) Euler angles roll `r`
+/// and pitch `p` changing at `d` (roll, pitch, yaw rates), rad/s.
+fn euler_rates_to_body(r: f64, p: f64, d: [f64; 3]) -> [f64; 3] {
+    let (sr, cr) = r.sin_cos();
+    let (sp, cp) = p.sin_cos();
+    [d[0] - sp * d[2], cr * d[1] + sr * cp * d[2], -sr * d[1] + cr * cp * d[2]]
 }

@@ -73,6 +73,16 @@ pub enum InputError {
         /// Now.
         now_ns: i64,
     },
+    /// A `joy` axis the mapping reads is missing or unusable.
+    #[error("joy: {field} = {value} {reason}")]
+    Joy {
+        /// Which entry, e.g. `axes[3]`.
+        field: String,
+        /// The value.
+        value: f64,
+        /// Why it is refused.
+        reason: &'static str,
+    },
     /// A field is outside its valid range (not a parameter: a definition).
     #[error("{topic}: {field} = {value} {reason}")]
     Invalid {

@@ -16,7 +16,9 @@ use gimbal_core::edges::{CalibrationState, EnableRefused, GyroCalibration, Mount
 use gimbal_core::params::{ParamError, Parameters};
 
 mod attitude;
+mod follow;
 mod inputs;
+mod manual;
 mod params;
 mod pointing;
 mod setpoints;
@@ -27,9 +29,11 @@ mod vehicle;
 #[cfg(test)]
 mod tests;
 
+pub use follow::FollowParams;
 pub use inputs::{ImuExtras, InputError, match_joint_state};
+pub use manual::ManualParams;
 use params::filter_param_error;
-pub use params::{ControllerParams, Kinematics, Trigger, YawMode};
+pub use params::{AxisMode, ControllerParams, Kinematics, Trigger, YawMode};
 pub use pointing::PointRefused;
 pub use status::{Command, Counters, Status, StepOutput};
 
@@ -60,10 +64,10 @@ pub struct ControllerRuntime {
     /// Stamp of the IMU sample the estimator last took in, ns (None: none
     /// since start, reset or the IMU's clock restarting).
     attitude_stamp_ns: Option<i64>,
-    /// Filtered yaw target of an attitude command, rad (None: not yet / rate command).
-    yaw_target_rad: Option<f64>,
-    /// Follow mode: the yaw goal behind the deadband, rad (None: not in follow).
-    yaw_goal_rad: Option<f64>,
+    /// The attitude command's targets per axis (None: not yet / another command).
+    targets: follow::AxisTargets,
+    /// The joystick.
+    manual: manual::ManualTrack,
     /// Follow mode: the vehicle's heading, low-passed, rad.
     vehicle_yaw_lpf_rad: Option<f64>,
     last_sample_ns: Option<i64>,
@@ -131,8 +135,8 @@ impl ControllerRuntime {
             imu_extras: ImuExtras::default(),
             estimator: AttitudeEstimator::default(),
             attitude_stamp_ns: None,
-            yaw_target_rad: None,
-            yaw_goal_rad: None,
+            targets: follow::AxisTargets::default(),
+            manual: manual::ManualTrack::default(),
             vehicle_yaw_lpf_rad: None,
             last_sample_ns: None,
             counters: Counters::default(),
@@ -294,9 +298,8 @@ impl ControllerRuntime {
         self.imu_extras = ImuExtras::default();
         self.estimator.reset();
         self.attitude_stamp_ns = None;
-        self.yaw_target_rad = None;
-        self.yaw_goal_rad = None;
-        self.vehicle_yaw_lpf_rad = None;
+        self.clear_attitude_targets();
+        self.manual = manual::ManualTrack::default();
         self.pointing = pointing::PointTrack::default();
         self.last_sample_ns = None;
         self.has_run = false;

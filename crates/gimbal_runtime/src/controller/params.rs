@@ -35,17 +35,25 @@ pub enum Kinematics("kinematics") {
 }
 
 gimbal_core::spelled_enum! {
-/// What the yaw of an attitude setpoint means (MAVLink gimbal protocol v2,
+/// What an axis's angle in an attitude setpoint means (`roll_mode`,
+/// `pitch_mode`, `yaw_mode`; for yaw, MAVLink gimbal protocol v2's
 /// GIMBAL_MANAGER_FLAGS_YAW_LOCK).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum YawMode("yaw mode") {
-    /// Yaw relative to the vehicle: the payload turns with it (smoothly,
-    /// `yaw_follow_time_s`); roll and pitch stay earth-stabilized.
+pub enum AxisMode("axis mode") {
+    /// Relative to the vehicle: the payload turns with it, smoothly
+    /// (`yaw_follow_time_s`, `follow.*`), behind a deadband.
     Follow => "follow",
-    /// Yaw in the earth frame, whatever the vehicle does.
+    /// In the earth frame, whatever the vehicle does.
     Lock => "lock",
+    /// Relative to the vehicle, rigidly: no deadband, no lag (first-person
+    /// view: with roll and pitch in fpv the horizon tilts with the vehicle).
+    /// On a switch to it the target joins the vehicle's angle smoothly.
+    Fpv => "fpv",
 }
 }
+
+/// The yaw axis's [`AxisMode`].
+pub type YawMode = AxisMode;
 
 /// The controller runtime's parameters (the node's own, QoS, `/tf`,
 /// real-time, lifecycle and the debug rate, are `gimbal_ros`'s
@@ -96,10 +104,18 @@ pub struct ControllerParams {
     pub vehicle_max_jump_rad: f64,
     /// Meaning of the yaw of attitude setpoints.
     pub yaw_mode: YawMode,
+    /// Meaning of the roll of attitude setpoints.
+    pub roll_mode: AxisMode,
+    /// Meaning of the pitch of attitude setpoints.
+    pub pitch_mode: AxisMode,
     /// Time constant of the yaw target's approach, s.
     pub yaw_follow_time_s: f64,
     /// Follow mode: backlash of the yaw goal around the vehicle's heading (plus the setpoint), rad.
     pub yaw_follow_deadband_rad: f64,
+    /// Follow shaping (`follow.*`).
+    pub follow: super::follow::FollowParams,
+    /// Joystick mapping (`manual.*`).
+    pub manual: super::manual::ManualParams,
     /// Gyro filter chain between the IMU and the controller (`gyro_filter.*`), designed at `rate_hz`.
     pub gyro_filter: GyroFilterParams,
     /// Controller choice and gains.
@@ -192,7 +208,15 @@ gimbal_core::param_table! {
         ),
         yaw_mode = YawMode::Follow => (
             "yaw_mode", "", Rule::None,
-            "yaw of angle and attitude setpoints: follow (relative to the vehicle) | lock (earth frame)"
+            "yaw of angle and attitude setpoints: follow (relative to the vehicle, smoothly) | lock (earth frame) | fpv (relative to the vehicle, rigidly)"
+        ),
+        roll_mode = AxisMode::Lock => (
+            "roll_mode", "", Rule::None,
+            "roll of angle and attitude setpoints: lock (earth frame, level) | follow (relative to the vehicle, smoothly) | fpv (relative to the vehicle, rigidly)"
+        ),
+        pitch_mode = AxisMode::Lock => (
+            "pitch_mode", "", Rule::None,
+            "pitch of angle and attitude setpoints: lock (earth frame) | follow (relative to the vehicle, smoothly) | fpv (relative to the vehicle, rigidly)"
         ),
         // Follow: to the vehicle's heading plus the setpoint, which is
         // low-passed with the same time constant first; lock: to the setpoint.
@@ -204,6 +228,8 @@ gimbal_core::param_table! {
             "yaw_follow_deadband_rad", "rad", Rule::NonNegative,
             "follow mode: the yaw goal moves only beyond this from the vehicle's heading"
         ),
+        follow => table,
+        manual => table,
         edges => table,
         gyro_filter => table,
         // The product's law; the paper's (`paper`) stays selectable and is
@@ -239,6 +265,16 @@ impl ControllerParams {
                 "vehicle",
                 format!("needs attitude.source complementary (it is {})", self.attitude.source.as_str()),
             ));
+        }
+        for i in 0..3 {
+            let r = self.manual.max_rate_rad_s[i];
+            if r.abs() > self.max_setpoint_rate_rad_s {
+                return Err(ParamError::invalid(
+                    &format!("manual.max_rate_rad_s[{i}]"),
+                    r,
+                    format!("must be within limits.max_setpoint_rate_rad_s = {}", self.max_setpoint_rate_rad_s),
+                ));
+            }
         }
         self.edges.validate()?;
         self.gyro_filter.design(self.rate_hz).map_err(|e| filter_param_error(&e))?;

@@ -55,6 +55,8 @@ pub struct Counters {
     /// Joint states accepted without velocities: their joint rates count as
     /// zero, so the friction feed-forward sees no motion.
     pub joint_states_without_velocity: u64,
+    /// Steps in which a joystick stick (`joy`, `manual.*`) moved the command.
+    pub manual_steps: u64,
     /// Steps that added a non-zero feed-forward (`feedforward.*`).
     pub feedforward_steps: u64,
     /// Steps in which `feedforward.max_nm` cut some joint's feed-forward.

@@ -42,7 +42,7 @@ impl ControllerRuntime {
         }
     }
 
-    fn run(&mut self, stamp_ns: i64, status: Status) -> StepOutput {
+    fn run(&mut self, stamp_ns: i64, status: Status, now_ns: i64) -> StepOutput {
         let dt = self.dt_s;
         let status = match status {
             Status::Running if !self.calibration.ready() => Status::Calibrating,
@@ -79,27 +79,29 @@ impl ControllerRuntime {
                 self.has_run = true;
                 let gyro = self.gyro_filter.step(imu.value);
                 let rate_xyz = self.update_attitude(axes::joint_to_payload(gyro), imu.stamp_ns, dt);
+                self.apply_manual(now_ns, dt);
                 if !matches!(self.reference, Command::Point(_)) {
                     self.pointing.look = None;
                     self.pointing.commanded = None;
                 }
+                let mut attitude_rate = [0.0; 3];
                 let reference = match self.reference {
                     Command::Rate(r) => {
-                        self.yaw_target_rad = None;
-                        self.yaw_goal_rad = None;
-                        self.vehicle_yaw_lpf_rad = None;
+                        self.clear_attitude_targets();
                         Reference { rate_rad_s: axes::payload_to_joint(r), angle_error_rad: None }
                     }
-                    Command::Attitude(euler) => Reference {
-                        rate_rad_s: [0.0; 3],
-                        angle_error_rad: Some(axes::payload_to_joint(self.attitude_error(euler, dt))),
-                    },
+                    Command::Attitude(euler) => {
+                        let (rate, error) = self.attitude_error(euler, dt);
+                        attitude_rate = rate;
+                        Reference {
+                            rate_rad_s: axes::payload_to_joint(rate),
+                            angle_error_rad: Some(axes::payload_to_joint(error)),
+                        }
+                    }
                     Command::Point(target) => {
                         // The yaw of a later angle setpoint starts afresh
                         // from the attitude then.
-                        self.yaw_target_rad = None;
-                        self.yaw_goal_rad = None;
-                        self.vehicle_yaw_lpf_rad = None;
+                        self.clear_attitude_targets();
                         let q = self.estimator.attitude();
                         let (rate, error) = self.pointing_reference(target, &q, imu.stamp_ns, dt);
                         Reference {
@@ -123,7 +125,7 @@ impl ControllerRuntime {
                 };
                 let payload_rate = match self.reference {
                     Command::Rate(r) => r,
-                    Command::Attitude(_) => [0.0; 3],
+                    Command::Attitude(_) => attitude_rate,
                     Command::Point(_) => self.pointing.rate_rad_s,
                 };
                 let ff = self.feedforward(imu.stamp_ns, payload_rate, rate_xyz, dt);
@@ -259,6 +261,14 @@ impl ControllerRuntime {
         self.params.feedforward.bounded(qd, frame_nm)
     }
 
+    /// Forgets the attitude command's targets (a rate command or pointing is
+    /// in force): a later attitude command starts afresh from the attitude
+    /// then.
+    pub(super) fn clear_attitude_targets(&mut self) {
+        self.targets = super::follow::AxisTargets::default();
+        self.vehicle_yaw_lpf_rad = None;
+    }
+
     /// Near a soft limit, effort towards it fades linearly to zero at the
     /// limit (and is zero beyond it); effort away from it is untouched.
     fn apply_soft_limits(&self, effort: &mut [f64; 3]) -> [bool; 3] {
@@ -324,7 +334,7 @@ impl ControllerRuntime {
         // A late sample still gets an answer, but the gains do not learn
         // from data that no longer describes the plant.
         self.freeze_next = late;
-        self.run(stamp, status)
+        self.run(stamp, status, now_ns)
     }
 
     /// Sample trigger: steps once for the newest IMU sample if it has not
@@ -354,7 +364,7 @@ impl ControllerRuntime {
         self.last_sample_ns = Some(imu.stamp_ns);
         self.freeze_next = false;
         let status = self.freshness(imu.received_ns);
-        Some(self.run(imu.stamp_ns, status))
+        Some(self.run(imu.stamp_ns, status, imu.received_ns))
     }
 
     /// Sample trigger, between samples: when the IMU is missing or older
@@ -370,7 +380,7 @@ impl ControllerRuntime {
         self.dt_s = self.params.period_s();
         self.freeze_next = false;
         let stamp = self.imu.map_or(now_ns, |s| s.stamp_ns);
-        Some(self.run(stamp, Status::Stale))
+        Some(self.run(stamp, Status::Stale, now_ns))
     }
 
     /// Stamp of the last sample `step_sample` used, ns.

@@ -317,6 +317,24 @@ pub fn run_pair(
     setpoint: &dyn Fn(&SimSample) -> Setpoint,
     on_step: &mut dyn FnMut(&SimSample, [f64; 3], &StepOutput) -> bool,
 ) -> Result<StepReport, ProtocolError> {
+    run_pair_with(sim_params, cparams, axis, &|s| Some(setpoint(s)), &mut |_, _| Ok(()), on_step)
+}
+
+/// [`run_pair`], with a setpoint only on the samples `setpoint` gives one
+/// for (the controller then needs `setpoint_sync` off), and `before_step`
+/// given each sample and the controller after its inputs and before its
+/// step: more inputs (a joystick), a parameter change, a look at its state.
+///
+/// # Errors
+/// As [`run_pair`]; an error of `before_step` stops the run as a refused input.
+pub fn run_pair_with(
+    sim_params: &SimNodeParams,
+    cparams: ControllerParams,
+    axis: Axis,
+    setpoint: &dyn Fn(&SimSample) -> Option<Setpoint>,
+    before_step: &mut dyn FnMut(&SimSample, &mut ControllerRuntime) -> Result<(), String>,
+    on_step: &mut dyn FnMut(&SimSample, [f64; 3], &StepOutput) -> bool,
+) -> Result<StepReport, ProtocolError> {
     let mut sim = SimRuntime::new(sim_params.clone())?;
     let mut applied = [0.0; 3];
     let joints = cparams.joints.clone();
@@ -330,9 +348,10 @@ pub fn run_pair(
         let t = s.truth.t_s;
         let bad = |e: InputError| ProtocolError::Control { axis, t_s: t, message: e.to_string() };
         match setpoint(&s) {
-            Setpoint::Rate(r) => ctl.on_rate_setpoint(s.stamp_ns, r, s.stamp_ns),
-            Setpoint::Angle(a) => ctl.on_angle_setpoint(s.stamp_ns, a, s.stamp_ns),
-            Setpoint::Point(p) => ctl.on_point_setpoint(s.stamp_ns, p, s.stamp_ns),
+            Some(Setpoint::Rate(r)) => ctl.on_rate_setpoint(s.stamp_ns, r, s.stamp_ns),
+            Some(Setpoint::Angle(a)) => ctl.on_angle_setpoint(s.stamp_ns, a, s.stamp_ns),
+            Some(Setpoint::Point(p)) => ctl.on_point_setpoint(s.stamp_ns, p, s.stamp_ns),
+            None => Ok(()),
         }
         .map_err(bad)?;
         ctl.on_joint_state(
@@ -364,6 +383,7 @@ pub fn run_pair(
             }),
         };
         ctl.on_imu_full(s.stamp_ns, s.measurement.gyro_rad_s, extras, s.stamp_ns).map_err(bad)?;
+        before_step(&s, &mut ctl).map_err(|message| ProtocolError::Control { axis, t_s: t, message })?;
         let out = ctl.step_sample().ok_or_else(|| ProtocolError::Control {
             axis,
             t_s: t,

@@ -197,7 +197,7 @@ fn yaw_follow_turns_the_target_with_the_vehicle_and_lock_holds_it() {
             r.step_timer(t);
         }
         let _ = t;
-        let y = r.yaw_target_rad.unwrap().to_degrees();
+        let y = r.targets.target[2].unwrap().angle.to_degrees();
         assert!((y - want_deg).abs() < 0.01, "{mode:?}: yaw target {y}");
     }
 }
