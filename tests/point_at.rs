@@ -77,3 +77,31 @@ fn on_a_pass_over_the_target_the_camera_goes_through_nadir_on_target() {
         assert!(r.rms_deg < 0.5 && r.max_deg < 1.5, "{kind:?}: RMS {} max {}", r.rms_deg, r.max_deg);
     }
 }
+
+/// `gimbal_experiment --scenario orbit` runs the same in process and
+/// writes the figures; over ROS 2 it is refused with the reason.
+#[test]
+fn the_experiment_cli_points_at_the_origin_on_the_orbit() {
+    let exe = env!("CARGO_BIN_EXE_gimbal_experiment");
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let json = std::env::temp_dir().join(format!("gimbal_point_cli_{}.json", std::process::id()));
+    let out = std::process::Command::new(exe)
+        .args(["--scenario", "orbit", "--duration", "12", "--feedforward", "both", "--params"])
+        .arg(root.join("docs/results/friction_identified.yaml"))
+        .arg("--json")
+        .arg(&json)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let rows = v["point_at"].as_array().unwrap();
+    assert_eq!(rows.len(), 2, "{v}");
+    for r in rows {
+        let (rms, max) = (r["rms_deg"].as_f64().unwrap(), r["max_deg"].as_f64().unwrap());
+        assert!(r["diverged"] == false && rms < 0.5 && max < 1.5, "{r}");
+    }
+    let out = std::process::Command::new(exe).args(["--scenario", "orbit", "--transport", "ros"]).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("--scenario orbit") && err.contains("in process"), "{err}");
+    let _ = std::fs::remove_file(json);
+}

@@ -20,7 +20,7 @@ use crate::experiment::{envelope, vibration};
 use crate::experiment_client::{RosTargets, run_ros};
 use crate::mcap_recorder::Recorder;
 use output::{print_and_write, record_step};
-use studies::{run_envelope_cli, run_hold_cli, run_isolation_cli};
+use studies::{run_envelope_cli, run_hold_cli, run_isolation_cli, run_point_cli};
 
 mod output;
 mod studies;
@@ -150,7 +150,9 @@ struct Cli {
     base_scale: f64,
     /// The vehicle's motion on top of the base sinusoids: paper (none),
     /// flight (rocking, 60 deg/s yaw turns, a 0.3 g coordinated turn; see
-    /// docs/flight.md), orbit.
+    /// docs/flight.md); orbit and pass fly about the world origin (radius
+    /// 20 m, 5 m/s, 10 m up, the rocking on top) with the camera pointed at
+    /// it, and print the pointing error (in process).
     #[arg(long, default_value = "paper")]
     scenario: String,
     /// Scale of the flight profile (1: as described; 0: none).
@@ -250,15 +252,7 @@ fn run(cli: &Cli) -> Result<(), String> {
     }
     cfg.protocol.duration_s = cli.duration;
     // The switch decides, whatever the file's `enabled` flags say.
-    cfg.protocol.scenario.profile = match cli.scenario.as_str() {
-        "orbit" | "pass" => {
-            return Err(format!(
-                "--scenario {}: the vehicle flies it for pointing at a place (setpoint/point), which gimbal_experiment does not run (paper and flight are its scenarios)",
-                cli.scenario
-            ));
-        }
-        other => other.parse::<Profile>().map_err(|e| format!("--scenario: {e}"))?,
-    };
+    cfg.protocol.scenario.profile = cli.scenario.parse::<Profile>().map_err(|e| format!("--scenario: {e}"))?;
     if !(cli.flight_scale.is_finite() && cli.flight_scale >= 0.0) {
         return Err(format!("--flight-scale {}: must be finite and >= 0", cli.flight_scale));
     }
@@ -417,6 +411,15 @@ fn run(cli: &Cli) -> Result<(), String> {
             std::fs::write(path, text).map_err(|e| format!("{}: {e}", path.display()))?;
         }
         return Ok(());
+    }
+    if matches!(cfg.protocol.scenario.profile, Profile::Orbit | Profile::Pass) {
+        if cli.transport != Transport::Inprocess || cli.envelope || cli.hold || cli.isolation {
+            return Err(format!(
+                "--scenario {}: the camera pointed at the world origin while the vehicle flies it, in process (--transport inprocess; over ROS 2 the controller's ~/point_at action does it)",
+                cli.scenario
+            ));
+        }
+        return run_point_cli(cli, &cfg, &configs, started);
     }
     if cli.envelope || cli.hold {
         if cli.transport != Transport::Inprocess {

@@ -308,3 +308,51 @@ pub(super) fn run_hold_cli(
     }
     Ok(())
 }
+
+/// `--scenario orbit|pass`: the camera pointed at the world origin while the
+/// vehicle flies it (in process; the Jacobian mapping, the complementary
+/// estimate with the vehicle's heading, the feed-forwards as
+/// `--feedforward` sets them), per controller: the angle between the true
+/// camera axis and the true line of sight after 2 s.
+pub(super) fn run_point_cli(
+    cli: &Cli,
+    cfg: &ExperimentConfig,
+    configs: &[ControllerConfig],
+    started: Instant,
+) -> Result<(), String> {
+    let mut protocol = cfg.protocol.clone();
+    protocol.attitude_source = gimbal_core::control::estimator::AttitudeSource::Complementary;
+    let scenario = protocol.scenario.profile.as_str();
+    let mut rows = Vec::new();
+    for config in configs {
+        let r = crate::experiment::point_at::run_point_at(&protocol, &cfg.plant, config, [0.0; 3])
+            .map_err(|e| e.to_string())?;
+        println!(
+            "{} {scenario} ({:.0} s, feed-forward {}): camera axis to target RMS {:.3} deg, max {:.3} deg after {} s; closest to the vertical {:.2} deg{}",
+            config.kind.as_str(),
+            protocol.duration_s,
+            if protocol.feedforward.any_enabled() { "on" } else { "off" },
+            r.rms_deg,
+            r.max_deg,
+            crate::experiment::point_at::SETTLE_S,
+            r.min_from_vertical_deg,
+            if r.diverged { " DIVERGED" } else { "" }
+        );
+        rows.push(serde_json::json!({
+            "controller": config.kind.as_str(),
+            "scenario": scenario,
+            "rms_deg": r.rms_deg,
+            "max_deg": r.max_deg,
+            "min_from_vertical_deg": r.min_from_vertical_deg,
+            "diverged": r.diverged,
+        }));
+    }
+    println!("wall time {:.2} s", started.elapsed().as_secs_f64());
+    if let Some(path) = &cli.json {
+        let text =
+            serde_json::to_string_pretty(&serde_json::json!({ "point_at": rows, "duration_s": protocol.duration_s }))
+                .map_err(|e| e.to_string())?;
+        std::fs::write(path, text).map_err(|e| format!("{}: {e}", path.display()))?;
+    }
+    Ok(())
+}
