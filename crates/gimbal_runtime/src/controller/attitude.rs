@@ -121,8 +121,9 @@ impl ControllerRuntime {
     /// - roll and pitch in lock, and fpv axes: the target is the goal (in fpv
     ///   the vehicle's angle plus the setpoint, rigidly);
     /// - after a mode change the axis's setpoint angle is taken again in the
-    ///   new mode's frame (the camera stays where it looks), and the target
-    ///   blends from the old law into the new over [`JOIN_S`]: no jump.
+    ///   new mode's frame (the camera stays where it looks) unless the
+    ///   setpoint came with the change, and the target blends from the old
+    ///   law into the new over [`JOIN_S`]: no jump.
     ///
     /// The rate fed forward is the targets' shaped motion (not their jumps
     /// with the setpoint or the vehicle); the error is log(q_d⁻¹ ⊗ q).
@@ -135,12 +136,12 @@ impl ControllerRuntime {
         // the joint angles; unknown without joint angles (the axis then acts
         // as in lock).
         let fresh = if self.vehicle.stale { None } else { self.imu.and_then(|i| self.fresh_vehicle(i.stamp_ns)) };
-        let vehicle = match (modes.iter().any(|m| *m != AxisMode::Lock), fresh, self.joints) {
-            (false, ..) | (true, None, None) => None,
-            (true, Some(v), _) => Some(attitude::to_euler(&v)),
-            (true, None, Some(j)) => {
+        let vehicle = match (fresh, self.joints) {
+            (Some(v), _) => Some(attitude::to_euler(&v)),
+            (None, Some(j)) => {
                 Some(attitude::to_euler(&(q * kinematics::payload_in_base(&Vector3::from(j.value.0)).inverse())))
             }
+            (None, None) => None,
         };
         let (follow, yaw_time_s) = (self.params.follow, self.params.yaw_follow_time_s);
         let estimate = attitude::to_euler(&q);
@@ -166,8 +167,15 @@ impl ControllerRuntime {
                     self.targets.held_goal[i] = None;
                 }
                 // The camera stays where it looks: the setpoint's angle on
-                // this axis is taken again in the new mode's frame.
-                if let (Some(t), Some(v)) = (self.targets.target[i], vehicle) {
+                // this axis is taken again in the new mode's frame; but a
+                // setpoint that came with the change (within
+                // FRESH_SETPOINT_S: a ground station or the MAVLink bridge
+                // sets the mode and sends the angle meant for it) stands.
+                let fresh_setpoint = match (self.newest_setpoint_ns, self.imu) {
+                    (Some(s), Some(imu)) => imu.stamp_ns - s < gimbal_core::time::s_to_ns(FRESH_SETPOINT_S),
+                    _ => false,
+                };
+                if let (Some(t), Some(v), false) = (self.targets.target[i], vehicle, fresh_setpoint) {
                     let relative = if mode == AxisMode::Lock { 0.0 } else { v[i] };
                     let a = wrap_pi(t.angle - relative);
                     euler[i] =
@@ -280,6 +288,10 @@ impl ControllerRuntime {
         h
     }
 }
+
+/// A setpoint younger than this at a mode change was meant for the new
+/// mode: it is not re-expressed (see [`ControllerRuntime::attitude_error`]), s.
+const FRESH_SETPOINT_S: f64 = 0.5;
 
 /// The body rates (x, y, z) of the REP-103 (z-y-x) Euler angles roll `r`
 /// and pitch `p` changing at `d` (roll, pitch, yaw rates), rad/s.

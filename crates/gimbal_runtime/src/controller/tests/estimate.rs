@@ -201,3 +201,35 @@ fn yaw_follow_turns_the_target_with_the_vehicle_and_lock_holds_it() {
         assert!((y - want_deg).abs() < 0.01, "{mode:?}: yaw target {y}");
     }
 }
+
+#[test]
+fn a_mode_change_keeps_the_camera_where_it_looks_unless_a_setpoint_came_with_it() {
+    // The vehicle has turned 20° and the payload follows it; then yaw goes
+    // to lock: held where it looks (20°), or at a setpoint sent with the
+    // change (earth yaw 5°).
+    for (with_setpoint, want_deg) in [(false, 20.0 - 0.75), (true, 5.0)] {
+        let mut p = ControllerParams { yaw_mode: YawMode::Follow, ..ControllerParams::default() };
+        p.attitude.source = AttitudeSource::Gyro;
+        let mut r = ControllerRuntime::new(p.clone()).unwrap();
+        r.on_angle_setpoint(0, [0.0, -0.5, 0.0], 0).unwrap();
+        for k in 0..6000 {
+            let t = k * MS;
+            let az = if k == 0 { 0.0 } else { -20_f64.to_radians() };
+            r.on_joint_state(t, &names(), &[az, 0.0, -0.5], &[], t).unwrap();
+            r.on_imu(t, [0.0; 3], t).unwrap();
+            if k == 3000 {
+                p.yaw_mode = YawMode::Lock;
+                r.retune(p.clone()).unwrap();
+                if with_setpoint {
+                    r.on_angle_setpoint(t, [0.0, -0.5, 5_f64.to_radians()], t).unwrap();
+                }
+            }
+            r.step_timer(t);
+        }
+        let y = r.targets.target[2].unwrap().angle.to_degrees();
+        assert!(
+            (y - want_deg).abs() < 0.05,
+            "setpoint with the change {with_setpoint}: yaw target {y}°, want {want_deg}°"
+        );
+    }
+}
