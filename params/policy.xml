@@ -16,8 +16,8 @@
 <policy version="0.2.0">
   <enclaves>
     <enclave path="/gimbal_controller">
-      <!-- The controller: reads the payload's sensors, the vehicle's inputs and
-           setpoints; writes the effort, its diagnostics and its own topics;
+      <!-- The controller: reads the payload's sensors, the vehicle's inputs,
+           setpoints and a joystick (joy, for manual control); writes the effort, its diagnostics and its own topics;
            answers its own services (enable, reset, parameters, lifecycle). -->
       <profiles>
         <profile ns="/" node="gimbal_controller">
@@ -25,6 +25,7 @@
             <topic>imu</topic>
             <topic>joint_states</topic>
             <topic>setpoint/*</topic>
+            <topic>joy</topic>
             <topic>vehicle/*</topic>
             <topic>/clock</topic>
             <topic>/parameter_events</topic>
@@ -73,7 +74,8 @@
     </enclave>
 
     <enclave path="/ground_station">
-      <!-- A ground station: reads every topic and sends setpoints, and may
+      <!-- A ground station: reads every topic and sends setpoints and a
+           joystick's readings (joy), and may
            send the controller ~/point_at goals; it may not write the sensors
            or the effort, nor call the nodes' other services (enable, reset,
            parameters); it answers its own. -->
@@ -84,6 +86,7 @@
           </topics>
           <topics publish="ALLOW">
             <topic>setpoint/*</topic>
+            <topic>joy</topic>
             <topic>/rosout</topic>
             <topic>/parameter_events</topic>
           </topics>

@@ -35,7 +35,7 @@ use gimbal_core::params::{Parameters, ParamsDocument};
 use gimbal_ros::args::parse_command_line;
 use gimbal_ros::controller_node::ControllerNodeParams;
 use gimbal_ros::msgs::{
-    ChangeStateRequest, Clock, DiagnosticArray, Imu, JointState, Odometry, PointStamped, QuaternionStamped,
+    ChangeStateRequest, Clock, DiagnosticArray, Imu, JointState, Joy, Odometry, PointStamped, QuaternionStamped,
     SetBoolRequest, Vector3Stamped,
 };
 use gimbal_ros::service::{CycloneHeader, CycloneWrapped};
@@ -244,6 +244,24 @@ proptest! {
                     refused(rt.on_attitude_setpoint(d.header.stamp.to_nanos(), [o.x, o.y, o.z, o.w], NOW_NS))?;
                 }
             }
+        }
+        check_effort(&mut rt, NOW_NS)?;
+    }
+
+    #[test]
+    fn joy_payloads_decode_or_are_refused_and_the_effort_stays_bounded(
+        j in joy(), h in hack(), be in any::<bool>(), map in prop::array::uniform3(-1i64..8),
+    ) {
+        let mut p = ControllerParams::default();
+        p.manual.axis = map;
+        let mut rt = ControllerRuntime::new(p).unwrap();
+        if let Some(d) = decode::<Joy>(&apply(cdr(&j), &h), be) {
+            let mapped: Vec<f32> = map.iter().filter_map(|&a| usize::try_from(a).ok()).map(|k| d.axes.get(k).copied().unwrap_or(f32::NAN)).collect();
+            let r = rt.on_joy(&d.axes, NOW_NS);
+            // Refused exactly when a mapped axis is missing, not finite or beyond full travel.
+            let bad = mapped.iter().any(|x| !x.is_finite() || x.abs() > 1.05);
+            prop_assert_eq!(r.is_err(), bad, "{:?} mapped {:?}: {:?}", map, mapped, r);
+            refused(r)?;
         }
         check_effort(&mut rt, NOW_NS)?;
     }

@@ -8,7 +8,7 @@ use ros2_client::rcl_interfaces::SetParametersRequest;
 use gimbal_core::params::Parameters;
 use gimbal_ros::controller_node::ControllerNodeParams;
 use gimbal_ros::msgs::{
-    DiagnosticArray, DiagnosticStatus, Header, Imu, JointState, KeyValue, Odometry, Point, PointStamped, Pose,
+    DiagnosticArray, DiagnosticStatus, Header, Imu, JointState, Joy, KeyValue, Odometry, Point, PointStamped, Pose,
     PoseWithCovariance, Quaternion, QuaternionStamped, Time, Twist, TwistWithCovariance, Vector3, Vector3Stamped,
 };
 
@@ -92,6 +92,13 @@ pub fn vector3_stamped() -> impl Strategy<Value = Vector3Stamped> {
 
 pub fn point_stamped() -> impl Strategy<Value = PointStamped> {
     (header(), vector3()).prop_map(|(header, v)| PointStamped { header, point: Point { x: v.x, y: v.y, z: v.z } })
+}
+
+/// A joystick's reading: axes in range, beyond it, or not finite.
+pub fn joy() -> impl Strategy<Value = Joy> {
+    let axis = prop_oneof![4 => -1.0f32..=1.0, 1 => hostile_f64().prop_map(|x| x as f32)];
+    (header(), prop::collection::vec(axis, 0..8), prop::collection::vec(any::<i32>(), 0..4))
+        .prop_map(|(header, axes, buttons)| Joy { header, axes, buttons })
 }
 
 pub fn quaternion_stamped() -> impl Strategy<Value = QuaternionStamped> {

@@ -103,7 +103,9 @@ impl Readers {
             reg.register(&mut self.r.angle, ANGLE_TOKEN, mio1::Interest::READABLE)?;
             reg.register(&mut self.r.attitude, ATTITUDE_TOKEN, mio1::Interest::READABLE)?;
             reg.register(&mut self.r.point, POINT_TOKEN, mio1::Interest::READABLE)?;
-            reg.register(&mut self.r.joy, JOY_TOKEN, mio1::Interest::READABLE)?;
+            if let Some(joy) = &mut self.r.joy {
+                reg.register(joy, JOY_TOKEN, mio1::Interest::READABLE)?;
+            }
         }
         Ok(())
     }
@@ -177,29 +179,30 @@ impl Readers {
         }
         if setpoints_ready {
             let vector = |m: &Vector3Stamped| (m.header.stamp.to_nanos(), [m.vector.x, m.vector.y, m.vector.z]);
-            let ok =
-                take_each(&r.rate, "setpoint/rate", errors, |m| {
-                    let (stamp_ns, v) = vector(&m);
-                    handle(Input::RateSetpoint { stamp_ns, v, rx_ns: clock.now_ns() })
-                }) && take_each(&r.angle, "setpoint/angle", errors, |m| {
-                    let (stamp_ns, v) = vector(&m);
-                    handle(Input::AngleSetpoint { stamp_ns, v, rx_ns: clock.now_ns() })
-                }) && take_each(&r.attitude, "setpoint/attitude", errors, |m| {
-                    let o = m.quaternion;
-                    handle(Input::AttitudeSetpoint {
-                        stamp_ns: m.header.stamp.to_nanos(),
-                        q: [o.x, o.y, o.z, o.w],
-                        rx_ns: clock.now_ns(),
-                    })
-                }) && take_each(&r.point, "setpoint/point", errors, |m| {
-                    let p = m.point;
-                    handle(Input::PointSetpoint {
-                        stamp_ns: m.header.stamp.to_nanos(),
-                        target: [p.x, p.y, p.z],
-                        frame: m.header.frame_id,
-                        rx_ns: clock.now_ns(),
-                    })
-                }) && take_each(&r.joy, "joy", errors, |m| handle(Input::Joy { axes: m.axes, rx_ns: clock.now_ns() }));
+            let ok = take_each(&r.rate, "setpoint/rate", errors, |m| {
+                let (stamp_ns, v) = vector(&m);
+                handle(Input::RateSetpoint { stamp_ns, v, rx_ns: clock.now_ns() })
+            }) && take_each(&r.angle, "setpoint/angle", errors, |m| {
+                let (stamp_ns, v) = vector(&m);
+                handle(Input::AngleSetpoint { stamp_ns, v, rx_ns: clock.now_ns() })
+            }) && take_each(&r.attitude, "setpoint/attitude", errors, |m| {
+                let o = m.quaternion;
+                handle(Input::AttitudeSetpoint {
+                    stamp_ns: m.header.stamp.to_nanos(),
+                    q: [o.x, o.y, o.z, o.w],
+                    rx_ns: clock.now_ns(),
+                })
+            }) && take_each(&r.point, "setpoint/point", errors, |m| {
+                let p = m.point;
+                handle(Input::PointSetpoint {
+                    stamp_ns: m.header.stamp.to_nanos(),
+                    target: [p.x, p.y, p.z],
+                    frame: m.header.frame_id,
+                    rx_ns: clock.now_ns(),
+                })
+            }) && r.joy.as_ref().is_none_or(|joy| {
+                take_each(joy, "joy", errors, |m| handle(Input::Joy { axes: m.axes, rx_ns: clock.now_ns() }))
+            });
             if !ok {
                 return false;
             }

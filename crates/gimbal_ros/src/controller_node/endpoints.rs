@@ -18,8 +18,10 @@ pub(crate) struct Subscriptions {
     pub(crate) attitude: Subscription<QuaternionStamped>,
     /// `setpoint/point`: a place to look at, in the odometry's world frame.
     pub(crate) point: Subscription<PointStamped>,
-    /// `joy`: a joystick, for manual control (`manual.*`).
-    pub(crate) joy: Subscription<Joy>,
+    /// `joy`: a joystick, for manual control (`manual.*`); None when the
+    /// middleware refused it (a security policy without `joy`: the node runs
+    /// without manual control).
+    pub(crate) joy: Option<Subscription<Joy>>,
     /// `vehicle/imu`: the vehicle's attitude (its orientation), for `attitude.heading_source: vehicle`.
     pub(crate) vehicle_imu: Subscription<Imu>,
     /// `vehicle/odometry`: the same from the autopilot's odometry.
@@ -50,7 +52,13 @@ impl Subscriptions {
             angle: subscription(node, st, "setpoint/angle", &command)?,
             attitude: subscription(node, st, "setpoint/attitude", &command)?,
             point: subscription(node, st, "setpoint/point", &command)?,
-            joy: subscription(node, st, "joy", &joy_qos)?,
+            joy: match subscription(node, st, "joy", &joy_qos) {
+                Ok(s) => Some(s),
+                Err(e) => {
+                    log::warn!("joy: not subscribed ({e}): no manual control");
+                    None
+                }
+            },
             vehicle_imu: subscription(node, st, "vehicle/imu", &sensor)?,
             vehicle_odometry: subscription(node, st, "vehicle/odometry", &sensor)?,
             vehicle_source: p.vehicle_source,
