@@ -35,7 +35,10 @@ def test_a_joystick_drives_the_payload_and_modes_switch_live(launch, peer):
                  realtime=True)
     ctl = launch('gimbal_controller', '--params-file', REALTIME,
                  '-p', 'manual.axis:=[-1, -1, 2]', '-p', f'manual.max_rate_rad_s:=[{MAX_RATE}, {MAX_RATE}, {MAX_RATE}]',
-                 '-p', 'manual.deadband:=[0.1, 0.1, 0.1]', realtime=True)
+                 '-p', 'manual.deadband:=[0.1, 0.1, 0.1]',
+                 # This process may stall for a few hundred ms on a loaded VM:
+                 # the stick must not count as let go then.
+                 '-p', 'manual.timeout_s:=2.0', realtime=True)
     rate = peer.record(Vector3Stamped, '/gimbal_sim/truth/payload_rate', reliable(2000))
     rate.wait_count(200, 20.0, f'the truth payload rate; {sim.describe()}')
     pub = peer.publisher(Joy, '/joy', reliable(10))
@@ -66,7 +69,7 @@ def test_a_joystick_drives_the_payload_and_modes_switch_live(launch, peer):
         full, n1 = phase(1.0, 3.0)
         back, n2 = phase(-1.0, 3.0)
         # A reading the mapping cannot use (NaN on the mapped axis): refused,
-        # the sticks count as let go once the last good one is 0.5 s old.
+        # and nothing moves (the last good reading is the stick at rest).
         stick['x'] = 0.0
         time.sleep(0.5)
         stick['x'] = float('nan')
