@@ -71,12 +71,6 @@ impl ManualParams {
         let e = self.expo[i];
         x.signum() * self.max_rate_rad_s[i] * ((1.0 - e) * u + e * u * u * u)
     }
-
-    /// Whether any axis is mapped.
-    #[must_use]
-    pub fn mapped(&self) -> bool {
-        self.axis.iter().any(|&a| a >= 0)
-    }
 }
 
 /// The joystick's state.
