@@ -40,7 +40,7 @@ use gimbal_ros::msgs::{
 };
 use gimbal_ros::service::{CycloneHeader, CycloneWrapped};
 use gimbal_ros::{convert, param_server};
-use gimbal_runtime::mavlink_device::{Action, Device, DeviceConfig};
+use gimbal_runtime::mavlink_device::{Action, Device, DeviceConfig, Manager, ManagerConfig};
 use gimbal_runtime::{ControllerParams, ControllerRuntime};
 use ros2_client::parameters::raw;
 use ros2_client::rcl_interfaces::SetParametersRequest;
@@ -517,8 +517,8 @@ proptest! {
 // MAVLink into the gimbal device
 // ---------------------------------------------------------------------------
 
-/// Message ids the device acts on, and some it ignores.
-const MAV_IDS: [u32; 8] = [0, 76, 75, 284, 286, 280, 281, 30];
+/// Message ids the device and the manager act on, and some they ignore.
+const MAV_IDS: [u32; 13] = [0, 76, 75, 284, 286, 280, 281, 30, 282, 287, 288, 33, 31];
 
 fn hostile_f32_bytes() -> impl Strategy<Value = [u8; 4]> {
     prop_oneof![
@@ -537,6 +537,9 @@ fn broadcast(m: &mut MavMessage) {
         MavMessage::COMMAND_INT(c) => (c.target_system, c.target_component) = (0, 0),
         MavMessage::GIMBAL_DEVICE_SET_ATTITUDE(d) => (d.target_system, d.target_component) = (0, 0),
         MavMessage::AUTOPILOT_STATE_FOR_GIMBAL_DEVICE(a) => (a.target_system, a.target_component) = (0, 0),
+        MavMessage::GIMBAL_MANAGER_SET_ATTITUDE(d) => (d.target_system, d.target_component) = (0, 0),
+        MavMessage::GIMBAL_MANAGER_SET_PITCHYAW(d) => (d.target_system, d.target_component) = (0, 0),
+        MavMessage::GIMBAL_MANAGER_SET_MANUAL_CONTROL(d) => (d.target_system, d.target_component) = (0, 0),
         _ => {}
     }
 }
@@ -550,6 +553,7 @@ fn check_actions(actions: &[Action]) -> Result<(), TestCaseError> {
                 prop_assert!((n - 1.0).abs() < 1e-6, "attitude {q:?} is not a unit quaternion");
             }
             Action::Rate(r) => prop_assert!(r.iter().all(|x| x.is_finite()), "rate {r:?}"),
+            Action::Point(p) => prop_assert!(p.iter().all(|x| x.is_finite() && x.abs() < 1.0e8), "point {p:?}"),
             Action::YawMode(_) | Action::Enable(_) => {}
         }
     }
@@ -569,6 +573,19 @@ proptest! {
     ) {
         let mut device = Device::new(DeviceConfig::default(), 0).unwrap();
         device.on_attitude([0.0, 0.0, 0.0, 1.0], 1_000_000);
+        // The manager, with the vehicle's odometry known (a region of interest can be pointed at).
+        let mut manager = Manager::new(device.clone(), ManagerConfig::default()).unwrap();
+        manager.on_vehicle_odometry([1.0, 2.0, 10.0], Some([0.0, 5.0, 0.0]), 1_000_000);
+        let fix = mavlink::dialects::common::GLOBAL_POSITION_INT_DATA { lat: 470_000_000, lon: 80_000_000, ..Default::default() };
+        manager.on_message((1, 1), &MavMessage::GLOBAL_POSITION_INT(fix), 1_000_000);
+        let roi = mavlink::dialects::common::COMMAND_LONG_DATA {
+            command: mavlink::dialects::common::MavCmd::MAV_CMD_DO_SET_ROI_LOCATION,
+            param5: 47.0001,
+            param6: 8.0,
+            ..Default::default()
+        };
+        let (_, actions) = manager.on_message((1, 1), &MavMessage::COMMAND_LONG(roi), 1_000_000);
+        prop_assert!(actions.iter().any(|a| matches!(a, Action::Point(_))), "the region of interest: {actions:?}");
         let mut p = payload;
         for (i, f) in &floats {
             if p.len() >= 4 {
@@ -590,6 +607,8 @@ proptest! {
             broadcast(&mut m);
             let (_, actions) = device.on_message(&m, now);
             check_actions(&actions)?;
+            let (_, actions) = manager.on_message((1, 1), &m, now);
+            check_actions(&actions)?;
             mavlink::write_v2_msg(&mut stream, mavlink::MavHeader::default(), &m).unwrap();
         }
         stream.extend_from_slice(&frame);
@@ -598,6 +617,8 @@ proptest! {
             now += 1_000_000;
             broadcast(&mut m);
             let (_, actions) = device.on_message(&m, now);
+            check_actions(&actions)?;
+            let (_, actions) = manager.on_message((1, 1), &m, now);
             check_actions(&actions)?;
         }
     }

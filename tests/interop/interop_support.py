@@ -207,6 +207,7 @@ class Recorder:
     items: list = field(default_factory=list)
     lock: threading.Lock = field(default_factory=threading.Lock)
     sub: Any = None
+    node: Any = None
 
     def add(self, msg):
         t = time.monotonic()
@@ -237,8 +238,22 @@ class Recorder:
 
     def wait_count(self, n: int, timeout: float, what: Optional[str] = None) -> list:
         wait_for(lambda: self.count() >= n, timeout, what or f'{n} messages on {self.topic}',
-                 lambda: f'{self.count()} received')
+                 lambda: f'{self.count()} received; {self.graph()}')
         return self.msgs()
+
+    def graph(self) -> str:
+        """What the peer's middleware knows of the topic: the publishers in
+        its graph and those matched with this subscription (a timeout with
+        none in the graph is a discovery failure; one with a publisher in the
+        graph but none matched, a failed endpoint match)."""
+        if self.sub is None or self.node is None:
+            return 'no graph'
+        try:
+            pubs = self.node.get_publishers_info_by_topic(self.topic)
+            seen = ', '.join(f'{i.node_namespace.rstrip("/")}/{i.node_name}' for i in pubs) or 'none'
+            return f'publishers in the graph: {seen}; matched: {self.sub.get_publisher_count()}'
+        except Exception as e:  # a diagnosis must never hide the failure
+            return f'graph unavailable: {e!r}'
 
     def wait_match(self, pred: Callable[[Any], bool], timeout: float, what: str, t0: float = 0.0):
         """Waits for a message received at or after `t0` matching `pred`; returns it."""
@@ -247,7 +262,8 @@ class Recorder:
                 if t >= t0 and pred(m):
                     return (m,)
             return None
-        return wait_for(find, timeout, what, lambda: f'{self.count()} messages, last {self.last()!r:.600}')[0]
+        return wait_for(find, timeout, what,
+                        lambda: f'{self.count()} messages, last {self.last()!r:.600}; {self.graph()}')[0]
 
 
 class FileRecord:
@@ -322,6 +338,7 @@ class Peer:
     def record(self, msg_type, topic: str, qos, raw: bool = False, **kw) -> Recorder:
         rec = Recorder(topic)
         rec.sub = self.node.create_subscription(msg_type, topic, rec.add, qos, raw=raw, **kw)
+        rec.node = self.node
         return rec
 
     def publisher(self, msg_type, topic: str, qos):

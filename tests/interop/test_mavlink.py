@@ -257,3 +257,242 @@ def test_the_autopilot_attitude_reaches_the_controller_as_rep103_odometry(launch
         assert abs(yaw - 60.0) < 0.01 and abs(up - 5.0) < 0.01, (yaw, up)
     finally:
         manager.close()
+
+
+# The world frame of the simulator's odometry (ENU, origin at the orbit's
+# centre) is put on the Earth here: this latitude, longitude and altitude
+# (MSL) is the world origin, which is also the vehicle's home.
+ORIGIN = (47.0, 8.0, 500.0)
+WGS84_A, WGS84_E2 = 6378137.0, 6.69437999014e-3
+
+
+def enu_to_geo(x, y, z):
+    """Latitude, longitude (deg) and MSL altitude of a world point (ENU, m),
+    on the tangent plane at ORIGIN (written independently of the bridge's
+    conversion, which goes the other way)."""
+    lat0 = math.radians(ORIGIN[0])
+    w = math.sqrt(1.0 - WGS84_E2 * math.sin(lat0) ** 2)
+    r_n = WGS84_A * (1.0 - WGS84_E2) / w ** 3
+    r_e = WGS84_A / w
+    return (ORIGIN[0] + math.degrees(y / r_n), ORIGIN[1] + math.degrees(x / (r_e * math.cos(lat0))), ORIGIN[2] + z)
+
+
+def enu_flu_to_ned_frd(q):
+    """A vehicle attitude (w, x, y, z) from REP-103 (FLU body to ENU) to
+    MAVLink's (FRD body to NED)."""
+    h = math.sqrt(0.5)
+    ned_from_enu = (0.0, h, h, 0.0)      # a half turn about (1, 1, 0)/sqrt(2): its own inverse
+    flu_from_frd = (0.0, 1.0, 0.0, 0.0)  # a half turn about x
+    return quat_mul(quat_mul(ned_from_enu, q), flu_from_frd)
+
+
+class Autopilot:
+    """The autopilot's and the ground station's side of one link (one
+    socket: the bridge's udpin answers the last sender): heartbeats, the
+    vehicle's GLOBAL_POSITION_INT and ATTITUDE_QUATERNION at 50 Hz from the
+    simulator's odometry, and commands from either component."""
+
+    GCS = (255, 190)
+    AUTOPILOT = (SYS, 1)
+
+    def __init__(self, port: int, odometry):
+        self.m = mavutil.mavlink_connection(f'udpout:127.0.0.1:{port}', source_system=SYS, source_component=1)
+        self.odometry = odometry
+        self.send_lock = threading.Lock()
+        self.latest: dict[str, tuple[float, object]] = {}
+        self.acks: list[tuple[float, object]] = []
+        self.lock = threading.Lock()
+        self.stop = threading.Event()
+        self.threads = [threading.Thread(target=f, daemon=True) for f in (self._rx, self._beat, self._stream)]
+        for t in self.threads:
+            t.start()
+
+    def send(self, as_component, fn, *args):
+        with self.send_lock:
+            self.m.mav.srcSystem, self.m.mav.srcComponent = as_component
+            fn(*args)
+
+    def _beat(self):
+        while not self.stop.is_set():
+            self.send(self.AUTOPILOT, self.m.mav.heartbeat_send, mav.MAV_TYPE_QUADROTOR, mav.MAV_AUTOPILOT_PX4, 0, 0,
+                      mav.MAV_STATE_ACTIVE)
+            self.send(self.GCS, self.m.mav.heartbeat_send, mav.MAV_TYPE_GCS, mav.MAV_AUTOPILOT_INVALID, 0, 0,
+                      mav.MAV_STATE_ACTIVE)
+            self.stop.wait(0.5)
+
+    def _stream(self):
+        boot = time.monotonic()
+        while not self.stop.is_set():
+            o = self.odometry.last()
+            if o is not None:
+                p, q = o.pose.pose.position, o.pose.pose.orientation
+                lat, lon, alt = enu_to_geo(p.x, p.y, p.z)
+                ms = int((time.monotonic() - boot) * 1000)
+                self.send(self.AUTOPILOT, self.m.mav.global_position_int_send, ms, round(lat * 1e7), round(lon * 1e7),
+                          round(alt * 1000), round(p.z * 1000), 0, 0, 0, 65535)
+                w, x, y, z = enu_flu_to_ned_frd((q.w, q.x, q.y, q.z))
+                self.send(self.AUTOPILOT, self.m.mav.attitude_quaternion_send, ms, w, x, y, z, 0.0, 0.0, 0.0)
+            self.stop.wait(0.02)
+
+    def _rx(self):
+        while not self.stop.is_set():
+            msg = self.m.recv_match(blocking=True, timeout=0.2)
+            if msg is None or msg.get_type() == 'BAD_DATA':
+                continue
+            if msg.get_srcSystem() != SYS or msg.get_srcComponent() != COMP:
+                continue
+            with self.lock:
+                self.latest[msg.get_type()] = (time.monotonic(), msg)
+                if msg.get_type() == 'COMMAND_ACK':
+                    self.acks.append((time.monotonic(), msg))
+
+    def get(self, t: str, newer_than: float = 0.0):
+        with self.lock:
+            got = self.latest.get(t)
+        return got[1] if got and got[0] > newer_than else None
+
+    def command(self, as_component, command, params, what):
+        """COMMAND_LONG as `as_component`; the COMMAND_ACK addressed to it."""
+        t0 = time.monotonic()
+        p = list(params) + [0.0] * (7 - len(params))
+        self.send(as_component, self.m.mav.command_long_send, SYS, COMP, command, 0, *p)
+        return self.ack(command, as_component, t0, what)
+
+    def ack(self, command, to, t0, what):
+        def find():
+            with self.lock:
+                for t, a in self.acks:
+                    if t >= t0 and a.command == command and (a.target_system, a.target_component) == to:
+                        return a
+            return None
+        return wait_for(find, 5.0, f'COMMAND_ACK of {what}')
+
+    def close(self):
+        self.stop.set()
+        for t in self.threads:
+            t.join(timeout=2)
+        self.m.close()
+
+
+def elevation_deg(v):
+    return math.degrees(math.asin(max(-1.0, min(1.0, v.z))))
+
+
+def azimuth_deg(x, y):
+    return math.degrees(math.atan2(y, x))
+
+
+def wrap180(a):
+    return (a + 180.0) % 360.0 - 180.0
+
+
+def test_as_the_gimbal_manager_it_obeys_its_primary_control_and_points_at_a_region_of_interest(launch, peer):
+    from test_point_at import ASSERT_ACCURACY, POINT_AT, REALTIME, Truth
+    port = free_udp_port()
+    launch('gimbal_sim', '--params-file', REALTIME, '--params-file', POINT_AT, '-p', 'mode:=realtime',
+           '-p', 'scenario:=orbit', '-p', 'truth.topics_rate_hz:=200.0', realtime=True)
+    ctl = launch('gimbal_controller', '--params-file', REALTIME, '--params-file', POINT_AT, realtime=True)
+    bridge = launch('gimbal_mavlink', '-p', f'mavlink_url:=udpin:127.0.0.1:{port}', '-p', 'role:=manager')
+    truth = Truth(peer)
+    odometry = peer.record(Odometry, "/vehicle/odometry", best_effort())
+    ap = Autopilot(port, odometry)
+    try:
+        wait_for(lambda: ap.get('HEARTBEAT'), 15.0, f'HEARTBEAT from the bridge; {bridge.describe()}')
+        truth.axis.wait_count(10, 20.0, f'~/truth/camera_axis; {ctl.describe()}')
+        odometry.wait_count(10, 10.0)
+        # GIMBAL_MANAGER_INFORMATION on request: it can point at a place.
+        a = ap.command(ap.GCS, mav.MAV_CMD_REQUEST_MESSAGE, [mav.MAVLINK_MSG_ID_GIMBAL_MANAGER_INFORMATION],
+                       'REQUEST_MESSAGE')
+        assert a.result == mav.MAV_RESULT_ACCEPTED, a
+        info = wait_for(lambda: ap.get('GIMBAL_MANAGER_INFORMATION'), 5.0, 'GIMBAL_MANAGER_INFORMATION')
+        assert info.cap_flags & mav.GIMBAL_MANAGER_CAP_FLAGS_CAN_POINT_LOCATION_GLOBAL, info
+        assert info.gimbal_device_id == COMP, info
+
+        # The autopilot is primary, the ground station secondary; the status says so.
+        a = ap.command(ap.AUTOPILOT, mav.MAV_CMD_DO_GIMBAL_MANAGER_CONFIGURE, [SYS, 1, 255, 190], 'CONFIGURE')
+        assert a.result == mav.MAV_RESULT_ACCEPTED, a
+        t0 = time.monotonic()
+        st = wait_for(lambda: ap.get('GIMBAL_MANAGER_STATUS', t0), 3.0, 'GIMBAL_MANAGER_STATUS')
+        assert (st.primary_control_sysid, st.primary_control_compid,
+                st.secondary_control_sysid, st.secondary_control_compid) == (SYS, 1, 255, 190), st
+
+        # PITCHYAW angles from the primary, yaw in the earth frame: 40 deg
+        # down, 30 deg East of North (MAVLink signs), which is REP-103
+        # azimuth 60 deg (ENU: x East, y North). North comes from the
+        # autopilot's ATTITUDE_QUATERNION. Within 2 deg: the vehicle turns at
+        # 14 deg/s on the orbit, and North is taken from an attitude that is
+        # older than the joint angles by this relay's latency (tens of ms).
+        def pitchyaw_error():
+            v = truth.axis.last().vector
+            return (abs(elevation_deg(v) + 40.0), abs(wrap180(azimuth_deg(v.x, v.y) - 60.0)))
+        a = ap.command(ap.AUTOPILOT, mav.MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW,
+                       [-40.0, 30.0, math.nan, math.nan, mav.GIMBAL_MANAGER_FLAGS_YAW_IN_EARTH_FRAME, 0, 0],
+                       'PITCHYAW angles')
+        assert a.result == mav.MAV_RESULT_ACCEPTED, a
+        wait_for(lambda: max(pitchyaw_error()) < 2.0, 15.0, 'the camera 40 deg down, 30 deg East of North',
+                 lambda: f'errors (elevation, azimuth) {pitchyaw_error()} deg; {ctl.describe()}')
+        time.sleep(1.0)
+        print(f'PITCHYAW -40, 30 deg (earth frame): elevation and azimuth errors {pitchyaw_error()} deg (truth)')
+        assert max(pitchyaw_error()) < 2.0, pitchyaw_error()
+        t0 = time.monotonic()
+        st = wait_for(lambda: ap.get('GIMBAL_MANAGER_STATUS', t0), 3.0, 'GIMBAL_MANAGER_STATUS')
+        assert st.flags & mav.GIMBAL_MANAGER_FLAGS_YAW_IN_EARTH_FRAME and st.flags & mav.GIMBAL_MANAGER_FLAGS_YAW_LOCK, \
+            st.flags
+        ds = wait_for(lambda: ap.get('GIMBAL_DEVICE_ATTITUDE_STATUS', t0), 3.0, 'GIMBAL_DEVICE_ATTITUDE_STATUS')
+        assert ds.flags & mav.GIMBAL_DEVICE_FLAGS_YAW_LOCK, ds.flags
+
+        # The secondary is refused while the primary holds control; nothing moves.
+        a = ap.command(ap.GCS, mav.MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW, [0.0, 0.0, math.nan, math.nan, 0, 0, 0],
+                       'PITCHYAW from the secondary')
+        assert a.result == mav.MAV_RESULT_DENIED, a
+        time.sleep(1.5)
+        assert max(pitchyaw_error()) < 2.0, f'moved on a refused command: {pitchyaw_error()}'
+        assert 'primary control is held by 1/1' in bridge.output(), bridge.describe()
+
+        # PITCHYAW rates: 8 deg/s up for 2.5 s.
+        el0 = elevation_deg(truth.axis.last().vector)
+        a = ap.command(ap.AUTOPILOT, mav.MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW, [math.nan, math.nan, 8.0, 0.0, 0, 0, 0],
+                       'PITCHYAW rates')
+        assert a.result == mav.MAV_RESULT_ACCEPTED, a
+        time.sleep(0.5)
+        t1, e1 = truth.newest_ns(), elevation_deg(truth.axis.last().vector)
+        time.sleep(2.0)
+        t2, e2 = truth.newest_ns(), elevation_deg(truth.axis.last().vector)
+        rate = (e2 - e1) / ((t2 - t1) * 1e-9)
+        ap.command(ap.AUTOPILOT, mav.MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW, [math.nan, math.nan, 0.0, 0.0, 0, 0, 0],
+                   'PITCHYAW rate 0')
+        print(f'PITCHYAW 8 deg/s up: elevation {el0:.2f} -> {e2:.2f} deg, {rate:.2f} deg/s over the last 2 s (truth)')
+        assert abs(rate - 8.0) < 0.8, f'pitch rate {rate:.2f} deg/s for 8'
+
+        # A region of interest at the orbit's centre (the world origin, on
+        # the ground: 0 m above home), as a mission's DO_SET_ROI_LOCATION.
+        t0 = time.monotonic()
+        ap.send(ap.AUTOPILOT, ap.m.mav.command_int_send, SYS, COMP, mav.MAV_FRAME_GLOBAL_RELATIVE_ALT,
+                mav.MAV_CMD_DO_SET_ROI_LOCATION, 0, 0, 0, 0, 0, 0, round(ORIGIN[0] * 1e7), round(ORIGIN[1] * 1e7), 0.0)
+        a = ap.ack(mav.MAV_CMD_DO_SET_ROI_LOCATION, ap.AUTOPILOT, t0, 'DO_SET_ROI_LOCATION')
+        assert a.result == mav.MAV_RESULT_ACCEPTED, (a, bridge.output()[-2000:])
+        time.sleep(3.0)
+        t_start = truth.newest_ns()
+        wait_for(lambda: truth.newest_ns() >= t_start + 10_000_000_000, 30.0, '10 s of simulated time')
+        errs = [e for _, e in truth.errors_deg(t_start, t_start + 10_000_000_000)]
+        rms = math.sqrt(sum(e * e for e in errs) / len(errs))
+        print(f'DO_SET_ROI_LOCATION on the orbit: camera axis to target RMS {rms:.3f} deg, max {max(errs):.3f} deg '
+              f'over {len(errs)} samples (truth)')
+        # Under 1 deg where the machine keeps the real-time pair on time
+        # (INTEROP_POINT_AT_ACCURACY=1, as the other pointing tests); it
+        # points at the place in any case.
+        assert rms < (1.0 if ASSERT_ACCURACY else 3.0), f'RMS {rms:.2f} deg'
+
+        # The autopilot hands primary control to the ground station, whose
+        # command is then obeyed: ROI_NONE, back to neutral (level, forward).
+        a = ap.command(ap.AUTOPILOT, mav.MAV_CMD_DO_GIMBAL_MANAGER_CONFIGURE, [255, 190, SYS, 1], 'CONFIGURE hand-over')
+        assert a.result == mav.MAV_RESULT_ACCEPTED, a
+        a = ap.command(ap.GCS, mav.MAV_CMD_DO_SET_ROI_NONE, [], 'ROI_NONE from the new primary')
+        assert a.result == mav.MAV_RESULT_ACCEPTED, a
+        t0 = time.monotonic()
+        st = wait_for(lambda: ap.get('GIMBAL_MANAGER_STATUS', t0), 3.0, 'GIMBAL_MANAGER_STATUS')
+        assert (st.primary_control_sysid, st.primary_control_compid) == (255, 190), st
+        wait_for(lambda: abs(elevation_deg(truth.axis.last().vector)) < 2.0, 15.0, 'neutral: the camera level',
+                 lambda: f'elevation {elevation_deg(truth.axis.last().vector):.2f} deg')
+    finally:
+        ap.close()

@@ -179,11 +179,16 @@ def test_on_an_orbit_the_camera_stays_on_the_target_and_cancel_goes_back(launch,
     time.sleep(1.0)
     e = [m.effort for m in effort.msgs()]
     steps = [max(abs(a - b) for a, b in zip(e[i], e[i - 1])) for i in range(1, len(e))]
-    before = sorted(steps[max(0, n_before - 4000):n_before - 200])
+    # The normal per-step change: the largest step of a window as long as
+    # the one around the cancel (0.7 s), the median over the windows before
+    # it (a period the loaded machine skipped makes one larger step in some
+    # window, the cancel's own step would be in the window around it).
     around = steps[n_before - 200:n_before + 500]
-    normal = before[int(0.999 * (len(before) - 1))]
-    print(f'effort step per sample: 99.9th percentile before the cancel {normal:.4f} N m, '
-          f'largest around it {max(around):.4f} N m')
+    before = steps[max(0, n_before - 200 - 5 * len(around)):n_before - 200]
+    maxima = sorted(max(before[i:i + len(around)]) for i in range(0, len(before) - len(around) + 1, len(around)))
+    normal = statistics.median(maxima)
+    print(f'effort step per sample: largest per 0.7 s before the cancel {[round(x, 4) for x in maxima]} N m '
+          f'(median {normal:.4f}), largest around it {max(around):.4f} N m')
     assert max(around) <= max(normal * 1.5, 0.01), (max(around), normal)
     assert not ended_by_itself, 'a tolerance-0 goal ended by itself'
     assert span_s >= 29.0, f'truth over {span_s:.1f} s only ({len(errs)} paired samples)'

@@ -1,6 +1,8 @@
 //! `gimbal_mavlink`: the controller as a MAVLink gimbal protocol v2 gimbal
 //! device, for PX4's and ArduPilot's gimbal managers (and through them
-//! QGroundControl, missions and ROI).
+//! QGroundControl, missions and ROI), or as the gimbal manager and device in
+//! one (`role: manager`), for an autopilot that forwards gimbal commands to
+//! an external manager (PX4 `MNT_MODE_OUT` = 3) and for ground stations.
 //!
 //! A node of its own rather than a mode of `gimbal_controller`: the
 //! controller's real-time loop stays free of a serial or UDP link, the
@@ -16,6 +18,16 @@
 //! on request, GIMBAL_DEVICE_ATTITUDE_STATUS at `status_rate_hz` from the
 //! controller's `~/attitude`, `joint_states` and `/diagnostics`.
 //!
+//! As the manager ([`gimbal_runtime::mavlink_device::manager`]) it also
+//! takes GIMBAL_MANAGER_SET_ATTITUDE, GIMBAL_MANAGER_SET_PITCHYAW,
+//! GIMBAL_MANAGER_SET_MANUAL_CONTROL, MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW,
+//! MAV_CMD_DO_GIMBAL_MANAGER_CONFIGURE and MAV_CMD_DO_SET_ROI_LOCATION /
+//! _NONE (the region of interest becomes `setpoint/point`, from the
+//! vehicle's GLOBAL_POSITION_INT and `vehicle/odometry`, which it reads),
+//! ATTITUDE_QUATERNION (North), and sends GIMBAL_MANAGER_STATUS at
+//! `manager_status_rate_hz` and GIMBAL_MANAGER_INFORMATION on request;
+//! GIMBAL_DEVICE_SET_ATTITUDE is refused.
+//!
 //! Parameters are start-up only (`-p` or `--params-file`):
 //! `mavlink_url` (`udpin:0.0.0.0:14570`; `udpout:HOST:PORT`,
 //! `serial:/dev/ttyS1:921600` as the `mavlink` crate spells them),
@@ -23,7 +35,11 @@
 //! `component_id` (154), `status_rate_hz` (10), `heartbeat_rate_hz` (1),
 //! `roll_limits_deg` ([−45, 45]), `pitch_limits_deg` ([−90, 30], MAVLink
 //! sign: up positive), `yaw_limits_deg` ([−180, 180]: infinite),
-//! `manager_timeout_s` (3), `input_timeout_s` (0.5).
+//! `manager_timeout_s` (3), `input_timeout_s` (0.5); `role` (`device` or
+//! `manager`), and for the manager `manual_rate_deg_s` (30: a full
+//! GIMBAL_MANAGER_SET_MANUAL_CONTROL rate), `manager_status_rate_hz` (5),
+//! `position_timeout_s` (1: older vehicle positions are not used for a
+//! region of interest).
 
 use std::sync::{Arc, Mutex};
 use std::thread;
@@ -42,19 +58,33 @@ use crate::common::{
 };
 use crate::convert;
 use crate::msgs::{
-    DiagnosticArray, JointState, Odometry, Pose, PoseWithCovariance, QuaternionStamped, RosMessage, RosService,
-    SetBool, SetBoolRequest, TwistWithCovariance, Vector3Stamped,
+    DiagnosticArray, JointState, Odometry, Point, PointStamped, Pose, PoseWithCovariance, QuaternionStamped,
+    RosMessage, RosService, SetBool, SetBoolRequest, TwistWithCovariance, Vector3Stamped,
 };
 use crate::qos::{Reliability, TopicQos};
 use gimbal_core::params::{ParamError, ParamSet, ParamValue, as_f64, as_f64_array, as_i64, as_string, as_string_array};
-use gimbal_runtime::mavlink_device::{Action, Device, DeviceConfig, Diagnosis, YawFrame};
+use gimbal_runtime::mavlink_device::manager::Component;
+use gimbal_runtime::mavlink_device::{Action, Device, DeviceConfig, Diagnosis, Manager, ManagerConfig, YawFrame};
 
 /// Default node name.
 pub const NODE_NAME: &str = "gimbal_mavlink";
 
+/// Which part of the MAVLink gimbal protocol the bridge plays.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Role {
+    /// The gimbal device, behind the autopilot's gimbal manager.
+    Device,
+    /// The gimbal manager and its device in one component.
+    Manager,
+}
+
 /// The bridge's settings.
 #[derive(Debug, Clone, PartialEq)]
 pub struct BridgeParams {
+    /// Device or manager.
+    pub role: Role,
+    /// The manager's settings (used with [`Role::Manager`]).
+    pub manager: ManagerConfig,
     /// Where MAVLink is spoken (`udpin:`, `udpout:`, `serial:`).
     pub mavlink_url: String,
     /// The controller node's full name.
@@ -68,6 +98,8 @@ pub struct BridgeParams {
 impl Default for BridgeParams {
     fn default() -> Self {
         Self {
+            role: Role::Device,
+            manager: ManagerConfig::default(),
             mavlink_url: "udpin:0.0.0.0:14570".into(),
             controller: "/gimbal_controller".into(),
             joints: ["azimuth_joint".into(), "roll_joint".into(), "pitch_joint".into()],
@@ -128,6 +160,16 @@ impl BridgeParams {
                 "pitch_limits_deg" => p.device.pitch_limits_rad = deg2(name, v)?,
                 "yaw_limits_deg" => p.device.yaw_limits_rad = deg2(name, v)?,
                 "manager_timeout_s" => p.device.manager_timeout_s = as_f64(name, v)?,
+                "role" => {
+                    p.role = match as_string(name, v)?.as_str() {
+                        "device" => Role::Device,
+                        "manager" => Role::Manager,
+                        other => return Err(ParamError::invalid(name, other, "must be device or manager")),
+                    }
+                }
+                "manual_rate_deg_s" => p.manager.manual_rate_rad_s = as_f64(name, v)?.to_radians(),
+                "manager_status_rate_hz" => p.manager.status_rate_hz = as_f64(name, v)?,
+                "position_timeout_s" => p.manager.position_timeout_s = as_f64(name, v)?,
                 "input_timeout_s" => p.device.input_timeout_s = as_f64(name, v)?,
                 "use_sim_time" => {}
                 _ => {
@@ -139,12 +181,19 @@ impl BridgeParams {
                 }
             }
         }
-        p.device.validate().map_err(|e| {
+        p.device.validate().and_then(|()| p.manager.validate()).map_err(|e| {
             let field = match e.field {
                 f @ ("roll_limits_rad" | "pitch_limits_rad" | "yaw_limits_rad") => f.replace("_rad", "_deg"),
+                "manual_rate_rad_s" => "manual_rate_deg_s".to_owned(),
                 f => f.to_owned(),
             };
-            ParamError::invalid(&field, e.value, e.reason)
+            let value = match e.field {
+                "manual_rate_rad_s" => {
+                    e.value.parse::<f64>().map_or(e.value.clone(), |x| format!("{}", x.to_degrees()))
+                }
+                _ => e.value,
+            };
+            ParamError::invalid(&field, value, e.reason)
         })?;
         Ok(p)
     }
@@ -152,8 +201,46 @@ impl BridgeParams {
 
 type Mav = mavlink::Connection<MavMessage>;
 
-/// The device, whatever a panicked holder left (its state is plain data).
-fn lock(d: &Mutex<Device>) -> std::sync::MutexGuard<'_, Device> {
+/// The MAVLink side in its role (the manager boxed: one per process).
+#[derive(Debug)]
+#[allow(clippy::large_enum_variant)]
+enum Gimbal {
+    Device(Device),
+    Manager(Box<Manager>),
+}
+
+impl Gimbal {
+    fn device_mut(&mut self) -> &mut Device {
+        match self {
+            Self::Device(d) => d,
+            Self::Manager(m) => m.device_mut(),
+        }
+    }
+
+    fn on_message(&mut self, from: Component, msg: &MavMessage, now_ns: i64) -> (Vec<MavMessage>, Vec<Action>) {
+        match self {
+            Self::Device(d) => d.on_message(msg, now_ns),
+            Self::Manager(m) => m.on_message(from, msg, now_ns),
+        }
+    }
+
+    fn attitude_status(&mut self, now_ns: i64) -> MavMessage {
+        match self {
+            Self::Device(d) => d.attitude_status(now_ns),
+            Self::Manager(m) => m.attitude_status(now_ns),
+        }
+    }
+
+    fn heartbeat(&mut self, now_ns: i64) -> MavMessage {
+        match self {
+            Self::Device(d) => d.heartbeat(now_ns),
+            Self::Manager(m) => m.heartbeat(now_ns),
+        }
+    }
+}
+
+/// The gimbal, whatever a panicked holder left (its state is plain data).
+fn lock(d: &Mutex<Gimbal>) -> std::sync::MutexGuard<'_, Gimbal> {
     d.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
 }
 
@@ -177,8 +264,12 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
     conn.set_allow_recv_any_version(true);
     let conn = Arc::new(conn);
     log::info!(
-        "{}: MAVLink gimbal device {}/{} on {}, for {}, domain {}",
+        "{}: MAVLink gimbal {} {}/{} on {}, for {}, domain {}",
         st.fqn(),
+        match params.role {
+            Role::Device => "device",
+            Role::Manager => "manager and device",
+        },
         params.device.system_id,
         params.device.component_id,
         params.mavlink_url,
@@ -206,7 +297,20 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
     let t = topic(&mut node, "setpoint/rate", Vector3Stamped::type_name(), &command_qos)?;
     let rate_pub = node.create_publisher::<Vector3Stamped>(&t, None).map_err(mw)?;
     let t = topic(&mut node, "vehicle/odometry", Odometry::type_name(), &sensor_qos)?;
-    let odometry_pub = node.create_publisher::<Odometry>(&t, None).map_err(mw)?;
+    // The device publishes the autopilot's attitude on vehicle/odometry;
+    // the manager reads it (the world frame a region of interest is put in).
+    let (odometry_pub, odometry_sub) = match params.role {
+        Role::Device => (Some(node.create_publisher::<Odometry>(&t, None).map_err(mw)?), None),
+        Role::Manager => (None, Some(node.create_subscription::<Odometry>(&t, None).map_err(mw)?)),
+    };
+    let point_pub = match params.role {
+        Role::Device => None,
+        Role::Manager => {
+            let t = topic(&mut node, "setpoint/point", PointStamped::type_name(), &command_qos)?;
+            Some(node.create_publisher::<PointStamped>(&t, None).map_err(mw)?)
+        }
+    };
+    let odometry_frame = Arc::new(Mutex::new(String::new()));
     let set_client: Client<SetParametersRequest, SetParametersResponse> = node
         .create_client(
             ServiceMapping::Enhanced,
@@ -226,9 +330,13 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
         )
         .map_err(mw)?;
 
-    let device = Arc::new(Mutex::new(
-        Device::new(params.device.clone(), wall_ns()).map_err(|e| NodeError::Runtime(e.to_string()))?,
-    ));
+    let d = Device::new(params.device.clone(), wall_ns()).map_err(|e| NodeError::Runtime(e.to_string()))?;
+    let device = Arc::new(Mutex::new(match params.role {
+        Role::Device => Gimbal::Device(d),
+        Role::Manager => Gimbal::Manager(Box::new(
+            Manager::new(d, params.manager.clone()).map_err(|e| NodeError::Runtime(e.to_string()))?,
+        )),
+    }));
     let sequence = Arc::new(Mutex::new(0u8));
     let (action_tx, mut action_rx) = mpsc::channel::<Action>(64);
 
@@ -244,7 +352,9 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
                             if h.system_id == u32::from(cfg.system_id) && h.component_id == cfg.component_id {
                                 continue; // our own echo on a broadcast link
                             }
-                            let (replies, actions) = lock(&device).on_message(&msg, wall_ns());
+                            #[allow(clippy::cast_possible_truncation)]
+                            let from = (h.system_id as u8, h.component_id);
+                            let (replies, actions) = lock(&device).on_message(from, &msg, wall_ns());
                             for r in replies {
                                 if let Err(e) = conn.send(&header(&cfg, &sequence), &r) {
                                     log::warn!("MAVLink send failed: {e}");
@@ -275,13 +385,19 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
     // MAVLink out: status and heartbeat.
     {
         let (conn, device, sequence, cfg) = (conn.clone(), device.clone(), sequence.clone(), params.device.clone());
+        let (is_manager, manager_rate_hz) = (params.role == Role::Manager, params.manager.status_rate_hz);
         rt.spawn(async move {
             let mut status = tokio::time::interval(Duration::from_secs_f64(1.0 / cfg.status_rate_hz));
             let mut beat = tokio::time::interval(Duration::from_secs_f64(1.0 / cfg.heartbeat_rate_hz));
+            let mut manager = tokio::time::interval(Duration::from_secs_f64(1.0 / manager_rate_hz));
             loop {
                 let msg = tokio::select! {
                     _ = status.tick() => lock(&device).attitude_status(wall_ns()),
                     _ = beat.tick() => lock(&device).heartbeat(wall_ns()),
+                    _ = manager.tick(), if is_manager => match &*lock(&device) {
+                        Gimbal::Manager(m) => m.status(wall_ns()),
+                        Gimbal::Device(_) => continue,
+                    },
                 };
                 if let Err(e) = conn.send(&header(&cfg, &sequence), &msg) {
                     log::debug!("MAVLink send: {e}");
@@ -293,6 +409,7 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
     // The controller's side: actions out, observations in.
     {
         let controller = params.controller.clone();
+        let odometry_frame = odometry_frame.clone();
         rt.spawn(async move {
             while let Some(a) = action_rx.recv().await {
                 let now = wall_ns();
@@ -334,8 +451,22 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
                             },
                             twist: TwistWithCovariance { covariance: twist_covariance, ..Default::default() },
                         };
-                        if let Err(e) = odometry_pub.async_publish(m).await {
+                        if let Some(p) = &odometry_pub
+                            && let Err(e) = p.async_publish(m).await
+                        {
                             log::warn!("vehicle/odometry: publish failed: {e:?}");
+                        }
+                    }
+                    Action::Point(xyz) => {
+                        let frame = odometry_frame.lock().unwrap_or_else(std::sync::PoisonError::into_inner).clone();
+                        let m = PointStamped {
+                            header: convert::header(now, &frame),
+                            point: Point { x: xyz[0], y: xyz[1], z: xyz[2] },
+                        };
+                        if let Some(p) = &point_pub
+                            && let Err(e) = p.async_publish(m).await
+                        {
+                            log::warn!("setpoint/point: publish failed: {e:?}");
                         }
                     }
                     Action::YawMode(frame) => set_yaw_mode(&set_client, &controller, frame).await,
@@ -356,7 +487,7 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
             while let Some(r) = s.next().await {
                 if let Ok((m, _)) = r {
                     let q = m.quaternion;
-                    lock(&device).on_attitude([q.x, q.y, q.z, q.w], wall_ns());
+                    lock(&device).device_mut().on_attitude([q.x, q.y, q.z, q.w], wall_ns());
                 }
             }
         });
@@ -371,7 +502,7 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
                     let pos = names.clone().map(|n| {
                         m.name.iter().position(|x| *x == n).and_then(|i| m.position.get(i).copied()).unwrap_or(f64::NAN)
                     });
-                    lock(&device).on_joints(pos);
+                    lock(&device).device_mut().on_joints(pos);
                 }
             }
         });
@@ -385,7 +516,7 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
                 let Ok((m, _)) = r else { continue };
                 for d in m.status.into_iter().filter(|d| is_controller_status(&d.name, &controller)) {
                     let enabled = d.values.iter().find(|kv| kv.key == "enabled").map(|kv| kv.value == "true");
-                    lock(&device).on_diagnosis(Diagnosis {
+                    lock(&device).device_mut().on_diagnosis(Diagnosis {
                         level: d.level,
                         message: d.message,
                         enabled,
@@ -395,11 +526,43 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
             }
         });
     }
+    if let Some(sub) = odometry_sub {
+        let (device, frame) = (device.clone(), odometry_frame.clone());
+        rt.spawn(async move {
+            let s = sub.async_stream();
+            pin_mut!(s);
+            while let Some(r) = s.next().await {
+                let Ok((m, _)) = r else { continue };
+                let (position, velocity) = odometry_position(&m);
+                if let Gimbal::Manager(g) = &mut *lock(&device) {
+                    g.on_vehicle_odometry(position, velocity, wall_ns());
+                }
+                let mut f = frame.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+                if *f != m.header.frame_id {
+                    log::info!("vehicle/odometry: world frame {:?}", m.header.frame_id);
+                    f.clone_from(&m.header.frame_id);
+                }
+            }
+        });
+    }
     wait_for_shutdown_signal(&rt);
     log::info!("{}: stopping", st.fqn());
     drop(node);
     rt.shutdown_timeout(Duration::from_secs(1));
     Ok(())
+}
+
+/// The vehicle's position in the odometry's world frame, m, and its velocity
+/// there, m/s, when the twist is known (it is in the child frame: rotated
+/// by the pose's orientation).
+fn odometry_position(m: &Odometry) -> ([f64; 3], Option<[f64; 3]>) {
+    let (p, o, l) = (m.pose.pose.position, m.pose.pose.orientation, m.twist.twist.linear);
+    let q = nalgebra::Quaternion::new(o.w, o.x, o.y, o.z);
+    let velocity = (q.norm().is_finite() && q.norm() > 0.5 && m.twist.covariance[0] != -1.0).then(|| {
+        let v = nalgebra::UnitQuaternion::new_normalize(q) * nalgebra::Vector3::new(l.x, l.y, l.z);
+        [v.x, v.y, v.z]
+    });
+    ([p.x, p.y, p.z], velocity)
 }
 
 /// Whether a DiagnosticStatus name is the controller's: its full name, or
@@ -484,5 +647,19 @@ mod tests {
         s.insert("controller", ParamValue::String("/gimbal/gimbal_controller".into()));
         let p = BridgeParams::from_overrides(&s).unwrap();
         assert_eq!((p.device.status_rate_hz, p.controller.as_str()), (20.0, "/gimbal/gimbal_controller"));
+        assert_eq!(p.role, Role::Device);
+        let mut s = ParamSet::new();
+        s.insert("role", ParamValue::String("manager".into()));
+        s.insert("manual_rate_deg_s", ParamValue::Double(45.0));
+        let p = BridgeParams::from_overrides(&s).unwrap();
+        assert_eq!(p.role, Role::Manager);
+        assert!((p.manager.manual_rate_rad_s - 45f64.to_radians()).abs() < 1e-12);
+        let mut s = ParamSet::new();
+        s.insert("role", ParamValue::String("autopilot".into()));
+        assert!(BridgeParams::from_overrides(&s).unwrap_err().to_string().contains("role"));
+        let mut s = ParamSet::new();
+        s.insert("manual_rate_deg_s", ParamValue::Double(-5.0));
+        let e = BridgeParams::from_overrides(&s).unwrap_err().to_string();
+        assert!(e.contains("manual_rate_deg_s") && e.contains("-5"), "{e}");
     }
 }

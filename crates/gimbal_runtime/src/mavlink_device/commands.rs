@@ -118,7 +118,7 @@ impl Device {
         Ok(actions)
     }
 
-    fn set_frame(&mut self, frame: YawFrame, actions: &mut Vec<Action>) {
+    pub(super) fn set_frame(&mut self, frame: YawFrame, actions: &mut Vec<Action>) {
         // The first command always sets it: the controller's mode is not known.
         if !self.yaw_mode_sent || frame != self.yaw_frame {
             actions.push(Action::YawMode(frame));

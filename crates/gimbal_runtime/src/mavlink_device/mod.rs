@@ -38,6 +38,7 @@ use gimbal_core::geometry::{attitude, kinematics};
 mod commands;
 mod config;
 mod frames;
+pub mod manager;
 mod report;
 
 #[cfg(test)]
@@ -46,6 +47,7 @@ mod tests;
 pub use commands::SetAttitudeError;
 pub use config::{DeviceConfig, DeviceConfigError};
 pub use frames::{YawFrame, flip_frd_flu, flip_vector, ned_frd_to_enu_flu};
+pub use manager::{Manager, ManagerConfig};
 
 /// MAV_COMP_ID_GIMBAL: the component id of the first gimbal.
 pub const MAV_COMP_ID_GIMBAL: u8 = 154;
@@ -75,6 +77,9 @@ pub enum Action {
     /// vehicle (`AUTOPILOT_STATE_FOR_GIMBAL_DEVICE`), FLU body → ENU earth
     /// (REP-103), (x, y, z, w), for `attitude.heading_source: vehicle`.
     VehicleAttitude([f64; 4]),
+    /// Publish on `setpoint/point`: a place (x, y, z), m, in the world frame
+    /// of `vehicle/odometry` (the manager's region of interest).
+    Point([f64; 3]),
 }
 
 /// The controller's health as its `/diagnostics` status says it.
