@@ -150,10 +150,12 @@
     </enclave>
 
     <enclave path="/gimbal_mavlink">
-      <!-- gimbal_mavlink: the autopilot's gimbal device. Reads the
-           controller's attitude, the joints and the diagnostics; writes
-           attitude and rate setpoints and the vehicle's odometry; sets the
-           controller's parameters (yaw mode). -->
+      <!-- gimbal_mavlink: the autopilot's gimbal device, or the gimbal
+           manager. Reads the controller's attitude, the joints and the
+           diagnostics (and, as the manager, the vehicle's odometry);
+           writes attitude, rate and point setpoints and (as the device)
+           the vehicle's odometry; sets the controller's parameters (yaw
+           mode). -->
       <profiles>
         <profile ns="/" node="gimbal_mavlink">
           <topics subscribe="ALLOW">
@@ -161,10 +163,12 @@
             <topic>joint_states</topic>
             <topic>/diagnostics</topic>
             <topic>/parameter_events</topic>
+            <topic>vehicle/odometry</topic>
           </topics>
           <topics publish="ALLOW">
             <topic>setpoint/attitude</topic>
             <topic>setpoint/rate</topic>
+            <topic>setpoint/point</topic>
             <topic>vehicle/odometry</topic>
             <topic>~/*</topic>
             <topic>/rosout</topic>
