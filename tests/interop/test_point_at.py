@@ -61,6 +61,15 @@ class Truth:
         m = self.axis.last()
         return stamp_ns(m.header) if m is not None else 0
 
+    def clock(self):
+        """`sim_ns_at` as a function, with the clock offset taken once (over
+        thousands of samples: computed per call, it took this process
+        seconds of CPU, and the real-time pair on the same two cores
+        starved meanwhile)."""
+        items = self.axis.snapshot()
+        offset = min(t - stamp_ns(m.header) * 1e-9 for t, m in items)
+        return lambda mono_s: int((mono_s - offset) * 1e9)
+
     def sim_ns_at(self, mono_s: float) -> int:
         """The simulation time (truth stamps) at monotonic time `mono_s`.
 
@@ -158,8 +167,9 @@ def test_on_an_orbit_the_camera_stays_on_the_target_and_cancel_goes_back(launch,
     # simulation time it arrived (the nearest truth sample).
     stamps = [t for t, _ in errs]
     diffs = []
+    sim_ns_at = truth.clock()
     for t, e in fb:
-        sim_t = truth.sim_ns_at(t)
+        sim_t = sim_ns_at(t)
         i = bisect.bisect_left(stamps, sim_t)
         if 0 < i < len(stamps):
             diffs.append(abs(math.degrees(e) - errs[i][1]))
@@ -169,6 +179,9 @@ def test_on_an_orbit_the_camera_stays_on_the_target_and_cancel_goes_back(launch,
     ended_by_itself = result.done()
     # Cancel: the command before the goal (the rate command 0 the node
     # starts with: hold the attitude) comes back, with no step in effort.
+    # The windows before the cancel and around it are of the same steady
+    # flight: nothing of this process's own work between them.
+    time.sleep(4.0)
     n_before = effort.count()
     cancel = peer.result(handle.cancel_goal_async(), 5.0, '~/point_at cancel_goal')
     assert len(cancel.goals_canceling) == 1, cancel
@@ -179,17 +192,17 @@ def test_on_an_orbit_the_camera_stays_on_the_target_and_cancel_goes_back(launch,
     time.sleep(1.0)
     e = [m.effort for m in effort.msgs()]
     steps = [max(abs(a - b) for a, b in zip(e[i], e[i - 1])) for i in range(1, len(e))]
-    # The normal per-step change: the largest step of a window as long as
-    # the one around the cancel (0.7 s), the median over the windows before
-    # it (a period the loaded machine skipped makes one larger step in some
-    # window, the cancel's own step would be in the window around it).
+    # The normal per-step change: the largest step in 3.5 s of the same
+    # steady flight before the cancel. FSMC's switching term flips the
+    # azimuth effort between its bounds (about +-0.57 N m) every second or
+    # so while it follows the orbit: that is its normal step. A cancel that
+    # jumped the command would step beyond it, in the 0.7 s around it.
     around = steps[n_before - 200:n_before + 500]
     before = steps[max(0, n_before - 200 - 5 * len(around)):n_before - 200]
-    maxima = sorted(max(before[i:i + len(around)]) for i in range(0, len(before) - len(around) + 1, len(around)))
-    normal = statistics.median(maxima)
-    print(f'effort step per sample: largest per 0.7 s before the cancel {[round(x, 4) for x in maxima]} N m '
-          f'(median {normal:.4f}), largest around it {max(around):.4f} N m')
-    assert max(around) <= max(normal * 1.5, 0.01), (max(around), normal)
+    normal = max(before)
+    print(f'effort step per sample: largest in 3.5 s before the cancel {normal:.4f} N m, '
+          f'largest around it {max(around):.4f} N m')
+    assert max(around) <= max(normal * 1.25, 0.01), (max(around), normal)
     assert not ended_by_itself, 'a tolerance-0 goal ended by itself'
     assert span_s >= 29.0, f'truth over {span_s:.1f} s only ({len(errs)} paired samples)'
     assert fb_hz >= 10.0, f'feedback at {fb_hz:.1f} Hz'
