@@ -2,7 +2,8 @@
 
 use mavlink::dialects::common::{
     COMMAND_INT_DATA, COMMAND_LONG_DATA, GIMBAL_MANAGER_SET_MANUAL_CONTROL_DATA, GIMBAL_MANAGER_SET_PITCHYAW_DATA,
-    GLOBAL_POSITION_INT_DATA, MavCmd, MavFrame, MavMessage, MavResult,
+    GIMBAL_MANAGER_STATUS_DATA, GLOBAL_POSITION_INT_DATA, GimbalManagerCapFlags, MavCmd, MavFrame, MavMessage,
+    MavResult,
 };
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
