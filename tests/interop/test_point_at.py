@@ -172,10 +172,10 @@ def test_on_an_orbit_the_camera_stays_on_the_target_and_cancel_goes_back(launch,
         sim_t = sim_ns_at(t)
         i = bisect.bisect_left(stamps, sim_t)
         if 0 < i < len(stamps):
-            diffs.append(abs(math.degrees(e) - errs[i][1]))
-    fb_worst = max(diffs) if diffs else float('inf')
-    print(f'feedback against the truth: median {statistics.median(diffs) if diffs else float("nan"):.3f} deg, '
-          f'max {fb_worst:.3f} deg over {len(diffs)} messages')
+            diffs.append((abs(math.degrees(e) - errs[i][1]), (sim_t - stamps[0]) * 1e-9))
+    fb_worst, fb_worst_s = max(diffs) if diffs else (float('inf'), 0.0)
+    print(f'feedback against the truth: median {statistics.median(d for d, _ in diffs) if diffs else float("nan"):.3f} '
+          f'deg, max {fb_worst:.3f} deg ({fb_worst_s:.1f} s into the window) over {len(diffs)} messages')
     ended_by_itself = result.done()
     # Cancel: the command before the goal (the rate command 0 the node
     # starts with: hold the attitude) comes back, with no step in effort.
@@ -212,9 +212,10 @@ def test_on_an_orbit_the_camera_stays_on_the_target_and_cancel_goes_back(launch,
 
 
 @pytest.mark.time_limit(120)
-def test_a_pass_over_the_target_goes_through_nadir(launch, peer):
+@pytest.mark.parametrize('controller', ['fsmc', 'pi'] if ASSERT_ACCURACY else ['fsmc'])
+def test_a_pass_over_the_target_goes_through_nadir(launch, peer, controller):
     PointAt = point_at_class()
-    sim, ctl = start_pair(launch, 'fsmc', 'pass')
+    sim, ctl = start_pair(launch, controller, 'pass')
     truth = Truth(peer)
     client = ActionClient(peer.node, PointAt, ACTION)
     truth.axis.wait_count(10, 20.0, f'~/truth/camera_axis; {sim.describe()}')
@@ -229,10 +230,10 @@ def test_a_pass_over_the_target_goes_through_nadir(launch, peer):
     # Overhead: the smallest true distance in the window was passed.
     pos = [(stamp_ns(m.header), math.hypot(m.point.x, m.point.y)) for m in truth.position.msgs()]
     closest = min(d for s, d in pos if s >= t_goal)
-    print(f'pass: camera axis to target RMS {rms:.3f} deg, max {worst:.3f} deg ({len(errs)} samples); '
+    print(f'{controller} pass: camera axis to target RMS {rms:.3f} deg, max {worst:.3f} deg ({len(errs)} samples); '
           f'closest horizontal distance {closest:.2f} m')
     assert closest < 0.5, f'the pass came no closer than {closest:.2f} m'
-    accuracy('pass', rms, worst, ctl)
+    accuracy(f'{controller} pass', rms, worst, ctl)
 
 
 def test_goals_out_of_range_or_in_another_frame_are_refused_with_the_reason(launch, peer):
