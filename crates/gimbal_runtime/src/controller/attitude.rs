@@ -44,6 +44,8 @@ impl ControllerRuntime {
         if reference.is_some() {
             self.vehicle.used_ns = Some(stamp_ns);
         }
+        let seeded = self.vehicle.seeded;
+        self.vehicle.seeded |= reference.is_some();
         // Without the vehicle's attitude for a while (a lost topic, a jump)
         // the estimate coasts on the bias-corrected gyro rather than turning
         // to the accelerometer at once, which a turning vehicle accelerates:
@@ -71,6 +73,20 @@ impl ControllerRuntime {
                 _ => from_joints,
             };
             self.estimator.set(q0);
+        } else if let Some(r) = reference
+            && !seeded
+            && matches!(self.reference, super::Command::Rate(_))
+        {
+            // The first vehicle attitude after an IMU sample came before it
+            // (the two topics start in either order): the estimate's heading
+            // is the joint chain's guess, arbitrarily far from the vehicle's.
+            // Set, as at the first sample, rather than converged to at the
+            // filter's gain: converging, the bias estimate learns part of
+            // the difference and the estimate carries it for tens of seconds
+            // (0.2° on the orbit, unseen by the controller). Only under a
+            // rate command (the start-up hold), where no target is relative
+            // to the estimate; under an angle or point command it converges.
+            self.estimator.set(r);
         } else if let Some(a) = level_by
             && reference.is_none()
             && self

@@ -32,6 +32,10 @@ pub(super) struct VehicleTrack {
     pub(super) jump_since_ns: Option<i64>,
     /// The estimate has converged to the vehicle's attitude.
     pub(super) locked: bool,
+    /// The estimate has been set from, or corrected by, the vehicle's
+    /// attitude since start (before, its heading is the joint chain's
+    /// guess: the vehicle's nose as yaw zero).
+    pub(super) seeded: bool,
     /// Stamp of the last IMU sample whose update the vehicle's attitude corrected.
     pub(super) used_ns: Option<i64>,
     /// Follow mode takes the vehicle's own heading unfiltered (it is fresh

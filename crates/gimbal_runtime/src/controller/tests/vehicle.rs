@@ -51,3 +51,31 @@ fn the_vehicle_heading_corrects_yaw_and_a_stale_one_falls_back() {
     assert!(r.vehicle_stale());
     assert_eq!(r.counters().vehicle_stale_steps, 1);
 }
+
+#[test]
+fn a_first_vehicle_attitude_after_the_imu_sets_the_heading_under_the_start_up_hold() {
+    // The IMU comes first: the estimate starts from the joint chain (yaw 0).
+    let mut r = with_vehicle_heading();
+    let up = ImuExtras { accel_m_s2: Some([0.0, 0.0, 9.80665]), orientation_xyzw: None };
+    r.on_joint_arrays(0, [0.0; 3], [0.0; 3], 0).unwrap();
+    r.on_imu_full(0, [0.0; 3], up, 0).unwrap();
+    r.step_timer(0);
+    assert!(attitude::to_euler(&r.attitude().0)[2].abs() < 1e-9);
+    // Then the vehicle, heading 1.2 rad: the next step takes it whole.
+    let yawed = attitude::from_euler(0.0, 0.0, 1.2);
+    r.on_vehicle_attitude(MS, [yawed.i, yawed.j, yawed.k, yawed.w], MS).unwrap();
+    r.on_joint_arrays(MS, [0.0; 3], [0.0; 3], MS).unwrap();
+    r.on_imu_full(MS, [0.0; 3], up, MS).unwrap();
+    r.step_timer(MS);
+    let yaw = attitude::to_euler(&r.attitude().0)[2];
+    assert!((yaw - 1.2).abs() < 1e-6, "yaw {yaw}");
+    // A later disagreement (the vehicle re-aligned by 0.1 rad, within
+    // vehicle.max_jump_rad) is converged to at the filter's gain, not set.
+    let moved = attitude::from_euler(0.0, 0.0, 1.3);
+    r.on_vehicle_attitude(2 * MS, [moved.i, moved.j, moved.k, moved.w], 2 * MS).unwrap();
+    r.on_joint_arrays(2 * MS, [0.0; 3], [0.0; 3], 2 * MS).unwrap();
+    r.on_imu_full(2 * MS, [0.0; 3], up, 2 * MS).unwrap();
+    r.step_timer(2 * MS);
+    let yaw = attitude::to_euler(&r.attitude().0)[2];
+    assert!(yaw > 1.2 - 1e-9 && yaw < 1.25, "yaw {yaw}");
+}
