@@ -554,6 +554,15 @@ fn check_actions(actions: &[Action]) -> Result<(), TestCaseError> {
             }
             Action::Rate(r) => prop_assert!(r.iter().all(|x| x.is_finite()), "rate {r:?}"),
             Action::Point(p) => prop_assert!(p.iter().all(|x| x.is_finite() && x.abs() < 1.0e8), "point {p:?}"),
+            Action::VehicleOdometry(o) => {
+                let all = o
+                    .position_m
+                    .iter()
+                    .chain(&o.orientation_xyzw)
+                    .chain(&o.velocity_body_m_s)
+                    .chain(&o.rate_body_rad_s);
+                prop_assert!(all.clone().all(|x| x.is_finite()), "odometry {o:?}");
+            }
             Action::YawMode(_) | Action::Enable(_) => {}
         }
     }
@@ -574,7 +583,9 @@ proptest! {
         let mut device = Device::new(DeviceConfig::default(), 0).unwrap();
         device.on_attitude([0.0, 0.0, 0.0, 1.0], 1_000_000);
         // The manager, with the vehicle's odometry known (a region of interest can be pointed at).
-        let mut manager = Manager::new(device.clone(), ManagerConfig::default()).unwrap();
+        // It makes the vehicle's odometry from the autopilot's messages too.
+        let config = ManagerConfig { publish_odometry: true, ..ManagerConfig::default() };
+        let mut manager = Manager::new(device.clone(), config).unwrap();
         manager.on_vehicle_odometry([1.0, 2.0, 10.0], Some([0.0, 5.0, 0.0]), 1_000_000);
         let fix = mavlink::dialects::common::GLOBAL_POSITION_INT_DATA { lat: 470_000_000, lon: 80_000_000, ..Default::default() };
         manager.on_message((1, 1), &MavMessage::GLOBAL_POSITION_INT(fix), 1_000_000);

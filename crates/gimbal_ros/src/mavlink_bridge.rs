@@ -39,7 +39,9 @@
 //! `manager`), and for the manager `manual_rate_deg_s` (30: a full
 //! GIMBAL_MANAGER_SET_MANUAL_CONTROL rate), `manager_status_rate_hz` (5),
 //! `position_timeout_s` (1: older vehicle positions are not used for a
-//! region of interest).
+//! region of interest), `vehicle_odometry` (`subscribe`: read it;
+//! `publish`: make it from GLOBAL_POSITION_INT and ATTITUDE_QUATERNION,
+//! frame `odom`, origin at the first fix).
 
 use std::sync::{Arc, Mutex};
 use std::thread;
@@ -68,6 +70,9 @@ use gimbal_runtime::mavlink_device::{Action, Device, DeviceConfig, Diagnosis, Ma
 
 /// Default node name.
 pub const NODE_NAME: &str = "gimbal_mavlink";
+
+/// The world frame of the odometry this node publishes (REP-105's `odom`).
+const ODOMETRY_FRAME: &str = "odom";
 
 /// Which part of the MAVLink gimbal protocol the bridge plays.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -170,6 +175,13 @@ impl BridgeParams {
                 "manual_rate_deg_s" => p.manager.manual_rate_rad_s = as_f64(name, v)?.to_radians(),
                 "manager_status_rate_hz" => p.manager.status_rate_hz = as_f64(name, v)?,
                 "position_timeout_s" => p.manager.position_timeout_s = as_f64(name, v)?,
+                "vehicle_odometry" => {
+                    p.manager.publish_odometry = match as_string(name, v)?.as_str() {
+                        "subscribe" => false,
+                        "publish" => true,
+                        other => return Err(ParamError::invalid(name, other, "must be subscribe or publish")),
+                    }
+                }
                 "input_timeout_s" => p.device.input_timeout_s = as_f64(name, v)?,
                 "use_sim_time" => {}
                 _ => {
@@ -180,6 +192,13 @@ impl BridgeParams {
                     ));
                 }
             }
+        }
+        if p.manager.publish_odometry && p.role != Role::Manager {
+            return Err(ParamError::invalid(
+                "vehicle_odometry",
+                "publish",
+                "is for role: manager (the device publishes the autopilot's attitude on it anyway)",
+            ));
         }
         p.device.validate().and_then(|()| p.manager.validate()).map_err(|e| {
             let field = match e.field {
@@ -299,9 +318,12 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
     let t = topic(&mut node, "vehicle/odometry", Odometry::type_name(), &sensor_qos)?;
     // The device publishes the autopilot's attitude on vehicle/odometry;
     // the manager reads it (the world frame a region of interest is put in).
+    // (or, with vehicle_odometry: publish, makes it from the autopilot's).
     let (odometry_pub, odometry_sub) = match params.role {
-        Role::Device => (Some(node.create_publisher::<Odometry>(&t, None).map_err(mw)?), None),
-        Role::Manager => (None, Some(node.create_subscription::<Odometry>(&t, None).map_err(mw)?)),
+        Role::Manager if !params.manager.publish_odometry => {
+            (None, Some(node.create_subscription::<Odometry>(&t, None).map_err(mw)?))
+        }
+        _ => (Some(node.create_publisher::<Odometry>(&t, None).map_err(mw)?), None),
     };
     let point_pub = match params.role {
         Role::Device => None,
@@ -310,7 +332,8 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
             Some(node.create_publisher::<PointStamped>(&t, None).map_err(mw)?)
         }
     };
-    let odometry_frame = Arc::new(Mutex::new(String::new()));
+    let odometry_frame =
+        Arc::new(Mutex::new(if params.manager.publish_odometry { ODOMETRY_FRAME.to_owned() } else { String::new() }));
     let set_client: Client<SetParametersRequest, SetParametersResponse> = node
         .create_client(
             ServiceMapping::Enhanced,
@@ -443,13 +466,39 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
                         let mut twist_covariance = [0.0; 36];
                         twist_covariance[0] = -1.0;
                         let m = Odometry {
-                            header: convert::header(now, "odom"),
+                            header: convert::header(now, ODOMETRY_FRAME),
                             child_frame_id: "base_link".into(),
                             pose: PoseWithCovariance {
                                 pose: Pose { orientation: o, ..Pose::default() },
                                 ..Default::default()
                             },
                             twist: TwistWithCovariance { covariance: twist_covariance, ..Default::default() },
+                        };
+                        if let Some(p) = &odometry_pub
+                            && let Err(e) = p.async_publish(m).await
+                        {
+                            log::warn!("vehicle/odometry: publish failed: {e:?}");
+                        }
+                    }
+                    Action::VehicleOdometry(v) => {
+                        let [x, y, z, w] = v.orientation_xyzw;
+                        let m = Odometry {
+                            header: convert::header(now, ODOMETRY_FRAME),
+                            child_frame_id: "base_link".into(),
+                            pose: PoseWithCovariance {
+                                pose: Pose {
+                                    position: Point { x: v.position_m[0], y: v.position_m[1], z: v.position_m[2] },
+                                    orientation: crate::msgs::Quaternion { x, y, z, w },
+                                },
+                                ..Default::default()
+                            },
+                            twist: TwistWithCovariance {
+                                twist: crate::msgs::Twist {
+                                    linear: convert::vec3(v.velocity_body_m_s),
+                                    angular: convert::vec3(v.rate_body_rad_s),
+                                },
+                                ..Default::default()
+                            },
                         };
                         if let Some(p) = &odometry_pub
                             && let Err(e) = p.async_publish(m).await
@@ -654,6 +703,12 @@ mod tests {
         let p = BridgeParams::from_overrides(&s).unwrap();
         assert_eq!(p.role, Role::Manager);
         assert!((p.manager.manual_rate_rad_s - 45f64.to_radians()).abs() < 1e-12);
+        let mut s = ParamSet::new();
+        s.insert("vehicle_odometry", ParamValue::String("publish".into()));
+        let e = BridgeParams::from_overrides(&s).unwrap_err().to_string();
+        assert!(e.contains("vehicle_odometry") && e.contains("role: manager"), "{e}");
+        s.insert("role", ParamValue::String("manager".into()));
+        assert!(BridgeParams::from_overrides(&s).unwrap().manager.publish_odometry);
         let mut s = ParamSet::new();
         s.insert("role", ParamValue::String("autopilot".into()));
         assert!(BridgeParams::from_overrides(&s).unwrap_err().to_string().contains("role"));

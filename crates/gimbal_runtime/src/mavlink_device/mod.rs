@@ -80,6 +80,9 @@ pub enum Action {
     /// Publish on `setpoint/point`: a place (x, y, z), m, in the world frame
     /// of `vehicle/odometry` (the manager's region of interest).
     Point([f64; 3]),
+    /// Publish on `vehicle/odometry` (`odom` → `base_link`): the vehicle's
+    /// pose and twist from the autopilot (the manager's `publish_odometry`).
+    VehicleOdometry(manager::VehicleOdometry),
 }
 
 /// The controller's health as its `/diagnostics` status says it.

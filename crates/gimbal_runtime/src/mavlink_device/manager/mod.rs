@@ -53,6 +53,7 @@ use super::{Action, Device, DeviceConfigError, YawFrame, autopilot_attitude};
 mod commands;
 mod control;
 pub mod geo;
+mod odometry;
 mod report;
 
 #[cfg(test)]
@@ -60,6 +61,7 @@ mod tests;
 
 pub use control::{Component, ConfigureError, Control};
 pub use geo::{AltitudeFrame, Geo};
+pub use odometry::VehicleOdometry;
 
 /// GIMBAL_MANAGER_INFORMATION's message id.
 pub const MSG_ID_GIMBAL_MANAGER_INFORMATION: u32 = 280;
@@ -82,11 +84,19 @@ pub struct ManagerConfig {
     /// A vehicle position (GLOBAL_POSITION_INT or odometry) older than
     /// this is not used for a region of interest, s.
     pub position_timeout_s: f64,
+    /// Make the vehicle's odometry from its GLOBAL_POSITION_INT and
+    /// ATTITUDE_QUATERNION ([`Action::VehicleOdometry`]) rather than read it.
+    pub publish_odometry: bool,
 }
 
 impl Default for ManagerConfig {
     fn default() -> Self {
-        Self { manual_rate_rad_s: 30f64.to_radians(), status_rate_hz: 5.0, position_timeout_s: 1.0 }
+        Self {
+            manual_rate_rad_s: 30f64.to_radians(),
+            status_rate_hz: 5.0,
+            position_timeout_s: 1.0,
+            publish_odometry: false,
+        }
     }
 }
 
@@ -145,6 +155,10 @@ pub struct Manager {
     odometry: Option<Odometry>,
     roi_world_m: Option<[f64; 3]>,
     last_point_ns: Option<i64>,
+    /// The autopilot's last ATTITUDE_QUATERNION (for `publish_odometry`).
+    attitude: Option<odometry::AutopilotAttitude>,
+    /// The first fix: the odometry's origin (for `publish_odometry`).
+    origin: Option<Geo>,
     refused: u64,
     last_refusal: Option<String>,
 }
@@ -185,6 +199,8 @@ impl Manager {
             odometry: None,
             roi_world_m: None,
             last_point_ns: None,
+            attitude: None,
+            origin: None,
             refused: 0,
             last_refusal: None,
         })
@@ -339,7 +355,9 @@ impl Manager {
                 if msl.is_valid() {
                     self.fix =
                         Some(VehicleFix { msl, above_home_m: f64::from(g.relative_alt) * 1e-3, received_ns: now_ns });
-                    (Vec::new(), self.roi_update(now_ns).into_iter().collect())
+                    let v = [g.vx, g.vy, g.vz].map(|x| f64::from(x) * 0.01);
+                    let odometry = self.odometry_from_fix(&msl, v, now_ns);
+                    (Vec::new(), odometry.into_iter().chain(self.roi_update(now_ns)).collect())
                 } else {
                     (Vec::new(), Vec::new())
                 }
@@ -347,6 +365,11 @@ impl Manager {
             MavMessage::ATTITUDE_QUATERNION(a) if from.0 == self.device.config.system_id => {
                 if let Some(q) = autopilot_attitude([a.q1, a.q2, a.q3, a.q4].map(f64::from)) {
                     self.device.on_autopilot_attitude(&q);
+                    self.on_autopilot_attitude_quaternion(
+                        &q,
+                        [a.rollspeed, a.pitchspeed, a.yawspeed].map(f64::from),
+                        now_ns,
+                    );
                 }
                 (Vec::new(), Vec::new())
             }

@@ -301,3 +301,55 @@ fn information_and_status_are_answered_on_request_and_device_commands_are_refuse
     assert!(m.on_message(AUTOPILOT, &set, NOW).1.is_empty());
     assert!(m.refusals().1.unwrap().contains("its own manager"), "{:?}", m.refusals());
 }
+
+#[test]
+fn with_publish_odometry_the_autopilot_messages_become_rep103_odometry_and_anchor_the_roi() {
+    let config = ManagerConfig { publish_odometry: true, ..ManagerConfig::default() };
+    let mut d = Device::new(DeviceConfig::default(), 0).unwrap();
+    d.on_attitude([0.0, 0.0, 0.0, 1.0], NOW);
+    d.on_joints([0.0; 3]);
+    let mut m = Manager::new(d, config).unwrap();
+    // Nose 30° East of North (NED yaw 30°), yawing right at 0.1 rad/s.
+    let q = attitude::from_euler(0.0, 0.0, 30f64.to_radians());
+    let att = MavMessage::ATTITUDE_QUATERNION(mavlink::dialects::common::ATTITUDE_QUATERNION_DATA {
+        q1: q.w as f32,
+        q2: q.i as f32,
+        q3: q.j as f32,
+        q4: q.k as f32,
+        yawspeed: 0.1,
+        ..Default::default()
+    });
+    m.on_message(AUTOPILOT, &att, NOW);
+    let (_, a) = m.on_message(AUTOPILOT, &gps(47.0, 8.0, 510.0, 10.0), NOW);
+    let Some(Action::VehicleOdometry(o)) = a.first() else { panic!("{a:?}") };
+    assert!(o.position_m.iter().all(|x| x.abs() < 1e-9), "the first fix is the origin: {o:?}");
+    // ENU yaw 60° (30° East of North), the yaw rate left-positive.
+    let qo = UnitQuaternion::new_normalize(Quaternion::new(
+        o.orientation_xyzw[3],
+        o.orientation_xyzw[0],
+        o.orientation_xyzw[1],
+        o.orientation_xyzw[2],
+    ));
+    assert!((attitude::to_euler(&qo)[2].to_degrees() - 60.0).abs() < 1e-4, "{o:?}");
+    assert!((o.rate_body_rad_s[2] + 0.1).abs() < 1e-6, "{o:?}");
+    // 10 m north, flying north at 5 m/s (GLOBAL_POSITION_INT vx is north, cm/s).
+    let north = 10.0 / 6_367_000.0_f64; // rad, about (the meridian radius at 47°: 6.367e6 m)
+    let mut g = gps(47.0 + north.to_degrees(), 8.0, 510.0, 10.0);
+    if let MavMessage::GLOBAL_POSITION_INT(x) = &mut g {
+        x.vx = 500;
+    }
+    let (_, a) = m.on_message(AUTOPILOT, &g, NOW + 20_000_000);
+    let Some(Action::VehicleOdometry(o)) = a.first() else { panic!("{a:?}") };
+    assert!((o.position_m[1] - 10.0).abs() < 0.05 && o.position_m[0].abs() < 1e-6, "{o:?}");
+    // The body frame (nose 60° left of East): 5 m/s north is forward 4.33, left 2.5.
+    assert!((o.velocity_body_m_s[0] - 4.330).abs() < 0.01 && (o.velocity_body_m_s[1] - 2.5).abs() < 0.01, "{o:?}");
+    // A region of interest at the first fix, on the ground: the odometry's origin, 10 m down.
+    let (r, a) =
+        m.on_message(AUTOPILOT, &roi_int(47.0, 8.0, 0.0, MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT), NOW + 30_000_000);
+    assert_eq!(result(&r), MavResult::MAV_RESULT_ACCEPTED);
+    let p = point_of(&a).expect("a point");
+    assert!(p[0].abs() < 0.05 && p[1].abs() < 0.05 && (p[2] + 10.0).abs() < 0.01, "{p:?}");
+    // Without a recent attitude, no odometry.
+    let (_, a) = m.on_message(AUTOPILOT, &gps(47.0, 8.0, 510.0, 10.0), NOW + 2_000_000_000);
+    assert!(!a.iter().any(|x| matches!(x, Action::VehicleOdometry(_))), "{a:?}");
+}
