@@ -496,3 +496,40 @@ def test_as_the_gimbal_manager_it_obeys_its_primary_control_and_points_at_a_regi
                  lambda: f'elevation {elevation_deg(truth.axis.last().vector):.2f} deg')
     finally:
         ap.close()
+
+
+def test_as_the_manager_it_makes_rep103_odometry_from_the_autopilot_when_asked(launch, peer):
+    # vehicle_odometry: publish, for a graph without odometry: the autopilot's
+    # GLOBAL_POSITION_INT and ATTITUDE_QUATERNION (nose 30 deg East of North,
+    # flying north at 5 m/s) become vehicle/odometry in odom (ENU from the
+    # first fix): ENU yaw 60 deg, and 10 m north is y = 10.
+    port = free_udp_port()
+    bridge = launch('gimbal_mavlink', '-p', f'mavlink_url:=udpin:127.0.0.1:{port}', '-p', 'role:=manager',
+                    '-p', 'vehicle_odometry:=publish')
+    odom = peer.record(Odometry, '/vehicle/odometry', best_effort())
+    m = mavutil.mavlink_connection(f'udpout:127.0.0.1:{port}', source_system=SYS, source_component=1)
+    try:
+        q = euler_q(0.0, 0.0, math.radians(30.0))
+
+        def stream(north_m):
+            la, lo, al = enu_to_geo(0.0, north_m, 0.0)
+            m.mav.attitude_quaternion_send(0, *q, 0.0, 0.0, 0.0)
+            m.mav.global_position_int_send(0, round(la * 1e7), round(lo * 1e7), round(al * 1000), 10000, 500, 0, 0, 65535)
+        wait_for(lambda: (stream(0.0), odom.count() >= 3)[1], 15.0, 'vehicle/odometry from the bridge',
+                 lambda: bridge.describe(), period=0.05)
+        n0 = odom.count()
+        wait_for(lambda: (stream(10.0), odom.count() >= n0 + 3)[1], 5.0, 'odometry after 10 m north', period=0.05)
+        o = odom.last()
+        assert (o.header.frame_id, o.child_frame_id) == ('odom', 'base_link'), (o.header.frame_id, o.child_frame_id)
+        p, r = o.pose.pose.position, o.pose.pose.orientation
+        nose = rotate((r.w, r.x, r.y, r.z), (1.0, 0.0, 0.0))
+        yaw = math.degrees(math.atan2(nose[1], nose[0]))
+        v = o.twist.twist.linear
+        print(f'vehicle/odometry: position ({p.x:.3f}, {p.y:.3f}, {p.z:.3f}) m, nose yaw {yaw:.3f} deg (ENU), '
+              f'body velocity ({v.x:.3f}, {v.y:.3f}, {v.z:.3f}) m/s')
+        assert abs(p.x) < 0.05 and abs(p.y - 10.0) < 0.05 and abs(p.z) < 0.01, p
+        assert abs(yaw - 60.0) < 0.01, yaw
+        # 5 m/s north in a body whose nose is 60 deg left of East: 4.33 forward, 2.5 left.
+        assert abs(v.x - 4.330) < 0.01 and abs(v.y - 2.5) < 0.01, v
+    finally:
+        m.close()
