@@ -33,7 +33,8 @@ fn frd_euler_q(roll_deg: f64, pitch_deg: f64, yaw_deg: f64) -> [f32; 4] {
     [q.w as f32, q.i as f32, q.j as f32, q.k as f32]
 }
 
-fn attitude_of(actions: &[Action]) -> UnitQuaternion<f64> {
+/// The attitude setpoint among `actions` (the manager's tests use it too).
+pub(super) fn attitude_of(actions: &[Action]) -> UnitQuaternion<f64> {
     let a = actions
         .iter()
         .find_map(|a| if let Action::Attitude(x) = a { Some(*x) } else { None })

@@ -7,6 +7,7 @@ use mavlink::dialects::common::{
 };
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
+use super::super::tests::attitude_of;
 use super::super::{Device, DeviceConfig, MAV_COMP_ID_GIMBAL};
 use super::*;
 
@@ -46,14 +47,6 @@ fn result(replies: &[MavMessage]) -> MavResult {
         .iter()
         .find_map(|m| if let MavMessage::COMMAND_ACK(a) = m { Some(a.result) } else { None })
         .expect("a COMMAND_ACK")
-}
-
-fn attitude_of(actions: &[Action]) -> UnitQuaternion<f64> {
-    let a = actions
-        .iter()
-        .find_map(|a| if let Action::Attitude(x) = a { Some(*x) } else { None })
-        .expect("an attitude setpoint");
-    UnitQuaternion::new_normalize(Quaternion::new(a[3], a[0], a[1], a[2]))
 }
 
 fn rate_of(actions: &[Action]) -> [f64; 3] {
