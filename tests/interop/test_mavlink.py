@@ -73,11 +73,15 @@ class Manager:
         self.m = mavutil.mavlink_connection(f'udpout:127.0.0.1:{port}', source_system=SYS, source_component=1)
         self.latest: dict[str, tuple[float, object]] = {}
         self.counts: dict[str, int] = {}
+        self.acks: list[tuple[float, object]] = []
         self.lock = threading.Lock()
         self.stop = threading.Event()
-        self.threads = [threading.Thread(target=self._rx, daemon=True), threading.Thread(target=self._beat, daemon=True)]
+        self.threads = [threading.Thread(target=f, daemon=True) for f in self._loops()]
         for t in self.threads:
             t.start()
+
+    def _loops(self):
+        return (self._rx, self._beat)
 
     def _beat(self):
         while not self.stop.is_set():
@@ -95,6 +99,8 @@ class Manager:
                 t = msg.get_type()
                 self.latest[t] = (time.monotonic(), msg)
                 self.counts[t] = self.counts.get(t, 0) + 1
+                if t == 'COMMAND_ACK':
+                    self.acks.append((time.monotonic(), msg))
 
     def get(self, t: str, newer_than: float = 0.0):
         with self.lock:
@@ -286,7 +292,7 @@ def enu_flu_to_ned_frd(q):
     return quat_mul(quat_mul(ned_from_enu, q), flu_from_frd)
 
 
-class Autopilot:
+class Autopilot(Manager):
     """The autopilot's and the ground station's side of one link (one
     socket: the bridge's udpin answers the last sender): heartbeats, the
     vehicle's GLOBAL_POSITION_INT and ATTITUDE_QUATERNION at 50 Hz from the
@@ -296,16 +302,12 @@ class Autopilot:
     AUTOPILOT = (SYS, 1)
 
     def __init__(self, port: int, odometry):
-        self.m = mavutil.mavlink_connection(f'udpout:127.0.0.1:{port}', source_system=SYS, source_component=1)
         self.odometry = odometry
         self.send_lock = threading.Lock()
-        self.latest: dict[str, tuple[float, object]] = {}
-        self.acks: list[tuple[float, object]] = []
-        self.lock = threading.Lock()
-        self.stop = threading.Event()
-        self.threads = [threading.Thread(target=f, daemon=True) for f in (self._rx, self._beat, self._stream)]
-        for t in self.threads:
-            t.start()
+        super().__init__(port)
+
+    def _loops(self):
+        return (self._rx, self._beat, self._stream)
 
     def send(self, as_component, fn, *args):
         with self.send_lock:
@@ -334,23 +336,6 @@ class Autopilot:
                 self.send(self.AUTOPILOT, self.m.mav.attitude_quaternion_send, ms, w, x, y, z, 0.0, 0.0, 0.0)
             self.stop.wait(0.02)
 
-    def _rx(self):
-        while not self.stop.is_set():
-            msg = self.m.recv_match(blocking=True, timeout=0.2)
-            if msg is None or msg.get_type() == 'BAD_DATA':
-                continue
-            if msg.get_srcSystem() != SYS or msg.get_srcComponent() != COMP:
-                continue
-            with self.lock:
-                self.latest[msg.get_type()] = (time.monotonic(), msg)
-                if msg.get_type() == 'COMMAND_ACK':
-                    self.acks.append((time.monotonic(), msg))
-
-    def get(self, t: str, newer_than: float = 0.0):
-        with self.lock:
-            got = self.latest.get(t)
-        return got[1] if got and got[0] > newer_than else None
-
     def command(self, as_component, command, params, what):
         """COMMAND_LONG as `as_component`; the COMMAND_ACK addressed to it."""
         t0 = time.monotonic()
@@ -366,12 +351,6 @@ class Autopilot:
                         return a
             return None
         return wait_for(find, 5.0, f'COMMAND_ACK of {what}')
-
-    def close(self):
-        self.stop.set()
-        for t in self.threads:
-            t.join(timeout=2)
-        self.m.close()
 
 
 def elevation_deg(v):
