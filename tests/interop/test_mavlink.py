@@ -17,6 +17,7 @@ import threading
 import time
 
 os.environ.setdefault('MAVLINK20', '1')
+import pytest  # noqa: E402
 from pymavlink import mavutil  # noqa: E402
 from pymavlink.dialects.v20 import common as mav  # noqa: E402
 
@@ -365,6 +366,7 @@ def wrap180(a):
     return (a + 180.0) % 360.0 - 180.0
 
 
+@pytest.mark.time_limit(120)
 def test_as_the_gimbal_manager_it_obeys_its_primary_control_and_points_at_a_region_of_interest(launch, peer):
     from test_point_at import ASSERT_ACCURACY, POINT_AT, REALTIME, Truth
     port = free_udp_port()
