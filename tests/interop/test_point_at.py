@@ -208,7 +208,7 @@ def test_on_an_orbit_the_camera_stays_on_the_target_and_cancel_goes_back(launch,
     assert fb_hz >= 10.0, f'feedback at {fb_hz:.1f} Hz'
     accuracy(f'{controller} orbit', rms, worst, ctl)
     if ASSERT_ACCURACY:
-        assert fb_worst < 0.5, f'feedback off the truth by up to {fb_worst:.3f} deg'
+        assert fb_worst < 0.5, f'feedback off the truth by up to {fb_worst:.3f} deg; {ctl.describe()}\n{ctl.output()[-3000:]}'
 
 
 @pytest.mark.time_limit(120)
