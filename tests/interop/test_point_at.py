@@ -62,25 +62,19 @@ class Truth:
         return stamp_ns(m.header) if m is not None else 0
 
     def clock(self):
-        """`sim_ns_at` as a function, with the clock offset taken once (over
-        thousands of samples: computed per call, it took this process
-        seconds of CPU, and the real-time pair on the same two cores
-        starved meanwhile)."""
-        items = self.axis.snapshot()
-        offset = min(t - stamp_ns(m.header) * 1e-9 for t, m in items)
-        return lambda mono_s: int((mono_s - offset) * 1e9)
-
-    def sim_ns_at(self, mono_s: float) -> int:
-        """The simulation time (truth stamps) at monotonic time `mono_s`.
+        """A function from monotonic time to the simulation time (truth
+        stamps) then.
 
         The truth is stamped with simulation time, which runs at the wall
         clock's rate; this process may take the samples late (it falls
         behind at 2 kHz on a loaded machine). The least (arrival − stamp)
         over the samples is the offset of the two clocks plus the shortest
-        delivery time."""
+        delivery time. Taken once, here: over thousands of samples per
+        call it took this process seconds of CPU, and the real-time pair on
+        the same two cores starved meanwhile."""
         items = self.axis.snapshot()
         offset = min(t - stamp_ns(m.header) * 1e-9 for t, m in items)
-        return int((mono_s - offset) * 1e9)
+        return lambda mono_s: int((mono_s - offset) * 1e9)
 
 
 def target(frame='world', xyz=(0.0, 0.0, 0.0)):

@@ -49,6 +49,19 @@ pub(super) fn from_imu(m: &Imu, rx_ns: i64) -> Input {
     }
 }
 
+/// An odometry's linear velocity in its world frame, m/s: the twist's is in
+/// the child frame (the vehicle's), turned by the pose's orientation. None
+/// when the twist is marked unknown (`covariance[0]` −1) or the orientation
+/// is no rotation.
+pub(crate) fn odometry_velocity_world(m: &Odometry) -> Option<[f64; 3]> {
+    let (o, l) = (m.pose.pose.orientation, m.twist.twist.linear);
+    let q = nalgebra::Quaternion::new(o.w, o.x, o.y, o.z);
+    (q.norm().is_finite() && q.norm() > 0.5 && m.twist.covariance[0] != -1.0).then(|| {
+        let v = nalgebra::UnitQuaternion::new_normalize(q) * nalgebra::Vector3::new(l.x, l.y, l.z);
+        [v.x, v.y, v.z]
+    })
+}
+
 /// The input of one `vehicle/odometry` message: the orientation of
 /// `child_frame_id` (the vehicle) in `header.frame_id` (the world), or the
 /// refusal of a frame that is not REP-103.
@@ -60,14 +73,7 @@ pub(super) fn from_odometry(m: Odometry, rx_ns: i64) -> Input {
         return Input::VehicleFrame { field: "child_frame_id", frame: m.child_frame_id };
     }
     let (o, w, p) = (m.pose.pose.orientation, m.twist.twist.angular, m.pose.pose.position);
-    // The twist's linear velocity is in the child frame (the vehicle's):
-    // into the world frame by the pose's orientation.
-    let l = m.twist.twist.linear;
-    let q = nalgebra::Quaternion::new(o.w, o.x, o.y, o.z);
-    let velocity = (q.norm().is_finite() && q.norm() > 0.5 && m.twist.covariance[0] != -1.0).then(|| {
-        let v = nalgebra::UnitQuaternion::new_normalize(q) * nalgebra::Vector3::new(l.x, l.y, l.z);
-        [v.x, v.y, v.z]
-    });
+    let velocity = odometry_velocity_world(&m);
     Input::Vehicle {
         stamp_ns: m.header.stamp.to_nanos(),
         q: Some([o.x, o.y, o.z, o.w]),

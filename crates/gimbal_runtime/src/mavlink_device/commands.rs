@@ -48,15 +48,7 @@ impl Device {
             self.retracted = false;
             actions.push(Action::Enable(true));
         }
-        let frame = if f.contains(GimbalDeviceFlags::GIMBAL_DEVICE_FLAGS_YAW_IN_EARTH_FRAME) {
-            YawFrame::Earth
-        } else if f.contains(GimbalDeviceFlags::GIMBAL_DEVICE_FLAGS_YAW_IN_VEHICLE_FRAME) {
-            YawFrame::Vehicle
-        } else if f.contains(GimbalDeviceFlags::GIMBAL_DEVICE_FLAGS_YAW_LOCK) {
-            YawFrame::Earth
-        } else {
-            YawFrame::Vehicle
-        };
+        let frame = YawFrame::of(f);
         // NEUTRAL: forward and level, relative to the vehicle.
         if f.contains(GimbalDeviceFlags::GIMBAL_DEVICE_FLAGS_NEUTRAL) {
             self.neutral = true;

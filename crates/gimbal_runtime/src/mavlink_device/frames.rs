@@ -28,6 +28,8 @@ pub fn flip_vector(v: [f64; 3]) -> [f64; 3] {
     [v[0], -v[1], -v[2]]
 }
 
+use mavlink::dialects::common::GimbalDeviceFlags;
+
 /// Which way the yaw of a command or report is meant.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum YawFrame {
@@ -38,6 +40,21 @@ pub enum YawFrame {
 }
 
 impl YawFrame {
+    /// The frame a command's flags ask for: YAW_IN_EARTH_FRAME, else
+    /// YAW_IN_VEHICLE_FRAME, else YAW_LOCK (earth), else the vehicle's.
+    #[must_use]
+    pub fn of(f: GimbalDeviceFlags) -> Self {
+        if f.contains(GimbalDeviceFlags::GIMBAL_DEVICE_FLAGS_YAW_IN_EARTH_FRAME) {
+            Self::Earth
+        } else if f.contains(GimbalDeviceFlags::GIMBAL_DEVICE_FLAGS_YAW_IN_VEHICLE_FRAME) {
+            Self::Vehicle
+        } else if f.contains(GimbalDeviceFlags::GIMBAL_DEVICE_FLAGS_YAW_LOCK) {
+            Self::Earth
+        } else {
+            Self::Vehicle
+        }
+    }
+
     /// The controller's `yaw_mode` value for this frame.
     #[must_use]
     pub fn yaw_mode(self) -> &'static str {

@@ -3,8 +3,7 @@
 //! interest's world position.
 
 use mavlink::dialects::common::{
-    COMMAND_LONG_DATA, GIMBAL_DEVICE_SET_ATTITUDE_DATA, GimbalDeviceFlags, GimbalManagerFlags, MavCmd, MavFrame,
-    MavMessage, MavResult,
+    COMMAND_LONG_DATA, GimbalDeviceFlags, GimbalManagerFlags, MavCmd, MavFrame, MavMessage, MavResult,
 };
 
 use super::{
@@ -56,17 +55,9 @@ impl Manager {
             }
             MavCmd::MAV_CMD_DO_SET_ROI_NONE => {
                 let r = self.admitted(from, &name).and_then(|()| {
-                    self.roi = None;
-                    self.roi_world_m = None;
-                    let d = GIMBAL_DEVICE_SET_ATTITUDE_DATA {
-                        target_system: self.device.config.system_id,
-                        target_component: self.device.config.component_id,
-                        flags: GimbalDeviceFlags::GIMBAL_DEVICE_FLAGS_NEUTRAL,
-                        q: [f32::NAN; 4],
-                        angular_velocity_x: f32::NAN,
-                        angular_velocity_y: f32::NAN,
-                        angular_velocity_z: f32::NAN,
-                    };
+                    // Neutral ends the region of interest (as any attitude command).
+                    let d =
+                        self.device_set(GimbalDeviceFlags::GIMBAL_DEVICE_FLAGS_NEUTRAL, [f32::NAN; 4], [f32::NAN; 3]);
                     self.pitch_yaw_rad = [0.0; 2];
                     self.device_command(&d, &name)
                 });

@@ -265,21 +265,12 @@ impl Manager {
     /// A message from `from` (its header's system and component id);
     /// returns what to send back and what the controller must do.
     pub fn on_message(&mut self, from: Component, msg: &MavMessage, now_ns: i64) -> (Vec<MavMessage>, Vec<Action>) {
-        let (system_id, component_id) = (self.device.config.system_id, self.device.config.component_id);
-        let addressed = |s: u8, c: u8| (s == 0 || s == system_id) && (c == 0 || c == component_id);
         match msg {
             MavMessage::GIMBAL_MANAGER_SET_ATTITUDE(d)
-                if addressed(d.target_system, d.target_component) && self.ours(d.gimbal_device_id) =>
+                if self.device.addressed(d.target_system, d.target_component) && self.ours(d.gimbal_device_id) =>
             {
-                let device = GIMBAL_DEVICE_SET_ATTITUDE_DATA {
-                    target_system: self.device.config.system_id,
-                    target_component: self.device.config.component_id,
-                    flags: device_flags(d.flags),
-                    q: d.q,
-                    angular_velocity_x: d.angular_velocity_x,
-                    angular_velocity_y: d.angular_velocity_y,
-                    angular_velocity_z: d.angular_velocity_z,
-                };
+                let w = [d.angular_velocity_x, d.angular_velocity_y, d.angular_velocity_z];
+                let device = self.device_set(device_flags(d.flags), d.q, w);
                 let r = self.admitted(from, "GIMBAL_MANAGER_SET_ATTITUDE").and_then(|()| {
                     let q = d.q.map(f64::from);
                     if q.iter().all(|x| x.is_finite()) {
@@ -292,7 +283,7 @@ impl Manager {
                 (Vec::new(), self.finish(r))
             }
             MavMessage::GIMBAL_MANAGER_SET_PITCHYAW(d)
-                if addressed(d.target_system, d.target_component) && self.ours(d.gimbal_device_id) =>
+                if self.device.addressed(d.target_system, d.target_component) && self.ours(d.gimbal_device_id) =>
             {
                 let r = self.admitted(from, "GIMBAL_MANAGER_SET_PITCHYAW").and_then(|()| {
                     self.pitch_yaw(
@@ -305,7 +296,7 @@ impl Manager {
                 (Vec::new(), self.finish(r))
             }
             MavMessage::GIMBAL_MANAGER_SET_MANUAL_CONTROL(d)
-                if addressed(d.target_system, d.target_component) && self.ours(d.gimbal_device_id) =>
+                if self.device.addressed(d.target_system, d.target_component) && self.ours(d.gimbal_device_id) =>
             {
                 let what = "GIMBAL_MANAGER_SET_MANUAL_CONTROL";
                 let r = self.admitted(from, what).and_then(|()| {
@@ -322,7 +313,7 @@ impl Manager {
                 });
                 (Vec::new(), self.finish(r))
             }
-            MavMessage::COMMAND_LONG(c) if addressed(c.target_system, c.target_component) => {
+            MavMessage::COMMAND_LONG(c) if self.device.addressed(c.target_system, c.target_component) => {
                 let cmd = Command {
                     command: c.command,
                     params: [c.param1, c.param2, c.param3, c.param4, c.param5, c.param6, c.param7].map(f64::from),
@@ -330,7 +321,7 @@ impl Manager {
                 };
                 self.command(from, &cmd, now_ns)
             }
-            MavMessage::COMMAND_INT(c) if addressed(c.target_system, c.target_component) => {
+            MavMessage::COMMAND_INT(c) if self.device.addressed(c.target_system, c.target_component) => {
                 let cmd = Command {
                     command: c.command,
                     params: [
@@ -373,7 +364,7 @@ impl Manager {
                 }
                 (Vec::new(), Vec::new())
             }
-            MavMessage::GIMBAL_DEVICE_SET_ATTITUDE(d) if addressed(d.target_system, d.target_component) => {
+            MavMessage::GIMBAL_DEVICE_SET_ATTITUDE(d) if self.device.addressed(d.target_system, d.target_component) => {
                 self.refuse(format!(
                     "GIMBAL_DEVICE_SET_ATTITUDE from {}/{} refused: this gimbal is its own manager (role: manager); \
                      send GIMBAL_MANAGER_SET_ATTITUDE",
@@ -423,15 +414,22 @@ impl Manager {
         Ok(actions)
     }
 
-    fn yaw_frame(flags: GimbalManagerFlags) -> YawFrame {
-        if flags.contains(GimbalManagerFlags::GIMBAL_MANAGER_FLAGS_YAW_IN_EARTH_FRAME) {
-            YawFrame::Earth
-        } else if flags.contains(GimbalManagerFlags::GIMBAL_MANAGER_FLAGS_YAW_IN_VEHICLE_FRAME) {
-            YawFrame::Vehicle
-        } else if flags.contains(GimbalManagerFlags::GIMBAL_MANAGER_FLAGS_YAW_LOCK) {
-            YawFrame::Earth
-        } else {
-            YawFrame::Vehicle
+    /// A device command to this gimbal: `flags`, the quaternion and rates
+    /// (NaN: not commanded).
+    pub(super) fn device_set(
+        &self,
+        flags: GimbalDeviceFlags,
+        q: [f32; 4],
+        w: [f32; 3],
+    ) -> GIMBAL_DEVICE_SET_ATTITUDE_DATA {
+        GIMBAL_DEVICE_SET_ATTITUDE_DATA {
+            target_system: self.device.config.system_id,
+            target_component: self.device.config.component_id,
+            flags,
+            q,
+            angular_velocity_x: w[0],
+            angular_velocity_y: w[1],
+            angular_velocity_z: w[2],
         }
     }
 
@@ -444,16 +442,7 @@ impl Manager {
         rates: [f64; 2],
         what: &str,
     ) -> Result<Vec<Action>, String> {
-        let nan_q = [f32::NAN; 4];
-        let mut d = GIMBAL_DEVICE_SET_ATTITUDE_DATA {
-            target_system: self.device.config.system_id,
-            target_component: self.device.config.component_id,
-            flags: device_flags(flags),
-            q: nan_q,
-            angular_velocity_x: f32::NAN,
-            angular_velocity_y: f32::NAN,
-            angular_velocity_z: f32::NAN,
-        };
+        let mut d = self.device_set(device_flags(flags), [f32::NAN; 4], [f32::NAN; 3]);
         let special =
             GimbalManagerFlags::GIMBAL_MANAGER_FLAGS_RETRACT | GimbalManagerFlags::GIMBAL_MANAGER_FLAGS_NEUTRAL;
         if flags.intersects(special) {
@@ -502,7 +491,7 @@ impl Manager {
         }
         self.device.neutral = false;
         self.device.limited = [false; 3];
-        self.device.set_frame(Self::yaw_frame(flags), &mut actions);
+        self.device.set_frame(YawFrame::of(device_flags(flags)), &mut actions);
         actions.push(Action::Rate([w[0], w[1], w[2]]));
         self.roi = None;
         Ok(actions)
