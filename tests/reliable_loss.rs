@@ -351,3 +351,21 @@ fn a_reliable_keep_all_stream_delivers_every_sample_under_cpu_load_and_packet_lo
         assert!(l.dropped() > 0, "the loss rule dropped nothing");
     }
 }
+
+/// The consumer that falls behind, with 5 % loss on the loopback: repaired
+/// samples arrive after later ones, which pile up untaken meanwhile.
+#[test]
+fn a_reliable_keep_all_stream_delivers_every_sample_to_a_consumer_that_falls_behind_under_packet_loss() {
+    let _serial = serial();
+    let loss = LoopbackLoss::add(5).inspect_err(|why| eprintln!("no packet loss in this run: {why}")).ok();
+    let load = Load {
+        domain: 68,
+        n: 6000,
+        rate_hz: 3000.0,
+        hogs: 2,
+        stall_every: 500,
+        stall: Duration::from_millis(60),
+        settle: Duration::from_secs(15),
+    };
+    check("consumer falls behind, 5 % loss", &load, loss.as_ref());
+}
