@@ -555,13 +555,13 @@ fn check_actions(actions: &[Action]) -> Result<(), TestCaseError> {
             Action::Rate(r) => prop_assert!(r.iter().all(|x| x.is_finite()), "rate {r:?}"),
             Action::Point(p) => prop_assert!(p.iter().all(|x| x.is_finite() && x.abs() < 1.0e8), "point {p:?}"),
             Action::VehicleOdometry(o) => {
-                let all = o
+                let mut all = o
                     .position_m
                     .iter()
                     .chain(&o.orientation_xyzw)
                     .chain(&o.velocity_body_m_s)
                     .chain(&o.rate_body_rad_s);
-                prop_assert!(all.clone().all(|x| x.is_finite()), "odometry {o:?}");
+                prop_assert!(all.all(|x| x.is_finite()), "odometry {o:?}");
             }
             Action::YawMode(_) | Action::Enable(_) => {}
         }

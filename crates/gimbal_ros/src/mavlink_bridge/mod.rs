@@ -176,9 +176,9 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
     let t = topic(&mut node, "setpoint/rate", Vector3Stamped::type_name(), &command_qos)?;
     let rate_pub = node.create_publisher::<Vector3Stamped>(&t, None).map_err(mw)?;
     let t = topic(&mut node, "vehicle/odometry", Odometry::type_name(), &sensor_qos)?;
-    // The device publishes the autopilot's attitude on vehicle/odometry;
-    // the manager reads it (the world frame a region of interest is put in).
-    // (or, with vehicle_odometry: publish, makes it from the autopilot's).
+    // The device publishes the autopilot's attitude on vehicle/odometry.
+    // The manager reads it (the world frame a region of interest is put
+    // in) or, with vehicle_odometry: publish, makes it from the autopilot's.
     let (odometry_pub, odometry_sub) = match params.role {
         Role::Manager if !params.manager.publish_odometry => {
             (None, Some(node.create_subscription::<Odometry>(&t, None).map_err(mw)?))
@@ -323,17 +323,7 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
                         // the twist is marked unknown (covariance[0] −1), so
                         // the frame-motion feed-forward does not take it.
                         let o = crate::msgs::Quaternion { x: xyzw[0], y: xyzw[1], z: xyzw[2], w: xyzw[3] };
-                        let mut twist_covariance = [0.0; 36];
-                        twist_covariance[0] = -1.0;
-                        let m = Odometry {
-                            header: convert::header(now, ODOMETRY_FRAME),
-                            child_frame_id: "base_link".into(),
-                            pose: PoseWithCovariance {
-                                pose: Pose { orientation: o, ..Pose::default() },
-                                ..Default::default()
-                            },
-                            twist: TwistWithCovariance { covariance: twist_covariance, ..Default::default() },
-                        };
+                        let m = odometry(now, Pose { orientation: o, ..Pose::default() }, None);
                         if let Some(p) = &odometry_pub
                             && let Err(e) = p.async_publish(m).await
                         {
@@ -342,24 +332,15 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
                     }
                     Action::VehicleOdometry(v) => {
                         let [x, y, z, w] = v.orientation_xyzw;
-                        let m = Odometry {
-                            header: convert::header(now, ODOMETRY_FRAME),
-                            child_frame_id: "base_link".into(),
-                            pose: PoseWithCovariance {
-                                pose: Pose {
-                                    position: Point { x: v.position_m[0], y: v.position_m[1], z: v.position_m[2] },
-                                    orientation: crate::msgs::Quaternion { x, y, z, w },
-                                },
-                                ..Default::default()
-                            },
-                            twist: TwistWithCovariance {
-                                twist: crate::msgs::Twist {
-                                    linear: convert::vec3(v.velocity_body_m_s),
-                                    angular: convert::vec3(v.rate_body_rad_s),
-                                },
-                                ..Default::default()
-                            },
+                        let pose = Pose {
+                            position: Point { x: v.position_m[0], y: v.position_m[1], z: v.position_m[2] },
+                            orientation: crate::msgs::Quaternion { x, y, z, w },
                         };
+                        let twist = crate::msgs::Twist {
+                            linear: convert::vec3(v.velocity_body_m_s),
+                            angular: convert::vec3(v.rate_body_rad_s),
+                        };
+                        let m = odometry(now, pose, Some(twist));
                         if let Some(p) = &odometry_pub
                             && let Err(e) = p.async_publish(m).await
                         {
@@ -460,6 +441,22 @@ pub fn run(args: Vec<String>) -> Result<(), NodeError> {
     drop(node);
     rt.shutdown_timeout(Duration::from_secs(1));
     Ok(())
+}
+
+/// The vehicle's odometry this node publishes (`odom` → `base_link`) at
+/// `now_ns`; without a twist, the twist is marked unknown (`covariance[0]`
+/// −1), so the controller's frame-motion feed-forward does not take it.
+fn odometry(now_ns: i64, pose: Pose, twist: Option<crate::msgs::Twist>) -> Odometry {
+    let mut covariance = [0.0; 36];
+    if twist.is_none() {
+        covariance[0] = -1.0;
+    }
+    Odometry {
+        header: convert::header(now_ns, ODOMETRY_FRAME),
+        child_frame_id: "base_link".into(),
+        pose: PoseWithCovariance { pose, ..Default::default() },
+        twist: TwistWithCovariance { twist: twist.unwrap_or_default(), covariance },
+    }
 }
 
 /// Whether a DiagnosticStatus name is the controller's: its full name, or

@@ -7,7 +7,7 @@
 use nalgebra::{UnitQuaternion, Vector3};
 
 use super::{Geo, Manager, geo};
-use crate::mavlink_device::{Action, ned_frd_to_enu_flu};
+use crate::mavlink_device::{Action, flip_vector, ned_frd_to_enu_flu};
 
 /// The vehicle's odometry in REP-103 frames (`odom` → `base_link`).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -40,7 +40,7 @@ impl Manager {
         rates_frd: [f64; 3],
         now_ns: i64,
     ) {
-        let rate_rad_s = [rates_frd[0], -rates_frd[1], -rates_frd[2]];
+        let rate_rad_s = flip_vector(rates_frd);
         let rate_rad_s = if rate_rad_s.iter().all(|x| x.is_finite() && x.abs() < 50.0) { rate_rad_s } else { [0.0; 3] };
         self.attitude = Some(AutopilotAttitude { q: ned_frd_to_enu_flu(q_ned), rate_rad_s, received_ns: now_ns });
     }
